@@ -1,0 +1,15 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>b2p2_description</name>
+  <version>0.1.0</version>
+  <description>URDF and geometric/track parameters of the B2P2 robot (one YAML, the source of truth).</description>
+  <maintainer email="dev@b2p2.invalid">B2P2 developers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>b2p2_core</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,1 @@
+"""Constrained joint-space planner service for n-stage VGSTVs (interval analysis, box graph)."""

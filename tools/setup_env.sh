@@ -1,0 +1,98 @@
+#!/usr/bin/env bash
+# Create (or refresh) the B2P2 environment and build the workspace. Idempotent:
+# with nothing changed it only checks stamps and returns in about a second.
+#
+#   tools/setup_env.sh            # venv + dependencies + colcon build
+#   B2P2_FORCE_BUILD=1 tools/setup_env.sh
+#
+# ROS 2 comes from a real Jazzy install when there is one (/opt/ros/jazzy, or
+# ROS_DISTRO=jazzy already sourced); otherwise from PyPI wheels into .venv
+# (see ../shared/notes/ros2-jazzy-from-pypi.md for what was verified).
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+VENV="${B2P2_VENV:-$ROOT/.venv}"
+STAMPS="$VENV/.b2p2-stamps"
+
+die() { printf 'b2p2 setup: error: %s\n' "$*" >&2; exit 1; }
+say() { printf 'b2p2 setup: %s\n' "$*" >&2; }
+
+# --- prerequisites, each with a clear message -------------------------------
+PYTHON="${B2P2_PYTHON:-python3}"
+command -v "$PYTHON" >/dev/null 2>&1 || die "no $PYTHON found: install CPython 3.10-3.13 (ROS 2 Jazzy wheels exist for those)"
+pyver="$("$PYTHON" -c 'import sys; print("%d.%d" % sys.version_info[:2])')"
+case "$pyver" in
+  3.10|3.11|3.12|3.13) ;;
+  *) die "Python $pyver is not supported: ROS 2 Jazzy needs CPython 3.10-3.13 (set B2P2_PYTHON)";;
+esac
+"$PYTHON" -c 'import venv, ensurepip' 2>/dev/null || die "Python $pyver lacks venv/ensurepip (Debian: apt-get install python3-venv)"
+command -v cmake >/dev/null 2>&1 || die "cmake not found (Debian: apt-get install cmake); b2p2_msgs is built with rosidl/CMake"
+command -v "${CC:-cc}" >/dev/null 2>&1 || command -v gcc >/dev/null 2>&1 || die "no C compiler found (Debian: apt-get install build-essential)"
+command -v "${CXX:-c++}" >/dev/null 2>&1 || command -v g++ >/dev/null 2>&1 || die "no C++ compiler found (Debian: apt-get install g++)"
+
+# --- which ROS ---------------------------------------------------------------
+ROS_MODE=wheels
+if [ "${ROS_DISTRO:-}" = "jazzy" ] && [ -n "${AMENT_PREFIX_PATH:-}" ]; then
+  ROS_MODE=system
+elif [ -f /opt/ros/jazzy/setup.bash ]; then
+  ROS_MODE=system
+  set +u; source /opt/ros/jazzy/setup.bash; set -u
+fi
+
+hash_of() { cat "$@" | sha256sum | cut -c1-16; }
+
+# --- the venv ----------------------------------------------------------------
+if [ ! -x "$VENV/bin/python" ]; then
+  say "creating $VENV (Python $pyver, ROS from: $ROS_MODE)"
+  if [ "$ROS_MODE" = system ]; then
+    # Keep the system's rclpy visible: the Jazzy Debian packages live in the system Python.
+    "$PYTHON" -m venv --system-site-packages "$VENV"
+  else
+    "$PYTHON" -m venv "$VENV"
+  fi
+fi
+mkdir -p "$STAMPS"
+# colcon crawls every folder below the workspace: keep it out of the venv's share/.
+touch "$VENV/COLCON_IGNORE"
+
+reqs=("$ROOT/tools/requirements.txt")
+[ "$ROS_MODE" = wheels ] && reqs+=("$ROOT/tools/requirements-ros.txt")
+want="$(hash_of "${reqs[@]}")-$ROS_MODE"
+if [ "$(cat "$STAMPS/pip" 2>/dev/null)" != "$want" ]; then
+  say "installing Python dependencies (pinned, tools/requirements*.txt)"
+  pip_args=(-q --disable-pip-version-check)
+  for r in "${reqs[@]}"; do pip_args+=(-r "$r"); done
+  "$VENV/bin/python" -m pip install "${pip_args[@]}" || die "pip install failed (see above)"
+  if [ "$ROS_MODE" = wheels ]; then
+    # The wheels' exported CMake targets name the include directories of the machine
+    # that built them (/opt/python/cpXY-cpXY/...): rewrite them to this interpreter's
+    # Python and numpy include dirs, or interface packages fail at CMake generate.
+    "$VENV/bin/python" "$ROOT/tools/fix_wheel_cmake_paths.py" "$VENV"
+  fi
+  echo "$want" > "$STAMPS/pip"
+  rm -f "$STAMPS/build"
+fi
+
+# --- the workspace -----------------------------------------------------------
+# shellcheck source=tools/env.sh
+B2P2_SKIP_INSTALL_SETUP=1 source "$ROOT/tools/env.sh"
+cd "$ROOT"
+pkgs=(src b2p2_msgs b2p2_description b2p2_control b2p2_planning b2p2_sim)
+need_build=1
+if [ -z "${B2P2_FORCE_BUILD:-}" ] && [ -f "$STAMPS/build" ] && [ -d "$ROOT/install" ]; then
+  if [ -z "$(find "${pkgs[@]}" colcon.meta -newer "$STAMPS/build" -not -path '*/__pycache__*' -print -quit 2>/dev/null)" ]; then
+    need_build=0
+  fi
+fi
+if [ "$need_build" = 1 ]; then
+  say "colcon build (log: log/latest_build)"
+  touch "$STAMPS/build.start"
+  if ! colcon --log-base "$ROOT/log" build --base-paths "${pkgs[@]}" --symlink-install \
+       --metas "$ROOT/colcon.meta" --event-handlers console_cohesion- summary+ >"$STAMPS/colcon.out" 2>&1; then
+    cat "$STAMPS/colcon.out" >&2
+    die "colcon build failed (full logs under log/latest_build)"
+  fi
+  tail -n 3 "$STAMPS/colcon.out" >&2
+  mv "$STAMPS/build.start" "$STAMPS/build"
+fi
+say "ready (ROS from $ROS_MODE; source tools/env.sh to use it in a shell)"
