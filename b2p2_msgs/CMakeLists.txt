@@ -6,24 +6,15 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(trajectory_msgs REQUIRED)
+find_package(sensor_msgs REQUIRED)
+find_package(diagnostic_msgs REQUIRED)
 
+# Every msg/*.msg and srv/*.srv is an interface (adding a file is enough; re-run cmake).
+file(GLOB _interfaces RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" CONFIGURE_DEPENDS "msg/*.msg" "srv/*.srv")
+list(SORT _interfaces)
 rosidl_generate_interfaces(${PROJECT_NAME}
-  "msg/ActuatorCommand.msg"
-  "msg/ClimberState.msg"
-  "msg/FrontPartCommand.msg"
-  "msg/GroundTruth.msg"
-  "msg/MotorBoardStatus.msg"
-  "msg/MotorCommand.msg"
-  "msg/MotorStatus.msg"
-  "msg/RecorderStatus.msg"
-  "msg/RobotConfiguration.msg"
-  "msg/SensorBoardStatus.msg"
-  "msg/TensionEvent.msg"
-  "msg/TensionState.msg"
-  "msg/TopicStatistics.msg"
-  "srv/EngageClimber.srv"
-  "srv/PlanPath.srv"
-  DEPENDENCIES std_msgs geometry_msgs trajectory_msgs
+  ${_interfaces}
+  DEPENDENCIES std_msgs geometry_msgs trajectory_msgs sensor_msgs diagnostic_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

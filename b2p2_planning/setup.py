@@ -1,10 +1,17 @@
 """ament_python package b2p2_planning (built by colcon; see README.md)."""
 
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = "b2p2_planning"
+
+
+def node_entry_points() -> list[str]:
+    """Every <package>/nodes/<name>.py with a main() is the executable <name> (ros2 run PACKAGE <name>)."""
+    return [f"{Path(f).stem} = {PACKAGE}.nodes.{Path(f).stem}:main"
+            for f in sorted(glob(f"{PACKAGE}/nodes/*.py")) if not Path(f).stem.startswith("_")]
 
 
 def data(folder: str, pattern: str) -> list[tuple[str, list[str]]]:
@@ -32,8 +39,6 @@ setup(
     description=open("package.xml", encoding="utf-8").read().split("<description>")[1].split("</description>")[0],
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [
-            # "<executable> = <module>:main",  (ros2 run b2p2_planning <executable>)
-        ],
+        "console_scripts": node_entry_points(),
     },
 )

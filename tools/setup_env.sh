@@ -9,6 +9,7 @@
 # ROS_DISTRO=jazzy already sourced); otherwise from PyPI wheels into .venv
 # (see ../shared/notes/ros2-jazzy-from-pypi.md for what was verified).
 set -euo pipefail
+trap 'printf "b2p2 setup: error: failed at line %s (see above)\n" "$LINENO" >&2' ERR
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${B2P2_VENV:-$ROOT/.venv}"
@@ -38,6 +39,11 @@ elif [ -f /opt/ros/jazzy/setup.bash ]; then
   ROS_MODE=system
   set +u; source /opt/ros/jazzy/setup.bash; set -u
 fi
+
+# One setup at a time (parallel shells, test runs): pip and colcon must not race.
+mkdir -p "$VENV"
+exec 9>"$ROOT/.setup.lock"
+flock 9
 
 hash_of() { cat "$@" | sha256sum | cut -c1-16; }
 
@@ -80,7 +86,16 @@ cd "$ROOT"
 pkgs=(src b2p2_msgs b2p2_description b2p2_control b2p2_planning b2p2_sim)
 need_build=1
 if [ -z "${B2P2_FORCE_BUILD:-}" ] && [ -f "$STAMPS/build" ] && [ -d "$ROOT/install" ]; then
-  if [ -z "$(find "${pkgs[@]}" colcon.meta -newer "$STAMPS/build" -not -path '*/__pycache__*' -print -quit 2>/dev/null)" ]; then
+  # Python sources are symlinked (--symlink-install): only build inputs call for a rebuild
+  # (package metadata, interfaces, data files, and node modules, which are entry points).
+  newer="$(find "${pkgs[@]}" colcon.meta -newer "$STAMPS/build" -not -path '*/__pycache__*' \
+           \( -name package.xml -o -name setup.py -o -name setup.cfg -o -name CMakeLists.txt \
+              -o -name '*.msg' -o -name '*.srv' -o -name colcon.meta -o -path '*/nodes/*.py' \
+              -o -path '*/config/*' -o -path '*/launch/*' -o -path '*/urdf/*' -o -path '*/resource/*' \) \
+           -print -quit 2>/dev/null)"
+  # A deleted or renamed node also changes the entry points.
+  nodes_now="$({ ls "${pkgs[@]/%//*/nodes}" 2>/dev/null || true; } | sha256sum)"
+  if [ -z "$newer" ] && [ "$nodes_now" = "$(cat "$STAMPS/nodes" 2>/dev/null)" ]; then
     need_build=0
   fi
 fi
@@ -94,5 +109,6 @@ if [ "$need_build" = 1 ]; then
   fi
   tail -n 3 "$STAMPS/colcon.out" >&2
   mv "$STAMPS/build.start" "$STAMPS/build"
+  { ls "${pkgs[@]/%//*/nodes}" 2>/dev/null || true; } | sha256sum > "$STAMPS/nodes"
 fi
 say "ready (ROS from $ROS_MODE; source tools/env.sh to use it in a shell)"

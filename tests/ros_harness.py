@@ -1,0 +1,130 @@
+"""Helpers for tests that run real ROS 2 nodes over real DDS.
+
+Isolation: the session's conftest gives every pytest process its own ROS_DOMAIN_ID and
+localhost-only discovery before rclpy is imported. Every child process is started in
+its own process group and killed at teardown; `assert_no_children` checks nothing is
+left. No sleeps as synchronisation: `wait_for` spins an executor until a condition
+holds or a deadline passes.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Callable, Iterator, Sequence
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def isolate_ros_environment(domain_id: int) -> None:
+    """Own DDS domain, discovery restricted to this machine's loopback."""
+    os.environ["ROS_DOMAIN_ID"] = str(domain_id)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.pop("ROS_LOCALHOST_ONLY", None)  # deprecated in Jazzy; the range above replaces it
+    os.environ.pop("ROS_STATIC_PEERS", None)
+    os.environ.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "1")
+    os.environ.setdefault("PYTHONUNBUFFERED", "1")
+
+
+def wait_for(condition: Callable[[], bool], timeout: float, spin: Callable[[float], None] | None = None,
+             what: str = "condition") -> None:
+    """Spin (or poll) until ``condition()`` is true; AssertionError after ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout:.1f} s waiting for {what}")
+        if spin is not None:
+            spin(0.02)
+        else:
+            time.sleep(0.01)  # polling interval of a condition, not a synchronisation delay
+
+
+class Process:
+    """A child process in its own process group, stopped (SIGINT, then SIGKILL) on close."""
+
+    def __init__(self, argv: Sequence[str], env: dict[str, str] | None = None, cwd: Path | None = None,
+                 log: Path | None = None) -> None:
+        self.argv = list(argv)
+        self.log_path = log
+        out = open(log, "wb") if log else subprocess.DEVNULL  # noqa: SIM115
+        self.proc = subprocess.Popen(self.argv, env={**os.environ, **(env or {})}, cwd=str(cwd or ROOT),
+                                     stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                     start_new_session=True)
+        if log:
+            out.close()  # type: ignore[union-attr]
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def output(self) -> str:
+        return self.log_path.read_text(errors="replace") if self.log_path and self.log_path.exists() else ""
+
+    def signal(self, sig: int) -> None:
+        if self.alive():
+            os.killpg(self.proc.pid, sig)
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
+        """Send ``sig`` to the group, wait, then SIGKILL what is left; returns the exit code."""
+        if self.alive():
+            try:
+                os.killpg(self.proc.pid, sig)
+                self.proc.wait(timeout=timeout)
+            except (subprocess.TimeoutExpired, ProcessLookupError):
+                pass
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)  # anything the child left in its group
+        except ProcessLookupError:
+            pass
+        return self.proc.wait(timeout=timeout)
+
+
+def python_node(module_or_script: str, *args: str) -> list[str]:
+    """argv that runs a Python module (``-m pkg.mod``) or script with this interpreter."""
+    if module_or_script.endswith(".py"):
+        return [sys.executable, module_or_script, *args]
+    return [sys.executable, "-m", module_or_script, *args]
+
+
+@contextmanager
+def spinning_node(name: str) -> Iterator[tuple["object", Callable[[float], None]]]:
+    """An rclpy node in its own context; yields (node, spin(timeout_s))."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node(name, context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    try:
+        yield node, (lambda t: ex.spin_once(timeout_sec=t))
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
+def live_children() -> list[int]:
+    """PIDs of this process's living child processes (zombies excluded)."""
+    me = os.getpid()
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[1].split()
+        if int(fields[1]) == me and fields[0] != "Z":
+            out.append(int(d.name))
+    return out
