@@ -138,11 +138,17 @@ def urdf(robot: Robot | None = None) -> str:
     return "".join(parts)
 
 
-def main() -> int:
-    """Print the URDF (or write it to the path given as first argument)."""
-    text = urdf()
-    if len(sys.argv) > 1:
-        with open(sys.argv[1], "w", encoding="utf-8") as fh:
+def main(argv: list[str] | None = None) -> int:
+    """Print the URDF, or write it to a file."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Generate B2P2's URDF from the robot YAML.")
+    parser.add_argument("output", nargs="?", help="file to write (default: standard output)")
+    parser.add_argument("--robot", help="robot YAML (default: b2p2_description/config/b2p2.yaml)")
+    args = parser.parse_args(argv)
+    text = urdf(load_robot(args.robot) if args.robot else None)
+    if args.output:
+        with open(args.output, "w", encoding="utf-8") as fh:
             fh.write(text)
     else:
         sys.stdout.write(text)

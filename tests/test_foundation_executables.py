@@ -1,0 +1,61 @@
+"""Every executable every package declares is where `ros2 run` looks, and answers --help."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from concurrent.futures import ThreadPoolExecutor
+from importlib import metadata
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("ament_index_python")
+from ament_index_python.packages import get_package_prefix  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = {"b2p2_core": ROOT / "src", "b2p2_description": ROOT / "b2p2_description",
+            "b2p2_control": ROOT / "b2p2_control", "b2p2_planning": ROOT / "b2p2_planning",
+            "b2p2_sim": ROOT / "b2p2_sim"}
+
+
+def declared() -> list[tuple[str, str]]:
+    """(package, executable) for every console script of every workspace package."""
+    out = []
+    for pkg in PACKAGES:
+        eps = metadata.distribution(pkg).entry_points
+        out += [(pkg, ep.name) for ep in eps if ep.group == "console_scripts"]
+    return sorted(out)
+
+
+def test_node_modules_are_all_declared():
+    """A module in <pkg>/nodes/ that is not installed means a stale build or a broken glob."""
+    names = set(declared())
+    for pkg, src in PACKAGES.items():
+        for f in (src / pkg / "nodes").glob("*.py"):
+            if not f.stem.startswith("_"):
+                assert (pkg, f.stem) in names, f"{pkg}/nodes/{f.name} is not an installed executable"
+
+
+def _help(item: tuple[str, str]) -> tuple[tuple[str, str], Path, int, str]:
+    pkg, exe = item
+    path = Path(get_package_prefix(pkg)) / "lib" / pkg / exe
+    if not path.is_file():
+        return item, path, -1, "missing"
+    proc = subprocess.run([str(path), "--help"], capture_output=True, text=True, timeout=120,
+                          stdin=subprocess.DEVNULL, env=os.environ)
+    return item, path, proc.returncode, proc.stdout + proc.stderr
+
+
+def test_every_executable_is_where_ros2_run_looks_and_answers_help():
+    items = declared()
+    assert ("b2p2_description", "show") in items
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        results = list(pool.map(_help, items))
+    failures = []
+    for (pkg, exe), path, rc, out in results:
+        if rc != 0 or "usage" not in out.lower():
+            failures.append(f"{pkg} {exe} ({path}): rc={rc}\n{out[-800:]}")
+        else:
+            assert os.access(path, os.X_OK)
+    assert not failures, "\n\n".join(failures)
