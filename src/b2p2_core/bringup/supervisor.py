@@ -1,0 +1,103 @@
+"""Start the processes of a system as separate OS processes and stop them cleanly.
+
+Each process runs in its own process group with its output in ``<log_dir>/<name>.log``.
+Stopping sends SIGINT to every group (reverse start order), waits, then SIGTERM and
+SIGKILL for what is left, so a Ctrl-C at any moment leaves nothing behind and lets the
+recorder close its bag.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+from .system import ProcessSpec
+
+
+@dataclass
+class Running:
+    """A started process."""
+
+    spec: ProcessSpec
+    popen: subprocess.Popen
+    log_path: Path
+    started: float
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def log_text(self) -> str:
+        try:
+            return self.log_path.read_text(errors="replace")
+        except OSError:
+            return ""
+
+
+class Supervisor:
+    """Owns the system's processes."""
+
+    def __init__(self, log_dir: Path, env: Mapping[str, str] | None = None,
+                 say: Callable[[str], None] = print) -> None:
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.env = dict(env if env is not None else os.environ)
+        self.running: list[Running] = []
+        self.say = say
+
+    def start(self, spec: ProcessSpec, argv: Sequence[str]) -> Running:
+        """Start ``argv`` (executable path first) for ``spec``."""
+        log_path = self.log_dir / f"{spec.name}.log"
+        with open(log_path, "wb") as out:
+            popen = subprocess.Popen(list(argv), env=self.env, stdout=out, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+        run = Running(spec, popen, log_path, time.monotonic())
+        self.running.append(run)
+        self.say(f"started {spec.name} (pid {popen.pid}): {' '.join(argv[:1])}")
+        return run
+
+    def wait_ready(self, run: Running, timeout: float) -> bool:
+        """Wait for the process's ready_log line (if any); False if it died or timed out."""
+        if not run.spec.ready_log:
+            return run.alive()
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if run.spec.ready_log in run.log_text():
+                return True
+            if not run.alive():
+                return False
+            time.sleep(0.05)  # polling a log file for a condition
+        return False
+
+    def dead_required(self) -> list[Running]:
+        """Required processes that have exited."""
+        return [r for r in self.running if r.spec.required and not r.alive()]
+
+    def stop_all(self, timeout: float = 10.0) -> dict[str, int | None]:
+        """SIGINT every group (reverse order), then SIGTERM/SIGKILL; returns exit codes."""
+        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            alive = [r for r in reversed(self.running) if r.alive()]
+            if not alive:
+                break
+            for r in alive:
+                try:
+                    os.killpg(r.popen.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + wait
+            for r in alive:
+                try:
+                    r.popen.wait(timeout=max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+        # Children a process left in its own group.
+        for r in self.running:
+            try:
+                os.killpg(r.popen.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        return {r.spec.name: r.popen.poll() for r in self.running}

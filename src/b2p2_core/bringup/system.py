@@ -1,0 +1,165 @@
+"""The declarative system file: which processes make up B2P2 in each mode.
+
+YAML layout::
+
+    modes: [sim, teleop, hardware]          # the modes this file knows
+    defaults: {use_sim_time: true}           # ROS parameters given to every node (per mode below)
+    mode_defaults:
+      sim: {use_sim_time: true}
+      hardware: {use_sim_time: false}
+    processes:
+      - name: tension_servo                  # unique; also the node name
+        package: b2p2_control
+        executable: tension_servo
+        modes: [sim, teleop, hardware]       # default: all modes
+        host: robot                          # robot | operator (two-host set-ups)
+        params_files: [b2p2_control/config/tension_servo.yaml]   # package-relative: <pkg>/config/...
+        parameters: {rate: 100.0}            # inline ROS parameters (after the files)
+        args: []                             # plain CLI arguments before --ros-args
+        remappings: {cmd_vel: cmd_vel}
+        required: true                       # if it dies, the whole system stops
+        when: joystick                       # optional condition, evaluated by the caller
+        ready_log: "ready"                   # optional: a line in its output that means ready
+
+Parameter files are written ``<package>/config/<file>`` and resolved against the
+package's installed share directory (``share/<package>/config/<file>``), so the same
+file serves this environment, ``ros2 run`` and the launch files.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import yaml
+
+HOSTS = ("robot", "operator")
+
+
+@dataclass(frozen=True)
+class ProcessSpec:
+    """One process of the system."""
+
+    name: str
+    package: str
+    executable: str
+    modes: tuple[str, ...]
+    host: str = "robot"
+    params_files: tuple[str, ...] = ()
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+    args: tuple[str, ...] = ()
+    remappings: Mapping[str, str] = field(default_factory=dict)
+    required: bool = False
+    when: str = ""
+    ready_log: str = ""
+
+
+@dataclass(frozen=True)
+class SystemSpec:
+    """The whole system file."""
+
+    modes: tuple[str, ...]
+    processes: tuple[ProcessSpec, ...]
+    mode_parameters: Mapping[str, Mapping[str, Any]]
+    source: str = ""
+
+    def select(self, mode: str, hosts: Sequence[str] = HOSTS,
+               conditions: Mapping[str, bool] | None = None) -> list[ProcessSpec]:
+        """Processes of ``mode`` on ``hosts`` whose ``when`` condition holds."""
+        if mode not in self.modes:
+            raise ValueError(f"unknown mode {mode!r}; the system file knows {', '.join(self.modes)}")
+        cond = dict(conditions or {})
+        out = []
+        for p in self.processes:
+            if mode in p.modes and p.host in hosts and (not p.when or cond.get(p.when, False)):
+                out.append(p)
+        return out
+
+
+def _tuple(v: Any) -> tuple[str, ...]:
+    if v is None:
+        return ()
+    if isinstance(v, (str, bytes)):
+        return (str(v),)
+    return tuple(str(x) for x in v)
+
+
+def system_from_mapping(data: Mapping[str, Any], source: str = "") -> SystemSpec:
+    """Parse and check a system file's content."""
+    modes = _tuple(data.get("modes"))
+    if not modes:
+        raise ValueError("system file: 'modes' must list at least one mode")
+    procs = []
+    seen: set[str] = set()
+    for i, item in enumerate(data.get("processes") or []):
+        try:
+            name = str(item["name"])
+            spec = ProcessSpec(
+                name=name,
+                package=str(item["package"]),
+                executable=str(item.get("executable", name)),
+                modes=_tuple(item.get("modes")) or modes,
+                host=str(item.get("host", "robot")),
+                params_files=_tuple(item.get("params_files")),
+                parameters=dict(item.get("parameters") or {}),
+                args=_tuple(item.get("args")),
+                remappings={str(k): str(v) for k, v in (item.get("remappings") or {}).items()},
+                required=bool(item.get("required", False)),
+                when=str(item.get("when", "")),
+                ready_log=str(item.get("ready_log", "")),
+            )
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"system file: process #{i}: missing or bad field {exc}") from exc
+        if name in seen:
+            raise ValueError(f"system file: duplicate process name {name!r}")
+        bad = set(spec.modes) - set(modes)
+        if bad:
+            raise ValueError(f"system file: process {name!r} names unknown modes {sorted(bad)}")
+        if spec.host not in HOSTS:
+            raise ValueError(f"system file: process {name!r}: host must be one of {HOSTS}")
+        seen.add(name)
+        procs.append(spec)
+    mode_params = {m: dict((data.get("mode_defaults") or {}).get(m) or {}) for m in modes}
+    common = dict(data.get("defaults") or {})
+    mode_params = {m: {**common, **v} for m, v in mode_params.items()}
+    return SystemSpec(modes=modes, processes=tuple(procs), mode_parameters=mode_params, source=source)
+
+
+def load_system(path: str | os.PathLike[str]) -> SystemSpec:
+    """Read a system file."""
+    with open(path, encoding="utf-8") as fh:
+        return system_from_mapping(yaml.safe_load(fh), source=str(path))
+
+
+def resolve_package_file(ref: str, share_of: Callable[[str], Path]) -> Path:
+    """``<package>/<relative path>`` → the installed file under share/<package>/."""
+    pkg, _, rel = ref.partition("/")
+    if not rel:
+        raise ValueError(f"parameter file {ref!r} must be written <package>/<path>")
+    return share_of(pkg) / rel
+
+
+def _param_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (list, tuple)):
+        return "[" + ",".join(_param_value(x) for x in v) + "]"
+    if isinstance(v, str):
+        return v if v else "''"
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+def ros_arguments(spec: ProcessSpec, mode_parameters: Mapping[str, Any], share_of: Callable[[str], Path],
+                  extra_parameters: Mapping[str, Any] | None = None) -> list[str]:
+    """The command-line arguments ``ros2 run`` would be given for this process."""
+    argv = list(spec.args) + ["--ros-args", "-r", f"__node:={spec.name}"]
+    for ref in spec.params_files:
+        argv += ["--params-file", str(resolve_package_file(ref, share_of))]
+    merged = {**mode_parameters, **spec.parameters, **(extra_parameters or {})}
+    for k, v in merged.items():
+        argv += ["-p", f"{k}:={_param_value(v)}"]
+    for src, dst in spec.remappings.items():
+        argv += ["-r", f"{src}:={dst}"]
+    return argv
