@@ -20,6 +20,10 @@ YAML layout::
         required: true                       # if it dies, the whole system stops
         when: joystick                       # optional condition, evaluated by the caller
         ready_log: "ready"                   # optional: a line in its output that means ready
+        until: false                         # true: the system ends when this process exits
+    variables: {world: thesis_real}          # ${name} in args/parameters; the caller adds run_dir, bag_dir
+    finally:                                 # commands run after everything stopped (e.g. analysis)
+      - {package: b2p2_control, executable: bag, args: [analyze, "${bag_dir}"]}
 
 Parameter files are written ``<package>/config/<file>`` and resolved against the
 package's installed share directory (``share/<package>/config/<file>``), so the same
@@ -54,6 +58,7 @@ class ProcessSpec:
     required: bool = False
     when: str = ""
     ready_log: str = ""
+    until: bool = False  # the system ends when this process exits (its code is the system's)
 
 
 @dataclass(frozen=True)
@@ -63,6 +68,8 @@ class SystemSpec:
     modes: tuple[str, ...]
     processes: tuple[ProcessSpec, ...]
     mode_parameters: Mapping[str, Mapping[str, Any]]
+    variables: Mapping[str, str] = field(default_factory=dict)
+    finally_steps: tuple[ProcessSpec, ...] = ()
     source: str = ""
 
     def select(self, mode: str, hosts: Sequence[str] = HOSTS,
@@ -109,6 +116,7 @@ def system_from_mapping(data: Mapping[str, Any], source: str = "") -> SystemSpec
                 required=bool(item.get("required", False)),
                 when=str(item.get("when", "")),
                 ready_log=str(item.get("ready_log", "")),
+                until=bool(item.get("until", False)),
             )
         except (KeyError, TypeError) as exc:
             raise ValueError(f"system file: process #{i}: missing or bad field {exc}") from exc
@@ -124,7 +132,14 @@ def system_from_mapping(data: Mapping[str, Any], source: str = "") -> SystemSpec
     mode_params = {m: dict((data.get("mode_defaults") or {}).get(m) or {}) for m in modes}
     common = dict(data.get("defaults") or {})
     mode_params = {m: {**common, **v} for m, v in mode_params.items()}
-    return SystemSpec(modes=modes, processes=tuple(procs), mode_parameters=mode_params, source=source)
+    finals = []
+    for i, item in enumerate(data.get("finally") or []):
+        finals.append(ProcessSpec(name=str(item.get("name", f"finally_{i}")), package=str(item["package"]),
+                                  executable=str(item["executable"]), modes=_tuple(item.get("modes")) or modes,
+                                  host=str(item.get("host", "robot")), args=_tuple(item.get("args"))))
+    variables = {str(k): str(v) for k, v in (data.get("variables") or {}).items()}
+    return SystemSpec(modes=modes, processes=tuple(procs), mode_parameters=mode_params, variables=variables,
+                      finally_steps=tuple(finals), source=source)
 
 
 def load_system(path: str | os.PathLike[str]) -> SystemSpec:
@@ -141,6 +156,20 @@ def resolve_package_file(ref: str, share_of: Callable[[str], Path]) -> Path:
     return share_of(pkg) / rel
 
 
+def substitute(value: Any, variables: Mapping[str, str]) -> Any:
+    """Replace ``${name}`` in strings (recursively in lists) with ``variables[name]``."""
+    if isinstance(value, str):
+        out = value
+        for k, v in variables.items():
+            out = out.replace("${" + k + "}", str(v))
+        if "${" in out:
+            raise ValueError(f"unknown variable in {value!r}; known: {', '.join(sorted(variables))}")
+        return out
+    if isinstance(value, (list, tuple)):
+        return [substitute(v, variables) for v in value]
+    return value
+
+
 def _param_value(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -152,14 +181,16 @@ def _param_value(v: Any) -> str:
 
 
 def ros_arguments(spec: ProcessSpec, mode_parameters: Mapping[str, Any], share_of: Callable[[str], Path],
-                  extra_parameters: Mapping[str, Any] | None = None) -> list[str]:
+                  extra_parameters: Mapping[str, Any] | None = None,
+                  variables: Mapping[str, str] | None = None) -> list[str]:
     """The command-line arguments ``ros2 run`` would be given for this process."""
-    argv = list(spec.args) + ["--ros-args", "-r", f"__node:={spec.name}"]
+    var = dict(variables or {})
+    argv = [str(substitute(a, var)) for a in spec.args] + ["--ros-args", "-r", f"__node:={spec.name}"]
     for ref in spec.params_files:
         argv += ["--params-file", str(resolve_package_file(ref, share_of))]
     merged = {**mode_parameters, **spec.parameters, **(extra_parameters or {})}
     for k, v in merged.items():
-        argv += ["-p", f"{k}:={_param_value(v)}"]
+        argv += ["-p", f"{k}:={_param_value(substitute(v, var))}"]
     for src, dst in spec.remappings.items():
         argv += ["-r", f"{src}:={dst}"]
     return argv
