@@ -1,0 +1,112 @@
+"""`ros2 run b2p2_control climb_mission`: engage the stair climber and watch the climb.
+
+The mission of the main job: waits until the stair climber and the simulator's ground
+truth are up, engages the climber (b2p2_msgs/srv/EngageClimber), then watches
+sim/ground_truth and stair_climber/state. Exit code: 0 when the robot reached the top
+(all steps climbed, or the climber reports DONE), 1 if it tipped over or the climber
+faulted, 2 on timeout (sim time when use_sim_time is set), 3 if the graph never came up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.utilities import remove_ros_args
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+from b2p2_msgs.msg import ClimberState, GroundTruth
+from b2p2_msgs.srv import EngageClimber
+
+
+class ClimbMission(Node):
+    """Engage, then watch until the top, a tip-over, a fault or the timeout."""
+
+    def __init__(self) -> None:
+        super().__init__("climb_mission")
+        self.declare_parameter("steps", 10, ParameterDescriptor(
+            description="number of steps of the stair (0: rely on the climber's DONE state)",
+            integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)]))
+        self.declare_parameter("timeout", 240.0, ParameterDescriptor(
+            description="s (ROS time) allowed from engagement to the top",
+            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=36000.0, step=0.0)]))
+        self.declare_parameter("startup_timeout", 120.0, ParameterDescriptor(
+            description="s (wall time) allowed for the graph to come up",
+            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=3600.0, step=0.0)]))
+        self.steps = int(self.get_parameter("steps").value)
+        self.timeout = float(self.get_parameter("timeout").value)
+        self.startup_timeout = float(self.get_parameter("startup_timeout").value)
+        self.truth: GroundTruth | None = None
+        self.state: ClimberState | None = None
+        self.create_subscription(GroundTruth, "sim/ground_truth", self._on_truth, 10)
+        self.create_subscription(ClimberState, "stair_climber/state", self._on_state, 10)
+        self.engage = self.create_client(EngageClimber, "stair_climber/engage")
+        self.result: int | None = None
+        self.last_steps = -1
+
+    def _on_truth(self, msg: GroundTruth) -> None:
+        self.truth = msg
+
+    def _on_state(self, msg: ClimberState) -> None:
+        self.state = msg
+
+    def run(self) -> int:
+        spin = lambda: rclpy.spin_once(self, timeout_sec=0.05)  # noqa: E731
+        t0 = time.monotonic()
+        while not (self.engage.service_is_ready() and self.truth is not None):
+            if time.monotonic() - t0 > self.startup_timeout:
+                self.get_logger().error("the stair climber or the simulator never came up")
+                return 3
+            spin()
+        future = self.engage.call_async(EngageClimber.Request(engage=True, source="climb_mission"))
+        while not future.done():
+            spin()
+        reply = future.result()
+        if reply is None or not reply.success:
+            self.get_logger().error(f"engage refused: {reply.message if reply else 'no reply'}")
+            return 1
+        self.get_logger().info(f"climber engaged: {reply.message}")
+        start = self.get_clock().now()
+        while True:
+            spin()
+            t = self.truth
+            if t is not None and t.steps_climbed != self.last_steps:
+                self.last_steps = t.steps_climbed
+                self.get_logger().info(f"steps climbed: {t.steps_climbed}/{self.steps or '?'}")
+            if t is not None and t.tipped_over:
+                self.get_logger().error("the robot tipped over")
+                return 1
+            if self.state is not None and self.state.state == ClimberState.STATE_FAULT:
+                self.get_logger().error(f"climber fault: {self.state.reason}")
+                return 1
+            top = (self.steps and t is not None and t.steps_climbed >= self.steps) or (
+                self.state is not None and self.state.state == ClimberState.STATE_DONE)
+            if top:
+                self.get_logger().info("the robot reached the top")
+                return 0
+            if (self.get_clock().now() - start).nanoseconds * 1e-9 > self.timeout:
+                self.get_logger().error(f"timeout: {self.last_steps} steps in {self.timeout:.0f} s")
+                return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = remove_ros_args(sys.argv if argv is None else ["climb_mission", *argv])
+    argparse.ArgumentParser(prog="climb_mission", description=__doc__.splitlines()[0]).parse_args(args[1:])
+    rclpy.init(args=sys.argv if argv is None else None)
+    node = ClimbMission()
+    try:
+        code = node.run()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 130
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
