@@ -9,6 +9,8 @@ the left side of (3.1). All functions accept numpy arrays and broadcast.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -76,3 +78,71 @@ def tensioned_theta_limit(robot: Robot) -> float:
     l1 = robot.axle_1_2
     cos_int = ((l1 * l1 - k_prime * k_prime) / (2.0 * a) + k_prime) / l1  # cos(π − θ)
     return float(np.pi - np.arccos(np.clip(cos_int, -1.0, 1.0)))
+
+
+# --- Bounds over a box of postures (used by the servo's guarantee) -------------------
+#
+# For |θ| < π and a = L2 + l > 0 the perimeter P(θ, l) = L1 + a + c + D, with
+# c = sqrt(L1² + a² + 2 L1 a cos θ), is
+#   * strictly increasing in l: ∂P/∂a = 1 + (a + L1 cos θ)/c > 0, because
+#     c² = (a + L1 cos θ)² + (L1 sin θ)² ≥ (a + L1 cos θ)² (equality only at θ = 0 or π,
+#     where a + L1 cos θ > 0 for θ = 0);
+#   * decreasing in |θ|: ∂P/∂θ = −L1 a sin θ / c has the sign of −θ.
+# Hence over any box [θa, θb] × [la, lb] the extremes are at known corners:
+#   max P = P(θ_near, lb), θ_near the point of [θa, θb] closest to 0,
+#   min P = P(θ_far, la),  θ_far the end of [θa, θb] farthest from 0.
+# Any motion whose θ and l stay within such a box (e.g. each joint moving monotonically
+# between two samples, in any order and at any speed) has its perimeter within these
+# bounds: this is what lets the servo guarantee the perimeter between samples.
+
+
+def theta_near_far(theta_lo: float, theta_hi: float) -> tuple[float, float]:
+    """(θ closest to 0, θ farthest from 0) over the interval [theta_lo, theta_hi], rad."""
+    if theta_lo > theta_hi:
+        theta_lo, theta_hi = theta_hi, theta_lo
+    near = 0.0 if theta_lo <= 0.0 <= theta_hi else (theta_lo if theta_lo > 0.0 else theta_hi)
+    far = theta_lo if abs(theta_lo) >= abs(theta_hi) else theta_hi
+    return near, far
+
+
+def perimeter_box_bounds(robot: Robot, theta_lo: float, theta_hi: float, l_lo: float, l_hi: float
+                         ) -> tuple[float, float]:
+    """Exact (min, max) hull perimeter over the box [θ_lo, θ_hi] × [l_lo, l_hi], m (|θ| < π)."""
+    near, far = theta_near_far(theta_lo, theta_hi)
+    lo, hi = min(l_lo, l_hi), max(l_lo, l_hi)
+    return perimeter_scalar(robot, far, lo), perimeter_scalar(robot, near, hi)
+
+
+def box_elongation_band(robot: Robot, theta_lo: float, theta_hi: float, length_min: float | None = None,
+                        length_max: float | None = None) -> tuple[float, float]:
+    """Elongations l such that every posture of [θ_lo, θ_hi] × {l} has P in [length_min, length_max].
+
+    Then any box [θ_lo, θ_hi] × [la, lb] with [la, lb] inside the returned interval is
+    feasible (see the monotonicity argument above). Also clipped to the lead-screw
+    travel. Defaults: the robot's L_min and L_max. Returns (low, high); empty if low > high.
+    """
+    near, far = theta_near_far(theta_lo, theta_hi)
+    lmin = robot.track_min_length if length_min is None else length_min
+    lmax = robot.track_max_length if length_max is None else length_max
+    lo = max(elongation_for_length_scalar(robot, far, lmin), robot.elongation.lower)
+    hi = min(elongation_for_length_scalar(robot, near, lmax), robot.elongation.upper)
+    return lo, hi
+
+
+def perimeter_scalar(robot: Robot, theta: float, elongation: float) -> float:
+    """:func:`hull_perimeter` for one posture, with the math module (fast in loops), m."""
+    a = robot.axle_2_3_min + elongation
+    l1 = robot.axle_1_2
+    return l1 + a + math.sqrt(max(l1 * l1 + a * a + 2.0 * l1 * a * math.cos(theta), 0.0)) + robot.wheel_circumference
+
+
+def elongation_for_length_scalar(robot: Robot, theta: float, length: float) -> float:
+    """:func:`elongation_for_length` for one θ, with the math module, m."""
+    k_prime = length - robot.wheel_circumference - robot.axle_1_2
+    l1 = robot.axle_1_2
+    return (k_prime * k_prime - l1 * l1) / (2.0 * (k_prime + l1 * math.cos(theta))) - robot.axle_2_3_min
+
+
+def tensioned_elongation_scalar(robot: Robot, theta: float) -> float:
+    """f(θ) (3.2) for one θ, with the math module, m."""
+    return elongation_for_length_scalar(robot, theta, robot.track_nominal_length)

@@ -1,0 +1,595 @@
+"""The track-tension servo of B2P2 (thesis §3.1.1.3, Fig. 3.5) as a pure, steppable class.
+
+Inputs: the operator commands C_θ and C_l (positions or rates), the switch S (tensioned /
+relaxed), a body twist for the tracks, the measured θ and l, an emergency stop. Output,
+once per tick: position set-points for the front-part motor (θ) and the lead-screw motor
+(l), belt speeds for the two tracks, and the state (mode, limits, watchdog).
+
+The law, per tick of period dt:
+
+1. C_θ is saturated to the joint range (tensioned mode: also to the θ range where
+   f(θ) stays within the lead-screw travel); rate commands are integrated from the
+   current set-point (no wind-up).
+2. Tensioned (S = 1): l follows f(θ) (3.2). θ moves at most θ̇_max·dt per tick and is
+   slowed so that l = f(θ) can follow at most l̇_max·dt per tick (synchronised). After a
+   switch from relaxed mode, θ is held while l is brought onto f(θ) at l̇_max (bumpless
+   re-tensioning).
+   Relaxed (S = 2): C_l is clamped into the feasible band for the current θ; θ and l
+   move on a straight line in (θ, l), both rates scaled by one factor (coordinated).
+3. The guarantee. With the reachable box B = bounding box of the measured posture and
+   of the set-points that may still be in force at the motors (the current one and those
+   issued within ``feedback_latency``), the new set-point is accepted only if
+   box(B ∪ {new}) lies inside [θ range] × [l travel] with the perimeter within
+   [L_min + margin, L_max − margin]. The largest admissible fraction of the step is
+   found by bisection (admissibility is monotone in the fraction: the box only grows).
+   If each motor moves monotonically towards its set-point (no overshoot; any speed,
+   any lag, each joint independently), its posture stays in that box until the next set-
+   point, and the perimeter is monotone in l and in |θ| (see tension.py), so its bounds
+   over a box are exact: the perimeter stays in [L_min, L_max] along the executed motion,
+   between samples too. Measurement noise and model error must fit in ``margin``.
+4. Watchdog: no or stale joint feedback → all four motors hold; a silent front-part
+   command stream → the two front motors hold; a silent cmd_vel → the tracks hold; the
+   emergency stop disables all four. On recovery the set-points restart from the
+   measured posture (bumpless).
+
+No ROS in here: times are plain floats in seconds (any monotonic clock).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field, replace
+
+from . import tension
+from .drive import TrackSpeeds, limit_acceleration, twist_to_tracks
+from .robot import Robot
+
+MODE_KEEP = 0
+MODE_TENSIONED = 1
+MODE_RELAXED = 2
+COMMAND_POSITION = 0
+COMMAND_RATE = 1
+
+# Bits of ServoState.active_limits (identical to b2p2_msgs/TensionState LIMIT_*).
+LIMIT_NONE = 0
+LIMIT_THETA_LOWER = 1
+LIMIT_THETA_UPPER = 2
+LIMIT_THETA_RATE = 4
+LIMIT_ELONGATION_LOWER = 8
+LIMIT_ELONGATION_UPPER = 16
+LIMIT_ELONGATION_RATE = 32
+LIMIT_TRACK_MIN = 64
+LIMIT_TRACK_MAX = 128
+
+# Motor modes (identical to b2p2_msgs/MotorCommand MODE_*).
+MOTOR_DISABLED = 0
+MOTOR_VELOCITY = 1
+MOTOR_POSITION = 2
+MOTOR_HOLD = 3
+
+
+@dataclass(frozen=True)
+class ServoConfig:
+    """Tuning of the servo. Rates in rad/s and m/s, times in s, lengths in m."""
+
+    rate_hz: float = 100.0
+    theta_rate_max: float = 1.0
+    elongation_rate_max: float = 0.05
+    perimeter_margin: float = 0.0005
+    feedback_latency: float = 0.03
+    joint_timeout: float = 0.2
+    command_timeout: float = 0.5
+    cmd_vel_timeout: float = 0.5
+    tensioned_theta_margin: float = 0.01
+    sync_tolerance: float = 1e-4
+    max_track_speed: float = 1.5
+    max_track_acceleration: float = 3.0
+    initial_mode: int = MODE_TENSIONED
+    bisection_steps: int = 14
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.rate_hz
+
+    def validated(self, robot: Robot) -> "ServoConfig":
+        """Raise ValueError on an inconsistent configuration; returns self."""
+        if not self.rate_hz > 0.0:
+            raise ValueError("rate_hz must be > 0")
+        for name in ("theta_rate_max", "elongation_rate_max", "max_track_speed"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be > 0")
+        for name in ("perimeter_margin", "feedback_latency", "joint_timeout", "command_timeout",
+                     "cmd_vel_timeout", "tensioned_theta_margin", "sync_tolerance", "max_track_acceleration"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"{name} must be >= 0")
+        lo = robot.track_min_length + self.perimeter_margin
+        hi = robot.track_max_length - self.perimeter_margin
+        if not lo < robot.track_nominal_length < hi:
+            raise ValueError("perimeter_margin leaves no room around the nominal track length")
+        if self.initial_mode not in (MODE_TENSIONED, MODE_RELAXED):
+            raise ValueError("initial_mode must be MODE_TENSIONED or MODE_RELAXED")
+        return self
+
+
+@dataclass(frozen=True)
+class FrontPartInput:
+    """One FrontPartCommand: mode switch S, command type, C_θ, C_l (NaN = keep), rates."""
+
+    mode: int = MODE_KEEP
+    command_type: int = COMMAND_POSITION
+    theta: float = math.nan
+    elongation: float = math.nan
+    theta_rate: float = 0.0
+    elongation_rate: float = 0.0
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class MotorOutput:
+    """Command of one motor: MOTOR_* mode, set-point (SI), velocity limit (SI, 0 = own limit)."""
+
+    name: str
+    mode: int
+    setpoint: float
+    velocity_limit: float = 0.0
+
+
+@dataclass(frozen=True)
+class ServoState:
+    """Everything the servo knows after a tick (mirrors b2p2_msgs/TensionState)."""
+
+    mode: int
+    theta_command: float
+    elongation_command: float
+    theta_setpoint: float
+    elongation_setpoint: float
+    theta_measured: float
+    elongation_measured: float
+    perimeter: float
+    perimeter_setpoint: float
+    perimeter_min: float
+    perimeter_max: float
+    slack: float
+    elongation_band_low: float
+    elongation_band_high: float
+    active_limits: int
+    holding: bool
+    hold_reason: str
+    violations: int
+    motors: tuple[MotorOutput, ...]
+    tracks: TrackSpeeds
+    retensioning: bool
+    step_fraction: float
+
+
+@dataclass
+class _Counters:
+    ticks: int = 0
+    rejected_commands: int = 0
+    rejected_feedback: int = 0
+    rejected_twists: int = 0
+    violations: int = 0
+    recoveries: int = 0
+    holds: int = 0
+
+
+@dataclass
+class _Reach:
+    """Set-points that may still be in force at the motors: (time issued, θ, l)."""
+
+    items: deque = field(default_factory=deque)
+
+    def push(self, t: float, theta: float, el: float) -> None:
+        self.items.append((t, theta, el))
+
+    def prune(self, now: float, latency: float) -> None:
+        # Keep everything issued within `latency`, plus the newest one older than that.
+        while len(self.items) >= 2 and self.items[1][0] < now - latency:
+            self.items.popleft()
+
+    def box(self, theta: float, el: float) -> tuple[float, float, float, float]:
+        ths = [theta] + [it[1] for it in self.items]
+        els = [el] + [it[2] for it in self.items]
+        return min(ths), max(ths), min(els), max(els)
+
+
+class TensionServo:
+    """Fig. 3.5 as a steppable object: feed inputs, call :meth:`step` once per period."""
+
+    def __init__(self, robot: Robot, config: ServoConfig | None = None) -> None:
+        self.robot = robot
+        self.config = (config or ServoConfig(max_track_speed=robot.max_track_speed)).validated(robot)
+        self.counters = _Counters()
+        self.mode = self.config.initial_mode
+        self.command_type = COMMAND_POSITION
+        self.theta_cmd = math.nan   # C_θ (NaN until the first command / the first feedback)
+        self.l_cmd = math.nan       # C_l
+        self.theta_rate_cmd = 0.0
+        self.l_rate_cmd = 0.0
+        self.sp_theta = math.nan
+        self.sp_l = math.nan
+        self.meas_theta = math.nan
+        self.meas_l = math.nan
+        self.t_feedback = -math.inf
+        self.t_command = -math.inf
+        self.t_twist = -math.inf
+        self.twist = (0.0, 0.0)
+        self.estop = False
+        self.tracks = TrackSpeeds(0.0, 0.0)
+        self._reach = _Reach()
+        self._front_held = True
+        self._last_state: ServoState | None = None
+        self.last_command_source = ""
+
+    # ------------------------------------------------------------------ configuration
+    def reconfigure(self, config: ServoConfig) -> None:
+        """Replace the tuning (validated first); the set-points carry on bumplessly."""
+        self.config = config.validated(self.robot)
+
+    @property
+    def l_lim(self) -> tuple[float, float]:
+        return self.robot.elongation.lower, self.robot.elongation.upper
+
+    @property
+    def theta_lim(self) -> tuple[float, float]:
+        return self.robot.front.lower, self.robot.front.upper
+
+    def tensioned_theta_bound(self) -> float:
+        """|θ| allowed in tensioned mode: f(θ) inside the travel, minus the margin, rad."""
+        return max(0.0, tension.tensioned_theta_limit(self.robot) - self.config.tensioned_theta_margin)
+
+    def perimeter_limits(self) -> tuple[float, float]:
+        """[L_min + margin, L_max − margin]: the band the servo keeps the reachable box in, m."""
+        m = self.config.perimeter_margin
+        return self.robot.track_min_length + m, self.robot.track_max_length - m
+
+    # ------------------------------------------------------------------ inputs
+    def command(self, cmd: FrontPartInput, now: float) -> bool:
+        """Accept a FrontPartCommand; False (and a counter) for malformed input."""
+        ok = (cmd.mode in (MODE_KEEP, MODE_TENSIONED, MODE_RELAXED)
+              and cmd.command_type in (COMMAND_POSITION, COMMAND_RATE)
+              and not math.isinf(cmd.theta) and not math.isinf(cmd.elongation))
+        if ok and cmd.command_type == COMMAND_RATE:
+            ok = math.isfinite(cmd.theta_rate) and math.isfinite(cmd.elongation_rate)
+        if not ok:
+            self.counters.rejected_commands += 1
+            return False
+        if cmd.mode != MODE_KEEP and cmd.mode != self.mode:
+            self.mode = cmd.mode
+            if self.mode == MODE_RELAXED and math.isfinite(self.sp_l):
+                self.l_cmd = self.sp_l  # bumpless: relaxed mode starts where the l set-point is
+        self.command_type = cmd.command_type
+        if cmd.command_type == COMMAND_POSITION:
+            if not math.isnan(cmd.theta):
+                self.theta_cmd = cmd.theta
+            if not math.isnan(cmd.elongation):
+                self.l_cmd = cmd.elongation
+            self.theta_rate_cmd = self.l_rate_cmd = 0.0
+        else:
+            self.theta_rate_cmd = cmd.theta_rate
+            self.l_rate_cmd = cmd.elongation_rate
+        self.t_command = now
+        self.last_command_source = cmd.source
+        return True
+
+    def velocity(self, linear_x: float, angular_z: float, now: float) -> bool:
+        """Accept a body twist (m/s, rad/s); False (and a counter) if not finite."""
+        if not (math.isfinite(linear_x) and math.isfinite(angular_z)):
+            self.counters.rejected_twists += 1
+            return False
+        self.twist = (linear_x, angular_z)
+        self.t_twist = now
+        return True
+
+    def feedback(self, theta: float, elongation: float, now: float) -> bool:
+        """Accept the measured θ (rad) and l (m); False (and a counter) if not finite."""
+        if not (math.isfinite(theta) and math.isfinite(elongation)):
+            self.counters.rejected_feedback += 1
+            return False
+        self.meas_theta, self.meas_l = theta, elongation
+        self.t_feedback = now
+        return True
+
+    def emergency_stop(self, engaged: bool) -> None:
+        """True: all four motors disabled until False."""
+        self.estop = bool(engaged)
+
+    # ------------------------------------------------------------------ the law
+    def _box_ok(self, th_lo: float, th_hi: float, l_lo: float, l_hi: float) -> tuple[bool, int]:
+        """Is the box inside the feasible set? Returns (ok, LIMIT_* bits of what fails)."""
+        bits = 0
+        tl, tu = self.theta_lim
+        ll, lu = self.l_lim
+        if th_lo < tl - 1e-12:
+            bits |= LIMIT_THETA_LOWER
+        if th_hi > tu + 1e-12:
+            bits |= LIMIT_THETA_UPPER
+        if l_lo < ll - 1e-12:
+            bits |= LIMIT_ELONGATION_LOWER
+        if l_hi > lu + 1e-12:
+            bits |= LIMIT_ELONGATION_UPPER
+        pmin, pmax = tension.perimeter_box_bounds(self.robot, th_lo, th_hi, l_lo, l_hi)
+        lo, hi = self.perimeter_limits()
+        if pmin < lo:
+            bits |= LIMIT_TRACK_MIN
+        if pmax > hi:
+            bits |= LIMIT_TRACK_MAX
+        return bits == 0, bits
+
+    def _candidate(self, s: float, d_theta: float, l_target_at, box: tuple[float, float, float, float],
+                   dt: float) -> tuple[bool, float, float, int, float]:
+        """Posture after a fraction s of the θ step: (admissible, θn, ln, limit bits, l wanted)."""
+        th_n = self.sp_theta + s * d_theta
+        l_want = l_target_at(th_n, s)
+        bits = 0
+        th_lo, th_hi = min(box[0], th_n), max(box[1], th_n)
+        lo_p, hi_p = self.perimeter_limits()
+        a_lo, a_hi = tension.box_elongation_band(self.robot, th_lo, th_hi, lo_p, hi_p)
+        ln = l_want
+        vl = self.config.elongation_rate_max * dt
+        if ln > self.sp_l + vl:
+            ln, bits = self.sp_l + vl, bits | LIMIT_ELONGATION_RATE
+        elif ln < self.sp_l - vl:
+            ln, bits = self.sp_l - vl, bits | LIMIT_ELONGATION_RATE
+        if ln > a_hi:
+            ln, bits = a_hi, bits | (LIMIT_TRACK_MAX if a_hi < self.robot.elongation.upper else LIMIT_ELONGATION_UPPER)
+        if ln < a_lo:
+            ln, bits = a_lo, bits | (LIMIT_TRACK_MIN if a_lo > self.robot.elongation.lower else LIMIT_ELONGATION_LOWER)
+        ok = (a_lo <= box[2] + 1e-15 and box[3] <= a_hi + 1e-15 and a_lo <= ln <= a_hi
+              and self.theta_lim[0] <= th_lo and th_hi <= self.theta_lim[1])
+        if ok and self.mode == MODE_TENSIONED and abs(ln - l_want) > self.config.sync_tolerance:
+            ok = False
+        return ok, th_n, ln, bits, l_want
+
+    def _goals(self, dt: float) -> tuple[float, int]:
+        """Saturated θ goal and its limit bits."""
+        bits = 0
+        if self.command_type == COMMAND_RATE:
+            goal = self.sp_theta + self.theta_rate_cmd * dt
+        else:
+            goal = self.theta_cmd if math.isfinite(self.theta_cmd) else self.sp_theta
+        lo, hi = self.theta_lim
+        if self.mode == MODE_TENSIONED:
+            b = self.tensioned_theta_bound()
+            lo, hi = max(lo, -b), min(hi, b)
+        if goal < lo:
+            goal, bits = lo, LIMIT_THETA_LOWER
+        elif goal > hi:
+            goal, bits = hi, LIMIT_THETA_UPPER
+        if self.command_type == COMMAND_RATE:
+            self.theta_cmd = goal
+        return goal, bits
+
+    def _elongation_goal(self, dt: float) -> tuple[float, int]:
+        bits = 0
+        if self.command_type == COMMAND_RATE:
+            goal = self.sp_l + self.l_rate_cmd * dt
+        else:
+            goal = self.l_cmd if math.isfinite(self.l_cmd) else self.sp_l
+        lo, hi = self.l_lim
+        if goal < lo:
+            goal, bits = lo, LIMIT_ELONGATION_LOWER
+        elif goal > hi:
+            goal, bits = hi, LIMIT_ELONGATION_UPPER
+        if self.command_type == COMMAND_RATE:
+            self.l_cmd = goal
+        return goal, bits
+
+    def _restart_from_measurement(self, now: float) -> None:
+        self.sp_theta, self.sp_l = self.meas_theta, self.meas_l
+        if not math.isfinite(self.theta_cmd):
+            self.theta_cmd = self.sp_theta
+        if not math.isfinite(self.l_cmd):
+            self.l_cmd = self.sp_l
+        self._reach.push(now, self.sp_theta, self.sp_l)
+
+    def _move(self, now: float) -> tuple[int, bool, float]:
+        """One tick of the position law; returns (limit bits, retensioning, step fraction)."""
+        cfg = self.config
+        dt = cfg.period
+        self._reach.prune(now, cfg.feedback_latency)
+        box = self._reach.box(self.meas_theta, self.meas_l)
+        ok0, bits0 = self._box_ok(*box)
+        if not ok0:
+            # Outside the feasible set already (disturbance, start-up posture, model error):
+            # forget the history, hold θ where it is measured and bring l back into the band.
+            self.counters.recoveries += 1
+            self._reach.items.clear()
+            lo_p, hi_p = self.perimeter_limits()
+            a_lo, a_hi = tension.box_elongation_band(self.robot, self.meas_theta, self.meas_theta, lo_p, hi_p)
+            target = min(max(self.meas_l, a_lo), a_hi) if a_lo <= a_hi else self.meas_l
+            vl = cfg.elongation_rate_max * dt
+            self.sp_theta = min(max(self.meas_theta, self.theta_lim[0]), self.theta_lim[1])
+            self.sp_l = self.meas_l + max(-vl, min(vl, target - self.meas_l))
+            self._reach.push(now, self.sp_theta, self.sp_l)
+            return bits0, False, 0.0
+
+        goal, bits = self._goals(dt)
+        vth = cfg.theta_rate_max * dt
+        d_theta = goal - self.sp_theta
+        if abs(d_theta) > vth:
+            d_theta = math.copysign(vth, d_theta)
+            bits |= LIMIT_THETA_RATE
+
+        if self.mode == MODE_TENSIONED:
+            l_lo, l_hi = self.l_lim
+
+            def l_target_at(th: float, s: float) -> float:
+                return min(max(tension.tensioned_elongation_scalar(self.robot, th), l_lo), l_hi)
+            # Re-tensioning: l is off the curve (after a relaxed phase or a recovery).
+            off = abs(l_target_at(self.sp_theta, 0.0) - self.sp_l)
+            if off > cfg.sync_tolerance:
+                ok, th_n, ln, b, _ = self._candidate(0.0, 0.0, l_target_at, box, dt)
+                # Candidate with s = 0 fails the sync test by construction; it is admissible
+                # as a box (ln is clipped into the band), which is all that matters here.
+                self.sp_l = ln
+                self._reach.push(now, self.sp_theta, self.sp_l)
+                return bits | b, True, 0.0
+        else:
+            l_goal, lbits = self._elongation_goal(dt)
+            bits |= lbits
+            lo_p, hi_p = self.perimeter_limits()
+            band_goal = tension.box_elongation_band(self.robot, goal, goal, lo_p, hi_p)
+            l_goal_c = min(max(l_goal, band_goal[0]), band_goal[1])
+            if l_goal_c > l_goal + 1e-12:
+                bits |= LIMIT_TRACK_MIN
+            elif l_goal_c < l_goal - 1e-12:
+                bits |= LIMIT_TRACK_MAX
+            d_l = l_goal_c - self.sp_l
+            vl = cfg.elongation_rate_max * dt
+            k = 1.0
+            if abs(d_l) > vl:
+                k = min(k, vl / abs(d_l))
+            full_theta = goal - self.sp_theta
+            if abs(full_theta) > vth:
+                k = min(k, vth / abs(full_theta))
+            d_theta = k * full_theta
+            sp_l0 = self.sp_l
+
+            def l_target_at(th: float, s: float) -> float:
+                want = sp_l0 + s * k * d_l
+                b = tension.box_elongation_band(self.robot, th, th, lo_p, hi_p)
+                return min(max(want, b[0]), b[1])
+
+        ok, th_n, ln, b, _ = self._candidate(1.0, d_theta, l_target_at, box, dt)
+        s = 1.0
+        if not ok:
+            lo_s, hi_s = 0.0, 1.0
+            best = self._candidate(0.0, d_theta, l_target_at, box, dt)
+            for _ in range(cfg.bisection_steps):
+                mid = 0.5 * (lo_s + hi_s)
+                cand = self._candidate(mid, d_theta, l_target_at, box, dt)
+                if cand[0]:
+                    lo_s, best = mid, cand
+                else:
+                    hi_s = mid
+            s = lo_s
+            ok, th_n, ln, b, _ = best
+            if not ok:
+                # Not even s = 0 passes (tensioned sync at the band edge): stay put.
+                th_n, ln, b = self.sp_theta, self.sp_l, b
+            # Which limit stopped the step: look just past the admissible fraction.
+            over = self._candidate(min(1.0, hi_s), d_theta, l_target_at, box, dt)
+            th_lo, th_hi = min(box[0], over[1]), max(box[1], over[1])
+            bits |= self._box_ok(th_lo, th_hi, min(box[2], over[2]), max(box[3], over[2]))[1]
+            if self.mode == MODE_TENSIONED:
+                bits |= LIMIT_ELONGATION_RATE if over[3] & LIMIT_ELONGATION_RATE else 0
+        self.sp_theta, self.sp_l = th_n, ln
+        self._reach.push(now, th_n, ln)
+        return bits | b, False, s
+
+    # ------------------------------------------------------------------ a tick
+    def step(self, now: float) -> ServoState:
+        """Compute this tick's motor commands and state; ``now`` in s (monotonic)."""
+        cfg = self.config
+        c = self.counters
+        c.ticks += 1
+        reasons: list[str] = []
+        feedback_ok = now - self.t_feedback <= cfg.joint_timeout
+        if math.isfinite(self.meas_theta):
+            p_meas = tension.perimeter_scalar(self.robot, self.meas_theta, self.meas_l)
+            if feedback_ok and not (self.robot.track_min_length <= p_meas <= self.robot.track_max_length):
+                c.violations += 1
+        else:
+            p_meas = math.nan
+        commands_ok = cfg.command_timeout <= 0.0 or now - self.t_command <= cfg.command_timeout
+        twist_ok = cfg.cmd_vel_timeout <= 0.0 or now - self.t_twist <= cfg.cmd_vel_timeout
+        if not math.isfinite(self.t_feedback):
+            reasons.append("no joint feedback yet")
+        elif not feedback_ok:
+            reasons.append(f"joint feedback stale ({now - self.t_feedback:.2f} s > {cfg.joint_timeout:.2f} s)")
+        if not math.isfinite(self.t_command):
+            reasons.append("no front-part command yet")
+        elif not commands_ok:
+            reasons.append(f"front-part commands silent ({now - self.t_command:.2f} s)")
+        if not math.isfinite(self.t_twist):
+            reasons.append("no cmd_vel yet")
+        elif not twist_ok:
+            reasons.append(f"cmd_vel silent ({now - self.t_twist:.2f} s)")
+        if self.estop:
+            reasons.insert(0, "emergency stop")
+
+        bits, retension, frac = 0, False, 0.0
+        front_run = feedback_ok and commands_ok and not self.estop
+        if front_run:
+            if self._front_held or not math.isfinite(self.sp_theta):
+                self._restart_from_measurement(now)
+            self._front_held = False
+            bits, retension, frac = self._move(now)
+        else:
+            if not self._front_held:
+                c.holds += 1
+            self._front_held = True
+            if math.isfinite(self.meas_theta):
+                self.sp_theta, self.sp_l = self.meas_theta, self.meas_l
+                self._reach.push(now, self.sp_theta, self.sp_l)
+
+        tracks_run = feedback_ok and twist_ok and not self.estop
+        if tracks_run:
+            target = twist_to_tracks(self.twist[0], self.twist[1], self.robot.track_gauge, cfg.max_track_speed)
+        else:
+            target = TrackSpeeds(0.0, 0.0)
+        self.tracks = limit_acceleration(self.tracks, target, cfg.max_track_acceleration, cfg.period)
+        if not tracks_run:
+            self.tracks = TrackSpeeds(0.0, 0.0)
+
+        r = self.robot
+        if self.estop:
+            motors = tuple(MotorOutput(n, MOTOR_DISABLED, 0.0) for n in
+                           (r.left_track_joint, r.right_track_joint, r.front.name, r.elongation.name))
+        else:
+            track_mode = MOTOR_VELOCITY if tracks_run else MOTOR_HOLD
+            front_mode = MOTOR_POSITION if front_run else MOTOR_HOLD
+            sp_t = self.sp_theta if math.isfinite(self.sp_theta) else 0.0
+            sp_l = self.sp_l if math.isfinite(self.sp_l) else 0.0
+            motors = (
+                MotorOutput(r.left_track_joint, track_mode, self.tracks.left if tracks_run else 0.0),
+                MotorOutput(r.right_track_joint, track_mode, self.tracks.right if tracks_run else 0.0),
+                MotorOutput(r.front.name, front_mode, sp_t if front_run else 0.0, cfg.theta_rate_max),
+                MotorOutput(r.elongation.name, front_mode, sp_l if front_run else 0.0, cfg.elongation_rate_max),
+            )
+
+        if math.isfinite(self.meas_theta):
+            band_lo, band_hi = tension.box_elongation_band(r, self.meas_theta, self.meas_theta)
+        else:
+            band_lo = band_hi = math.nan
+        p_sp = (tension.perimeter_scalar(r, self.sp_theta, self.sp_l)
+                if math.isfinite(self.sp_theta) else math.nan)
+        holding = self.estop or not (front_run and tracks_run)
+        state = ServoState(
+            mode=self.mode,
+            theta_command=self.theta_cmd,
+            elongation_command=(tension.tensioned_elongation_scalar(r, self.theta_cmd)
+                                if self.mode == MODE_TENSIONED and math.isfinite(self.theta_cmd) else self.l_cmd),
+            theta_setpoint=self.sp_theta,
+            elongation_setpoint=self.sp_l,
+            theta_measured=self.meas_theta,
+            elongation_measured=self.meas_l,
+            perimeter=p_meas,
+            perimeter_setpoint=p_sp,
+            perimeter_min=r.track_min_length,
+            perimeter_max=r.track_max_length,
+            slack=r.track_nominal_length - p_meas if math.isfinite(p_meas) else math.nan,
+            elongation_band_low=band_lo,
+            elongation_band_high=band_hi,
+            active_limits=bits,
+            holding=holding,
+            hold_reason="; ".join(reasons) if holding else "",
+            violations=c.violations,
+            motors=motors,
+            tracks=self.tracks,
+            retensioning=retension,
+            step_fraction=frac,
+        )
+        self._last_state = state
+        return state
+
+    @property
+    def last_state(self) -> ServoState | None:
+        return self._last_state
+
+
+def with_overrides(config: ServoConfig, **kw: float) -> ServoConfig:
+    """A copy of ``config`` with some fields replaced (helper for parameter updates)."""
+    return replace(config, **kw)
