@@ -1,0 +1,312 @@
+"""recorder: record topics into a rosbag2-compatible MCAP bag (b2p2_core.bag.BagWriter).
+
+Subscribes with raw (serialized) subscriptions, so nothing is decoded. Topics are found by
+periodic graph discovery (topics that appear later are recorded from their first
+publisher on), and each subscription takes the QoS its publishers offer: reliable only if
+all of them are, transient_local only if all of them are (latched topics come with their
+stored samples). When a new publisher needs a weaker QoS, the subscription is re-created.
+Lost messages per topic come from the publisher-side sequence numbers of the rmw message
+info (see b2p2_core.bag.sequence). Writing runs on its own thread behind a queue so that
+the executor only takes messages.
+
+Topics / services (relative names): recorder/status (b2p2_msgs/RecorderStatus),
+recorder/pause, recorder/resume, recorder/split (std_srvs/Trigger).
+Parameters: use_sim_time (log times from /clock), discovery_interval (s), status_rate (Hz).
+SIGINT / SIGTERM: finish the bag (summary, metadata.yaml) and exit 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import queue
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+EPILOG = "Example: recorder -o /tmp/climb -e '/(imu|ir)/.*' -x '.*/status' --max-bag-duration 60"
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="recorder", description=__doc__.split("\n\n")[0], epilog=EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("topics", nargs="*", help="topics to record (default: all, see -a)")
+    p.add_argument("-o", "--output", default="", help="bag directory (default rosbag2_<date>-<time>)")
+    p.add_argument("-a", "--all", action="store_true", help="record every topic (default when no topic/regex)")
+    p.add_argument("-e", "--regex", default="", help="record topics whose full name matches this regex")
+    p.add_argument("-x", "--exclude-regex", default="", help="do not record topics matching this regex")
+    p.add_argument("--exclude-topics", nargs="*", default=[], help="do not record these topics")
+    p.add_argument("--include-hidden-topics", action="store_true", help="also /rosout, /parameter_events, _hidden")
+    p.add_argument("--max-bag-size", type=int, default=0, help="split when a file exceeds this many bytes (0: never)")
+    p.add_argument("--max-bag-duration", type=float, default=0.0, help="split after this many seconds (0: never)")
+    p.add_argument("--compression", choices=["zstd", "none"], default="zstd", help="MCAP chunk compression")
+    p.add_argument("--chunk-size", type=int, default=1 << 20, help="chunk size before compression, bytes")
+    p.add_argument("--chunk-interval", type=float, default=1.0,
+                   help="close a chunk at least this often, s (bounds what a SIGKILL loses)")
+    p.add_argument("--depth", type=int, default=1000, help="subscription queue depth")
+    p.add_argument("--start-paused", action="store_true", help="start paused (recorder/resume starts)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
+    p.add_argument("--use-sim-time", action="store_true", help="log times from /clock (parameter use_sim_time)")
+    p.add_argument("--discovery-interval", type=float, default=None, help="graph discovery period, s (default 0.25)")
+    p.add_argument("--status-rate", type=float, default=None, help="recorder/status rate, Hz (default 1)")
+    return p.parse_args(argv)
+
+
+@dataclass
+class TopicState:
+    name: str
+    type: str
+    profiles: list[dict[str, Any]]
+    subscription: Any = None
+    sub_reliability: str = ""
+    sub_durability: str = ""
+    received: int = 0
+    written: int = 0
+    recent: list[float] = field(default_factory=list)
+    tracker: Any = None
+
+
+def main(argv: list[str] | None = None) -> int:
+    import rclpy
+    from rclpy.utilities import remove_ros_args
+
+    raw_argv = list(sys.argv if argv is None else ["recorder", *argv])
+    args = parse_args(remove_ros_args(raw_argv)[1:])
+
+    from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
+    from std_srvs.srv import Trigger
+
+    from b2p2_control.bag_ros import message_class, profile_from_rclpy, rclpy_from_profile
+    from b2p2_core.bag import qos as qos_mod
+    from b2p2_core.bag.selection import TopicSelection
+    from b2p2_core.bag.sequence import SequenceTracker
+    from b2p2_core.bag.writer import BagWriter, TopicSpec
+    from b2p2_msgs.msg import RecorderStatus, TopicStatistics
+
+    output = args.output or _dt.datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+    selection = TopicSelection(args.topics, args.regex, args.exclude_topics, args.exclude_regex,
+                               True if args.all else None, args.include_hidden_topics)
+    try:
+        writer = BagWriter(output, compression=args.compression, chunk_size=args.chunk_size,
+                           chunk_interval=args.chunk_interval, max_file_size=args.max_bag_size,
+                           max_file_duration=args.max_bag_duration, overwrite=args.overwrite)
+    except (FileExistsError, ValueError, OSError) as exc:
+        print(f"recorder: {exc}", file=sys.stderr)
+        return 2
+
+    rclpy.init(args=raw_argv, signal_handler_options=SignalHandlerOptions.NO)
+    node = Node("recorder")
+    if args.use_sim_time:
+        node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+    discovery_interval = node.declare_parameter(
+        "discovery_interval", args.discovery_interval if args.discovery_interval is not None else 0.25,
+        ParameterDescriptor(description="graph discovery period, s",
+                            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0)])).value
+    status_rate = node.declare_parameter(
+        "status_rate", args.status_rate if args.status_rate is not None else 1.0,
+        ParameterDescriptor(description="recorder/status rate, Hz",
+                            floating_point_range=[FloatingPointRange(from_value=0.1, to_value=100.0)])).value
+    log = node.get_logger()
+
+    topics: dict[str, TopicState] = {}
+    skipped: dict[str, str] = {}
+    work: queue.SimpleQueue = queue.SimpleQueue()
+    state = {"paused": bool(args.start_paused), "error": ""}
+    stop = threading.Event()
+    sim_time = node.get_parameter("use_sim_time").value
+    clock = node.get_clock()
+
+    # -- writer thread -------------------------------------------------------------------------
+    def writer_loop() -> None:
+        while True:
+            try:
+                item = work.get(timeout=0.1)
+            except queue.Empty:
+                writer.tick()
+                if stop.is_set():
+                    break
+                continue
+            if item is None:
+                break
+            kind = item[0]
+            try:
+                if kind == "m":
+                    _, ts, data, log_time, pub_time, seq = item
+                    writer.write(ts.name, data, log_time, pub_time, seq)
+                    ts.written += 1
+                elif kind == "topic":
+                    writer.add_topic(item[1])
+                    writer.write_metadata()
+                elif kind == "split":
+                    item[2]["file"] = str(writer.split())
+                    item[1].set()
+            except Exception as exc:  # noqa: BLE001 - keep recording the other messages
+                state["error"] = f"{type(exc).__name__}: {exc}"
+                log.error(f"write failed: {state['error']}")
+                if kind == "split":
+                    item[1].set()
+        # drain what is left, then close
+        while True:
+            try:
+                item = work.get_nowait()
+            except queue.Empty:
+                break
+            if item and item[0] == "m":
+                _, ts, data, log_time, pub_time, seq = item
+                writer.write(ts.name, data, log_time, pub_time, seq)
+                ts.written += 1
+            elif item and item[0] == "topic":
+                writer.add_topic(item[1])
+
+    wthread = threading.Thread(target=writer_loop, name="bag-writer", daemon=True)
+    wthread.start()
+
+    # -- subscriptions -------------------------------------------------------------------------
+    def make_callback(ts: TopicState):
+        def cb(data: bytes, info: dict[str, Any]) -> None:
+            now = time.monotonic()
+            ts.received += 1
+            ts.recent.append(now)
+            seq = info.get("publication_sequence_number")
+            ts.tracker.add(seq)
+            if state["paused"]:
+                return
+            log_time = clock.now().nanoseconds if sim_time else int(info.get("received_timestamp") or time.time_ns())
+            pub_time = int(info.get("source_timestamp") or log_time)
+            work.put(("m", ts, data, log_time, pub_time, int(seq or 0)))
+        return cb
+
+    def subscribe(ts: TopicState) -> None:
+        try:
+            cls = message_class(ts.type)
+        except (ImportError, AttributeError, ValueError) as exc:
+            if skipped.get(ts.name) is None:
+                log.warning(f"not recording {ts.name}: type {ts.type} not importable ({exc})")
+            skipped[ts.name] = f"type {ts.type} not importable"
+            return
+        adapted = qos_mod.adapted_profile(ts.profiles, depth=args.depth)
+        if ts.subscription is not None:
+            node.destroy_subscription(ts.subscription)
+        ts.subscription = node.create_subscription(cls, ts.name, make_callback(ts), rclpy_from_profile(adapted),
+                                                   raw=True)
+        ts.sub_reliability, ts.sub_durability = adapted["reliability"], adapted["durability"]
+        log.info(f"recording {ts.name} [{ts.type}] reliability={ts.sub_reliability} durability={ts.sub_durability}")
+
+    def discover() -> None:
+        for name, types in node.get_topic_names_and_types():
+            if not selection.wants(name) or name in skipped:
+                continue
+            infos = node.get_publishers_info_by_topic(name)
+            if not infos:
+                continue  # only subscribe once publishers exist: their QoS decides ours
+            profiles = [profile_from_rclpy(i.qos_profile) for i in infos]
+            ts = topics.get(name)
+            if ts is None:
+                if len(types) != 1:
+                    log.warning(f"topic {name} has several types {types}: recording {types[0]}")
+                try:
+                    spec = TopicSpec(name, types[0], profiles)
+                    from b2p2_core.bag.msgdefs import message_definition
+                    message_definition(types[0])  # fails early if the .msg is not installed
+                except Exception as exc:  # noqa: BLE001
+                    skipped[name] = str(exc)
+                    log.warning(f"not recording {name}: {exc}")
+                    continue
+                ts = TopicState(name, types[0], profiles, tracker=SequenceTracker(publishers=len(infos)))
+                topics[name] = ts
+                work.put(("topic", spec))
+                subscribe(ts)
+                continue
+            ts.tracker.publishers = max(ts.tracker.publishers, len(infos))
+            if sorted(map(str, profiles)) != sorted(map(str, ts.profiles)):
+                ts.profiles = profiles
+                work.put(("topic", TopicSpec(name, ts.type, profiles)))
+                adapted = qos_mod.adapted_profile(profiles)
+                if (adapted["reliability"], adapted["durability"]) != (ts.sub_reliability, ts.sub_durability):
+                    log.info(f"publishers of {name} changed: re-subscribing")
+                    subscribe(ts)
+
+    # -- status and services -------------------------------------------------------------------
+    status_pub = node.create_publisher(RecorderStatus, "recorder/status", 10)
+
+    def publish_status() -> None:
+        now = time.monotonic()
+        msg = RecorderStatus()
+        msg.header.stamp = clock.now().to_msg()
+        msg.bag_path = str(writer.path)
+        msg.current_file = str(writer.current_file)
+        msg.paused = bool(state["paused"])
+        msg.bytes_written = int(writer.bytes_written)
+        for ts in topics.values():
+            ts.recent = [t for t in ts.recent if now - t <= 1.0]
+            msg.topics.append(TopicStatistics(topic=ts.name, type=ts.type, received=ts.received, written=ts.written,
+                                              lost=ts.tracker.lost, rate=float(len(ts.recent))))
+        status_pub.publish(msg)
+
+    def on_pause(_req: Any, resp: Any) -> Any:
+        resp.success, resp.message = True, "already paused" if state["paused"] else "paused"
+        state["paused"] = True
+        return resp
+
+    def on_resume(_req: Any, resp: Any) -> Any:
+        resp.success, resp.message = True, "recording" if state["paused"] else "already recording"
+        state["paused"] = False
+        return resp
+
+    def on_split(_req: Any, resp: Any) -> Any:
+        done, box = threading.Event(), {}
+        work.put(("split", done, box))
+        if done.wait(10.0) and "file" in box:
+            resp.success, resp.message = True, box["file"]
+        else:
+            resp.success, resp.message = False, state["error"] or "split timed out"
+        return resp
+
+    node.create_service(Trigger, "recorder/pause", on_pause)
+    node.create_service(Trigger, "recorder/resume", on_resume)
+    node.create_service(Trigger, "recorder/split", on_split)
+    node.create_timer(float(discovery_interval), discover)
+    node.create_timer(1.0 / float(status_rate), publish_status)
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    log.info(f"bag {writer.path} ({'paused' if state['paused'] else 'recording'})")
+    discover()
+    try:
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        work.put(None)
+        wthread.join(timeout=60.0)
+        stats = {ts.name: {"type": ts.type, "received": ts.received, "written": ts.written, "lost": ts.tracker.lost,
+                           "before_match": ts.tracker.before_match, "sequence_unavailable": ts.tracker.unavailable}
+                 for ts in topics.values()}
+        writer.custom_data["b2p2.recorder.lost_messages"] = json.dumps({k: v["lost"] for k, v in stats.items()})
+        writer.custom_data["b2p2.recorder.statistics"] = json.dumps(stats)
+        if skipped:
+            writer.custom_data["b2p2.recorder.skipped_topics"] = json.dumps(skipped)
+        writer.close()
+        log.info(f"closed {writer.path}: {sum(t.written for t in topics.values())} messages, "
+                 f"lost {sum(t.tracker.lost for t in topics.values())}")
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
