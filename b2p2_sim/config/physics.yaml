@@ -1,0 +1,29 @@
+# Physics model of the simulated B2P2 (read by b2p2_core.sim.params.load_sim_params).
+# The robot itself (geometry, masses, joint limits) comes from b2p2_description/config/b2p2.yaml;
+# this file holds only what the simulation adds. SI units. See b2p2_sim/doc/simulator.md.
+time_step: 0.004166666666666667   # s, 1/240: pybullet's native step
+solver_iterations: 30             # chosen: the belt model needs no more (measured, see the doc)
+sub_steps: 0
+gravity: 9.81
+track_friction: 1.5               # μ belt/ground, chosen: high end of rubber on wood/concrete (0.8-1.5); 1.2 stalls on 0.20 m risers (doc)
+track_lateral_scale: 0.35         # lateral μ = 0.35 μ: skid-steering turns (anisotropic friction)
+body_friction: 0.3                # chassis/front bodies between the tracks (metal)
+world_friction: 1.0               # pybullet multiplies the two μ of a contact
+element_mass: 0.04                # kg per belt element (12), taken from the solids
+track_force_limit: 150.0          # N per belt element (drive motor stall force at the belt)
+track_accel_limit: 4.0            # m/s^2 of the drive motors
+front_force_gain: 1.0
+body_clearance: 0.012             # m between the belt's lower line and the chassis body box
+
+# Mass models. "thesis": the solids of Appendix B.3 exactly as in the robot YAML (S1 CoG at
+# (0.161, 0.003, 0.035) m from axle 1, 3.5 cm ABOVE the axle line). "calibrated": the S1
+# CoG moved forward and down, which the simulator needs to climb 0.20 m risers (see the doc:
+# with the thesis CoG the CoG cannot pass a 0.20 m nosing while pulley 1 is still below).
+mass_model: calibrated         # the default of the simulator: see the doc; "thesis" = B.3 as is
+mass_models:
+  calibrated:
+    chassis_cog_offset: [0.08, 0.0, -0.03]
+    note: >-
+      S1 CoG moved +8 cm forward and 3 cm down (to 0.241, 0.003, 0.005 m), as a battery pack
+      (4 LiPo, about 1.3 kg) mounted low at the front of the chassis would. Not in the thesis:
+      the calibration that lets the simulated robot climb the thesis's 0.20 m x 0.25 m stair.

@@ -1,0 +1,191 @@
+"""Ground truth of the simulation: what no sensor on the robot measures.
+
+Frame odom (x forward, y left, z up, ground z = 0). Pose of base_link; whole-robot CoG
+from every link's mass; ZMP from the CoG acceleration (point-mass form of thesis
+3.26-3.30: x_zmp = x_g - (z_g - z_s) ẍ_g / (z̈_g + g), on the plane z_s of the lowest
+contact); contacts with the world; the static stability margin (signed distance of the
+CoG's vertical projection to the edge of the support polygon, the convex hull of the
+contacts in the horizontal plane, > 0 inside, the criterion the thesis keeps, §3.3.3);
+steps climbed (stair steps whose tread axle 1, the rearmost axle, has reached);
+tipped over (the chassis up axis more than ``tip_angle`` from the vertical, latched).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .engine import Simulation
+
+TIP_ANGLE = math.radians(75.0)
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    time: float
+    position: tuple[float, float, float]              # base_link in odom, m
+    orientation: tuple[float, float, float, float]    # xyzw
+    linear_velocity: tuple[float, float, float]       # base_link, expressed in base_link, m/s
+    angular_velocity: tuple[float, float, float]      # rad/s, base_link axes
+    roll: float
+    pitch: float                                      # REP 103 (nose down > 0)
+    yaw: float
+    cog: tuple[float, float, float]
+    zmp: tuple[float, float, float]
+    contacts: tuple[tuple[float, float, float], ...]
+    stability_margin: float                           # m
+    perimeter: float                                  # m
+    tipped_over: bool
+    steps_climbed: int
+    max_inclination: float                            # rad, largest |pitch| seen
+    distance: float                                   # m travelled by base_link (path length)
+
+    @property
+    def inclination(self) -> float:
+        """Chassis inclination β, nose up > 0 (= -pitch)."""
+        return -self.pitch
+
+
+def _hull(points: np.ndarray) -> np.ndarray:
+    """Convex hull (counter-clockwise) of 2-D points (monotone chain)."""
+    pts = np.unique(np.round(points, 6), axis=0)
+    if len(pts) < 3:
+        return pts
+    pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
+
+    def cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+    lower: list[np.ndarray] = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    upper: list[np.ndarray] = []
+    for p in pts[::-1]:
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def _seg_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    t = 0.0 if not ab.any() else float(np.clip(np.dot(p - a, ab) / np.dot(ab, ab), 0.0, 1.0))
+    return float(np.linalg.norm(p - (a + t * ab)))
+
+
+def stability_margin(cog_xy: np.ndarray, contacts_xy: np.ndarray) -> float:
+    """Signed distance (m) of a point to the convex hull of contacts: > 0 inside, -inf if none."""
+    if len(contacts_xy) == 0:
+        return -math.inf
+    hull = _hull(contacts_xy)
+    if len(hull) == 1:
+        return -float(np.linalg.norm(cog_xy - hull[0]))
+    if len(hull) == 2:
+        return -_seg_dist(cog_xy, hull[0], hull[1])
+    d = min(_seg_dist(cog_xy, hull[i], hull[(i + 1) % len(hull)]) for i in range(len(hull)))
+    inside = all(
+        (hull[(i + 1) % len(hull)][0] - hull[i][0]) * (cog_xy[1] - hull[i][1])
+        - (hull[(i + 1) % len(hull)][1] - hull[i][1]) * (cog_xy[0] - hull[i][0]) >= 0
+        for i in range(len(hull)))
+    return d if inside else -d
+
+
+class GroundTruthEstimator:
+    """Keeps the history ground truth needs (CoG acceleration, latches, path length)."""
+
+    def __init__(self, sim: "Simulation") -> None:
+        self.sim = sim
+        c = sim.client
+        self.links = [-1] + list(range(c.getNumJoints(sim.body)))
+        self.masses = np.array([c.getDynamicsInfo(sim.body, j)[0] for j in self.links])
+        self.total_mass = float(self.masses.sum())
+        self.tipped = False
+        self.steps_climbed = 0
+        self.max_incl = 0.0
+        self.distance = 0.0
+        self._last_pos: np.ndarray | None = None
+        self._cog_hist: list[tuple[float, np.ndarray]] = []
+        self._every = max(1, int(round(0.01 / sim.params.time_step)))  # CoG sampled at ~100 Hz
+        self._nosings = sim.world.nosings()
+        self._cos_tip = math.cos(TIP_ANGLE)
+
+    def cog(self) -> np.ndarray:
+        c, b = self.sim.client, self.sim.body
+        pos = [c.getBasePositionAndOrientation(b)[0]]
+        pos += [s[0] for s in c.getLinkStates(b, self.links[1:])]
+        return (self.masses[:, None] * np.array(pos)).sum(axis=0) / self.total_mass
+
+    def after_step(self) -> None:
+        sim = self.sim
+        if sim.steps % self._every:
+            return
+        c = sim.client
+        pos, orn = c.getBasePositionAndOrientation(sim.body)
+        m = c.getMatrixFromQuaternion(orn)
+        up_z = m[8]
+        if up_z < self._cos_tip:
+            self.tipped = True
+        pitch = c.getEulerFromQuaternion(orn)[1]
+        self.max_incl = max(self.max_incl, abs(pitch))
+        p = np.array(pos)
+        if self._last_pos is not None:
+            self.distance += float(np.linalg.norm(p - self._last_pos))
+        self._last_pos = p
+        self._cog_hist.append((sim.time, self.cog()))
+        if len(self._cog_hist) > 5:
+            self._cog_hist.pop(0)
+        if len(self._nosings):
+            axle1, _ = sim.link_pose("base_link")
+            r = sim.robot.pulley_radius
+            k = int(np.sum((self._nosings[:, 0] < axle1[0]) & (self._nosings[:, 1] < axle1[2] - 0.5 * r)))
+            self.steps_climbed = max(self.steps_climbed, k)
+
+    def compute(self) -> GroundTruth:
+        sim = self.sim
+        c = sim.client
+        pos, orn = sim.link_pose("base_link")
+        lin, ang = c.getBaseVelocity(sim.body)
+        rot = np.array(c.getMatrixFromQuaternion(orn.tolist())).reshape(3, 3)
+        roll, pitch, yaw = c.getEulerFromQuaternion(orn.tolist())
+        cog = self.cog()
+        contacts = []
+        for wb in sim.world_bodies:
+            for cp in c.getContactPoints(sim.body, wb):
+                contacts.append(cp[6])  # position on the world body
+        cts = np.array(contacts) if contacts else np.zeros((0, 3))
+        z_s = float(cts[:, 2].min()) if len(cts) else 0.0
+        zmp = np.array([cog[0], cog[1], z_s])
+        h = self._cog_hist
+        if len(h) >= 3:
+            (t0, a), (t1, b_), (t2, cc) = h[-3], h[-2], h[-1]
+            dt = 0.5 * (t2 - t0)
+            if dt > 0:
+                acc = (cc - 2 * b_ + a) / (dt * dt)
+                den = acc[2] + sim.params.gravity
+                if den > 1e-3:
+                    zmp[0] = cog[0] - (cog[2] - z_s) * acc[0] / den
+                    zmp[1] = cog[1] - (cog[2] - z_s) * acc[1] / den
+        margin = stability_margin(cog[:2], cts[:, :2]) if len(cts) else -math.inf
+        return GroundTruth(
+            time=sim.time,
+            position=tuple(float(v) for v in pos),  # type: ignore[arg-type]
+            orientation=tuple(float(v) for v in orn),  # type: ignore[arg-type]
+            linear_velocity=tuple(float(v) for v in rot.T @ np.array(lin)),  # type: ignore[arg-type]
+            angular_velocity=tuple(float(v) for v in rot.T @ np.array(ang)),  # type: ignore[arg-type]
+            roll=float(roll), pitch=float(pitch), yaw=float(yaw),
+            cog=tuple(float(v) for v in cog),  # type: ignore[arg-type]
+            zmp=tuple(float(v) for v in zmp),  # type: ignore[arg-type]
+            contacts=tuple(tuple(float(v) for v in p) for p in cts),  # type: ignore[misc]
+            stability_margin=float(margin),
+            perimeter=float(sim.tension.perimeter),
+            tipped_over=self.tipped,
+            steps_climbed=self.steps_climbed,
+            max_inclination=self.max_incl,
+            distance=self.distance,
+        )

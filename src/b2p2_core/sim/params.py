@@ -1,0 +1,107 @@
+"""Simulation parameters (b2p2_sim/config/physics.yaml), SI units.
+
+Everything the physics model adds to the robot YAML lives here: step, solver, friction,
+motor limits of the track elements, and the *mass model*: the thesis masses as they are
+(``thesis``) or a named, documented calibration (``calibrated``). Nothing is hidden in
+the code: :func:`sim_params_from_mapping` reads every field, unknown keys are errors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+
+@dataclass(frozen=True)
+class MassModel:
+    """A named mass distribution on top of the thesis's solids.
+
+    ``chassis_cog_offset`` (m, base_link axes) moves the chassis (S1) CoG, e.g. to stand for
+    a battery pack placed low and forward; masses are unchanged so the total stays 8.315 kg.
+    """
+
+    name: str = "thesis"
+    chassis_cog_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """Physics and actuator parameters of the pybullet model."""
+
+    time_step: float = 1.0 / 240.0          # s, physics step
+    solver_iterations: int = 30              # constraint-solver iterations per step
+    sub_steps: int = 0                       # pybullet numSubSteps (0: none)
+    gravity: float = 9.81                    # m/s^2
+    track_friction: float = 1.5              # Coulomb μ of the belt surface (rubber on wood/concrete)
+    track_lateral_scale: float = 0.35        # anisotropic friction: lateral μ = scale · μ (skid steering)
+    body_friction: float = 0.3               # μ of the chassis / front-part bodies between the tracks
+    world_friction: float = 1.0              # μ of the ground and the stairs (pybullet multiplies)
+    element_mass: float = 0.04               # kg of each belt element (taken from its solid, total kept)
+    track_force_limit: float = 150.0         # N, traction force limit of one belt element
+    track_accel_limit: float = 4.0           # m/s^2, belt acceleration of the drive motors
+    front_force_gain: float = 1.0            # position gain of the θ servo (pybullet positionGain)
+    body_clearance: float = 0.012            # m, chassis body collision box above the belt bottom
+    mass_model: MassModel = field(default_factory=MassModel)
+    mass_models: Mapping[str, MassModel] = field(default_factory=dict)
+
+    def with_mass_model(self, name: str) -> "SimParams":
+        """The same parameters with another named mass model."""
+        if name not in self.mass_models:
+            raise ValueError(f"unknown mass model {name!r}; known: {sorted(self.mass_models)}")
+        return replace(self, mass_model=self.mass_models[name])
+
+
+_SCALARS = {f.name for f in fields(SimParams)} - {"mass_model", "mass_models"}
+
+
+def sim_params_from_mapping(data: Mapping[str, Any] | None) -> SimParams:
+    """Build :class:`SimParams` from the mapping of physics.yaml."""
+    data = dict(data or {})
+    models: dict[str, MassModel] = {"thesis": MassModel()}
+    for name, spec in (data.pop("mass_models", None) or {}).items():
+        off = tuple(float(v) for v in spec.get("chassis_cog_offset", (0.0, 0.0, 0.0)))
+        if len(off) != 3:
+            raise ValueError(f"mass model {name!r}: chassis_cog_offset needs 3 values")
+        models[str(name)] = MassModel(str(name), off, str(spec.get("note", "")))  # type: ignore[arg-type]
+    choice = str(data.pop("mass_model", "thesis"))
+    unknown = set(data) - _SCALARS
+    if unknown:
+        raise ValueError(f"unknown physics parameters: {sorted(unknown)}")
+    kw: dict[str, Any] = {}
+    for k, v in data.items():
+        default = getattr(SimParams, k)
+        kw[k] = int(v) if isinstance(default, int) else float(v)
+    if choice not in models:
+        raise ValueError(f"unknown mass_model {choice!r}; known: {sorted(models)}")
+    p = SimParams(**kw, mass_model=models[choice], mass_models=models)
+    if not 0 < p.time_step <= 0.02 or p.solver_iterations < 1:
+        raise ValueError("need 0 < time_step <= 0.02 s and solver_iterations >= 1")
+    return p
+
+
+def default_physics_yaml() -> Path:
+    """b2p2_sim/config/physics.yaml: installed share dir first, then this source checkout."""
+    import os
+
+    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        cand = Path(prefix) / "share" / "b2p2_sim" / "config" / "physics.yaml"
+        if cand.is_file():
+            return cand
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        cand = parent / "b2p2_sim" / "config" / "physics.yaml"
+        if cand.is_file():
+            return cand
+    raise FileNotFoundError("cannot find b2p2_sim/config/physics.yaml")
+
+
+def load_sim_params(path: str | Path | None = None, mass_model: str | None = None) -> SimParams:
+    """Read physics.yaml (default :func:`default_physics_yaml`), optionally another mass model."""
+    with open(path or default_physics_yaml(), encoding="utf-8") as fh:
+        doc = yaml.safe_load(fh) or {}
+    p = sim_params_from_mapping(doc)
+    return p.with_mass_model(mass_model) if mass_model else p
