@@ -452,25 +452,23 @@ class TensionServo:
                 b = tension.box_elongation_band(self.robot, th, th, lo_p, hi_p)
                 return min(max(want, b[0]), b[1])
 
-        ok, th_n, ln, b, _ = self._candidate(1.0, d_theta, l_target_at, box, dt)
-        s = 1.0
+        s, best, over = self._search(d_theta, l_target_at, box, dt)
+        if s < 1.0 and self.mode == MODE_RELAXED:
+            # The coordinated straight line is blocked (typically l at an edge of the band and
+            # θ moving the band away from it): let l lead towards its goal at its full rate
+            # and θ follow as far as the box allows (a staircase along the band edge).
+            def l_lead_at(th: float, s_: float) -> float:
+                b_ = tension.box_elongation_band(self.robot, th, th, lo_p, hi_p)
+                return min(max(l_goal_c, b_[0]), b_[1])
+            s2, best2, over2 = self._search(d_theta, l_lead_at, box, dt)
+            if s2 >= s and best2[0]:
+                s, best, over = s2, best2, over2
+        ok, th_n, ln, b, _ = best
         if not ok:
-            lo_s, hi_s = 0.0, 1.0
-            best = self._candidate(0.0, d_theta, l_target_at, box, dt)
-            for _ in range(cfg.bisection_steps):
-                mid = 0.5 * (lo_s + hi_s)
-                cand = self._candidate(mid, d_theta, l_target_at, box, dt)
-                if cand[0]:
-                    lo_s, best = mid, cand
-                else:
-                    hi_s = mid
-            s = lo_s
-            ok, th_n, ln, b, _ = best
-            if not ok:
-                # Not even s = 0 passes (tensioned sync at the band edge): stay put.
-                th_n, ln, b = self.sp_theta, self.sp_l, b
+            # Not even s = 0 passes (tensioned sync at the band edge): stay put.
+            th_n, ln = self.sp_theta, self.sp_l
+        if over is not None:
             # Which limit stopped the step: look just past the admissible fraction.
-            over = self._candidate(min(1.0, hi_s), d_theta, l_target_at, box, dt)
             th_lo, th_hi = min(box[0], over[1]), max(box[1], over[1])
             bits |= self._box_ok(th_lo, th_hi, min(box[2], over[2]), max(box[3], over[2]))[1]
             if self.mode == MODE_TENSIONED:
@@ -478,6 +476,27 @@ class TensionServo:
         self.sp_theta, self.sp_l = th_n, ln
         self._reach.push(now, th_n, ln)
         return bits | b, False, s
+
+    def _search(self, d_theta: float, l_target_at, box: tuple[float, float, float, float], dt: float):
+        """Largest admissible fraction s of the θ step (bisection; admissibility is monotone).
+
+        Returns (s, candidate at s, candidate just past s or None when s = 1).
+        """
+        cand = self._candidate(1.0, d_theta, l_target_at, box, dt)
+        if cand[0]:
+            return 1.0, cand, None
+        lo_s, hi_s = 0.0, 1.0
+        best = self._candidate(0.0, d_theta, l_target_at, box, dt)
+        if best[0]:
+            for _ in range(self.config.bisection_steps):
+                mid = 0.5 * (lo_s + hi_s)
+                c = self._candidate(mid, d_theta, l_target_at, box, dt)
+                if c[0]:
+                    lo_s, best = mid, c
+                else:
+                    hi_s = mid
+        over = self._candidate(hi_s, d_theta, l_target_at, box, dt)
+        return lo_s, best, over
 
     # ------------------------------------------------------------------ a tick
     def step(self, now: float) -> ServoState:
@@ -593,3 +612,64 @@ class TensionServo:
 def with_overrides(config: ServoConfig, **kw: float) -> ServoConfig:
     """A copy of ``config`` with some fields replaced (helper for parameter updates)."""
     return replace(config, **kw)
+
+
+# --------------------------------------------------------------------------- plant model
+@dataclass
+class MotorModel:
+    """A simple motor + its own position/velocity loop, for tests and the joint_plant node.
+
+    Position mode: first-order approach to the set-point with time constant ``tau`` (s),
+    the speed clipped to min(max_velocity, command velocity limit); it never overshoots
+    (each joint moves monotonically towards its set-point, the servo's plant assumption).
+    ``tau = 0`` gives a pure rate-limited motor. Velocity mode: first-order velocity with
+    time constant ``tau``. Hold: stops where it is. Disabled: free, the velocity decays
+    with ``tau``. Units: rad or m, /s.
+    """
+
+    position: float = 0.0
+    velocity: float = 0.0
+    tau: float = 0.02
+    max_velocity: float = 1.0
+    lower: float = -math.inf
+    upper: float = math.inf
+    mode: int = MOTOR_HOLD
+    setpoint: float = 0.0
+    velocity_limit: float = 0.0
+
+    def command(self, mode: int, setpoint: float, velocity_limit: float = 0.0) -> None:
+        if mode == MOTOR_HOLD and self.mode != MOTOR_HOLD:
+            self.setpoint = self.position
+        elif mode != MOTOR_HOLD:
+            self.setpoint = setpoint
+        self.mode, self.velocity_limit = mode, velocity_limit
+
+    def advance(self, h: float) -> None:
+        """Integrate over h seconds (exact for the first-order part, clipped speed)."""
+        if h <= 0.0:
+            return
+        vmax = self.max_velocity
+        if self.velocity_limit > 0.0:
+            vmax = min(vmax, self.velocity_limit)
+        if self.mode == MOTOR_POSITION:
+            err = self.setpoint - self.position
+            step = err if self.tau <= 0.0 else err * (1.0 - math.exp(-h / self.tau))
+            step = max(-vmax * h, min(vmax * h, step))
+            self.position += step
+            self.velocity = step / h
+        elif self.mode == MOTOR_VELOCITY:
+            target = max(-vmax, min(vmax, self.setpoint))
+            k = 1.0 if self.tau <= 0.0 else 1.0 - math.exp(-h / self.tau)
+            v0 = self.velocity
+            self.velocity = v0 + (target - v0) * k
+            self.position += 0.5 * (v0 + self.velocity) * h
+        elif self.mode == MOTOR_HOLD:
+            self.velocity = 0.0
+        else:  # disabled: coasts to rest
+            k = 1.0 if self.tau <= 0.0 else math.exp(-h / self.tau)
+            v0 = self.velocity
+            self.velocity = v0 * k
+            self.position += 0.5 * (v0 + self.velocity) * h
+        if self.position < self.lower or self.position > self.upper:
+            self.position = min(max(self.position, self.lower), self.upper)
+            self.velocity = 0.0
