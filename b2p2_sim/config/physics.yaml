@@ -22,8 +22,8 @@ body_clearance: 0.012             # m between the belt's lower line and the chas
 mass_model: calibrated         # the default of the simulator: see the doc; "thesis" = B.3 as is
 mass_models:
   calibrated:
-    chassis_cog_offset: [0.08, 0.0, -0.03]
+    chassis_cog_offset: [0.10, 0.0, -0.03]
     note: >-
-      S1 CoG moved +8 cm forward and 3 cm down (to 0.241, 0.003, 0.005 m), as a battery pack
+      S1 CoG moved +10 cm forward and 3 cm down (to 0.261, 0.003, 0.005 m), as a battery pack
       (4 LiPo, about 1.3 kg) mounted low at the front of the chassis would. Not in the thesis:
       the calibration that lets the simulated robot climb the thesis's 0.20 m x 0.25 m stair.

@@ -1,0 +1,115 @@
+"""Scripted command sequences for the simulator's sanity gates (no ROS, no learning).
+
+:class:`ScriptedClimber` is the hand-written stair/curb policy of the field notes adapted
+to the track-tension constraint (l follows the tensioned law f(θ) of 3.2, so at θ = 0
+l = 0.10 m, not 0.20 m):
+
+- approach with the front part up (θ = 50°) at a constant belt speed;
+- when the chassis inclination β (nose up > 0) exceeds ``switch_inclination`` the front
+  track has hooked the nosing: lower the front part to θ = 0 (never below, which lifts
+  the chassis and moves the CoG back);
+- climb with θ = 0, the mass transfer happening by itself on each nosing;
+- no progress for 3 s: toggle the phase (a higher riser after low ones needs the front up
+  again; a stall with the front up on a low slope needs it down);
+- keep the heading with a proportional correction of the belt speeds (the thesis uses its
+  lateral IR sensors for this, §5.7; here the heading comes from the caller).
+
+It works on measured quantities only (β, yaw, lateral offset), so it can run on ground
+truth in a physics test or on sensor data.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..robot import Robot
+from ..tension import tensioned_elongation
+
+
+@dataclass
+class ClimbCommand:
+    left: float        # m/s belt speed
+    right: float       # m/s
+    theta: float       # rad
+    elongation: float  # m
+    phase: str
+
+
+class ScriptedClimber:
+    """A state machine: approach -> climb (see the module docstring)."""
+
+    def __init__(self, robot: Robot, speed: float = 0.2, approach_theta: float = math.radians(50.0),
+                 climb_theta: float = 0.0, switch_inclination: float = math.radians(30.0),
+                 heading_gain: float = 0.8, lateral_gain: float = 0.6, heading: float = 0.0, lateral: float = 0.0) -> None:
+        self.robot = robot
+        self.speed = speed
+        self.approach_theta = approach_theta
+        self.climb_theta = climb_theta
+        self.switch_inclination = switch_inclination
+        self.heading_gain = heading_gain    # (m/s) per rad of heading error
+        self.lateral_gain = lateral_gain    # rad of heading correction per m of lateral offset
+        self.heading = heading
+        self.lateral = lateral
+        self.phase = "approach"
+        self.stall_time = 3.0      # s without progress before raising the front again
+        self._best = (-math.inf, 0.0)  # (best progress m, time it was reached s)
+
+    def _l(self, theta: float) -> float:
+        lim = self.robot.elongation
+        return min(max(float(tensioned_elongation(self.robot, theta)), lim.lower), lim.upper)
+
+    def update(self, inclination: float, yaw: float = 0.0, y: float = 0.0, progress: float | None = None,
+               time: float | None = None) -> ClimbCommand:
+        """One decision from β (rad, nose up > 0), yaw (rad), lateral offset y (m) and, optionally,
+        the distance travelled (m, e.g. odometry) at ``time`` (s): no progress for ``stall_time``
+        while climbing (a higher riser after low ones) raises the front part again."""
+        if self.phase == "approach" and inclination > self.switch_inclination:
+            self.phase = "climb"
+        if progress is not None and time is not None:
+            if progress > self._best[0] + 0.02:
+                self._best = (progress, time)
+            elif time - self._best[1] > self.stall_time:
+                # Stalled: toggle (front up to hook a higher riser / front down to transfer the mass).
+                self.phase = "approach" if self.phase == "climb" else "climb"
+                self._best = (progress, time)
+        theta = self.approach_theta if self.phase == "approach" else self.climb_theta
+        # Steer back to the stair's centre line: heading reference from the lateral offset.
+        ref = self.heading - max(-0.3, min(0.3, self.lateral_gain * (y - self.lateral)))
+        err = math.atan2(math.sin(ref - yaw), math.cos(ref - yaw))
+        dv = max(-0.5 * self.speed, min(0.5 * self.speed, self.heading_gain * err * self.robot.track_gauge))
+        return ClimbCommand(self.speed - dv, self.speed + dv, theta, self._l(theta), self.phase)
+
+
+def run_climb(sim: "object", speed: float = 0.2, timeout: float = 200.0, control_period: float = 0.05,
+              beyond_last_nosing: float = 0.5, **kw: float) -> dict[str, float]:
+    """Drive a :class:`~b2p2_core.sim.engine.Simulation` over its world with the script.
+
+    Stops when base_link is ``beyond_last_nosing`` m past the last nosing, on tipping over
+    or at ``timeout`` s of simulated time. Returns figures of the run.
+    """
+    from .engine import Simulation
+
+    assert isinstance(sim, Simulation)
+    nos = sim.world.nosings()
+    x_end = (nos[-1, 0] if len(nos) else 0.0) + beyond_last_nosing
+    pol = ScriptedClimber(sim.robot, speed=speed, lateral=sim.world.robot_start[1], **kw)
+    n = max(1, int(round(control_period / sim.params.time_step)))
+    c0 = pol.update(0.0)
+    sim.command_front(c0.theta, c0.elongation)
+    sim.step(int(round(2.0 / sim.params.time_step)))  # raise the front part first
+    t0 = sim.time
+    max_incl = 0.0
+    g = sim.ground_truth()
+    while sim.time - t0 < timeout:
+        cmd = pol.update(-g.pitch, g.yaw, g.position[1], g.position[0], sim.time)
+        sim.command_tracks(cmd.left, cmd.right)
+        sim.command_front(cmd.theta, cmd.elongation)
+        sim.step(n)
+        g = sim.ground_truth()
+        max_incl = max(max_incl, abs(g.pitch))
+        if g.tipped_over or g.position[0] > x_end:
+            break
+    return {"time": sim.time - t0, "steps_climbed": g.steps_climbed, "tipped_over": float(g.tipped_over),
+            "max_inclination": max_incl, "x": g.position[0], "y": g.position[1], "z": g.position[2],
+            "done": float(g.position[0] > x_end and not g.tipped_over)}
