@@ -1,0 +1,66 @@
+"""Helpers shared by the driver nodes (sensor_board_driver, motor_driver, joy_driver, teleop)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any, Callable, Sequence
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+
+
+def declare(node: Any, name: str, default: Any, description: str, lo: float | None = None, hi: float | None = None,
+            read_only: bool = False, dynamic_typing: bool = False) -> Any:
+    """Declare a parameter with a descriptor (and a range for numbers); returns its value."""
+    d = ParameterDescriptor(description=description, read_only=read_only, dynamic_typing=dynamic_typing)
+    if lo is not None and hi is not None:
+        if isinstance(default, bool):
+            pass
+        elif isinstance(default, int):
+            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+        elif isinstance(default, float):
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    if isinstance(default, list) and not default:
+        raise ValueError("empty list defaults need a type; give a non-empty default")
+    return node.declare_parameter(name, default, d).value
+
+
+def run_node(prog: str, doc: str, factory: Callable[[], Any], argv: Sequence[str] | None = None,
+             multithreaded: bool = False) -> int:
+    """argparse --help before rclpy.init, then spin the node until Ctrl-C / shutdown."""
+    from rclpy.utilities import remove_ros_args
+
+    full = list(sys.argv if argv is None else [prog, *argv])
+    args = remove_ros_args(full)
+    argparse.ArgumentParser(prog=prog, description=doc.strip().splitlines()[0],
+                            epilog="ROS arguments (--ros-args -p name:=value ...) are passed through.",
+                            ).parse_args(args[1:])
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+
+    rclpy.init(args=full)
+    node = None
+    try:
+        node = factory()
+        ex = MultiThreadedExecutor(num_threads=2) if multithreaded else SingleThreadedExecutor()
+        ex.add_node(node)
+        ex.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def diag_status(name: str, hardware_id: str, level: int | bytes, message: str, values: dict[str, Any]) -> Any:
+    """A DiagnosticStatus; ``level`` an int 0..3 or DiagnosticStatus.OK/WARN/ERROR/STALE."""
+    from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+    lv = level if isinstance(level, bytes) else bytes([int(level)])
+    return DiagnosticStatus(level=lv, name=name, message=message, hardware_id=hardware_id,
+                            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])

@@ -1,0 +1,274 @@
+"""`ros2 run b2p2_control sensor_board_driver`: the sensor board's serial stream -> ROS.
+
+Reads the one serial stream of the sensor board (protocol: doc/serial_protocols.md) on a
+thread, decodes it (b2p2_core.protocols.sensor_board), converts it (b2p2_core.sensors)
+and publishes:
+  ir/front_0..3, ir/lateral_left, ir/lateral_right  sensor_msgs/Range (REP 117: -Inf too
+      close, +Inf nothing in range, NaN invalid; `variance` m^2), on each fresh IR sample
+  ir/distance      sensor_msgs/Range: fused distance nose -> step (NaN when invalid)
+  imu/chassis, imu/front   sensor_msgs/Imu, orientation only (REP 145: angular velocity and
+      linear acceleration covariance[0] = -1, yaw variance `yaw_variance`), every frame
+  sensor_board/status  b2p2_msgs/SensorBoardStatus and /diagnostics, at `status_rate`.
+Reconnects when the device vanishes and returns (also when `port` is a symlink that is
+re-pointed). Subscribes to joint_states for the elongation l (nose offset).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import deque
+from pathlib import Path
+
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Imu, JointState, Range
+
+from b2p2_control.drivers_common import declare, diag_status, run_node
+from b2p2_core.protocols import sensor_board as sb
+from b2p2_core.protocols.serial_link import SerialLink
+from b2p2_core.robot import load_robot
+from b2p2_core.sensors.board import FRONT_NAMES, LATERAL_NAMES, BoardReadings, SensorBoardConverter
+from b2p2_core.sensors.inclinometer import quaternion_from_rpy
+from b2p2_core.sensors.sharp import DEFAULT_FRONT_MODELS, DEFAULT_LATERAL_MODEL
+from b2p2_msgs.msg import SensorBoardStatus
+
+
+class SensorBoardDriver(Node):
+    def __init__(self) -> None:
+        super().__init__("sensor_board_driver")
+        p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        self.port = p("port", "/dev/b2p2_sensor_board", "serial device (or symlink) of the sensor board", read_only=True)
+        self.baud = p("baud_rate", sb.BAUD_RATE, "baud rate", 1200, 4000000, read_only=True)
+        self.reconnect_period = p("reconnect_period", 0.5, "s between attempts to open a missing device", 0.05, 60.0)
+        self.frame_timeout = p("frame_timeout", 0.5, "s without a valid frame before the link is reported down",
+                               0.02, 60.0)
+        self.max_buffer = p("max_buffer", 4096, "decoder buffer bound, bytes", 128, 1 << 20, read_only=True)
+        self.status_rate = p("status_rate", 1.0, "Hz of sensor_board/status and /diagnostics", 0.1, 50.0)
+        front_models = p("front_models", list(DEFAULT_FRONT_MODELS), "SHARP model of front_0..front_3", read_only=True)
+        lateral_models = p("lateral_models", [DEFAULT_LATERAL_MODEL] * 2, "SHARP model of lateral left, right",
+                           read_only=True)
+        cal_file = p("calibration_file", "", "YAML with per-sensor calibration overrides (doc/drivers.md)",
+                     read_only=True)
+        window = p("filter_window", 5, "median window of each IR sensor (1 = no filtering)", 1, 31, read_only=True)
+        outlier = p("outlier_threshold", 0.05, "m, jump from the median counted as an outlier", 0.001, 10.0,
+                    read_only=True)
+        c_off = p("chassis_offset", [1024.0, 1024.0], "chassis inclinometer offsets x, y (counts)", read_only=True)
+        c_sen = p("chassis_sensitivity", [819.0, 819.0], "chassis inclinometer counts per g, x, y", read_only=True)
+        c_cross = p("chassis_cross_axis", [1.0, 0.0, 0.0, 1.0], "chassis cross-axis matrix, row-major",
+                    read_only=True)
+        f_off = p("front_offset", 1024.0, "front inclinometer offset (counts)", -1e6, 1e6, read_only=True)
+        f_sen = p("front_sensitivity", 819.0, "front inclinometer counts per g", -1e6, 1e6, read_only=True)
+        noise = p("inclinometer_noise_counts", 1.5, "1-sigma inclinometer noise (counts)", 0.0, 1000.0,
+                  read_only=True)
+        self.yaw_variance = p("yaw_variance", 1.0e6, "rad^2 reported for the unobservable yaw", 0.0, 1e12)
+        self.distance_reference = p("distance_reference", "nose", "ir/distance from the 'nose' or the 'sensor'")
+        self.default_elongation = p("default_elongation", 0.10, "m, l used until joint_states gives it", 0.0, 1.0)
+        self.frames = {
+            "front": p("front_frame", "ir_support_link", "frame of the four front IR sensors"),
+            "lateral_left": p("lateral_left_frame", "ir_lateral_left_link", "frame of the left lateral IR"),
+            "lateral_right": p("lateral_right_frame", "ir_lateral_right_link", "frame of the right lateral IR"),
+            "chassis": p("chassis_imu_frame", "chassis_imu_link", "frame of the chassis inclinometer"),
+            "front_imu": p("front_imu_frame", "front_imu_link", "frame of the front inclinometer"),
+        }
+        if self.distance_reference not in ("nose", "sensor"):
+            raise ValueError("distance_reference must be 'nose' or 'sensor'")
+
+        calibration: dict = {}
+        if cal_file:
+            calibration = dict(yaml.safe_load(Path(cal_file).read_text()) or {})
+        calibration.setdefault("chassis_inclinometer", {"offset": list(c_off), "sensitivity": list(c_sen),
+                                                        "cross_axis": list(c_cross), "noise_counts": noise})
+        calibration.setdefault("front_inclinometer", {"offset": f_off, "sensitivity": f_sen, "noise_counts": noise})
+        self.conv = SensorBoardConverter.from_config({
+            "front_models": list(front_models), "lateral_models": list(lateral_models), "calibration": calibration,
+            "filter_window": window, "outlier_threshold": outlier})
+        robot = load_robot()
+        self.geometry = {"axle_2_3_min": robot.axle_2_3_min, "pulley_radius": robot.pulley_radius,
+                         "axle_1_2": robot.axle_1_2,
+                         "support_x": float(robot.sensors.get("ir_support", {}).get("xyz", [robot.axle_1_2])[0])}
+        self.elongation_joint = robot.elongation.name
+        self.elongation = float(self.default_elongation)
+
+        qos = qos_profile_sensor_data
+        self.pub_front = [self.create_publisher(Range, f"ir/{n}", qos) for n in FRONT_NAMES]
+        self.pub_lat = [self.create_publisher(Range, f"ir/{n}", qos) for n in LATERAL_NAMES]
+        self.pub_dist = self.create_publisher(Range, "ir/distance", qos)
+        self.pub_imu_c = self.create_publisher(Imu, "imu/chassis", qos)
+        self.pub_imu_f = self.create_publisher(Imu, "imu/front", qos)
+        self.pub_status = self.create_publisher(SensorBoardStatus, "sensor_board/status", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(JointState, "joint_states", self._on_joints, 10)
+
+        self.decoder = sb.FrameDecoder(self.max_buffer)
+        self.link = SerialLink(self.port, self.baud, read_timeout=0.02, reconnect_period=self.reconnect_period)
+        self.lock = threading.Lock()
+        self.frame_times: deque[float] = deque(maxlen=1000)
+        self.last_frame = 0.0
+        self.last_flags = 0
+        self.warned_missing = False
+        self.publish_errors = 0
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._reader, name="sensor_board_reader", daemon=True)
+        self.thread.start()
+        self.create_timer(1.0 / self.status_rate, self._publish_status)
+        self.get_logger().info(f"sensor board on {self.port} at {self.baud} baud")
+
+    # -- serial thread -------------------------------------------------------------
+    def _reader(self) -> None:
+        while not self._stop.is_set():
+            if not self.link.connected:
+                was = self.link.opens
+                if not self.link.ensure_open():
+                    if not self.warned_missing:
+                        self.get_logger().warning(f"sensor board: cannot open {self.port} ({self.link.last_error}); "
+                                                  f"retrying every {self.reconnect_period:.2f} s")
+                        self.warned_missing = True
+                    self._stop.wait(min(0.05, self.reconnect_period))
+                    continue
+                with self.lock:
+                    self.decoder.reset()
+                self.conv.reset_filters()
+                self.warned_missing = False
+                self.get_logger().info(f"sensor board: {self.port} open" + (" (reconnected)" if was else ""))
+            if self.link.target_changed():
+                self.link.close("device path changed")
+                self.get_logger().warning(f"sensor board: {self.port} now points elsewhere; reopening")
+                continue
+            data = self.link.read(4096)
+            if not self.link.connected:
+                self.get_logger().warning(f"sensor board: lost {self.port}: {self.link.last_error}")
+                continue
+            if not data:
+                continue
+            with self.lock:
+                frames = self.decoder.feed(data)
+            for f in frames:
+                try:
+                    self._publish_frame(f)
+                except Exception as exc:  # noqa: BLE001 - never kill the reader thread
+                    self.publish_errors += 1
+                    self.get_logger().error(f"sensor board: frame {f.seq} not published: {exc}",
+                                            throttle_duration_sec=5.0)
+
+    def _on_joints(self, msg: JointState) -> None:
+        try:
+            i = list(msg.name).index(self.elongation_joint)
+            v = float(msg.position[i])
+            if math.isfinite(v):
+                self.elongation = v
+        except (ValueError, IndexError):
+            pass
+
+    # -- publishing ----------------------------------------------------------------
+    def _range(self, frame_id: str, stamp, reading, fov: float) -> Range:
+        m = Range()
+        m.header.stamp = stamp
+        m.header.frame_id = frame_id
+        m.radiation_type = Range.INFRARED
+        m.field_of_view = float(fov)
+        m.min_range = float(reading.min_range)
+        m.max_range = float(reading.max_range)
+        m.range = float(reading.distance)
+        m.variance = float(reading.variance)
+        return m
+
+    def _imu(self, frame_id: str, stamp, roll: float, pitch: float, var: tuple[float, float], valid: bool) -> Imu:
+        m = Imu()
+        m.header.stamp = stamp
+        m.header.frame_id = frame_id
+        x, y, z, w = quaternion_from_rpy(roll, pitch, 0.0)
+        m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w = x, y, z, w
+        if valid:
+            m.orientation_covariance = [var[0], 0.0, 0.0, 0.0, var[1], 0.0, 0.0, 0.0, float(self.yaw_variance)]
+        else:
+            m.orientation_covariance = [-1.0] + [0.0] * 8
+        m.angular_velocity_covariance = [-1.0] + [0.0] * 8
+        m.linear_acceleration_covariance = [-1.0] + [0.0] * 8
+        return m
+
+    def _publish_frame(self, f: sb.SensorFrame) -> None:
+        now = time.monotonic()
+        self.frame_times.append(now)
+        self.last_frame = now
+        self.last_flags = f.flags
+        r: BoardReadings = self.conv.convert(f, self.elongation, self.geometry if self.distance_reference == "nose"
+                                             else None)
+        stamp = self.get_clock().now().to_msg()
+        if not f.flags & sb.FLAG_IR_STALE:
+            for k, pub in enumerate(self.pub_front):
+                pub.publish(self._range(self.frames["front"], stamp, r.front[k], self.conv.front_curves[k].field_of_view))
+            for k, (pub, key) in enumerate(zip(self.pub_lat, ("lateral_left", "lateral_right"))):
+                pub.publish(self._range(self.frames[key], stamp, r.lateral[k], self.conv.lateral_curves[k].field_of_view))
+            d = Range()
+            d.header.stamp = stamp
+            d.header.frame_id = self.frames["front"]
+            d.radiation_type = Range.INFRARED
+            d.field_of_view = float(max(c.field_of_view for c in self.conv.front_curves))
+            d.min_range = float(min(c.min_range for c in self.conv.front_curves))
+            d.max_range = float(max(c.max_range for c in self.conv.front_curves))
+            d.range = float(r.distance_from_nose)
+            d.variance = float(r.fused.variance)
+            self.pub_dist.publish(d)
+        self.pub_imu_c.publish(self._imu(self.frames["chassis"], stamp, r.chassis_roll, r.chassis_pitch,
+                                         r.chassis_variance, r.chassis_valid))
+        self.pub_imu_f.publish(self._imu(self.frames["front_imu"], stamp, r.front_roll, r.front_pitch,
+                                         r.front_variance, r.front_valid and r.chassis_valid))
+        for w in r.warnings:
+            self.get_logger().warning(f"sensor board: {w}", throttle_duration_sec=5.0)
+
+    def _publish_status(self) -> None:
+        now = time.monotonic()
+        with self.lock:
+            s = self.decoder.stats.as_dict()
+        alive = self.link.connected and now - self.last_frame < self.frame_timeout
+        rate = sum(1 for t in list(self.frame_times) if now - t <= 1.0)
+        m = SensorBoardStatus()
+        m.header.stamp = self.get_clock().now().to_msg()
+        m.connected = alive
+        m.port = self.port
+        m.protocol_version = int(s["last_version"])
+        m.frames_ok = s["frames_ok"]
+        m.frames_rejected = s["frames_rejected"]
+        m.checksum_errors = s["checksum_errors"]
+        m.length_errors = s["length_errors"]
+        m.version_errors = s["version_errors"] + s["type_errors"]
+        m.sequence_gaps = s["sequence_gaps"]
+        m.bytes_discarded = s["bytes_discarded"]
+        m.reconnects = self.link.reconnects
+        m.frame_rate = float(rate)
+        self.pub_status.publish(m)
+        if not self.link.connected:
+            level, msg = DiagnosticStatus.ERROR, f"device not open: {self.link.last_error or 'closed'}"
+        elif not alive:
+            level, msg = DiagnosticStatus.ERROR, "no valid frame (wrong baud rate? board off?)"
+        elif rate < 0.5 * sb.FRAME_RATE_HZ or self.last_flags:
+            level = DiagnosticStatus.WARN
+            flags = [n for b, n in sb.FLAG_NAMES.items() if self.last_flags & b]
+            msg = f"frame rate {rate} Hz" + (f", flags: {','.join(flags)}" if flags else "")
+        else:
+            level, msg = DiagnosticStatus.OK, f"{rate} frames/s"
+        values = dict(s, reconnects=self.link.reconnects, losses=self.link.losses, frame_rate=rate,
+                      ir_outliers=self.conv.outliers, ir_invalid=self.conv.invalid_readings,
+                      publish_errors=self.publish_errors, port=self.port, baud_rate=self.baud)
+        arr = DiagnosticArray()
+        arr.header.stamp = m.header.stamp
+        arr.status = [diag_status(f"{self.get_name()}: sensor board", self.port, level, msg, values)]
+        self.pub_diag.publish(arr)
+
+    def close(self) -> None:
+        self._stop.set()
+        self.thread.join(timeout=2.0)
+        self.link.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node("sensor_board_driver", __doc__, SensorBoardDriver, argv)
+
+
+if __name__ == "__main__":
+    import sys
+    sys.exit(main())

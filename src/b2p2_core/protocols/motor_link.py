@@ -1,0 +1,194 @@
+"""Host side of one motor board: SI set-points -> AT commands -> SI feedback (no ROS).
+
+``MotorChannel`` owns a :class:`SerialLink` and a :class:`MotorBoardClient` for one
+joint. ``cycle(command)`` is called at the control rate by the driver's thread for that
+board: it (re)connects and initialises the board (ATI check, watchdog, fault clear),
+sends the set-point of the current :class:`JointCommand` and records the feedback.
+Units: tracks m and m/s of belt, front_joint rad and rad/s, elongation_joint m and m/s.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+from b2p2_core.protocols import motor_board as mb
+from b2p2_core.protocols.serial_link import SerialLink
+
+
+@dataclass(frozen=True)
+class JointCommand:
+    mode: int = mb.MODE_DISABLED
+    setpoint: float = 0.0             # SI
+    velocity_limit: float = 0.0       # SI, position mode
+
+
+@dataclass
+class JointFeedback:
+    """Latest state of one board, SI. ``stamp`` = monotonic time of the reply (0: never)."""
+
+    name: str
+    connected: bool = False
+    enabled: bool = False
+    mode: int = mb.MODE_DISABLED
+    position: float = math.nan
+    velocity: float = math.nan
+    current: float = math.nan          # A
+    temperature: float = math.nan      # degC
+    faults: int = 0
+    stamp: float = 0.0
+    last_error: str = ""
+
+
+class MotorChannel:
+    def __init__(self, name: str, port: str, counts_per_unit: float | None = None, baud_rate: int = mb.BAUD_RATE,
+                 reply_timeout: float = 0.05, retries: int = 2, board_watchdog_ms: int = 250,
+                 status_period: float = 0.1, reconnect_period: float = 0.5, check_identity: bool = True,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.name = name
+        self.k = float(counts_per_unit or mb.DEFAULT_COUNTS_PER_UNIT[name])
+        if not (math.isfinite(self.k) and self.k > 0):
+            raise ValueError(f"{name}: counts_per_unit must be > 0")
+        self.link = SerialLink(port, baud_rate, read_timeout=0.005, reconnect_period=reconnect_period, clock=clock)
+        self.client = mb.MotorBoardClient(self.link, timeout=reply_timeout, retries=retries, clock=clock)
+        self.board_watchdog_ms = board_watchdog_ms
+        self.status_period = status_period
+        self.check_identity = check_identity
+        self.clock = clock
+        self.fb = JointFeedback(name)
+        self.lock = threading.Lock()
+        self._initialised = False
+        self._next_status = 0.0
+        self._sent: tuple[int, int, int] | None = None
+        self.consecutive_failures = 0
+        self.board_errors = 0
+
+    # -- conversions --------------------------------------------------------------
+    def to_counts(self, x: float) -> int:
+        v = round(x * self.k)
+        return max(-mb.INT32_MAX, min(mb.INT32_MAX, v))
+
+    def from_counts(self, c: int) -> float:
+        return c / self.k
+
+    # -- one control cycle -------------------------------------------------------
+    def _mark_lost(self, why: str) -> None:
+        self._initialised = False
+        with self.lock:
+            self.fb.connected = False
+            self.fb.last_error = why
+            self.fb.faults |= mb.FAULT_COMMUNICATION
+
+    def _initialise(self) -> None:
+        if self.check_identity:
+            r = self.client.command("I")
+            if not r.fields or r.fields[0] != self.name:
+                raise RuntimeError(
+                    f"board on {self.link.port} says it drives {r.fields[0] if r.fields else '?'!r}, not {self.name!r}")
+        self.client.command("+WDT", self.board_watchdog_ms)
+        self.client.command("+CLR")
+        self._initialised = True
+        self._sent = None
+
+    def _apply_short(self, st: mb.ShortStatus) -> None:
+        with self.lock:
+            self.fb.position = self.from_counts(st.position)
+            self.fb.velocity = self.from_counts(st.velocity)
+            self.fb.faults = st.faults
+            self.fb.stamp = self.clock()
+            self.fb.connected = True
+
+    def cycle(self, cmd: JointCommand) -> None:
+        """Connect if needed, send ``cmd``, read feedback. Never raises."""
+        if not self.link.ensure_open():
+            self._mark_lost(self.link.last_error or "port closed")
+            return
+        if self.link.target_changed():
+            self.link.close("device path changed")
+            self._mark_lost("device path changed")
+            return
+        try:
+            if not self._initialised:
+                self._initialise()
+            self._send(cmd)
+            now = self.clock()
+            if now >= self._next_status:
+                self._next_status = now + self.status_period
+                st = mb.FullStatus.from_reply(self.client.command("+STA?"))
+                with self.lock:
+                    self.fb.enabled, self.fb.mode = st.enabled, st.mode
+                    self.fb.current = math.nan if st.current_ma is None else st.current_ma / 1000.0
+                    self.fb.temperature = math.nan if st.temperature_dc is None else st.temperature_dc / 10.0
+                    self.fb.faults = st.faults
+            self.consecutive_failures = 0
+            with self.lock:
+                self.fb.last_error = ""
+        except mb.BoardTimeout as exc:
+            self.consecutive_failures += 1
+            self._mark_lost(str(exc))
+            if self.consecutive_failures >= 3:  # silent board: reopen the port
+                self.link.close("no reply")
+        except mb.BoardError as exc:
+            self.board_errors += 1
+            with self.lock:
+                self.fb.last_error = str(exc)
+            if exc.code == mb.ERR_FAULT:
+                self._sent = None
+            self._read_status_quietly()
+        except (mb.ProtocolError, RuntimeError) as exc:
+            self.board_errors += 1
+            self._mark_lost(str(exc))
+
+    def _read_status_quietly(self) -> None:
+        try:
+            st = mb.FullStatus.from_reply(self.client.command("+STA?"))
+            with self.lock:
+                self.fb.enabled, self.fb.mode, self.fb.faults = st.enabled, st.mode, st.faults
+        except (mb.BoardTimeout, mb.BoardError, mb.ProtocolError):
+            pass
+
+    def _send(self, cmd: JointCommand) -> None:
+        mode = cmd.mode
+        if mode not in (mb.MODE_DISABLED, mb.MODE_VELOCITY, mb.MODE_POSITION, mb.MODE_HOLD) or \
+                not math.isfinite(cmd.setpoint) or not math.isfinite(cmd.velocity_limit):
+            mode = mb.MODE_HOLD
+        want_enabled = mode != mb.MODE_DISABLED
+        if self.fb.enabled != want_enabled or not self.fb.connected:
+            st = mb.ShortStatus.from_reply(self.client.command("+EN", int(want_enabled)))
+            self._apply_short(st)
+            with self.lock:
+                self.fb.enabled = want_enabled
+                if not want_enabled:
+                    self.fb.mode = mb.MODE_DISABLED
+        if mode == mb.MODE_DISABLED:
+            r = self.client.command("+ENC?")
+            if len(r.fields) == 2:
+                self._apply_short(mb.ShortStatus(int(r.fields[0]), int(r.fields[1]), self.fb.faults))
+            return
+        if mode == mb.MODE_VELOCITY:
+            r = self.client.command("+VEL", self.to_counts(cmd.setpoint))
+        elif mode == mb.MODE_POSITION:
+            vmax = self.to_counts(abs(cmd.velocity_limit)) if cmd.velocity_limit > 0 else 0
+            r = self.client.command("+POS", self.to_counts(cmd.setpoint), *([vmax] if vmax else []))
+        else:
+            r = self.client.command("+HOLD")
+        self._apply_short(mb.ShortStatus.from_reply(r))
+        with self.lock:
+            self.fb.mode = mode
+
+    def snapshot(self) -> JointFeedback:
+        with self.lock:
+            return JointFeedback(**self.fb.__dict__)
+
+    def close(self) -> None:
+        """Best effort: disable the power stage, then close the port."""
+        if self.link.connected:
+            try:
+                self.client.retries = 0
+                self.client.command("+EN", 0)
+            except (mb.BoardTimeout, mb.BoardError, mb.ProtocolError):
+                pass
+        self.link.close()

@@ -1,0 +1,118 @@
+"""A serial port that survives its device vanishing and coming back (pyserial, no ROS).
+
+``SerialLink(port)`` opens ``port`` (a device path or a symlink to one, e.g. a udev
+name or the simulator's pty link) on demand. Any I/O error closes it; the next call to
+``ensure_open()`` after ``reconnect_period`` tries again. If ``port`` is a symlink
+whose target changes (a replugged device that got a new node), the link is re-opened.
+Thread safety: one reader thread and writers serialised by the caller.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from typing import Callable
+
+import serial
+
+
+class SerialLink:
+    def __init__(self, port: str, baud_rate: int, read_timeout: float = 0.02, reconnect_period: float = 0.5,
+                 clock: Callable[[], float] = time.monotonic, exclusive: bool = False) -> None:
+        self.port = port
+        self.baud_rate = baud_rate
+        self.read_timeout = read_timeout
+        self.reconnect_period = reconnect_period
+        self.clock = clock
+        self.exclusive = exclusive
+        self._ser: serial.Serial | None = None
+        self._target = ""
+        self._next_try = 0.0
+        self._lock = threading.Lock()
+        self.opens = 0            # successful opens
+        self.losses = 0           # times an open device was lost
+        self.last_error = ""
+
+    @property
+    def connected(self) -> bool:
+        return self._ser is not None
+
+    @property
+    def reconnects(self) -> int:
+        """Opens after the first one."""
+        return max(0, self.opens - 1)
+
+    def ensure_open(self) -> bool:
+        """Open the port if closed and the retry period elapsed; True when open."""
+        if self._ser is not None:
+            return True
+        now = self.clock()
+        if now < self._next_try:
+            return False
+        self._next_try = now + self.reconnect_period
+        try:
+            target = os.path.realpath(self.port)
+            ser = serial.Serial(self.port, self.baud_rate, timeout=self.read_timeout,
+                                write_timeout=max(0.1, self.read_timeout), exclusive=self.exclusive or None)
+        except (serial.SerialException, OSError, ValueError) as exc:
+            self.last_error = str(exc)
+            return False
+        with self._lock:
+            self._ser = ser
+            self._target = target
+        self.opens += 1
+        self.last_error = ""
+        return True
+
+    def target_changed(self) -> bool:
+        """The symlink now points elsewhere (or vanished): the open device is stale."""
+        try:
+            return os.path.realpath(self.port) != self._target or not os.path.exists(self.port)
+        except OSError:
+            return True
+
+    def close(self, error: str = "") -> None:
+        with self._lock:
+            ser, self._ser = self._ser, None
+        if ser is not None:
+            if error:
+                self.losses += 1
+                self.last_error = error
+            try:
+                ser.close()
+            except Exception:  # noqa: BLE001 - closing a dead port
+                pass
+            self._next_try = self.clock()  # retry at once; the period applies to failed opens
+
+    def read(self, size: int = 4096) -> bytes:
+        """Up to ``size`` bytes (b"" on timeout or when closed). Errors close the port."""
+        ser = self._ser
+        if ser is None:
+            return b""
+        try:
+            n = ser.in_waiting
+            return ser.read(max(1, min(size, n)) if n else 1)
+        except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
+            self.close(f"read failed: {exc}")
+            return b""
+
+    def write(self, data: bytes) -> bool:
+        ser = self._ser
+        if ser is None:
+            return False
+        try:
+            ser.write(data)
+            return True
+        except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
+            self.close(f"write failed: {exc}")
+            return False
+
+    # the Transport protocol of MotorBoardClient
+    def reset_input_buffer(self) -> None:
+        ser = self._ser
+        if ser is not None:
+            try:
+                ser.reset_input_buffer()
+            except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
+                self.close(f"flush failed: {exc}")

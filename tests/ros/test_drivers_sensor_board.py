@@ -1,0 +1,212 @@
+"""sensor_board_driver over DDS against a real pseudo-terminal (pty + pyserial)."""
+
+from __future__ import annotations
+
+import math
+import os
+import random
+import threading
+
+import pytest
+from ros_harness import python_node, spinning_node, wait_for
+
+from b2p2_core.protocols import sensor_board as sb
+from b2p2_core.sensors.inclinometer import DualAxisInclinometer, SingleAxisInclinometer
+from b2p2_core.sensors.sharp import DEFAULT_FRONT_MODELS, DEFAULT_LATERAL_MODEL, SharpCurve
+
+from drivers_fakes import PtyDevice, SensorBoardStreamer
+
+CURVES = [SharpCurve.from_datasheet(m) for m in DEFAULT_FRONT_MODELS]
+LAT = SharpCurve.from_datasheet(DEFAULT_LATERAL_MODEL)
+CHASSIS = DualAxisInclinometer()
+FRONT = SingleAxisInclinometer()
+
+
+def mv(curve: SharpCurve, d: float) -> int:
+    return int(round(1000 * curve.distance_to_voltage(d)))
+
+
+class Scene:
+    """What the fake board measures; mutable from the test thread."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.distance = 0.25
+        self.roll, self.pitch, self.gamma = 0.1, -0.2, 0.3
+        self.override: tuple[int, int, int, int] | None = None
+
+    def frame(self) -> sb.SensorFrame:
+        with self.lock:
+            front = self.override or tuple(mv(c, self.distance) for c in CURVES)
+            cx, cy = CHASSIS.angles_to_raw(self.roll, self.pitch)
+            return sb.SensorFrame(ir_front_mv=front, ir_lateral_mv=(mv(LAT, 0.5), mv(LAT, math.inf)),  # type: ignore
+                                  chassis_raw=(round(cx), round(cy)), front_raw=round(FRONT.gamma_to_raw(self.gamma)),
+                                  servo_cdeg=-1234, flags=0)
+
+
+class Listener:
+    def __init__(self, node) -> None:
+        from b2p2_msgs.msg import SensorBoardStatus
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.qos import qos_profile_sensor_data
+        from sensor_msgs.msg import Imu, Range
+
+        self.msgs: dict[str, list] = {}
+        for topic, typ, qos in [("ir/front_0", Range, qos_profile_sensor_data),
+                                ("ir/front_2", Range, qos_profile_sensor_data),
+                                ("ir/front_3", Range, qos_profile_sensor_data),
+                                ("ir/lateral_left", Range, qos_profile_sensor_data),
+                                ("ir/lateral_right", Range, qos_profile_sensor_data),
+                                ("ir/distance", Range, qos_profile_sensor_data),
+                                ("imu/chassis", Imu, qos_profile_sensor_data),
+                                ("imu/front", Imu, qos_profile_sensor_data),
+                                ("sensor_board/status", SensorBoardStatus, 10),
+                                ("/diagnostics", DiagnosticArray, 10)]:
+            self.msgs[topic] = []
+            node.create_subscription(typ, topic, lambda m, t=topic: self.msgs[t].append(m), qos)
+
+    def last(self, topic: str):
+        return self.msgs[topic][-1] if self.msgs[topic] else None
+
+
+@pytest.fixture
+def rig(tmp_path, processes):
+    dev = PtyDevice(tmp_path / "sensor_board")
+    scene = Scene()
+    streamer = SensorBoardStreamer(dev, scene.frame)
+    streamer.start()
+    proc = processes.start(python_node("b2p2_control.nodes.sensor_board_driver", "--ros-args",
+                                       "-p", f"port:={dev.link}", "-p", "filter_window:=1",
+                                       "-p", "status_rate:=10.0", "-p", "reconnect_period:=0.1",
+                                       "-p", "distance_reference:=sensor"), name="sensor_board_driver")
+    yield dev, scene, streamer, proc
+    streamer.stop()
+    dev.close()
+
+
+def test_valid_stream_decodes_exactly(rig):
+    dev, scene, streamer, proc = rig
+    with spinning_node("listener") as (node, spin):
+        L = Listener(node)
+        wait_for(lambda: len(L.msgs["ir/front_3"]) >= 5 and len(L.msgs["imu/front"]) >= 5, 30, spin, "ranges and imu")
+        r = L.last("ir/front_3")
+        assert r.range == pytest.approx(0.25, abs=2e-3)  # mV quantisation only
+        assert r.radiation_type == 1 and r.min_range == pytest.approx(0.10) and r.max_range == pytest.approx(0.80)
+        assert r.variance > 0 and r.header.frame_id == "ir_support_link"
+        assert math.isinf(L.last("ir/front_0").range) is False
+        assert L.last("ir/lateral_left").range == pytest.approx(0.5, abs=5e-3)
+        assert L.last("ir/lateral_right").range == math.inf          # REP 117: nothing in range
+        d = L.last("ir/distance")
+        assert d.range == pytest.approx(0.25, abs=2e-3) and 0 < d.variance < r.variance
+        imu = L.last("imu/chassis")
+        q = imu.orientation
+        roll = math.atan2(2 * (q.w * q.x + q.y * q.z), 1 - 2 * (q.x ** 2 + q.y ** 2))
+        pitch = math.asin(2 * (q.w * q.y - q.z * q.x))
+        assert roll == pytest.approx(0.1, abs=3e-3) and pitch == pytest.approx(-0.2, abs=3e-3)
+        assert list(imu.angular_velocity_covariance)[0] == -1.0 and list(imu.linear_acceleration_covariance)[0] == -1.0
+        assert imu.orientation_covariance[8] == pytest.approx(1e6) and 0 < imu.orientation_covariance[0] < 1e-3
+        fq = L.last("imu/front").orientation
+        assert 2 * math.asin(fq.y) == pytest.approx(-0.3, abs=3e-3) or math.asin(2 * (fq.w * fq.y - fq.z * fq.x)) == \
+            pytest.approx(-0.3, abs=3e-3)
+        # REP 117 classes: too close, out of range, invalid
+        with scene.lock:
+            scene.override = (mv(CURVES[0], 0.01 + CURVES[0].peak_distance), 5000, sb.INVALID_MV, 100)
+        wait_for(lambda: L.last("ir/front_3").range == math.inf and math.isnan(L.last("ir/front_2").range), 10, spin,
+                 "REP 117 classes")
+        wait_for(lambda: L.last("sensor_board/status") is not None and L.last("sensor_board/status").frame_rate > 50,
+                 10, spin, "status at the board's rate")
+        st = L.last("sensor_board/status")
+        assert st.connected and st.frames_rejected == 0 and st.protocol_version == 1 and st.frame_rate < 150
+        assert proc.alive()
+
+
+def test_garbage_bursts_and_corruption_counted_frames_recovered(rig):
+    dev, scene, streamer, proc = rig
+    rng = random.Random(5)
+    with spinning_node("listener") as (node, spin):
+        L = Listener(node)
+        wait_for(lambda: L.last("sensor_board/status") is not None and L.last("sensor_board/status").connected, 30,
+                 spin, "connected")
+        base = L.last("sensor_board/status").frames_ok
+        # 200 injections: random garbage, corrupted copies of frames, truncated frames, fake syncs
+        enc = sb.SensorFrameEncoder(first_seq=40000)
+        for k in range(200):
+            kind = k % 4
+            if kind == 0:
+                junk = bytes(rng.randrange(256) for _ in range(rng.randint(1, 120)))
+            elif kind == 1:
+                f = bytearray(enc.encode(scene.frame()))
+                f[rng.randrange(7, len(f))] ^= 0xFF
+                junk = bytes(f)
+            elif kind == 2:
+                junk = enc.encode(scene.frame())[: rng.randint(3, 30)]
+            else:
+                junk = sb.SYNC + bytes([1, 1, 0, 0, 60])
+            streamer.inject(junk)
+            if k % 20 == 0:
+                spin(0.01)
+        # a burst: 300 valid frames at once
+        burst = b"".join(streamer.enc.encode(scene.frame()) for _ in range(300))
+        streamer.inject(burst)
+        sent_before = streamer.sent
+        wait_for(lambda: streamer.sent > sent_before + 50, 20, spin, "stream goes on")
+        wait_for(lambda: L.last("sensor_board/status").checksum_errors > 0 and
+                 L.last("sensor_board/status").length_errors > 0, 20, spin, "rejections counted")
+        st = L.last("sensor_board/status")
+        assert st.frames_rejected >= 100 and st.bytes_discarded > 0
+        # every valid frame came through: frames_ok grows by everything the streamer sent
+        target = streamer.sent
+        wait_for(lambda: L.last("sensor_board/status").frames_ok >= base + 300 + (target - sent_before) - 5, 20, spin,
+                 "frames after garbage recovered")
+        assert proc.alive()
+        # the node stays responsive: its parameter service answers
+        from rcl_interfaces.srv import GetParameters
+        cli = node.create_client(GetParameters, "/sensor_board_driver/get_parameters")
+        wait_for(cli.service_is_ready, 10, spin, "parameter service")
+        fut = cli.call_async(GetParameters.Request(names=["port"]))
+        wait_for(fut.done, 5, spin, "parameter reply")
+        assert fut.result().values[0].string_value == str(dev.link)
+
+
+def test_unplug_replug_and_wrong_baud(rig):
+    dev, scene, streamer, proc = rig
+    with spinning_node("listener") as (node, spin):
+        L = Listener(node)
+        wait_for(lambda: L.last("sensor_board/status") is not None and L.last("sensor_board/status").connected, 30,
+                 spin, "connected")
+        streamer.paused.set()
+        dev.unplug()
+        wait_for(lambda: not L.last("sensor_board/status").connected, 10, spin, "disconnect seen")
+        wait_for(lambda: L.last("/diagnostics").status[0].level == b"\x02", 10, spin, "diagnostics ERROR")
+        n = len(L.msgs["imu/chassis"])
+        dev.replug()  # a new pty behind the same symlink
+        streamer.paused.clear()
+        wait_for(lambda: L.last("sensor_board/status").connected and len(L.msgs["imu/chassis"]) > n + 20, 20, spin,
+                 "reconnected")
+        assert L.last("sensor_board/status").reconnects == 1
+        # wrong baud rate: the line delivers noise only
+        streamer.paused.set()
+        rng = random.Random(9)
+        stop = threading.Event()
+
+        def noise() -> None:
+            while not stop.is_set():
+                dev.write(bytes(rng.choice([0x00, 0x80, 0xF8, 0xFE, 0xE0, 0xB2, 0x5A]) for _ in range(64)))
+                stop.wait(0.005)
+
+        t = threading.Thread(target=noise, daemon=True)
+        t.start()
+        try:
+            wait_for(lambda: not L.last("sensor_board/status").connected, 10, spin, "no valid frames")
+            wait_for(lambda: "no valid frame" in L.last("/diagnostics").status[0].message, 10, spin, "diagnosis")
+            assert L.last("/diagnostics").status[0].level == b"\x02"
+            ok = L.last("sensor_board/status").frames_ok
+            rejected = L.last("sensor_board/status").bytes_discarded
+            wait_for(lambda: L.last("sensor_board/status").bytes_discarded > rejected + 1000, 10, spin, "noise counted")
+            assert L.last("sensor_board/status").frames_ok == ok
+        finally:
+            stop.set()
+            t.join(2)
+        streamer.paused.clear()
+        wait_for(lambda: L.last("sensor_board/status").connected, 10, spin, "recovered after noise")
+        assert proc.alive()
