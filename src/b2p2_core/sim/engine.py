@@ -204,6 +204,11 @@ class Simulation:
             target = 0.0
             if drive and m.mode == MODE_VELOCITY:
                 target = float(np.clip(m.setpoint, -r.max_track_speed, r.max_track_speed))
+            elif drive and m.mode == MODE_POSITION:  # belt travel set-point (m), rate-limited
+                vlim = r.max_track_speed if m.velocity_limit <= 0 else min(m.velocity_limit, r.max_track_speed)
+                target = float(np.clip(2.0 * (m.setpoint - self.track_travel[side]), -vlim, vlim))
+            elif drive and m.mode == MODE_HOLD:
+                target = float(np.clip(2.0 * (m.hold_position - self.track_travel[side]), -0.2, 0.2))
             v = self.belt_speed[side]
             dv = float(np.clip(target - v, -p.track_accel_limit * dt, p.track_accel_limit * dt))
             v = v + dv if drive else 0.0
