@@ -1,0 +1,1 @@
+"""Autonomous stair climbing (thesis chapter 5): quasi-static simulator, network, training."""

@@ -1,0 +1,204 @@
+"""B2P2's planar geometric model for the quasi-static stair simulator (thesis §3.2, §5.5.2).
+
+Plane of travel: world x forward (up the stair), z up, metres. A pose is the rear axle
+(axle 1) position ``(x1, z1)`` and the chassis inclination ``beta`` (rad, nose-up > 0,
+thesis chapter 5 convention, the NEGATIVE of the REP 103 pitch). The front part is at
+``theta`` (rad, > 0 lifts it) and the lead screw at ``l`` (m). Axles:
+
+    A1 = (x1, z1)
+    A2 = A1 + L1 (cos beta, sin beta)
+    A3 = A2 + (L2 + l) (cos(beta + theta), sin(beta + theta))
+
+The track hull is the convex hull of the three pulley circles (radius r): the axle
+triangle widened by r. Everything here broadcasts over leading array dimensions so that
+one call handles a whole population and many candidate poses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..robot import Robot, load_robot
+from .. import tension
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Named model parameters that the thesis does not give and that were calibrated.
+
+    See b2p2_control/doc/stair_climbing.md ("Calibration") for how each value was chosen
+    against the thesis's own capabilities (10 x 0.20 x 0.25 climbed, 0.35 m step).
+    """
+
+    #: Steepest track tangent (rad above horizontal) along which the belt can haul the
+    #: robot at a contact. A rubber track with grousers hooks stair nosings: the thesis
+    #: grid (Fig. 5.21) has 59 deg stairs (0.25 rise x 0.15 run) that B2P2 climbed, so
+    #: the value must exceed 59 deg; 68 deg (tan = 2.5) is used.
+    max_climb_angle: float = float(np.radians(68.0))
+    #: Offset added to the chassis (S1) CoG of the robot YAML, (dx, dz) in the chassis
+    #: frame, m. With the plain B.3 reading (CoG 3.5 cm above the axle line, mid-chassis)
+    #: no policy crosses a 0.15 m riser from the floor here: the CoG never gets ahead of
+    #: the first nosing while the rear pulley is down (same finding as the field notes'
+    #: pybullet probe). (+0.08, -0.03), the offset with which that probe climbed,
+    #: makes the thesis's own capabilities reachable; see the doc ("Calibration").
+    chassis_cog_offset: tuple[float, float] = (0.08, -0.03)
+    #: Track slack the climber keeps in relaxed mode: l is set so that the hull
+    #: perimeter is K - slack (then clipped to the lead-screw travel), m.
+    relaxed_slack: float = 0.01
+
+
+@dataclass(frozen=True)
+class PlanarRobot:
+    """The numbers of B2P2 the planar model needs (from the robot YAML)."""
+
+    r: float  # pulley radius, m
+    l1: float  # axle 1 - axle 2, m
+    l2: float  # minimum axle 2 - axle 3, m
+    l_min: float
+    l_max: float
+    theta_min: float
+    theta_max: float
+    theta_rate: float  # rad/s
+    l_rate: float  # m/s
+    m_chassis: float
+    m_front: float
+    m_ext: float
+    cog_chassis: tuple[float, float]  # chassis frame (x, z), m
+    cog_front: tuple[float, float]  # front-part frame at axle 2 (along, normal), m
+    cog_ext: tuple[float, float]  # extension frame at axle 2 + l (along, normal), m
+    ir_mount: tuple[float, float]  # IR support in the chassis frame (x, z), m
+    robot: Robot = field(compare=False, repr=False)
+    calibration: Calibration = field(default_factory=Calibration)
+
+    @property
+    def mass(self) -> float:
+        return self.m_chassis + self.m_front + self.m_ext
+
+    @classmethod
+    def from_robot(cls, robot: Robot | None = None, calibration: Calibration | None = None) -> "PlanarRobot":
+        robot = robot or load_robot()
+        cal = calibration or Calibration()
+        cc = robot.chassis.cog
+        ir = robot.sensors.get("ir_support", {}).get("xyz", [robot.axle_1_2, 0.0, 0.08])
+        return cls(
+            r=robot.pulley_radius,
+            l1=robot.axle_1_2,
+            l2=robot.axle_2_3_min,
+            l_min=robot.elongation.lower,
+            l_max=robot.elongation.upper,
+            theta_min=robot.front.lower,
+            theta_max=robot.front.upper,
+            theta_rate=robot.front.velocity,
+            l_rate=robot.elongation.velocity,
+            m_chassis=robot.chassis.mass,
+            m_front=robot.front_solid.mass,
+            m_ext=robot.extension.mass,
+            # The URDF link frames are x forward, z up: (x, z) is the planar CoG.
+            cog_chassis=(cc[0] + cal.chassis_cog_offset[0], cc[2] + cal.chassis_cog_offset[1]),
+            cog_front=(robot.front_solid.cog[0], robot.front_solid.cog[2]),
+            cog_ext=(robot.extension.cog[0], robot.extension.cog[2]),
+            ir_mount=(float(ir[0]), float(ir[2])),
+            robot=robot,
+            calibration=cal,
+        )
+
+    def relaxed_elongation(self, theta: FloatArray | float) -> FloatArray:
+        """l the climber commands in relaxed mode at angle theta: perimeter K - slack, m."""
+        k = self.robot.track_nominal_length - self.calibration.relaxed_slack
+        lo, hi = tension.elongation_band(self.robot, theta)
+        le = tension.elongation_for_length(self.robot, theta, k)
+        return np.clip(np.clip(le, lo, np.maximum(lo, hi)), self.l_min, self.l_max)
+
+
+def axles(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArray,
+          theta: FloatArray, l: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Axle centres: (xs, zs), each of shape (..., 3)."""
+    cb, sb = np.cos(beta), np.sin(beta)
+    a = m.l2 + l
+    cf, sf = np.cos(beta + theta), np.sin(beta + theta)
+    x2 = x1 + m.l1 * cb
+    z2 = z1 + m.l1 * sb
+    xs = np.stack(np.broadcast_arrays(x1, x2, x2 + a * cf), axis=-1)
+    zs = np.stack(np.broadcast_arrays(z1, z2, z2 + a * sf), axis=-1)
+    return xs, zs
+
+
+def centre_of_gravity(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArray,
+                      theta: FloatArray, l: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Whole-robot CoG in the world plane, m (the static criterion of §3.3 uses its x)."""
+    cb, sb = np.cos(beta), np.sin(beta)
+    cf, sf = np.cos(beta + theta), np.sin(beta + theta)
+    cx, cz = m.cog_chassis
+    x_c = x1 + cx * cb - cz * sb
+    z_c = z1 + cx * sb + cz * cb
+    x2 = x1 + m.l1 * cb
+    z2 = z1 + m.l1 * sb
+    fx, fz = m.cog_front
+    x_f = x2 + fx * cf - fz * sf
+    z_f = z2 + fx * sf + fz * cf
+    ex, ez = m.cog_ext
+    ex = ex + l
+    x_e = x2 + ex * cf - ez * sf
+    z_e = z2 + ex * sf + ez * cf
+    mt = m.mass
+    return ((m.m_chassis * x_c + m.m_front * x_f + m.m_ext * x_e) / mt,
+            (m.m_chassis * z_c + m.m_front * z_f + m.m_ext * z_e) / mt)
+
+
+def ir_sensor_position(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """World position of the stabilised IR support (chassis mount of the robot YAML)."""
+    cb, sb = np.cos(beta), np.sin(beta)
+    mx, mz = m.ir_mount
+    return x1 + mx * cb - mz * sb, z1 + mx * sb + mz * cb
+
+
+def lower_envelope(xs: FloatArray, zs: FloatArray, r: float, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Lowest hull point above abscissa ``x`` and the hull's slope there.
+
+    ``xs``, ``zs``: axle centres (..., 3); ``x``: (..., C) abscissas (broadcast against
+    the leading dims of xs). Returns (g, slope) of shape (..., C); +inf where x is
+    outside the hull's horizontal extent. The hull is the union of the three edge
+    capsules, so its lower envelope is the minimum of the three circles' lower arcs and
+    the three edges' offset segments (offset by r along the downward normal).
+    """
+    big = np.inf
+    g = np.full(np.broadcast_shapes(x.shape, xs.shape[:-1] + (1,)), big)
+    slope = np.zeros_like(g)
+    r2 = r * r
+    for i in range(3):
+        cx = xs[..., i:i + 1]
+        cz = zs[..., i:i + 1]
+        dx = x - cx
+        inside = np.abs(dx) <= r
+        root = np.sqrt(np.maximum(r2 - dx * dx, 1e-12))
+        v = np.where(inside, cz - root, big)
+        better = v < g
+        g = np.where(better, v, g)
+        slope = np.where(better, np.clip(dx / root, -1e3, 1e3), slope)
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        px, pz = xs[..., i:i + 1], zs[..., i:i + 1]
+        qx, qz = xs[..., j:j + 1], zs[..., j:j + 1]
+        dx, dz = qx - px, qz - pz
+        length = np.sqrt(dx * dx + dz * dz)
+        nx, nz = -dz / length, dx / length
+        flip = nz > 0
+        nx = np.where(flip, -nx, nx)
+        nz = np.where(flip, -nz, nz)
+        ax, az = px + r * nx, pz + r * nz
+        bx, bz = qx + r * nx, qz + r * nz
+        lo = np.minimum(ax, bx)
+        hi = np.maximum(ax, bx)
+        denom = np.where(np.abs(bx - ax) < 1e-9, 1e-9, bx - ax)
+        s = dz / np.where(np.abs(dx) < 1e-9, 1e-9, dx)
+        v = az + (x - ax) * (bz - az) / denom
+        ok = (x >= lo) & (x <= hi) & (np.abs(dx) > 1e-6)
+        v = np.where(ok, v, big)
+        better = v < g
+        g = np.where(better, v, g)
+        slope = np.where(better, s, slope)
+    return g, slope

@@ -1,0 +1,380 @@
+"""Quasi-static 2-D stair simulator of B2P2, vectorised over a batch of robots (§5.5.2).
+
+Each batch element is one robot (one controller) on its own stair. One step of the
+simulation is ``drive_step`` metres of belt travel (``drive_step / speed`` seconds):
+
+1. sensors: the level infrared ray from the stabilised support (range, noise), the
+   chassis inclination beta = gamma - theta (5.5) with inclinometer noise;
+2. the controller gives a theta command; theta follows it at the joint's rate limit,
+   l follows the relaxed-mode elongation at the lead screw's rate;
+3. drive: the robot is translated by ``drive_step`` along the track tangent at the
+   driving contact (the frontmost contact whose tangent is climbable, else the
+   horizontal), then *settled*: a local search over rotations of the pitch around the
+   previous value, each candidate dropped vertically onto the stair (the hull = axle
+   triangle widened by the pulley radius, tested against the stair as columns), keeps
+   the lowest centre of gravity among the admissible candidates (no lift beyond a
+   small tolerance; for a drive, the new frontmost contact must be climbable: its
+   track tangent at most ``Calibration.max_climb_angle`` above the horizontal);
+4. if no drive candidate is admissible, the robot is blocked (the track slips): only the
+   posture change is applied, or nothing if it would push into the stair (the motor
+   stalls);
+5. a second settling pass (gravity only), then the static criterion: the CoG
+   projection behind the rearmost contact (or beta beyond ``tip_pitch``) is a tip-over.
+
+The run of an element ends on success (rear axle past the last nosing), tip-over,
+stuck (no progress for ``stuck_time``) or the step budget.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Protocol
+
+import numpy as np
+
+from .model import PlanarRobot, axles, centre_of_gravity, ir_sensor_position, lower_envelope
+from .stairsets import StairBatch
+
+EPS_COL = 1e-6
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Simulation parameters (SI). Defaults are the ones used for training."""
+
+    speed: float = 0.20  # m/s forward belt speed while climbing
+    drive_step: float = 0.01  # m of belt travel per step
+    start_gap: float = 0.5  # m from the front pulley to the first riser at start
+    ir_min: float = 0.03  # m, SHARP set of chapter 5: 3 to 80 cm
+    ir_max: float = 0.80
+    ir_noise_rel: float = 0.03  # relative std of the range noise
+    ir_noise_abs: float = 0.005  # m, absolute std
+    incl_noise: float = float(np.radians(0.5))  # rad, std of beta = gamma - theta
+    settle_angles: tuple[float, ...] = tuple(np.radians(
+        [0.0, 0.1, -0.1, 0.3, -0.3, 0.6, -0.6, 1.0, -1.0, 1.6, -1.6, 2.4, -2.4, 3.2, -3.2]))
+    lift_tol: float = 0.002  # m a drive may raise the CoG beyond what the translation does
+    contact_tol: float = 0.003  # m: columns this close to bearing are contacts
+    tip_pitch: float = float(np.radians(80.0))
+    stuck_time: float = 4.0  # s without 1 cm of progress -> stuck
+    goal_margin: float = 0.08  # m past the last nosing for the rear axle: success
+    budget_factor: float = 2.5  # step budget = factor x path length / drive_step + 100
+    initial_theta: float = 0.0
+
+
+class Policy(Protocol):
+    """Maps observations of a batch to theta commands (rad), shape (B,)."""
+
+    def __call__(self, distance: np.ndarray, beta: np.ndarray, theta: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass
+class SimResult:
+    """Per-element outcome (arrays of shape (B,)) and optional traces (T, B)."""
+
+    progress: np.ndarray  # fraction of the path done, [0, 1]
+    x_end: np.ndarray  # m, rear axle x at the end
+    success: np.ndarray  # bool
+    tipped: np.ndarray  # bool
+    stuck: np.ndarray  # bool
+    steps_climbed: np.ndarray  # int, nosings passed by the rear axle
+    beta_max: np.ndarray  # rad, max |beta|
+    beta_rate_max: np.ndarray  # rad/s, max |d beta / dt|
+    theta_move_mean: np.ndarray  # rad per step, mean |delta theta|
+    time: np.ndarray  # s simulated
+    blocked_fraction: np.ndarray
+    trace: dict[str, np.ndarray] | None = None
+
+    def row(self, i: int) -> dict[str, float]:
+        return {k: float(getattr(self, k)[i]) for k in (
+            "progress", "x_end", "success", "tipped", "stuck", "steps_climbed", "beta_max",
+            "beta_rate_max", "theta_move_mean", "time", "blocked_fraction")}
+
+
+@dataclass
+class _Rest:
+    z: np.ndarray  # (B,K) rear-axle height resting on the stair
+    cog_x: np.ndarray  # (B,K)
+    cog_z: np.ndarray  # (B,K)
+    front_angle: np.ndarray  # (B,K) climb angle of the frontmost contact
+    front_x: np.ndarray
+    drive_angle: np.ndarray  # (B,K) tangent angle of the frontmost climbable contact (or 0)
+
+
+def _rest(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, beta: np.ndarray,
+          theta: np.ndarray, l: np.ndarray, rows: np.ndarray | None = None) -> _Rest:
+    """Rest the robots at rear-axle abscissa x1 (B,) for candidate pitches beta (B,K)."""
+    a = st.a if rows is None else st.a[rows]
+    b = st.b if rows is None else st.b[rows]
+    h = st.h if rows is None else st.h[rows]
+    a, b, h = a[:, None, :], b[:, None, :], h[:, None, :]
+    zero = np.zeros_like(beta)
+    x1 = np.broadcast_to(x1 if x1.ndim == 2 else x1[:, None], beta.shape)
+    xs, zs = axles(m, x1, zero, beta, theta[:, None], l[:, None])  # (B,K,3)
+    r = m.r
+    lo = xs.min(-1) - r
+    hi = xs.max(-1) + r
+    lowest = np.argmin(zs, axis=-1)
+    xstar = np.take_along_axis(xs, lowest[..., None], axis=-1)  # (B,K,1)
+    xe = np.clip(xstar, a + EPS_COL, b)  # (B,K,C)
+    valid = (a + EPS_COL <= hi[..., None]) & (b >= lo[..., None])
+    g, slope = lower_envelope(xs, zs, r, xe)
+    lift = np.where(valid & np.isfinite(g), h - g, -np.inf)
+    z = lift.max(-1)
+    contact = lift >= (z[..., None] - cfg.contact_tol)
+    cx = np.where(contact, xe, -np.inf)
+    fidx = np.argmax(cx, axis=-1)[..., None]
+    front_x = np.take_along_axis(cx, fidx, -1)[..., 0]
+    front_angle = np.arctan(np.take_along_axis(slope, fidx, -1)[..., 0])
+    ang = np.arctan(slope)
+    climbable = contact & (ang <= m.calibration.max_climb_angle)
+    cxc = np.where(climbable, xe, -np.inf)
+    didx = np.argmax(cxc, axis=-1)[..., None]
+    drive_angle = np.where(climbable.any(-1), np.take_along_axis(ang, didx, -1)[..., 0], 0.0)
+    gx, gz = centre_of_gravity(m, x1, zero, beta, theta[:, None], l[:, None])
+    return _Rest(z=z, cog_x=gx, cog_z=gz + z, front_angle=front_angle, front_x=front_x,
+                 drive_angle=drive_angle)
+
+
+def support_interval(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, z1: np.ndarray,
+                     beta: np.ndarray, theta: np.ndarray, l: np.ndarray,
+                     rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Rearmost and frontmost contact points of resting poses (B,): the 2-D support polygon.
+
+    Returns (x_rear, x_front, z_rear, z_front), m.
+
+    On each column the contact set of the convex hull is an interval whose ends are
+    among the pulleys' lowest points and the nosing, so those points are tested.
+    """
+    a = st.a if rows is None else st.a[rows]
+    b = st.b if rows is None else st.b[rows]
+    h = st.h if rows is None else st.h[rows]
+    xs, zs = axles(m, x1, z1, beta, theta, l)  # (B,3)
+    pts = np.concatenate([np.broadcast_to(xs[:, None, :], a.shape + (3,)), (a + EPS_COL)[..., None]], -1)
+    pts = np.clip(pts, (a + EPS_COL)[..., None], b[..., None])  # (B,C,4)
+    lo = xs.min(-1) - m.r
+    hi = xs.max(-1) + m.r
+    inside = (pts >= lo[:, None, None]) & (pts <= hi[:, None, None])
+    g, _ = lower_envelope(xs[:, None, :], zs[:, None, :], m.r, pts)
+    touch = inside & (g <= h[..., None] + cfg.contact_tol)
+    bsz = pts.shape[0]
+    flat_r = np.where(touch, pts, np.inf).reshape(bsz, -1)
+    flat_f = np.where(touch, pts, -np.inf).reshape(bsz, -1)
+    hh = np.broadcast_to(h[..., None], pts.shape).reshape(bsz, -1)
+    ir = np.argmin(flat_r, -1)
+    jf = np.argmax(flat_f, -1)
+    rear = flat_r[np.arange(bsz), ir]
+    front = flat_f[np.arange(bsz), jf]
+    zr = hh[np.arange(bsz), ir]
+    zf = hh[np.arange(bsz), jf]
+    # no contact at all (free fall): pivot about the rear axle
+    none = ~np.isfinite(rear)
+    rear = np.where(none, x1, rear); zr = np.where(none, z1 - m.r, zr)
+    front = np.where(none, x1, front); zf = np.where(none, z1 - m.r, zf)
+    return rear, front, zr, zf
+
+
+def _pivot_candidates(x1: np.ndarray, z1: np.ndarray, beta: np.ndarray, px: np.ndarray, pz: np.ndarray,
+                      qx: np.ndarray, qz: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Poses rotated about pivot P (rear contact) and Q (front contact): x1, z1, beta of shape (B, 2K)."""
+    c, s_ = np.cos(angles)[None, :], np.sin(angles)[None, :]
+    outs_x, outs_z = [], []
+    for ox, oz in ((px, pz), (qx, qz)):
+        dx = (x1 - ox)[:, None]
+        dz = (z1 - oz)[:, None]
+        outs_x.append(ox[:, None] + c * dx - s_ * dz)
+        outs_z.append(oz[:, None] + s_ * dx + c * dz)
+    bx = np.concatenate(outs_x, 1)
+    bz = np.concatenate(outs_z, 1)
+    bb = beta[:, None] + np.concatenate([angles, angles])[None, :]
+    return bx, bz, bb
+
+
+def _choose(rest: _Rest, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Index of the admissible candidate with the lowest CoG; and whether any exists."""
+    score = np.where(ok, rest.cog_z, np.inf)
+    k = np.argmin(score, axis=-1)
+    return k, ok.any(-1)
+
+
+def _pick(arr: np.ndarray, k: np.ndarray) -> np.ndarray:
+    return np.take_along_axis(arr, k[:, None], -1)[:, 0]
+
+
+def measure_distance(m: PlanarRobot, st: StairBatch, x1: np.ndarray, z1: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    """True level-ray range from the IR support to the first face ahead (m; inf if none)."""
+    sx, sz = ir_sensor_position(m, x1, z1, beta)
+    ahead = (st.a > sx[:, None]) & (st.h >= sz[:, None]) & (st.a < 1e8)
+    d = np.where(ahead, st.a - sx[:, None], np.inf).min(-1)
+    return d
+
+
+def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, model: PlanarRobot | None = None,
+             cfg: SimConfig | None = None, noise_seeds: np.ndarray | int | None = 0,
+             record: bool = False, max_steps: int | None = None) -> SimResult:
+    """Simulate B robots at once; element i runs ``policy`` row i on stair i.
+
+    ``noise_seeds``: one int per element (or one for all); the sensor noise of element i
+    depends only on its seed, so a batch gives the same results as one-by-one runs.
+    ``None`` disables the noise.
+    """
+    m = model or PlanarRobot.from_robot()
+    cfg = cfg or SimConfig()
+    bsz = stairs.size
+    dt = cfg.drive_step / cfg.speed
+    front_len = m.l1 + m.l2 + float(m.relaxed_elongation(cfg.initial_theta)) + m.r
+    x1 = stairs.first_riser - cfg.start_gap - front_len
+    x_start = x1.copy()
+    x_goal = stairs.last_nosing + cfg.goal_margin
+    path = x_goal - x_start
+    n_max = int(np.ceil(cfg.budget_factor * path.max() / cfg.drive_step)) + 100
+    if max_steps is not None:
+        n_max = min(n_max, max_steps)
+    theta = np.full(bsz, cfg.initial_theta)
+    l = m.relaxed_elongation(theta)
+    beta = np.zeros(bsz)
+
+    # Noise streams, one per element.
+    if noise_seeds is None:
+        n_ir_rel = np.zeros((n_max, bsz)); n_ir_abs = np.zeros((n_max, bsz)); n_b = np.zeros((n_max, bsz))
+    else:
+        seeds = np.broadcast_to(np.asarray(noise_seeds, dtype=np.int64), (bsz,))
+        n_ir_rel = np.empty((n_max, bsz)); n_ir_abs = np.empty((n_max, bsz)); n_b = np.empty((n_max, bsz))
+        cache: dict[int, np.ndarray] = {}
+        for i, s in enumerate(seeds):
+            s = int(s)
+            if s not in cache:
+                cache[s] = np.random.default_rng([s, 0xB2B2]).standard_normal((3, n_max))
+            n_ir_rel[:, i], n_ir_abs[:, i], n_b[:, i] = cache[s]
+        n_ir_rel *= cfg.ir_noise_rel; n_ir_abs *= cfg.ir_noise_abs; n_b *= cfg.incl_noise
+
+    zero_c = np.zeros((1, 1))
+    rest0 = _rest(m, stairs, cfg, x1, beta[:, None] + zero_c, theta, l)
+    z1 = rest0.z[:, 0]
+    drive_angle = rest0.drive_angle[:, 0]
+    cogz_now = rest0.cog_z[:, 0].copy()
+    angs = np.asarray(cfg.settle_angles)
+    rx0, fx0, rz0, fz0 = support_interval(m, stairs, cfg, x1, z1, beta, theta, l)
+    piv = [rx0, rz0, fx0, fz0]
+
+    active = np.ones(bsz, dtype=bool)
+    success = np.zeros(bsz, dtype=bool)
+    tipped = np.zeros(bsz, dtype=bool)
+    stuck = np.zeros(bsz, dtype=bool)
+    best_x = x1.copy()
+    best_t = np.zeros(bsz)
+    beta_max = np.zeros(bsz)
+    rate_max = np.zeros(bsz)
+    dtheta_sum = np.zeros(bsz)
+    blocked_n = np.zeros(bsz)
+    steps = np.zeros(bsz)
+    stuck_steps = int(round(cfg.stuck_time / dt))
+    tr: dict[str, list[np.ndarray]] = {k: [] for k in ("x1", "z1", "beta", "theta", "l", "distance")}
+
+    for t in range(n_max):
+        if not active.any():
+            break
+        idx = np.flatnonzero(active)
+        sx1, sz1, sb, sth, sl = x1[idx], z1[idx], beta[idx], theta[idx], l[idx]
+        sub = StairBatch(a=stairs.a[idx], b=stairs.b[idx], h=stairs.h[idx], first_riser=stairs.first_riser[idx],
+                         last_nosing=stairs.last_nosing[idx], n_steps=stairs.n_steps[idx], stairs=())
+        # 1. sensors
+        d_true = measure_distance(m, sub, sx1, sz1, sb)
+        d = d_true * (1.0 + n_ir_rel[t, idx]) + n_ir_abs[t, idx]
+        d = np.where(np.isfinite(d_true), np.clip(d, cfg.ir_min, cfg.ir_max), cfg.ir_max)
+        d = np.where(d_true > cfg.ir_max, cfg.ir_max, d)
+        b_meas = sb + n_b[t, idx]
+        # 2. controller and joints
+        cmd = np.asarray(policy(d, b_meas, sth, rows=idx) if getattr(policy, "takes_rows", False)
+                         else policy(d, b_meas, sth), dtype=float)
+        cmd = np.clip(np.nan_to_num(cmd, nan=0.0), m.theta_min, m.theta_max)
+        dth_max = m.theta_rate * dt
+        nth = sth + np.clip(cmd - sth, -dth_max, dth_max)
+        l_target = m.relaxed_elongation(nth)
+        dl_max = m.l_rate * dt
+        nl = sl + np.clip(l_target - sl, -dl_max, dl_max)
+        # 3. drive along the tangent at the driving contact, then rotations about the
+        #    (translated) contacts
+        da = drive_angle[idx]
+        ddx, ddz = cfg.drive_step * np.cos(da), cfg.drive_step * np.sin(da)
+        prx, prz, pfx, pfz = piv[0][idx], piv[1][idx], piv[2][idx], piv[3][idx]
+        cz_prev = cogz_now[idx]
+        cx1, cz1, cb = _pivot_candidates(sx1 + ddx, sz1 + ddz, sb, prx + ddx, prz + ddz, pfx + ddx, pfz + ddz, angs)
+        rd = _rest(m, stairs, cfg, cx1, cb, nth, nl, rows=idx)
+        # traction bounds how fast the drive can raise the CoG (the climbable slope)
+        cz_t = cz_prev + cfg.drive_step * np.sin(m.calibration.max_climb_angle)
+        ok_d = (rd.z <= cz1 + cfg.lift_tol) & (rd.cog_z <= cz_t[:, None] + cfg.lift_tol) \
+            & (rd.front_angle <= m.calibration.max_climb_angle) & (np.abs(cb) < cfg.tip_pitch + 0.2)
+        kd, any_d = _choose(rd, ok_d)
+        # 4. blocked: posture change only (the front part may lift the robot by as much
+        #    as its pulley moved), else nothing (the motor stalls)
+        px1, pz1, pb = _pivot_candidates(sx1, sz1, sb, prx, prz, pfx, pfz, angs)
+        rp = _rest(m, stairs, cfg, px1, pb, nth, nl, rows=idx)
+        move = np.abs(nth - sth) * (m.l2 + nl + m.r) + np.abs(nl - sl)
+        ok_p = (rp.z <= pz1 + (cfg.lift_tol + move)[:, None]) & (rp.cog_z <= (cz_prev + cfg.lift_tol + move)[:, None])
+        kp, any_p = _choose(rp, ok_p)
+        nx1 = np.where(any_d, _pick(cx1, kd), np.where(any_p, _pick(px1, kp), sx1))
+        nb = np.where(any_d, _pick(cb, kd), np.where(any_p, _pick(pb, kp), sb))
+        nz1 = np.where(any_d, _pick(rd.z, kd), np.where(any_p, _pick(rp.z, kp), sz1))
+        keep_cfg = ~any_d & ~any_p
+        nth = np.where(keep_cfg, sth, nth)
+        nl = np.where(keep_cfg, sl, nl)
+        blocked_n[idx] += ~any_d
+        # 5. gravity: rotations about the contacts that lower the CoG
+        grx, gfx, grz, gfz = support_interval(m, stairs, cfg, nx1, nz1, nb, nth, nl, rows=idx)
+        gx1, gz1, gb = _pivot_candidates(nx1, nz1, nb, grx, grz, gfx, gfz, angs)
+        rs = _rest(m, stairs, cfg, gx1, gb, nth, nl, rows=idx)
+        ok_s = rs.z <= gz1 + cfg.lift_tol
+        ok_s[:, 0] = True
+        ks, _ = _choose(rs, ok_s)
+        nb = _pick(gb, ks)
+        nx1 = _pick(gx1, ks)
+        nz1 = _pick(rs.z, ks)
+        cogx = _pick(rs.cog_x, ks)
+        rear_x, front_x, rear_z, front_z = support_interval(m, stairs, cfg, nx1, nz1, nb, nth, nl, rows=idx)
+        piv[0][idx], piv[1][idx], piv[2][idx], piv[3][idx] = rear_x, rear_z, front_x, front_z
+        drive_angle[idx] = _pick(rs.drive_angle, ks)
+        cogz_now[idx] = _pick(rs.cog_z, ks)
+        # bookkeeping
+        rate = np.abs(nb - sb) / dt
+        rate_max[idx] = np.maximum(rate_max[idx], rate)
+        beta_max[idx] = np.maximum(beta_max[idx], np.abs(nb))
+        dtheta_sum[idx] += np.abs(nth - sth)
+        steps[idx] += 1
+        x1[idx], z1[idx], beta[idx], theta[idx], l[idx] = nx1, nz1, nb, nth, nl
+        if record:
+            for k, v in (("x1", x1), ("z1", z1), ("beta", beta), ("theta", theta), ("l", l)):
+                tr[k].append(v.copy())
+            dd = np.full(bsz, np.nan); dd[idx] = d
+            tr["distance"].append(dd)
+        tip = (cogx < rear_x - 1e-3) | (np.abs(nb) > cfg.tip_pitch)
+        win = (nx1 >= x_goal[idx]) & ~tip
+        improved = nx1 > best_x[idx] + 0.01
+        best_x[idx] = np.where(improved, nx1, best_x[idx])
+        best_t[idx] = np.where(improved, t, best_t[idx])
+        stk = (t - best_t[idx]) >= stuck_steps
+        tipped[idx] |= tip
+        success[idx] |= win
+        stuck[idx] |= stk & ~tip & ~win
+        active[idx] = ~(tip | win | stk)
+
+    climbed = (x1[:, None] > stairs.a[:, 1:] + 1e-9) & (stairs.a[:, 1:] < 1e8)
+    progress = np.clip((x1 - x_start) / path, 0.0, 1.0)
+    trace = None
+    if record:
+        trace = {k: np.array(v) for k, v in tr.items()}
+    return SimResult(progress=progress, x_end=x1, success=success, tipped=tipped, stuck=stuck,
+                     steps_climbed=climbed.sum(-1), beta_max=beta_max, beta_rate_max=rate_max,
+                     theta_move_mean=dtheta_sum / np.maximum(steps, 1), time=steps * dt,
+                     blocked_fraction=blocked_n / np.maximum(steps, 1), trace=trace)
+
+
+@dataclass
+class FunctionPolicy:
+    """Wrap a function f(distance, beta, theta) -> theta command as a batch policy."""
+
+    fn: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+    name: str = "function"
+    extra: dict = field(default_factory=dict)
+
+    def __call__(self, distance: np.ndarray, beta: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        return self.fn(distance, beta, theta)

@@ -1,0 +1,112 @@
+"""Stair batches for the vectorised simulator, and the stair sets used for evaluation.
+
+A :class:`StairBatch` turns a list of :class:`b2p2_core.stairs.Stair` (one per simulated
+robot) into padded arrays of *columns*: the stair solid is the union of the columns
+``x in [a, b], z <= h`` (flat ground before the first riser and the top landing extend
+to infinity). Padding columns sit at x = +1e9 and never touch the robot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ..stairs import Stair, Step
+
+PAD_X = 1e9
+
+
+@dataclass(frozen=True)
+class StairBatch:
+    """Padded column arrays of B stairs: a, b, h of shape (B, C), plus per-stair facts."""
+
+    a: np.ndarray
+    b: np.ndarray
+    h: np.ndarray
+    first_riser: np.ndarray  # (B,) x of the first riser, m
+    last_nosing: np.ndarray  # (B,) x of the last nosing, m
+    n_steps: np.ndarray  # (B,) int
+    stairs: tuple[Stair, ...]
+
+    @property
+    def size(self) -> int:
+        return int(self.a.shape[0])
+
+    @classmethod
+    def from_stairs(cls, stairs: Sequence[Stair]) -> "StairBatch":
+        stairs = tuple(stairs)
+        if not stairs:
+            raise ValueError("need at least one stair")
+        ncol = max(len(s.steps) for s in stairs) + 1
+        bsz = len(stairs)
+        a = np.full((bsz, ncol), PAD_X)
+        b = np.full((bsz, ncol), PAD_X)
+        h = np.zeros((bsz, ncol))
+        first = np.zeros(bsz)
+        last = np.zeros(bsz)
+        n = np.zeros(bsz, dtype=int)
+        for k, s in enumerate(stairs):
+            x, z = s.approach, 0.0
+            a[k, 0], b[k, 0], h[k, 0] = -PAD_X, s.approach, 0.0
+            first[k] = s.approach
+            for i, st in enumerate(s.steps):
+                z += st.rise
+                a[k, i + 1] = x
+                x += st.run + st.landing
+                b[k, i + 1] = x
+                h[k, i + 1] = z
+                last[k] = a[k, i + 1]
+            if s.steps:
+                b[k, len(s.steps)] = PAD_X  # the top landing goes on
+            else:
+                b[k, 0] = PAD_X
+                last[k] = s.approach
+            n[k] = len(s.steps)
+        return cls(a=a, b=b, h=h, first_riser=first, last_nosing=last, n_steps=n, stairs=stairs)
+
+    def repeat(self, count: int) -> "StairBatch":
+        """Each stair ``count`` times in a row (for population x stair products)."""
+        return StairBatch.from_stairs([s for s in self.stairs for _ in range(count)])
+
+    def tile(self, count: int) -> "StairBatch":
+        """The whole list ``count`` times."""
+        return StairBatch.from_stairs(list(self.stairs) * count)
+
+
+def thesis_grid(steps: int = 6) -> list[Stair]:
+    """The 4 x 4 grid of Fig. 5.21, PHYSICAL reading: runs 0.15-0.30 m x rises 0.10-0.25 m.
+
+    The thesis's table header reads "rise \\ run" with rows 15-30 cm and columns
+    10-25 cm, but a 10 cm tread cannot carry the robot; the physical reading swaps them
+    (its one failure is then the steepest cell, run 0.15 x rise 0.25). Each stair has
+    ``steps`` steps (the thesis does not say how many).
+    """
+    out = []
+    for run in (0.15, 0.20, 0.25, 0.30):
+        for rise in (0.10, 0.15, 0.20, 0.25):
+            out.append(Stair(steps=tuple(Step(rise, run) for _ in range(steps)),
+                             approach=1.0, top=1.5, name=f"grid_run{run:.2f}_rise{rise:.2f}"))
+    return out
+
+
+def random_stairs(count: int, seed: int, rise: tuple[float, float] = (0.10, 0.22),
+                  run: tuple[float, float] = (0.22, 0.32), steps: tuple[int, int] = (5, 12),
+                  jitter_rise: float = 0.01, jitter_run: float = 0.015) -> list[Stair]:
+    """Random stairs: nominal (rise, run) drawn per stair, each step jittered uniformly.
+
+    Rises and runs of the jittered steps stay inside the given bounds; the number of
+    steps is drawn in [steps[0], steps[1]] inclusive. Deterministic for a seed.
+    """
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(count):
+        n = int(rng.integers(steps[0], steps[1] + 1))
+        r0 = rng.uniform(*rise)
+        t0 = rng.uniform(*run)
+        rs = np.clip(r0 + rng.uniform(-jitter_rise, jitter_rise, n), *rise)
+        ts = np.clip(t0 + rng.uniform(-jitter_run, jitter_run, n), *run)
+        out.append(Stair(steps=tuple(Step(float(a), float(b)) for a, b in zip(rs, ts)),
+                         approach=1.0, top=1.5, name=f"random_{seed}_{k}"))
+    return out
