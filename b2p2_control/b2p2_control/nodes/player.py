@@ -103,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     raw_argv = list(sys.argv if argv is None else ["player", *argv])
     args = parse_args(remove_ros_args(raw_argv)[1:])
 
+    from rclpy.clock import Clock as RosClock, ClockType
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -183,9 +184,10 @@ def main(argv: list[str] | None = None) -> int:
             "bag": str(reader.path), "paused": timeline.paused, "rate": args.rate, "published": counters["published"],
             "loops": counters["loops"], "bag_time": timeline.bag_now() / 1e9, "done": counters["done"]})))
 
+    steady = RosClock(clock_type=ClockType.STEADY_TIME)
     if clock_pub is not None:
-        node.create_timer(1.0 / args.clock, publish_clock)
-    node.create_timer(0.5, publish_status)
+        node.create_timer(1.0 / args.clock, publish_clock, clock=steady)
+    node.create_timer(0.5, publish_status, clock=steady)
 
     def play() -> None:
         if args.delay > 0:

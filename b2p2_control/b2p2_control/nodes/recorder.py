@@ -78,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(remove_ros_args(raw_argv)[1:])
 
     from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+    from rclpy.clock import Clock, ClockType
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.parameter import Parameter
@@ -273,8 +274,10 @@ def main(argv: list[str] | None = None) -> int:
     node.create_service(Trigger, "recorder/pause", on_pause)
     node.create_service(Trigger, "recorder/resume", on_resume)
     node.create_service(Trigger, "recorder/split", on_split)
-    node.create_timer(float(discovery_interval), discover)
-    node.create_timer(1.0 / float(status_rate), publish_status)
+    # steady clock: with use_sim_time, discovery and status must not wait for /clock
+    steady = Clock(clock_type=ClockType.STEADY_TIME)
+    node.create_timer(float(discovery_interval), discover, clock=steady)
+    node.create_timer(1.0 / float(status_rate), publish_status, clock=steady)
 
     def on_signal(signum: int, _frame: Any) -> None:
         stop.set()

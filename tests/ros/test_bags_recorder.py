@@ -1,0 +1,175 @@
+"""The recorder node over real DDS: latched / late / best-effort topics, pause, resume, split,
+sim time, SIGINT and SIGKILL; bags read back by rosbags and mcap-ros2-support."""
+
+from __future__ import annotations
+
+import json
+import signal
+from pathlib import Path
+
+import pytest
+
+from ros_harness import python_node, spinning_node, wait_for
+
+rclpy = pytest.importorskip("rclpy")
+
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+
+
+def _recorder(processes, out: Path, *extra: str, name: str = "recorder"):
+    return processes.start(python_node("b2p2_control.nodes.recorder", "-o", str(out), "--discovery-interval", "0.1",
+                                       "--status-rate", "10", *extra), name=name)
+
+
+class StatusWatch:
+    def __init__(self, node) -> None:
+        from b2p2_msgs.msg import RecorderStatus
+
+        self.last = None
+        node.create_subscription(RecorderStatus, "recorder/status", self._cb, 10)
+
+    def _cb(self, msg) -> None:
+        self.last = msg
+
+    def topic(self, name: str):
+        if self.last is None:
+            return None
+        return next((t for t in self.last.topics if t.topic == name), None)
+
+
+def _call(node, spin, name: str) -> tuple[bool, str]:
+    from std_srvs.srv import Trigger
+
+    cli = node.create_client(Trigger, name)
+    wait_for(cli.service_is_ready, 20, spin, what=f"{name} service")
+    fut = cli.call_async(Trigger.Request())
+    wait_for(fut.done, 20, spin, what=f"{name} response")
+    return fut.result().success, fut.result().message
+
+
+def _imu(k: int):
+    from sensor_msgs.msg import Imu
+
+    m = Imu()
+    m.header.frame_id = f"m{k}"
+    m.angular_velocity.x = float(k)
+    return m
+
+
+def test_recorder_latched_late_pause_resume_split(processes, tmp_path: Path):
+    from std_msgs.msg import String
+
+    bag = tmp_path / "bag"
+    with spinning_node("bags_test_pub") as (node, spin):
+        latched_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        latched = node.create_publisher(String, "test/latched", latched_qos)
+        latched.publish(String(data="hello, latched"))  # before the recorder exists
+        rec = _recorder(processes, bag, "-e", "/test/.*")
+        status = StatusWatch(node)
+        wait_for(lambda: status.topic("/test/latched") is not None and status.topic("/test/latched").received >= 1,
+                 30, spin, what="latched sample recorded")
+        # a topic that appears after the recorder started, reliable
+        late = node.create_publisher(type(_imu(0)), "test/late", 50)
+        wait_for(lambda: late.get_subscription_count() > 0, 20, spin, what="recorder subscribes to /test/late")
+        for k in range(200):
+            late.publish(_imu(k))
+            spin(0.0)
+        # a best-effort one
+        be = node.create_publisher(String, "test/best_effort",
+                                   QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        wait_for(lambda: be.get_subscription_count() > 0, 20, spin, what="recorder subscribes best effort")
+        wait_for(lambda: status.topic("/test/late") is not None and status.topic("/test/late").written == 200,
+                 20, spin, what="200 written")
+        assert _call(node, spin, "recorder/pause") == (True, "paused")
+        for k in range(200, 250):
+            late.publish(_imu(k))
+        wait_for(lambda: status.topic("/test/late").received == 250 and status.last.paused, 20, spin,
+                 what="paused messages received")
+        assert status.topic("/test/late").written == 200
+        assert _call(node, spin, "recorder/resume") == (True, "recording")
+        for k in range(250, 300):
+            late.publish(_imu(k))
+        ok, new_file = _call(node, spin, "recorder/split")
+        assert ok and new_file.endswith("bag_1.mcap")
+        for k in range(300, 320):
+            late.publish(_imu(k))
+        be.publish(String(data="best effort"))
+        wait_for(lambda: status.topic("/test/late").written == 270 and status.topic("/test/best_effort") is not None
+                 and status.topic("/test/best_effort").written >= 1, 20, spin, what="all written")
+        assert status.topic("/test/late").lost == 0
+        assert rec.stop(signal.SIGINT) == 0, rec.output()
+
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as r:
+        by_topic: dict[str, list] = {}
+        for c, _t, raw in r.messages():
+            by_topic.setdefault(c.topic, []).append(r.deserialize(raw, c.msgtype))
+        qos = {c.topic: c.ext.offered_qos_profiles for c in r.connections}
+    assert [m.data for m in by_topic["/test/latched"]] == ["hello, latched"]
+    got = [int(m.angular_velocity.x) for m in by_topic["/test/late"]]
+    assert got == list(range(200)) + list(range(250, 320))  # nothing lost, nothing while paused
+    assert [m.data for m in by_topic["/test/best_effort"]] == ["best effort"]
+    assert qos["/test/latched"][0].durability.name == "TRANSIENT_LOCAL"
+    assert qos["/test/best_effort"][0].reliability.name == "BEST_EFFORT"
+    from mcap_ros2.reader import read_ros2_messages
+
+    files = sorted(bag.glob("*.mcap"))
+    assert [f.name for f in files] == ["bag_0.mcap", "bag_1.mcap"]
+    decoded = [m for f in files for m in read_ros2_messages(str(f))]
+    assert len(decoded) == 1 + 270 + 1
+    import yaml
+
+    doc = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    lost = json.loads(doc["custom_data"]["b2p2.recorder.lost_messages"])
+    assert lost == {"/test/latched": 0, "/test/late": 0, "/test/best_effort": 0}
+    assert doc["message_count"] == 272 and len(doc["files"]) == 2
+
+
+def test_recorder_sim_time_and_sigkill_repair(processes, tmp_path: Path):
+    from rosgraph_msgs.msg import Clock
+
+    bag = tmp_path / "simbag"
+    with spinning_node("bags_test_sim") as (node, spin):
+        clock = node.create_publisher(Clock, "/clock", 10)
+        pub = node.create_publisher(type(_imu(0)), "test/sim", 100)
+
+        def tick(sec: int) -> None:
+            c = Clock()
+            c.clock.sec = sec
+            clock.publish(c)
+
+        rec = _recorder(processes, bag, "/test/sim", "--use-sim-time", "--chunk-interval", "0.2")
+        status = StatusWatch(node)
+        wait_for(lambda: pub.get_subscription_count() > 0 and clock.get_subscription_count() > 0, 30, spin,
+                 what="recorder subscribed")
+        tick(1000)
+        wait_for(lambda: status.last is not None and status.last.header.stamp.sec == 1000, 20,
+                 lambda t: (tick(1000), spin(t)), what="recorder on sim time")
+        for k in range(400):
+            if k % 100 == 0:
+                tick(1000 + k // 100)
+            pub.publish(_imu(k))
+            spin(0.0)
+        wait_for(lambda: status.topic("/test/sim") is not None and status.topic("/test/sim").written == 400, 20, spin,
+                 what="400 written")
+        flushed = status.last.bytes_written
+        wait_for(lambda: status.last.bytes_written > flushed, 20, spin, what="last chunk on disk")
+        rec.stop(signal.SIGKILL)
+
+    from b2p2_core.bag.info import bag_info
+    from b2p2_core.bag.reader import BagReader
+    from b2p2_core.bag.repair import repair_bag
+
+    info = bag_info(bag)
+    assert info["torn_files"] == ["simbag_0.mcap"]
+    torn = [m for m in BagReader(bag).messages() if m.topic == "/test/sim"]
+    assert len(torn) == 400
+    assert all(1000e9 <= m.log_time < 1010e9 for m in torn)  # sim time, not wall time
+    report = repair_bag(bag)
+    assert report.repaired and report.files[0].messages_recovered == 400
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as r:
+        xs = [int(r.deserialize(raw, c.msgtype).angular_velocity.x) for c, _t, raw in r.messages()]
+    assert xs == list(range(400))
