@@ -74,6 +74,8 @@ class PtyDevice:
             r, _, _ = select.select([fd], [], [], timeout)
             if r:
                 return os.read(fd, 4096)
+        except BlockingIOError:
+            return b""
         except (OSError, ValueError) as exc:
             if getattr(exc, "errno", None) not in (errno.EIO, errno.EBADF, None):
                 raise

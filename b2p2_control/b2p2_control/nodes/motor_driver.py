@@ -1,0 +1,196 @@
+"""`ros2 run b2p2_control motor_driver`: actuators/command -> AT commands -> joint_states.
+
+One RS232 port per motor power board (protocol: doc/serial_protocols.md), each served by
+its own thread at `rate` Hz (b2p2_core.protocols.motor_link): it turns the latest
+b2p2_msgs/ActuatorCommand set-point of its joint into AT+VEL / AT+POS / AT+HOLD / AT+EN,
+reads the encoder from the reply, retries on timeouts, reconnects when the port
+vanishes and returns, and re-initialises the board (ATI identity check, AT+WDT
+watchdog, AT+CLR). Publishes:
+  joint_states  sensor_msgs/JointState at `rate`: left/right_track_joint (rad, rad/s of the
+      drive pulley), front_joint (rad), elongation_joint (m); only joints with fresh feedback
+  motors/status  b2p2_msgs/MotorBoardStatus at `status_rate` (+ /diagnostics)
+No command yet: motors disabled. Commands older than `command_timeout`: tracks at zero
+velocity, the two joints hold (the board watchdog backs this up if the driver dies).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from b2p2_control.drivers_common import declare, diag_status, run_node
+from b2p2_core.protocols import motor_board as mb
+from b2p2_core.protocols.motor_link import JointCommand, MotorChannel
+from b2p2_core.robot import load_robot
+from b2p2_msgs.msg import ActuatorCommand, MotorBoardStatus, MotorCommand, MotorStatus
+
+
+class MotorDriver(Node):
+    def __init__(self) -> None:
+        super().__init__("motor_driver")
+        robot = load_robot()
+        self.radius = robot.pulley_radius
+        names = [robot.left_track_joint, robot.right_track_joint, robot.front.name, robot.elongation.name]
+        p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        self.joint_names = list(p("joint_names", names, "joints, in the order of `ports`", read_only=True))
+        ports = list(p("ports", [f"/dev/b2p2_motor_{n}" for n in ("left", "right", "front", "elongation")],
+                       "serial device (or symlink) of each board, in the order of joint_names", read_only=True))
+        cpu = list(p("counts_per_unit", [mb.DEFAULT_COUNTS_PER_UNIT.get(n, 1000.0) for n in self.joint_names],
+                     "encoder counts per SI unit (m of belt, rad, m) of each joint", read_only=True))
+        baud = p("baud_rate", mb.BAUD_RATE, "baud rate", 1200, 4000000, read_only=True)
+        self.rate = p("rate", 100.0, "Hz, command/feedback cycle of each board", 1.0, 500.0, read_only=True)
+        timeout = p("reply_timeout", 0.05, "s to wait for a board's reply", 0.001, 5.0, read_only=True)
+        retries = p("retries", 2, "re-sends after a timeout", 0, 10, read_only=True)
+        wdt = p("board_watchdog_ms", 250, "board command watchdog (AT+WDT), 0 = off", 0, 60000, read_only=True)
+        self.command_timeout = p("command_timeout", 0.3, "s: older commands -> zero velocity / hold", 0.01, 60.0)
+        self.status_rate = p("status_rate", 10.0, "Hz of motors/status and /diagnostics", 0.1, 100.0)
+        self.feedback_timeout = p("feedback_timeout", 0.2, "s: older feedback is left out of joint_states",
+                                  0.01, 10.0)
+        reconnect = p("reconnect_period", 0.5, "s between attempts to open a missing port", 0.05, 60.0,
+                      read_only=True)
+        check_id = p("check_identity", True, "refuse a board whose ATI name is not its joint", read_only=True)
+        if not (len(self.joint_names) == len(ports) == len(cpu)):
+            raise ValueError("joint_names, ports and counts_per_unit need the same length")
+        self.track_joints = {robot.left_track_joint, robot.right_track_joint}
+        self.channels = [MotorChannel(n, port, float(k), baud, timeout, retries, wdt, 1.0 / self.status_rate,
+                                      reconnect, check_id) for n, port, k in zip(self.joint_names, ports, cpu)]
+        self.lock = threading.Lock()
+        self.commands: dict[str, tuple[JointCommand, float]] = {}
+        self.ever_commanded = False
+        self.stale_warned = False
+        self.rejected_commands = 0
+        self.create_subscription(ActuatorCommand, "actuators/command", self._on_command, 10)
+        self.pub_js = self.create_publisher(JointState, "joint_states", 10)
+        self.pub_status = self.create_publisher(MotorBoardStatus, "motors/status", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._stop = threading.Event()
+        self.threads = [threading.Thread(target=self._serve, args=(c,), name=f"motor_{c.name}", daemon=True)
+                        for c in self.channels]
+        for t in self.threads:
+            t.start()
+        self.create_timer(1.0 / self.rate, self._publish_joints)
+        self.create_timer(1.0 / self.status_rate, self._publish_status)
+        self.get_logger().info("motor boards: " + ", ".join(f"{c.name}@{c.link.port}" for c in self.channels))
+
+    # -- commands --------------------------------------------------------------
+    def _on_command(self, msg: ActuatorCommand) -> None:
+        now = time.monotonic()
+        with self.lock:
+            for m in msg.motors:
+                if m.name not in self.joint_names or m.mode > MotorCommand.MODE_HOLD or \
+                        not math.isfinite(m.setpoint) or not math.isfinite(m.velocity_limit):
+                    self.rejected_commands += 1
+                    self.get_logger().warning(f"actuators/command: rejected {m.name!r} mode {m.mode} "
+                                              f"setpoint {m.setpoint}", throttle_duration_sec=2.0)
+                    continue
+                self.commands[m.name] = (JointCommand(int(m.mode), float(m.setpoint), float(m.velocity_limit)), now)
+                self.ever_commanded = True
+
+    def _command_for(self, name: str, now: float) -> JointCommand:
+        with self.lock:
+            entry = self.commands.get(name)
+        if entry is None:
+            return JointCommand(mb.MODE_DISABLED)
+        cmd, t = entry
+        if now - t > self.command_timeout:
+            if cmd.mode == mb.MODE_DISABLED:
+                return cmd
+            if not self.stale_warned:
+                self.stale_warned = True
+                self.get_logger().warning(f"no actuators/command for {self.command_timeout:.2f} s: "
+                                          "tracks stopped, joints holding")
+            return JointCommand(mb.MODE_VELOCITY, 0.0) if name in self.track_joints else JointCommand(mb.MODE_HOLD)
+        self.stale_warned = False
+        return cmd
+
+    def _serve(self, ch: MotorChannel) -> None:
+        period = 1.0 / self.rate
+        next_t = time.monotonic()
+        was_connected = False
+        while not self._stop.is_set():
+            now = time.monotonic()
+            ch.cycle(self._command_for(ch.name, now))
+            fb = ch.fb
+            if fb.connected != was_connected:
+                was_connected = fb.connected
+                if fb.connected:
+                    self.get_logger().info(f"{ch.name}: board on {ch.link.port} answering")
+                else:
+                    self.get_logger().warning(f"{ch.name}: board on {ch.link.port} lost: {fb.last_error}")
+            next_t += period
+            delay = next_t - time.monotonic()
+            if delay < -period:
+                next_t = time.monotonic()
+                delay = 0.0
+            if not ch.link.connected:
+                delay = max(delay, 0.02)
+            self._stop.wait(max(0.0, delay))
+
+    # -- publishing --------------------------------------------------------------
+    def _publish_joints(self) -> None:
+        now = time.monotonic()
+        js = JointState()
+        js.header.stamp = self.get_clock().now().to_msg()
+        for ch in self.channels:
+            fb = ch.snapshot()
+            if not fb.connected or now - fb.stamp > self.feedback_timeout or not math.isfinite(fb.position):
+                continue
+            k = 1.0 / self.radius if ch.name in self.track_joints else 1.0
+            js.name.append(ch.name)
+            js.position.append(fb.position * k)
+            js.velocity.append(fb.velocity * k)
+        if js.name:
+            self.pub_js.publish(js)
+
+    def _publish_status(self) -> None:
+        st = MotorBoardStatus()
+        st.header.stamp = self.get_clock().now().to_msg()
+        st.port = ",".join(c.link.port for c in self.channels)
+        arr = DiagnosticArray()
+        arr.header.stamp = st.header.stamp
+        for ch in self.channels:
+            fb = ch.snapshot()
+            s = ch.client.stats
+            m = MotorStatus(name=ch.name, enabled=fb.enabled, mode=fb.mode, faults=fb.faults,
+                            position=float(fb.position), velocity=float(fb.velocity), current=float(fb.current),
+                            temperature=float(fb.temperature), timeouts=s.timeouts, retries=s.retries,
+                            errors=s.errors + ch.board_errors)
+            st.motors.append(m)
+            faults = [n for b, n in mb.FAULT_NAMES.items() if fb.faults & b]
+            if not fb.connected:
+                level, msg = DiagnosticStatus.ERROR, f"not answering: {fb.last_error or ch.link.last_error}"
+            elif faults:
+                level, msg = DiagnosticStatus.ERROR, "faults: " + ",".join(faults)
+            elif fb.last_error:
+                level, msg = DiagnosticStatus.WARN, fb.last_error
+            else:
+                level, msg = DiagnosticStatus.OK, "ok"
+            arr.status.append(diag_status(f"{self.get_name()}: {ch.name}", ch.link.port, level, msg, {
+                "connected": fb.connected, "enabled": fb.enabled, "mode": fb.mode, "faults": hex(fb.faults),
+                "position": fb.position, "velocity": fb.velocity, "commands": s.commands, "timeouts": s.timeouts,
+                "retries": s.retries, "errors": s.errors, "stale_replies": s.stale, "board_errors": ch.board_errors,
+                "reconnects": ch.link.reconnects, "rejected_commands": self.rejected_commands}))
+        st.connected = all(c.fb.connected for c in self.channels)
+        self.pub_status.publish(st)
+        self.pub_diag.publish(arr)
+
+    def close(self) -> None:
+        self._stop.set()
+        for t in self.threads:
+            t.join(timeout=2.0)
+        for c in self.channels:
+            c.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node("motor_driver", __doc__, MotorDriver, argv)
+
+
+if __name__ == "__main__":
+    import sys
+    sys.exit(main())
