@@ -40,7 +40,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--start-paused", action="store_true", help="wait for player/resume")
     p.add_argument("--delay", type=float, default=0.0, help="wait this long after creating publishers, s")
     p.add_argument("--wait-for-subscribers", type=float, default=0.0,
-                   help="wait up to this long for every topic to have a subscriber, s")
+                   help="wait up to this long for every non-latched topic to have a subscriber, s")
     p.add_argument("--keep-alive", type=float, default=0.0,
                    help="keep publishers (latched topics) alive this long after the end, s")
     args = p.parse_args(argv)
@@ -130,6 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     node = Node("player")
     log = node.get_logger()
     publishers: dict[str, Any] = {}
+    latched: set[str] = set()
     for t in reader.topics.values():
         if not selection.wants(t.name) or t.message_count == 0:
             continue
@@ -146,6 +147,8 @@ def main(argv: list[str] | None = None) -> int:
             q.reliability = ReliabilityPolicy.BEST_EFFORT
         if qos_mod.is_latched(profiles):
             q.durability = DurabilityPolicy.TRANSIENT_LOCAL
+            q.depth = 1  # what a late subscriber gets: the last state, like the original latch
+            latched.add(t.name)
         target = remaps.get(t.name, t.name)
         publishers[t.name] = node.create_publisher(cls, target, q)
         log.info(f"{t.name} -> {target} [{t.type}] {q.reliability.name.lower()} {q.durability.name.lower()}")
@@ -194,9 +197,17 @@ def main(argv: list[str] | None = None) -> int:
             stop.wait(args.delay)
         deadline = time.monotonic() + args.wait_for_subscribers
         while args.wait_for_subscribers > 0 and time.monotonic() < deadline and not stop.is_set():
-            if all(p.get_subscription_count() > 0 for p in publishers.values()):
+            if all(p.get_subscription_count() > 0 for n, p in publishers.items() if n not in latched):
                 break
             stop.wait(0.01)
+        # latched topics: their last state before the start offset is published first
+        if latched and start_ns > reader.start_ns:
+            last: dict[str, bytes] = {}
+            for m in reader.messages(topics=sorted(latched), end_ns=start_ns - 1):
+                last[m.topic] = m.data
+            for topic, data in last.items():
+                publishers[topic].publish(data)
+                counters["published"] += 1
         while not stop.is_set():
             timeline.start(start_ns)
             publish_clock()
