@@ -6,7 +6,7 @@ solver_iterations: 30             # chosen: the belt model needs no more (measur
 sub_steps: 0
 gravity: 9.81
 track_friction: 1.5               # μ belt/ground, chosen: high end of rubber on wood/concrete (0.8-1.5); 1.2 stalls on 0.20 m risers (doc)
-track_lateral_scale: 0.35         # lateral μ = 0.35 μ: skid-steering turns (anisotropic friction)
+track_lateral_scale: 0.05        # lateral μ = 0.05 μ (anisotropic friction): chosen so skid-steering turns follow the command (doc)
 body_friction: 0.3                # chassis/front bodies between the tracks (metal)
 world_friction: 1.0               # pybullet multiplies the two μ of a contact
 element_mass: 0.04                # kg per belt element (12), taken from the solids

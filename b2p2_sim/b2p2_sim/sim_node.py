@@ -1,0 +1,245 @@
+"""The simulator node (helpers of b2p2_sim/nodes/sim.py): ROS shell around b2p2_core.sim.
+
+Threads: the physics loop owns pybullet and runs in the main thread; an executor spins
+the node's callbacks in a background thread; callbacks only hand data over under a lock.
+All stamps are simulation time (the node is the clock source: it ignores use_sim_time).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from builtin_interfaces.msg import Time as TimeMsg
+from geometry_msgs.msg import Point
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from b2p2_core.robot import load_robot
+from b2p2_core.sim.devices import SimDevices
+from b2p2_core.sim.engine import MODE_DISABLED, MODE_HOLD, MODE_POSITION, MODE_VELOCITY, Simulation
+from b2p2_core.sim.params import load_sim_params
+from b2p2_core.sim.sensors import SensorConfig, SimSensors
+from b2p2_core.sim.world import load_world
+from b2p2_msgs.msg import ActuatorCommand, GroundTruth, TensionEvent
+
+DEFAULT_RUN_DIR = "/tmp/b2p2_sim"
+
+
+def stamp(t: float) -> TimeMsg:
+    sec = int(math.floor(t))
+    return TimeMsg(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1000000000)
+
+
+class SimNode(Node):
+    """pybullet B2P2: /clock, ground truth, tension events, serial devices or direct I/O."""
+
+    def __init__(self, overrides: dict[str, Any] | None = None) -> None:
+        super().__init__("b2p2_sim")
+        ov = overrides or {}
+
+        def p(name: str, default: Any, desc: str, lo: float | None = None, hi: float | None = None,
+              read_only: bool = True) -> Any:
+            d = ParameterDescriptor(description=desc, read_only=read_only)
+            if lo is not None and not isinstance(default, bool):
+                if isinstance(default, int):
+                    d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+                else:
+                    d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+            return self.declare_parameter(name, ov.get(name, default), d).value
+
+        self.world_name = p("world", "thesis_real", "world: name in b2p2_sim/config/worlds, a YAML path or a stair spec")
+        physics = p("physics_config", "", "physics YAML (default b2p2_sim/config/physics.yaml)")
+        mass_model = p("mass_model", "", "mass model of physics.yaml ('' = its default: calibrated; 'thesis')")
+        self.rtf = p("real_time_factor", 1.0, "simulated s per wall s; 0 = as fast as possible", 0.0, 1000.0, read_only=False)
+        gui = p("gui", False, "open the pybullet GUI")
+        self.direct_io = p("direct_io", False, "consume actuators/command and publish joint_states (no motor_driver)")
+        serial = p("serial_devices", True, "open ptys speaking the sensor-board and motor-board protocols")
+        run_dir = p("run_dir", DEFAULT_RUN_DIR, "directory of the device symlinks and devices.yaml")
+        self.gt_period = 1.0 / p("ground_truth_rate", 50.0, "Hz (sim time) of sim/ground_truth", 1.0, 1000.0)
+        self.js_period = 1.0 / p("joint_states_rate", 100.0, "Hz (sim time) of joint_states with direct_io", 1.0, 1000.0)
+        self.cmd_timeout = p("command_timeout", 0.5, "s (sim) without actuators/command -> tracks stop (direct_io); 0 = off",
+                             0.0, 60.0)
+        theta0 = p("initial_theta", 0.0, "rad, front-part angle at start", -1.5, 1.5)
+        noise = p("sensor_noise", True, "add the sensors' noise")
+        seed = p("seed", 0, "random seed of the sensor noise", 0, 2**31 - 1)
+        self.max_sim_time = p("max_sim_time", 0.0, "s of simulated time after which the node exits; 0 = never", 0.0, 1e9)
+
+        self.robot = load_robot()
+        params = load_sim_params(physics or None, mass_model or None)
+        self.world = load_world(self.world_name)
+        self.sim = Simulation(world=self.world, robot=self.robot, params=params, gui=gui, theta0=theta0)
+        self.sensors = SimSensors(self.sim, SensorConfig(noise=noise, seed=seed))
+        self.devices: SimDevices | None = None
+        if serial:
+            self.devices = SimDevices(self.sim, self.sensors, run_dir=run_dir, motor_boards=not self.direct_io)
+            for name, path in self.devices.paths().items():
+                link = self.devices.links().get(name, "")
+                self.declare_parameter(f"devices.{name}", link or path,
+                                       ParameterDescriptor(description=f"path of the simulated {name}", read_only=True))
+                self.get_logger().info(f"serial device {name}: {link} -> {path}")
+        self.get_logger().info(
+            f"world {self.world.name!r}, mass model {params.mass_model.name!r}, step {params.time_step:.6f} s, "
+            f"{params.solver_iterations} solver iterations, real_time_factor {self.rtf}, direct_io {self.direct_io}")
+
+        self.lock = threading.Lock()
+        self.pending_cmds: list[ActuatorCommand] = []
+        self.rerail_requests: list[threading.Event] = []
+        self.last_cmd_time = -math.inf
+        self.bad_commands = 0
+
+        self.clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self.gt_pub = self.create_publisher(GroundTruth, "sim/ground_truth", 10)
+        ev_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.ev_pub = self.create_publisher(TensionEvent, "sim/tension_events", ev_qos)
+        self.js_pub = None
+        if self.direct_io:
+            self.js_pub = self.create_publisher(JointState, "joint_states", 10)
+            self.create_subscription(ActuatorCommand, "actuators/command", self._on_cmd, 10)
+        self.create_service(Trigger, "sim/rerail", self._on_rerail)
+        self.add_on_set_parameters_callback(self._on_params)
+
+    # ------------------------------------------------------------- callbacks
+    def _on_params(self, params: list[Any]) -> Any:
+        from rcl_interfaces.msg import SetParametersResult
+
+        for prm in params:
+            if prm.name == "real_time_factor":
+                self.rtf = float(prm.value)
+                self._pace_reset = True
+        return SetParametersResult(successful=True)
+
+    def _on_cmd(self, msg: ActuatorCommand) -> None:
+        with self.lock:
+            self.pending_cmds.append(msg)
+
+    def _on_rerail(self, req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        ev = threading.Event()
+        with self.lock:
+            self.rerail_requests.append(ev)
+        if not ev.wait(5.0):
+            resp.success, resp.message = False, "simulation loop did not answer"
+            return resp
+        ok = getattr(ev, "result", False)
+        resp.success = bool(ok)
+        resp.message = "tracks back on the pulleys" if ok else "perimeter still below L_min: cannot re-rail"
+        return resp
+
+    # ----------------------------------------------------------- loop pieces
+    def _apply_commands(self) -> None:
+        with self.lock:
+            cmds, self.pending_cmds = self.pending_cmds, []
+            rer, self.rerail_requests = self.rerail_requests, []
+        for msg in cmds:
+            for m in msg.motors:
+                try:
+                    if m.mode not in (MODE_DISABLED, MODE_VELOCITY, MODE_POSITION, MODE_HOLD):
+                        raise ValueError(f"unknown mode {m.mode}")
+                    if m.mode in (MODE_VELOCITY, MODE_POSITION) and not math.isfinite(m.setpoint):
+                        continue  # NaN: keep the command
+                    self.sim.set_motor(m.name, m.mode, m.setpoint if math.isfinite(m.setpoint) else 0.0,
+                                       m.velocity_limit if math.isfinite(m.velocity_limit) else 0.0)
+                    self.last_cmd_time = self.sim.time
+                except (KeyError, ValueError) as exc:
+                    self.bad_commands += 1
+                    self.get_logger().warn(f"actuators/command rejected ({self.bad_commands} so far): {exc}",
+                                           throttle_duration_sec=2.0)
+        for ev in rer:
+            ev.result = self.sim.tension.rerail()  # type: ignore[attr-defined]
+            ev.set()
+        if self.direct_io and self.cmd_timeout > 0 and self.sim.time - self.last_cmd_time > self.cmd_timeout:
+            r = self.robot
+            for name in (r.left_track_joint, r.right_track_joint):
+                if self.sim.motors[name].mode == MODE_VELOCITY and self.sim.motors[name].setpoint != 0.0:
+                    self.sim.set_motor(name, MODE_VELOCITY, 0.0)
+
+    def publish_joint_states(self) -> None:
+        js = self.sim.joint_state()
+        msg = JointState()
+        msg.header.stamp = stamp(self.sim.time)
+        msg.name = list(js.names)
+        msg.position, msg.velocity, msg.effort = list(js.position), list(js.velocity), list(js.effort)
+        assert self.js_pub is not None
+        self.js_pub.publish(msg)
+
+    def publish_ground_truth(self) -> None:
+        g = self.sim.ground_truth()
+        m = GroundTruth()
+        m.header.stamp = stamp(g.time)
+        m.header.frame_id = "odom"
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = g.position
+        m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = g.orientation
+        m.twist.linear.x, m.twist.linear.y, m.twist.linear.z = g.linear_velocity
+        m.twist.angular.x, m.twist.angular.y, m.twist.angular.z = g.angular_velocity
+        m.centre_of_gravity = Point(x=g.cog[0], y=g.cog[1], z=g.cog[2])
+        m.zmp = Point(x=g.zmp[0], y=g.zmp[1], z=g.zmp[2])
+        m.contacts = [Point(x=c[0], y=c[1], z=c[2]) for c in g.contacts]
+        m.stability_margin = g.stability_margin if math.isfinite(g.stability_margin) else -1.0e9
+        m.track_perimeter = g.perimeter
+        m.tipped_over = g.tipped_over
+        m.steps_climbed = g.steps_climbed
+        self.gt_pub.publish(m)
+
+    def publish_events(self) -> None:
+        evs, self.sim.pending_events = self.sim.pending_events, []
+        for e in evs:
+            m = TensionEvent()
+            m.header.stamp = stamp(e.time)
+            m.header.frame_id = "base_link"
+            m.kind = int(e.kind)
+            m.perimeter, m.perimeter_min, m.perimeter_max = e.perimeter, e.perimeter_min, e.perimeter_max
+            m.theta, m.elongation = e.theta, e.elongation
+            self.ev_pub.publish(m)
+            self.get_logger().warn(f"track tension event {e.kind.name}: perimeter {e.perimeter:.4f} m "
+                                   f"(band [{e.perimeter_min:.4f}, {e.perimeter_max:.4f}]) at θ={e.theta:.3f} l={e.elongation:.3f}")
+
+    def run(self) -> None:
+        """The physics loop (main thread) until shutdown."""
+        sim = self.sim
+        dt = sim.params.time_step
+        next_gt = 0.0
+        next_js = 0.0
+        self._pace_reset = True
+        wall0 = sim0 = 0.0
+        while rclpy.ok(context=self.context):
+            if self._pace_reset:
+                wall0, sim0 = time.monotonic(), sim.time
+                self._pace_reset = False
+            self._apply_commands()
+            sim.step(1)
+            if self.devices is not None:
+                self.devices.poll()
+            self.clock_pub.publish(Clock(clock=stamp(sim.time)))
+            if sim.pending_events:
+                self.publish_events()
+            if sim.time + 1e-9 >= next_gt:
+                next_gt = max(next_gt + self.gt_period, sim.time)
+                self.publish_ground_truth()
+            if self.js_pub is not None and sim.time + 1e-9 >= next_js:
+                next_js = max(next_js + self.js_period, sim.time)
+                self.publish_joint_states()
+            if self.max_sim_time > 0 and sim.time >= self.max_sim_time:
+                self.get_logger().info(f"max_sim_time {self.max_sim_time} s reached")
+                break
+            if self.rtf > 0:
+                ahead = (sim.time - sim0) / self.rtf - (time.monotonic() - wall0)
+                if ahead > 0:
+                    time.sleep(min(ahead, 0.1))
+                elif ahead < -0.5:  # cannot keep up: do not try to catch up forever
+                    wall0, sim0 = time.monotonic(), sim.time
+            elif sim.steps % 64 == 0:
+                time.sleep(0)  # let the executor thread take the GIL
+
+    def close(self) -> None:
+        if self.devices is not None:
+            self.devices.close()
+        self.sim.close()
