@@ -1,0 +1,327 @@
+"""The box graph of a paving: components, point location and guaranteed paths.
+
+Guaranteed path between adjacent boxes A and B (Fig. 4.22): centre of A -> centre of A ∩ B
+(a face patch, in both closed boxes) -> centre of B. Each straight piece lies in one box,
+and boxes are convex, so the whole polyline stays in the union of inner boxes, where the
+track constraint is proven. Edge weight = length of that polyline (Remark 13 uses the
+distance between centres, a lower bound of it), measured in the metric that scales every
+joint by its domain width (so radians and lengths weigh alike).
+
+Across a wrapped angle (a box on the upper face of a full-turn dimension and one on the lower
+face), the path is unwrapped: the next box is shifted by ± 2π, so the joint trajectory stays
+continuous; each segment records the shift that brings it back into its box.
+
+Searches: Dijkstra on the whole graph (scipy, C, optimal on the graph) and A*, here
+hierarchical: boxes are grouped into clusters (the connected pieces of the graph inside the
+cells of a coarse dyadic grid), A* runs on the cluster graph with the Euclidean heuristic,
+then Dijkstra runs inside the corridor of clusters it returned. Like the thesis's A*, it is
+fast and not always optimal; unlike a flat A* in Python it answers in milliseconds on graphs of
+10^5-10^6 boxes.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+from scipy.sparse.csgraph import connected_components, dijkstra
+
+from .paving import Paving, grid_indices
+
+
+@dataclass
+class Route:
+    """A path through the graph: box sequence and the unwrapped polyline."""
+
+    boxes: list[int]
+    points: NDArray[np.float64]  # (K, 2n) waypoints, unwrapped
+    segment_boxes: list[int]  # box of each segment (K-1)
+    segment_shift: NDArray[np.float64]  # (K-1, 2n): segment - shift lies in its box
+    cost: float
+
+
+class BoxGraph:
+    """CSR adjacency of the inner boxes of a paving, with components and a cluster index."""
+
+    def __init__(self, paving: Paving, cluster_size: int = 48) -> None:
+        self.paving = paving
+        cfg = paving.config
+        self.lo, self.hi = paving.lo, paving.hi
+        self.centre = 0.5 * (self.lo + self.hi)
+        self.width = cfg.hi - cfg.lo
+        self.scale = 1.0 / self.width
+        self.periodic = cfg.periodic
+        self.period = np.where(self.periodic, self.width, 0.0)
+        n = paving.size
+        e = paving.edges
+        self.n = n
+        # edge geometry: shift of b relative to a, intersection centre
+        a, b = e[:, 0], e[:, 1]
+        shift = self._shift(a, b)
+        blo, bhi = self.lo[b] + shift, self.hi[b] + shift
+        ilo = np.maximum(self.lo[a], blo)
+        ihi = np.minimum(self.hi[a], bhi)
+        mid = 0.5 * (ilo + ihi)
+        w = (np.linalg.norm((mid - self.centre[a]) * self.scale, axis=1)
+             + np.linalg.norm((self.centre[b] + shift - mid) * self.scale, axis=1))
+        w = np.maximum(w, 1e-12)
+        self.edge_shift = shift
+        self.edge_mid = mid
+        rows = np.concatenate([a, b])
+        cols = np.concatenate([b, a])
+        eid = np.concatenate([np.arange(e.shape[0]), -1 - np.arange(e.shape[0])])
+        order = np.lexsort((cols, rows))
+        self.csr = sp.csr_matrix((np.concatenate([w, w])[order], (rows[order], cols[order])), shape=(n, n))
+        self.csr.sort_indices()
+        # edge id per CSR entry (negative: reversed direction)
+        self._eid_csr = np.empty(2 * e.shape[0], dtype=np.int64)
+        coo_order = np.lexsort((cols, rows))
+        self._eid_csr[:] = eid[coo_order]
+        self.n_components, self.component = connected_components(self.csr, directed=False)
+        self.component_sizes = np.bincount(self.component, minlength=self.n_components)
+        self._build_clusters(cluster_size)
+
+    # -- geometry helpers
+    def _shift(self, a, b) -> NDArray[np.float64]:
+        """Shift to add to box b so that it touches box a (multiples of the period)."""
+        if not self.periodic.any():
+            return np.zeros((len(a), self.lo.shape[1]))
+        lo, hi = self.paving.config.lo, self.paving.config.hi
+        up = self.periodic & (self.hi[a] == hi) & (self.lo[b] == lo) & ~(self.lo[a] < self.hi[b]) \
+            if False else self.periodic & (self.hi[a] == hi) & (self.lo[b] == lo) & (self.lo[a] >= self.hi[b])
+        down = self.periodic & (self.lo[a] == lo) & (self.hi[b] == hi) & (self.lo[b] >= self.hi[a])
+        return np.where(up, self.period, 0.0) - np.where(down, self.period, 0.0)
+
+    def _build_clusters(self, cluster_size: int) -> None:
+        n = self.n
+        if n == 0:
+            self.cluster = np.zeros(0, dtype=np.int64)
+            self.n_clusters = 0
+            return
+        d = self.lo.shape[1]
+        cuts = np.log2(self.width / (self.hi - self.lo)).round().astype(np.int64)
+        levels = max(0, int(np.floor(np.log2(max(n / cluster_size, 1.0)) / d)))
+        lev = np.minimum(cuts.min(axis=0), levels)
+        cell = np.floor((self.centre - self.paving.config.lo) * self.scale * (1 << lev)).astype(np.int64)
+        cell = np.minimum(cell, (1 << lev) - 1)
+        key = np.zeros(n, dtype=np.int64)
+        for j in range(d):
+            key = key * (1 << int(lev[j])) + cell[:, j]
+        coo = self.csr.tocoo()
+        same = key[coo.row] == key[coo.col]
+        intra = sp.csr_matrix((np.ones(int(same.sum())), (coo.row[same], coo.col[same])), shape=(n, n))
+        nc, lab = connected_components(intra, directed=False)
+        self.cluster = lab
+        self.n_clusters = nc
+        cnt = np.bincount(lab, minlength=nc)
+        self.cluster_centre = np.zeros((nc, d))
+        np.add.at(self.cluster_centre, lab, self.centre)
+        self.cluster_centre /= np.maximum(cnt, 1)[:, None]
+        cross_ = ~same
+        cu, cv = lab[coo.row[cross_]], lab[coo.col[cross_]]
+        if cu.size:
+            dist = np.linalg.norm((self.cluster_centre[cu] - self.cluster_centre[cv]) * self.scale, axis=1)
+            self.cluster_csr = sp.csr_matrix((dist, (cu, cv)), shape=(nc, nc))
+            self.cluster_csr.sum_duplicates()
+            # duplicates summed: recompute distances
+            cc = self.cluster_csr.tocoo()
+            self.cluster_csr = sp.csr_matrix(
+                (np.maximum(np.linalg.norm((self.cluster_centre[cc.row] - self.cluster_centre[cc.col]) * self.scale,
+                                           axis=1), 1e-12), (cc.row, cc.col)), shape=(nc, nc))
+        else:
+            self.cluster_csr = sp.csr_matrix((nc, nc))
+        order = np.argsort(lab, kind="stable")
+        self.cluster_members = np.split(order, np.cumsum(cnt)[:-1])
+        # point location: coarse grid cell -> boxes whose extent covers the cell
+        self._loc_lev = lev
+        self._loc_key = key
+        self._loc_order = np.argsort(key, kind="stable")
+        self._loc_sorted = key[self._loc_order]
+        big = np.any(cuts < lev, axis=1)
+        self._big = np.flatnonzero(big)
+
+    # -- queries
+    def locate(self, q: NDArray[np.float64]) -> NDArray[np.int64]:
+        """Inner boxes (closed) that contain the point q (model coordinates, inside the domain)."""
+        cfg = self.paving.config
+        q = np.asarray(q, dtype=float)
+        lev = self._loc_lev
+        cands = [self._big]
+        # a point on a cell border may belong to boxes of the neighbouring cells: probe them
+        base = (q - cfg.lo) * self.scale * (1 << lev)
+        options = []
+        for j in range(q.size):
+            c = {int(np.clip(np.floor(base[j]), 0, (1 << int(lev[j])) - 1))}
+            fr = base[j] - np.floor(base[j])
+            if fr == 0.0 and base[j] > 0:
+                c.add(int(base[j]) - 1)
+            options.append(sorted(c))
+        import itertools
+
+        for combo in itertools.product(*options):
+            key = 0
+            for j, cj in enumerate(combo):
+                key = key * (1 << int(lev[j])) + cj
+            lft = np.searchsorted(self._loc_sorted, key, side="left")
+            rgt = np.searchsorted(self._loc_sorted, key, side="right")
+            cands.append(self._loc_order[lft:rgt])
+        c = np.unique(np.concatenate(cands)) if cands else np.zeros(0, dtype=np.int64)
+        inside = np.all((self.lo[c] <= q) & (q <= self.hi[c]), axis=1)
+        return c[inside]
+
+    def nearest(self, q: NDArray[np.float64], k: int = 8) -> NDArray[np.int64]:
+        """The k inner boxes closest to q (scaled metric)."""
+        d = np.linalg.norm((np.clip(q, self.lo, self.hi) - q) * self.scale, axis=1)
+        k = min(k, self.n)
+        idx = np.argpartition(d, k - 1)[:k]
+        return idx[np.argsort(d[idx])]
+
+    def _neighbors(self, u: int):
+        s, e = self.csr.indptr[u], self.csr.indptr[u + 1]
+        return self.csr.indices[s:e], self.csr.data[s:e]
+
+    def shortest(self, sources: list[int], targets: list[int], algorithm: str = "astar") -> list[int] | None:
+        """Box sequence from one of the sources to one of the targets, or None."""
+        if algorithm == "dijkstra":
+            return self._dijkstra(self.csr, sources, targets)
+        if algorithm == "astar_flat":
+            return self._astar_flat(sources, targets)
+        return self._hierarchical(sources, targets)
+
+    @staticmethod
+    def _dijkstra(mat, sources, targets, nodes=None) -> list[int] | None:
+        dist, pred, _src = dijkstra(mat, directed=False, indices=list(sources), return_predecessors=True,
+                                    min_only=True)
+        tg = np.asarray(targets)
+        best = tg[np.argmin(dist[tg])]
+        if not np.isfinite(dist[best]):
+            return None
+        path = [int(best)]
+        while pred[path[-1]] >= 0:
+            path.append(int(pred[path[-1]]))
+        path.reverse()
+        if nodes is not None:
+            path = [int(nodes[i]) for i in path]
+        return path
+
+    def _astar_flat(self, sources, targets) -> list[int] | None:
+        goal_c = self.centre[targets].mean(axis=0)
+        tset = set(int(t) for t in targets)
+        g = {int(s): 0.0 for s in sources}
+        prev: dict[int, int] = {}
+        heap = [(float(np.linalg.norm((self.centre[s] - goal_c) * self.scale)), int(s)) for s in sources]
+        heapq.heapify(heap)
+        closed = set()
+        while heap:
+            _, u = heapq.heappop(heap)
+            if u in closed:
+                continue
+            if u in tset:
+                path = [u]
+                while path[-1] in prev:
+                    path.append(prev[path[-1]])
+                return path[::-1]
+            closed.add(u)
+            nb, w = self._neighbors(u)
+            gu = g[u]
+            for v, wv in zip(nb.tolist(), w.tolist()):
+                nv = gu + wv
+                if nv < g.get(v, np.inf):
+                    g[v] = nv
+                    prev[v] = u
+                    h = float(np.linalg.norm((self.centre[v] - goal_c) * self.scale))
+                    heapq.heappush(heap, (nv + h, v))
+        return None
+
+    def _hierarchical(self, sources, targets) -> list[int] | None:
+        cs = {int(self.cluster[s]) for s in sources}
+        ct = {int(self.cluster[t]) for t in targets}
+        goal = self.cluster_centre[list(ct)].mean(axis=0)
+        m = self.cluster_csr
+        g = {c: 0.0 for c in cs}
+        prev: dict[int, int] = {}
+        heap = [(0.0, c) for c in cs]
+        closed = set()
+        found = None
+        while heap:
+            _, u = heapq.heappop(heap)
+            if u in closed:
+                continue
+            if u in ct:
+                found = u
+                break
+            closed.add(u)
+            s, e = m.indptr[u], m.indptr[u + 1]
+            gu = g[u]
+            for v, wv in zip(m.indices[s:e].tolist(), m.data[s:e].tolist()):
+                nv = gu + wv
+                if nv < g.get(v, np.inf):
+                    g[v] = nv
+                    prev[v] = u
+                    h = float(np.linalg.norm((self.cluster_centre[v] - goal) * self.scale))
+                    heapq.heappush(heap, (nv + h, v))
+        if found is None:
+            return None
+        chain = [found]
+        while chain[-1] in prev:
+            chain.append(prev[chain[-1]])
+        nodes = np.concatenate([self.cluster_members[c] for c in chain] +
+                               [self.cluster_members[c] for c in (cs | ct) if c not in chain])
+        nodes = np.unique(nodes)
+        sub = self.csr[nodes][:, nodes]
+        pos = {int(v): i for i, v in enumerate(nodes)}
+        src = [pos[int(s)] for s in sources if int(s) in pos]
+        tgt = [pos[int(t)] for t in targets if int(t) in pos]
+        path = self._dijkstra(sub, src, tgt, nodes)
+        if path is None:  # cannot happen (clusters are connected), fall back to the full graph
+            path = self._dijkstra(self.csr, sources, targets)
+        return path
+
+    def route(self, boxes: list[int], start: NDArray[np.float64] | None = None,
+              goal: NDArray[np.float64] | None = None) -> Route:
+        """Polyline start -> (A∩B centre) -> B centre -> ... -> goal through the box sequence."""
+        d = self.lo.shape[1]
+        pts = []
+        seg_boxes: list[int] = []
+        seg_shift = []
+        offset = np.zeros(d)
+        first = boxes[0]
+        pts.append(start.copy() if start is not None else self.centre[first].copy())
+        cur = first
+        for i, nxt in enumerate(boxes[1:]):
+            if i > 0 or start is None:
+                pass
+            if i > 0:
+                pts.append(self.centre[cur] + offset)
+                seg_boxes.append(cur)
+                seg_shift.append(offset.copy())
+            sh = self._shift(np.array([cur]), np.array([nxt]))[0]
+            blo, bhi = self.lo[nxt] + sh, self.hi[nxt] + sh
+            mid = 0.5 * (np.maximum(self.lo[cur], blo) + np.minimum(self.hi[cur], bhi))
+            pts.append(mid + offset)
+            seg_boxes.append(cur)
+            seg_shift.append(offset.copy())
+            offset = offset + sh
+            cur = nxt
+        if len(boxes) > 1 and goal is None:
+            pts.append(self.centre[cur] + offset)
+            seg_boxes.append(cur)
+            seg_shift.append(offset.copy())
+        if goal is not None:
+            pts.append(goal + offset if len(boxes) > 1 else goal.copy())
+            seg_boxes.append(cur)
+            seg_shift.append(offset.copy())
+        P = np.array(pts)
+        # drop repeated points (a start at a centre, etc.)
+        keep = [0]
+        for i in range(1, len(P)):
+            if not np.array_equal(P[i], P[keep[-1]]):
+                keep.append(i)
+        sb = [seg_boxes[i - 1] for i in keep[1:]]
+        ss = [seg_shift[i - 1] for i in keep[1:]]
+        P = P[keep]
+        cost = float(np.sum(np.linalg.norm(np.diff(P, axis=0) * self.scale, axis=1))) if len(P) > 1 else 0.0
+        return Route(list(boxes), P, sb, np.array(ss).reshape(-1, d), cost)

@@ -1,0 +1,137 @@
+"""Vectorised interval arithmetic with outward rounding (numpy, float64).
+
+An interval batch is a pair ``(lo, hi)`` of float64 arrays of the same shape: one
+interval per element, so one call evaluates a whole batch of boxes.
+
+Rounding. Every basic operation (+, -, *, sqrt) is computed in the hardware's
+round-to-nearest mode, which IEEE 754 makes correctly rounded (error <= 1/2 ulp); the
+lower bound is then moved one float down and the upper bound one float up with
+``np.nextafter``, so the exact real result is enclosed. This needs the process to run in
+round-to-nearest: codac (GAOL) switches the whole process to round-upward on import, so it
+must never be imported in a process that uses this module (see :func:`assert_round_to_nearest`).
+
+sin and cos. Their extrema over [a, b] are found exactly by locating the critical points
+pi/2 + k pi inside [a, b] (a conservative test that may report a critical point that is not
+there, which only widens the result); the values at the end points come from numpy's
+libm-quality sin/cos, whose error is far below 1e-15 (measured against mpmath over 10^6
+arguments in the tests), and are widened by TRIG_ABS_ERR = 2^-48 ~ 3.6e-15 (16 ulp of 1)
+before clipping to [-1, 1]. Multiplications by 2 and negations are exact in binary floating
+point and need no widening.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+Arr = NDArray[np.float64]
+IBatch = tuple[Arr, Arr]
+
+TRIG_ABS_ERR = 2.0 ** -48
+_NINF = -np.inf
+_PINF = np.inf
+_TWO_PI = 2.0 * np.pi
+_HALF_PI = 0.5 * np.pi
+_SLACK = 1e-9  # conservative slack on the critical-point test (in periods)
+
+
+class RoundingModeError(RuntimeError):
+    """The process does not round to nearest (codac was imported?)."""
+
+
+def assert_round_to_nearest() -> None:
+    """Raise :class:`RoundingModeError` unless float64 arithmetic rounds to nearest."""
+    one, three = np.float64(1.0), np.float64(3.0)
+    if one / three != np.float64(0.3333333333333333) or -one / three != np.float64(-0.3333333333333333):
+        raise RoundingModeError(
+            "float64 arithmetic is not in round-to-nearest mode (was codac imported in this process?)")
+
+
+def down(x: Arr) -> Arr:
+    """Largest float strictly below x (outward rounding of a lower bound)."""
+    return np.nextafter(x, _NINF)
+
+
+def up(x: Arr) -> Arr:
+    """Smallest float strictly above x (outward rounding of an upper bound)."""
+    return np.nextafter(x, _PINF)
+
+
+def point(x: Arr) -> IBatch:
+    """Degenerate intervals [x, x]."""
+    x = np.asarray(x, dtype=float)
+    return x, x
+
+
+def add(a: IBatch, b: IBatch) -> IBatch:
+    return down(a[0] + b[0]), up(a[1] + b[1])
+
+
+def sub(a: IBatch, b: IBatch) -> IBatch:
+    return down(a[0] - b[1]), up(a[1] - b[0])
+
+
+def neg(a: IBatch) -> IBatch:
+    return -a[1], -a[0]
+
+
+def scale_int(a: IBatch, k: int) -> IBatch:
+    """k * [a] for k in {-2, -1, 1, 2} (exact: powers of two and sign changes)."""
+    if k not in (-2, -1, 1, 2):
+        raise ValueError("scale_int only handles exact factors -2, -1, 1, 2")
+    lo, hi = a[0] * abs(k), a[1] * abs(k)
+    return (lo, hi) if k > 0 else (-hi, -lo)
+
+
+def mul(a: IBatch, b: IBatch) -> IBatch:
+    p1, p2, p3, p4 = a[0] * b[0], a[0] * b[1], a[1] * b[0], a[1] * b[1]
+    lo = np.minimum(np.minimum(p1, p2), np.minimum(p3, p4))
+    hi = np.maximum(np.maximum(p1, p2), np.maximum(p3, p4))
+    return down(lo), up(hi)
+
+
+def mul_nonneg(a: IBatch, b: IBatch) -> IBatch:
+    """[a] * [b] when both are known to be >= 0."""
+    return np.maximum(down(a[0] * b[0]), 0.0), up(a[1] * b[1])
+
+
+def sqr(a: IBatch) -> IBatch:
+    lo2, hi2 = a[0] * a[0], a[1] * a[1]
+    straddle = (a[0] <= 0.0) & (a[1] >= 0.0)
+    lo = np.where(straddle, 0.0, np.maximum(down(np.minimum(lo2, hi2)), 0.0))
+    return lo, up(np.maximum(lo2, hi2))
+
+
+def sqrt(a: IBatch) -> IBatch:
+    """sqrt of [a] ∩ [0, inf) (the negative part, if any, is dropped)."""
+    lo = np.maximum(a[0], 0.0)
+    hi = np.maximum(a[1], 0.0)
+    return np.maximum(down(np.sqrt(lo)), 0.0), up(np.sqrt(hi))
+
+
+def _contains_critical(lo: Arr, hi: Arr, offset: float) -> NDArray[np.bool_]:
+    """Conservatively: is there k with lo <= offset + 2 k pi <= hi?"""
+    k = np.ceil((lo - offset) / _TWO_PI - _SLACK)
+    return offset + _TWO_PI * k <= hi + _SLACK * (1.0 + np.abs(hi))
+
+
+def sin(a: IBatch) -> IBatch:
+    lo, hi = a
+    s1, s2 = np.sin(lo), np.sin(hi)
+    rlo = np.minimum(s1, s2) - TRIG_ABS_ERR
+    rhi = np.maximum(s1, s2) + TRIG_ABS_ERR
+    wide = (hi - lo) >= _TWO_PI
+    rhi = np.where(wide | _contains_critical(lo, hi, _HALF_PI), 1.0, rhi)
+    rlo = np.where(wide | _contains_critical(lo, hi, -_HALF_PI), -1.0, rlo)
+    return np.maximum(rlo, -1.0), np.minimum(rhi, 1.0)
+
+
+def cos(a: IBatch) -> IBatch:
+    lo, hi = a
+    c1, c2 = np.cos(lo), np.cos(hi)
+    rlo = np.minimum(c1, c2) - TRIG_ABS_ERR
+    rhi = np.maximum(c1, c2) + TRIG_ABS_ERR
+    wide = (hi - lo) >= _TWO_PI
+    rhi = np.where(wide | _contains_critical(lo, hi, 0.0), 1.0, rhi)
+    rlo = np.where(wide | _contains_critical(lo, hi, np.pi), -1.0, rlo)
+    return np.maximum(rlo, -1.0), np.minimum(rhi, 1.0)

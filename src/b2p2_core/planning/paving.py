@@ -1,0 +1,363 @@
+"""Paving of the constrained joint space (SIVIA over all envelopes, Algorithm 2), built
+breadth-first in numpy batches, and its box adjacency graph.
+
+Bisection is by relative width: every dimension is scaled by its domain width and a box is
+cut in the dimension it has been cut least often (round robin), so every box is a dyadic
+cell of the root domain and ``epsilon`` is a relative width: boxes whose largest relative
+width is <= epsilon are not cut again (undetermined ones become *boundary* boxes).
+
+Adjacency. Two closed boxes are adjacent when they share a (2n-1)-dimensional face patch:
+positive overlap in all dimensions but one, contact in that one (field notes: inner boxes
+fragment, so face contact must count). Angle dimensions that span a full turn wrap around.
+Measured here, maintaining neighbour lists during bisection cost 3-5x the evaluation itself
+(the frontier of undetermined boxes carries most of the edges), so the graph is built once
+at the end with an exact spatial index on the dyadic grid: dyadic intervals are nested or
+disjoint, so two boxes overlap in dimension j iff their indices agree at the coarser of the two
+levels, and touch in dimension k iff one's upper face index equals the other's lower one.
+For each pair of box-size classes and each dimension this is one sort-and-search join.
+Shared faces are created by a single bisection and inherited, so the float bounds of two
+adjacent boxes are bit-identical on their common face.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import interval as ia
+from .envelopes import CompiledModel, compile_model
+from .inclusion import Evaluator, classify
+from .model import VgstvConfig
+
+PAVING_VERSION = 3
+PENDING, INNER, OUTER, BOUNDARY, SPLIT = 0, 1, 2, 3, 4
+
+
+@dataclass
+class Paving:
+    """Inner boxes (the guaranteed part of the constrained joint space) and their graph."""
+
+    config: VgstvConfig
+    epsilon: float
+    contact: str
+    lo: NDArray[np.float64]  # (N, 2n) inner boxes
+    hi: NDArray[np.float64]
+    possible: NDArray[np.bool_]  # (N, nH) envelopes not excluded on each box
+    edges: NDArray[np.int64]  # (E, 2) adjacent inner boxes, i < j
+    boundary_lo: NDArray[np.float64]  # undetermined boxes at the precision limit
+    boundary_hi: NDArray[np.float64]
+    envelope_names: tuple[str, ...]
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def size(self) -> int:
+        return int(self.lo.shape[0])
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        c = self.config
+        np.savez_compressed(
+            path, version=PAVING_VERSION, lo=self.lo, hi=self.hi, possible=self.possible, edges=self.edges,
+            boundary_lo=self.boundary_lo, boundary_hi=self.boundary_hi, epsilon=self.epsilon,
+            contact=self.contact, envelope_names=np.array(self.envelope_names), key=c.key(),
+            stats=np.array(repr(self.stats)))
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], config: VgstvConfig) -> "Paving":
+        with np.load(path, allow_pickle=False) as z:
+            if int(z["version"]) != PAVING_VERSION or str(z["key"]) != config.key():
+                raise ValueError(f"{path}: stale or foreign paving")
+            import ast
+
+            return cls(config, float(z["epsilon"]), str(z["contact"]), z["lo"], z["hi"], z["possible"],
+                       z["edges"], z["boundary_lo"], z["boundary_hi"],
+                       tuple(str(s) for s in z["envelope_names"]), ast.literal_eval(str(z["stats"])))
+
+
+class _Store:
+    """Growable arrays of all boxes ever created."""
+
+    def __init__(self, d: int, nh: int) -> None:
+        self.n = 0
+        self.lo = np.empty((1024, d))
+        self.hi = np.empty((1024, d))
+        self.cuts = np.zeros((1024, d), dtype=np.int16)
+        self.status = np.zeros(1024, dtype=np.int8)
+        self.child = np.full((1024, 2), -1, dtype=np.int64)
+        self.possible = np.zeros((1024, nh), dtype=bool)
+
+    def grow(self, extra: int) -> None:
+        need = self.n + extra
+        if need <= self.lo.shape[0]:
+            return
+        cap = max(need, 2 * self.lo.shape[0])
+        for name in ("lo", "hi", "cuts", "status", "child", "possible"):
+            old = getattr(self, name)
+            new = np.empty((cap,) + old.shape[1:], dtype=old.dtype)
+            new[: self.n] = old[: self.n]
+            if name == "child":
+                new[self.n:] = -1
+            if name == "status":
+                new[self.n:] = PENDING
+            setattr(self, name, new)
+
+    def add(self, lo, hi, cuts) -> NDArray[np.int64]:
+        k = lo.shape[0]
+        self.grow(k)
+        idx = np.arange(self.n, self.n + k)
+        self.lo[idx], self.hi[idx], self.cuts[idx] = lo, hi, cuts
+        self.status[idx] = PENDING
+        self.n += k
+        return idx
+
+
+def grid_indices(lo: NDArray[np.float64], cuts: NDArray[np.int16], root_lo, root_hi) -> NDArray[np.int64]:
+    """Integer index of each box in each dimension at its own dyadic level."""
+    scale = np.ldexp(1.0, cuts.astype(np.int64)) / (root_hi - root_lo)
+    return np.rint((lo - root_lo) * scale).astype(np.int64)
+
+
+def face_adjacency(lo: NDArray[np.float64], cuts: NDArray[np.int16], root_lo, root_hi,
+                   periodic: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """All face-adjacent pairs (i < j) of a set of dyadic boxes (see the module docstring)."""
+    n, d = lo.shape
+    if n == 0:
+        return np.empty((0, 2), dtype=np.int64)
+    idx = grid_indices(lo, cuts, root_lo, root_hi)
+    cls_keys, cls = np.unique(cuts, axis=0, return_inverse=True)
+    cls = cls.ravel()
+    members = [np.flatnonzero(cls == c) for c in range(cls_keys.shape[0])]
+    max_bits = int(cls_keys.max()) + 1
+    out = []
+    for p in range(cls_keys.shape[0]):
+        for q in range(cls_keys.shape[0]):
+            cp, cq = cls_keys[p].astype(np.int64), cls_keys[q].astype(np.int64)
+            ip, iq = idx[members[p]], idx[members[q]]
+            for k in range(d):
+                g = np.minimum(cp, cq)
+                m = max(cp[k], cq[k])
+                kp = np.zeros(ip.shape[0], dtype=np.int64)
+                kq = np.zeros(iq.shape[0], dtype=np.int64)
+                for j in range(d):
+                    if j == k:
+                        continue
+                    kp = (kp << max_bits) | (ip[:, j] >> (cp[j] - g[j]))
+                    kq = (kq << max_bits) | (iq[:, j] >> (cq[j] - g[j]))
+                fp = (ip[:, k] + 1) << (m - cp[k])
+                fq = iq[:, k] << (m - cq[k])
+                if periodic[k]:
+                    fp = fp % (1 << m)
+                else:
+                    keep = fp < (1 << m)
+                    fp = np.where(keep, fp, -1)
+                kp = (kp << (max_bits + 1)) | fp
+                kq = (kq << (max_bits + 1)) | fq
+                valid = fp >= 0
+                order = np.argsort(kq, kind="stable")
+                sq = kq[order]
+                left = np.searchsorted(sq, kp, side="left")
+                right = np.searchsorted(sq, kp, side="right")
+                cnt = np.where(valid, right - left, 0)
+                if not cnt.any():
+                    continue
+                src = np.repeat(np.arange(ip.shape[0]), cnt)
+                offs = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+                dst = order[np.repeat(left, cnt) + offs]
+                out.append(np.stack([members[p][src], members[q][dst]], axis=1))
+    if not out:
+        return np.empty((0, 2), dtype=np.int64)
+    e = np.concatenate(out)
+    e = e[e[:, 0] != e[:, 1]]
+    e.sort(axis=1)
+    return np.unique(e, axis=0)
+
+
+def touching(lo_a, hi_a, lo_b, hi_b, root_lo, root_hi, periodic, contact: str = "face",
+             same: NDArray[np.bool_] | None = None) -> NDArray[np.bool_]:
+    """Vectorised adjacency test of box pairs (rows), with wrap-around in periodic dims."""
+    mn = np.minimum(hi_a, hi_b)
+    mx = np.maximum(lo_a, lo_b)
+    pos = mn > mx
+    zero = mn == mx
+    if periodic.any():
+        wrap = periodic & (((hi_a == root_hi) & (lo_b == root_lo)) | ((hi_b == root_hi) & (lo_a == root_lo)))
+        zero = zero | (wrap & ~pos)
+    ok = np.all(pos | zero, axis=1)
+    if contact == "face":
+        ok &= np.sum(zero & ~pos, axis=1) <= 1
+    if same is not None and same.any():
+        # a box touches itself only around a full turn
+        full = np.any(periodic & (lo_a == root_lo) & (hi_a == root_hi), axis=1)
+        ok = np.where(same, full, ok)
+    return ok
+
+
+def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
+         progress: bool | None = None, chunk: int = 1 << 16, max_boxes: int = 20_000_000) -> Paving:
+    """SIVIA over all envelopes (Algorithm 2, union semantics) with the graph built while bisecting."""
+    ia.assert_round_to_nearest()
+    if not 0 < epsilon < 1:
+        raise ValueError("epsilon is a relative width in (0, 1)")
+    t0 = time.perf_counter()
+    model = compile_model(config.n_wheels, forbid_crossing)
+    ev = Evaluator(model, config.base_length)
+    d, nh = config.dim, len(model.envelopes)
+    root_lo, root_hi, periodic = config.lo, config.hi, config.periodic
+    st = _Store(d, nh)
+    pending = st.add(root_lo[None], root_hi[None], np.zeros((1, d), dtype=np.int16))
+    min_cut = int(np.ceil(np.log2(1.0 / epsilon)))  # split while 2^-min(cuts) > epsilon
+    evaluated = 0
+    bar = None
+    if progress is None:
+        progress = os.isatty(2)
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=None, unit="box", desc=f"paving {config.name or 'robot'} eps={epsilon:g}",
+                   leave=False, mininterval=0.5)
+    t_eval = 0.0
+    generation = 0
+    while pending.size:
+        generation += 1
+        ta = time.perf_counter()
+        inner = np.empty(pending.size, dtype=bool)
+        outer = np.empty(pending.size, dtype=bool)
+        for s in range(0, pending.size, chunk):
+            sl = pending[s: s + chunk]
+            e = ev.evaluate(st.lo[sl], st.hi[sl])
+            i_, o_, p_ = classify(e, config.track_min, config.track_max)
+            inner[s: s + chunk], outer[s: s + chunk] = i_, o_
+            st.possible[sl] = p_
+        evaluated += pending.size
+        t_eval += time.perf_counter() - ta
+        und = ~inner & ~outer
+        cuts = st.cuts[pending]
+        can_split = cuts.min(axis=1) < min_cut
+        split = und & can_split
+        st.status[pending[inner]] = INNER
+        st.status[pending[outer]] = OUTER
+        st.status[pending[und & ~can_split]] = BOUNDARY
+        parents = pending[split]
+        if st.n + 2 * parents.size > max_boxes:
+            raise MemoryError(f"paving would exceed max_boxes={max_boxes}: raise epsilon")
+        st.status[parents] = SPLIT
+        k = np.argmin(st.cuts[parents], axis=1)
+        plo, phi = st.lo[parents], st.hi[parents]
+        rows = np.arange(parents.size)
+        mid = 0.5 * (plo[rows, k] + phi[rows, k])
+        lo1, hi1 = plo.copy(), phi.copy()
+        hi1[rows, k] = mid
+        lo2, hi2 = plo.copy(), phi.copy()
+        lo2[rows, k] = mid
+        ncuts = st.cuts[parents].copy()
+        ncuts[rows, k] += 1
+        both_lo = np.empty((2 * parents.size, d))
+        both_hi = np.empty((2 * parents.size, d))
+        both_lo[0::2], both_lo[1::2] = lo1, lo2
+        both_hi[0::2], both_hi[1::2] = hi1, hi2
+        kids = st.add(both_lo, both_hi, np.repeat(ncuts, 2, axis=0))
+        c1, c2 = kids[0::2], kids[1::2]
+        st.child[parents, 0], st.child[parents, 1] = c1, c2
+        pending = kids
+        if bar is not None:
+            bar.update(int(evaluated - bar.n))
+            bar.set_postfix(gen=generation, inner=int(np.count_nonzero(st.status[: st.n] == INNER)),
+                            frontier=int(pending.size))
+    if bar is not None:
+        bar.close()
+    tc = time.perf_counter()
+    status = st.status[: st.n]
+    inner_idx = np.flatnonzero(status == INNER)
+    e = face_adjacency(st.lo[inner_idx], st.cuts[inner_idx], root_lo, root_hi, periodic)
+    bnd = np.flatnonzero(status == BOUNDARY)
+    t_graph = time.perf_counter() - tc
+    stats = {"evaluated": int(evaluated), "inner": int(inner_idx.size), "boundary": int(bnd.size),
+             "edges": int(e.shape[0]), "generations": generation, "seconds": time.perf_counter() - t0,
+             "seconds_eval": t_eval, "seconds_graph": t_graph, "method": "sivia", "contact": contact,
+             "forbid_crossing": forbid_crossing}
+    return Paving(config, float(epsilon), contact, st.lo[inner_idx].copy(), st.hi[inner_idx].copy(),
+                  st.possible[inner_idx].copy(), e, st.lo[bnd].copy(), st.hi[bnd].copy(), model.names, stats)
+
+
+def pave_envelope(config: VgstvConfig, envelope: str, epsilon: float, *, chunk: int = 1 << 16):
+    """One CSP per envelope (4.28) solved as Algorithm 3 with the inclusion test as inner and
+    outer contractor (a box proven in S_H is kept whole, a box proven outside is emptied),
+    bisecting the rest by relative width. Returns (inner_lo, inner_hi, boundary_count, evaluated)."""
+    ia.assert_round_to_nearest()
+    model = compile_model(config.n_wheels)
+    h = model.index(envelope)
+    ev = Evaluator(model, config.base_length)
+    d = config.dim
+    w = config.hi - config.lo
+    lo, hi = config.lo[None].copy(), config.hi[None].copy()
+    cuts = np.zeros((1, d), dtype=np.int16)
+    min_cut = int(np.ceil(np.log2(1.0 / epsilon)))
+    out_lo, out_hi = [], []
+    boundary = evaluated = 0
+    while lo.shape[0]:
+        inner = np.empty(lo.shape[0], dtype=bool)
+        outer = np.empty(lo.shape[0], dtype=bool)
+        for s in range(0, lo.shape[0], chunk):
+            inner[s:s + chunk], outer[s:s + chunk] = ev.envelope_csp(
+                lo[s:s + chunk], hi[s:s + chunk], h, config.track_min, config.track_max)
+        evaluated += lo.shape[0]
+        out_lo.append(lo[inner])
+        out_hi.append(hi[inner])
+        und = ~inner & ~outer
+        can = cuts.min(axis=1) < min_cut
+        boundary += int(np.count_nonzero(und & ~can))
+        sel = und & can
+        lo, hi, cuts = lo[sel], hi[sel], cuts[sel]
+        k = np.argmin(cuts, axis=1)
+        rows = np.arange(lo.shape[0])
+        mid = 0.5 * (lo[rows, k] + hi[rows, k])
+        lo2, hi1 = lo.copy(), hi.copy()
+        hi1[rows, k] = mid
+        lo2[rows, k] = mid
+        cuts = cuts.copy()
+        cuts[rows, k] += 1
+        lo, hi, cuts = np.concatenate([lo, lo2]), np.concatenate([hi1, hi]), np.concatenate([cuts, cuts])
+    del w
+    return np.concatenate(out_lo), np.concatenate(out_hi), boundary, evaluated
+
+
+def cache_dir() -> Path:
+    """$B2P2_CACHE_DIR/planning, else $XDG_CACHE_HOME/b2p2/planning, else ~/.cache/b2p2/planning."""
+    base = os.environ.get("B2P2_CACHE_DIR")
+    if base:
+        return Path(base) / "planning"
+    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(xdg) / "b2p2" / "planning"
+
+
+def cache_path(config: VgstvConfig, epsilon: float, contact: str, forbid_crossing: bool,
+               directory: str | os.PathLike[str] | None = None) -> Path:
+    d = Path(directory) if directory else cache_dir()
+    tag = f"{config.key()}-eps{epsilon:.6g}-{contact}{'-nocross' if forbid_crossing else ''}-v{PAVING_VERSION}"
+    return d / f"paving-{tag}.npz"
+
+
+def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
+                directory: str | os.PathLike[str] | None = None, progress: bool | None = None,
+                use_cache: bool = True) -> Paving:
+    """:func:`pave`, read from / written to the on-disk cache (npz, keyed by config and precision)."""
+    path = cache_path(config, epsilon, contact, forbid_crossing, directory)
+    if use_cache and path.is_file():
+        try:
+            p = Paving.load(path, config)
+            p.stats["cached"] = True
+            return p
+        except (ValueError, KeyError, OSError):
+            pass
+    p = pave(config, epsilon, contact=contact, forbid_crossing=forbid_crossing, progress=progress)
+    if use_cache:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".tmp{os.getpid()}.npz")
+        p.save(tmp)
+        os.replace(tmp, path)
+    p.stats["cached"] = False
+    return p

@@ -1,0 +1,214 @@
+"""Planner facade: a configuration + start + goal -> a guaranteed joint path or an error code.
+
+All joint vectors here are in model coordinates q (see :mod:`.model`); the ROS node and
+the CLI convert joint values with ``VgstvConfig.from_joint`` / ``to_joint``.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .certify import certify_segments
+from .envelopes import compile_model
+from .graph import BoxGraph
+from .inclusion import Evaluator, classify
+from .model import TWO_PI, VgstvConfig, convex_hull_order, wheel_positions
+from .paving import Paving, cached_pave
+
+
+class PlanError(enum.IntEnum):
+    """Mirror of b2p2_msgs/srv/PlanPath error codes."""
+
+    OK = 0
+    MALFORMED_REQUEST = 1
+    START_OUTSIDE = 2
+    GOAL_OUTSIDE = 3
+    DIFFERENT_COMPONENTS = 4
+    INTERNAL_ERROR = 5
+
+
+@dataclass
+class PlanResult:
+    code: PlanError
+    message: str
+    points: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))  # (K, 2n) q, unwrapped
+    envelopes: list[str] = field(default_factory=list)  # per waypoint
+    segment_masks: list[NDArray[np.bool_]] = field(default_factory=list)  # possible envelopes per segment
+    envelope_names: tuple[str, ...] = ()
+    boxes: list[int] = field(default_factory=list)
+    cost: float = 0.0
+    seconds: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.code == PlanError.OK
+
+
+class Planner:
+    """Holds one paving + graph per configuration and answers path queries."""
+
+    def __init__(self, paving: Paving, cluster_size: int = 48) -> None:
+        self.paving = paving
+        self.config = paving.config
+        self.graph = BoxGraph(paving, cluster_size)
+        self.model = compile_model(self.config.n_wheels, bool(paving.stats.get("forbid_crossing", False)))
+        self.evaluator = Evaluator(self.model, self.config.base_length)
+
+    @classmethod
+    def for_config(cls, config: VgstvConfig, epsilon: float, **kw) -> "Planner":
+        return cls(cached_pave(config, epsilon, **kw))
+
+    # -- helpers
+    def reduce(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Wrap periodic angles into the domain: (reduced q, offset added back to the output)."""
+        cfg = self.config
+        per = cfg.periodic
+        k = np.where(per, np.floor((q - cfg.lo) / TWO_PI), 0.0)
+        r = q - k * TWO_PI
+        r = np.where(per & (r > cfg.hi), r - TWO_PI, r)
+        return r, q - r
+
+    def point_status(self, q: NDArray[np.float64]) -> str:
+        """'feasible', 'infeasible' or 'undetermined' (rigorous point evaluation)."""
+        e = self.evaluator.evaluate(q[None], q[None])
+        inner, outer, _ = classify(e, self.config.track_min, self.config.track_max)
+        return "feasible" if inner[0] else ("infeasible" if outer[0] else "undetermined")
+
+    def envelope_at(self, q: NDArray[np.float64]) -> str:
+        """Name of the envelope of the (strict) convex hull of the wheels at q."""
+        w = wheel_positions(self.config, q)
+        order = tuple(convex_hull_order(w))
+        for e in self.model.envelopes:
+            if e.order == order:
+                return e.name
+        # all wheels collinear: the smallest possible envelope at the point
+        ev = self.evaluator.evaluate(q[None], q[None])
+        poss = np.flatnonzero(~ev.excluded[0])
+        return self.model.envelopes[int(poss[-1])].name if poss.size else ""
+
+    def _entry(self, q: NDArray[np.float64], reverse: bool):
+        """Boxes to enter the graph from q: (boxes, connector pieces [(a, b, mask)])."""
+        g = self.graph
+        boxes = g.locate(q)
+        if boxes.size:
+            return boxes, []
+        if g.n == 0:
+            return np.zeros(0, dtype=np.int64), []
+        cands = g.nearest(q, k=8)
+        targets = np.clip(q, g.lo[cands], g.hi[cands])
+        res = certify_segments(self.evaluator, self.config, np.repeat(q[None], cands.size, 0), targets,
+                               max_depth=12)
+        for b, t, m in zip(cands, targets, res):
+            if m is not None:
+                piece = (t, q, m) if reverse else (q, t, m)
+                return np.array([b]), [piece]
+        return np.zeros(0, dtype=np.int64), []
+
+    def plan(self, start: ArrayLike, goal: ArrayLike, algorithm: str = "astar", smooth: bool = False) -> PlanResult:
+        t0 = time.perf_counter()
+        cfg = self.config
+        names = self.model.names
+        try:
+            s = np.asarray(start, dtype=float).ravel()
+            g = np.asarray(goal, dtype=float).ravel()
+        except (TypeError, ValueError) as exc:
+            return PlanResult(PlanError.MALFORMED_REQUEST, f"start/goal not numeric: {exc}")
+        if s.size != cfg.dim or g.size != cfg.dim:
+            return PlanResult(PlanError.MALFORMED_REQUEST,
+                              f"start and goal need {cfg.dim} values (got {s.size} and {g.size})")
+        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(g))):
+            return PlanResult(PlanError.MALFORMED_REQUEST, "start/goal contain NaN or infinity")
+        if algorithm not in ("astar", "dijkstra", "astar_flat"):
+            return PlanResult(PlanError.MALFORMED_REQUEST, f"unknown algorithm {algorithm!r}")
+        s, s_off = self.reduce(s)
+        g, _ = self.reduce(g)
+        for which, q, code in (("start", s, PlanError.START_OUTSIDE), ("goal", g, PlanError.GOAL_OUTSIDE)):
+            out = np.flatnonzero((q < cfg.lo) | (q > cfg.hi))
+            if out.size:
+                return PlanResult(code, f"{which} outside the joint domain at q{out[0] + 1}")
+        sb, s_pieces = self._entry(s, reverse=False)
+        if not sb.size:
+            return PlanResult(PlanError.START_OUTSIDE,
+                              f"start is not in the guaranteed constrained set (point is {self.point_status(s)})")
+        gb, g_pieces = self._entry(g, reverse=True)
+        if not gb.size:
+            return PlanResult(PlanError.GOAL_OUTSIDE,
+                              f"goal is not in the guaranteed constrained set (point is {self.point_status(g)})")
+        comp = self.graph.component
+        common = set(comp[sb].tolist()) & set(comp[gb].tolist())
+        if not common:
+            return PlanResult(PlanError.DIFFERENT_COMPONENTS,
+                              f"start (component {sorted(set(comp[sb].tolist()))}) and goal (component "
+                              f"{sorted(set(comp[gb].tolist()))}) are in different connected components")
+        c = min(common)
+        sb = sb[comp[sb] == c]
+        gb = gb[comp[gb] == c]
+        inter = np.intersect1d(sb, gb)
+        if inter.size:
+            boxes = [int(inter[0])]
+        else:
+            boxes = self.graph.shortest(sb.tolist(), gb.tolist(), algorithm)
+            if boxes is None:
+                return PlanResult(PlanError.INTERNAL_ERROR, "no path found inside one component")
+        s_in = s_pieces[0][1] if s_pieces else s
+        g_in = g_pieces[0][0] if g_pieces else g
+        route = self.graph.route(boxes, s_in, g_in)
+        pts = list(route.points)
+        masks = [self.paving.possible[b] for b in route.segment_boxes]
+        if s_pieces:
+            pts = [s_pieces[0][0]] + pts
+            masks = [s_pieces[0][2]] + masks
+        if g_pieces:
+            pts = pts + [g_pieces[0][1] + (route.points[-1] - g_in)]
+            masks = masks + [g_pieces[0][2]]
+        P = np.array(pts)
+        if smooth and len(P) > 2:
+            P, masks = self.smooth(P, masks)
+        P = P + s_off
+        envs = [self.envelope_at(p) for p in P]
+        cost = float(np.sum(np.linalg.norm(np.diff(P, axis=0) * self.graph.scale, axis=1)))
+        return PlanResult(PlanError.OK, f"{len(P)} waypoints through {len(boxes)} boxes", P, envs,
+                          [np.asarray(m) for m in masks], names, boxes, cost, time.perf_counter() - t0)
+
+    def smooth(self, P: NDArray[np.float64], masks: list) -> tuple[NDArray[np.float64], list]:
+        """Greedy certified shortcuts: from each kept waypoint jump to the farthest later one
+        whose straight segment is certified (the original segments are kept otherwise)."""
+        out = [P[0]]
+        out_masks = []
+        i, k = 0, len(P) - 1
+        while i < k:
+            js = np.arange(k, i + 1, -1)
+            if js.size:
+                res = certify_segments(self.evaluator, self.config, np.repeat(P[i][None], js.size, 0), P[js],
+                                       max_depth=3)
+                hit = next(((int(j), m) for j, m in zip(js, res) if m is not None), None)
+            else:
+                hit = None
+            if hit is None:
+                out.append(P[i + 1])
+                out_masks.append(masks[i])
+                i += 1
+            else:
+                out.append(P[hit[0]])
+                out_masks.append(hit[1])
+                i = hit[0]
+        return np.array(out), out_masks
+
+
+def trajectory_times(config: VgstvConfig, points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Time from start of each waypoint, s: each segment at the slowest joint's speed limit."""
+    v = np.asarray(config.joint_velocities or (1.0,) * config.dim, dtype=float)
+    if len(points) < 2:
+        return np.zeros(len(points))
+    dt = np.max(np.abs(np.diff(points, axis=0)) / v, axis=1)
+    return np.concatenate([[0.0], np.cumsum(dt)])
+
+
+def _unused() -> None:  # keep math imported for type checkers of older numpy
+    math.isfinite(0.0)
