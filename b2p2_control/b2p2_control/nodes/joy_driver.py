@@ -1,0 +1,179 @@
+"""`ros2 run b2p2_control joy_driver`: a Linux joystick -> sensor_msgs/Joy on `joy`.
+
+The joy package's parameters and behaviour (the Linux joystick API, /dev/input/jsN):
+  device_id (N of /dev/input/jsN), device_name (kernel name; wins over device_id),
+  dev (explicit path, joy_linux's parameter; wins over both), deadzone (with rescaling),
+  autorepeat_rate (Hz, 0 = only on change), coalesce_interval_ms, sticky_buttons.
+Axes follow joy: +1 stick up / left, a released trigger +1.0 and pressed -1.0; the
+kernel's init burst gives every axis its true value before the first message, so a
+trigger never reads 0 at rest. Hot-plug: the device is polled for every
+`reconnect_period` s; a clear warning names what was looked for and what exists.
+Also publishes joy/connected (std_msgs/Bool, reliable, transient_local) at once on
+connect / loss, so teleop stops without waiting for its Joy timeout, and /diagnostics.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Joy
+from std_msgs.msg import Bool
+
+from b2p2_control.drivers_common import declare, diag_status, run_node
+from b2p2_core.joystick.device import JoystickDevice, list_joysticks, resolve
+from b2p2_core.joystick.events import EventParser
+from b2p2_core.joystick.state import JoyState
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class JoyDriver(Node):
+    def __init__(self) -> None:
+        super().__init__("joy_driver")
+        p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        self.device_id = p("device_id", 0, "N of /dev/input/jsN", 0, 255, read_only=True)
+        self.device_name = p("device_name", "", "kernel joystick name to look for (wins over device_id)",
+                             read_only=True)
+        self.dev = p("dev", "", "explicit device path (wins over device_name and device_id)", read_only=True)
+        deadzone = p("deadzone", 0.05, "axis dead zone, fraction of full travel (rescaled outside)", 0.0, 0.99,
+                     read_only=True)
+        rate = p("autorepeat_rate", 20.0, "Hz: re-publish the state without events (0 = off)", 0.0, 1000.0,
+                 read_only=True)
+        coalesce = p("coalesce_interval_ms", 1, "ms: axis events within this interval share one message", 0, 1000,
+                     read_only=True)
+        sticky = p("sticky_buttons", False, "a press toggles the button, a release does nothing", read_only=True)
+        self.reconnect_period = p("reconnect_period", 0.5, "s between polls for a missing device", 0.01, 60.0)
+        self.frame_id = p("frame_id", "joy", "header.frame_id of Joy", read_only=True)
+        self.state = JoyState(deadzone=deadzone, sticky_buttons=sticky, coalesce_interval=coalesce / 1000.0,
+                              autorepeat_rate=rate)
+        self.pub = self.create_publisher(Joy, "joy", 10)
+        self.pub_conn = self.create_publisher(Bool, "joy/connected", LATCHED)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.parser = EventParser()
+        self.device: JoystickDevice | None = None
+        self.connected = False
+        self.losses = 0
+        self.connects = 0
+        self.published = 0
+        self.warned = False
+        self._stop = threading.Event()
+        self.pub_conn.publish(Bool(data=False))
+        self.thread = threading.Thread(target=self._loop, name="joy_reader", daemon=True)
+        self.thread.start()
+        self.create_timer(1.0, self._diagnostics)
+
+    def _what(self) -> str:
+        if self.dev:
+            return f"dev {self.dev!r}"
+        if self.device_name:
+            return f"device_name {self.device_name!r}"
+        return f"device_id {self.device_id} (/dev/input/js{self.device_id})"
+
+    def _set_connected(self, value: bool, why: str = "") -> None:
+        if value == self.connected:
+            return
+        self.connected = value
+        self.pub_conn.publish(Bool(data=value))
+        if value:
+            self.connects += 1
+            name = self.device.name if self.device else ""
+            self.get_logger().info(f"joystick connected: {self.device.path if self.device else '?'}"
+                                   + (f" ({name})" if name else ""))
+        else:
+            self.losses += 1
+            self.get_logger().warning(f"joystick lost: {why}; waiting for it to come back")
+
+    def _close(self, why: str) -> None:
+        if self.device is not None:
+            self.device.close()
+        self.device = None
+        self.parser.reset()
+        self.state.reset()
+        self._set_connected(False, why)
+
+    def _open(self) -> bool:
+        path = resolve(self.dev, self.device_id, self.device_name)
+        if path is None:
+            if not self.warned:
+                found = ", ".join(f"{p} ({n or 'unnamed'})" for p, n in list_joysticks()) or "none"
+                self.get_logger().warning(f"no joystick found for {self._what()}; joysticks present: {found}. "
+                                          f"Polling every {self.reconnect_period:.1f} s (hot-plug).")
+                self.warned = True
+            return False
+        try:
+            self.device = JoystickDevice(path)
+        except OSError as exc:
+            if not self.warned:
+                self.get_logger().warning(f"cannot open joystick {path}: {exc}; retrying")
+                self.warned = True
+            return False
+        self.warned = False
+        self.state.reset()
+        self.state._grow(self.device.axes, self.device.buttons)
+        return True
+
+    def _loop(self) -> None:
+        settle = 0.02  # s of quiet after the init burst = state complete
+        while not self._stop.is_set():
+            if self.device is None and not self._open():
+                self._stop.wait(self.reconnect_period)
+                continue
+            dev = self.device
+            assert dev is not None
+            now = time.monotonic()
+            timeout = settle if (self.state.events and not self.state.ready) else min(0.05, self.state.next_deadline(now))
+            res = dev.read(timeout)
+            if res.lost:
+                got = dev.got_data
+                self._close(res.lost)
+                if not got:  # a stand-in with no writer yet: quiet retry
+                    self._stop.wait(min(0.1, self.reconnect_period))
+                continue
+            if res.data:
+                for ev in self.parser.feed(res.data):
+                    self.state.apply(ev)
+            elif self.state.events and not self.state.ready:
+                self.state.mark_ready()
+            now = time.monotonic()
+            if self.state.ready and not self.connected:
+                self._set_connected(True)
+            if self.state.due(now):
+                msg = Joy()
+                msg.header.stamp = self.get_clock().now().to_msg()
+                msg.header.frame_id = self.frame_id
+                msg.axes = [float(a) for a in self.state.axes]
+                msg.buttons = [int(b) for b in self.state.buttons]
+                self.pub.publish(msg)
+                self.published += 1
+                self.state.published(now)
+
+    def _diagnostics(self) -> None:
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        path = self.device.path if self.device else ""
+        level = DiagnosticStatus.OK if self.connected else DiagnosticStatus.WARN
+        msg = f"connected: {path}" if self.connected else f"no joystick ({self._what()})"
+        arr.status = [diag_status(f"{self.get_name()}: joystick", path or self._what(), level, msg, {
+            "connected": self.connected, "connects": self.connects, "losses": self.losses,
+            "messages": self.published, "events": self.state.events, "axes": len(self.state.axes),
+            "buttons": len(self.state.buttons), "unknown_events": self.parser.unknown})]
+        self.pub_diag.publish(arr)
+
+    def close(self) -> None:
+        self._stop.set()
+        self.thread.join(timeout=2.0)
+        if self.device is not None:
+            self.device.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node("joy_driver", __doc__, JoyDriver, argv)
+
+
+if __name__ == "__main__":
+    import sys
+    sys.exit(main())

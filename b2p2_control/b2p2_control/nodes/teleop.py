@@ -1,0 +1,166 @@
+"""`ros2 run b2p2_control teleop`: joystick (sensor_msgs/Joy on `joy`) -> B2P2 commands.
+
+Publishes cmd_vel (geometry_msgs/Twist, or TwistStamped with publish_stamped_twist),
+front_part/command (b2p2_msgs/FrontPartCommand: theta rate or position, elongation in
+relaxed mode, the tensioned/relaxed switch), emergency_stop (std_msgs/Bool, reliable,
+transient_local), and calls stair_climber/engage (b2p2_msgs/srv/EngageClimber).
+teleop_twist_joy's parameter names for propulsion (enable_button, enable_turbo_button,
+axis_linear.x, scale_linear.x, scale_linear_turbo.x, axis_angular.yaw, ...).
+Safety: on enable release, joystick loss (joy/connected false) or no Joy for
+joy_timeout s, exactly one zero command (Twist and zero-rate front command), never a
+repetition of the last command. Logic: b2p2_core.teleop. Mappings: config/teleop_*.yaml.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import fields
+
+from geometry_msgs.msg import Twist, TwistStamped
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Joy
+from std_msgs.msg import Bool
+
+from b2p2_control.drivers_common import declare, run_node
+from b2p2_core.teleop import TeleopConfig, TeleopLogic, TeleopOutput
+from b2p2_msgs.msg import ClimberState, FrontPartCommand, TensionState
+from b2p2_msgs.srv import EngageClimber
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# ROS parameter name <- TeleopConfig field (teleop_twist_joy's dotted names)
+DOTTED = {"axis_linear_x": "axis_linear.x", "scale_linear_x": "scale_linear.x",
+          "scale_linear_turbo_x": "scale_linear_turbo.x", "axis_angular_yaw": "axis_angular.yaw",
+          "scale_angular_yaw": "scale_angular.yaw", "scale_angular_turbo_yaw": "scale_angular_turbo.yaw"}
+RANGES = {"joy_timeout": (0.01, 60.0), "max_linear": (0.0, 10.0), "max_angular": (0.0, 50.0),
+          "scale_elongation": (-1.0, 1.0), "elongation_lower": (0.0, 1.0), "elongation_upper": (0.0, 1.0),
+          "axis_deadband": (0.0, 0.99)}
+DOCS = {"require_enable_button": "motion only while the enable (deadman) button is held",
+        "enable_button": "deadman button index", "enable_turbo_button": "turbo (and enable) button, -1 none",
+        "front_command": "'rate' (axis -> rad/s) or 'position' (axis -> rad)",
+        "joy_timeout": "s without Joy -> one zero command", "mode_toggle_button": "tensioned <-> relaxed",
+        "engage_button": "engage the stair climber", "disengage_button": "disengage the stair climber",
+        "estop_button": "emergency stop on", "estop_release_button": "emergency stop off (hold enable)"}
+
+
+class Teleop(Node):
+    def __init__(self) -> None:
+        super().__init__("teleop")
+        defaults = TeleopConfig()
+        values = {}
+        for f in fields(TeleopConfig):
+            name = DOTTED.get(f.name, f.name)
+            default = getattr(defaults, f.name)
+            lo, hi = RANGES.get(f.name, (-1, 63) if isinstance(default, int) and not isinstance(default, bool)
+                                else (-100.0, 100.0))
+            values[name] = declare(self, name, default, DOCS.get(f.name, f.name.replace("_", " ")), lo, hi)
+        self.stamped = declare(self, "publish_stamped_twist", False, "publish TwistStamped instead of Twist")
+        self.frame = declare(self, "frame", "base_link", "frame_id of TwistStamped")
+        rate = declare(self, "check_rate", 50.0, "Hz of the Joy-timeout check", 1.0, 1000.0, read_only=True)
+        self.logic = TeleopLogic(TeleopConfig.from_dict(values))
+        self.add_on_set_parameters_callback(self._on_params)
+        self.pub_twist = self.create_publisher(TwistStamped if self.stamped else Twist, "cmd_vel", 10)
+        self.pub_front = self.create_publisher(FrontPartCommand, "front_part/command", 10)
+        self.pub_estop = self.create_publisher(Bool, "emergency_stop", LATCHED)
+        self.engage_client = self.create_client(EngageClimber, "stair_climber/engage")
+        self.create_subscription(Joy, "joy", self._on_joy, 10)
+        self.create_subscription(Bool, "joy/connected", self._on_connected, LATCHED)
+        self.create_subscription(TensionState, "front_part/state", self._on_tension, 10)
+        self.create_subscription(ClimberState, "stair_climber/state", self._on_climber, 10)
+        self.create_timer(1.0 / rate, self._tick)
+        self.zero_commands = 0
+        self.get_logger().info(f"teleop: enable button {self.logic.cfg.enable_button}, "
+                               f"joy timeout {self.logic.cfg.joy_timeout:.2f} s")
+
+    def _on_params(self, params) -> SetParametersResult:
+        inv = {v: k for k, v in DOTTED.items()}
+        current = {DOTTED.get(f.name, f.name): getattr(self.logic.cfg, f.name) for f in fields(TeleopConfig)}
+        for p in params:
+            if p.name in current:
+                current[p.name] = p.value
+        try:
+            cfg = TeleopConfig.from_dict({inv.get(k, k): v for k, v in current.items()})
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.logic.cfg = cfg
+        return SetParametersResult(successful=True)
+
+    # -- inputs ------------------------------------------------------------------
+    def _on_joy(self, msg: Joy) -> None:
+        self._apply(self.logic.on_joy(list(msg.axes), list(msg.buttons), time.monotonic()))
+
+    def _on_connected(self, msg: Bool) -> None:
+        if not msg.data:
+            self._apply(self.logic.on_joy_lost(time.monotonic(), "joystick disconnected"))
+
+    def _on_tension(self, msg: TensionState) -> None:
+        self.logic.set_measured(int(msg.mode), float(msg.elongation_measured))
+
+    def _on_climber(self, msg: ClimberState) -> None:
+        self.logic.set_climber_engaged(bool(msg.engaged))
+
+    def _tick(self) -> None:
+        self._apply(self.logic.on_tick(time.monotonic()))
+
+    # -- outputs -----------------------------------------------------------------
+    def _apply(self, out: TeleopOutput) -> None:
+        if out.estop is not None:
+            self.pub_estop.publish(Bool(data=out.estop))
+            self.get_logger().warning("EMERGENCY STOP" if out.estop else "emergency stop released")
+        if out.twist is not None:
+            t = Twist()
+            t.linear.x = out.twist.linear_x
+            t.angular.z = out.twist.angular_z
+            if self.stamped:
+                ts = TwistStamped()
+                ts.header.stamp = self.get_clock().now().to_msg()
+                ts.header.frame_id = self.frame
+                ts.twist = t
+                self.pub_twist.publish(ts)
+            else:
+                self.pub_twist.publish(t)
+        if out.front is not None:
+            f = out.front
+            m = FrontPartCommand(mode=f.mode, command_type=f.command_type, theta=f.theta, elongation=f.elongation,
+                                 theta_rate=f.theta_rate, elongation_rate=f.elongation_rate, source="teleop")
+            m.header.stamp = self.get_clock().now().to_msg()
+            self.pub_front.publish(m)
+        if out.stop_reason:
+            self.zero_commands += 1
+            self.get_logger().info(f"stop: {out.stop_reason} (one zero command sent)")
+        for e in out.events:
+            self.get_logger().info(e)
+        if out.engage is not None:
+            self._engage(out.engage)
+
+    def _engage(self, engage: bool) -> None:
+        if not self.engage_client.service_is_ready():
+            self.get_logger().warning(f"stair_climber/engage not available: cannot "
+                                      f"{'engage' if engage else 'disengage'}")
+            return
+        fut = self.engage_client.call_async(EngageClimber.Request(engage=engage, source="teleop"))
+
+        def done(f) -> None:
+            r = f.result()
+            if r is None:
+                self.get_logger().error("stair_climber/engage: no reply")
+                return
+            if engage and r.success:
+                self.logic.set_climber_engaged(True)
+            elif not engage:
+                self.logic.set_climber_engaged(False)
+            (self.get_logger().info if r.success else self.get_logger().warning)(
+                f"stair climber {'engage' if engage else 'disengage'}: {r.message or ('ok' if r.success else 'refused')}")
+
+        fut.add_done_callback(done)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node("teleop", __doc__, Teleop, argv)
+
+
+if __name__ == "__main__":
+    import sys
+    sys.exit(main())
