@@ -1,0 +1,88 @@
+"""Sanity gates of the pybullet simulator (no ROS): flat-ground tracking, curb, real stair.
+
+The scripted command sequence is b2p2_core.sim.scripts (tension-aware: l = f(θ)). The
+default physics (b2p2_sim/config/physics.yaml) uses the "calibrated" mass model; the
+thesis's own masses are checked too: they tip over at the first 0.20 m riser (the
+documented reason for the calibration, b2p2_sim/doc/simulator.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+pytest.importorskip("pybullet")
+
+from b2p2_core.sim.engine import Simulation  # noqa: E402
+from b2p2_core.sim.params import load_sim_params  # noqa: E402
+from b2p2_core.sim.scripts import run_climb  # noqa: E402
+from b2p2_core.sim.world import load_world, world_from_mapping  # noqa: E402
+
+SPEED_TOLERANCE = 0.05      # relative, straight line
+TURN_TOLERANCE = 0.25       # relative, skid-steering turn rate
+
+
+def _drive(sim: Simulation, v: float, w: float, settle: float = 1.0, measure: float = 2.0) -> tuple[float, float]:
+    """Command (v m/s, w rad/s) as belt speeds, return measured (forward speed, yaw rate)."""
+    g2 = sim.robot.track_gauge / 2
+    sim.command_tracks(v - w * g2, v + w * g2)
+    sim.step(int(settle / sim.params.time_step))
+    a = sim.ground_truth()
+    sim.step(int(measure / sim.params.time_step))
+    b = sim.ground_truth()
+    dyaw = math.atan2(math.sin(b.yaw - a.yaw), math.cos(b.yaw - a.yaw))
+    # forward speed: displacement projected on the mean heading
+    hx, hy = math.cos(0.5 * (a.yaw + b.yaw)), math.sin(0.5 * (a.yaw + b.yaw))
+    fwd = ((b.position[0] - a.position[0]) * hx + (b.position[1] - a.position[1]) * hy) / measure
+    return fwd, dyaw / measure
+
+
+@pytest.mark.parametrize("v,w", [(0.3, 0.0), (0.8, 0.0), (-0.3, 0.0), (0.0, 1.0), (0.2, 0.5), (0.3, -0.4)])
+def test_flat_ground_speed_and_turn_rate_follow_the_command(v: float, w: float) -> None:
+    with Simulation(world=load_world("flat")) as sim:
+        fwd, rate = _drive(sim, v, w)
+        assert not sim.ground_truth().tipped_over
+    if v:
+        assert abs(fwd - v) <= SPEED_TOLERANCE * abs(v), f"speed {fwd:.3f} for {v}"
+    else:
+        assert abs(fwd) < 0.05
+    if w:
+        assert abs(rate - w) <= TURN_TOLERANCE * abs(w), f"turn rate {rate:.3f} for {w}"
+    else:
+        assert abs(rate) < 0.02
+
+
+def test_scripted_sequence_climbs_a_020_curb_without_tipping() -> None:
+    with Simulation(world=load_world("curb")) as sim:
+        res = run_climb(sim, speed=0.2, timeout=40.0)
+    assert res["done"] and not res["tipped_over"], res
+    assert res["steps_climbed"] == 1
+    assert res["z"] == pytest.approx(0.20 + sim.robot.pulley_radius, abs=0.01)
+
+
+@pytest.mark.parametrize("start_x", [0.2, 0.4])
+def test_scripted_sequence_climbs_the_thesis_real_stair(start_x: float) -> None:
+    """10 steps, 0.20 m rise x 0.25 m run, the stair of thesis chapter 5, two start offsets."""
+    world = world_from_mapping({"name": "thesis_real", "robot_start": {"x": start_x},
+                                "obstacles": [{"type": "stair", "stair": "thesis_real"}]})
+    with Simulation(world=world) as sim:
+        res = run_climb(sim, speed=0.2, timeout=120.0)
+    assert not res["tipped_over"], res
+    assert res["steps_climbed"] == 10 and res["done"], res
+    assert res["z"] == pytest.approx(2.0 + sim.robot.pulley_radius, abs=0.01)
+    assert res["max_inclination"] < math.radians(60.0)
+
+
+def test_thesis_masses_tip_over_at_the_first_020_riser() -> None:
+    """The honest finding behind the calibrated mass model (see the doc)."""
+    with Simulation(world=load_world("curb"), params=load_sim_params(mass_model="thesis")) as sim:
+        res = run_climb(sim, speed=0.2, timeout=40.0)
+    assert res["tipped_over"] and res["steps_climbed"] == 0, res
+
+
+def test_thesis_masses_climb_low_steps() -> None:
+    world = world_from_mapping({"obstacles": [{"type": "stair", "stair": "3x0.10x0.30"}]})
+    with Simulation(world=world, params=load_sim_params(mass_model="thesis")) as sim:
+        res = run_climb(sim, speed=0.2, timeout=60.0)
+    assert res["done"] and res["steps_climbed"] == 3 and not res["tipped_over"], res
