@@ -11,6 +11,7 @@ body_friction: 0.3                # chassis/front bodies between the tracks (met
 world_friction: 1.0               # pybullet multiplies the two μ of a contact
 element_mass: 0.04                # kg per belt element (12), taken from the solids
 track_force_limit: 150.0          # N per belt element (drive motor stall force at the belt)
+track_drag_force: 10.0            # N per element when not driven (disabled motor's gearbox, derailed belt)
 track_accel_limit: 4.0            # m/s^2 of the drive motors
 front_force_gain: 1.0
 body_clearance: 0.012             # m between the belt's lower line and the chassis body box

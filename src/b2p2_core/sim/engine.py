@@ -213,7 +213,7 @@ class Simulation:
             dv = float(np.clip(target - v, -p.track_accel_limit * dt, p.track_accel_limit * dt))
             v = v + dv if drive else 0.0
             self.belt_speed[side] = v
-            f = p.track_force_limit if drive else 0.0
+            f = p.track_force_limit if drive else p.track_drag_force  # undriven: gearbox / loose-belt drag
             for j in self._pulleys[side]:
                 idx.append(j); vel.append(v / rad); force.append(f * rad)
             for j in self._slabs[side]:

@@ -42,6 +42,7 @@ class SimParams:
     world_friction: float = 1.0              # μ of the ground and the stairs (pybullet multiplies)
     element_mass: float = 0.04               # kg of each belt element (taken from its solid, total kept)
     track_force_limit: float = 150.0         # N, traction force limit of one belt element
+    track_drag_force: float = 10.0          # N per element when not driven (disabled / derailed)
     track_accel_limit: float = 4.0           # m/s^2, belt acceleration of the drive motors
     front_force_gain: float = 1.0            # position gain of the θ servo (pybullet positionGain)
     body_clearance: float = 0.012            # m, chassis body collision box above the belt bottom
