@@ -146,3 +146,16 @@ def test_derivatives_of_a_known_signal():
     assert np.allclose(d1[inner], 2 * np.cos(2 * t[inner]), atol=1e-3)
     assert np.allclose(d2[inner], -4 * np.sin(2 * t[inner]), atol=2e-2)
     assert math.isclose(float(s[150]), float(y[150]), abs_tol=1e-4)
+
+
+def test_planar_solid_cogs_equal_the_dh_model():
+    from b2p2_core.bag.analysis import planar_solid_cogs
+    from b2p2_core.kinematics import q_from_planar, solid_cogs
+
+    robot = load_robot()
+    rng = np.random.default_rng(3)
+    x, z, b = rng.normal(size=30), rng.normal(size=30), rng.uniform(-1.2, 1.2, 30)
+    th, el = rng.uniform(-1.5, 1.5, 30), rng.uniform(0.0, 0.2, 30)
+    fast = planar_solid_cogs(robot, x, z, b, th, el)
+    ref = np.stack([solid_cogs(robot, q_from_planar(*v)) for v in zip(x, z, b, th, el)])
+    assert np.allclose(fast, ref, atol=1e-12)

@@ -120,9 +120,11 @@ def collect(reader: BagReader) -> Series:
         imu_stamps.append(st)
         imu_logs.append(m.log_time)
 
+    js_cache: dict[str, Any] = {}
+
     def on_js(m: Any) -> None:
         try:
-            st, names, pos, vel = cdr.joint_state(m.data)
+            st, names, pos, vel = cdr.joint_state(m.data, js_cache)
         except Exception:  # noqa: BLE001
             s.decode_errors[m.topic] = s.decode_errors.get(m.topic, 0) + 1
             return
@@ -430,10 +432,33 @@ def _sensor_board(s: Series) -> dict[str, Any]:
             "mean_frame_rate": float(np.mean([b["frame_rate"] for _t, b in s.sensor_board]))}
 
 
+def planar_solid_cogs(robot: Any, x: np.ndarray, z: np.ndarray, beta: np.ndarray, theta: np.ndarray,
+                      elongation: np.ndarray) -> np.ndarray:
+    """Solid CoGs (N, 3 solids, xyz) in W for planar postures, vectorised.
+
+    The same geometry as b2p2_core.kinematics.solid_cogs (DH model, Table 3.2) restricted
+    to zero yaw, roll and lateral offset — equal to it to rounding (tested) and about a
+    thousand times faster on long trajectories: base_link at axle 1 pitched nose-up by β,
+    front_link at axle 2 (L1 ahead) turned by β + θ, extension_link l further along it.
+    """
+    out = np.empty((len(x), 3, 3))
+
+    def place(ox: np.ndarray, oz: np.ndarray, ang: np.ndarray, c: tuple[float, float, float]) -> np.ndarray:
+        ca, sa = np.cos(ang), np.sin(ang)
+        return np.stack([ox + c[0] * ca - c[2] * sa, np.full_like(ox, c[1]), oz + c[0] * sa + c[2] * ca], axis=1)
+
+    out[:, 0] = place(x, z, beta, robot.chassis.cog)
+    ax2x, ax2z = x + robot.axle_1_2 * np.cos(beta), z + robot.axle_1_2 * np.sin(beta)
+    a = beta + theta
+    out[:, 1] = place(ax2x, ax2z, a, robot.front_solid.cog)
+    out[:, 2] = place(ax2x + elongation * np.cos(a), ax2z + elongation * np.sin(a), a, robot.extension.cog)
+    return out
+
+
 def cog_zmp(s: Series, robot: Any, cfg: AnalysisConfig) -> dict[str, Any] | None:
     """CoG and ZMP: horizontal distance ahead of axle 1 along the trajectory, m.
 
-    Solid CoGs from b2p2_core.kinematics.solid_cogs (the DH model) at each sample of a
+    Solid CoGs from the DH model (planar_solid_cogs ≡ kinematics.solid_cogs) on a
     ``cog_hz`` grid; their accelerations by the same Savitzky–Golay filter; the ZMP of
     b2p2_core.stability (3.30) written for the planar motion of a climb (rotation about
     the lateral axis only: Ḣ_y = −(I1 β̈ + (I2 + I3)(β̈ + θ̈))), vectorised. The ground
@@ -441,7 +466,6 @@ def cog_zmp(s: Series, robot: Any, cfg: AnalysisConfig) -> dict[str, Any] | None
     """
     if not s.js or not s.beta or robot is None:
         return None
-    from ..kinematics import q_from_planar, solid_cogs
     from ..stability import GRAVITY
 
     js = np.asarray(s.js, dtype=float)
@@ -465,8 +489,7 @@ def cog_zmp(s: Series, robot: Any, cfg: AnalysisConfig) -> dict[str, Any] | None
         gz = np.concatenate([[0.0], np.cumsum(vg[:-1] * np.sin(beta[:-1]) * dt)])
         base_source = "track odometry"
     m = np.array([robot.chassis.mass, robot.front_solid.mass, robot.extension.mass])
-    G = np.stack([solid_cogs(robot, q_from_planar(x, z, b, th, el)) for x, z, b, th, el
-                  in zip(gx, gz, beta, theta, elong)])  # (N, 3 solids, xyz)
+    G = planar_solid_cogs(robot, gx, gz, beta, theta, elong)  # (N, 3 solids, xyz)
     cog = (m[None, :, None] * G).sum(axis=1) / m.sum()
     out: dict[str, Any] = {"t": tg.tolist(), "cog_x": (cog[:, 0] - gx).tolist(), "base_source": base_source}
     if cfg.zmp and len(tg) >= 5:

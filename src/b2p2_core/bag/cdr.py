@@ -9,6 +9,7 @@ analysis needs are extracted; anything else goes through the generic decoder
 from __future__ import annotations
 
 import struct
+from typing import Any
 
 _U32 = struct.Struct("<I")
 _I32U32 = struct.Struct("<iI")
@@ -53,19 +54,31 @@ def imu_stamp_orientation(data: bytes) -> tuple[int, float, float, float, float]
     return sec * 1_000_000_000 + nsec, x, y, z, w
 
 
-def joint_state(data: bytes) -> tuple[int, list[str], tuple[float, ...], tuple[float, ...]]:
-    """sensor_msgs/JointState → (stamp ns, names, positions, velocities)."""
+def joint_state(data: bytes, cache: dict[str, Any] | None = None
+                ) -> tuple[int, list[str], tuple[float, ...], tuple[float, ...]]:
+    """sensor_msgs/JointState → (stamp ns, names, positions, velocities).
+
+    ``cache`` (a dict kept by the caller) remembers the serialized name list of the last
+    message: when the next one carries the same bytes, the names are not parsed again.
+    """
     _check(data)
     sec, nsec = _I32U32.unpack_from(data, 4)
-    pos = _align(_string_end(data, 12), 4)
-    (n,) = _U32.unpack_from(data, pos)
-    pos += 4
-    names = []
-    for _ in range(n):
-        pos = _align(pos, 4)
-        (k,) = _U32.unpack_from(data, pos)
-        names.append(data[pos + 4:pos + 4 + k - 1].decode("utf-8", "replace"))
-        pos += 4 + k
+    start = _align(_string_end(data, 12), 4)
+    blob = cache.get("blob") if cache is not None else None
+    if blob is not None and cache is not None and data.startswith(blob, start):
+        names, pos = cache["names"], start + len(blob)
+    else:
+        pos = start
+        (n,) = _U32.unpack_from(data, pos)
+        pos += 4
+        names = []
+        for _ in range(n):
+            pos = _align(pos, 4)
+            (k,) = _U32.unpack_from(data, pos)
+            names.append(data[pos + 4:pos + 4 + k - 1].decode("utf-8", "replace"))
+            pos += 4 + k
+        if cache is not None and (start - 4) % 8 == 0:  # same alignment context next time
+            cache["blob"], cache["names"] = bytes(data[start:pos]), names
     arrays = []
     for _ in range(2):
         pos = _align(pos, 4)

@@ -8,9 +8,10 @@ complete record: everything in completed chunks comes back, the torn tail is ign
 from __future__ import annotations
 
 import heapq
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator
+from typing import Any, Callable, Iterable, Iterator, NamedTuple
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
@@ -32,8 +33,9 @@ class TopicInfo:
     serialization_format: str = "cdr"
 
 
-@dataclass(frozen=True)
-class RawMessage:
+class RawMessage(NamedTuple):
+    """One serialized message of a bag."""
+
     topic: str
     type: str
     log_time: int  # ns
@@ -212,13 +214,7 @@ class BagReader:
     def _file_messages(self, f: Path, wanted: set[str] | None, start_ns: int | None,
                        end_ns: int | None) -> Iterator[RawMessage]:
         if self.complete[f]:
-            with open(f, "rb") as fh:
-                reader = make_reader(fh)
-                for schema, channel, m in reader.iter_messages(
-                        topics=list(wanted) if wanted is not None else None, start_time=start_ns,
-                        end_time=None if end_ns is None else end_ns + 1, log_time_order=True):
-                    yield RawMessage(channel.topic, schema.name if schema else "", m.log_time, m.publish_time,
-                                     m.sequence, m.data)
+            yield from _indexed_messages(f, wanted, start_ns, end_ns)
         else:
             out: list[RawMessage] = []
 
@@ -232,6 +228,84 @@ class BagReader:
             scan_stream(f, on_msg)
             out.sort(key=lambda m: m.log_time)
             yield from out
+
+
+_MSG_HEAD = struct.Struct("<HIQQ")
+_REC_HEAD = struct.Struct("<BQ")
+_CHUNK_HEAD = struct.Struct("<QQQI")
+
+
+def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    if compression == "":
+        return data
+    if compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(data)
+    raise McapError(f"unsupported chunk compression {compression!r}")
+
+
+def _indexed_messages(f: Path, wanted: set[str] | None, start_ns: int | None,
+                      end_ns: int | None) -> Iterator[RawMessage]:
+    """Messages of a complete file in log-time order, chunk by chunk.
+
+    Chunks are visited in the order of their start times; chunks whose time ranges
+    overlap are read together and their messages sorted, so the order is exact. Message
+    records are cut out of the decompressed chunks with struct (much faster than the
+    generic record parser of the mcap package, which also orders through a heap).
+    """
+    with open(f, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+        assert summary is not None
+        channels = summary.channels
+        names = {cid: (ch.topic, summary.schemas[ch.schema_id].name if ch.schema_id in summary.schemas else "")
+                 for cid, ch in channels.items()}
+        keep = {cid for cid, (topic, _t) in names.items() if wanted is None or topic in wanted}
+        lo = start_ns if start_ns is not None else 0
+        hi = end_ns if end_ns is not None else (1 << 64) - 1
+        chunks = sorted((ci for ci in summary.chunk_indexes if ci.message_end_time >= lo and ci.message_start_time <= hi
+                         and (wanted is None or not ci.message_index_offsets
+                              or keep.intersection(ci.message_index_offsets))),
+                        key=lambda ci: (ci.message_start_time, ci.chunk_start_offset))
+        group: list[Any] = []
+        group_end = -1
+        for ci in chunks + [None]:
+            if ci is not None and (not group or ci.message_start_time <= group_end):
+                group.append(ci)
+                group_end = max(group_end, ci.message_end_time)
+                continue
+            out: list[tuple[int, int, int, int, int, int, bytes]] = []
+            for g in group:
+                fh.seek(g.chunk_start_offset)
+                head = fh.read(9)
+                _op, length = _REC_HEAD.unpack(head)
+                rec = fh.read(length)
+                _s, _e, usize, _crc = _CHUNK_HEAD.unpack_from(rec, 0)
+                (clen,) = struct.unpack_from("<I", rec, 28)
+                comp = rec[32:32 + clen].decode()
+                pos = 32 + clen
+                (dlen,) = struct.unpack_from("<Q", rec, pos)
+                data = _decompress(comp, rec[pos + 8:pos + 8 + dlen], usize)
+                p, n = 0, len(data)
+                unpack_rec, unpack_msg = _REC_HEAD.unpack_from, _MSG_HEAD.unpack_from
+                while p + 9 <= n:
+                    op, ln = unpack_rec(data, p)
+                    if op == 0x05:
+                        cid, seq, lt, pt = unpack_msg(data, p + 9)
+                        if cid in keep and lo <= lt <= hi:
+                            out.append((lt, g.chunk_start_offset, p, cid, seq, pt, data[p + 31:p + 9 + ln]))
+                    p += 9 + ln
+            if len(group) > 1 or any(out[i][0] > out[i + 1][0] for i in range(len(out) - 1)):
+                out.sort(key=lambda x: (x[0], x[1], x[2]))
+            for lt, _o, _p, cid, seq, pt, payload in out:
+                topic, type_name = names[cid]
+                yield RawMessage(topic, type_name, lt, pt, seq, payload)
+            group = [ci] if ci is not None else []
+            group_end = ci.message_end_time if ci is not None else -1
 
 
 class Decoder:
