@@ -1,0 +1,162 @@
+"""The simulator node over real DDS: /clock, ground truth, direct I/O, tension events, and
+the unchanged driver nodes (motor_driver, sensor_board_driver) against its ptys."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import pytest
+from ros_harness import python_node, spinning_node, wait_for
+
+pytest.importorskip("pybullet")
+
+R = 0.06
+
+
+def _sim(processes, tmp_path: Path, *params: str, name: str = "sim"):
+    args = ["--run-dir", str(tmp_path / "run"), "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return processes.start(python_node("b2p2_sim.nodes.sim", *args), name=name)
+
+
+class Listener:
+    def __init__(self, node) -> None:
+        from b2p2_msgs.msg import ActuatorCommand, GroundTruth, TensionEvent
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import Imu, JointState
+
+        self.clock: list = []
+        self.gt: list = []
+        self.js: list = []
+        self.ev: list = []
+        self.imu: list = []
+        node.create_subscription(Clock, "/clock", lambda m: self.clock.append(m.clock.sec + 1e-9 * m.clock.nanosec), 100)
+        node.create_subscription(GroundTruth, "sim/ground_truth", self.gt.append, 50)
+        node.create_subscription(JointState, "joint_states", self.js.append, 50)
+        node.create_subscription(Imu, "imu/chassis", self.imu.append, qos_profile_sensor_data)
+        qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(TensionEvent, "sim/tension_events", self.ev.append, qos)
+        self.pub = node.create_publisher(ActuatorCommand, "actuators/command", 10)
+
+    def command(self, **motors) -> None:
+        from b2p2_msgs.msg import ActuatorCommand, MotorCommand
+
+        msg = ActuatorCommand()
+        for name, (mode, sp) in motors.items():
+            msg.motors.append(MotorCommand(name=name, mode=mode, setpoint=float(sp), velocity_limit=0.0))
+        self.pub.publish(msg)
+
+    def drive(self, v: float) -> None:
+        from b2p2_msgs.msg import MotorCommand
+
+        self.command(left_track_joint=(MotorCommand.MODE_VELOCITY, v), right_track_joint=(MotorCommand.MODE_VELOCITY, v))
+
+
+def _t(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
+    proc = _sim(processes, tmp_path, "world:=flat", "direct_io:=true", "real_time_factor:=3.0", "serial_devices:=false")
+    with spinning_node("sim_probe") as (node, spin):
+        L = Listener(node)
+        wait_for(lambda: len(L.gt) > 3 and len(L.js) > 3, 60, spin, "ground truth and joint_states")
+        assert set(L.js[-1].name) == {"left_track_joint", "right_track_joint", "front_joint", "elongation_joint"}
+        assert L.clock and L.clock[-1] > 0
+        assert L.gt[-1].header.frame_id == "odom" and not L.gt[-1].tipped_over
+        # Garbage first: unknown motor, NaN, bad mode -> rejected / ignored, the node goes on.
+        from b2p2_msgs.msg import MotorCommand
+
+        L.command(bogus_joint=(MotorCommand.MODE_VELOCITY, 1.0))
+        L.command(left_track_joint=(MotorCommand.MODE_VELOCITY, math.nan))
+        L.command(left_track_joint=(17, 0.3))
+        L.drive(0.3)
+        samples: list = []
+
+        def moving() -> bool:
+            L.drive(0.3)  # keep the command fresh (command_timeout 0.5 s of sim time)
+            samples.append(L.gt[-1])
+            return _t(L.gt[-1].header.stamp) > _t(samples[0].header.stamp) + 3.0
+
+        wait_for(moving, 60, spin, "3 s of simulated driving")
+        a = next(g for g in L.gt if _t(g.header.stamp) >= _t(samples[0].header.stamp) + 1.0)
+        b = L.gt[-1]
+        speed = (b.pose.position.x - a.pose.position.x) / (_t(b.header.stamp) - _t(a.header.stamp))
+        assert speed == pytest.approx(0.3, rel=0.05)
+        js = L.js[-1]
+        i = list(js.name).index("left_track_joint")
+        assert js.velocity[i] == pytest.approx(0.3 / R, rel=0.05)
+        # Clock is monotonic and runs faster than the wall clock (real_time_factor 3).
+        assert all(b2 >= a2 for a2, b2 in zip(L.clock, L.clock[1:]))
+        # Commands stop: the tracks stop after command_timeout.
+        t_stop = _t(L.gt[-1].header.stamp)
+        wait_for(lambda: _t(L.gt[-1].header.stamp) > t_stop + 1.5, 30, spin, "1.5 s without commands")
+        assert abs(L.gt[-1].twist.linear.x) < 0.02
+    assert proc.alive(), proc.output()
+    assert "rejected" in proc.output()
+
+
+def test_tension_events_and_rerail_service(processes, tmp_path) -> None:
+    from b2p2_msgs.msg import MotorCommand, TensionEvent
+    from std_srvs.srv import Trigger
+
+    proc = _sim(processes, tmp_path, "world:=flat", "direct_io:=true", "real_time_factor:=4.0",
+                "serial_devices:=false", "command_timeout:=0.0")
+    with spinning_node("sim_probe") as (node, spin):
+        L = Listener(node)
+        cli = node.create_client(Trigger, "sim/rerail")
+        wait_for(lambda: len(L.gt) > 2 and cli.service_is_ready(), 60, spin, "sim up")
+        L.command(elongation_joint=(MotorCommand.MODE_POSITION, 0.0))  # θ = 0, l = 0: slack -> derail
+        wait_for(lambda: any(e.kind == TensionEvent.DERAILED for e in L.ev), 60, spin, "DERAILED event")
+        ev = next(e for e in L.ev if e.kind == TensionEvent.DERAILED)
+        assert ev.perimeter < ev.perimeter_min and ev.theta == pytest.approx(0.0, abs=0.05)
+
+        def call() -> Trigger.Response:
+            fut = cli.call_async(Trigger.Request())
+            wait_for(fut.done, 20, spin, "rerail reply")
+            return fut.result()
+
+        assert not call().success  # still slack
+        L.command(elongation_joint=(MotorCommand.MODE_POSITION, 0.10))
+        wait_for(lambda: any(e.kind == TensionEvent.RECOVERED for e in L.ev), 60, spin, "RECOVERED event")
+        assert call().success
+    assert proc.alive(), proc.output()
+
+
+def test_unchanged_drivers_run_against_the_simulator(processes, tmp_path) -> None:
+    run = tmp_path / "run"
+    sim = _sim(processes, tmp_path, "world:=flat", "real_time_factor:=1.0")
+    deadline = time.monotonic() + 60
+    while not (run / "devices.yaml").exists():  # the sim creates its ptys at start-up
+        assert sim.alive(), sim.output()
+        assert time.monotonic() < deadline, "simulator did not create its devices"
+        time.sleep(0.05)
+    ports = "[" + ",".join(str(run / f"motor_{j}") for j in
+                           ("left_track_joint", "right_track_joint", "front_joint", "elongation_joint")) + "]"
+    motor = processes.start(python_node("b2p2_control.nodes.motor_driver", "--ros-args", "-p", f"ports:={ports}"),
+                            name="motor_driver")
+    sensor = processes.start(python_node("b2p2_control.nodes.sensor_board_driver", "--ros-args",
+                                         "-p", f"port:={run / 'sensor_board'}"), name="sensor_board_driver")
+    with spinning_node("sim_probe") as (node, spin):
+        L = Listener(node)
+        wait_for(lambda: len(L.imu) > 5 and len(L.js) > 5 and len(L.gt) > 2, 90, spin,
+                 "imu/chassis from sensor_board_driver and joint_states from motor_driver")
+        q = L.imu[-1].orientation
+        assert abs(q.x) < 0.02 and abs(q.y) < 0.02  # level on flat ground
+        x0 = L.gt[-1].pose.position.x
+
+        def driving() -> bool:
+            L.drive(0.25)
+            js = L.js[-1]
+            if "left_track_joint" not in js.name:
+                return False
+            i = list(js.name).index("left_track_joint")
+            return abs(js.velocity[i] - 0.25 / R) < 0.1 * 0.25 / R and L.gt[-1].pose.position.x > x0 + 0.3
+
+        wait_for(driving, 60, spin, "the robot driven through motor_driver -> pty -> simulator")
+    for p in (sim, motor, sensor):
+        assert p.alive(), p.output()
