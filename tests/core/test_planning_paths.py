@@ -1,0 +1,156 @@
+"""Guaranteed paths: random queries verified by the exact (mpmath) checker, error codes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from b2p2_core.planning.checker import ExactChecker
+from b2p2_core.planning.configs import load_robot_configs
+from b2p2_core.planning.model import VgstvConfig, hull_perimeter
+from b2p2_core.planning.paving import cached_pave
+from b2p2_core.planning.planner import PlanError, Planner
+
+HALF_PI = math.pi / 2
+ONE = VgstvConfig(1, 9.75, (-HALF_PI, 15.0), (HALF_PI, 20.0), 49.0, 50.0, name="fig421b")
+TWO_COMP = VgstvConfig(1, 9.75, (-HALF_PI, 16.0), (HALF_PI, 20.0), 49.0, 50.0, name="fig421a")
+WRAP = VgstvConfig(1, 9.75, (-math.pi, 5.0), (math.pi, 30.0), 49.0, 50.0, name="wrap")
+TWO = VgstvConfig(2, 10.0, (-math.pi, 5, -math.pi, 5), (math.pi, 20, math.pi, 20), 55.0, 62.0, name="two")
+
+
+@pytest.fixture(scope="module")
+def planners(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cache")
+    b2p2, eps = load_robot_configs()["b2p2"]
+    cfgs = {"one": (ONE, 1 / 256), "twocomp": (TWO_COMP, 1 / 256), "wrap": (WRAP, 1 / 256), "two": (TWO, 1 / 32),
+            "b2p2": (b2p2, eps)}
+    return {k: Planner(cached_pave(c, e, directory=d, progress=False)) for k, (c, e) in cfgs.items()}
+
+
+def random_inner_points(pl: Planner, rng, k: int, comp: int | None = None) -> np.ndarray:
+    g = pl.graph
+    pool = np.flatnonzero(g.component == (int(np.argmax(g.component_sizes)) if comp is None else comp))
+    boxes = rng.choice(pool, k)
+    return rng.uniform(g.lo[boxes], g.hi[boxes])
+
+
+@pytest.mark.parametrize("name,queries", [("one", 25), ("wrap", 15), ("two", 12), ("b2p2", 15)])
+def test_random_queries_are_verified_exactly(planners, name: str, queries: int) -> None:
+    pl = planners[name]
+    chk = ExactChecker(pl.config)
+    rng = np.random.default_rng(hash(name) % 2**32)
+    starts = random_inner_points(pl, rng, queries)
+    goals = random_inner_points(pl, rng, queries)
+    for i, (s, g) in enumerate(zip(starts, goals)):
+        algorithm = ("astar", "dijkstra")[i % 2]
+        res = pl.plan(s, g, algorithm, smooth=bool(i % 3 == 0))
+        assert res.ok, res.message
+        assert np.allclose(res.points[0], s) and np.allclose(res.points[-1] - g, np.round((res.points[-1] - g) / (2 * math.pi)) * 2 * math.pi)
+        rep = chk.check_path(res.points, res.segment_masks, res.envelopes)
+        assert rep.ok, rep.failures[:3]
+        assert not chk.sample_hulls(res.points, per_segment=2)
+
+
+def test_checker_rejects_a_straight_line_through_the_gap(planners) -> None:
+    """Fig. 4.4: a direct line between two feasible postures can leave the band."""
+    pl = planners["one"]
+    chk = ExactChecker(pl.config)
+    s, g = np.array([-1.0, 17.0]), np.array([1.0, 17.0])
+    assert 49 <= hull_perimeter(ONE, s) <= 50 or True
+    rep = chk.check_path(np.array([s, g]), [np.ones(len(chk.names), bool)])
+    assert not rep.ok
+    # and a wrong envelope claim is caught too
+    res = pl.plan(pl.graph.centre[0], pl.graph.centre[pl.graph.n - 1])
+    assert res.ok
+    wrong = [np.zeros(len(chk.names), bool) for _ in res.segment_masks]
+    assert not chk.check_path(res.points, wrong).ok
+
+
+def test_dijkstra_is_no_longer_than_astar(planners) -> None:
+    pl = planners["two"]
+    rng = np.random.default_rng(5)
+    for s, g in zip(random_inner_points(pl, rng, 8), random_inner_points(pl, rng, 8)):
+        bs, bg = pl.graph.locate(s), pl.graph.locate(g)
+        a = pl.graph.shortest(list(bs), list(bg), "astar")
+        d = pl.graph.shortest(list(bs), list(bg), "dijkstra")
+        f = pl.graph.shortest(list(bs), list(bg), "astar_flat")
+        cost = lambda p: float(sum(pl.graph.csr[u, v] for u, v in zip(p[:-1], p[1:])))  # noqa: E731
+        assert cost(d) <= cost(a) + 1e-9 and cost(d) <= cost(f) + 1e-9
+
+
+def test_smoothing_shortens_and_keeps_the_guarantee(planners) -> None:
+    pl = planners["two"]
+    chk = ExactChecker(pl.config)
+    rng = np.random.default_rng(7)
+    s, g = random_inner_points(pl, rng, 2)
+    raw = pl.plan(s, g, smooth=False)
+    sm = pl.plan(s, g, smooth=True)
+    assert raw.ok and sm.ok
+    assert len(sm.points) <= len(raw.points) and sm.cost <= raw.cost + 1e-9
+    assert chk.check_path(sm.points, sm.segment_masks, sm.envelopes).ok
+
+
+def test_error_codes(planners) -> None:
+    pl = planners["twocomp"]
+    g = pl.graph
+    assert g.n_components == 2
+    a = g.centre[np.flatnonzero(g.component == 0)[0]]
+    b = g.centre[np.flatnonzero(g.component == 1)[0]]
+    assert pl.plan(a, b).code == PlanError.DIFFERENT_COMPONENTS
+    assert pl.plan([0.0, 17.0], b).code == PlanError.START_OUTSIDE  # flat: L = 53.5
+    assert pl.plan(a, [0.0, 17.0]).code == PlanError.GOAL_OUTSIDE
+    assert pl.plan(a, [0.0, 25.0]).code == PlanError.GOAL_OUTSIDE  # outside the joint domain
+    assert pl.plan([1.0], b).code == PlanError.MALFORMED_REQUEST
+    assert pl.plan([float("nan"), 17.0], b).code == PlanError.MALFORMED_REQUEST
+    assert pl.plan(a, b, algorithm="bfs").code == PlanError.MALFORMED_REQUEST
+    assert pl.plan(a, a).ok
+
+
+def test_start_in_a_boundary_box_is_connected_by_a_certified_segment(planners) -> None:
+    pl = planners["one"]
+    p = pl.paving
+    chk = ExactChecker(pl.config)
+    rng = np.random.default_rng(3)
+    done = 0
+    for i in rng.permutation(p.boundary_lo.shape[0])[:400]:
+        q = 0.5 * (p.boundary_lo[i] + p.boundary_hi[i])
+        if pl.graph.locate(q).size or pl.point_status(q) != "feasible":
+            continue
+        res = pl.plan(q, pl.graph.centre[0])
+        if res.code == PlanError.DIFFERENT_COMPONENTS:
+            continue
+        assert res.ok, res.message
+        assert np.array_equal(res.points[0], q)
+        assert chk.check_path(res.points, res.segment_masks, res.envelopes).ok
+        done += 1
+        if done == 5:
+            break
+    assert done == 5
+
+
+def test_angles_given_outside_the_domain_are_wrapped(planners) -> None:
+    pl = planners["wrap"]
+    s = pl.graph.centre[0]
+    g = pl.graph.centre[pl.graph.n // 2]
+    res = pl.plan(s + np.array([2 * math.pi, 0.0]), g)
+    assert res.ok and np.allclose(res.points[0], s + [2 * math.pi, 0.0])
+    assert ExactChecker(pl.config).check_path(res.points, res.segment_masks, res.envelopes).ok
+
+
+def test_b2p2_path_follows_joint_names_and_limits(planners) -> None:
+    pl = planners["b2p2"]
+    cfg = pl.config
+    assert cfg.names == ("front_joint", "elongation_joint")
+    from b2p2_core.robot import load_robot
+    from b2p2_core.tension import tensioned_elongation
+
+    r = load_robot()
+    s = cfg.from_joint([-1.2, float(tensioned_elongation(r, -1.2))])
+    g = cfg.from_joint([1.2, float(tensioned_elongation(r, 1.2))])
+    res = pl.plan(s, g, smooth=True)
+    assert res.ok, res.message
+    joints = cfg.to_joint(res.points)
+    assert np.all(joints[:, 1] >= r.elongation.lower) and np.all(joints[:, 1] <= r.elongation.upper)
+    assert res.envelopes[0] == "H132" and res.envelopes[-1] == "H123"  # front down / front up

@@ -1,0 +1,115 @@
+"""Pavings: Fig. 4.21, soundness of inner boxes, the face graph, wrap-around, cache."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from b2p2_core.planning.graph import BoxGraph
+from b2p2_core.planning.model import VgstvConfig, hull_perimeter
+from b2p2_core.planning.paving import cached_pave, pave, pave_envelope, touching
+
+HALF_PI = math.pi / 2
+
+
+def fig421(q2_low: float, B: float = 9.75) -> VgstvConfig:
+    return VgstvConfig(1, B, (-HALF_PI, q2_low), (HALF_PI, 20.0), 49.0, 50.0)
+
+
+def test_fig_4_21a_two_components() -> None:
+    g = BoxGraph(pave(fig421(16.0), 1 / 256, progress=False))
+    assert g.n_components == 2
+    for c in range(2):
+        q1 = g.centre[g.component == c, 0]
+        assert np.all(q1 > 0) or np.all(q1 < 0)  # one per envelope side (H123: q1 > 0, H132: q1 < 0)
+    assert abs(g.component_sizes[0] - g.component_sizes[1]) <= 0  # mirror symmetric
+
+
+def test_fig_4_21b_one_component_through_the_flat_posture() -> None:
+    p = pave(fig421(15.0), 1 / 256, progress=False)
+    g = BoxGraph(p)
+    assert g.n_components == 1
+    flat = g.locate(np.array([0.0, 15.1]))  # L = 2 (B + q2) = 49.7
+    assert flat.size >= 1
+    names = np.array(p.envelope_names)
+    assert set(names[p.possible[flat[0]]]) == {"H123", "H132"}
+
+
+def test_b20_is_empty() -> None:
+    assert pave(fig421(16.0, B=20.0), 1 / 64, progress=False).size == 0
+
+
+@pytest.mark.parametrize("cfg", [fig421(15.0), VgstvConfig(1, 9.75, (-math.pi, 5.0), (math.pi, 30.0), 49.0, 50.0)])
+def test_inner_boxes_are_feasible_everywhere(cfg: VgstvConfig) -> None:
+    p = pave(cfg, 1 / 128, progress=False)
+    rng = np.random.default_rng(0)
+    idx = rng.integers(0, p.size, 300)
+    for i in idx:
+        for corner in range(4):
+            t = np.array([(corner >> k) & 1 for k in range(cfg.dim)], dtype=float)
+            q = p.lo[i] + t * (p.hi[i] - p.lo[i]) if corner < 3 else rng.uniform(p.lo[i], p.hi[i])
+            assert cfg.track_min - 1e-9 <= hull_perimeter(cfg, q) <= cfg.track_max + 1e-9
+
+
+def test_points_outside_the_band_are_never_in_inner_boxes() -> None:
+    cfg = fig421(15.0)
+    g = BoxGraph(pave(cfg, 1 / 128, progress=False))
+    rng = np.random.default_rng(1)
+    for _ in range(400):
+        q = rng.uniform(cfg.lo, cfg.hi)
+        L = hull_perimeter(cfg, q)
+        if not cfg.track_min <= L <= cfg.track_max:
+            assert g.locate(q).size == 0
+
+
+@pytest.mark.parametrize("cfg", [fig421(15.0), VgstvConfig(1, 9.75, (-math.pi, 5.0), (math.pi, 30.0), 49.0, 50.0),
+                                 VgstvConfig(2, 10.0, (-math.pi, 5, -math.pi, 5), (math.pi, 20, math.pi, 20), 55, 62)])
+def test_face_graph_equals_brute_force(cfg: VgstvConfig) -> None:
+    p = pave(cfg, 1 / 64 if cfg.dim == 2 else 1 / 16, progress=False)
+    if cfg.dim == 4:
+        p = pave(cfg, 1 / 16, progress=False)
+    n = p.size
+    assert n > 0
+    i, j = np.triu_indices(n, 1)
+    ok = touching(p.lo[i], p.hi[i], p.lo[j], p.hi[j], cfg.lo, cfg.hi, cfg.periodic)
+    assert set(zip(i[ok].tolist(), j[ok].tolist())) == set(map(tuple, p.edges.tolist()))
+
+
+def test_wrap_around_edges_exist() -> None:
+    cfg = VgstvConfig(1, 9.75, (-math.pi, 5.0), (math.pi, 30.0), 49.0, 50.0)
+    assert cfg.periodic.tolist() == [True, False]
+    p = pave(cfg, 1 / 128, progress=False)
+    a, b = p.edges[:, 0], p.edges[:, 1]
+    wrap = ((p.hi[a, 0] == math.pi) & (p.lo[b, 0] == -math.pi)) | ((p.hi[b, 0] == math.pi) & (p.lo[a, 0] == -math.pi))
+    assert wrap.sum() > 0
+    # the folded posture q1 = ±π (L = 2 q2 = 49.5) is one connected region across the wrap
+    g = BoxGraph(p)
+    left, right = g.locate(np.array([-math.pi, 24.75])), g.locate(np.array([math.pi, 24.75]))
+    assert left.size and right.size and g.component[left[0]] == g.component[right[0]]
+
+
+def test_per_envelope_csp_is_inside_its_envelope() -> None:
+    cfg = fig421(15.0)
+    lo, hi, boundary, evaluated = pave_envelope(cfg, "H123", 1 / 128)
+    assert lo.shape[0] > 50 and evaluated > lo.shape[0]
+    assert np.all(lo[:, 0] >= 0.0)  # H123 needs (V12 ^ V23)_z = B q2 sin q1 >= 0
+    union = pave(cfg, 1 / 128, progress=False)
+    assert lo.shape[0] < union.size  # the union also proves boxes across q1 = 0
+
+
+def test_cache_roundtrip(tmp_path) -> None:
+    cfg = fig421(16.0)
+    p1 = cached_pave(cfg, 1 / 64, directory=tmp_path, progress=False)
+    assert p1.stats["cached"] is False and list(tmp_path.glob("*.npz"))
+    p2 = cached_pave(cfg, 1 / 64, directory=tmp_path, progress=False)
+    assert p2.stats["cached"] is True
+    assert np.array_equal(p1.lo, p2.lo) and np.array_equal(p1.edges, p2.edges)
+    p3 = cached_pave(cfg, 1 / 32, directory=tmp_path, progress=False)  # other precision, other file
+    assert p3.stats["cached"] is False and len(list(tmp_path.glob("*.npz"))) == 2
+
+
+def test_progress_bar_does_not_break(capsys) -> None:
+    p = pave(fig421(16.0), 1 / 64, progress=True)
+    assert p.size > 0
