@@ -47,7 +47,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--chunk-size", type=int, default=1 << 20, help="chunk size before compression, bytes")
     p.add_argument("--chunk-interval", type=float, default=1.0,
                    help="close a chunk at least this often, s (bounds what a SIGKILL loses)")
-    p.add_argument("--depth", type=int, default=1000, help="subscription queue depth")
+    p.add_argument("--depth", type=int, default=5000,
+                   help="subscription queue depth (the DDS buffer that rides out stalls of the executor)")
     p.add_argument("--start-paused", action="store_true", help="start paused (recorder/resume starts)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing bag directory")
     p.add_argument("--use-sim-time", action="store_true", help="log times from /clock (parameter use_sim_time)")
@@ -66,7 +67,8 @@ class TopicState:
     sub_durability: str = ""
     received: int = 0
     written: int = 0
-    recent: list[float] = field(default_factory=list)
+    rate_mark: tuple[float, int] = (0.0, 0)  # (monotonic time, received) at the last status
+    rate: float = 0.0
     tracker: Any = None
 
 
@@ -108,13 +110,17 @@ def main(argv: list[str] | None = None) -> int:
     if args.use_sim_time:
         node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
     discovery_interval = node.declare_parameter(
-        "discovery_interval", args.discovery_interval if args.discovery_interval is not None else 0.25,
+        "discovery_interval", 0.25,
         ParameterDescriptor(description="graph discovery period, s",
                             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0)])).value
     status_rate = node.declare_parameter(
-        "status_rate", args.status_rate if args.status_rate is not None else 1.0,
+        "status_rate", 1.0,
         ParameterDescriptor(description="recorder/status rate, Hz",
                             floating_point_range=[FloatingPointRange(from_value=0.1, to_value=100.0)])).value
+    if args.discovery_interval is not None:  # the command line wins over a params file
+        discovery_interval = min(max(args.discovery_interval, 0.01), 60.0)
+    if args.status_rate is not None:
+        status_rate = min(max(args.status_rate, 0.1), 100.0)
     log = node.get_logger()
 
     topics: dict[str, TopicState] = {}
@@ -127,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
 
     # -- writer thread -------------------------------------------------------------------------
     def writer_loop() -> None:
+        write = writer.write
         while True:
             try:
                 item = work.get(timeout=0.1)
@@ -141,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
             try:
                 if kind == "m":
                     _, ts, data, log_time, pub_time, seq = item
-                    writer.write(ts.name, data, log_time, pub_time, seq)
+                    write(ts.name, data, log_time, pub_time, seq)
                     ts.written += 1
                 elif kind == "topic":
                     writer.add_topic(item[1])
@@ -172,17 +179,17 @@ def main(argv: list[str] | None = None) -> int:
 
     # -- subscriptions -------------------------------------------------------------------------
     def make_callback(ts: TopicState):
+        tracker, put = ts.tracker, work.put
+
         def cb(data: bytes, info: dict[str, Any]) -> None:
-            now = time.monotonic()
+            # the executor thread's only work per message: count, check the sequence, queue
             ts.received += 1
-            ts.recent.append(now)
             seq = info.get("publication_sequence_number")
-            ts.tracker.add(seq)
+            tracker.add(seq)
             if state["paused"]:
                 return
-            log_time = clock.now().nanoseconds if sim_time else int(info.get("received_timestamp") or time.time_ns())
-            pub_time = int(info.get("source_timestamp") or log_time)
-            work.put(("m", ts, data, log_time, pub_time, int(seq or 0)))
+            log_time = clock.now().nanoseconds if sim_time else (info.get("received_timestamp") or time.time_ns())
+            put(("m", ts, data, log_time, info.get("source_timestamp") or log_time, seq or 0))
         return cb
 
     def subscribe(ts: TopicState) -> None:
@@ -247,9 +254,12 @@ def main(argv: list[str] | None = None) -> int:
         msg.paused = bool(state["paused"])
         msg.bytes_written = int(writer.bytes_written)
         for ts in topics.values():
-            ts.recent = [t for t in ts.recent if now - t <= 1.0]
+            t0, n0 = ts.rate_mark
+            if now - t0 >= 0.5:
+                ts.rate = (ts.received - n0) / (now - t0) if t0 else 0.0
+                ts.rate_mark = (now, ts.received)
             msg.topics.append(TopicStatistics(topic=ts.name, type=ts.type, received=ts.received, written=ts.written,
-                                              lost=ts.tracker.lost, rate=float(len(ts.recent))))
+                                              lost=ts.tracker.lost, rate=float(ts.rate)))
         status_pub.publish(msg)
 
     def on_pause(_req: Any, resp: Any) -> Any:

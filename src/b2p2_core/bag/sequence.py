@@ -27,6 +27,10 @@ class SequenceTracker:
 
     def add(self, seq: int | None) -> int:
         """Account one sample; returns how many were lost just before it."""
+        last = self._last
+        if len(last) == 1 and seq == last[0] + 1:  # the common case, kept cheap
+            last[0] = seq
+            return 0
         if seq is None or seq <= 0 or seq >= (1 << 63):
             self.unavailable += 1
             return 0
