@@ -1,0 +1,393 @@
+"""tension_servo: the track-tension servo of B2P2 (thesis Fig. 3.5), the one owner of motor commands.
+
+Subscribes front_part/command (b2p2_msgs/FrontPartCommand), cmd_vel (geometry_msgs/Twist),
+joint_states (sensor_msgs/JointState) and emergency_stop (std_msgs/Bool, reliable +
+transient_local). Publishes, at a fixed rate (100 Hz by default), actuators/command
+(b2p2_msgs/ActuatorCommand, all four motors), front_part/state (b2p2_msgs/TensionState)
+and, once a second, /diagnostics (diagnostic_msgs/DiagnosticArray).
+
+The law, the guarantee (the hull perimeter stays within [L_min, L_max] along the executed
+motion) and the watchdog live in b2p2_core.servo; this node is the ROS shell around it.
+The control loop runs on its own thread with absolute deadlines (b2p2_control.precise_loop)
+or, with loop:=timer, on an rclpy timer; subscriptions run on a single-threaded executor. Documentation: b2p2_control/doc/tension_servo.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+import threading
+import time
+from typing import Any
+
+EPILOG = ("Example: tension_servo --ros-args -p rate_hz:=100.0 -p initial_mode:=relaxed "
+          "--params-file b2p2_control/config/tension_servo.yaml")
+
+# name: (default, description, (min, max) or None for strings/choices, type)
+PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
+    "rate_hz": (100.0, "control-loop and actuators/command rate, Hz", (1.0, 1000.0)),
+    "theta_rate_max": (1.0, "front-part rate limit, rad/s (also the motor's velocity_limit)", (0.01, 5.0)),
+    "elongation_rate_max": (0.05, "lead-screw rate limit, m/s", (0.001, 0.5)),
+    "perimeter_margin": (0.0005, "margin kept inside [L_min, L_max], m (noise + model error)", (0.0, 0.004)),
+    "feedback_latency": (0.03, "max age of joint feedback + command transport, s (reachable box)", (0.0, 0.5)),
+    "joint_timeout": (0.2, "joint_states older than this: all motors hold, s", (0.01, 10.0)),
+    "command_timeout": (0.5, "front_part/command silent this long: front motors hold, s (0 = never)", (0.0, 600.0)),
+    "cmd_vel_timeout": (0.5, "cmd_vel silent this long: tracks hold, s (0 = never)", (0.0, 600.0)),
+    "tensioned_theta_margin": (0.01, "tensioned |θ| kept this far inside the f(θ) ≤ l_max limit, rad", (0.0, 0.5)),
+    "max_track_speed": (1.5, "belt speed saturation, m/s (curvature kept)", (0.01, 5.0)),
+    "max_track_acceleration": (3.0, "belt acceleration limit, m/s² (0 = none)", (0.0, 100.0)),
+    "initial_mode": ("tensioned", "mode at start: tensioned | relaxed", None),
+    "loop": ("thread", "loop implementation: thread (absolute deadlines) | timer (rclpy timer)", None),
+    "realtime_priority": (20, "SCHED_FIFO priority of the loop thread, 0 = do not ask (falls back if refused)",
+                          (0, 99)),
+    "executor_priority": (10, "SCHED_FIFO priority of the executor (subscriptions) thread, 0 = do not ask; keeps "
+                          "the GIL holder from being preempted by other processes", (0, 99)),
+    "diagnostics_period": (1.0, "period of /diagnostics, s", (0.05, 60.0)),
+    "robot_description": ("", "robot YAML path ('' = b2p2_description/config/b2p2.yaml)", None),
+}
+RUNTIME_FIXED = {"loop", "realtime_priority", "executor_priority", "robot_description"}
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="tension_servo", description=__doc__.split("\n\n")[0], epilog=EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--list-parameters", action="store_true", help="print the parameters and exit")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from rclpy.utilities import remove_ros_args
+
+    raw = list(sys.argv if argv is None else ["tension_servo", *argv])
+    args = parse_args(remove_ros_args(raw)[1:])
+    if args.list_parameters:
+        for name, (default, desc, rng) in PARAMETERS.items():
+            print(f"{name} = {default!r}  # {desc}" + (f" [{rng[0]}, {rng[1]}]" if rng else ""))
+        return 0
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init(args=raw)
+    node = None
+    try:
+        node = TensionServoNode()
+        # After the node exists, so the DDS threads created so far keep their normal policy.
+        from b2p2_control.precise_loop import try_realtime
+
+        node.executor_scheduler = try_realtime(int(node.get_parameter("executor_priority").value))
+        # One executor thread for the subscriptions; the control loop has its own thread.
+        # (Measured here: a MultiThreadedExecutor's Python thread pool contends for the GIL
+        # and made the 100 Hz loop miss deadlines by 10-160 ms under load.)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        try:
+            executor.spin()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+def _node_base():
+    from rclpy.node import Node
+
+    return Node
+
+
+class TensionServoNode(_node_base()):  # type: ignore[misc]
+    """ROS shell of b2p2_core.servo.TensionServo."""
+
+    def __init__(self) -> None:
+        from b2p2_msgs.msg import ActuatorCommand, FrontPartCommand, TensionState
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import Twist
+        from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+        from rclpy.qos import (DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data)
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Bool
+
+        from b2p2_core import servo as S
+        from b2p2_core.robot import load_robot
+
+        super().__init__("tension_servo")
+        self.S = S
+        self._declare_parameters()
+        path = self.get_parameter("robot_description").value
+        self.robot = load_robot(path or None)
+        self._lock = threading.Lock()
+        self.servo = S.TensionServo(self.robot, self._config_from_parameters({}))
+        self.add_on_set_parameters_callback(self._on_parameters)
+        self.unknown_joint_messages = 0
+
+        self._msgs = (ActuatorCommand, TensionState, DiagnosticArray)
+        self.pub_cmd = self.create_publisher(ActuatorCommand, "actuators/command", 10)
+        self.pub_state = self.create_publisher(TensionState, "front_part/state", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        inputs = MutuallyExclusiveCallbackGroup()
+        self.create_subscription(FrontPartCommand, "front_part/command", self._on_command, 10, callback_group=inputs)
+        self.create_subscription(Twist, "cmd_vel", self._on_twist, 10, callback_group=inputs)
+        self.create_subscription(JointState, "joint_states", self._on_joints, qos_profile_sensor_data,
+                                 callback_group=inputs)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(Bool, "emergency_stop", self._on_estop, latched, callback_group=inputs)
+
+        self._last_state = None
+        self._hold_logged = ""
+        self.executor_scheduler = "not set"
+        period = 1.0 / self.get_parameter("rate_hz").value
+        self.loop_kind = self.get_parameter("loop").value
+        from b2p2_control.precise_loop import LoopStats, PreciseLoop
+
+        if self.loop_kind == "timer":
+            self._loop = None
+            self._timer_stats = LoopStats()
+            self._timer_stats.nominal = period
+            self._timer_last: float | None = None
+            self._timer = self.create_timer(period, self._on_timer, callback_group=MutuallyExclusiveCallbackGroup())
+        else:
+            self._loop = PreciseLoop(period, self._tick, realtime_priority=self.get_parameter("realtime_priority").value,
+                                     name="tension_servo_loop")
+            self._loop.start()
+        self.create_timer(self.get_parameter("diagnostics_period").value, self._publish_diagnostics,
+                          callback_group=MutuallyExclusiveCallbackGroup())
+        self.get_logger().info(
+            f"tension servo at {1.0 / period:.0f} Hz ({self.loop_kind} loop), mode "
+            f"{'tensioned' if self.servo.mode == S.MODE_TENSIONED else 'relaxed'}, perimeter in "
+            f"[{self.robot.track_min_length:.4f}, {self.robot.track_max_length:.4f}] m")
+
+    # ----------------------------------------------------------------- parameters
+    def _declare_parameters(self) -> None:
+        from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+
+        for name, (default, desc, rng) in PARAMETERS.items():
+            d = ParameterDescriptor(name=name, description=desc, read_only=name in RUNTIME_FIXED)
+            if isinstance(default, float):
+                d.type = ParameterType.PARAMETER_DOUBLE
+                d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]))]
+            elif isinstance(default, int):
+                d.type = ParameterType.PARAMETER_INTEGER
+                d.integer_range = [IntegerRange(from_value=int(rng[0]), to_value=int(rng[1]), step=1)]
+            else:
+                d.type = ParameterType.PARAMETER_STRING
+                if name == "initial_mode":
+                    d.additional_constraints = "tensioned | relaxed"
+                if name == "loop":
+                    d.additional_constraints = "thread | timer"
+            self.declare_parameter(name, default, d)
+
+    def _config_from_parameters(self, overrides: dict[str, Any]):
+        S = self.S
+
+        def value(name: str) -> Any:
+            return overrides[name] if name in overrides else self.get_parameter(name).value
+
+        mode = value("initial_mode")
+        if mode not in ("tensioned", "relaxed"):
+            raise ValueError("initial_mode must be 'tensioned' or 'relaxed'")
+        if value("loop") not in ("thread", "timer"):
+            raise ValueError("loop must be 'thread' or 'timer'")
+        if value("elongation_rate_max") > self.robot.elongation.velocity + 1e-12:
+            raise ValueError(f"elongation_rate_max above the lead screw's {self.robot.elongation.velocity} m/s")
+        if value("theta_rate_max") > self.robot.front.velocity + 1e-12:
+            raise ValueError(f"theta_rate_max above the front motor's {self.robot.front.velocity} rad/s")
+        if value("max_track_speed") > self.robot.max_track_speed + 1e-12:
+            raise ValueError(f"max_track_speed above the robot's {self.robot.max_track_speed} m/s")
+        return S.ServoConfig(
+            rate_hz=value("rate_hz"), theta_rate_max=value("theta_rate_max"),
+            elongation_rate_max=value("elongation_rate_max"), perimeter_margin=value("perimeter_margin"),
+            feedback_latency=value("feedback_latency"), joint_timeout=value("joint_timeout"),
+            command_timeout=value("command_timeout"), cmd_vel_timeout=value("cmd_vel_timeout"),
+            tensioned_theta_margin=value("tensioned_theta_margin"),
+            max_track_speed=value("max_track_speed"),
+            max_track_acceleration=value("max_track_acceleration"),
+            initial_mode=S.MODE_TENSIONED if mode == "tensioned" else S.MODE_RELAXED,
+        ).validated(self.robot)
+
+    def _on_parameters(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        overrides = {p.name: p.value for p in params}
+        try:
+            cfg = self._config_from_parameters(overrides)
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        with self._lock:
+            self.servo.reconfigure(cfg)
+        if "rate_hz" in overrides:
+            if self._loop is not None:
+                self._loop.set_period(cfg.period)
+            else:
+                self._timer.timer_period_ns = int(cfg.period * 1e9)
+                self._timer_stats.nominal = cfg.period
+        return SetParametersResult(successful=True)
+
+    # ----------------------------------------------------------------- inputs
+    def _on_command(self, msg) -> None:
+        S = self.S
+        cmd = S.FrontPartInput(mode=int(msg.mode), command_type=int(msg.command_type), theta=float(msg.theta),
+                               elongation=float(msg.elongation), theta_rate=float(msg.theta_rate),
+                               elongation_rate=float(msg.elongation_rate), source=str(msg.source))
+        with self._lock:
+            ok = self.servo.command(cmd, time.monotonic())
+        if not ok:
+            self.get_logger().warning(f"rejected front_part/command from '{msg.source}': mode {msg.mode}, "
+                                      f"type {msg.command_type}, theta {msg.theta}, l {msg.elongation}, "
+                                      f"rates {msg.theta_rate} {msg.elongation_rate}",
+                                      throttle_duration_sec=2.0)
+
+    def _on_twist(self, msg) -> None:
+        with self._lock:
+            ok = self.servo.velocity(float(msg.linear.x), float(msg.angular.z), time.monotonic())
+        if not ok:
+            self.get_logger().warning("rejected cmd_vel with non-finite values", throttle_duration_sec=2.0)
+
+    def _on_joints(self, msg) -> None:
+        names = list(msg.name)
+        try:
+            i_t = names.index(self.robot.front.name)
+            i_l = names.index(self.robot.elongation.name)
+            theta, el = float(msg.position[i_t]), float(msg.position[i_l])
+        except (ValueError, IndexError):
+            self.unknown_joint_messages += 1
+            return
+        with self._lock:
+            ok = self.servo.feedback(theta, el, time.monotonic())
+        if not ok:
+            self.get_logger().warning("rejected joint_states with non-finite front/elongation positions",
+                                      throttle_duration_sec=2.0)
+
+    def _on_estop(self, msg) -> None:
+        with self._lock:
+            was = self.servo.estop
+            self.servo.emergency_stop(bool(msg.data))
+        if was != bool(msg.data):
+            if msg.data:
+                self.get_logger().warning("emergency stop ENGAGED: all four motors disabled")
+            else:
+                self.get_logger().info("emergency stop released")
+
+    # ----------------------------------------------------------------- the loop
+    def _on_timer(self) -> None:
+        now = time.monotonic()
+        if self._timer_last is not None:
+            self._timer_stats.record(now - self._timer_last, 0.0)
+        self._timer_last = now
+        self._tick(now)
+
+    def _tick(self, now: float) -> None:
+        ActuatorCommand, TensionState, _ = self._msgs
+        from b2p2_msgs.msg import MotorCommand
+
+        stamp = self.get_clock().now().to_msg()
+        with self._lock:
+            st = self.servo.step(now)
+        cmd = ActuatorCommand()
+        cmd.header.stamp = stamp
+        cmd.header.frame_id = "base_link"
+        for m in st.motors:
+            mc = MotorCommand()
+            mc.name, mc.mode, mc.setpoint, mc.velocity_limit = m.name, m.mode, float(m.setpoint), float(m.velocity_limit)
+            cmd.motors.append(mc)
+        self.pub_cmd.publish(cmd)
+        s = TensionState()
+        s.header.stamp = stamp
+        s.header.frame_id = "base_link"
+        s.mode = st.mode
+        for field in ("theta_command", "elongation_command", "theta_setpoint", "elongation_setpoint",
+                      "theta_measured", "elongation_measured", "perimeter", "perimeter_setpoint", "perimeter_min",
+                      "perimeter_max", "slack", "elongation_band_low", "elongation_band_high"):
+            setattr(s, field, float(getattr(st, field)))
+        s.active_limits = int(st.active_limits)
+        s.holding = bool(st.holding)
+        s.hold_reason = st.hold_reason
+        s.violations = int(min(st.violations, 2**32 - 1))
+        self.pub_state.publish(s)
+        self._last_state = st
+        kinds = re.sub(r"\s*\([^)]*\)", "", st.hold_reason)  # the reasons without their changing ages
+        if kinds != self._hold_logged:
+            self._hold_logged = kinds
+            if st.hold_reason:
+                self._log_hold(st.hold_reason)
+            else:
+                self._log_running()
+
+    def _log_hold(self, reason: str) -> None:
+        # One call site per severity: rclpy refuses to change a call site's severity.
+        self.get_logger().warning(f"holding: {reason}")
+
+    def _log_running(self) -> None:
+        self.get_logger().info("running: commands and joint feedback fresh")
+
+    def loop_stats(self) -> dict[str, float]:
+        return self._loop.stats.summary() if self._loop is not None else self._timer_stats.summary()
+
+    def _publish_diagnostics(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        st = self._last_state
+        c = self.servo.counters
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        loop = DiagnosticStatus(name="tension_servo: control loop", hardware_id="b2p2")
+        stats = self.loop_stats()
+        p99 = stats.get("period_error_p99", math.nan)
+        loop.level = DiagnosticStatus.OK if not p99 > 0.002 else DiagnosticStatus.WARN
+        loop.message = f"{self.servo.config.rate_hz:.0f} Hz, period error p99 {p99 * 1e3:.3f} ms"
+        kv = {"loop": self.loop_kind, "rate_hz": self.servo.config.rate_hz,
+              "scheduler": self._loop.scheduler if self._loop is not None else "executor timer",
+              "executor_scheduler": self.executor_scheduler,
+              "loop_errors": self._loop.errors if self._loop is not None else 0,
+              **{k: v for k, v in stats.items()}}
+        loop.values = [KeyValue(key=k, value=str(v)) for k, v in kv.items()]
+        tens = DiagnosticStatus(name="tension_servo: track tension", hardware_id="b2p2")
+        if st is None:
+            tens.level, tens.message = DiagnosticStatus.STALE, "no tick yet"
+        elif st.violations:
+            tens.level, tens.message = DiagnosticStatus.ERROR, f"{st.violations} measured perimeters out of range"
+        elif st.holding:
+            tens.level, tens.message = DiagnosticStatus.WARN, f"holding: {st.hold_reason}"
+        else:
+            tens.level, tens.message = DiagnosticStatus.OK, "running"
+        values: dict[str, Any] = {
+            "ticks": c.ticks, "rejected_commands": c.rejected_commands, "rejected_feedback": c.rejected_feedback,
+            "rejected_twists": c.rejected_twists, "unknown_joint_messages": self.unknown_joint_messages,
+            "violations": c.violations, "recoveries": c.recoveries, "holds": c.holds,
+            "last_command_source": self.servo.last_command_source}
+        if st is not None:
+            values.update(mode="tensioned" if st.mode == self.S.MODE_TENSIONED else "relaxed",
+                          perimeter=st.perimeter, slack=st.slack, theta=st.theta_measured,
+                          elongation=st.elongation_measured, active_limits=st.active_limits,
+                          hold_reason=st.hold_reason)
+        tens.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        arr.status = [loop, tens]
+        self.pub_diag.publish(arr)
+
+    def close(self) -> None:
+        """Stop the loop and leave the motors holding (best effort)."""
+        if self._loop is not None:
+            self._loop.stop()
+        try:
+            ActuatorCommand, _, _ = self._msgs
+            from b2p2_msgs.msg import MotorCommand
+
+            cmd = ActuatorCommand()
+            cmd.header.stamp = self.get_clock().now().to_msg()
+            for name in (self.robot.left_track_joint, self.robot.right_track_joint, self.robot.front.name,
+                         self.robot.elongation.name):
+                cmd.motors.append(MotorCommand(name=name, mode=MotorCommand.MODE_HOLD))
+            self.pub_cmd.publish(cmd)
+        except Exception:  # noqa: BLE001 - shutting down, the context may be gone
+            pass
+
+
+if __name__ == "__main__":
+    sys.exit(main())
