@@ -226,9 +226,10 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
     x_start = x1.copy()
     x_goal = stairs.last_nosing + cfg.goal_margin
     path = x_goal - x_start
-    n_max = int(np.ceil(cfg.budget_factor * path.max() / cfg.drive_step)) + 100
+    budget = np.ceil(cfg.budget_factor * path / cfg.drive_step).astype(int) + 100  # per element
     if max_steps is not None:
-        n_max = min(n_max, max_steps)
+        budget = np.minimum(budget, max_steps)
+    n_max = int(budget.max())
     theta = np.full(bsz, cfg.initial_theta)
     l = m.relaxed_elongation(theta)
     beta = np.zeros(bsz)
@@ -243,7 +244,8 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         for i, s in enumerate(seeds):
             s = int(s)
             if s not in cache:
-                cache[s] = np.random.default_rng([s, 0xB2B2]).standard_normal((3, n_max))
+                # (n_max, 3): the stream of step t does not depend on n_max
+                cache[s] = np.random.default_rng([s, 0xB2B2]).standard_normal((n_max, 3)).T
             n_ir_rel[:, i], n_ir_abs[:, i], n_b[:, i] = cache[s]
         n_ir_rel *= cfg.ir_noise_rel; n_ir_abs *= cfg.ir_noise_abs; n_b *= cfg.incl_noise
 
@@ -355,7 +357,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         tipped[idx] |= tip
         success[idx] |= win
         stuck[idx] |= stk & ~tip & ~win
-        active[idx] = ~(tip | win | stk)
+        active[idx] = ~(tip | win | stk) & (steps[idx] < budget[idx])
 
     climbed = (x1[:, None] > stairs.a[:, 1:] + 1e-9) & (stairs.a[:, 1:] < 1e8)
     progress = np.clip((x1 - x_start) / path, 0.0, 1.0)

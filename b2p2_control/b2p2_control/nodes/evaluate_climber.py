@@ -1,0 +1,100 @@
+"""Evaluate a stair-climbing controller: one stair, the thesis grid of Fig. 5.21, random stairs.
+
+    ./b2p2 run b2p2_control evaluate_climber --stair thesis_real --picture /tmp/climb.png
+    ./b2p2 run b2p2_control evaluate_climber --grid
+    ./b2p2 run b2p2_control evaluate_climber --random 200 --seed 7
+    ./b2p2 run b2p2_control evaluate_climber --policy hand --stair 10x0.20x0.25
+
+The grid uses the PHYSICAL reading of Fig. 5.21: runs 15-30 cm x rises 10-25 cm (the
+thesis's header reads the other way, which would put 10 cm treads under the robot).
+--simulator pybullet runs the same stairs in the pybullet simulator of b2p2_core.sim
+when it provides a climbing entry point (see the doc); quasi-static is the default.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Sequence
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="evaluate_climber", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--weights", default=None, help="weights artifact (default: b2p2_control/config/climber_weights.yaml)")
+    p.add_argument("--policy", choices=("network", "hand"), default="network",
+                   help="the trained network (default) or the hand-written sanity policy")
+    p.add_argument("--stair", action="append", default=[], help="stair name, YAML file or NxRISExRUN (repeatable)")
+    p.add_argument("--grid", action="store_true", help="the 4 x 4 grid of Fig. 5.21 (physical reading)")
+    p.add_argument("--grid-steps", type=int, default=6, help="steps per grid stair (default 6)")
+    p.add_argument("--random", type=int, default=0, help="N random stairs (rise 0.10-0.22, run 0.22-0.32, 5-12 steps, jitter)")
+    p.add_argument("--seed", type=int, default=12345, help="seed of the random stairs and of the sensor noise")
+    p.add_argument("--no-noise", action="store_true", help="perfect sensors")
+    p.add_argument("--simulator", choices=("quasi-static", "pybullet"), default="quasi-static")
+    p.add_argument("--picture", default=None, help="PNG of the climb on the first stair")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    raw = list(sys.argv[1:] if argv is None else argv)
+    try:
+        from rclpy.utilities import remove_ros_args
+
+        raw = remove_ros_args(["evaluate_climber", *raw])[1:]
+    except ImportError:  # pragma: no cover
+        pass
+    args = build_parser().parse_args(raw)
+
+    from b2p2_core.climbing.artifact import default_weights_path, load_weights
+    from b2p2_core.climbing.evaluation import evaluate, grid_table
+    from b2p2_core.climbing.network import NetworkPolicy, hand_policy
+    from b2p2_core.climbing.stairsets import random_stairs, thesis_grid
+    from b2p2_core.stairs import parse_stair_spec
+
+    if args.policy == "hand":
+        policy, label = hand_policy, "hand-written policy"
+    else:
+        path = args.weights or default_weights_path()
+        try:
+            w, spec, doc = load_weights(path)
+        except (OSError, ValueError) as exc:
+            print(f"evaluate_climber: cannot load weights: {exc}", file=sys.stderr)
+            return 2
+        policy, label = NetworkPolicy(w[None, :], spec), f"{doc.get('name')} {doc.get('version')} ({path})"
+    if args.simulator == "pybullet":
+        try:
+            from b2p2_core.sim import climbing_eval  # type: ignore[attr-defined]
+        except ImportError:
+            print("evaluate_climber: the pybullet simulator has no climbing evaluation entry point "
+                  "(b2p2_core.sim.climbing_eval) yet; use --simulator quasi-static", file=sys.stderr)
+            return 3
+        raise SystemExit(climbing_eval.main(args, policy))  # pragma: no cover
+    noise = None if args.no_noise else args.seed
+    print(f"controller: {label}; simulator: quasi-static")
+    sets = []
+    if args.stair:
+        sets.append(("stairs", [parse_stair_spec(s) for s in args.stair]))
+    if args.grid:
+        sets.append(("grid", thesis_grid(args.grid_steps)))
+    if args.random:
+        sets.append(("random", random_stairs(args.random, args.seed)))
+    if not sets:
+        sets.append(("stairs", [parse_stair_spec("thesis_real")]))
+    first = True
+    for kind, stairs in sets:
+        ev = evaluate(policy, stairs, noise_seed=noise, record=bool(args.picture) and first)
+        print(f"\n== {kind} ==")
+        print(ev.table() if kind != "random" or len(stairs) <= 30 else ev.table().splitlines()[-1])
+        if kind == "grid":
+            print("\nFig. 5.21 layout (physical reading: runs 15-30 cm x rises 10-25 cm)\n" + grid_table(ev))
+        if args.picture and first:
+            from b2p2_core.climbing.plots import draw_climb
+
+            draw_climb(stairs[0], ev.result.trace, 0, args.picture, title=f"{stairs[0].name}: {label}")
+            print(f"picture: {args.picture}")
+        first = False
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,94 @@
+"""Train the thesis stair-climbing network (GA of Algorithms 7-8 or CMA-ES) in the quasi-static simulator.
+
+    ./b2p2 run b2p2_control train_climber --method ga --generations 40 --seed 0 \
+        --out b2p2_control/config/climber_weights.yaml --plot /tmp/learning.png
+    ./b2p2 run b2p2_control train_climber --compare --generations 40 --seed 0 --plot /tmp/compare.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Sequence
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="train_climber", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--method", choices=("ga", "cmaes"), default="ga", help="optimiser (default: the thesis GA)")
+    p.add_argument("--compare", action="store_true", help="run GA and CMA-ES side by side and print the comparison")
+    p.add_argument("--generations", type=int, default=40)
+    p.add_argument("--population", type=int, default=100)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--stair", action="append", default=None,
+                   help="training stair(s): name, YAML file or NxRISExRUN (default: thesis_training)")
+    p.add_argument("--out", default=None, help="write the best weights artifact (YAML) here")
+    p.add_argument("--plot", default=None, help="write the learning curve (PNG) here (cf. Fig. 5.19)")
+    p.add_argument("--json", default=None, help="write the history as JSON here")
+    p.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    raw = list(sys.argv[1:] if argv is None else argv)
+    try:
+        from rclpy.utilities import remove_ros_args
+
+        raw = remove_ros_args(["train_climber", *raw])[1:]
+    except ImportError:  # pragma: no cover - the core runs without ROS
+        pass
+    args = build_parser().parse_args(raw)
+
+    from tqdm import tqdm
+
+    from b2p2_core.climbing.artifact import save_weights
+    from b2p2_core.climbing.training import Evaluator, train
+    from b2p2_core.stairs import parse_stair_spec
+
+    stairs = [parse_stair_spec(s) for s in (args.stair or ["thesis_training"])]
+    methods = ["ga", "cmaes"] if args.compare else [args.method]
+    results = {}
+    for meth in methods:
+        ev = Evaluator(stairs=tuple(stairs))
+        bar = tqdm(total=args.generations, desc=meth, disable=args.no_progress, unit="gen")
+
+        def cb(gen, hist, bar=bar):
+            r = hist.rows[-1]
+            bar.set_postfix(mean=f"{r[1]:.1f}", best=f"{r[3]:.1f}", success=f"{r[4]:.2f}")
+            bar.update(1)
+
+        results[meth] = train(meth, ev, args.seed, args.generations, args.population, callback=cb)
+        bar.close()
+
+    for meth, r in results.items():
+        print(f"{meth}: best fitness {r.best_fitness:.2f}, {r.evaluations} evaluations, {r.wall_time:.1f} s")
+    if args.compare:
+        target = results["ga"].best_fitness
+        for meth, r in results.items():
+            e = r.history.evals_to_reach(target)
+            print(f"{meth}: evaluations to reach the GA's final best fitness {target:.2f}: {e if e is not None else 'not reached'}")
+    if args.plot:
+        from b2p2_core.climbing.plots import learning_curves
+
+        learning_curves({m: r.history.curve() for m, r in results.items()}, args.plot)
+        print(f"learning curve: {args.plot}")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump({m: {"rows": r.history.rows, "best_fitness": r.best_fitness, "weights": list(map(float, r.weights)),
+                           "wall_time": r.wall_time} for m, r in results.items()}, fh, indent=1)
+    if args.out:
+        best = max(results.values(), key=lambda r: r.best_fitness) if args.compare else results[args.method]
+        ev = Evaluator()
+        p = save_weights(args.out, best.weights, ev.net, name=f"climber_{best.method}_seed{best.seed}",
+                         version=f"{best.method}-s{best.seed}-g{args.generations}",
+                         provenance={"method": best.method, "seed": best.seed, "generations": args.generations,
+                                     "population": args.population, "best_fitness": best.best_fitness,
+                                     "training_stairs": [s.name for s in stairs],
+                                     "command": "train_climber " + " ".join(raw)})
+        print(f"weights: {p}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,77 @@
+"""The trained-weights artifact (YAML with provenance), read by the climber node and CLIs."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import platform
+import subprocess
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+from .network import N_WEIGHTS, NetworkSpec
+
+FORMAT = "b2p2_climber_weights/1"
+
+
+def _git_rev() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              cwd=Path(__file__).resolve().parent, timeout=5).stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def save_weights(path: str | os.PathLike[str], weights: np.ndarray, spec: NetworkSpec, name: str, version: str,
+                 provenance: Mapping[str, Any]) -> Path:
+    w = [float(v) for v in np.asarray(weights, dtype=float).ravel()]
+    if len(w) != N_WEIGHTS:
+        raise ValueError(f"need {N_WEIGHTS} weights")
+    doc = {
+        "format": FORMAT,
+        "name": name,
+        "version": version,
+        "network": {"inputs": ["ir_distance_m", "chassis_inclination_rad"], "hidden": 5,
+                    "activation": "tanh(k_hidden x)", "output": "clip(k_out x, +-out_limit) = theta command (rad)",
+                    **spec.to_mapping()},
+        "weights": w,
+        "provenance": {"created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+                       "git": _git_rev(), "python": platform.python_version(), **dict(provenance)},
+    }
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text("# Trained stair-climber network (b2p2_core.climbing); see b2p2_control/doc/stair_climbing.md\n"
+                 + yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+    return p
+
+
+def load_weights(path: str | os.PathLike[str]) -> tuple[np.ndarray, NetworkSpec, dict]:
+    """(weights (15,), network spec, whole document). Raises ValueError on a bad file."""
+    with open(path, encoding="utf-8") as fh:
+        doc = yaml.safe_load(fh)
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise ValueError(f"{path}: not a {FORMAT} file")
+    w = np.asarray(doc["weights"], dtype=float)
+    if w.shape != (N_WEIGHTS,) or not np.all(np.isfinite(w)):
+        raise ValueError(f"{path}: need {N_WEIGHTS} finite weights")
+    net = doc.get("network", {})
+    fields = NetworkSpec.__dataclass_fields__
+    spec = NetworkSpec(**{k: float(v) for k, v in net.items() if k in fields})
+    return w, spec, doc
+
+
+def default_weights_path() -> Path:
+    """b2p2_control/config/climber_weights.yaml: installed share dir first, then the checkout."""
+    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        cand = Path(prefix) / "share" / "b2p2_control" / "config" / "climber_weights.yaml"
+        if cand.is_file():
+            return cand
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        cand = parent / "b2p2_control" / "config" / "climber_weights.yaml"
+        if cand.is_file():
+            return cand
+    return here.parents[3] / "b2p2_control" / "config" / "climber_weights.yaml"

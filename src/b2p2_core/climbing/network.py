@@ -1,0 +1,88 @@
+"""The thesis controller network (§5.3.2, Fig. 5.12): 2 inputs, 5 hidden tanh(kx), 1 output kx.
+
+Inputs: the distance from the IR support to the step ahead ``d`` (m, the ``ir/distance``
+range; out of range = the maximum range) and the chassis inclination ``beta`` (rad,
+nose-up > 0, beta = gamma - theta, 5.5). Output: the front-part command theta (rad),
+``k_out * sum`` clipped to ±π/2. 15 weights, no biases, as in the thesis.
+
+Deviation (documented): the inputs are normalised before the first layer,
+``x_d = (d - d_ref) / d_scale`` and ``x_beta = beta / beta_scale``. Centring the distance
+gives the bias-free network a switching point inside the sensor range (the thesis's
+raw-metre input leaves tanh(k w d) monotonic through d = 0, outside the range). The
+weight count and layout are unchanged.
+
+Weight layout: w[2j], w[2j+1] = weights of (x_d, x_beta) into hidden neuron j (j = 0..4);
+w[10 + j] = weight of hidden neuron j into the output.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+N_HIDDEN = 5
+N_WEIGHTS = 3 * N_HIDDEN  # 10 input->hidden + 5 hidden->output
+
+
+@dataclass(frozen=True)
+class NetworkSpec:
+    """Fixed (not learnt) constants of the network."""
+
+    k_hidden: float = 2.0
+    k_out: float = 1.0
+    d_ref: float = 0.40  # m
+    d_scale: float = 0.40  # m
+    beta_scale: float = 0.5  # rad
+    out_limit: float = float(np.pi / 2)
+
+    def to_mapping(self) -> dict:
+        return asdict(self)
+
+
+def forward(weights: np.ndarray, distance: np.ndarray, beta: np.ndarray, spec: NetworkSpec = NetworkSpec()) -> np.ndarray:
+    """theta command (rad) for a batch: weights (B, 15) or (15,), inputs (B,).
+
+    Written with explicit element-wise sums so that a row gives bit-identical results
+    whatever the batch it is evaluated in.
+    """
+    w = np.atleast_2d(np.asarray(weights, dtype=float))
+    if w.shape[-1] != N_WEIGHTS:
+        raise ValueError(f"need {N_WEIGHTS} weights per network, got {w.shape[-1]}")
+    xd = (np.asarray(distance, dtype=float) - spec.d_ref) / spec.d_scale
+    xb = np.asarray(beta, dtype=float) / spec.beta_scale
+    out = np.zeros(np.broadcast_shapes(xd.shape, w.shape[:-1]))
+    for j in range(N_HIDDEN):
+        h = np.tanh(spec.k_hidden * (w[..., 2 * j] * xd + w[..., 2 * j + 1] * xb))
+        out = out + w[..., 10 + j] * h
+    return np.clip(spec.k_out * out, -spec.out_limit, spec.out_limit)
+
+
+class NetworkPolicy:
+    """A population of networks as a simulator policy: row i of ``weights`` drives robot i."""
+
+    takes_rows = True
+
+    def __init__(self, weights: np.ndarray, spec: NetworkSpec = NetworkSpec()) -> None:
+        self.weights = np.atleast_2d(np.asarray(weights, dtype=float))
+        self.spec = spec
+
+    def __call__(self, distance: np.ndarray, beta: np.ndarray, theta: np.ndarray,
+                 rows: np.ndarray | None = None) -> np.ndarray:
+        w = self.weights if rows is None else self.weights[rows]
+        return forward(w, distance, beta, self.spec)
+
+
+def hand_policy(distance: np.ndarray, beta: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """The hand-written sanity policy (cf. the field notes' scripted climb).
+
+    Raise the front to 40 deg when a step is within 0.70 m and the chassis is level;
+    once the chassis pitches nose-up beyond 5 deg (the front hooked the nosing), bring
+    the front part towards 30 deg above the horizontal and never below the chassis line
+    (theta = max(30 deg - beta, 0)). Works in radians.
+    """
+    d = np.asarray(distance, dtype=float)
+    b = np.asarray(beta, dtype=float)
+    approach = np.where(d < 0.70, np.radians(40.0), 0.0)
+    climbing = np.maximum(np.radians(30.0) - b, 0.0)
+    return np.where(b >= np.radians(5.0), climbing, approach)

@@ -1,0 +1,89 @@
+"""Quasi-static stair simulator: sanity gate, vectorisation, determinism, tip-over, calibration."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from b2p2_core.climbing.model import Calibration, PlanarRobot, axles, lower_envelope
+from b2p2_core.climbing.network import NetworkPolicy, hand_policy
+from b2p2_core.climbing.simulator import SimConfig, simulate
+from b2p2_core.climbing.stairsets import StairBatch, random_stairs, thesis_grid
+from b2p2_core.stairs import NAMED_STAIRS, parse_stair_spec
+
+
+def test_sanity_gate_hand_policy_climbs_thesis_real_and_training_stairs():
+    stairs = [NAMED_STAIRS["thesis_real"], NAMED_STAIRS["thesis_training"]]
+    res = simulate(hand_policy, StairBatch.from_stairs(stairs), noise_seeds=3)
+    assert res.success.tolist() == [True, True]
+    assert not res.tipped.any()
+    assert res.steps_climbed.tolist() == [10, 9]
+    # the chassis really climbs: the pitch goes well up on 0.20 m risers, not beyond the tip limit
+    assert np.all(res.beta_max > np.radians(25)) and np.all(res.beta_max < np.radians(80))
+
+
+def test_doing_nothing_does_not_climb_and_is_blocked_at_the_first_riser():
+    res = simulate(lambda d, b, th: np.zeros_like(d), StairBatch.from_stairs([NAMED_STAIRS["thesis_real"]]))
+    assert not res.success[0] and res.stuck[0] and res.steps_climbed[0] == 0
+
+
+def test_plain_cog_cannot_cross_a_020_riser_the_calibration_can():
+    st = StairBatch.from_stairs([NAMED_STAIRS["curb_020"]])
+    plain = PlanarRobot.from_robot(calibration=Calibration(chassis_cog_offset=(0.0, 0.0)))
+    res_plain = simulate(hand_policy, st, plain, noise_seeds=None)
+    res_cal = simulate(hand_policy, st, noise_seeds=None)
+    assert not res_plain.success[0]
+    assert res_cal.success[0]
+
+
+def test_pressing_the_front_part_down_on_a_high_step_tips_the_robot_over():
+    # the front part bent far under the chassis line levers the chassis up: CoG behind the rear contact
+    def press(d, b, th):
+        return np.where(b > np.radians(5), -1.5, np.where(d < 0.7, np.radians(40), 0.0))
+    res = simulate(press, StairBatch.from_stairs([parse_stair_spec("6x0.25x0.30")]), noise_seeds=None)
+    assert res.tipped[0] and not res.success[0]
+
+
+def test_batch_gives_the_same_results_as_one_by_one():
+    rng = np.random.default_rng(5)
+    w = rng.uniform(-1, 1, (5, 15))
+    stairs = [NAMED_STAIRS["thesis_training"], *random_stairs(2, seed=9), NAMED_STAIRS["thesis_zmp"], NAMED_STAIRS["curb_020"]]
+    seeds = np.arange(5) + 100
+    cfg = SimConfig(budget_factor=1.0)
+    batch = simulate(NetworkPolicy(w), StairBatch.from_stairs(stairs), cfg=cfg, noise_seeds=seeds)
+    for i in range(5):
+        one = simulate(NetworkPolicy(w[i:i + 1]), StairBatch.from_stairs([stairs[i]]), cfg=cfg, noise_seeds=seeds[i:i + 1])
+        for k, v in one.row(0).items():
+            assert batch.row(i)[k] == v, (i, k)
+
+
+def test_same_seed_same_run_other_seed_other_noise():
+    st = StairBatch.from_stairs([NAMED_STAIRS["thesis_zmp"]])
+    a = simulate(hand_policy, st, noise_seeds=1, record=True)
+    b = simulate(hand_policy, st, noise_seeds=1, record=True)
+    c = simulate(hand_policy, st, noise_seeds=2, record=True)
+    assert np.array_equal(a.trace["beta"], b.trace["beta"])
+    n = min(len(a.trace["distance"]), len(c.trace["distance"]))
+    assert not np.array_equal(a.trace["distance"][:n], c.trace["distance"][:n])
+
+
+def test_lower_envelope_of_a_flat_robot_is_the_belt_line():
+    m = PlanarRobot.from_robot()
+    xs, zs = axles(m, np.array(0.0), np.array(0.06), np.array(0.0), np.array(0.0), np.array(0.1))
+    g, slope = lower_envelope(xs, zs, m.r, np.array([-0.07, -0.03, 0.0, 0.2, 0.5, 0.65]))
+    assert np.isinf(g[0])
+    assert g[1] == pytest.approx(0.06 - np.sqrt(0.06**2 - 0.03**2))
+    assert np.allclose(g[2:], 0.0, atol=1e-12) and np.allclose(slope[2:], 0.0, atol=1e-9)
+
+
+def test_thesis_grid_uses_the_physical_reading_and_random_stairs_stay_in_bounds():
+    grid = thesis_grid()
+    assert len(grid) == 16
+    assert {s.steps[0].run for s in grid} == {0.15, 0.20, 0.25, 0.30}
+    assert {s.steps[0].rise for s in grid} == {0.10, 0.15, 0.20, 0.25}
+    rs = random_stairs(50, seed=4)
+    assert rs == random_stairs(50, seed=4) and rs != random_stairs(50, seed=5)
+    for s in rs:
+        assert 5 <= len(s.steps) <= 12
+        assert all(0.10 <= st.rise <= 0.22 and 0.22 <= st.run <= 0.32 for st in s.steps)
+        assert len({st.rise for st in s.steps}) > 1  # per-step jitter

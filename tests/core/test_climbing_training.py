@@ -1,0 +1,60 @@
+"""Network shape, fitness, GA / CMA-ES reproducibility, weights artifact."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from b2p2_core.climbing.artifact import default_weights_path, load_weights, save_weights
+from b2p2_core.climbing.network import N_WEIGHTS, NetworkSpec, forward
+from b2p2_core.climbing.training import Evaluator, roulette_reproduction, train
+from b2p2_core.stairs import parse_stair_spec
+
+
+def test_network_has_15_weights_no_bias_and_a_clipped_output():
+    assert N_WEIGHTS == 15
+    spec = NetworkSpec()
+    w = np.ones(15)
+    # no bias: zero normalised inputs give zero output
+    assert forward(w, np.array([spec.d_ref]), np.array([0.0]))[0] == 0.0
+    big = forward(np.full(15, 1.0), np.array([0.8]), np.array([1.0]))
+    assert big[0] == pytest.approx(np.pi / 2)
+    assert forward(-np.full(15, 1.0), np.array([0.8]), np.array([1.0]))[0] == pytest.approx(-np.pi / 2)
+    with pytest.raises(ValueError):
+        forward(np.ones(14), np.array([0.3]), np.array([0.0]))
+    # a batch: one weight row per robot
+    out = forward(np.random.default_rng(0).uniform(-1, 1, (7, 15)), np.full(7, 0.3), np.zeros(7))
+    assert out.shape == (7,)
+
+
+def test_roulette_takes_every_gene_from_a_fit_individual():
+    rng = np.random.default_rng(0)
+    pop = np.arange(40, dtype=float).reshape(4, 10)
+    f = np.array([0.0, 0.0, 0.0, 10.0])  # shifted: individual 3 owns almost the whole wheel
+    new = roulette_reproduction(pop, f, rng)
+    assert new.shape == pop.shape
+    assert np.array_equal(new, np.tile(pop[3], (4, 1)))
+
+
+@pytest.mark.parametrize("method", ["ga", "cmaes"])
+def test_training_is_reproducible_with_a_seed(method):
+    small = (parse_stair_spec("2x0.10x0.30"),)
+    a = train(method, Evaluator(stairs=small), seed=3, generations=2, popsize=8)
+    b = train(method, Evaluator(stairs=small), seed=3, generations=2, popsize=8)
+    c = train(method, Evaluator(stairs=small), seed=4, generations=2, popsize=8)
+    assert np.array_equal(a.weights, b.weights) and a.best_fitness == b.best_fitness
+    assert not np.array_equal(a.weights, c.weights)
+    assert a.evaluations == 16 and len(a.history.rows) == 2
+
+
+def test_weights_artifact_round_trip_and_the_shipped_artifact(tmp_path):
+    w = np.linspace(-1, 1, 15)
+    p = save_weights(tmp_path / "w.yaml", w, NetworkSpec(), "t", "1", {"method": "test"})
+    w2, spec, doc = load_weights(p)
+    assert np.array_equal(w, w2) and spec == NetworkSpec() and doc["provenance"]["method"] == "test"
+    (tmp_path / "bad.yaml").write_text("format: b2p2_climber_weights/1\nweights: [1, 2]\n")
+    with pytest.raises(ValueError):
+        load_weights(tmp_path / "bad.yaml")
+    shipped = default_weights_path()
+    ws, _, doc = load_weights(shipped)
+    assert ws.shape == (15,) and doc["provenance"]["method"] in ("ga", "cmaes")
