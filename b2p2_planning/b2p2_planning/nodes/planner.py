@@ -1,0 +1,179 @@
+"""planner: the plan_path service (b2p2_msgs/srv/PlanPath), guaranteed joint paths of n-stage VGSTVs.
+
+A request names a configuration of the robots file (e.g. "b2p2", "thesis_2stage") or gives one
+inline (stages, base_length, lower, upper, track_min, track_max), plus start and goal joint
+vectors. The reply is a trajectory_msgs/JointTrajectory (joint_names of the configuration:
+front_joint / elongation_joint for b2p2, q1..q2n otherwise; one point per waypoint, timed at
+the joints' velocity limits) with the envelope of each waypoint, or an error code:
+MALFORMED_REQUEST, START_OUTSIDE, GOAL_OUTSIDE, DIFFERENT_COMPONENTS, INTERNAL_ERROR. Along the
+whole polyline (linear interpolation between waypoints) the hull perimeter is guaranteed inside
+[L_min, L_max]. Angles of full-turn joints are unwrapped (continuous, may leave [-π, π]).
+Pavings are computed on first use and cached on disk (cache_dir). Publishes /diagnostics
+(request and error counters) once per diagnostics_period. Documentation: b2p2_planning/doc/planner.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+EPILOG = ("Example: planner --ros-args -p precompute:=b2p2 -p cache_dir:=/tmp/b2p2_cache\n"
+          "         planner --ros-args --params-file b2p2_planning/config/planner.yaml")
+
+PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
+    "robots_file": ("", "named configurations YAML ('' = share/b2p2_planning/config/robots.yaml)", None),
+    "cache_dir": ("", "paving cache directory ('' = $B2P2_CACHE_DIR/planning or ~/.cache/b2p2/planning)", None),
+    "precompute": ("", "comma-separated named configurations to pave at start-up", None),
+    "default_epsilon": (1.0 / 64, "precision of inline configurations when the request says 0 (relative width)",
+                        (1.0 / 4096, 0.5)),
+    "min_epsilon": (1.0 / 512, "finest precision a request may ask for (bounds the paving time)", (1.0 / 4096, 0.5)),
+    "max_planners": (8, "pavings kept in memory (LRU)", (1, 64)),
+    "cluster_size": (48, "mean boxes per cluster of the hierarchical A*", (4, 4096)),
+    "diagnostics_period": (1.0, "period of /diagnostics, s", (0.1, 60.0)),
+}
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="planner", description=__doc__.split("\n\n")[0], epilog=EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--list-parameters", action="store_true", help="print the parameters and exit")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from rclpy.utilities import remove_ros_args
+
+    raw = list(sys.argv if argv is None else ["planner", *argv])
+    args = parse_args(remove_ros_args(raw)[1:])
+    if args.list_parameters:
+        for name, (default, desc, rng) in PARAMETERS.items():
+            print(f"{name} = {default!r}  # {desc}" + (f" [{rng[0]}, {rng[1]}]" if rng else ""))
+        return 0
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=raw)
+    node = _node_factory()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+def _make_node_class():
+    from builtin_interfaces.msg import Duration
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+    from rclpy.node import Node
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from b2p2_msgs.srv import PlanPath
+
+    from b2p2_core.planning.planner import PlanError, trajectory_times
+    from b2p2_planning.service import PlannerPool, RequestError, joint_vector
+
+    class PlannerNode(Node):
+        def __init__(self) -> None:
+            super().__init__("planner")
+            for name, (default, desc, rng) in PARAMETERS.items():
+                d = ParameterDescriptor(description=desc, read_only=True)
+                if rng is not None and isinstance(default, float):
+                    d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]))]
+                elif rng is not None and isinstance(default, int):
+                    d.integer_range = [IntegerRange(from_value=int(rng[0]), to_value=int(rng[1]), step=1)]
+                self.declare_parameter(name, default, d)
+            p = {n: self.get_parameter(n).value for n in PARAMETERS}
+            self.pool = PlannerPool(p["robots_file"], p["cache_dir"], p["default_epsilon"], p["min_epsilon"],
+                                    p["max_planners"], p["cluster_size"])
+            self.counters = {"requests": 0, **{c.name.lower(): 0 for c in PlanError}}
+            self.last_error = ""
+            for name in filter(None, (s.strip() for s in str(p["precompute"]).split(","))):
+                try:
+                    cfg, eps = self.pool.named[name]
+                    t0 = time.perf_counter()
+                    pl, _ = self.pool.planner(cfg, eps)
+                    self.get_logger().info(f"paving {name!r} ready: {pl.paving.size} inner boxes, "
+                                           f"{pl.graph.n_components} components ({time.perf_counter() - t0:.2f} s)")
+                except Exception as exc:  # noqa: BLE001 - keep serving the others
+                    self.get_logger().error(f"cannot precompute {name!r}: {exc}")
+            self.srv = self.create_service(PlanPath, "plan_path", self._on_request)
+            self.diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+            self.create_timer(float(p["diagnostics_period"]), self._publish_diagnostics)
+            self.get_logger().info(f"plan_path ready; named configurations: {', '.join(sorted(self.pool.named))}")
+
+        def _publish_diagnostics(self) -> None:
+            st = DiagnosticStatus(name="planner: plan_path", hardware_id="b2p2_planning")
+            errors = sum(v for k, v in self.counters.items() if k not in ("requests", "ok"))
+            st.level = DiagnosticStatus.OK if not self.last_error else DiagnosticStatus.WARN
+            st.message = f"{self.counters['requests']} requests, {errors} errors" + (
+                f"; last: {self.last_error}" if self.last_error else "")
+            st.values = [KeyValue(key=k, value=str(v)) for k, v in self.counters.items()]
+            msg = DiagnosticArray(status=[st])
+            msg.header.stamp = self.get_clock().now().to_msg()
+            self.diag.publish(msg)
+
+        def _fail(self, resp, code: PlanError, message: str):
+            resp.success = False
+            resp.error_code = int(code)
+            resp.message = message
+            self.counters[code.name.lower()] += 1
+            self.last_error = f"{code.name}: {message}"
+            self.get_logger().warning(f"plan_path: {code.name}: {message}")
+            return resp
+
+        def _on_request(self, req, resp):
+            t0 = time.perf_counter()
+            self.counters["requests"] += 1
+            try:
+                cfg, eps = self.pool.resolve(req.robot, float(req.epsilon))
+                if req.algorithm not in (PlanPath.Request.ALGORITHM_ASTAR, PlanPath.Request.ALGORITHM_DIJKSTRA):
+                    raise RequestError(f"unknown algorithm {req.algorithm}")
+                start = joint_vector(req.start, cfg, "start")
+                goal = joint_vector(req.goal, cfg, "goal")
+                pl, built = self.pool.planner(cfg, eps)
+                if built:
+                    self.get_logger().info(f"paved {cfg.name or 'inline robot'} eps={eps:g}: {pl.paving.size} "
+                                           f"inner boxes ({pl.paving.stats.get('seconds', 0.0):.2f} s, "
+                                           f"cached={pl.paving.stats.get('cached')})")
+                alg = "astar" if req.algorithm == PlanPath.Request.ALGORITHM_ASTAR else "dijkstra"
+                res = pl.plan(start, goal, alg, smooth=bool(req.smooth))
+            except RequestError as exc:
+                return self._fail(resp, PlanError.MALFORMED_REQUEST, str(exc))
+            except Exception as exc:  # noqa: BLE001 - the service stays up
+                return self._fail(resp, PlanError.INTERNAL_ERROR, f"{type(exc).__name__}: {exc}")
+            resp.paving_boxes = int(pl.paving.size)
+            resp.planning_time = time.perf_counter() - t0
+            if not res.ok:
+                return self._fail(resp, res.code, res.message)
+            traj = JointTrajectory()
+            traj.header.stamp = self.get_clock().now().to_msg()
+            traj.joint_names = list(cfg.names)
+            joints = cfg.to_joint(res.points)
+            for q, t in zip(joints, trajectory_times(cfg, joints)):
+                pt = JointTrajectoryPoint(positions=[float(v) for v in q])
+                pt.time_from_start = Duration(sec=int(t), nanosec=int(round((t - int(t)) * 1e9)) % 1_000_000_000)
+                traj.points.append(pt)
+            resp.trajectory = traj
+            resp.waypoint_envelopes = list(res.envelopes)
+            resp.success = True
+            resp.error_code = int(PlanError.OK)
+            resp.message = res.message
+            self.counters["ok"] += 1
+            return resp
+
+    return PlannerNode
+
+
+def _node_factory():
+    return _make_node_class()()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

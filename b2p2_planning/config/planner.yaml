@@ -1,0 +1,11 @@
+# Parameters of the planner node (b2p2_planning planner). All read-only at run time.
+planner:
+  ros__parameters:
+    robots_file: ""             # "" = share/b2p2_planning/config/robots.yaml
+    cache_dir: ""               # "" = $B2P2_CACHE_DIR/planning or ~/.cache/b2p2/planning
+    precompute: "b2p2"          # pave these named configurations at start-up
+    default_epsilon: 0.015625   # 1/64, for inline configurations
+    min_epsilon: 0.001953125    # 1/512
+    max_planners: 8
+    cluster_size: 48
+    diagnostics_period: 1.0

@@ -1,0 +1,128 @@
+"""The real planner node over DDS: plan_path success, every error code, the service stays up."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ros_harness import spinning_node, wait_for
+
+pytest.importorskip("rclpy")
+
+
+def executable(pkg: str, exe: str) -> str:
+    from ament_index_python.packages import get_package_prefix
+
+    path = Path(get_package_prefix(pkg)) / "lib" / pkg / exe
+    assert path.is_file(), f"{path} missing: run ./b2p2 setup"
+    return str(path)
+
+
+def test_help_exits_quickly() -> None:
+    t0 = time.monotonic()
+    out = subprocess.run([executable("b2p2_planning", "planner"), "--help"], capture_output=True, text=True,
+                         timeout=30)
+    assert out.returncode == 0 and "usage" in out.stdout and time.monotonic() - t0 < 10
+
+
+@pytest.fixture
+def planner(processes, tmp_path):
+    proc = processes.start([executable("b2p2_planning", "planner"), "--ros-args", "-p", "precompute:=b2p2",
+                            "-p", f"cache_dir:={tmp_path}"], name="planner")
+    from b2p2_msgs.srv import PlanPath
+
+    with spinning_node("planning_test_client") as (node, spin):
+        cli = node.create_client(PlanPath, "plan_path")
+        wait_for(cli.service_is_ready, 60.0, spin, "plan_path service")
+
+        def call(**kw):
+            req = PlanPath.Request()
+            for k, v in kw.items():
+                if k == "robot":
+                    for rk, rv in v.items():
+                        setattr(req.robot, rk, rv)
+                else:
+                    setattr(req, k, v)
+            fut = cli.call_async(req)
+            wait_for(fut.done, 60.0, spin, "plan_path response")
+            return fut.result()
+
+        yield call, proc, node, spin
+
+
+def test_plan_path_codes_and_recovery(planner) -> None:
+    call, proc, node, spin = planner
+    from b2p2_msgs.srv import PlanPath
+
+    from b2p2_core.planning.checker import ExactChecker
+    from b2p2_core.planning.configs import load_robot_configs
+    from b2p2_core.robot import load_robot
+    from b2p2_core.tension import tensioned_elongation
+
+    r = load_robot()
+    s = [-1.2, float(tensioned_elongation(r, -1.2))]
+    g = [1.2, float(tensioned_elongation(r, 1.2))]
+    ok = call(robot={"name": "b2p2"}, start=s, goal=g, smooth=True)
+    assert ok.success and ok.error_code == PlanPath.Response.OK, ok.message
+    assert list(ok.trajectory.joint_names) == ["front_joint", "elongation_joint"]
+    pts = np.array([p.positions for p in ok.trajectory.points])
+    assert np.allclose(pts[0], s) and np.allclose(pts[-1], g)
+    assert len(ok.waypoint_envelopes) == len(pts) and ok.waypoint_envelopes[0] == "H132"
+    times = [p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in ok.trajectory.points]
+    assert all(b > a for a, b in zip(times, times[1:]))
+    assert ok.paving_boxes > 100
+    # the trajectory (as sent over DDS, in joint units) is verified by the exact checker
+    cfg = load_robot_configs()["b2p2"][0]
+    chk = ExactChecker(cfg)
+    q = cfg.from_joint(pts)
+    assert chk.check_path(q, [np.ones(len(chk.names), bool)] * (len(q) - 1), list(ok.waypoint_envelopes)).ok
+
+    # Fig. 4.21 a: two components
+    half = math.pi / 2
+    inline = {"name": "", "stages": 1, "base_length": 9.75, "lower": [-half, 16.0], "upper": [half, 20.0],
+              "track_min": 49.0, "track_max": 50.0}
+    res = call(robot=inline, start=[0.9, 16.2], goal=[-0.9, 16.2], epsilon=1 / 128)
+    assert res.error_code == PlanPath.Response.DIFFERENT_COMPONENTS, res.message
+    res = call(robot=inline, start=[0.0, 17.0], goal=[0.9, 16.2], epsilon=1 / 128)
+    assert res.error_code == PlanPath.Response.START_OUTSIDE
+    res = call(robot=inline, start=[0.9, 16.2], goal=[0.0, 17.0], epsilon=1 / 128)
+    assert res.error_code == PlanPath.Response.GOAL_OUTSIDE
+    # Fig. 4.21 b: joined, Dijkstra
+    joined = dict(inline, lower=[-half, 15.0])
+    res = call(robot=joined, start=[0.9, 16.2], goal=[-0.9, 16.2], epsilon=1 / 128,
+               algorithm=PlanPath.Request.ALGORITHM_DIJKSTRA)
+    assert res.success, res.message
+    assert res.waypoint_envelopes[0] == "H123" and res.waypoint_envelopes[-1] == "H132"
+
+    malformed = [
+        dict(robot={"name": "b2p2"}, start=[0.0], goal=g),  # wrong length
+        dict(robot={"name": "b2p2"}, start=[float("nan"), 0.1], goal=g),  # NaN
+        dict(robot={"name": "no_such_robot"}, start=s, goal=g),  # unknown name
+        dict(robot=dict(inline, lower=[half, 16.0], upper=[-half, 20.0]), start=s, goal=g),  # inverted bounds
+        dict(robot=dict(inline, lower=[-half]), start=s, goal=g),  # wrong bound length
+        dict(robot=dict(inline, track_min=51.0, track_max=50.0), start=s, goal=g),  # inverted band
+        dict(robot={"name": "b2p2"}, start=s, goal=g, epsilon=float("nan")),
+        dict(robot={"name": "b2p2"}, start=s, goal=g, algorithm=7),
+    ]
+    for kw in malformed:
+        res = call(**kw)
+        assert not res.success and res.error_code == PlanPath.Response.MALFORMED_REQUEST, (kw, res.message)
+        assert res.message
+    # still up and still right
+    again = call(robot={"name": "b2p2"}, start=s, goal=g)
+    assert again.success and proc.alive
+
+    # diagnostics count the requests
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    seen = []
+    node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: seen.append(m), 10)
+    wait_for(lambda: any(s.name == "planner: plan_path" for m in seen for s in m.status), 10.0, spin, "diagnostics")
+    st = next(s for m in seen for s in m.status if s.name == "planner: plan_path")
+    vals = {kv.key: kv.value for kv in st.values}
+    assert int(vals["malformed_request"]) == len(malformed) and int(vals["ok"]) >= 3
