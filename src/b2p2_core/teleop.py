@@ -14,6 +14,9 @@ Safety (the rule): while commanding, every Joy message gives a fresh command; wh
 enable button is released, the joystick is lost, or no Joy arrives for ``joy_timeout``
 s, exactly ONE zero command (zero Twist + zero-rate front command) is emitted, then
 nothing until the operator enables again. The last command is never repeated.
+After a joystick loss or a Joy timeout, motion needs a *fresh* enable: a Joy with the
+enable (and turbo) button released must arrive first (so a Joy message still in flight
+when the loss was reported, with the button held, cannot restart the robot).
 """
 
 from __future__ import annotations
@@ -127,6 +130,7 @@ class TeleopLogic:
         self.measured_elongation = math.nan
         self.elongation_target = math.nan
         self.climber_engaged = False
+        self.armed = True                   # False after a loss/timeout until enable is seen released
         self.stops = 0
         self.malformed = 0
         self.last_time = math.nan
@@ -176,6 +180,7 @@ class TeleopLogic:
         out = TeleopOutput()
         self.joy_connected = False
         self.prev_buttons = []
+        self.armed = False
         if self.climber_engaged:
             out.engage = False
             out.events.append("disengage: " + reason)
@@ -187,6 +192,7 @@ class TeleopLogic:
         """Periodic check (the node's timer): Joy silence beyond joy_timeout stops."""
         out = TeleopOutput()
         if self.active and now - self.last_joy > self.cfg.joy_timeout:
+            self.armed = False
             if self.climber_engaged:
                 out.engage = False
             return self._stop(out, f"no Joy for {now - self.last_joy:.3f} s")
@@ -227,6 +233,11 @@ class TeleopLogic:
             out.events.append("mode " + ("relaxed" if self.mode == MODE_RELAXED else "tensioned"))
         self.prev_buttons = buttons
 
+        if not (enable or turbo):
+            self.armed = True
+        elif not self.armed:
+            out.events.append("release and press the enable button again to move")
+            return out
         if not (enable or turbo):
             if self.climber_engaged and c.climber_requires_enable and out.engage is None:
                 out.engage = False

@@ -47,7 +47,10 @@ def test_joy_silence_timeout_one_zero_then_nothing():
     out = t.on_tick(1.51)
     assert out.twist == ZERO_TWIST and "no Joy" in out.stop_reason
     assert t.on_tick(2.0).twist is None and t.on_tick(5.0).twist is None
-    out = t.on_joy(*joy(ly=0.8, pressed=(4,)), now=6.0)    # operator again: a fresh command
+    out = t.on_joy(*joy(ly=0.8, pressed=(4,)), now=6.0)    # still held since before: not re-armed
+    assert out.twist is None
+    t.on_joy(*joy(ly=0.8), now=6.05)                       # released ...
+    out = t.on_joy(*joy(ly=0.8, pressed=(4,)), now=6.1)    # ... and pressed again: a fresh command
     assert out.twist.linear_x == pytest.approx(0.4)
 
 
@@ -57,6 +60,10 @@ def test_joystick_loss_one_zero_and_disengage():
     out = t.on_joy_lost(0.1)
     assert out.twist == ZERO_TWIST and out.stop_reason == "joystick lost"
     assert t.on_joy_lost(0.2).twist is None                # idempotent
+    # a Joy still in flight when the loss was reported (enable held) must not restart
+    assert t.on_joy(*joy(ly=0.8, pressed=(4,)), now=0.21).twist is None
+    t.on_joy(*joy(), now=0.3)                              # replugged pad: init state, released
+    assert t.on_joy(*joy(ly=0.8, pressed=(4,)), now=0.35).twist.linear_x == pytest.approx(0.4)
     t2 = logic(estop_on_joy_loss=True)
     t2.set_climber_engaged(True)
     out = t2.on_joy_lost(0.0)

@@ -136,20 +136,28 @@ class JoyDriver(Node):
             if res.data:
                 for ev in self.parser.feed(res.data):
                     self.state.apply(ev)
+                    if self.state.ready and self.state.button_pending:
+                        # like joy_linux: every button change gets its own message, so a
+                        # press and release read together are both seen
+                        self._set_connected(True)
+                        self._publish(time.monotonic())
             elif self.state.events and not self.state.ready:
                 self.state.mark_ready()
             now = time.monotonic()
             if self.state.ready and not self.connected:
                 self._set_connected(True)
             if self.state.due(now):
-                msg = Joy()
-                msg.header.stamp = self.get_clock().now().to_msg()
-                msg.header.frame_id = self.frame_id
-                msg.axes = [float(a) for a in self.state.axes]
-                msg.buttons = [int(b) for b in self.state.buttons]
-                self.pub.publish(msg)
-                self.published += 1
-                self.state.published(now)
+                self._publish(now)
+
+    def _publish(self, now: float) -> None:
+        msg = Joy()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.frame_id
+        msg.axes = [float(a) for a in self.state.axes]
+        msg.buttons = [int(b) for b in self.state.buttons]
+        self.pub.publish(msg)
+        self.published += 1
+        self.state.published(now)
 
     def _diagnostics(self) -> None:
         arr = DiagnosticArray()

@@ -98,6 +98,11 @@ class JoyState:
         if not ev.is_init and not self.ready:
             self.mark_ready()
 
+    @property
+    def button_pending(self) -> bool:
+        """A button changed since the last publication (publish before the next event)."""
+        return self._publish_now
+
     def mark_ready(self) -> None:
         """The init burst is over: publish the initial state at once."""
         self.ready = True

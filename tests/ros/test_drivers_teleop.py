@@ -1,0 +1,248 @@
+"""joy_driver + teleop over DDS, fed real js_event structs through a FIFO stand-in.
+
+For each gamepad mapping (config/teleop_xbox.yaml, config/teleop_ps4.yaml): trigger rest
+values from the start, deadman, turbo, front part, relaxed elongation, mode switch,
+e-stop, climber engage, and the safety cases (enable release, joystick loss, Joy
+silence): exactly one zero command, never a repeat.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from ros_harness import ROOT, python_node, spinning_node, wait_for
+
+from b2p2_core.joystick.events import JS_EVENT_AXIS, JS_EVENT_BUTTON, JS_EVENT_INIT, JsEvent
+
+CONFIG = ROOT / "b2p2_control" / "config"
+MAPPINGS = {  # name: (file, enable, turbo, estop, release, toggle, engage, n_buttons)
+    "xbox": ("teleop_xbox.yaml", 4, 5, 1, 0, 3, 7, 11),
+    "ps4": ("teleop_ps4.yaml", 4, 5, 1, 0, 2, 9, 13),
+}
+
+
+class FifoJoystick:
+    """The kernel side of /dev/input/jsN, played through a FIFO."""
+
+    def __init__(self, path: Path, n_axes: int = 8, n_buttons: int = 11) -> None:
+        self.path = path
+        if not path.exists():
+            os.mkfifo(path)
+        self.n_axes, self.n_buttons = n_axes, n_buttons
+        self.fd = -1
+        self.t0 = time.monotonic()
+
+    def plug(self, timeout: float = 20.0) -> None:
+        """Open the writer end (blocks until the driver opens it) and send the init burst."""
+        box: dict = {}
+        t = threading.Thread(target=lambda: box.setdefault("fd", os.open(self.path, os.O_WRONLY)), daemon=True)
+        t.start()
+        t.join(timeout)
+        assert "fd" in box, "joy_driver never opened the stand-in"
+        self.fd = box["fd"]
+        burst = b""
+        for a in range(self.n_axes):  # triggers (2, 5) rest at -32767: joy reads +1.0
+            burst += JsEvent(self.ms(), -32767 if a in (2, 5) else 0, JS_EVENT_AXIS | JS_EVENT_INIT, a).pack()
+        for b in range(self.n_buttons):
+            burst += JsEvent(self.ms(), 0, JS_EVENT_BUTTON | JS_EVENT_INIT, b).pack()
+        os.write(self.fd, burst)
+
+    def ms(self) -> int:
+        return int((time.monotonic() - self.t0) * 1000)
+
+    def axis(self, n: int, value: int) -> None:
+        os.write(self.fd, JsEvent(self.ms(), value, JS_EVENT_AXIS, n).pack())
+
+    def button(self, n: int, pressed: bool) -> None:
+        os.write(self.fd, JsEvent(self.ms(), int(pressed), JS_EVENT_BUTTON, n).pack())
+
+    def unplug(self) -> float:
+        t = time.monotonic()
+        os.close(self.fd)
+        self.fd = -1
+        return t
+
+
+class Graph:
+    def __init__(self, node) -> None:
+        from b2p2_msgs.msg import FrontPartCommand
+        from b2p2_msgs.srv import EngageClimber
+        from geometry_msgs.msg import Twist
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import Joy
+        from std_msgs.msg import Bool
+
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.twist: list = []
+        self.twist_t: list[float] = []
+        self.front: list = []
+        self.joy: list = []
+        self.estop: list = []
+        self.engage: list = []
+        node.create_subscription(Twist, "cmd_vel", self._on_twist, 10)
+        node.create_subscription(FrontPartCommand, "front_part/command", self.front.append, 10)
+        node.create_subscription(Joy, "joy", self.joy.append, 10)
+        node.create_subscription(Bool, "emergency_stop", lambda m: self.estop.append(m.data), latched)
+
+        def serve(req, res):
+            self.engage.append((req.engage, req.source))
+            res.success = True
+            res.message = "test climber"
+            return res
+
+        node.create_service(EngageClimber, "stair_climber/engage", serve)
+
+    def _on_twist(self, m) -> None:
+        self.twist.append(m)
+        self.twist_t.append(time.monotonic())
+
+
+def observe(spin, seconds: float) -> None:
+    """Keep spinning for a while (to check that nothing more arrives)."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        spin(0.02)
+
+
+def start(processes, tmp_path, mapping: str, extra: tuple[str, ...] = ()):
+    fifo = tmp_path / "js0"
+    os.mkfifo(fifo)
+    joyp = processes.start(python_node("b2p2_control.nodes.joy_driver", "--ros-args", "-p", f"dev:={fifo}",
+                                       "-p", "reconnect_period:=0.05"), name="joy_driver")
+    tele = processes.start(python_node("b2p2_control.nodes.teleop", "--ros-args", "--params-file",
+                                       str(CONFIG / MAPPINGS[mapping][0]), *extra), name="teleop")
+    return fifo, joyp, tele
+
+
+@pytest.mark.parametrize("mapping", sorted(MAPPINGS))
+def test_mapping_and_safety_cases(mapping, processes, tmp_path):
+    _, enable, turbo, estop, release, toggle, engage, nb = MAPPINGS[mapping]
+    fifo, joyp, tele = start(processes, tmp_path, mapping)
+    js = FifoJoystick(fifo, n_buttons=nb)
+    with spinning_node("teleop_test") as (node, spin):
+        g = Graph(node)
+        js.plug()
+        wait_for(lambda: g.joy, 30, spin, "first Joy")
+        first = g.joy[0]
+        assert len(first.axes) == 8 and len(first.buttons) == nb
+        assert first.axes[2] == 1.0 and first.axes[5] == 1.0       # triggers at rest from the very first message
+        wait_for(lambda: tele.alive() and node.count_publishers("cmd_vel") > 0, 20, spin, "teleop up")
+        observe(spin, 0.3)
+        assert g.twist == []                                      # no enable: no command at all
+
+        # deadman + left stick up -> 0.5 m/s; stick left -> +yaw
+        js.axis(1, -32767)
+        js.axis(0, -16384)
+        js.button(enable, True)
+        wait_for(lambda: g.twist and g.twist[-1].linear.x == pytest.approx(0.5), 10, spin, "0.5 m/s forward")
+        wait_for(lambda: g.twist[-1].angular.z > 0.4, 10, spin, "turn left")
+        # turbo
+        js.button(turbo, True)
+        wait_for(lambda: g.twist[-1].linear.x == pytest.approx(1.5), 10, spin, "turbo 1.5 m/s")
+        js.button(turbo, False)
+        # front part: right stick up -> theta rate +0.8 rad/s
+        js.axis(4, -32767)
+        wait_for(lambda: g.front and g.front[-1].theta_rate == pytest.approx(0.8), 10, spin, "theta rate")
+        assert g.front[-1].command_type == 1 and g.front[-1].source == "teleop" and g.front[-1].elongation_rate == 0.0
+        js.axis(4, 0)
+        # relaxed mode switch, then elongation rate (stick right -> +0.04 m/s)
+        js.button(toggle, True)
+        js.button(toggle, False)
+        wait_for(lambda: g.front[-1].mode == 2, 10, spin, "relaxed mode")
+        js.axis(3, 32767)
+        wait_for(lambda: g.front[-1].elongation_rate == pytest.approx(0.04), 10, spin, "elongation rate")
+        js.axis(3, 0)
+
+        # release enable: exactly one zero command, then silence although Joy keeps coming (autorepeat)
+        n_joy = len(g.joy)
+        js.button(enable, False)
+        wait_for(lambda: g.twist[-1].linear.x == 0.0 and g.twist[-1].angular.z == 0.0, 10, spin, "zero command")
+        n = len(g.twist)
+        observe(spin, 0.6)
+        assert len(g.joy) > n_joy + 5                               # Joy still streaming (autorepeat)
+        assert len(g.twist) == n                                    # ... and no further command
+        assert g.front[-1].theta_rate == 0.0 and g.front[-1].elongation_rate == 0.0
+
+        # e-stop (latched), release only with enable held
+        js.button(estop, True)
+        js.button(estop, False)
+        wait_for(lambda: g.estop and g.estop[-1] is True, 10, spin, "e-stop on")
+        js.button(release, True)
+        js.button(release, False)
+        observe(spin, 0.2)
+        assert g.estop[-1] is True
+        js.button(enable, True)
+        js.button(release, True)
+        wait_for(lambda: g.estop[-1] is False, 10, spin, "e-stop released")
+        js.button(release, False)
+
+        # engage the climber through the service
+        js.button(engage, True)
+        wait_for(lambda: g.engage and g.engage[-1] == (True, "teleop"), 10, spin, "engage request")
+        js.button(engage, False)
+        js.button(enable, False)                                    # deadman released while climbing
+        wait_for(lambda: g.engage[-1] == (False, "teleop"), 10, spin, "disengage on release")
+
+        # joystick loss while commanding: one zero command, then nothing
+        js.button(enable, True)
+        js.axis(1, -32767)
+        wait_for(lambda: g.twist[-1].linear.x > 0.4, 10, spin, "moving again")
+        t_loss = js.unplug()
+        wait_for(lambda: g.twist[-1].linear.x == 0.0, 10, spin, "stop on joystick loss")
+        k = len(g.twist) - 1
+        latency = g.twist_t[k] - t_loss
+        print(f"[{mapping}] joystick loss -> zero cmd_vel: {latency * 1000:.1f} ms")
+        assert latency < 0.5
+        observe(spin, 0.7)                                          # past joy_timeout too
+        assert len(g.twist) == k + 1
+
+        # hot-plug: the pad comes back, state re-read from the init burst, nothing moves until enabled
+        n_joy = len(g.joy)
+        js.plug()
+        wait_for(lambda: len(g.joy) > n_joy, 20, spin, "Joy after replug")
+        assert g.joy[n_joy].axes[1] == 0.0 and g.joy[n_joy].axes[2] == 1.0
+        observe(spin, 0.2)
+        assert len(g.twist) == k + 1
+        assert joyp.alive() and tele.alive()
+
+
+def test_joy_silence_timeout_and_no_device_warning(processes, tmp_path):
+    fifo, joyp, tele = start(processes, tmp_path, "xbox")
+    js = FifoJoystick(fifo)
+    with spinning_node("teleop_test") as (node, spin):
+        g = Graph(node)
+        js.plug()
+        wait_for(lambda: g.joy and node.count_publishers("cmd_vel") > 0, 30, spin, "graph up")
+        js.button(4, True)
+        js.axis(1, -32767)
+        wait_for(lambda: g.twist and g.twist[-1].linear.x == pytest.approx(0.5), 10, spin, "moving")
+        os.killpg(joyp.pid, signal.SIGKILL)                          # the driver dies: no 'lost' message
+        t_kill = time.monotonic()
+        wait_for(lambda: g.twist[-1].linear.x == 0.0, 10, spin, "stop on Joy silence")
+        dt = g.twist_t[-1] - t_kill
+        print(f"Joy silence (driver killed) -> zero cmd_vel: {dt * 1000:.1f} ms (joy_timeout 0.5 s)")
+        assert 0.3 < dt < 1.5
+        n = len(g.twist)
+        observe(spin, 0.5)
+        assert len(g.twist) == n
+    # no device: a clear warning, the node keeps running and picks the device up when it appears
+    missing = tmp_path / "js7"
+    p = processes.start(python_node("b2p2_control.nodes.joy_driver", "--ros-args", "-p", f"dev:={missing}",
+                                    "-p", "reconnect_period:=0.05", "-r", "__node:=joy2", "-r", "joy:=joy2"),
+                        name="joy2")
+    wait_for(lambda: "no joystick found" in p.output(), 20, None, "warning")
+    assert str(missing) in p.output() and p.alive()
+    with spinning_node("teleop_test2") as (node, spin):
+        from sensor_msgs.msg import Joy
+        got: list = []
+        node.create_subscription(Joy, "joy2", got.append, 10)
+        js2 = FifoJoystick(missing)
+        js2.plug()
+        wait_for(lambda: got, 20, spin, "hot-plugged device publishes")
+        assert got[0].axes[2] == 1.0
