@@ -10,6 +10,10 @@ and the recorder's CPU time over the publishing window is divided by the wall ti
     ./b2p2 bench bags                 # 60 s
     ./b2p2 bench bags --duration 10   # quick run
 
+Publishers are reliable with a keep_last history of 10 s of samples (DDS repairs from it what
+the transport drops when a loaded machine starves a receiver); the recorder subscribes with
+its default depth (5000).
+
 Topic mix (CDR payload sizes; aggregate ≈ 5 300 messages/s, ≈ 1.9 MB/s):
     /imu/chassis, /imu/front   sensor_msgs/Imu          1000 Hz each, 344 B
     /joint_states              sensor_msgs/JointState   1000 Hz, 196 B (4 joints)
@@ -67,7 +71,9 @@ def publisher(duration: float, ready_file: str) -> None:
     msgs = _messages()
     pubs = []
     for topic, rate, kind in MIX:
-        pubs.append((node.create_publisher(type(msgs[kind]), topic, QoSProfile(depth=1000)), rate,
+        # reliable, keep_last 10 s of samples: enough history for DDS to repair what the
+        # transport drops while the (shared, loaded) machine starves a receiver
+        pubs.append((node.create_publisher(type(msgs[kind]), topic, QoSProfile(depth=min(10 * rate, 10000))), rate,
                      serialize_message(msgs[kind])))
     deadline = time.monotonic() + 60
     while any(p.get_subscription_count() == 0 for p, _r, _d in pubs):

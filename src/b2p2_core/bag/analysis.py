@@ -53,6 +53,7 @@ class AnalysisConfig:
     gap_factor: float = 4.0  # a gap is longer than gap_factor × median period ...
     min_gap: float = 0.05  # ... and than this, s
     cog_hz: float = 50.0  # grid of the CoG / ZMP trajectories, Hz
+    max_decode_hz: float = 250.0  # IMU / joint states decoded at most this often (the grids are ≤ 100 Hz)
     zmp: bool = True
 
 
@@ -89,7 +90,9 @@ def _stamp_aligned(stamps: np.ndarray, logs: np.ndarray) -> np.ndarray:
     return stamps - np.median(stamps - logs)
 
 
-def collect(reader: BagReader) -> Series:
+def collect(reader: BagReader, cfg: AnalysisConfig | None = None) -> Series:
+    cfg = cfg or AnalysisConfig()
+    min_dt = int(1e9 / cfg.max_decode_hz) if cfg.max_decode_hz > 0 else 0
     s = Series(start_ns=reader.start_ns)
     dec = Decoder(reader)
     t0 = reader.start_ns
@@ -109,7 +112,12 @@ def collect(reader: BagReader) -> Series:
                 s.decode_errors[topic] = s.decode_errors.get(topic, 0) + 1
         return h
 
+    last_decoded = {"imu": -(1 << 62), "js": -(1 << 62)}
+
     def on_imu(m: Any) -> None:
+        if m.log_time - last_decoded["imu"] < min_dt:
+            return
+        last_decoded["imu"] = m.log_time
         try:
             st, x, y, z, w = cdr.imu_stamp_orientation(m.data)
         except (cdr.CdrError, ValueError, IndexError, Exception):  # noqa: BLE001
@@ -123,6 +131,9 @@ def collect(reader: BagReader) -> Series:
     js_cache: dict[str, Any] = {}
 
     def on_js(m: Any) -> None:
+        if m.log_time - last_decoded["js"] < min_dt:
+            return
+        last_decoded["js"] = m.log_time
         try:
             st, names, pos, vel = cdr.joint_state(m.data, js_cache)
         except Exception:  # noqa: BLE001
@@ -523,7 +534,7 @@ def analyze(path: str | Path, cfg: AnalysisConfig | None = None, robot: Any = No
         from ..robot import load_robot
 
         robot = load_robot()
-    s = collect(reader)
+    s = collect(reader, cfg)
     duration = reader.duration_ns / 1e9
     report: dict[str, Any] = {"bag": str(reader.path), "duration": duration, "messages": reader.message_count,
                               "config": asdict(cfg), "inclination_source": s.beta_source}
