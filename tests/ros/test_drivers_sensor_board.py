@@ -210,3 +210,54 @@ def test_unplug_replug_and_wrong_baud(rig):
         streamer.paused.clear()
         wait_for(lambda: L.last("sensor_board/status").connected, 10, spin, "recovered after noise")
         assert proc.alive()
+
+
+def test_node_fuzz_thousands_of_streams_every_following_frame_recovered(rig):
+    """3000 garbage chunks (random, bit-flipped frames, truncated frames, fake headers), each
+    followed by one valid frame: the node survives and decodes exactly those 3000 frames."""
+    dev, scene, streamer, proc = rig
+    rng = random.Random(11)
+    with spinning_node("listener") as (node, spin):
+        L = Listener(node)
+        wait_for(lambda: L.last("sensor_board/status") is not None and L.last("sensor_board/status").connected, 30,
+                 spin, "connected")
+        streamer.paused.set()
+        # let the last streamed frames drain, then take the baseline
+        base_seen = []
+        wait_for(lambda: (base_seen.append(L.last("sensor_board/status").frames_ok) or len(base_seen) > 3
+                          and base_seen[-1] == base_seen[-4]), 10, lambda t: spin(0.1), "stream drained")
+        base = L.last("sensor_board/status")
+        enc = streamer.enc  # continue the board's own sequence
+        other = sb.SensorFrameEncoder(first_seq=30000)
+        n = 3000
+        blob = bytearray()
+        for k in range(n):
+            kind = rng.randrange(4)
+            if kind == 0:
+                blob += bytes(rng.randrange(256) for _ in range(rng.randint(1, 60)))
+            elif kind == 1:
+                f = bytearray(other.encode(scene.frame()))
+                f[rng.randrange(2, len(f))] ^= rng.randrange(1, 256)   # <= 8 flipped bits: CRC-16 detects it
+                blob += f
+            elif kind == 2:
+                blob += other.encode(scene.frame())[: rng.randint(1, sb.FRAME_SIZE - 1)]
+            else:
+                blob += sb.SYNC + bytes([rng.choice([1, 2]), 1, rng.randrange(256), rng.randrange(256),
+                                         rng.randrange(256)])
+            blob += enc.encode(scene.frame())
+        off = 0
+        while off < len(blob):
+            w = dev.write(bytes(blob[off:off + 1024]))
+            off += w
+            if w == 0:
+                spin(0.001)
+        wait_for(lambda: L.last("sensor_board/status").frames_ok >= base.frames_ok + n, 60, spin, "all frames")
+        observe_seen = []
+        wait_for(lambda: (observe_seen.append(L.last("sensor_board/status").frames_ok) or len(observe_seen) > 3
+                          and observe_seen[-1] == observe_seen[-4]), 10, lambda t: spin(0.1), "settled")
+        st = L.last("sensor_board/status")
+        assert st.frames_ok - base.frames_ok == n
+        assert st.sequence_gaps == base.sequence_gaps
+        assert st.frames_rejected - base.frames_rejected >= n // 4
+        assert proc.alive()
+        streamer.paused.clear()
