@@ -15,6 +15,7 @@ or, with loop:=timer, on an rclpy timer; subscriptions run on a single-threaded 
 from __future__ import annotations
 
 import argparse
+import gc
 import math
 import re
 import sys
@@ -78,6 +79,10 @@ def main(argv: list[str] | None = None) -> int:
         from b2p2_control.precise_loop import try_realtime
 
         node.executor_scheduler = try_realtime(int(node.get_parameter("executor_priority").value))
+        # Objects created at start-up (modules, the node) never become garbage: keep them out
+        # of the cyclic collector, whose full passes would otherwise pause the loop thread.
+        gc.collect()
+        gc.freeze()
         # One executor thread for the subscriptions; the control loop has its own thread.
         # (Measured here: a MultiThreadedExecutor's Python thread pool contends for the GIL
         # and made the 100 Hz loop miss deadlines by 10-160 ms under load.)
