@@ -89,6 +89,13 @@ def test_commands_become_at_and_feedback_becomes_joint_states(rig):
         assert r.joint("right_track_joint")[1] == pytest.approx(-0.2 / R, abs=1e-3)
         m = r.motor("front_joint")
         assert m.enabled and m.mode == P and m.faults == 0 and math.isnan(m.current)
+        # a NaN set-point is rejected at the door: the board keeps the last good one
+        from b2p2_msgs.msg import ActuatorCommand, MotorCommand
+        bad = ActuatorCommand(motors=[MotorCommand(name="left_track_joint", mode=V, setpoint=math.nan),
+                                      MotorCommand(name="no_such_joint", mode=V, setpoint=1.0)])
+        r.pub.publish(bad)
+        spin(0.05)
+        assert sims[0].board.state.setpoint in (round(0.3 * k["left_track_joint"]), 0)
         # command timeout: tracks stop, joints hold (never repeat a stale set-point)
         wait_for(lambda: sims[0].board.state.setpoint == 0 and sims[2].board.state.mode == mb.MODE_HOLD, 5, spin,
                  "stale command -> stop and hold")

@@ -261,3 +261,42 @@ def test_node_fuzz_thousands_of_streams_every_following_frame_recovered(rig):
         assert st.frames_rejected - base.frames_rejected >= n // 4
         assert proc.alive()
         streamer.paused.clear()
+
+
+def test_calibration_file_and_spike_rejection(tmp_path, processes):
+    """YAML calibration overrides reach the node; the median filter hides one-frame spikes."""
+    cal = tmp_path / "cal.yaml"
+    cal.write_text("front_3: {model: GP2Y0A21YK0F, max_range: 0.20}\n"
+                   "front_2: {points: [[0.08, 2.6], [0.10, 2.4], [0.20, 1.2], [0.40, 0.6], [0.80, 0.3]]}\n")
+    dev = PtyDevice(tmp_path / "sensor_board")
+    scene = Scene()
+    spike = {"n": 0}
+    custom = SharpCurve.from_dict({"points": [[0.08, 2.6], [0.10, 2.4], [0.20, 1.2], [0.40, 0.6], [0.80, 0.3]]})
+
+    def frame() -> sb.SensorFrame:
+        f = scene.frame()
+        mvs = list(f.ir_front_mv)
+        mvs[2] = mv(custom, 0.25)
+        if spike["n"] > 0:            # a one-frame reflection glitch on front_2
+            spike["n"] -= 1
+            mvs[2] = mv(custom, 0.70)
+        return f.with_(ir_front_mv=tuple(mvs))
+
+    streamer = SensorBoardStreamer(dev, frame)
+    streamer.start()
+    proc = processes.start(python_node("b2p2_control.nodes.sensor_board_driver", "--ros-args",
+                                       "-p", f"port:={dev.link}", "-p", f"calibration_file:={cal}"), name="sbd")
+    try:
+        with spinning_node("listener") as (node, spin):
+            L = Listener(node)
+            wait_for(lambda: len(L.msgs["ir/front_2"]) >= 10 and len(L.msgs["ir/front_3"]) >= 10, 30, spin, "ranges")
+            assert L.last("ir/front_3").range == math.inf and L.last("ir/front_3").max_range == pytest.approx(0.20)
+            assert L.last("ir/front_2").range == pytest.approx(0.25, abs=3e-3)
+            n = len(L.msgs["ir/front_2"])
+            spike["n"] = 1
+            wait_for(lambda: len(L.msgs["ir/front_2"]) > n + 10, 10, spin, "more ranges")
+            assert all(abs(m.range - 0.25) < 3e-3 for m in L.msgs["ir/front_2"][n:])  # the spike never shows
+            assert proc.alive()
+    finally:
+        streamer.stop()
+        dev.close()
