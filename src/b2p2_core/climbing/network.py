@@ -31,7 +31,7 @@ class NetworkSpec:
 
     k_hidden: float = 2.0
     k_out: float = 1.0
-    d_ref: float = 0.40  # m
+    d_ref: float = 0.80  # m: the maximum range ("nothing ahead") maps to 0
     d_scale: float = 0.40  # m
     beta_scale: float = 0.5  # rad
     out_limit: float = float(np.pi / 2)

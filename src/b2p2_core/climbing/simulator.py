@@ -52,10 +52,11 @@ class SimConfig:
     incl_noise: float = float(np.radians(0.5))  # rad, std of beta = gamma - theta
     settle_angles: tuple[float, ...] = tuple(np.radians(
         [0.0, 0.1, -0.1, 0.3, -0.3, 0.6, -0.6, 1.0, -1.0, 1.6, -1.6, 2.4, -2.4, 3.2, -3.2]))
+    column_window: int = 8  # columns tested per robot (the robot spans < 0.9 m; treads >= 0.15 m)
     lift_tol: float = 0.002  # m a drive may raise the CoG beyond what the translation does
     contact_tol: float = 0.003  # m: columns this close to bearing are contacts
     tip_pitch: float = float(np.radians(80.0))
-    stuck_time: float = 4.0  # s without 1 cm of progress -> stuck
+    stuck_time: float = 3.0  # s without 1 cm of progress -> stuck
     goal_margin: float = 0.08  # m past the last nosing for the rear axle: success
     budget_factor: float = 2.5  # step budget = factor x path length / drive_step + 100
     initial_theta: float = 0.0
@@ -106,9 +107,17 @@ def _rest(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, beta: 
     a = st.a if rows is None else st.a[rows]
     b = st.b if rows is None else st.b[rows]
     h = st.h if rows is None else st.h[rows]
+    x1 = np.broadcast_to(x1 if x1.ndim == 2 else x1[:, None], beta.shape)
+    ncol = a.shape[1]
+    if ncol > cfg.column_window:
+        # only the columns near the robot: from the one under its rear end
+        j0 = np.clip((b < (x1.min(-1) - 0.15)[:, None]).sum(-1), 0, ncol - cfg.column_window)
+        cols = j0[:, None] + np.arange(cfg.column_window)[None, :]
+        a = np.take_along_axis(a, cols, 1)
+        b = np.take_along_axis(b, cols, 1)
+        h = np.take_along_axis(h, cols, 1)
     a, b, h = a[:, None, :], b[:, None, :], h[:, None, :]
     zero = np.zeros_like(beta)
-    x1 = np.broadcast_to(x1 if x1.ndim == 2 else x1[:, None], beta.shape)
     xs, zs = axles(m, x1, zero, beta, theta[:, None], l[:, None])  # (B,K,3)
     r = m.r
     lo = xs.min(-1) - r
@@ -309,14 +318,20 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         kd, any_d = _choose(rd, ok_d)
         # 4. blocked: posture change only (the front part may lift the robot by as much
         #    as its pulley moved), else nothing (the motor stalls)
-        px1, pz1, pb = _pivot_candidates(sx1, sz1, sb, prx, prz, pfx, pfz, angs)
-        rp = _rest(m, stairs, cfg, px1, pb, nth, nl, rows=idx)
-        move = np.abs(nth - sth) * (m.l2 + nl + m.r) + np.abs(nl - sl)
-        ok_p = (rp.z <= pz1 + (cfg.lift_tol + move)[:, None]) & (rp.cog_z <= (cz_prev + cfg.lift_tol + move)[:, None])
-        kp, any_p = _choose(rp, ok_p)
-        nx1 = np.where(any_d, _pick(cx1, kd), np.where(any_p, _pick(px1, kp), sx1))
-        nb = np.where(any_d, _pick(cb, kd), np.where(any_p, _pick(pb, kp), sb))
-        nz1 = np.where(any_d, _pick(rd.z, kd), np.where(any_p, _pick(rp.z, kp), sz1))
+        nx1, nb, nz1 = _pick(cx1, kd), _pick(cb, kd), _pick(rd.z, kd)
+        any_p = np.zeros_like(any_d)
+        bl = np.flatnonzero(~any_d)  # only the blocked robots try the posture change alone
+        if bl.size:
+            px1, pz1, pb = _pivot_candidates(sx1[bl], sz1[bl], sb[bl], prx[bl], prz[bl], pfx[bl], pfz[bl], angs)
+            rp = _rest(m, stairs, cfg, px1, pb, nth[bl], nl[bl], rows=idx[bl])
+            move = np.abs(nth[bl] - sth[bl]) * (m.l2 + nl[bl] + m.r) + np.abs(nl[bl] - sl[bl])
+            ok_p = (rp.z <= pz1 + (cfg.lift_tol + move)[:, None]) \
+                & (rp.cog_z <= (cz_prev[bl] + cfg.lift_tol + move)[:, None])
+            kp, ap = _choose(rp, ok_p)
+            any_p[bl] = ap
+            nx1[bl] = np.where(ap, _pick(px1, kp), sx1[bl])
+            nb[bl] = np.where(ap, _pick(pb, kp), sb[bl])
+            nz1[bl] = np.where(ap, _pick(rp.z, kp), sz1[bl])
         keep_cfg = ~any_d & ~any_p
         nth = np.where(keep_cfg, sth, nth)
         nl = np.where(keep_cfg, sl, nl)

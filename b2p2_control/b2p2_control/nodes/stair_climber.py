@@ -1,0 +1,215 @@
+"""`ros2 run b2p2_control stair_climber`: the autonomous stair climber (thesis chapter 5).
+
+Subscribes ir/distance (sensor_msgs/Range), imu/chassis and imu/front (sensor_msgs/Imu,
+REP 103/145 orientation; inclination = -pitch, nose up > 0), joint_states (front_joint
+theta, elongation_joint l) and front_part/command (to detect an operator override).
+While engaged it publishes, at ``rate_hz``, front_part/command (relaxed mode, theta =
+the network's output, l = the relaxed-mode elongation) and cmd_vel (forward speed).
+Service stair_climber/engage (b2p2_msgs/srv/EngageClimber); state on stair_climber/state
+(b2p2_msgs/ClimberState). Disengages (and sends one zero cmd_vel) on stale or invalid
+sensors, inclination beyond the tip-over margin, operator override, or at the top.
+The network weights: parameter ``weights_file`` (default: the shipped
+b2p2_control/config/climber_weights.yaml). Config: b2p2_control/config/stair_climber.yaml.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import threading
+from typing import Sequence
+
+PARAMETERS = {
+    # name: (default, description, range or None)
+    "rate_hz": (20.0, "fixed command rate, Hz (the simulator trained at 20 Hz: 1 cm steps at 0.2 m/s)", (1.0, 200.0)),
+    "forward_speed": (0.20, "m/s forward while engaged (training speed)", (0.0, 1.5)),
+    "sensor_timeout": (0.5, "s: an input older than this disengages", (0.05, 10.0)),
+    "invalid_timeout": (1.0, "s of continuously invalid (NaN) ir/distance that disengages", (0.0, 10.0)),
+    "max_inclination_deg": (65.0, "deg: |chassis inclination| beyond this (tip-over margin) disengages", (5.0, 89.0)),
+    "ir_max": (0.80, "m: ranges beyond (or +inf) mean nothing ahead", (0.1, 5.0)),
+    "distance_reference": ("nose", "what ir/distance measures: 'nose' (the driver's default) or 'sensor'", None),
+    "weights_file": ("", "weights artifact YAML; empty = the shipped climber_weights.yaml", None),
+    "done_time": (1.5, "s level with nothing ahead after climbing: DONE", (0.0, 30.0)),
+}
+
+
+def _pitch(q) -> float:
+    """REP 103 pitch (rad) of a geometry_msgs/Quaternion; NaN for a non-finite or zero quaternion."""
+    x, y, z, w = q.x, q.y, q.z, q.w
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not math.isfinite(n) or n < 1e-9:
+        return math.nan
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+
+
+def _make_node():
+    from rclpy.node import Node
+
+    class StairClimberNode(Node):
+        def __init__(self) -> None:
+            from b2p2_msgs.msg import ClimberState, FrontPartCommand
+            from b2p2_msgs.srv import EngageClimber
+            from geometry_msgs.msg import Twist
+            from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+            from rclpy.qos import qos_profile_sensor_data
+            from sensor_msgs.msg import Imu, JointState, Range
+
+            from b2p2_core.climbing.artifact import default_weights_path, load_weights
+            from b2p2_core.climbing.controller import ClimberConfig, ClimberCore
+
+            super().__init__("stair_climber")
+            self._declare()
+            g = lambda n: self.get_parameter(n).value  # noqa: E731
+            wpath = g("weights_file") or str(default_weights_path())
+            w, spec, doc = load_weights(wpath)
+            self.controller_name = f"{doc.get('name', '?')} {doc.get('version', '?')}"
+            ref = str(g("distance_reference"))
+            if ref not in ("nose", "sensor"):
+                raise ValueError("distance_reference must be 'nose' or 'sensor'")
+            cfg = ClimberConfig(forward_speed=g("forward_speed"), sensor_timeout=g("sensor_timeout"),
+                                invalid_timeout=g("invalid_timeout"),
+                                max_inclination=math.radians(g("max_inclination_deg")), ir_max=g("ir_max"),
+                                distance_reference=ref, done_time=g("done_time"))
+            self.core = ClimberCore(w, spec, cfg)
+            self._lock = threading.Lock()
+            self.Twist, self.FrontPartCommand, self.ClimberState = Twist, FrontPartCommand, ClimberState
+            self.pub_cmd = self.create_publisher(FrontPartCommand, "front_part/command", 10)
+            self.pub_vel = self.create_publisher(Twist, "cmd_vel", 10)
+            self.pub_state = self.create_publisher(ClimberState, "stair_climber/state", 10)
+            grp = MutuallyExclusiveCallbackGroup()
+            self.create_subscription(Range, "ir/distance", self._on_range, qos_profile_sensor_data, callback_group=grp)
+            self.create_subscription(Imu, "imu/chassis", self._on_chassis, qos_profile_sensor_data, callback_group=grp)
+            self.create_subscription(Imu, "imu/front", self._on_front, qos_profile_sensor_data, callback_group=grp)
+            self.create_subscription(JointState, "joint_states", self._on_joints, qos_profile_sensor_data,
+                                     callback_group=grp)
+            self.create_subscription(FrontPartCommand, "front_part/command", self._on_command, 10, callback_group=grp)
+            self.create_service(EngageClimber, "stair_climber/engage", self._on_engage, callback_group=grp)
+            self.create_timer(1.0 / g("rate_hz"), self._tick, callback_group=grp)
+            self.get_logger().info(f"stair climber ready: {self.controller_name} ({wpath}), {g('rate_hz'):.0f} Hz")
+
+        def _declare(self) -> None:
+            from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+
+            for name, (default, desc, rng) in PARAMETERS.items():
+                d = ParameterDescriptor(name=name, description=desc, read_only=True)
+                if isinstance(default, float):
+                    d.type = ParameterType.PARAMETER_DOUBLE
+                    d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]))]
+                else:
+                    d.type = ParameterType.PARAMETER_STRING
+                self.declare_parameter(name, default, d)
+
+        def _now(self) -> float:
+            return self.get_clock().now().nanoseconds * 1e-9
+
+        def _on_range(self, msg) -> None:
+            with self._lock:
+                self.core.on_distance(float(msg.range), self._now())
+
+        def _on_chassis(self, msg) -> None:
+            with self._lock:
+                self.core.on_chassis(-_pitch(msg.orientation), self._now())
+
+        def _on_front(self, msg) -> None:
+            with self._lock:
+                self.core.on_front(-_pitch(msg.orientation), self._now())
+
+        def _on_joints(self, msg) -> None:
+            th = el = None
+            for i, n in enumerate(msg.name):
+                if i < len(msg.position):
+                    if n == "front_joint":
+                        th = float(msg.position[i])
+                    elif n == "elongation_joint":
+                        el = float(msg.position[i])
+            with self._lock:
+                self.core.on_joints(th, el, self._now())
+
+        def _on_command(self, msg) -> None:
+            if msg.source != "stair_climber":
+                with self._lock:
+                    was = self.core.engaged
+                    self.core.on_foreign_command(msg.source, self._now())
+                if was and not self.core.engaged:
+                    self.get_logger().warning(self.core.reason)
+                    self._stop()
+
+        def _on_engage(self, req, resp):
+            with self._lock:
+                ok, why = self.core.request(bool(req.engage), str(req.source), self._now())
+                resp.success, resp.message, resp.state = ok, why, self.core.state
+            text = f"engage={req.engage} from '{req.source}': {why}"
+            if ok:
+                self.get_logger().info(text)
+            else:
+                self.get_logger().warning(text)
+            if ok and not req.engage:
+                self._stop()
+            return resp
+
+        def _stop(self) -> None:
+            self.pub_vel.publish(self.Twist())
+
+        def _tick(self) -> None:
+            with self._lock:
+                was = self.core.engaged
+                out = self.core.step(self._now())
+            if was and not out.engaged:
+                self.get_logger().warning(f"disengaged: {out.reason}")
+            if out.stop:
+                self._stop()
+            if out.publish_command:
+                c = self.FrontPartCommand()
+                c.header.stamp = self.get_clock().now().to_msg()
+                c.mode = self.FrontPartCommand.MODE_RELAXED
+                c.command_type = self.FrontPartCommand.COMMAND_POSITION
+                c.theta, c.elongation = out.theta, out.elongation
+                c.theta_rate = c.elongation_rate = 0.0
+                c.source = "stair_climber"
+                self.pub_cmd.publish(c)
+                v = self.Twist()
+                v.linear.x = out.speed
+                self.pub_vel.publish(v)
+            s = self.ClimberState()
+            s.header.stamp = self.get_clock().now().to_msg()
+            s.state, s.engaged, s.reason = out.state, out.engaged, out.reason
+            s.distance_input = out.distance_input
+            s.inclination_input = out.inclination_input
+            s.theta_command = out.theta
+            s.forward_speed = out.speed
+            s.steps_climbed = out.steps_climbed
+            s.controller = self.controller_name
+            self.pub_state.publish(s)
+
+    return StairClimberNode
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    raw = list(sys.argv if argv is None else ["stair_climber", *argv])
+    from rclpy.utilities import remove_ros_args
+
+    parser = argparse.ArgumentParser(prog="stair_climber", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.parse_known_args(remove_ros_args(raw)[1:])
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=raw)
+    node = None
+    try:
+        node = _make_node()()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,12 @@
+# stair_climber parameters (b2p2_control/doc/stair_climbing.md).
+stair_climber:
+  ros__parameters:
+    rate_hz: 20.0              # Hz, fixed rate of front_part/command and cmd_vel (training: 20 Hz)
+    forward_speed: 0.20        # m/s while engaged (training speed)
+    sensor_timeout: 0.5        # s: an input older than this disengages
+    invalid_timeout: 1.0       # s of NaN ir/distance that disengages
+    max_inclination_deg: 65.0  # deg: tip-over margin on |chassis inclination|
+    ir_max: 0.80               # m: beyond (or +inf): nothing ahead
+    distance_reference: nose   # ir/distance from the nose (sensor_board_driver default) or 'sensor'
+    weights_file: ""           # empty: the shipped config/climber_weights.yaml
+    done_time: 1.5             # s level at the top before DONE
