@@ -159,3 +159,14 @@ def test_planar_solid_cogs_equal_the_dh_model():
     fast = planar_solid_cogs(robot, x, z, b, th, el)
     ref = np.stack([solid_cogs(robot, q_from_planar(*v)) for v in zip(x, z, b, th, el)])
     assert np.allclose(fast, ref, atol=1e-12)
+
+
+def test_phases_from_a_hesitating_climber():
+    """INTERMEDIATE / LAST_STEP flips on the way up stay A2; A3 is the last LAST_STEP to DONE."""
+    from b2p2_core.bag.analysis import Series, _phases_from_climber
+
+    states = [(0.0, 0), (1.0, 1), (2.0, 2), (3.0, 3), (3.5, 2), (5.0, 3), (5.2, 2), (7.0, 3), (9.0, 4)]
+    s = Series(climber=[(t, st, st in (1, 2, 3), 0, "") for t, st in states])
+    ph = _phases_from_climber(s, 10.0)
+    assert [(p["name"][:2], p["start"], p["end"]) for p in ph] == [("A1", 1.0, 2.0), ("A2", 2.0, 7.0),
+                                                                   ("A3", 7.0, 9.0)]

@@ -48,6 +48,7 @@ class AnalysisConfig:
     mt_rate_release: float = 1.0  # deg/s
     mt_min_drop: float = 4.0  # deg
     mt_min_duration: float = 0.1  # s
+    mt_min_start: float = 5.0  # deg: a mass transfer starts nose up (a dip from level is not one)
     mt_merge_gap: float = 0.15  # s
     rise_threshold: float = 3.0  # deg above the initial inclination that ends the approach
     gap_factor: float = 4.0  # a gap is longer than gap_factor × median period ...
@@ -291,7 +292,7 @@ def find_mass_transfers(t: np.ndarray, beta_deg: np.ndarray, rate: np.ndarray, a
         seg = slice(a, b + 1)
         duration = float(t[b] - t[a])
         drop = float(beta_deg[a] - beta_deg[b])
-        if duration < cfg.mt_min_duration or drop < cfg.mt_min_drop:
+        if duration < cfg.mt_min_duration or drop < cfg.mt_min_drop or beta_deg[a] < cfg.mt_min_start:
             continue
         r, c = rate[seg], acc[seg]
         out.append({
@@ -306,19 +307,32 @@ def find_mass_transfers(t: np.ndarray, beta_deg: np.ndarray, rate: np.ndarray, a
 
 
 def _phases_from_climber(s: Series, end: float) -> list[dict[str, Any]]:
-    names = {1: "A1 approach", 2: "A2 intermediate steps", 3: "A3 last step"}
-    out: list[dict[str, Any]] = []
-    for t, state, _eng, _n, _r in s.climber:
-        name = names.get(state)
-        if out and out[-1]["name"] == name:
-            continue
-        if out and out[-1]["end"] is None:
-            out[-1]["end"] = t
-        if name:
-            out.append({"name": name, "start": t, "end": None, "source": "stair_climber/state"})
-    if out and out[-1]["end"] is None:
-        out[-1]["end"] = end
-    return out
+    """A1 / A2 / A3 from the climber's states, in the thesis's sense of Fig. 3.19.
+
+    A1 until the climber first leaves APPROACH; A3 from its last entry into LAST_STEP that
+    no INTERMEDIATE follows, to DONE (or the end); A2 in between. A climber that hesitates
+    between INTERMEDIATE and LAST_STEP on the way up is thus read as still in A2.
+    """
+    if not s.climber:
+        return []
+    times = [c[0] for c in s.climber]
+    states = [c[1] for c in s.climber]
+    src = "stair_climber/state"
+    try:
+        first = next(i for i, st in enumerate(states) if st == 1)
+    except StopIteration:
+        return []
+    a1_end = next((times[i] for i in range(first, len(states)) if states[i] in (2, 3, 4, 5)), end)
+    done = next((times[i] for i in range(first, len(states)) if states[i] in (4, 5) and times[i] >= a1_end), end)
+    last2 = max((i for i, st in enumerate(states) if st == 2 and times[i] < done), default=None)
+    a3 = [i for i, st in enumerate(states) if st == 3 and times[i] < done and (last2 is None or i > last2)]
+    phases = [{"name": "A1 approach", "start": times[first], "end": a1_end, "source": src}]
+    a3_start = times[a3[0]] if a3 else done
+    if a3_start > a1_end:
+        phases.append({"name": "A2 intermediate steps", "start": a1_end, "end": a3_start, "source": src})
+    if a3:
+        phases.append({"name": "A3 last step", "start": a3_start, "end": done, "source": src})
+    return phases
 
 
 def _phases_from_motion(t: np.ndarray, beta_deg: np.ndarray, mts: list[dict[str, float]],
@@ -331,7 +345,7 @@ def _phases_from_motion(t: np.ndarray, beta_deg: np.ndarray, mts: list[dict[str,
     a1_end = float(t[away[0]]) if len(away) else mts[0]["start"]
     a1_end = min(a1_end, mts[0]["start"])
     a3_start = mts[-2]["end"] if len(mts) >= 2 else a1_end
-    phases = [{"name": "A1 approach", "start": float(t[0]), "end": a1_end, "source": "inclination"}]
+    phases = [{"name": "A1 approach", "start": max(0.0, float(t[0])), "end": a1_end, "source": "inclination"}]
     if len(mts) >= 2:
         phases.append({"name": "A2 intermediate steps", "start": a1_end, "end": a3_start, "source": "inclination"})
     phases.append({"name": "A3 last step", "start": a3_start, "end": mts[-1]["end"], "source": "inclination"})
