@@ -91,7 +91,7 @@ def test_derailed_track_stops_driving() -> None:
 
 
 def test_ir_ray_casts_see_the_riser_through_the_sharp_curve() -> None:
-    world = world_from_mapping({"obstacles": [{"type": "curb", "height": 0.3, "x": 1.0}], "robot_start": {"x": 0.3}})
+    world = world_from_mapping({"obstacles": [{"type": "curb", "height": 0.3, "x": 1.0}], "robot_start": {"x": 0.0}})
     with Simulation(world=world) as sim:
         sim.step(120)
         sens = SimSensors(sim, SensorConfig(noise=False))
@@ -115,7 +115,7 @@ def test_ir_ray_casts_see_the_riser_through_the_sharp_curve() -> None:
 
 
 def test_inclinometers_follow_the_link_orientations() -> None:
-    world = world_from_mapping({"obstacles": [{"type": "stair", "stair": "thesis_real"}], "robot_start": {"x": 0.3}})
+    world = world_from_mapping({"obstacles": [{"type": "stair", "stair": "thesis_real"}], "robot_start": {"x": 0.25}})
     with Simulation(world=world) as sim:
         sim.command_front(theta=0.6, elongation=float(tensioned_elongation(sim.robot, 0.6)))
         sim.step(2 * 240)

@@ -61,7 +61,7 @@ def test_scripted_sequence_climbs_a_020_curb_without_tipping() -> None:
     assert res["z"] == pytest.approx(0.20 + sim.robot.pulley_radius, abs=0.01)
 
 
-@pytest.mark.parametrize("start_x", [0.2, 0.4])
+@pytest.mark.parametrize("start_x", [-0.2, 0.1])
 def test_scripted_sequence_climbs_the_thesis_real_stair(start_x: float) -> None:
     """10 steps, 0.20 m rise x 0.25 m run, the stair of thesis chapter 5, two start offsets."""
     world = world_from_mapping({"name": "thesis_real", "robot_start": {"x": start_x},

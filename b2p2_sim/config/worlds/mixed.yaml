@@ -1,6 +1,6 @@
 # A mixed profile: a landing between two flights of different steps, then a curb.
 name: mixed
-robot_start: {x: 0.3, y: 0.0, yaw: 0.0}
+robot_start: {x: 0.0, y: 0.0, yaw: 0.0}   # nose 0.71 m ahead of axle 1
 obstacles:
   - type: stair
     x: 0.0

@@ -108,6 +108,8 @@ class Simulation:
             r.elongation.name: MotorState(r.elongation.name, MODE_POSITION, l0, hold_position=l0),
         }
         self.belt_speed = {"left": 0.0, "right": 0.0}   # m/s, the drive motors' actual speed
+        self._locked = {"left": False, "right": False}   # belt at rest, held in position
+        self._lock_angles: dict[str, list[float]] = {"left": [], "right": []}
         self.track_travel = {"left": 0.0, "right": 0.0}  # m of belt driven (integrated)
         self.tension = TensionMonitor(r)
         self.tension.update(0.0, theta0, l0)
@@ -207,18 +209,30 @@ class Simulation:
             elif drive and m.mode == MODE_POSITION:  # belt travel set-point (m), rate-limited
                 vlim = r.max_track_speed if m.velocity_limit <= 0 else min(m.velocity_limit, r.max_track_speed)
                 target = float(np.clip(2.0 * (m.setpoint - self.track_travel[side]), -vlim, vlim))
-            elif drive and m.mode == MODE_HOLD:
-                target = float(np.clip(2.0 * (m.hold_position - self.track_travel[side]), -0.2, 0.2))
             v = self.belt_speed[side]
             dv = float(np.clip(target - v, -p.track_accel_limit * dt, p.track_accel_limit * dt))
             v = v + dv if drive else 0.0
             self.belt_speed[side] = v
             f = p.track_force_limit if drive else p.track_drag_force  # undriven: gearbox / loose-belt drag
+            # A driven belt at rest is held in position (the motor's position loop), which a
+            # velocity motor alone would let creep: lock pulleys at their angle, slabs at 0.
+            lock = drive and target == 0.0 and v == 0.0
+            if lock and not self._locked[side]:
+                self._lock_angles[side] = [st[0] for st in c.getJointStates(self.body, self._pulleys[side])]
+            self._locked[side] = lock
+            if lock:
+                js = self._pulleys[side] + self._slabs[side]
+                c.setJointMotorControlArray(self.body, js, pybullet.POSITION_CONTROL,
+                                            targetPositions=self._lock_angles[side] + [0.0] * len(self._slabs[side]),
+                                            forces=[f * rad] * len(self._pulleys[side]) + [f] * len(self._slabs[side]),
+                                            positionGains=[0.3] * len(js), velocityGains=[1.0] * len(js))
+                continue
             for j in self._pulleys[side]:
                 idx.append(j); vel.append(v / rad); force.append(f * rad)
             for j in self._slabs[side]:
                 idx.append(j); vel.append(-v); force.append(f)
-        c.setJointMotorControlArray(self.body, idx, pybullet.VELOCITY_CONTROL, targetVelocities=vel, forces=force)
+        if idx:
+            c.setJointMotorControlArray(self.body, idx, pybullet.VELOCITY_CONTROL, targetVelocities=vel, forces=force)
         for name, j, lim in ((r.front.name, self.j_front, r.front), (r.elongation.name, self.j_elong, r.elongation)):
             m = self.motors[name]
             if m.mode == MODE_POSITION or m.mode == MODE_HOLD:
@@ -238,15 +252,16 @@ class Simulation:
         """Advance ``n`` physics steps; returns the tension events raised meanwhile."""
         c, body, dt = self.client, self.body, self.params.time_step
         events: list[TensionEvent] = []
-        slabs = self._all_slabs
         for _ in range(n):
             self._apply_motors()
             c.stepSimulation()
             self.steps += 1
             self.time = self.steps * dt
-            # Endless belt: put every slab back at 0, keeping its velocity.
-            for j, st in zip(slabs, c.getJointStates(body, slabs)):
-                c.resetJointState(body, j, 0.0, st[1])
+            # Endless belt: put every moving slab back at 0, keeping its velocity.
+            slabs = [j for side in SIDES if not self._locked[side] for j in self._slabs[side]]
+            if slabs:
+                for j, st in zip(slabs, c.getJointStates(body, slabs)):
+                    c.resetJointState(body, j, 0.0, st[1])
             th = c.getJointState(body, self.j_front)[0]
             el = c.getJointState(body, self.j_elong)[0]
             for side in SIDES:

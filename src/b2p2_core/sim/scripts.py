@@ -60,7 +60,7 @@ class ScriptedClimber:
         return min(max(float(tensioned_elongation(self.robot, theta)), lim.lower), lim.upper)
 
     def update(self, inclination: float, yaw: float = 0.0, y: float = 0.0, progress: float | None = None,
-               time: float | None = None) -> ClimbCommand:
+               time: float | None = None, theta_measured: float | None = None) -> ClimbCommand:
         """One decision from β (rad, nose up > 0), yaw (rad), lateral offset y (m) and, optionally,
         the distance travelled (m, e.g. odometry) at ``time`` (s): no progress for ``stall_time``
         while climbing (a higher riser after low ones) raises the front part again."""
@@ -78,7 +78,9 @@ class ScriptedClimber:
         ref = self.heading - max(-0.3, min(0.3, self.lateral_gain * (y - self.lateral)))
         err = math.atan2(math.sin(ref - yaw), math.cos(ref - yaw))
         dv = max(-0.5 * self.speed, min(0.5 * self.speed, self.heading_gain * err * self.robot.track_gauge))
-        return ClimbCommand(self.speed - dv, self.speed + dv, theta, self._l(theta), self.phase)
+        # l follows the tensioned law of the *measured* θ, so the perimeter stays K while θ moves.
+        l_cmd = self._l(theta if theta_measured is None else theta_measured)
+        return ClimbCommand(self.speed - dv, self.speed + dv, theta, l_cmd, self.phase)
 
 
 def run_climb(sim: "object", speed: float = 0.2, timeout: float = 200.0, control_period: float = 0.05,
@@ -91,18 +93,20 @@ def run_climb(sim: "object", speed: float = 0.2, timeout: float = 200.0, control
     from .engine import Simulation
 
     assert isinstance(sim, Simulation)
+    events0 = len(sim.tension.events)
     nos = sim.world.nosings()
     x_end = (nos[-1, 0] if len(nos) else 0.0) + beyond_last_nosing
     pol = ScriptedClimber(sim.robot, speed=speed, lateral=sim.world.robot_start[1], **kw)
     n = max(1, int(round(control_period / sim.params.time_step)))
-    c0 = pol.update(0.0)
-    sim.command_front(c0.theta, c0.elongation)
-    sim.step(int(round(2.0 / sim.params.time_step)))  # raise the front part first
+    for _ in range(int(round(2.0 / control_period))):  # raise the front part first
+        c0 = pol.update(0.0, theta_measured=sim.joint_state().position[2])
+        sim.command_front(c0.theta, c0.elongation)
+        sim.step(n)
     t0 = sim.time
     max_incl = 0.0
     g = sim.ground_truth()
     while sim.time - t0 < timeout:
-        cmd = pol.update(-g.pitch, g.yaw, g.position[1], g.position[0], sim.time)
+        cmd = pol.update(-g.pitch, g.yaw, g.position[1], g.position[0], sim.time, sim.joint_state().position[2])
         sim.command_tracks(cmd.left, cmd.right)
         sim.command_front(cmd.theta, cmd.elongation)
         sim.step(n)
@@ -112,4 +116,5 @@ def run_climb(sim: "object", speed: float = 0.2, timeout: float = 200.0, control
             break
     return {"time": sim.time - t0, "steps_climbed": g.steps_climbed, "tipped_over": float(g.tipped_over),
             "max_inclination": max_incl, "x": g.position[0], "y": g.position[1], "z": g.position[2],
-            "done": float(g.position[0] > x_end and not g.tipped_over)}
+            "done": float(g.position[0] > x_end and not g.tipped_over),
+            "tension_events": float(len(sim.tension.events) - events0)}

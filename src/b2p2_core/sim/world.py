@@ -5,7 +5,8 @@ A world is the ground plus a list of obstacles::
 
     name: thesis_real
     ground_friction: 1.0          # optional, multiplies the physics world_friction
-    robot_start: {x: 0.3, y: 0.0, yaw: 0.0}   # base_link (axle 1) above the ground, m, rad
+    robot_start: {x: 0.0, y: 0.0, yaw: 0.0}   # base_link (axle 1) on the ground, m, rad (default 0)
+                                  # (the nose is 0.71 m ahead of axle 1 at θ = 0, l = 0.10 m)
     obstacles:
       - {type: stair, stair: thesis_real, x: 0.0}       # a named stair, a spec "10x0.2x0.25",
                                                         # or an inline stair mapping (stairs.py)
@@ -53,7 +54,7 @@ class World:
     boxes: tuple[Box, ...] = ()
     cylinders: tuple[HalfCylinder, ...] = ()
     stairs: tuple[tuple[float, Stair], ...] = ()    # (x offset, stair)
-    robot_start: tuple[float, float, float] = (0.3, 0.0, 0.0)  # x, y, yaw
+    robot_start: tuple[float, float, float] = (0.0, 0.0, 0.0)  # x, y, yaw
     ground_friction: float = 1.0
     source: str = ""
 
@@ -133,7 +134,7 @@ def world_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Wo
     return World(
         name=str(data.get("name", Path(source).stem if source else "world")),
         boxes=tuple(boxes), cylinders=tuple(cyls), stairs=tuple(stairs),
-        robot_start=(float(rs.get("x", 0.3)), float(rs.get("y", 0.0)), float(rs.get("yaw", 0.0))),
+        robot_start=(float(rs.get("x", 0.0)), float(rs.get("y", 0.0)), float(rs.get("yaw", 0.0))),
         ground_friction=float(data.get("ground_friction", 1.0)),
         source=source,
     )

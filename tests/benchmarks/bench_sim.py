@@ -1,0 +1,156 @@
+"""Benchmark of the pybullet simulator: real-time factor, headless, default stair world.
+
+    ./b2p2 bench sim                 # default: thesis_real, physics.yaml as shipped
+    ./b2p2 bench sim --iterations 30 60 100 --robustness
+
+For each solver-iteration count it runs the scripted climb (b2p2_core.sim.scripts) up the
+default world (10 x 0.20 x 0.25) and prints: physics step, simulated time, wall time,
+real-time factor of the physics alone (time inside Simulation.step) and of the whole loop
+(script + ground truth every 50 ms + the node's per-step load: sensor board frames at
+100 Hz with IR ray casts at 25 Hz), the outcome (steps climbed, tipped over, max
+inclination) and a stability check: the robot parked on the stair for 5 s (tracks held)
+must not creep (< 1 cm) nor gain energy. Not collected by pytest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import platform
+import time
+
+from b2p2_core.sim.engine import MODE_HOLD, Simulation
+from b2p2_core.sim.params import load_sim_params
+from b2p2_core.sim.scripts import ScriptedClimber
+from b2p2_core.sim.sensors import SimSensors
+from b2p2_core.sim.world import load_world, world_from_mapping
+
+
+class TimedSim(Simulation):
+    """Simulation that accounts the wall time spent inside physics steps."""
+
+    physics_wall = 0.0
+
+    def step(self, n: int = 1):  # type: ignore[override]
+        t = time.perf_counter()
+        out = super().step(n)
+        self.physics_wall += time.perf_counter() - t
+        return out
+
+
+def climb(world_name: str, iterations: int | None, sub_steps: int | None, mass_model: str | None,
+          start_x: float | None = None, speed: float = 0.2, node_load: bool = True) -> dict[str, float]:
+    params = load_sim_params(mass_model=mass_model)
+    if iterations:
+        params = dataclasses.replace(params, solver_iterations=iterations)
+    if sub_steps is not None:
+        params = dataclasses.replace(params, sub_steps=sub_steps)
+    world = load_world(world_name)
+    if start_x is not None:
+        world = dataclasses.replace(world, robot_start=(start_x, 0.0, 0.0))
+    sim = TimedSim(world=world, params=params)
+    sensors = SimSensors(sim) if node_load else None
+    pol = ScriptedClimber(sim.robot, speed=speed)
+    dt = params.time_step
+    per_control = int(round(0.05 / dt))
+    nos = world.nosings()
+    x_end = nos[-1, 0] + 0.5
+    wall0 = time.perf_counter()
+    c0 = pol.update(0.0)
+    sim.command_front(c0.theta, c0.elongation)
+    next_frame = 0.0
+    max_incl = 0.0
+    g = sim.ground_truth()
+    while sim.time < 200.0:
+        cmd = pol.update(-g.pitch, g.yaw, g.position[1], g.position[0], sim.time) if sim.time > 2.0 else c0
+        sim.command_tracks(cmd.left, cmd.right) if sim.time > 2.0 else None
+        sim.command_front(cmd.theta, cmd.elongation)
+        for _ in range(per_control):
+            sim.step(1)
+            if sensors is not None and sim.time >= next_frame:
+                next_frame += 0.01
+                sensors.frame()
+        g = sim.ground_truth()
+        max_incl = max(max_incl, abs(g.pitch))
+        if g.tipped_over or g.position[0] > x_end:
+            break
+    wall = time.perf_counter() - wall0
+    out = {"sim_time": sim.time, "wall": wall, "rtf_loop": sim.time / wall, "rtf_physics": sim.time / sim.physics_wall,
+           "steps_per_s": sim.steps / sim.physics_wall, "steps_climbed": g.steps_climbed, "tipped": g.tipped_over,
+           "max_incl_deg": math.degrees(max_incl), "done": g.position[0] > x_end}
+    sim.close()
+    return out
+
+
+def parked_stability(iterations: int | None) -> dict[str, float]:
+    """Robot driven onto the stair, then tracks held for 5 s: creep and energy."""
+    params = load_sim_params()
+    if iterations:
+        params = dataclasses.replace(params, solver_iterations=iterations)
+    world = world_from_mapping({"obstacles": [{"type": "stair", "stair": "thesis_real"}]})
+    sim = Simulation(world=world, params=params)
+    pol = ScriptedClimber(sim.robot, speed=0.2)
+    c0 = pol.update(0.0)
+    sim.command_front(c0.theta, c0.elongation)
+    sim.step(480)
+    g = sim.ground_truth()
+    while g.steps_climbed < 4 and sim.time < 100:
+        cmd = pol.update(-g.pitch, g.yaw, g.position[1], g.position[0], sim.time)
+        sim.command_tracks(cmd.left, cmd.right)
+        sim.command_front(cmd.theta, cmd.elongation)
+        sim.step(12)
+        g = sim.ground_truth()
+    for n in (sim.robot.left_track_joint, sim.robot.right_track_joint):
+        sim.set_motor(n, MODE_HOLD)
+    sim.step(240)
+    a = sim.ground_truth()
+    vmax = 0.0
+    for _ in range(50):
+        sim.step(24)
+        gg = sim.ground_truth()
+        vmax = max(vmax, math.hypot(*gg.linear_velocity))
+    b = sim.ground_truth()
+    creep = math.dist(a.position, b.position)
+    sim.close()
+    return {"creep_m": creep, "max_speed_parked": vmax, "incl_deg": math.degrees(-b.pitch), "tipped": b.tipped_over}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--world", default="thesis_real")
+    ap.add_argument("--iterations", type=int, nargs="*", default=[0], help="solver iterations (0 = physics.yaml)")
+    ap.add_argument("--sub-steps", type=int, default=None)
+    ap.add_argument("--mass-model", default=None)
+    ap.add_argument("--robustness", action="store_true", help="also start offsets x speeds and the thesis masses")
+    a = ap.parse_args()
+    p = load_sim_params()
+    print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}")
+    print(f"world {a.world}; physics step {p.time_step:.6f} s (1/{1 / p.time_step:.0f}); default solver iterations "
+          f"{p.solver_iterations}; mass model {a.mass_model or p.mass_model.name}; headless (DIRECT)")
+    for it in a.iterations:
+        r = climb(a.world, it or None, a.sub_steps, a.mass_model)
+        s = parked_stability(it or None)
+        print(f"iterations {it or p.solver_iterations:4d}: sim {r['sim_time']:6.1f} s wall {r['wall']:6.2f} s | "
+              f"RTF physics {r['rtf_physics']:5.1f}x ({r['steps_per_s']:.0f} steps/s), RTF loop {r['rtf_loop']:5.1f}x | "
+              f"climbed {r['steps_climbed']}/10 done={r['done']} tipped={r['tipped']} max incl {r['max_incl_deg']:.1f} deg | "
+              f"parked 5 s: creep {1000 * s['creep_m']:.1f} mm, max speed {s['max_speed_parked']:.3f} m/s, tipped={s['tipped']}")
+    if a.robustness:
+        ok = 0
+        n = 0
+        for x0 in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6):
+            for v in (0.15, 0.2, 0.3):
+                r = climb(a.world, None, None, a.mass_model, start_x=x0, speed=v, node_load=False)
+                n += 1
+                ok += int(r["done"] and not r["tipped"])
+                print(f"  start x {x0:.1f} m speed {v:.2f} m/s: climbed {r['steps_climbed']} tipped={r['tipped']} "
+                      f"time {r['sim_time']:.1f} s max incl {r['max_incl_deg']:.1f}")
+        print(f"robustness: {ok}/{n} climbs completed")
+        for world in ("curb", "thesis_zmp", "thesis_training", "10x0.10x0.30"):
+            r = climb(world, None, None, "thesis", node_load=False)
+            print(f"thesis masses on {world}: climbed {r['steps_climbed']} done={r['done']} tipped={r['tipped']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
