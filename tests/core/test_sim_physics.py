@@ -72,6 +72,15 @@ def test_scripted_sequence_climbs_the_thesis_real_stair(start_x: float) -> None:
     assert res["steps_climbed"] == 10 and res["done"], res
     assert res["z"] == pytest.approx(2.0 + sim.robot.pulley_radius, abs=0.01)
     assert res["max_inclination"] < math.radians(60.0)
+    assert res["tension_events"] == 0  # the script keeps the perimeter in [L_min, L_max]
+
+
+@pytest.mark.parametrize("world,steps", [("thesis_training", 9), ("bumper", 0)])
+def test_scripted_sequence_crosses_the_mixed_stair_and_the_bumper(world: str, steps: int) -> None:
+    with Simulation(world=load_world(world)) as sim:
+        res = run_climb(sim, speed=0.2, timeout=120.0)
+    assert res["done"] and not res["tipped_over"], res
+    assert res["steps_climbed"] == steps
 
 
 def test_thesis_masses_tip_over_at_the_first_020_riser() -> None:

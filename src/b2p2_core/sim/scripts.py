@@ -53,6 +53,9 @@ class ScriptedClimber:
         self.lateral = lateral
         self.phase = "approach"
         self.stall_time = 3.0      # s without progress before raising the front again
+        self.theta_rate = 0.5      # rad/s of the θ ramp: slow enough for l = f(θ) to follow (lead screw 0.05 m/s)
+        self._theta_cmd: float | None = None
+        self._last_time: float | None = None
         self._best = (-math.inf, 0.0)  # (best progress m, time it was reached s)
 
     def _l(self, theta: float) -> float:
@@ -74,6 +77,14 @@ class ScriptedClimber:
                 self.phase = "approach" if self.phase == "climb" else "climb"
                 self._best = (progress, time)
         theta = self.approach_theta if self.phase == "approach" else self.climb_theta
+        if time is not None:  # ramp θ so that the lead screw keeps the perimeter at K
+            if self._theta_cmd is None:
+                self._theta_cmd = theta_measured if theta_measured is not None else theta
+            dt = 0.0 if self._last_time is None else max(0.0, time - self._last_time)
+            self._last_time = time
+            step = self.theta_rate * dt
+            self._theta_cmd += max(-step, min(step, theta - self._theta_cmd))
+            theta = self._theta_cmd
         # Steer back to the stair's centre line: heading reference from the lateral offset.
         ref = self.heading - max(-0.3, min(0.3, self.lateral_gain * (y - self.lateral)))
         err = math.atan2(math.sin(ref - yaw), math.cos(ref - yaw))
@@ -96,10 +107,12 @@ def run_climb(sim: "object", speed: float = 0.2, timeout: float = 200.0, control
     events0 = len(sim.tension.events)
     nos = sim.world.nosings()
     x_end = (nos[-1, 0] if len(nos) else 0.0) + beyond_last_nosing
+    for cyl in sim.world.cylinders:  # a bumper: past its far side
+        x_end = max(x_end, cyl.x + cyl.radius + beyond_last_nosing)
     pol = ScriptedClimber(sim.robot, speed=speed, lateral=sim.world.robot_start[1], **kw)
     n = max(1, int(round(control_period / sim.params.time_step)))
-    for _ in range(int(round(2.0 / control_period))):  # raise the front part first
-        c0 = pol.update(0.0, theta_measured=sim.joint_state().position[2])
+    for _ in range(int(round(2.5 / control_period))):  # raise the front part first
+        c0 = pol.update(0.0, time=sim.time, theta_measured=sim.joint_state().position[2])
         sim.command_front(c0.theta, c0.elongation)
         sim.step(n)
     t0 = sim.time
