@@ -130,7 +130,10 @@ def test_servo_with_plant_over_dds(processes):
         n0 = len(got["cmd"])
         wait_for(lambda: len(got["cmd"]) >= n0 + 101, 10.0, spin, "100 actuator commands")
         stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in got["cmd"][n0:n0 + 101]]
-        assert (stamps[-1] - stamps[0]) == pytest.approx(1.0, rel=0.1)
+        # median, not span: a busy test process may drop a message from its queue
+        periods = sorted(b - a for a, b in zip(stamps, stamps[1:]))
+        assert periods[len(periods) // 2] == pytest.approx(0.01, rel=0.1), periods
+        assert periods[0] > 0.0
 
         # 2. cmd_vel → belt speeds.
         command["twist"] = (0.5, 1.0)

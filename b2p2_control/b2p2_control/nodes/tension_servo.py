@@ -131,19 +131,21 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         self.servo = S.TensionServo(self.robot, self._config_from_parameters({}))
         self.add_on_set_parameters_callback(self._on_parameters)
         self.unknown_joint_messages = 0
+        self.callback_errors = 0
+        self._ages: list[float] = []  # joint_states age at reception (stamp vs this clock), s
 
         self._msgs = (ActuatorCommand, TensionState, DiagnosticArray)
         self.pub_cmd = self.create_publisher(ActuatorCommand, "actuators/command", 10)
         self.pub_state = self.create_publisher(TensionState, "front_part/state", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         inputs = MutuallyExclusiveCallbackGroup()
-        self.create_subscription(FrontPartCommand, "front_part/command", self._on_command, 10, callback_group=inputs)
-        self.create_subscription(Twist, "cmd_vel", self._on_twist, 10, callback_group=inputs)
-        self.create_subscription(JointState, "joint_states", self._on_joints, qos_profile_sensor_data,
+        self.create_subscription(FrontPartCommand, "front_part/command", self._guard(self._on_command), 10, callback_group=inputs)
+        self.create_subscription(Twist, "cmd_vel", self._guard(self._on_twist), 10, callback_group=inputs)
+        self.create_subscription(JointState, "joint_states", self._guard(self._on_joints), qos_profile_sensor_data,
                                  callback_group=inputs)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.create_subscription(Bool, "emergency_stop", self._on_estop, latched, callback_group=inputs)
+        self.create_subscription(Bool, "emergency_stop", self._guard(self._on_estop), latched, callback_group=inputs)
 
         self._last_state = None
         self._hold_logged = ""
@@ -236,6 +238,19 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         return SetParametersResult(successful=True)
 
     # ----------------------------------------------------------------- inputs
+    def _guard(self, callback):
+        """A subscription callback that counts and logs its exceptions instead of killing the node."""
+        def wrapped(msg) -> None:
+            try:
+                callback(msg)
+            except Exception as exc:  # noqa: BLE001 - bad input must not stop the servo
+                self.callback_errors += 1
+                self._log_callback_error(f"{callback.__name__}: {exc.__class__.__name__}: {exc}")
+        return wrapped
+
+    def _log_callback_error(self, text: str) -> None:
+        self.get_logger().error(text, throttle_duration_sec=2.0)
+
     def _on_command(self, msg) -> None:
         S = self.S
         cmd = S.FrontPartInput(mode=int(msg.mode), command_type=int(msg.command_type), theta=float(msg.theta),
@@ -264,6 +279,12 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         except (ValueError, IndexError):
             self.unknown_joint_messages += 1
             return
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if stamp > 0.0:
+            now = self.get_clock().now().nanoseconds * 1e-9
+            self._ages.append(now - stamp)
+            if len(self._ages) > 1000:
+                del self._ages[:500]
         with self._lock:
             ok = self.servo.feedback(theta, el, time.monotonic())
         if not ok:
@@ -366,12 +387,21 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
             "ticks": c.ticks, "rejected_commands": c.rejected_commands, "rejected_feedback": c.rejected_feedback,
             "rejected_twists": c.rejected_twists, "unknown_joint_messages": self.unknown_joint_messages,
             "violations": c.violations, "recoveries": c.recoveries, "holds": c.holds,
+            "callback_errors": self.callback_errors,
             "last_command_source": self.servo.last_command_source}
         if st is not None:
             values.update(mode="tensioned" if st.mode == self.S.MODE_TENSIONED else "relaxed",
                           perimeter=st.perimeter, slack=st.slack, theta=st.theta_measured,
                           elongation=st.elongation_measured, active_limits=st.active_limits,
                           hold_reason=st.hold_reason)
+        ages = sorted(self._ages[-200:])
+        if ages:
+            age99 = ages[min(len(ages) - 1, int(0.99 * len(ages)))]
+            values["joint_states_age_p99"] = age99
+            if age99 > self.servo.config.feedback_latency and tens.level == DiagnosticStatus.OK:
+                tens.level = DiagnosticStatus.WARN
+                tens.message = (f"joint_states {age99 * 1e3:.1f} ms old (p99) > feedback_latency "
+                                f"{self.servo.config.feedback_latency * 1e3:.0f} ms: the guarantee assumes less")
         tens.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         arr.status = [loop, tens]
         self.pub_diag.publish(arr)
