@@ -57,14 +57,19 @@ def climb(world_name: str, iterations: int | None, sub_steps: int | None, mass_m
     nos = world.nosings()
     x_end = nos[-1, 0] + 0.5
     wall0 = time.perf_counter()
-    c0 = pol.update(0.0)
+    cpu0 = time.process_time()
+    c0 = pol.update(0.0, time=0.0, theta_measured=0.0)
     sim.command_front(c0.theta, c0.elongation)
     next_frame = 0.0
     max_incl = 0.0
     g = sim.ground_truth()
     while sim.time < 200.0:
-        cmd = pol.update(-g.pitch, g.yaw, g.position[1], g.position[0], sim.time) if sim.time > 2.0 else c0
-        sim.command_tracks(cmd.left, cmd.right) if sim.time > 2.0 else None
+        th = sim.joint_state().position[2]
+        if sim.time > 2.5:
+            cmd = pol.update(-g.pitch, g.yaw, g.position[1], g.position[0], sim.time, th)
+            sim.command_tracks(cmd.left, cmd.right)
+        else:
+            cmd = pol.update(0.0, time=sim.time, theta_measured=th)
         sim.command_front(cmd.theta, cmd.elongation)
         for _ in range(per_control):
             sim.step(1)
@@ -76,7 +81,8 @@ def climb(world_name: str, iterations: int | None, sub_steps: int | None, mass_m
         if g.tipped_over or g.position[0] > x_end:
             break
     wall = time.perf_counter() - wall0
-    out = {"sim_time": sim.time, "wall": wall, "rtf_loop": sim.time / wall, "rtf_physics": sim.time / sim.physics_wall,
+    cpu = time.process_time() - cpu0
+    out = {"sim_time": sim.time, "wall": wall, "cpu": cpu, "rtf_cpu": sim.time / cpu, "rtf_loop": sim.time / wall, "rtf_physics": sim.time / sim.physics_wall,
            "steps_per_s": sim.steps / sim.physics_wall, "steps_climbed": g.steps_climbed, "tipped": g.tipped_over,
            "max_incl_deg": math.degrees(max_incl), "done": g.position[0] > x_end}
     sim.close()
@@ -91,12 +97,13 @@ def parked_stability(iterations: int | None) -> dict[str, float]:
     world = world_from_mapping({"obstacles": [{"type": "stair", "stair": "thesis_real"}]})
     sim = Simulation(world=world, params=params)
     pol = ScriptedClimber(sim.robot, speed=0.2)
-    c0 = pol.update(0.0)
-    sim.command_front(c0.theta, c0.elongation)
-    sim.step(480)
+    while sim.time < 2.5:
+        c0 = pol.update(0.0, time=sim.time, theta_measured=sim.joint_state().position[2])
+        sim.command_front(c0.theta, c0.elongation)
+        sim.step(12)
     g = sim.ground_truth()
     while g.steps_climbed < 4 and sim.time < 100:
-        cmd = pol.update(-g.pitch, g.yaw, g.position[1], g.position[0], sim.time)
+        cmd = pol.update(-g.pitch, g.yaw, g.position[1], g.position[0], sim.time, sim.joint_state().position[2])
         sim.command_tracks(cmd.left, cmd.right)
         sim.command_front(cmd.theta, cmd.elongation)
         sim.step(12)
@@ -125,20 +132,25 @@ def main() -> int:
     ap.add_argument("--robustness", action="store_true", help="also start offsets x speeds and the thesis masses")
     a = ap.parse_args()
     p = load_sim_params()
-    print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}")
+    import os
+
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, load average "
+          f"{os.getloadavg()[0]:.2f}, python {platform.python_version()} (wall-clock figures suffer from other loads; "
+          "'per CPU s' divides by this process's CPU time)")
     print(f"world {a.world}; physics step {p.time_step:.6f} s (1/{1 / p.time_step:.0f}); default solver iterations "
           f"{p.solver_iterations}; mass model {a.mass_model or p.mass_model.name}; headless (DIRECT)")
     for it in a.iterations:
         r = climb(a.world, it or None, a.sub_steps, a.mass_model)
         s = parked_stability(it or None)
         print(f"iterations {it or p.solver_iterations:4d}: sim {r['sim_time']:6.1f} s wall {r['wall']:6.2f} s | "
-              f"RTF physics {r['rtf_physics']:5.1f}x ({r['steps_per_s']:.0f} steps/s), RTF loop {r['rtf_loop']:5.1f}x | "
+              f"RTF physics {r['rtf_physics']:5.1f}x ({r['steps_per_s']:.0f} steps/s), RTF loop {r['rtf_loop']:5.1f}x "
+              f"(per CPU s: {r['rtf_cpu']:5.1f}x) | "
               f"climbed {r['steps_climbed']}/10 done={r['done']} tipped={r['tipped']} max incl {r['max_incl_deg']:.1f} deg | "
               f"parked 5 s: creep {1000 * s['creep_m']:.1f} mm, max speed {s['max_speed_parked']:.3f} m/s, tipped={s['tipped']}")
     if a.robustness:
         ok = 0
         n = 0
-        for x0 in (0.1, 0.2, 0.3, 0.4, 0.5, 0.6):
+        for x0 in (-0.5, -0.3, -0.1, 0.0, 0.1, 0.2):
             for v in (0.15, 0.2, 0.3):
                 r = climb(a.world, None, None, a.mass_model, start_x=x0, speed=v, node_load=False)
                 n += 1

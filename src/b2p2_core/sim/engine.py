@@ -31,6 +31,20 @@ from .world import World, world_from_mapping
 MODE_DISABLED, MODE_VELOCITY, MODE_POSITION, MODE_HOLD = 0, 1, 2, 3
 
 
+class _Client(BulletClient):
+    """BulletClient that binds each pybullet function once (its __getattr__ costs ~2 µs a call)."""
+
+    def __getattr__(self, name: str):  # type: ignore[override]
+        attr = super().__getattr__(name)
+        if callable(attr):
+            self.__dict__[name] = attr
+        return attr
+
+
+def _clip(v: float, lo: float, hi: float) -> float:
+    return lo if v < lo else hi if v > hi else v
+
+
 @dataclass
 class MotorState:
     """One motor as the motor board sees it (MotorCommand modes, SI set-points)."""
@@ -67,7 +81,7 @@ class Simulation:
         self.world = world or world_from_mapping({"name": "flat"})
         self.time = 0.0
         self.steps = 0
-        self.client = BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+        self.client = _Client(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
         c = self.client
         if gui:
             c.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
@@ -109,6 +123,7 @@ class Simulation:
         }
         self.belt_speed = {"left": 0.0, "right": 0.0}   # m/s, the drive motors' actual speed
         self._locked = {"left": False, "right": False}   # belt at rest, held in position
+        self._motor_cache: dict[str, tuple] = {}          # last motor settings sent to pybullet
         self._lock_angles: dict[str, list[float]] = {"left": [], "right": []}
         self.track_travel = {"left": 0.0, "right": 0.0}  # m of belt driven (integrated)
         self.tension = TensionMonitor(r)
@@ -205,12 +220,12 @@ class Simulation:
             drive = m.enabled and not self.tension.derailed
             target = 0.0
             if drive and m.mode == MODE_VELOCITY:
-                target = float(np.clip(m.setpoint, -r.max_track_speed, r.max_track_speed))
+                target = _clip(m.setpoint, -r.max_track_speed, r.max_track_speed)
             elif drive and m.mode == MODE_POSITION:  # belt travel set-point (m), rate-limited
                 vlim = r.max_track_speed if m.velocity_limit <= 0 else min(m.velocity_limit, r.max_track_speed)
-                target = float(np.clip(2.0 * (m.setpoint - self.track_travel[side]), -vlim, vlim))
+                target = _clip(2.0 * (m.setpoint - self.track_travel[side]), -vlim, vlim)
             v = self.belt_speed[side]
-            dv = float(np.clip(target - v, -p.track_accel_limit * dt, p.track_accel_limit * dt))
+            dv = _clip(target - v, -p.track_accel_limit * dt, p.track_accel_limit * dt)
             v = v + dv if drive else 0.0
             self.belt_speed[side] = v
             f = p.track_force_limit if drive else p.track_drag_force  # undriven: gearbox / loose-belt drag
@@ -221,12 +236,20 @@ class Simulation:
                 self._lock_angles[side] = [st[0] for st in c.getJointStates(self.body, self._pulleys[side])]
             self._locked[side] = lock
             if lock:
+                key = ("lock", side, f)
+                if self._motor_cache.get(side) == key:
+                    continue
+                self._motor_cache[side] = key
                 js = self._pulleys[side] + self._slabs[side]
                 c.setJointMotorControlArray(self.body, js, pybullet.POSITION_CONTROL,
                                             targetPositions=self._lock_angles[side] + [0.0] * len(self._slabs[side]),
                                             forces=[f * rad] * len(self._pulleys[side]) + [f] * len(self._slabs[side]),
                                             positionGains=[0.3] * len(js), velocityGains=[1.0] * len(js))
                 continue
+            key = ("vel", v, f)
+            if self._motor_cache.get(side) == key:
+                continue
+            self._motor_cache[side] = key
             for j in self._pulleys[side]:
                 idx.append(j); vel.append(v / rad); force.append(f * rad)
             for j in self._slabs[side]:
@@ -236,13 +259,21 @@ class Simulation:
         for name, j, lim in ((r.front.name, self.j_front, r.front), (r.elongation.name, self.j_elong, r.elongation)):
             m = self.motors[name]
             if m.mode == MODE_POSITION or m.mode == MODE_HOLD:
-                tgt = m.setpoint if m.mode == MODE_POSITION else m.hold_position
+                tgt = _clip(m.setpoint if m.mode == MODE_POSITION else m.hold_position, lim.lower, lim.upper)
                 vmax = lim.velocity if m.velocity_limit <= 0 else min(m.velocity_limit, lim.velocity)
-                c.setJointMotorControl2(self.body, j, pybullet.POSITION_CONTROL, targetPosition=float(np.clip(tgt, lim.lower, lim.upper)),
-                                        force=lim.effort, maxVelocity=vmax, positionGain=0.2 * p.front_force_gain, velocityGain=1.0)
+                key: tuple = ("pos", tgt, vmax)
             elif m.mode == MODE_VELOCITY:
-                c.setJointMotorControl2(self.body, j, pybullet.VELOCITY_CONTROL,
-                                        targetVelocity=float(np.clip(m.setpoint, -lim.velocity, lim.velocity)), force=lim.effort)
+                key = ("vel", _clip(m.setpoint, -lim.velocity, lim.velocity))
+            else:
+                key = ("off",)
+            if self._motor_cache.get(name) == key:
+                continue
+            self._motor_cache[name] = key
+            if key[0] == "pos":
+                c.setJointMotorControl2(self.body, j, pybullet.POSITION_CONTROL, targetPosition=key[1], force=lim.effort,
+                                        maxVelocity=key[2], positionGain=0.2 * p.front_force_gain, velocityGain=1.0)
+            elif key[0] == "vel":
+                c.setJointMotorControl2(self.body, j, pybullet.VELOCITY_CONTROL, targetVelocity=key[1], force=lim.effort)
             else:
                 # Disabled: the geared motor is not back-drivable below a holding effort (lead screw: self-locking).
                 hold = lim.effort if name == r.elongation.name else 0.15 * lim.effort
