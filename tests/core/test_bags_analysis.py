@@ -170,3 +170,19 @@ def test_phases_from_a_hesitating_climber():
     ph = _phases_from_climber(s, 10.0)
     assert [(p["name"][:2], p["start"], p["end"]) for p in ph] == [("A1", 1.0, 2.0), ("A2", 2.0, 7.0),
                                                                    ("A3", 7.0, 9.0)]
+
+
+def test_garbage_messages_are_counted_not_fatal(tmp_path: Path):
+    from b2p2_core.bag import qos
+    from b2p2_core.bag.writer import BagWriter, TopicSpec
+
+    w = BagWriter(tmp_path / "bad")
+    w.add_topic(TopicSpec("/imu/chassis", "sensor_msgs/msg/Imu", [qos.make_profile()]))
+    w.add_topic(TopicSpec("/stair_climber/state", "b2p2_msgs/msg/ClimberState", [qos.make_profile()]))
+    for k in range(50):
+        w.write("/imu/chassis", b"\x00\x01\x00\x00garbage", 10**9 + k * 10**7)
+        w.write("/stair_climber/state", b"\x00\x01\x00\x00\xff", 10**9 + k * 10**7 + 1)
+    w.close()
+    r = analyze(tmp_path / "bad")
+    assert r["sensor_health"]["decode_errors"] == {"/imu/chassis": 50, "/stair_climber/state": 50}
+    assert r["mass_transfers"] == [] and r["sensor_health"]["topics"]["/imu/chassis"]["count"] == 50

@@ -173,3 +173,38 @@ def test_recorder_sim_time_and_sigkill_repair(processes, tmp_path: Path):
     with AnyReader([bag]) as r:
         xs = [int(r.deserialize(raw, c.msgtype).angular_velocity.x) for c, _t, raw in r.messages()]
     assert xs == list(range(400))
+
+
+def test_recorder_follows_a_new_best_effort_publisher(processes, tmp_path: Path):
+    """A reliable subscription would never match a best-effort publisher: the recorder re-subscribes."""
+    from std_msgs.msg import String
+
+    bag = tmp_path / "mixed"
+    with spinning_node("bags_test_mixed") as (node, spin):
+        rel = node.create_publisher(String, "test/mixed", 10)
+        rec = _recorder(processes, bag, "/test/mixed")
+        status = StatusWatch(node)
+        wait_for(lambda: rel.get_subscription_count() > 0, 30, spin, what="recorder subscribed (reliable)")
+        rel.publish(String(data="from reliable"))
+        wait_for(lambda: status.topic("/test/mixed") is not None and status.topic("/test/mixed").written == 1, 20,
+                 spin, what="first message")
+        be = node.create_publisher(String, "test/mixed", QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        wait_for(lambda: be.get_subscription_count() > 0, 30, spin, what="recorder re-subscribed best effort")
+        be.publish(String(data="from best effort"))
+        wait_for(lambda: status.topic("/test/mixed").written >= 2, 20, spin, what="second message")
+        assert rec.stop(signal.SIGINT) == 0
+    assert "re-subscribing" in rec.output()
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as r:
+        got = [r.deserialize(raw, c.msgtype).data for c, _t, raw in r.messages()]
+        profiles = [c.ext.offered_qos_profiles for c in r.connections][0]
+    assert got == ["from reliable", "from best effort"]
+    # the bag keeps the first discovery's profiles (rosbags matches channels by them) ...
+    assert [p.reliability.name for p in profiles] == ["RELIABLE"]
+    import yaml
+
+    doc = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    changes = json.loads(doc["custom_data"]["b2p2.recorder.qos_changes"])
+    # ... and notes the later publisher set
+    assert sorted(p["reliability"] for p in changes["/test/mixed"][-1]) == ["best_effort", "reliable"]

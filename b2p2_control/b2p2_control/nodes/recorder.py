@@ -125,6 +125,7 @@ def main(argv: list[str] | None = None) -> int:
 
     topics: dict[str, TopicState] = {}
     skipped: dict[str, str] = {}
+    qos_changes: dict[str, list[list[dict[str, Any]]]] = {}
     work: queue.SimpleQueue = queue.SimpleQueue()
     state = {"paused": bool(args.start_paused), "error": ""}
     stop = threading.Event()
@@ -235,8 +236,11 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             ts.tracker.publishers = max(ts.tracker.publishers, len(infos))
             if sorted(map(str, profiles)) != sorted(map(str, ts.profiles)):
+                # The bag keeps the profiles of the first discovery: readers such as rosbags
+                # match a topic of metadata.yaml to its MCAP channel by them, so they must not
+                # change; the later sets go to custom_data (b2p2.recorder.qos_changes).
                 ts.profiles = profiles
-                work.put(("topic", TopicSpec(name, ts.type, profiles)))
+                qos_changes.setdefault(name, []).append(profiles)
                 adapted = qos_mod.adapted_profile(profiles)
                 if (adapted["reliability"], adapted["durability"]) != (ts.sub_reliability, ts.sub_durability):
                     log.info(f"publishers of {name} changed: re-subscribing")
@@ -312,6 +316,8 @@ def main(argv: list[str] | None = None) -> int:
         writer.custom_data["b2p2.recorder.statistics"] = json.dumps(stats)
         if skipped:
             writer.custom_data["b2p2.recorder.skipped_topics"] = json.dumps(skipped)
+        if qos_changes:
+            writer.custom_data["b2p2.recorder.qos_changes"] = json.dumps(qos_changes)
         writer.close()
         log.info(f"closed {writer.path}: {sum(t.written for t in topics.values())} messages, "
                  f"lost {sum(t.tracker.lost for t in topics.values())}")
