@@ -19,7 +19,9 @@ def test_network_has_15_weights_no_bias_and_a_clipped_output():
     assert forward(w, np.array([spec.d_ref]), np.array([0.0]))[0] == 0.0
     big = forward(np.full(15, 1.0), np.array([0.8]), np.array([1.0]))
     assert big[0] == pytest.approx(np.pi / 2)
-    assert forward(-np.full(15, 1.0), np.array([0.8]), np.array([1.0]))[0] == pytest.approx(-np.pi / 2)
+    neg = np.ones(15)
+    neg[10:] = -1.0  # output weights negated: the opposite saturation
+    assert forward(neg, np.array([0.8]), np.array([1.0]))[0] == pytest.approx(-np.pi / 2)
     with pytest.raises(ValueError):
         forward(np.ones(14), np.array([0.3]), np.array([0.0]))
     # a batch: one weight row per robot

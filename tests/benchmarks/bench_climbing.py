@@ -1,0 +1,106 @@
+"""Stair-climbing benchmark: training speed, grid and random-stair success, GA vs CMA-ES.
+
+    ./b2p2 bench climbing                       # 5 seeds, GA and CMA-ES (long: ~10 trainings)
+    ./b2p2 bench climbing --seeds 1 --methods ga
+
+Figures printed (targets of issue 6):
+- wall time of 40 generations x 100 individuals on the thesis training stair (target <= 120 s);
+- per training seed: success on the thesis grid of Fig. 5.21 (physical reading, target 16/16),
+  on >= 200 unseen random stairs (rise 0.10-0.22, run 0.22-0.32, 5-12 steps, jitter, sensor
+  noise; target >= 90 % median over 5 seeds), tip-overs (target 0);
+- GA vs CMA-ES: evaluations to reach the GA's final best fitness, wall time, success rates;
+- the hand-written policy and the shipped weights artifact on the same sets, for reference.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+import numpy as np
+
+from b2p2_core.climbing.artifact import default_weights_path, load_weights
+from b2p2_core.climbing.evaluation import evaluate
+from b2p2_core.climbing.network import NetworkPolicy, hand_policy
+from b2p2_core.climbing.stairsets import random_stairs, thesis_grid
+from b2p2_core.climbing.training import Evaluator, train
+from b2p2_core.stairs import NAMED_STAIRS
+
+
+def score(policy, grid, rnd, noise_seed):
+    g = evaluate(policy, grid, noise_seed=noise_seed)
+    r = evaluate(policy, rnd, noise_seed=noise_seed + 1)
+    real = evaluate(policy, [NAMED_STAIRS["thesis_real"], NAMED_STAIRS["thesis_training"]], noise_seed=noise_seed + 2)
+    return {"grid": int(g.result.success.sum()), "grid_tips": g.tipovers,
+            "random": float(r.success_rate), "random_tips": r.tipovers,
+            "real_training": [bool(v) for v in real.result.success]}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--methods", default="ga,cmaes")
+    ap.add_argument("--generations", type=int, default=40)
+    ap.add_argument("--population", type=int, default=100)
+    ap.add_argument("--random", type=int, default=200)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+    grid = thesis_grid()
+    rnd = random_stairs(args.random, seed=424242)  # unseen: training uses the thesis training stair only
+    out: dict = {"runs": []}
+    print(f"grid: {len(grid)} stairs (runs 15-30 cm x rises 10-25 cm); random: {len(rnd)} stairs")
+    t0 = time.perf_counter()
+    hp = score(hand_policy, grid, rnd, 7)
+    print(f"hand-written policy: grid {hp['grid']}/16 (tips {hp['grid_tips']}), random {100 * hp['random']:.1f} % "
+          f"(tips {hp['random_tips']}), thesis real/training {hp['real_training']}  [{time.perf_counter() - t0:.1f} s]")
+    out["hand"] = hp
+    try:
+        w, spec, doc = load_weights(default_weights_path())
+        sp = score(NetworkPolicy(w[None, :], spec), grid, rnd, 7)
+        print(f"shipped artifact {doc.get('version')}: grid {sp['grid']}/16 (tips {sp['grid_tips']}), random "
+              f"{100 * sp['random']:.1f} % (tips {sp['random_tips']}), thesis real/training {sp['real_training']}")
+        out["shipped"] = sp
+    except (OSError, ValueError) as exc:
+        print(f"shipped artifact: {exc}")
+    methods = [m for m in args.methods.split(",") if m]
+    for seed in range(args.seeds):
+        ga_final = None
+        for meth in methods:
+            ev = Evaluator()
+            r = train(meth, ev, seed, args.generations, args.population)
+            s = score(NetworkPolicy(r.weights[None, :]), grid, rnd, 1000 + seed)
+            row = {"method": meth, "seed": seed, "wall_s": r.wall_time, "evaluations": r.evaluations,
+                   "best_fitness": r.best_fitness, **s, "history": r.history.rows}
+            if meth == "ga":
+                ga_final = r.best_fitness
+            out["runs"].append(row)
+            print(f"seed {seed} {meth:>5}: {args.generations}x{args.population} in {r.wall_time:6.1f} s, "
+                  f"best f {r.best_fitness:7.2f}, grid {s['grid']:2d}/16 (tips {s['grid_tips']}), "
+                  f"random {100 * s['random']:5.1f} % (tips {s['random_tips']}), real/training {s['real_training']}",
+                  flush=True)
+        if ga_final is not None:
+            for row in out["runs"]:
+                if row["seed"] == seed:
+                    e = next((h[5] for h in row["history"] if h[3] >= ga_final), None)
+                    row["evals_to_ga_final"] = e
+                    print(f"seed {seed} {row['method']:>5}: evaluations to reach the GA's final best "
+                          f"{ga_final:.2f}: {e if e is not None else 'not reached'}")
+    for meth in methods:
+        rows = [r for r in out["runs"] if r["method"] == meth]
+        if not rows:
+            continue
+        print(f"\n{meth}: median over {len(rows)} seeds: wall {statistics.median(r['wall_s'] for r in rows):.1f} s, "
+              f"grid {statistics.median(r['grid'] for r in rows)}/16, "
+              f"random {100 * statistics.median(r['random'] for r in rows):.1f} %, "
+              f"tip-overs (sum) {sum(r['grid_tips'] + r['random_tips'] for r in rows)}, "
+              f"evals to GA final (median) {statistics.median([r.get('evals_to_ga_final') or 10**9 for r in rows])}")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(out, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
