@@ -220,7 +220,9 @@ class _PtyBoard(threading.Thread):
 
     def __init__(self, name: str, drop_first: int = 0) -> None:
         super().__init__(daemon=True)
+        import tty
         self.master, slave = os.openpty()
+        tty.setraw(slave)
         self.path = os.ttyname(slave)
         os.close(slave)
         self.board = mb.MotorBoardEmulator(name)
@@ -235,8 +237,10 @@ class _PtyBoard(threading.Thread):
                 continue
             try:
                 data = os.read(self.master, 1024)
-            except OSError:
-                return
+            except OSError:  # EIO while no one holds the slave open yet
+                import time
+                time.sleep(0.01)
+                continue
             reply = self.board.feed(data)
             if reply and self.drop_first > 0:
                 self.drop_first -= 1

@@ -183,16 +183,20 @@ def test_mapping_and_safety_cases(mapping, processes, tmp_path):
         js.button(release, False)
 
         # engage the climber through the service
+        n_tw = len(g.twist)
         js.button(engage, True)
         wait_for(lambda: g.engage and g.engage[-1] == (True, "teleop"), 10, spin, "engage request")
+        # the stick is still forward: one motion command, then the single hand-over zero
+        wait_for(lambda: len(g.twist) > n_tw and g.twist[-1].linear.x == 0.0, 10, spin, "hand-over zero")
         js.button(engage, False)
         js.button(enable, False)                                    # deadman released while climbing
         wait_for(lambda: g.engage[-1] == (False, "teleop"), 10, spin, "disengage on release")
 
         # joystick loss while commanding: one zero command, then nothing
+        n_tw = len(g.twist)
         js.button(enable, True)
         js.axis(1, -32767)
-        wait_for(lambda: g.twist[-1].linear.x > 0.4, 10, spin, "moving again")
+        wait_for(lambda: len(g.twist) > n_tw and g.twist[-1].linear.x > 0.4, 10, spin, "moving again")
         t_loss = js.unplug()
         wait_for(lambda: g.twist[-1].linear.x == 0.0, 10, spin, "stop on joystick loss")
         k = len(g.twist) - 1
