@@ -24,7 +24,7 @@ import math
 from dataclasses import dataclass
 
 from ..robot import Robot
-from ..tension import tensioned_elongation
+from ..tension import elongation_band, tensioned_elongation
 
 
 @dataclass
@@ -53,7 +53,7 @@ class ScriptedClimber:
         self.lateral = lateral
         self.phase = "approach"
         self.stall_time = 3.0      # s without progress before raising the front again
-        self.theta_rate = 0.5      # rad/s of the θ ramp: slow enough for l = f(θ) to follow (lead screw 0.05 m/s)
+        self.theta_rate = 1.0      # rad/s of the θ ramp (the motor's own limit)
         self._theta_cmd: float | None = None
         self._last_time: float | None = None
         self._best = (-math.inf, 0.0)  # (best progress m, time it was reached s)
@@ -89,8 +89,13 @@ class ScriptedClimber:
         ref = self.heading - max(-0.3, min(0.3, self.lateral_gain * (y - self.lateral)))
         err = math.atan2(math.sin(ref - yaw), math.cos(ref - yaw))
         dv = max(-0.5 * self.speed, min(0.5 * self.speed, self.heading_gain * err * self.robot.track_gauge))
-        # l follows the tensioned law of the *measured* θ, so the perimeter stays K while θ moves.
-        l_cmd = self._l(theta if theta_measured is None else theta_measured)
+        # l follows the tensioned law of the *measured* θ (perimeter K while θ rises); while θ
+        # comes down it is first shortened to f(target), inside the relaxed band of the measured
+        # θ (slack but on the pulleys), so a lagging lead screw never over-stretches the belt.
+        th_m = theta if theta_measured is None else theta_measured
+        l_cmd = min(self._l(th_m), self._l(theta))
+        lo, _ = elongation_band(self.robot, th_m)
+        l_cmd = max(l_cmd, float(lo) + 0.005)
         return ClimbCommand(self.speed - dv, self.speed + dv, theta, l_cmd, self.phase)
 
 
