@@ -14,8 +14,9 @@ the simulator's sanity gates (b2p2_core.sim.scripts.ScriptedClimber: front up on
 front down once the chassis hooked the nosing, θ = 0 while climbing, heading kept), and
 sends it on the teleop topics (cmd_vel, front_part/command, source "scripted_operator").
 For the last-step pair it climbs the same two-step stair twice, tensioned throughout, or
-switching to relaxed mode for the last step (θ = 0, l commanded to its lower end, which the
-tension servo keeps at the slackest posture the track guides allow).
+switching to relaxed mode for the last step, once the rear axle is 0.40 m from the last nosing
+(θ = 0, l commanded to its lower end, which the tension servo keeps at the slackest posture
+the track guides allow).
 
     ./b2p2 shell -c 'python bags/make_samples.py curb_teleop'
     python bags/make_samples.py all            # (with the environment sourced)
@@ -48,6 +49,9 @@ SAMPLES = {
     "last_step_relaxed": ("2x0.15x0.28", "relaxed_last", 60.0, 0.13),
     "stair_autonomous": ("3x0.15x0.28", "autonomous", 90.0, 0.20),
 }
+
+
+RELAX_BEFORE = 0.40  # m: rear axle this close (along x) to the last nosing -> relaxed mode
 
 
 def _py(module: str, *args: str) -> list[str]:
@@ -122,7 +126,7 @@ def run_sample(name: str, out_dir: Path, keep_logs: bool = False) -> dict:
             g.start("stair_climber", _py("b2p2_control.nodes.stair_climber", "--ros-args", "--params-file",
                                          str(share / "stair_climber.yaml"), "-p", "use_sim_time:=true"))
         g.start("recorder", _py("b2p2_control.nodes.recorder", "-o", str(bag), "--use-sim-time",
-                                "-x", "/diagnostics|/recorder/status"))
+                                "-x", "/diagnostics|/recorder/status|/clock"))  # player --clock makes /clock
         rclpy.init()
         node = rclpy.create_node("scripted_operator", parameter_overrides=[
             Parameter("use_sim_time", Parameter.Type.BOOL, True)])
@@ -167,7 +171,10 @@ def run_sample(name: str, out_dir: Path, keep_logs: bool = False) -> dict:
             fc = FrontPartCommand(mode=FrontPartCommand.MODE_TENSIONED, command_type=FrontPartCommand.COMMAND_POSITION,
                                   theta=float(c.theta), elongation=math.nan, source="scripted_operator")
             fc.header.stamp = node.get_clock().now().to_msg()
-            if mode == "relaxed_last" and len(nos) and gt.steps_climbed >= len(nos) - 1 and c.phase == "climb":
+            # relaxed for the last step: once the front part is over the last nosing and the rear
+            # axle within RELAX_BEFORE of it (in the tensioned run the last mass transfer starts
+            # with the rear axle 0.27 m behind the last nosing), i.e. between the two transfers
+            if mode == "relaxed_last" and len(nos) and c.phase == "climb" and x >= nos[-1, 0] - RELAX_BEFORE:
                 relaxed = True
             if relaxed:
                 # relaxed: θ kept at 0, l asked at its lower end; the servo keeps it in the feasible
