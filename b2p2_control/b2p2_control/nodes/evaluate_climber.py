@@ -8,12 +8,14 @@
 The grid uses the PHYSICAL reading of Fig. 5.21: runs 15-30 cm x rises 10-25 cm (the
 thesis's header reads the other way, which would put 10 cm treads under the robot).
 --simulator pybullet runs the same stairs in the pybullet simulator of b2p2_core.sim
-when it provides a climbing entry point (see the doc); quasi-static is the default.
+(in process, the node's ClimberCore at 20 Hz; about real time per stair, so use it on a
+few stairs or the grid); quasi-static is the default.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from typing import Sequence
 
@@ -31,6 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=12345, help="seed of the random stairs and of the sensor noise")
     p.add_argument("--no-noise", action="store_true", help="perfect sensors")
     p.add_argument("--simulator", choices=("quasi-static", "pybullet"), default="quasi-static")
+    p.add_argument("--timeout", type=float, default=150.0, help="pybullet: simulated seconds per stair")
     p.add_argument("--picture", default=None, help="PNG of the climb on the first stair")
     return p
 
@@ -61,16 +64,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"evaluate_climber: cannot load weights: {exc}", file=sys.stderr)
             return 2
         policy, label = NetworkPolicy(w[None, :], spec), f"{doc.get('name')} {doc.get('version')} ({path})"
-    if args.simulator == "pybullet":
-        try:
-            from b2p2_core.sim import climbing_eval  # type: ignore[attr-defined]
-        except ImportError:
-            print("evaluate_climber: the pybullet simulator has no climbing evaluation entry point "
-                  "(b2p2_core.sim.climbing_eval) yet; use --simulator quasi-static", file=sys.stderr)
-            return 3
-        raise SystemExit(climbing_eval.main(args, policy))  # pragma: no cover
-    noise = None if args.no_noise else args.seed
-    print(f"controller: {label}; simulator: quasi-static")
     sets = []
     if args.stair:
         sets.append(("stairs", [parse_stair_spec(s) for s in args.stair]))
@@ -80,6 +73,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         sets.append(("random", random_stairs(args.random, args.seed)))
     if not sets:
         sets.append(("stairs", [parse_stair_spec("thesis_real")]))
+    if args.simulator == "pybullet":
+        if args.policy != "network":
+            print("evaluate_climber: --simulator pybullet runs the network (the node's logic)", file=sys.stderr)
+            return 2
+        from b2p2_core.climbing.pybullet_eval import run_stair
+
+        print(f"controller: {label}; simulator: pybullet (b2p2_core.sim, in process, node logic at 20 Hz)")
+        for kind, stairs in sets:
+            print(f"\n== {kind} (pybullet) ==")
+            ok = tips = 0
+            for st in stairs:
+                o = run_stair(w, spec, st, timeout=args.timeout, seed=args.seed)
+                ok += o.success
+                tips += o.tipped
+                print(f"{(st.name or 'stair')[:32]:<32} {o.n_steps:>5} {o.steps_climbed:>7} "
+                      f"{'OK' if o.success else ('TIPPED' if o.tipped else 'NOK'):>8} "
+                      f"{math.degrees(o.max_inclination):>7.1f}° {o.time:>6.1f}s  {o.reason}", flush=True)
+            print(f"success {ok}/{len(stairs)} ({100 * ok / len(stairs):.1f} %), tip-overs {tips}")
+        return 0
+    noise = None if args.no_noise else args.seed
+    print(f"controller: {label}; simulator: quasi-static")
     first = True
     for kind, stairs in sets:
         ev = evaluate(policy, stairs, noise_seed=noise, record=bool(args.picture) and first)

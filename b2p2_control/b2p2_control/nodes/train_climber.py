@@ -23,6 +23,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--stair", action="append", default=None,
                    help="training stair(s): name, YAML file or NxRISExRUN (default: thesis_training)")
+    p.add_argument("--fresh-random", type=int, default=0,
+                   help="deviation: add N fresh random stairs per generation to the training set (default 0)")
     p.add_argument("--out", default=None, help="write the best weights artifact (YAML) here")
     p.add_argument("--plot", default=None, help="write the learning curve (PNG) here (cf. Fig. 5.19)")
     p.add_argument("--json", default=None, help="write the history as JSON here")
@@ -50,7 +52,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     methods = ["ga", "cmaes"] if args.compare else [args.method]
     results = {}
     for meth in methods:
-        ev = Evaluator(stairs=tuple(stairs))
+        ev = Evaluator(stairs=tuple(stairs), fresh_random=args.fresh_random)
         bar = tqdm(total=args.generations, desc=meth, disable=args.no_progress, unit="gen")
 
         def cb(gen, hist, bar=bar):
@@ -85,6 +87,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                          provenance={"method": best.method, "seed": best.seed, "generations": args.generations,
                                      "population": args.population, "best_fitness": best.best_fitness,
                                      "training_stairs": [s.name for s in stairs],
+                                     "fresh_random_per_generation": args.fresh_random,
                                      "command": "train_climber " + " ".join(raw)})
         print(f"weights: {p}")
     return 0

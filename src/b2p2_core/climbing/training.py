@@ -27,7 +27,7 @@ class FitnessSpec:
     s_beta: float = 1.2  # rad, Seuil_beta: bonus if the max inclination stays below
     s_beta_rate: float = 3.0  # rad/s, Seuil_beta_dot
     k_energy: float = 300.0  # per (rad per step) of mean |delta theta|
-    tip_penalty: float = 100.0  # deviation: a tip-over costs this much (the thesis is silent)
+    tip_penalty: float = 200.0  # deviation: a tip-over costs this much (the thesis is silent)
 
 
 def fitness(res: SimResult, spec: FitnessSpec = FitnessSpec()) -> np.ndarray:
@@ -56,13 +56,21 @@ class Evaluator:
     cfg: SimConfig = field(default_factory=SimConfig)
     net: NetworkSpec = field(default_factory=NetworkSpec)
     fit: FitnessSpec = field(default_factory=FitnessSpec)
+    #: deviation (off by default): this many fresh random stairs per generation, drawn
+    #: from the generation's seed (disjoint from the benchmark's), added to the training set
+    fresh_random: int = 0
     evaluations: int = 0
 
     def __call__(self, pop: np.ndarray, noise_seed: int) -> tuple[np.ndarray, SimResult]:
         """Mean fitness over the stairs for each row of ``pop`` (N, 15)."""
         pop = np.atleast_2d(pop)
-        n, s = pop.shape[0], len(self.stairs)
-        batch = StairBatch.from_stairs([st for st in self.stairs for _ in range(n)])
+        stairs = list(self.stairs)
+        if self.fresh_random:
+            from .stairsets import random_stairs
+
+            stairs += random_stairs(self.fresh_random, seed=9_000_000 + noise_seed)
+        n, s = pop.shape[0], len(stairs)
+        batch = StairBatch.from_stairs([st for st in stairs for _ in range(n)])
         w = np.tile(pop, (s, 1))
         res = simulate(NetworkPolicy(w, self.net), batch, self.model, self.cfg, noise_seeds=noise_seed)
         f = fitness(res, self.fit).reshape(s, n).mean(0)

@@ -1,0 +1,86 @@
+"""Run the climber's runtime logic (the node's ClimberCore) in the pybullet simulator, in process.
+
+Uses the simulator engineer's :mod:`b2p2_core.sim` (Simulation, SimSensors, worlds): the
+same network and the same safety/phase logic as the ``stair_climber`` node, fed by the
+simulated SHARP beams (the nearest of the four front beams, measured from the IR support:
+``distance_reference = sensor``), the simulated front inclinometer γ and the θ encoder
+(β = γ − θ), at the node's 20 Hz. Tracks: the forward speed with the heading kept by a
+proportional correction on the ground-truth yaw (the thesis uses its lateral IR sensors,
+§5.7). The full ROS graph (simulator → drivers → climber → tension servo) is the bringup's
+job; this entry point gives the pybullet figures next to the quasi-static ones.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..stairs import Stair
+from .controller import ClimberConfig, ClimberCore
+from .network import NetworkSpec
+
+
+@dataclass
+class PybulletOutcome:
+    success: bool
+    tipped: bool
+    steps_climbed: int
+    n_steps: int
+    time: float
+    max_inclination: float
+    reason: str
+
+
+def run_stair(weights: np.ndarray, spec: NetworkSpec, stair: Stair, timeout: float = 120.0,
+              speed: float = 0.20, seed: int = 0) -> PybulletOutcome:
+    from ..sim.engine import Simulation
+    from ..sim.sensors import SensorConfig, SimSensors
+    from ..sim.world import world_from_mapping
+
+    world = world_from_mapping({"name": stair.name or "stair", "obstacles": [{"type": "stair", "stair": stair.to_mapping()}]})
+    sim = Simulation(world=world)
+    try:
+        sensors = SimSensors(sim, SensorConfig(seed=seed))
+        core = ClimberCore(weights, spec, ClimberConfig(forward_speed=speed, distance_reference="sensor",
+                                                        sensor_timeout=1e9, done_time=1e9,
+                                                        max_inclination=math.radians(80.0)))
+        dt = sim.params.time_step
+        per = max(1, int(round(0.05 / dt)))
+        nos = world.nosings()
+        x_goal = float(nos[-1, 0]) + 0.4 if len(nos) else 1.0
+        engaged = False
+        g = sim.ground_truth()
+        while sim.time < timeout:
+            snap = sensors.sample()
+            fd = [d for d in snap.front_distance if math.isfinite(d)]
+            js = sim.joint_state()
+            now = sim.time
+            core.on_distance(min(fd) if fd else math.inf, now)
+            core.on_front(snap.gamma, now)
+            core.on_chassis(-g.pitch, now)
+            core.on_joints(js.position[2], js.position[3], now)
+            if not engaged:
+                ok, why = core.request(True, "pybullet_eval", now)
+                engaged = ok
+            out = core.step(now)
+            if not out.engaged:
+                sim.command_tracks(0.0, 0.0)
+                return PybulletOutcome(False, g.tipped_over, g.steps_climbed, len(stair.steps), sim.time,
+                                       g.max_inclination, out.reason)
+            err = math.atan2(math.sin(-g.yaw), math.cos(-g.yaw))
+            dv = max(-0.5 * speed, min(0.5 * speed, 0.8 * err * sim.robot.track_gauge))
+            sim.command_tracks(out.speed - dv, out.speed + dv)
+            sim.command_front(out.theta, out.elongation)
+            sim.step(per)
+            g = sim.ground_truth()
+            if g.tipped_over:
+                return PybulletOutcome(False, True, g.steps_climbed, len(stair.steps), sim.time, g.max_inclination,
+                                       "tipped over")
+            if g.position[0] > x_goal:
+                return PybulletOutcome(True, False, g.steps_climbed, len(stair.steps), sim.time, g.max_inclination,
+                                       "top reached")
+        return PybulletOutcome(False, False, g.steps_climbed, len(stair.steps), sim.time, g.max_inclination, "timeout")
+    finally:
+        sim.close()
