@@ -39,11 +39,11 @@ def _nodes(context, *_args, **_kwargs):
                  "log_dir": f"{run_dir}/logs", "mode": mode}
     actions = []
     for spec in system.select(mode, hosts, {"joystick": joystick}):
-        params = [str(resolve_package_file(ref, _share)) for ref in spec.params_files]
+        params = [str(resolve_package_file(substitute(ref, variables), _share)) for ref in spec.params_files]
         inline = {k: substitute(v, variables) for k, v in
                   {**system.mode_parameters.get(mode, {}), **spec.parameters}.items()}
         actions.append(Node(
-            package=spec.package, executable=spec.executable, name=spec.name,
+            package=spec.package, executable=spec.executable, name=spec.node_name,
             parameters=[*params, inline] if inline else params,
             arguments=[str(substitute(a, variables)) for a in spec.args],
             remappings=list(spec.remappings.items()), output="screen",

@@ -62,13 +62,24 @@ class ClimbMission(Node):
                 self.get_logger().error("the stair climber or the simulator never came up")
                 return 3
             spin()
-        future = self.engage.call_async(EngageClimber.Request(engage=True, source="climb_mission"))
-        while not future.done():
+        # The climber refuses while its inputs are not yet fresh (drivers starting): ask again
+        # once a second until it accepts or the start-up time is over.
+        last_try = -1.0
+        while True:
+            if time.monotonic() - last_try >= 1.0:
+                last_try = time.monotonic()
+                future = self.engage.call_async(EngageClimber.Request(engage=True, source="climb_mission"))
+                while not future.done():
+                    spin()
+                reply = future.result()
+                if reply is not None and reply.success:
+                    break
+                why = reply.message if reply else "no reply"
+                if time.monotonic() - t0 > self.startup_timeout:
+                    self.get_logger().error(f"engage refused: {why}")
+                    return 3
+                self.get_logger().info(f"engage refused for now ({why}); asking again", throttle_duration_sec=5.0)
             spin()
-        reply = future.result()
-        if reply is None or not reply.success:
-            self.get_logger().error(f"engage refused: {reply.message if reply else 'no reply'}")
-            return 1
         self.get_logger().info(f"climber engaged: {reply.message}")
         start = self.get_clock().now()
         while True:

@@ -20,6 +20,7 @@ YAML layout::
         required: true                       # if it dies, the whole system stops
         when: joystick                       # optional condition, evaluated by the caller
         ready_log: "ready"                   # optional: a line in its output that means ready
+        node: tension_servo                  # optional ROS node name (default: name)
         until: false                         # true: the system ends when this process exits
     variables: {world: thesis_real}          # ${name} in args/parameters; the caller adds run_dir, bag_dir
     finally:                                 # commands run after everything stopped (e.g. analysis)
@@ -59,6 +60,11 @@ class ProcessSpec:
     when: str = ""
     ready_log: str = ""
     until: bool = False  # the system ends when this process exits (its code is the system's)
+    node: str = ""  # ROS node name (default: the process name); keys its parameter-file section
+
+    @property
+    def node_name(self) -> str:
+        return self.node or self.name
 
 
 @dataclass(frozen=True)
@@ -117,6 +123,7 @@ def system_from_mapping(data: Mapping[str, Any], source: str = "") -> SystemSpec
                 when=str(item.get("when", "")),
                 ready_log=str(item.get("ready_log", "")),
                 until=bool(item.get("until", False)),
+                node=str(item.get("node", "")),
             )
         except (KeyError, TypeError) as exc:
             raise ValueError(f"system file: process #{i}: missing or bad field {exc}") from exc
@@ -185,9 +192,9 @@ def ros_arguments(spec: ProcessSpec, mode_parameters: Mapping[str, Any], share_o
                   variables: Mapping[str, str] | None = None) -> list[str]:
     """The command-line arguments ``ros2 run`` would be given for this process."""
     var = dict(variables or {})
-    argv = [str(substitute(a, var)) for a in spec.args] + ["--ros-args", "-r", f"__node:={spec.name}"]
+    argv = [str(substitute(a, var)) for a in spec.args] + ["--ros-args", "-r", f"__node:={spec.node_name}"]
     for ref in spec.params_files:
-        argv += ["--params-file", str(resolve_package_file(ref, share_of))]
+        argv += ["--params-file", str(resolve_package_file(substitute(ref, var), share_of))]
     merged = {**mode_parameters, **spec.parameters, **(extra_parameters or {})}
     for k, v in merged.items():
         argv += ["-p", f"{k}:={_param_value(substitute(v, var))}"]

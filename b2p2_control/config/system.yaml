@@ -1,0 +1,121 @@
+# The whole B2P2 system, declaratively: read by `ros2 run b2p2_control bringup` (this
+# environment: ./b2p2 sim) and by b2p2_control/launch/b2p2.launch.py (a real Jazzy
+# install), so both start the same processes with the same parameter files.
+#
+# Modes:  sim       the pybullet robot, drivers on its pseudo-terminals, autonomous climb
+#         teleop    the same robot (simulated unless hardware), the joystick drives, the
+#                   climber engaged by a button
+#         hardware  drivers on the real serial ports and a real joystick, no simulator
+# Hosts:  robot     the robot's computer;  operator  the joystick + teleop station
+# ${...}  variables below, plus run_dir, bag_dir, log_dir, mode (given by the bringup)
+
+modes: [sim, teleop, hardware]
+
+variables:
+  world: thesis_real          # stair or world of the simulator (a name, a YAML path, 10x0.20x0.25)
+  steps: "10"                 # steps the mission expects (thesis_real: 10)
+  rtf: "1.0"                  # simulator real-time factor: 1 = real time (the nodes keep up), 0 = as fast as possible
+  mission_timeout: "240.0"    # s of simulated time for the autonomous climb
+  gamepad: teleop_xbox        # teleop mapping: teleop_xbox or teleop_ps4
+
+mode_defaults:
+  sim: {use_sim_time: true}
+  teleop: {use_sim_time: true}
+  hardware: {use_sim_time: false}
+
+processes:
+  - name: b2p2_sim
+    package: b2p2_sim
+    executable: sim
+    modes: [sim, teleop]
+    parameters:
+      world: ${world}
+      run_dir: ${run_dir}/devices
+      real_time_factor: ${rtf}
+    ready_log: "serial device motor_elongation_joint"
+    required: true
+
+  - name: motor_driver
+    package: b2p2_control
+    executable: motor_driver
+    params_files: [b2p2_control/config/motor_driver.yaml]
+    parameters:
+      ports: ["${run_dir}/devices/motor_left_track_joint", "${run_dir}/devices/motor_right_track_joint",
+              "${run_dir}/devices/motor_front_joint", "${run_dir}/devices/motor_elongation_joint"]
+    modes: [sim, teleop]
+    required: true
+
+  - name: motor_driver_hw
+    node: motor_driver
+    package: b2p2_control
+    executable: motor_driver
+    params_files: [b2p2_control/config/motor_driver.yaml]   # the udev names of the real boards
+    modes: [hardware]
+    required: true
+
+  - name: sensor_board_driver
+    package: b2p2_control
+    executable: sensor_board_driver
+    params_files: [b2p2_control/config/sensor_board_driver.yaml]
+    parameters: {port: "${run_dir}/devices/sensor_board"}
+    modes: [sim, teleop]
+    required: true
+
+  - name: sensor_board_driver_hw
+    node: sensor_board_driver
+    package: b2p2_control
+    executable: sensor_board_driver
+    params_files: [b2p2_control/config/sensor_board_driver.yaml]
+    modes: [hardware]
+    required: true
+
+  - name: tension_servo
+    package: b2p2_control
+    executable: tension_servo
+    params_files: [b2p2_control/config/tension_servo.yaml]
+    required: true
+
+  - name: stair_climber
+    package: b2p2_control
+    executable: stair_climber
+    params_files: [b2p2_control/config/stair_climber.yaml]
+    required: true
+
+  - name: planner
+    package: b2p2_planning
+    executable: planner
+    params_files: [b2p2_planning/config/planner.yaml]
+
+  - name: joy_driver
+    package: b2p2_control
+    executable: joy_driver
+    params_files: [b2p2_control/config/joy_driver.yaml]
+    host: operator
+    when: joystick
+    parameters: {use_sim_time: false}   # joystick events are wall-clock stamped
+
+  - name: teleop
+    package: b2p2_control
+    executable: teleop
+    params_files: ["b2p2_control/config/${gamepad}.yaml"]
+    host: operator
+
+  - name: recorder
+    package: b2p2_control
+    executable: recorder
+    params_files: [b2p2_control/config/recorder.yaml]
+    args: [--all, --output, "${bag_dir}"]
+
+  - name: climb_mission
+    package: b2p2_control
+    executable: climb_mission
+    modes: [sim]
+    parameters: {steps: "${steps}", timeout: "${mission_timeout}"}
+    until: true
+
+finally:
+  - name: analysis
+    package: b2p2_control
+    executable: bag
+    modes: [sim, teleop]
+    args: [analyze, "${bag_dir}", -o, "${run_dir}/analysis"]
