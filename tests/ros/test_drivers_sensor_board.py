@@ -212,6 +212,22 @@ def test_unplug_replug_and_wrong_baud(rig):
         assert proc.alive()
 
 
+def settle(L: Listener, spin, quiet: float = 1.0) -> None:
+    """Wait until frames_ok has not changed over status messages spanning ``quiet`` s."""
+    hist: list = []
+
+    def still() -> bool:
+        st = L.last("sensor_board/status")
+        t = st.header.stamp.sec + 1e-9 * st.header.stamp.nanosec
+        if not hist or hist[-1][0] != t:
+            hist.append((t, st.frames_ok))
+        recent = [f for (tt, f) in hist if tt >= t - quiet]
+        return len(recent) >= 3 and hist[0][0] <= t - quiet and len(set(recent)) == 1 and \
+            any(f == recent[0] for tt, f in hist if tt <= t - quiet)
+
+    wait_for(still, 30, spin, "frame counter settled")
+
+
 def test_node_fuzz_thousands_of_streams_every_following_frame_recovered(rig):
     """3000 garbage chunks (random, bit-flipped frames, truncated frames, fake headers), each
     followed by one valid frame: the node survives and decodes exactly those 3000 frames."""
@@ -223,9 +239,7 @@ def test_node_fuzz_thousands_of_streams_every_following_frame_recovered(rig):
                  spin, "connected")
         streamer.paused.set()
         # let the last streamed frames drain, then take the baseline
-        base_seen = []
-        wait_for(lambda: (base_seen.append(L.last("sensor_board/status").frames_ok) or len(base_seen) > 3
-                          and base_seen[-1] == base_seen[-4]), 10, lambda t: spin(0.1), "stream drained")
+        settle(L, spin)
         base = L.last("sensor_board/status")
         enc = streamer.enc  # continue the board's own sequence
         other = sb.SensorFrameEncoder(first_seq=30000)
@@ -252,9 +266,7 @@ def test_node_fuzz_thousands_of_streams_every_following_frame_recovered(rig):
             if w == 0:
                 spin(0.001)
         wait_for(lambda: L.last("sensor_board/status").frames_ok >= base.frames_ok + n, 60, spin, "all frames")
-        observe_seen = []
-        wait_for(lambda: (observe_seen.append(L.last("sensor_board/status").frames_ok) or len(observe_seen) > 3
-                          and observe_seen[-1] == observe_seen[-4]), 10, lambda t: spin(0.1), "settled")
+        settle(L, spin)
         st = L.last("sensor_board/status")
         assert st.frames_ok - base.frames_ok == n
         assert st.sequence_gaps == base.sequence_gaps

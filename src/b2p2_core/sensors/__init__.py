@@ -5,4 +5,6 @@
   inclinometers, raw counts <-> angles.
 - :mod:`b2p2_core.sensors.range_filter`: per-sensor outlier rejection / filtering and
   the fused distance to the step.
+- :mod:`b2p2_core.sensors.board`: a decoded sensor-board frame -> SI readings (the
+  sensor_board_driver's core).
 """
