@@ -49,7 +49,7 @@ class Listener:
         from b2p2_msgs.msg import SensorBoardStatus
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.qos import qos_profile_sensor_data
-        from sensor_msgs.msg import Imu, Range
+        from sensor_msgs.msg import Imu, JointState, Range
 
         self.msgs: dict[str, list] = {}
         for topic, typ, qos in [("ir/front_0", Range, qos_profile_sensor_data),
@@ -61,6 +61,7 @@ class Listener:
                                 ("imu/chassis", Imu, qos_profile_sensor_data),
                                 ("imu/front", Imu, qos_profile_sensor_data),
                                 ("sensor_board/status", SensorBoardStatus, 10),
+                                ("sensor_board/joint_states", JointState, 10),
                                 ("/diagnostics", DiagnosticArray, 10)]:
             self.msgs[topic] = []
             node.create_subscription(typ, topic, lambda m, t=topic: self.msgs[t].append(m), qos)
@@ -88,7 +89,8 @@ def test_valid_stream_decodes_exactly(rig):
     dev, scene, streamer, proc = rig
     with spinning_node("listener") as (node, spin):
         L = Listener(node)
-        wait_for(lambda: len(L.msgs["ir/front_3"]) >= 5 and len(L.msgs["imu/front"]) >= 5, 30, spin, "ranges and imu")
+        wait_for(lambda: len(L.msgs["ir/front_3"]) >= 5 and len(L.msgs["imu/front"]) >= 5 and
+                 L.msgs["sensor_board/joint_states"], 30, spin, "ranges, imu, servo")
         r = L.last("ir/front_3")
         assert r.range == pytest.approx(0.25, abs=2e-3)  # mV quantisation only
         assert r.radiation_type == 1 and r.min_range == pytest.approx(0.10) and r.max_range == pytest.approx(0.80)
@@ -103,6 +105,8 @@ def test_valid_stream_decodes_exactly(rig):
         roll = math.atan2(2 * (q.w * q.x + q.y * q.z), 1 - 2 * (q.x ** 2 + q.y ** 2))
         pitch = math.asin(2 * (q.w * q.y - q.z * q.x))
         assert roll == pytest.approx(0.1, abs=3e-3) and pitch == pytest.approx(-0.2, abs=3e-3)
+        servo = L.last("sensor_board/joint_states")
+        assert servo.name == ["ir_support_joint"] and servo.position[0] == pytest.approx(math.radians(-12.34))
         assert list(imu.angular_velocity_covariance)[0] == -1.0 and list(imu.linear_acceleration_covariance)[0] == -1.0
         assert imu.orientation_covariance[8] == pytest.approx(1e6) and 0 < imu.orientation_covariance[0] < 1e-3
         fq = L.last("imu/front").orientation

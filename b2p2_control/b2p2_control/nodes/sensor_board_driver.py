@@ -8,6 +8,8 @@ and publishes:
   ir/distance      sensor_msgs/Range: fused distance nose -> step (NaN when invalid)
   imu/chassis, imu/front   sensor_msgs/Imu, orientation only (REP 145: angular velocity and
       linear acceleration covariance[0] = -1, yaw variance `yaw_variance`), every frame
+  sensor_board/joint_states  sensor_msgs/JointState `ir_support_joint`: the stabilised IR
+      support servo's angle (rad), every frame (none while the board reports it unknown)
   sensor_board/status  b2p2_msgs/SensorBoardStatus and /diagnostics, at `status_rate`.
 Reconnects when the device vanishes and returns (also when `port` is a symlink that is
 re-pointed). Subscribes to joint_states for the elongation l (nose offset).
@@ -99,6 +101,8 @@ class SensorBoardDriver(Node):
         self.pub_dist = self.create_publisher(Range, "ir/distance", qos)
         self.pub_imu_c = self.create_publisher(Imu, "imu/chassis", qos)
         self.pub_imu_f = self.create_publisher(Imu, "imu/front", qos)
+        self.servo_joint = p("servo_joint", "ir_support_joint", "joint name of the IR support servo angle")
+        self.pub_servo = self.create_publisher(JointState, "sensor_board/joint_states", 10)
         self.pub_status = self.create_publisher(SensorBoardStatus, "sensor_board/status", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(JointState, "joint_states", self._on_joints, 10)
@@ -109,6 +113,7 @@ class SensorBoardDriver(Node):
         self.frame_times: deque[float] = deque(maxlen=1000)
         self.last_frame = 0.0
         self.last_flags = 0
+        self.last_servo = math.nan
         self.warned_missing = False
         self.publish_errors = 0
         self._stop = threading.Event()
@@ -217,6 +222,13 @@ class SensorBoardDriver(Node):
                                          r.chassis_variance, r.chassis_valid))
         self.pub_imu_f.publish(self._imu(self.frames["front_imu"], stamp, r.front_roll, r.front_pitch,
                                          r.front_variance, r.front_valid and r.chassis_valid))
+        if math.isfinite(r.servo_angle):
+            js = JointState()
+            js.header.stamp = stamp
+            js.name = [self.servo_joint]
+            js.position = [float(r.servo_angle)]
+            self.pub_servo.publish(js)
+        self.last_servo = r.servo_angle
         for w in r.warnings:
             self.get_logger().warning(f"sensor board: {w}", throttle_duration_sec=5.0)
 
@@ -253,7 +265,8 @@ class SensorBoardDriver(Node):
             level, msg = DiagnosticStatus.OK, f"{rate} frames/s"
         values = dict(s, reconnects=self.link.reconnects, losses=self.link.losses, frame_rate=rate,
                       ir_outliers=self.conv.outliers, ir_invalid=self.conv.invalid_readings,
-                      publish_errors=self.publish_errors, port=self.port, baud_rate=self.baud)
+                      publish_errors=self.publish_errors, port=self.port, baud_rate=self.baud,
+                      servo_angle=self.last_servo, flags=hex(self.last_flags))
         arr = DiagnosticArray()
         arr.header.stamp = m.header.stamp
         arr.status = [diag_status(f"{self.get_name()}: sensor board", self.port, level, msg, values)]
