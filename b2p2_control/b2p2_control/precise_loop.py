@@ -27,12 +27,16 @@ class LoopStats:
         self.lateness: deque[float] = deque(maxlen=capacity)
         self.overruns = 0
         self.ticks = 0
+        self.body_max = 0.0        # longest tick body, s
+        self.late_events = 0       # ticks started more than 2 ms after their deadline
         self.nominal = 0.0
         self._lock = threading.Lock()
 
     def record(self, period: float | None, late: float) -> None:
         with self._lock:
             self.ticks += 1
+            if late > 0.002:
+                self.late_events += 1
             if period is not None:
                 self.periods.append(period)
             self.lateness.append(late)
@@ -42,7 +46,8 @@ class LoopStats:
         with self._lock:
             per = np.array(self.periods, dtype=float)
             late = np.array(self.lateness, dtype=float)
-            out: dict[str, float] = {"ticks": float(self.ticks), "overruns": float(self.overruns)}
+            out: dict[str, float] = {"ticks": float(self.ticks), "overruns": float(self.overruns),
+                                     "late_events": float(self.late_events), "body_max": self.body_max}
         if per.size:
             err = np.abs(per - self.nominal)
             out.update(period_mean=float(per.mean()), period_error_p50=float(np.percentile(err, 50)),
@@ -115,6 +120,7 @@ class PreciseLoop:
             except Exception as exc:  # noqa: BLE001 - the loop must survive a bad tick
                 self.errors += 1
                 self.last_error = f"{exc.__class__.__name__}: {exc}"
+            self.stats.body_max = max(self.stats.body_max, clock() - now)
             next_t += self.period
             behind = clock() - next_t
             if behind > self.period:

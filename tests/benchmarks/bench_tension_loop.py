@@ -215,7 +215,8 @@ def main() -> int:
 
             print(f"  node loop period error: p50 {ms('period_error_p50')} ms  p99 {ms('period_error_p99')} ms  "
                   f"max {ms('period_error_max')} ms; lateness p99 {ms('lateness_p99')} ms, "
-                  f"overruns {n.get('overruns', '?')}; scheduler {n.get('scheduler', '?')}, "
+                  f"overruns {n.get('overruns', '?')}, ticks > 2 ms late {n.get('late_events', '?')}, longest tick body "
+                  f"{ms('body_max')} ms; scheduler {n.get('scheduler', '?')}, "
                   f"executor {n.get('executor_scheduler', '?')}")
         else:
             print("  node loop statistics: no /diagnostics received")
