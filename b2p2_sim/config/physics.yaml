@@ -6,7 +6,9 @@ solver_iterations: 30             # chosen: the belt model needs no more (measur
 sub_steps: 0
 gravity: 9.81
 track_friction: 1.5               # μ belt/ground, chosen: high end of rubber on wood/concrete (0.8-1.5); 1.2 stalls on 0.20 m risers (doc)
-track_lateral_scale: 0.05        # lateral μ = 0.05 μ (anisotropic friction): chosen so skid-steering turns follow the command (doc)
+track_lateral_scale: 0.05         # lateral μ = 0.05 μ while turning (anisotropic friction): skid-steering turns follow the command (doc)
+track_lateral_scale_straight: 0.6 # lateral μ = 0.6 μ with equal belt speeds: no sideways sliding on stairs (doc)
+track_lateral_blend: 0.02         # m/s: scale = turning + (straight - turning) exp(-|v_left - v_right| / blend)
 body_friction: 0.3                # chassis/front bodies between the tracks (metal)
 world_friction: 1.0               # pybullet multiplies the two μ of a contact
 element_mass: 0.04                # kg per belt element (12), taken from the solids

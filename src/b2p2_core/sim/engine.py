@@ -111,6 +111,7 @@ class Simulation:
         self.j_front = self.joint_index[r.front.name]
         self.j_elong = self.joint_index[r.elongation.name]
         self.j_track = {"left": self.joint_index[r.left_track_joint], "right": self.joint_index[r.right_track_joint]}
+        self._element_links = [self.link_index[e.link] for e in self.elements]
         self._set_dynamics()
         c.resetJointState(self.body, self.j_front, theta0)
         c.resetJointState(self.body, self.j_elong, l0)
@@ -124,6 +125,7 @@ class Simulation:
         self.belt_speed = {"left": 0.0, "right": 0.0}   # m/s, the drive motors' actual speed
         self._locked = {"left": False, "right": False}   # belt at rest, held in position
         self._motor_cache: dict[str, tuple] = {}          # last motor settings sent to pybullet
+        self._lateral_scale = -1.0
         self._lock_angles: dict[str, list[float]] = {"left": [], "right": []}
         self.track_travel = {"left": 0.0, "right": 0.0}  # m of belt driven (integrated)
         self.tension = TensionMonitor(r)
@@ -256,6 +258,14 @@ class Simulation:
                 idx.append(j); vel.append(-v); force.append(f)
         if idx:
             c.setJointMotorControlArray(self.body, idx, pybullet.VELOCITY_CONTROL, targetVelocities=vel, forces=force)
+        # Skid steering: box friction resists the lateral sliding of a turn too much, so the
+        # lateral friction drops while a turn is asked (belt speeds differ) and is high otherwise.
+        dv = abs(self.belt_speed["left"] - self.belt_speed["right"])
+        scale = p.track_lateral_scale + (p.track_lateral_scale_straight - p.track_lateral_scale) * math.exp(-dv / p.track_lateral_blend)
+        if abs(scale - self._lateral_scale) > 0.01 or (scale != self._lateral_scale and dv == 0.0):
+            self._lateral_scale = scale
+            for j in self._element_links:
+                c.changeDynamics(self.body, j, anisotropicFriction=[1.0, scale, 1.0])
         for name, j, lim in ((r.front.name, self.j_front, r.front), (r.elongation.name, self.j_elong, r.elongation)):
             m = self.motors[name]
             if m.mode == MODE_POSITION or m.mode == MODE_HOLD:

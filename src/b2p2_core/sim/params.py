@@ -37,7 +37,9 @@ class SimParams:
     sub_steps: int = 0                       # pybullet numSubSteps (0: none)
     gravity: float = 9.81                    # m/s^2
     track_friction: float = 1.5              # Coulomb μ of the belt surface (rubber on wood/concrete)
-    track_lateral_scale: float = 0.05        # anisotropic friction: lateral μ = scale · μ (skid steering)
+    track_lateral_scale: float = 0.05        # anisotropic friction: lateral μ = scale · μ while turning (skid steering)
+    track_lateral_scale_straight: float = 0.6  # lateral μ scale with equal belt speeds (no turn asked)
+    track_lateral_blend: float = 0.02        # m/s of belt-speed difference over which the scale goes from straight to turning
     body_friction: float = 0.3               # μ of the chassis / front-part bodies between the tracks
     world_friction: float = 1.0              # μ of the ground and the stairs (pybullet multiplies)
     element_mass: float = 0.04               # kg of each belt element (taken from its solid, total kept)
