@@ -2,9 +2,10 @@
 
 The mission of the main job: waits until the stair climber and the simulator's ground
 truth are up, engages the climber (b2p2_msgs/srv/EngageClimber), then watches
-sim/ground_truth and stair_climber/state. Exit code: 0 when the robot reached the top
-(all steps climbed, or the climber reports DONE), 1 if it tipped over or the climber
-faulted, 2 on timeout (sim time when use_sim_time is set), 3 if the graph never came up.
+sim/ground_truth and stair_climber/state. The simulator's ground truth is the judge.
+Exit code: 0 when the robot reached the top (steps_climbed >= steps; with steps = 0,
+the climber's DONE), 1 if it tipped over, the climber faulted or declared the top too
+early, 2 on timeout (sim time when use_sim_time is set), 3 if the graph never came up.
 """
 
 from __future__ import annotations
@@ -94,11 +95,17 @@ class ClimbMission(Node):
             if self.state is not None and self.state.state == ClimberState.STATE_FAULT:
                 self.get_logger().error(f"climber fault: {self.state.reason}")
                 return 1
-            top = (self.steps and t is not None and t.steps_climbed >= self.steps) or (
-                self.state is not None and self.state.state == ClimberState.STATE_DONE)
-            if top:
-                self.get_logger().info("the robot reached the top")
+            if self.steps and t is not None and t.steps_climbed >= self.steps:
+                self.get_logger().info(f"the robot reached the top ({t.steps_climbed} steps)")
                 return 0
+            if self.state is not None and self.state.state == ClimberState.STATE_DONE:
+                if not self.steps:
+                    self.get_logger().info("the climber reports the top")
+                    return 0
+                # The ground truth is the judge: a climber that stops early has failed.
+                got = t.steps_climbed if t is not None else 0
+                self.get_logger().error(f"the climber declared the top after {got}/{self.steps} steps")
+                return 1
             if (self.get_clock().now() - start).nanoseconds * 1e-9 > self.timeout:
                 self.get_logger().error(f"timeout: {self.last_steps} steps in {self.timeout:.0f} s")
                 return 2
