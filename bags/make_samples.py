@@ -7,7 +7,7 @@ recorder:
     sim (b2p2_sim, pybullet, direct_io, /clock)  --joint_states-->  tension_servo
     sim sensor-board pty --> sensor_board_driver --> imu/*, ir/*, sensor_board/status
     operator (this script)  --cmd_vel, front_part/command-->  tension_servo --actuators/command--> sim
-    recorder --use-sim-time (every topic)  -> bags/<name>/
+    recorder --use-sim-time (every topic)  -> bags/samples/<name>/
 
 The operator plays the part of the teleoperator: it drives with the command sequence of
 the simulator's sanity gates (b2p2_core.sim.scripts.ScriptedClimber: front up on approach,
@@ -260,7 +260,7 @@ def _autonomous(node, truth, result, timeout, x_end, g, bag, work, keep_logs) ->
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("samples", nargs="+", help=f"sample names ({', '.join(SAMPLES)}) or 'all'")
-    ap.add_argument("-o", "--output", default=str(HERE), help="directory of the bags (default bags/)")
+    ap.add_argument("-o", "--output", default=str(HERE / "samples"), help="directory of the bags (default bags/samples/)")
     ap.add_argument("--keep-logs", action="store_true", help="keep the nodes' logs (printed)")
     a = ap.parse_args()
     names = list(SAMPLES) if a.samples == ["all"] else a.samples

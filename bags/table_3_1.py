@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
 """Thesis Table 3.1 / Fig. 3.12 from the two last-step sample bags (tensioned vs relaxed).
 
-Analyses bags/last_step_tensioned and bags/last_step_relaxed with b2p2_core.bag.analysis,
+Analyses bags/samples/last_step_tensioned and bags/samples/last_step_relaxed with b2p2_core.bag.analysis,
 takes the last mass transfer of each (the last step of the stair) and writes
 bags/table_3_1.md (the three figures per mode beside the thesis's) and
 bags/table_3_1.png (chassis inclination with the mass transfer marked, tensioned left,
 relaxed right, like Fig. 3.12).
 
     python bags/table_3_1.py            # (environment sourced: source tools/env.sh)
+    python bags/table_3_1.py --runs 2   # plus two fresh pairs (a few minutes), mean [min, max]
 """
 
 from __future__ import annotations
@@ -46,8 +47,8 @@ def _servo_during(bag: Path, mt: dict) -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--tensioned", default=str(HERE / "last_step_tensioned"))
-    ap.add_argument("--relaxed", default=str(HERE / "last_step_relaxed"))
+    ap.add_argument("--tensioned", default=str(HERE / "samples" / "last_step_tensioned"))
+    ap.add_argument("--relaxed", default=str(HERE / "samples" / "last_step_relaxed"))
     ap.add_argument("-o", "--output", default=str(HERE))
     ap.add_argument("--runs", type=int, default=0,
                     help="also regenerate this many extra tensioned/relaxed pairs (temporary) and average")
