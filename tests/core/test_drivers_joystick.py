@@ -92,3 +92,23 @@ def test_fifo_stand_in_read_and_loss(tmp_path):
     r = dev.read(2.0)
     assert r.lost and "end of stream" in r.lost
     dev.close()
+
+
+def test_evdev_mapping_matches_joydev_order_and_trigger_rest():
+    from b2p2_core.joystick.evdev_map import (ABS_RZ, ABS_Y, BTN_A, BTN_TL, XPAD_AXES, XPAD_BUTTONS, EvdevMapper,
+                                              joydev_button_order)
+    from b2p2_core.joystick.events import EV_ABS, EV_KEY
+
+    m = EvdevMapper(XPAD_AXES, XPAD_BUTTONS)
+    s = JoyState(autorepeat_rate=0.0)
+    for ev in m.init_events():
+        s.apply(ev)
+    s.mark_ready()
+    assert len(s.axes) == 8 and len(s.buttons) == 11
+    assert s.axes[2] == 1.0 and s.axes[5] == 1.0 and s.axes[0] == 0.0   # triggers at rest read +1.0
+    s.apply(m.translate(InputEvent(0, 0, EV_ABS, ABS_Y, -32768)))
+    s.apply(m.translate(InputEvent(0, 0, EV_ABS, ABS_RZ, 255)))
+    s.apply(m.translate(InputEvent(0, 0, EV_KEY, BTN_TL, 1)))
+    assert s.axes[1] == 1.0 and s.axes[5] == -1.0 and s.buttons[4] == 1   # same indices as the js API
+    assert m.translate(InputEvent(0, 0, EV_KEY, BTN_A, 2)) is None          # key repeat is no change
+    assert joydev_button_order([0x130, 0x120, 0x100, 0x2C0]) == [0x120, 0x130, 0x2C0, 0x100]

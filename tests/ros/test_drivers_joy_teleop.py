@@ -250,3 +250,34 @@ def test_joy_silence_timeout_and_no_device_warning(processes, tmp_path):
         js2.plug()
         wait_for(lambda: got, 20, spin, "hot-plugged device publishes")
         assert got[0].axes[2] == 1.0
+
+
+def test_evdev_backend_stand_in(processes, tmp_path):
+    """backend:=evdev reading struct input_event from a FIFO: joydev numbering, trigger rest +1."""
+    from b2p2_core.joystick.evdev_map import ABS_RZ, ABS_Y, BTN_TL
+    from b2p2_core.joystick.events import EV_ABS, EV_KEY, EV_SYN, InputEvent
+
+    fifo = tmp_path / "event5"
+    os.mkfifo(fifo)
+    p = processes.start(python_node("b2p2_control.nodes.joy_driver", "--ros-args", "-p", f"dev:={fifo}",
+                                    "-p", "backend:=evdev", "-p", "reconnect_period:=0.05"), name="joy_evdev")
+    with spinning_node("evdev_test") as (node, spin):
+        from sensor_msgs.msg import Joy
+        got: list = []
+        node.create_subscription(Joy, "joy", got.append, 10)
+        box: dict = {}
+        t = threading.Thread(target=lambda: box.setdefault("fd", os.open(fifo, os.O_WRONLY)), daemon=True)
+        t.start()
+        t.join(20)
+        fd = box["fd"]
+        syn = InputEvent(1, 0, EV_SYN, 0, 0).pack()
+        os.write(fd, syn)
+        wait_for(lambda: got, 20, spin, "first Joy")
+        assert len(got[0].axes) == 8 and len(got[0].buttons) == 11
+        assert got[0].axes[2] == 1.0 and got[0].axes[5] == 1.0 and got[0].axes[1] == 0.0
+        os.write(fd, InputEvent(1, 1, EV_ABS, ABS_Y, -32768).pack() + InputEvent(1, 1, EV_ABS, ABS_RZ, 255).pack()
+                 + InputEvent(1, 1, EV_KEY, BTN_TL, 1).pack() + syn)
+        wait_for(lambda: got[-1].axes[1] == 1.0 and got[-1].axes[5] == -1.0 and got[-1].buttons[4] == 1, 10, spin,
+                 "events mapped like joydev")
+        os.close(fd)
+        assert p.alive()

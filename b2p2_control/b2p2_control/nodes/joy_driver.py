@@ -8,6 +8,8 @@ Axes follow joy: +1 stick up / left, a released trigger +1.0 and pressed -1.0; t
 kernel's init burst gives every axis its true value before the first message, so a
 trigger never reads 0 at rest. Hot-plug: the device is polled for every
 `reconnect_period` s; a clear warning names what was looked for and what exists.
+backend:=evdev reads /dev/input/event* (struct input_event) instead, numbered like joydev
+so the same mappings apply; device_id is then the N-th /dev/input/by-id/*-event-joystick.
 Also publishes joy/connected (std_msgs/Bool, reliable, transient_local) at once on
 connect / loss, so teleop stops without waiting for its Joy timeout, and /diagnostics.
 """
@@ -24,8 +26,9 @@ from sensor_msgs.msg import Joy
 from std_msgs.msg import Bool
 
 from b2p2_control.drivers_common import declare, diag_status, run_node
-from b2p2_core.joystick.device import JoystickDevice, list_joysticks, resolve
-from b2p2_core.joystick.events import EventParser
+from b2p2_core.joystick.device import JoystickDevice, list_evdev_joysticks, list_joysticks, resolve, resolve_evdev
+from b2p2_core.joystick.evdev_map import XPAD_AXES, XPAD_BUTTONS, AxisInfo, EvdevMapper, mapper_from_device
+from b2p2_core.joystick.events import EventParser, InputEvent
 from b2p2_core.joystick.state import JoyState
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -48,12 +51,25 @@ class JoyDriver(Node):
         sticky = p("sticky_buttons", False, "a press toggles the button, a release does nothing", read_only=True)
         self.reconnect_period = p("reconnect_period", 0.5, "s between polls for a missing device", 0.01, 60.0)
         self.frame_id = p("frame_id", "joy", "header.frame_id of Joy", read_only=True)
+        self.backend = p("backend", "js", "'js' (joystick API, /dev/input/jsN) or 'evdev' (/dev/input/event*)",
+                         read_only=True)
+        if self.backend not in ("js", "evdev"):
+            raise ValueError("backend must be 'js' or 'evdev'")
+        ax = p("evdev_axes", [a.code for a in XPAD_AXES], "evdev stand-in without ioctls: ABS codes", read_only=True)
+        amin = p("evdev_axis_min", [a.minimum for a in XPAD_AXES], "evdev stand-in: axis minima", read_only=True)
+        amax = p("evdev_axis_max", [a.maximum for a in XPAD_AXES], "evdev stand-in: axis maxima", read_only=True)
+        btn = p("evdev_buttons", list(XPAD_BUTTONS), "evdev stand-in: key codes", read_only=True)
+        if not len(ax) == len(amin) == len(amax):
+            raise ValueError("evdev_axes, evdev_axis_min and evdev_axis_max need the same length")
+        self.standin_axes = [AxisInfo(int(c), int(lo), int(hi)) for c, lo, hi in zip(ax, amin, amax)]
+        self.standin_buttons = [int(b) for b in btn]
+        self.mapper: EvdevMapper | None = None
         self.state = JoyState(deadzone=deadzone, sticky_buttons=sticky, coalesce_interval=coalesce / 1000.0,
                               autorepeat_rate=rate)
         self.pub = self.create_publisher(Joy, "joy", 10)
         self.pub_conn = self.create_publisher(Bool, "joy/connected", LATCHED)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.parser = EventParser()
+        self.parser = EventParser(evdev=self.backend == "evdev")
         self.device: JoystickDevice | None = None
         self.connected = False
         self.losses = 0
@@ -96,10 +112,12 @@ class JoyDriver(Node):
         self._set_connected(False, why)
 
     def _open(self) -> bool:
-        path = resolve(self.dev, self.device_id, self.device_name)
+        evdev = self.backend == "evdev"
+        path = (resolve_evdev if evdev else resolve)(self.dev, self.device_id, self.device_name)
         if path is None:
             if not self.warned:
-                found = ", ".join(f"{p} ({n or 'unnamed'})" for p, n in list_joysticks()) or "none"
+                found = ", ".join(f"{p} ({n or 'unnamed'})"
+                                  for p, n in (list_evdev_joysticks() if evdev else list_joysticks())) or "none"
                 self.get_logger().warning(f"no joystick found for {self._what()}; joysticks present: {found}. "
                                           f"Polling every {self.reconnect_period:.1f} s (hot-plug).")
                 self.warned = True
@@ -114,6 +132,13 @@ class JoyDriver(Node):
         self.warned = False
         self.state.reset()
         self.state._grow(self.device.axes, self.device.buttons)
+        if evdev:
+            real = mapper_from_device(path) if self.device.is_char_device else None
+            self.mapper = real or EvdevMapper(self.standin_axes, self.standin_buttons)
+            for ev in self.mapper.init_events():  # the device's current state = the init burst
+                self.state.apply(ev)
+            if real is not None:
+                self.state.mark_ready()
         return True
 
     def _loop(self) -> None:
@@ -134,15 +159,21 @@ class JoyDriver(Node):
                     self._stop.wait(min(0.1, self.reconnect_period))
                 continue
             if res.data:
-                for ev in self.parser.feed(res.data):
+                events = self.parser.feed(res.data)
+                if self.mapper is not None and self.backend == "evdev":
+                    if not self.state.ready:
+                        self.state.mark_ready()  # stand-in: first bytes = device present
+                    events = [j for j in (self.mapper.translate(e) for e in events if isinstance(e, InputEvent))
+                              if j is not None]
+                for ev in events:
                     self.state.apply(ev)
                     if self.state.ready and self.state.button_pending:
                         # like joy_linux: every button change gets its own message, so a
                         # press and release read together are both seen
                         self._set_connected(True)
                         self._publish(time.monotonic())
-            elif self.state.events and not self.state.ready:
-                self.state.mark_ready()
+            elif self.state.events and not self.state.ready and dev.got_data:
+                self.state.mark_ready()  # the init burst is over
             now = time.monotonic()
             if self.state.ready and not self.connected:
                 self._set_connected(True)
@@ -168,7 +199,7 @@ class JoyDriver(Node):
         arr.status = [diag_status(f"{self.get_name()}: joystick", path or self._what(), level, msg, {
             "connected": self.connected, "connects": self.connects, "losses": self.losses,
             "messages": self.published, "events": self.state.events, "axes": len(self.state.axes),
-            "buttons": len(self.state.buttons), "unknown_events": self.parser.unknown})]
+            "buttons": len(self.state.buttons), "unknown_events": self.parser.unknown, "backend": self.backend})]
         self.pub_diag.publish(arr)
 
     def close(self) -> None:

@@ -81,6 +81,28 @@ def resolve(dev: str, device_id: int, device_name_wanted: str, pattern: str = "/
     return path if os.path.exists(path) else None
 
 
+def list_evdev_joysticks() -> list[tuple[str, str]]:
+    """[(path, name)] of evdev gamepads: /dev/input/by-id/*-event-joystick, sorted."""
+    out = []
+    for link in sorted(glob.glob("/dev/input/by-id/*-event-joystick")):
+        real = os.path.realpath(link)
+        out.append((real, name_of_path(real)))
+    return out
+
+
+def resolve_evdev(dev: str, device_id: int, device_name_wanted: str) -> str | None:
+    """evdev counterpart of :func:`resolve`: device_id = N-th gamepad of /dev/input/by-id."""
+    if dev:
+        return dev if os.path.exists(dev) else None
+    pads = list_evdev_joysticks()
+    if device_name_wanted:
+        for path, name in pads or [(p, name_of_path(p)) for p in sorted(glob.glob("/dev/input/event*"))]:
+            if name == device_name_wanted:
+                return path
+        return None
+    return pads[device_id][0] if device_id < len(pads) else None
+
+
 @dataclass
 class ReadResult:
     data: bytes = b""
