@@ -188,3 +188,29 @@ def test_world_and_physics_yaml_errors_are_clear() -> None:
     mixed = load_world("mixed")
     assert len(mixed.nosings()) == 5
     assert "<robot" in sim_urdf(load_robot(), load_sim_params())
+
+
+def test_ground_truth_at_rest_cog_zmp_margin() -> None:
+    import numpy as np
+
+    with Simulation(world=load_world("flat")) as sim:
+        sim.step(240)
+        g = sim.ground_truth()
+        r = sim.robot
+        # Hand-computed CoG (θ = 0, l = f(0)): each solid's CoG, the chosen offset on S1.
+        l0 = sim.joint_state().position[3]
+        off = sim.params.mass_model.chassis_cog_offset
+        xs = [(r.chassis.mass, r.chassis.cog[0] + off[0]), (r.front_solid.mass, r.axle_1_2 + r.front_solid.cog[0]),
+              (r.extension.mass, r.axle_1_2 + l0 + r.extension.cog[0])]
+        x_cog = sum(m * x for m, x in xs) / sum(m for m, _ in xs)
+        assert g.cog[0] - g.position[0] == pytest.approx(x_cog, abs=0.005)
+        # At rest the ZMP is the CoG's projection, on the ground.
+        assert g.zmp[0] == pytest.approx(g.cog[0], abs=0.005) and g.zmp[2] == pytest.approx(0.0, abs=0.002)
+        # Support polygon: the tracks' footprint; margin = distance to its nearest edge.
+        cts = np.array(g.contacts)
+        assert len(cts) >= 4
+        xmin, xmax = cts[:, 0].min(), cts[:, 0].max()
+        ymin, ymax = cts[:, 1].min(), cts[:, 1].max()
+        want = min(g.cog[0] - xmin, xmax - g.cog[0], g.cog[1] - ymin, ymax - g.cog[1])
+        assert g.stability_margin == pytest.approx(want, abs=0.01) and g.stability_margin > 0
+        assert not g.tipped_over and g.steps_climbed == 0

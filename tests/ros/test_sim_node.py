@@ -90,8 +90,14 @@ def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
         js = L.js[-1]
         i = list(js.name).index("left_track_joint")
         assert js.velocity[i] == pytest.approx(0.3 / R, rel=0.05)
-        # Clock is monotonic and runs faster than the wall clock (real_time_factor 3).
+        # Clock is monotonic; a use_sim_time node's clock follows it.
         assert all(b2 >= a2 for a2, b2 in zip(L.clock, L.clock[1:]))
+        from rclpy.parameter import Parameter
+
+        node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+        wait_for(lambda: node.get_clock().now().nanoseconds > 0, 10, spin, "sim time on the probe's clock")
+        now = node.get_clock().now().nanoseconds * 1e-9
+        assert abs(now - L.clock[-1]) < 0.5 and now < time.time() - 1e6  # simulated, not the epoch
         # Commands stop: the tracks stop after command_timeout.
         t_stop = _t(L.gt[-1].header.stamp)
         wait_for(lambda: _t(L.gt[-1].header.stamp) > t_stop + 1.5, 30, spin, "1.5 s without commands")
@@ -143,6 +149,7 @@ def test_unchanged_drivers_run_against_the_simulator(processes, tmp_path) -> Non
                                          "-p", f"port:={run / 'sensor_board'}"), name="sensor_board_driver")
     with spinning_node("sim_probe") as (node, spin):
         L = Listener(node)
+        wall0 = time.monotonic()
         wait_for(lambda: len(L.imu) > 5 and len(L.js) > 5 and len(L.gt) > 2, 90, spin,
                  "imu/chassis from sensor_board_driver and joint_states from motor_driver")
         q = L.imu[-1].orientation
@@ -158,5 +165,7 @@ def test_unchanged_drivers_run_against_the_simulator(processes, tmp_path) -> Non
             return abs(js.velocity[i] - 0.25 / R) < 0.1 * 0.25 / R and L.gt[-1].pose.position.x > x0 + 0.3
 
         wait_for(driving, 60, spin, "the robot driven through motor_driver -> pty -> simulator")
+        # real_time_factor 1: simulated time never runs ahead of the wall clock.
+        assert L.clock[-1] <= (time.monotonic() - wall0) * 1.1 + 3.0
     for p in (sim, motor, sensor):
         assert p.alive(), p.output()
