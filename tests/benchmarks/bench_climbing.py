@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import time
 
@@ -72,11 +73,16 @@ def main() -> int:
             r = train(meth, ev, seed, args.generations, args.population)
             s = score(NetworkPolicy(r.weights[None, :]), grid, rnd, 1000 + seed)
             row = {"method": meth, "seed": seed, "wall_s": r.wall_time, "evaluations": r.evaluations,
-                   "best_fitness": r.best_fitness, **s, "history": r.history.rows}
+                   "best_fitness": r.best_fitness, **s, "history": r.history.rows,
+                   "weights": [float(v) for v in r.weights], "cpu_s": r.cpu_time}
             if meth == "ga":
                 ga_final = r.best_fitness
             out["runs"].append(row)
-            print(f"seed {seed} {meth:>5}: {args.generations}x{args.population} in {r.wall_time:6.1f} s, "
+            if args.json:
+                with open(args.json, "w", encoding="utf-8") as fh:
+                    json.dump(out, fh, indent=1)
+            print(f"seed {seed} {meth:>5}: {args.generations}x{args.population} in {r.wall_time:6.1f} s wall "
+                  f"({r.cpu_time:.1f} s CPU, load {os.getloadavg()[0]:.1f}), "
                   f"best f {r.best_fitness:7.2f}, grid {s['grid']:2d}/16 (tips {s['grid_tips']}), "
                   f"random {100 * s['random']:5.1f} % (tips {s['random_tips']}), real/training {s['real_training']}",
                   flush=True)
@@ -95,7 +101,11 @@ def main() -> int:
               f"grid {statistics.median(r['grid'] for r in rows)}/16, "
               f"random {100 * statistics.median(r['random'] for r in rows):.1f} %, "
               f"tip-overs (sum) {sum(r['grid_tips'] + r['random_tips'] for r in rows)}, "
+              f"CPU {statistics.median(r['cpu_s'] for r in rows):.1f} s, "
               f"evals to GA final (median) {statistics.median([r.get('evals_to_ga_final') or 10**9 for r in rows])}")
+        if args.json:
+            with open(args.json, "w", encoding="utf-8") as fh:
+                json.dump(out, fh, indent=1)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(out, fh, indent=1)

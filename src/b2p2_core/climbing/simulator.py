@@ -56,6 +56,7 @@ class SimConfig:
     lift_tol: float = 0.002  # m a drive may raise the CoG beyond what the translation does
     contact_tol: float = 0.003  # m: columns this close to bearing are contacts
     tip_pitch: float = float(np.radians(80.0))
+    tip_steps: int = 4  # consecutive steps with the CoG behind the rearmost contact -> tip-over
     stuck_time: float = 3.0  # s without 1 cm of progress -> stuck
     goal_margin: float = 0.08  # m past the last nosing for the rear axle: success
     budget_factor: float = 2.5  # step budget = factor x path length / drive_step + 100
@@ -277,6 +278,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
     rate_max = np.zeros(bsz)
     dtheta_sum = np.zeros(bsz)
     blocked_n = np.zeros(bsz)
+    behind_n = np.zeros(bsz, dtype=int)
     steps = np.zeros(bsz)
     stuck_steps = int(round(cfg.stuck_time / dt))
     tr: dict[str, list[np.ndarray]] = {k: [] for k in ("x1", "z1", "beta", "theta", "l", "distance")}
@@ -363,7 +365,13 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
                 tr[k].append(v.copy())
             dd = np.full(bsz, np.nan); dd[idx] = d
             tr["distance"].append(dd)
-        tip = (cogx < rear_x - 1e-3) | (np.abs(nb) > cfg.tip_pitch)
+        # static criterion: the CoG behind the rearmost contact. A robot balanced on a
+        # nosing rocks back onto the support behind it within a step or two (gravity
+        # pass); it tips over when it stays behind for tip_steps steps or pitches beyond
+        # tip_pitch.
+        behind = cogx < rear_x - 1e-3
+        behind_n[idx] = np.where(behind, behind_n[idx] + 1, 0)
+        tip = (behind_n[idx] >= cfg.tip_steps) | (np.abs(nb) > cfg.tip_pitch)
         win = (nx1 >= x_goal[idx]) & ~tip
         improved = nx1 > best_x[idx] + 0.01
         best_x[idx] = np.where(improved, nx1, best_x[idx])

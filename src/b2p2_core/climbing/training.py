@@ -103,6 +103,7 @@ class TrainResult:
     history: History
     wall_time: float
     evaluations: int
+    cpu_time: float = 0.0
 
 
 def roulette_reproduction(pop: np.ndarray, f: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -127,6 +128,7 @@ def train_ga(evaluator: Evaluator, seed: int, generations: int = 40, popsize: in
     hist = History()
     best_w, best_f = pop[0].copy(), -np.inf
     t0 = time.perf_counter()
+    c0 = time.process_time()
     start_evals = evaluator.evaluations
     for gen in range(generations):
         f, res = evaluator(pop, noise_seed=seed * 10007 + gen)
@@ -146,7 +148,8 @@ def train_ga(evaluator: Evaluator, seed: int, generations: int = 40, popsize: in
         gene = rng.integers(0, N_WEIGHTS, size=n_mut)
         new[who, gene] = rng.uniform(-1.0, 1.0, size=n_mut)
         pop = new
-    return TrainResult("ga", seed, best_w, best_f, hist, time.perf_counter() - t0, evaluator.evaluations - start_evals)
+    return TrainResult("ga", seed, best_w, best_f, hist, time.perf_counter() - t0, evaluator.evaluations - start_evals,
+                       time.process_time() - c0)
 
 
 def train_cmaes(evaluator: Evaluator, seed: int, generations: int = 40, popsize: int = 100,
@@ -162,6 +165,7 @@ def train_cmaes(evaluator: Evaluator, seed: int, generations: int = 40, popsize:
     hist = History()
     best_w, best_f = x0.copy(), -np.inf
     t0 = time.perf_counter()
+    c0 = time.process_time()
     start_evals = evaluator.evaluations
     for gen in range(generations):
         pop = np.asarray(es.ask())
@@ -174,7 +178,8 @@ def train_cmaes(evaluator: Evaluator, seed: int, generations: int = 40, popsize:
                           evaluator.evaluations - start_evals, time.perf_counter() - t0))
         if callback:
             callback(gen, hist)
-    return TrainResult("cmaes", seed, best_w, best_f, hist, time.perf_counter() - t0, evaluator.evaluations - start_evals)
+    return TrainResult("cmaes", seed, best_w, best_f, hist, time.perf_counter() - t0, evaluator.evaluations - start_evals,
+                       time.process_time() - c0)
 
 
 def train(method: str, evaluator: Evaluator, seed: int, generations: int = 40, popsize: int = 100,
