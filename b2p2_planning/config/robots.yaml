@@ -26,11 +26,12 @@ robots:
     upper: [pi/2, 20]
     track: [49, 50]
     epsilon: 0.00390625
-  # Thesis §4.5 (4.34, 4.35): B is not given; chosen B = 10 (see b2p2_planning/doc/planner.md).
+  # Thesis §4.5 (4.34, 4.35): B is not given; chosen B = 15: with B = 10 the H123 region (wheel 4 inside
+  # the triangle 1-2-3, Fig. 4.23) is a sliver of one box at 1/64 (see b2p2_planning/doc/planner.md).
   thesis_2stage:
     stages: 2
-    base_length: 10
+    base_length: 15
     lower: [-pi, 5, -pi, 5]
     upper: [pi, 20, pi, 20]
     track: [59, 62]
-    epsilon: 0.03125              # 1/32: seconds; the benchmark uses 1/64
+    epsilon: 0.015625             # 1/64: ~10-20 s the first time, then read from the cache

@@ -42,9 +42,10 @@ class BoxEvaluation:
 class Evaluator:
     """Evaluates all envelopes of one robot on batches of boxes (lo, hi of shape (N, 2n))."""
 
-    def __init__(self, model: CompiledModel, base_length: float) -> None:
+    def __init__(self, model: CompiledModel, base_length: float, centred: bool = False) -> None:
         self.model = model
         self.base_length = float(base_length)
+        self.centred = centred
 
     def _links(self, lo: Arr, hi: Arr) -> list[ia.IBatch]:
         n = lo.shape[0]
@@ -54,30 +55,19 @@ class Evaluator:
         return out
 
     def _pairs(self, lo: Arr, hi: Arr, links: list[ia.IBatch]):
-        s_terms, c_terms = {}, {}
+        s_terms, c_terms, cos_terms = {}, {}, {}
         for a, b in self.model.pairs:
             psi = (lo[:, 2 * a], hi[:, 2 * a])  # q_{2(a+1)-1}, 0-based column 2a
             for j in range(a + 2, b + 1):
                 psi = ia.add(psi, (lo[:, 2 * j - 2], hi[:, 2 * j - 2]))
             prod = ia.mul_nonneg(links[a], links[b])
+            cs = ia.cos(psi)
             s_terms[a, b] = ia.mul(prod, ia.sin(psi))
-            c_terms[a, b] = ia.mul(prod, ia.cos(psi))
-        return s_terms, c_terms
+            c_terms[a, b] = ia.mul(prod, cs)
+            cos_terms[a, b] = cs
+        return s_terms, c_terms, cos_terms
 
-    def crosses(self, lo: Arr, hi: Arr) -> tuple[list[ia.IBatch], list[ia.IBatch]]:
-        """All unique cross products and distances of the model on the boxes."""
-        links = self._links(lo, hi)
-        s_terms, c_terms = self._pairs(lo, hi, links)
-        crosses = []
-        for terms in self.model.cross:
-            acc = None
-            for a, b, coef in terms:
-                t = ia.scale_int(s_terms[a, b], coef)
-                acc = t if acc is None else ia.add(acc, t)
-            if acc is None:
-                z = np.zeros(lo.shape[0])
-                acc = (z, z)
-            crosses.append(acc)
+    def _dists(self, links, c_terms) -> list[ia.IBatch]:
         dists = []
         for c in self.model.dists:
             nz = [k for k, v in enumerate(c) if v]
@@ -92,7 +82,69 @@ class Evaluator:
                 for b in nz[ia_ + 1:]:
                     acc = ia.add(acc, ia.scale_int(c_terms[a, b], 2 * c[a] * c[b]))
             dists.append(ia.sqrt(acc))
-        return crosses, dists
+        return dists
+
+    def crosses(self, lo: Arr, hi: Arr):
+        """All unique cross products and distances of the model on the boxes (natural extension)."""
+        links = self._links(lo, hi)
+        s_terms, c_terms, cos_terms = self._pairs(lo, hi, links)
+        crosses = []
+        for terms in self.model.cross:
+            acc = None
+            for a, b, coef in terms:
+                t = ia.scale_int(s_terms[a, b], coef)
+                acc = t if acc is None else ia.add(acc, t)
+            if acc is None:
+                z = np.zeros(lo.shape[0])
+                acc = (z, z)
+            crosses.append(acc)
+        self._last = (links, s_terms, c_terms, cos_terms)
+        return crosses, self._dists(links, c_terms)
+
+    def _dist_spreads(self, lo: Arr, hi: Arr, dists: list[ia.IBatch]):
+        """Mean-value form data: for each distance, |d/dx_k| bounds (magnitudes) over the box.
+
+        |V| with V = sum c_a ℓ_a u(Φ_a): d|V|/dℓ_k = c_k <V, u_k> / |V| in [-1, 1];
+        d|V|/dθ_j = -cross(P_j, Q_j) / |V| with P_j, Q_j the links before / from joint j."""
+        links, s_terms, _c, cos_terms = self._last
+        n, d = lo.shape
+        out = []
+        for di, c in enumerate(self.model.dists):
+            nz = [k for k, v in enumerate(c) if v]
+            mags = np.zeros((n, d))
+            if len(nz) == 1:
+                if nz[0] >= 1:
+                    mags[:, 2 * nz[0] - 1] = 1.0
+                out.append(mags)
+                continue
+            V = dists[di]
+            for k in nz:
+                if k == 0:
+                    continue
+                num = links[k]
+                for a in nz:
+                    if a == k:
+                        continue
+                    key = (min(a, k), max(a, k))
+                    num = ia.add(num, ia.scale_int(ia.mul(links[a], cos_terms[key]), c[a] * c[k]))
+                g = ia.div_pos(num, V)
+                mags[:, 2 * k - 1] = np.minimum(np.maximum(np.abs(g[0]), np.abs(g[1])), 1.0)
+            for j in range(1, self.model.n_links):
+                acc = None
+                for a in nz:
+                    if a >= j:
+                        continue
+                    for b in nz:
+                        if b < j:
+                            continue
+                        t = ia.scale_int(s_terms[a, b], c[a] * c[b])
+                        acc = t if acc is None else ia.add(acc, t)
+                if acc is None:
+                    continue
+                g = ia.div_pos(acc, V)
+                mags[:, 2 * j - 2] = np.maximum(np.abs(g[0]), np.abs(g[1]))
+            out.append(mags)
+        return out
 
     def envelope_csp(self, lo: Arr, hi: Arr, h: int, track_min: float, track_max: float):
         """The per-envelope CSP (4.28) S_H = {E_H >= 0, L_min <= L_H <= L_max} on boxes:
@@ -104,29 +156,43 @@ class Evaluator:
         for ci in env.constraints:
             inner &= crosses[ci][0] >= 0.0
             outer |= crosses[ci][1] < 0.0
-        acc = dists[env.edges[0]]
-        for di in env.edges[1:]:
-            acc = ia.add(acc, dists[di])
+        acc = ia.sum_nonneg([dists[di] for di in env.edges])
         inner &= (acc[0] >= track_min) & (acc[1] <= track_max)
         outer |= (acc[1] < track_min) | (acc[0] > track_max)
         return inner, outer
 
-    def evaluate(self, lo: Arr, hi: Arr) -> BoxEvaluation:
+    def evaluate(self, lo: Arr, hi: Arr, centred: bool | None = None) -> BoxEvaluation:
+        """All envelopes on the boxes. ``centred``: perimeters also by the mean-value form
+        L(m) + sum_k |dL/dx_k|([q]) r_k around the box centre m (radius r), intersected with the
+        natural extension. Measured on the 2-stage robot: +20 % inner boxes for 3 x the cost, so it
+        is off by default (``Evaluator.centred``)."""
+        if centred is None:
+            centred = self.centred
         crosses, dists = self.crosses(lo, hi)
         n, nh = lo.shape[0], len(self.model.envelopes)
+        neg = np.stack([c[1] < 0.0 for c in crosses])
         excluded = np.zeros((n, nh), dtype=bool)
         l_lo = np.zeros((n, nh))
         l_hi = np.zeros((n, nh))
-        neg = [c[1] < 0.0 for c in crosses]
+        if centred:
+            spreads = self._dist_spreads(lo, hi, dists)
+            mid = 0.5 * (lo + hi)
+            rad = ia.up(np.maximum(hi - mid, mid - lo))
+            links_m = self._links(mid, mid)
+            _s, c_m, _cs = self._pairs(mid, mid, links_m)
+            dists_m = self._dists(links_m, c_m)
         for h, env in enumerate(self.model.envelopes):
-            ex = np.zeros(n, dtype=bool)
-            for ci in env.constraints:
-                ex |= neg[ci]
-            excluded[:, h] = ex
-            acc = dists[env.edges[0]]
-            for di in env.edges[1:]:
-                acc = ia.add(acc, dists[di])
-            l_lo[:, h], l_hi[:, h] = acc
+            excluded[:, h] = np.any(neg[list(env.constraints)], axis=0)
+            lo_h, hi_h = ia.sum_nonneg([dists[di] for di in env.edges])
+            if centred:
+                lm, hm = ia.sum_nonneg([dists_m[di] for di in env.edges])
+                g = spreads[env.edges[0]].copy()
+                for di in env.edges[1:]:
+                    g += spreads[di]
+                spread = ia.up(np.sum(ia.up(g * (1.0 + 8 * 2.0 ** -50)) * rad, axis=1) * (1.0 + 8 * 2.0 ** -50))
+                lo_h = np.maximum(lo_h, ia.down(lm - spread))
+                hi_h = np.minimum(hi_h, ia.up(hm + spread))
+            l_lo[:, h], l_hi[:, h] = lo_h, hi_h
         cross_ok = np.ones(n, dtype=bool)
         cross_bad = np.zeros(n, dtype=bool)
         for i1, i2, i3, i4 in self.model.crossings:

@@ -4,9 +4,10 @@ An interval batch is a pair ``(lo, hi)`` of float64 arrays of the same shape: on
 interval per element, so one call evaluates a whole batch of boxes.
 
 Rounding. Every basic operation (+, -, *, sqrt) is computed in the hardware's
-round-to-nearest mode, which IEEE 754 makes correctly rounded (error <= 1/2 ulp); the
-lower bound is then moved one float down and the upper bound one float up with
-``np.nextafter``, so the exact real result is enclosed. This needs the process to run in
+round-to-nearest mode, which IEEE 754 makes correctly rounded (error <= 1/2 ulp, i.e.
+<= |x| 2^-53); the lower bound is then moved down and the upper bound up by |x| 2^-50 + 2^-1000
+(see :func:`down`), so the exact real result is enclosed (about 4 ulp of widening: cheaper than
+``np.nextafter``, which :func:`down_ulp` / :func:`up_ulp` still provide). This needs the process to run in
 round-to-nearest: codac (GAOL) switches the whole process to round-upward on import, so it
 must never be imported in a process that uses this module (see :func:`assert_round_to_nearest`).
 
@@ -47,13 +48,31 @@ def assert_round_to_nearest() -> None:
             "float64 arithmetic is not in round-to-nearest mode (was codac imported in this process?)")
 
 
+_REL = 2.0 ** -50  # 8 x the unit roundoff 2^-53
+_ABS = 2.0 ** -1000  # covers underflow (results below the normal range)
+
+
 def down(x: Arr) -> Arr:
-    """Largest float strictly below x (outward rounding of a lower bound)."""
-    return np.nextafter(x, _NINF)
+    """A float below the exact value whose round-to-nearest is x: x - (|x| 2^-50 + 2^-1000).
+
+    For a correctly rounded x, the exact value v satisfies |v - x| <= |x| 2^-53 (normal range)
+    or <= 2^-1075 (subnormal); the subtraction, itself rounded, still ends below v (8 x
+    margin). Four fast ufunc passes instead of np.nextafter (measured 3-4 x slower here)."""
+    return x - (np.abs(x) * _REL + _ABS)
 
 
 def up(x: Arr) -> Arr:
-    """Smallest float strictly above x (outward rounding of an upper bound)."""
+    """A float above the exact value whose round-to-nearest is x (see :func:`down`)."""
+    return x + (np.abs(x) * _REL + _ABS)
+
+
+def down_ulp(x: Arr) -> Arr:
+    """Largest float strictly below x."""
+    return np.nextafter(x, _NINF)
+
+
+def up_ulp(x: Arr) -> Arr:
+    """Smallest float strictly above x."""
     return np.nextafter(x, _PINF)
 
 
@@ -107,6 +126,31 @@ def sqrt(a: IBatch) -> IBatch:
     lo = np.maximum(a[0], 0.0)
     hi = np.maximum(a[1], 0.0)
     return np.maximum(down(np.sqrt(lo)), 0.0), up(np.sqrt(hi))
+
+
+def sum_nonneg(terms: list[IBatch]) -> IBatch:
+    """Sum of k intervals with non-negative bounds, rounded once at the end.
+
+    Recursive summation of k non-negative floats has error <= (k - 1) 2^-53 (1 + ...) * sum
+    (Higham, gamma_{k-1}); the bounds are widened by k 2^-51 relative, then outward rounded."""
+    lo = terms[0][0].copy()
+    hi = terms[0][1].copy()
+    for t in terms[1:]:
+        lo += t[0]
+        hi += t[1]
+    k = len(terms)
+    return np.maximum(down(lo * (1.0 - k * 2.0 ** -51)), 0.0), up(hi * (1.0 + k * 2.0 ** -51))
+
+
+def div_pos(a: IBatch, b: IBatch) -> IBatch:
+    """[a] / [b] for [b] > 0 (rows where b.lo <= 0 give [-inf, inf])."""
+    ok = b[0] > 0.0
+    bl = np.where(ok, b[0], 1.0)
+    bh = np.where(ok, b[1], 1.0)
+    q1, q2, q3, q4 = a[0] / bl, a[0] / bh, a[1] / bl, a[1] / bh
+    lo = down(np.minimum(np.minimum(q1, q2), np.minimum(q3, q4)))
+    hi = up(np.maximum(np.maximum(q1, q2), np.maximum(q3, q4)))
+    return np.where(ok, lo, -np.inf), np.where(ok, hi, np.inf)
 
 
 def _contains_critical(lo: Arr, hi: Arr, offset: float) -> NDArray[np.bool_]:

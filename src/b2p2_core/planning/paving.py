@@ -197,7 +197,8 @@ def touching(lo_a, hi_a, lo_b, hi_b, root_lo, root_hi, periodic, contact: str = 
 
 
 def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
-         progress: bool | None = None, chunk: int = 1 << 16, max_boxes: int = 20_000_000) -> Paving:
+         progress: bool | None = None, chunk: int = 1 << 16, max_boxes: int = 20_000_000,
+         angle_extra_cuts: int = 0) -> Paving:
     """SIVIA over all envelopes (Algorithm 2, union semantics) with the graph built while bisecting."""
     ia.assert_round_to_nearest()
     if not 0 < epsilon < 1:
@@ -210,6 +211,9 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
     st = _Store(d, nh)
     pending = st.add(root_lo[None], root_hi[None], np.zeros((1, d), dtype=np.int16))
     min_cut = int(np.ceil(np.log2(1.0 / epsilon)))  # split while 2^-min(cuts) > epsilon
+    # angle dimensions may be cut `angle_extra_cuts` more times than lengths (anisotropic resolution)
+    bias = np.zeros(d, dtype=np.int16)
+    bias[0::2] = angle_extra_cuts
     evaluated = 0
     bar = None
     if progress is None:
@@ -235,7 +239,7 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
         evaluated += pending.size
         t_eval += time.perf_counter() - ta
         und = ~inner & ~outer
-        cuts = st.cuts[pending]
+        cuts = st.cuts[pending] - bias
         can_split = cuts.min(axis=1) < min_cut
         split = und & can_split
         st.status[pending[inner]] = INNER
@@ -245,7 +249,7 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
         if st.n + 2 * parents.size > max_boxes:
             raise MemoryError(f"paving would exceed max_boxes={max_boxes}: raise epsilon")
         st.status[parents] = SPLIT
-        k = np.argmin(st.cuts[parents], axis=1)
+        k = np.argmin(st.cuts[parents] - bias, axis=1)
         plo, phi = st.lo[parents], st.hi[parents]
         rows = np.arange(parents.size)
         mid = 0.5 * (plo[rows, k] + phi[rows, k])
@@ -278,7 +282,7 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
     stats = {"evaluated": int(evaluated), "inner": int(inner_idx.size), "boundary": int(bnd.size),
              "edges": int(e.shape[0]), "generations": generation, "seconds": time.perf_counter() - t0,
              "seconds_eval": t_eval, "seconds_graph": t_graph, "method": "sivia", "contact": contact,
-             "forbid_crossing": forbid_crossing}
+             "forbid_crossing": forbid_crossing, "angle_extra_cuts": angle_extra_cuts}
     return Paving(config, float(epsilon), contact, st.lo[inner_idx].copy(), st.hi[inner_idx].copy(),
                   st.possible[inner_idx].copy(), e, st.lo[bnd].copy(), st.hi[bnd].copy(), model.names, stats)
 
@@ -335,17 +339,18 @@ def cache_dir() -> Path:
 
 
 def cache_path(config: VgstvConfig, epsilon: float, contact: str, forbid_crossing: bool,
-               directory: str | os.PathLike[str] | None = None) -> Path:
+               directory: str | os.PathLike[str] | None = None, angle_extra_cuts: int = 0) -> Path:
     d = Path(directory) if directory else cache_dir()
-    tag = f"{config.key()}-eps{epsilon:.6g}-{contact}{'-nocross' if forbid_crossing else ''}-v{PAVING_VERSION}"
+    tag = (f"{config.key()}-eps{epsilon:.6g}-a{angle_extra_cuts:+d}-{contact}{'-nocross' if forbid_crossing else ''}"
+           f"-v{PAVING_VERSION}")
     return d / f"paving-{tag}.npz"
 
 
 def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
                 directory: str | os.PathLike[str] | None = None, progress: bool | None = None,
-                use_cache: bool = True) -> Paving:
+                use_cache: bool = True, angle_extra_cuts: int = 0) -> Paving:
     """:func:`pave`, read from / written to the on-disk cache (npz, keyed by config and precision)."""
-    path = cache_path(config, epsilon, contact, forbid_crossing, directory)
+    path = cache_path(config, epsilon, contact, forbid_crossing, directory, angle_extra_cuts)
     if use_cache and path.is_file():
         try:
             p = Paving.load(path, config)
@@ -353,7 +358,8 @@ def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", f
             return p
         except (ValueError, KeyError, OSError):
             pass
-    p = pave(config, epsilon, contact=contact, forbid_crossing=forbid_crossing, progress=progress)
+    p = pave(config, epsilon, contact=contact, forbid_crossing=forbid_crossing, progress=progress,
+             angle_extra_cuts=angle_extra_cuts)
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".tmp{os.getpid()}.npz")

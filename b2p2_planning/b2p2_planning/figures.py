@@ -1,0 +1,119 @@
+"""Pictures of pavings, components and deformation sequences (matplotlib, Agg backend)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from b2p2_core.planning.graph import BoxGraph
+from b2p2_core.planning.model import VgstvConfig, convex_hull_order, wheel_positions
+from b2p2_core.planning.paving import Paving
+from b2p2_core.planning.planner import PlanResult
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Rectangle
+
+    return plt, PatchCollection, Rectangle
+
+
+def _component_colours(g: BoxGraph, top: int = 8):
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab10"]
+    order = np.argsort(g.component_sizes)[::-1]
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    cols = np.array([cmap(int(r) % 10) if r < top else (0.6, 0.6, 0.6, 1.0) for r in rank])
+    return cols[g.component]
+
+
+def draw_projection(ax, paving: Paving, dims: tuple[int, int], graph: BoxGraph | None = None,
+                    boundary: bool = True, title: str = "") -> None:
+    """Boxes projected on two joints; inner boxes coloured by component, boundary boxes yellow."""
+    _plt_, PatchCollection, Rectangle = _plt()
+    i, j = dims
+    if boundary and paving.boundary_lo.shape[0]:
+        bl, bh = paving.boundary_lo, paving.boundary_hi
+        ax.add_collection(PatchCollection([Rectangle((bl[k, i], bl[k, j]), bh[k, i] - bl[k, i], bh[k, j] - bl[k, j])
+                                           for k in range(min(len(bl), 60000))],
+                                          facecolor="#f3d250", edgecolor="none", alpha=0.5))
+    lo, hi = paving.lo, paving.hi
+    order = np.arange(len(lo))
+    cols = "k"
+    if graph is not None:
+        cols = _component_colours(graph)
+        size = graph.component_sizes[graph.component]
+        order = np.argsort(size, kind="stable")  # small components first, the main one on top
+        cols = cols[order]
+    ax.add_collection(PatchCollection([Rectangle((lo[k, i], lo[k, j]), hi[k, i] - lo[k, i], hi[k, j] - lo[k, j])
+                                       for k in order], facecolor=cols, edgecolor="none"))
+    cfg = paving.config
+    ax.set_xlim(cfg.lower[i], cfg.upper[i])
+    ax.set_ylim(cfg.lower[j], cfg.upper[j])
+    ax.set_xlabel(f"q{i + 1}" + (" (rad)" if i % 2 == 0 else ""))
+    ax.set_ylabel(f"q{j + 1}" + (" (rad)" if j % 2 == 0 else ""))
+    ax.set_title(title, fontsize=9)
+
+
+def draw_robot(ax, cfg: VgstvConfig, q: np.ndarray, radius: float, label: str = "") -> None:
+    """The wheels, the links and the track (convex hull of the wheel circles) at posture q."""
+    w = wheel_positions(cfg, q)
+    order = convex_hull_order(w)
+    ang = np.linspace(0, 2 * np.pi, 48)
+    circle = np.stack([np.cos(ang), np.sin(ang)], axis=1) * radius
+    pts = np.concatenate([p + circle for p in w[order]])
+    hull = pts[convex_hull_order(pts)]
+    ax.fill(hull[:, 0], hull[:, 1], color="#dddddd", zorder=0)
+    ax.plot(*np.vstack([hull, hull[:1]]).T, color="#444444", lw=1.0)
+    ax.plot(w[:, 0], w[:, 1], "-", color="#1f4e9c", lw=2.5, zorder=2)
+    for k, p in enumerate(w):
+        ax.add_patch(__import__("matplotlib.patches", fromlist=["Circle"]).Circle(p, radius, fill=False, lw=1.0,
+                                                                                   zorder=3))
+        ax.text(p[0], p[1], str(k + 1), ha="center", va="center", fontsize=7, zorder=4)
+    ax.set_aspect("equal")
+    ax.set_title(label, fontsize=8)
+    ax.axis("off")
+
+
+def deformation_frames(path: Path, cfg: VgstvConfig, res: PlanResult, title: str, frames: int = 8,
+                       radius: float = 2.0) -> None:
+    """Frames of the robot along a planned path (like Fig. 4.23-4.24), evenly spaced in arc length."""
+    plt, _pc, _r = _plt()
+    P = res.points
+    seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    targets = np.linspace(0, s[-1], frames)
+    qs = [P[min(np.searchsorted(s, t, side="right") - 1, len(P) - 2)] +
+          ((t - s[min(np.searchsorted(s, t, side="right") - 1, len(P) - 2)]) /
+           max(seg[min(np.searchsorted(s, t, side="right") - 1, len(P) - 2)], 1e-12)) *
+          (P[min(np.searchsorted(s, t, side="right") - 1, len(P) - 2) + 1] -
+           P[min(np.searchsorted(s, t, side="right") - 1, len(P) - 2)]) for t in targets]
+    cols = min(frames, 4)
+    rows = math.ceil(frames / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3 * cols, 2.6 * rows))
+    from b2p2_core.planning.envelopes import compile_model
+
+    model = compile_model(cfg.n_wheels)
+    for ax, q in zip(np.ravel(axes), qs):
+        w = wheel_positions(cfg, q)
+        order = tuple(convex_hull_order(w))
+        name = next((e.name for e in model.envelopes if e.order == order), "flat")
+        draw_robot(ax, cfg, q, radius, f"{name}  L={_perimeter(w, order):.2f}")
+    for ax in np.ravel(axes)[len(qs):]:
+        ax.axis("off")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _perimeter(w: np.ndarray, order) -> float:
+    return float(sum(np.hypot(*(w[order[(i + 1) % len(order)]] - w[order[i]])) for i in range(len(order))))

@@ -1,0 +1,187 @@
+#!/usr/bin/env python3
+"""Benchmark of the constrained joint-space planner (issue 7 targets). Prints figures.
+
+2-stage robot of thesis §4.5: q = [-π, π] x [5, 20] x [-π, π] x [5, 20], L in [59, 62], and
+B = 15 (the thesis does not give B; chosen so that H123 -> H1234 (Fig. 4.23) exists: see
+b2p2_planning/doc/planner.md). All 14 envelopes (the thesis's 12 + H134, H143).
+
+1. Paving (SIVIA over all envelopes, numpy, outward rounding) at the given resolution: time,
+   boxes evaluated, inner boxes, size of the main component. Target: >= 200 000 boxes in the
+   main component in <= 10 s.
+2. The same envelope CSP (H1234: G_1234 >= 0, L_1234 in [59, 62], identical rotation-invariant
+   formulas, variables scaled to [0, 1] so both bisect by relative width, same epsilon) solved
+   by our per-envelope SIVIA and by codac 2.1.2's sivia in a SUBPROCESS (codac switches the
+   rounding mode of its process). Ratio reported.
+3. Graph building (face adjacency, CSR, components, clusters). Target <= 5 s.
+4. Path queries between random points of the main component: p50 / p99. Target p50 <= 5 ms,
+   p99 <= 50 ms.
+
+Usage: ./b2p2 bench planning [--length-exp 7 --angle-exp 6 --codac-exp 5 --queries 300]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from b2p2_core.planning.envelopes import compile_model
+from b2p2_core.planning.graph import BoxGraph
+from b2p2_core.planning.model import VgstvConfig
+from b2p2_core.planning.paving import face_adjacency, pave, pave_envelope
+from b2p2_core.planning.planner import Planner
+
+B = 15.0
+CFG = VgstvConfig(2, B, (-math.pi, 5.0, -math.pi, 5.0), (math.pi, 20.0, math.pi, 20.0), 59.0, 62.0,
+                  name="thesis_2stage")
+
+
+def codac_source(cfg: VgstvConfig, envelope: str, eps: float) -> str:
+    """A codac script for the envelope CSP with the planner's own rotation-invariant terms."""
+    m = compile_model(cfg.n_wheels, only=(envelope,))
+    env = m.envelopes[0]
+    lo, w = cfg.lo, cfg.hi - cfg.lo
+    q = [f"({float(lo[j])!r} + {float(w[j])!r} * x[{j}])" for j in range(cfg.dim)]
+    links = [repr(cfg.base_length)] + [q[2 * k - 1] for k in range(1, m.n_links)]
+
+    def psi(a: int, b: int) -> str:
+        return " + ".join(q[2 * j - 2] for j in range(a + 1, b + 1))
+
+    def cross(terms) -> str:
+        return " + ".join(f"({coef}) * {links[a]} * {links[b]} * sin({psi(a, b)})" for a, b, coef in terms) or "0"
+
+    def dist(c) -> str:
+        nz = [k for k, v in enumerate(c) if v]
+        if len(nz) == 1:
+            return links[nz[0]]
+        parts = [f"sqr({links[k]})" for k in nz]
+        for i, a in enumerate(nz):
+            for b in nz[i + 1:]:
+                parts.append(f"({2 * c[a] * c[b]}) * {links[a]} * {links[b]} * cos({psi(a, b)})")
+        return f"sqrt({' + '.join(parts)})"
+
+    exprs = [cross(m.cross[ci]) for ci in env.constraints]
+    perim = " + ".join(dist(m.dists[di]) for di in env.edges)
+    y = ", ".join(["[0, oo]"] * len(exprs) + [f"[{cfg.track_min!r}, {cfg.track_max!r}]"])
+    return f"""
+import time, json
+from codac import *
+x = VectorVar({cfg.dim})
+f = AnalyticFunction([x], vec({', '.join(exprs)}, {perim}))
+X0 = IntervalVector([[0, 1]] * {cfg.dim})
+Y = IntervalVector([{y}])
+t = time.perf_counter()
+p = sivia(X0, f, Y, {eps!r})
+dt = time.perf_counter() - t
+inner = leaves = 0
+def visit(n):
+    global inner, leaves
+    if n.is_leaf():
+        leaves += 1
+        bo, bi = n.boxes()
+        if bi.is_empty() and not bo.is_empty():  # (outer approx. of S, of its complement)
+            inner += 1
+    return True
+p.tree().visit(visit)
+print(json.dumps({{"seconds": dt, "inner": inner, "leaves": leaves}}))
+"""
+
+
+def run_codac(cfg: VgstvConfig, envelope: str, eps: float, timeout: float) -> dict:
+    src = codac_source(cfg, envelope, eps)
+    try:
+        out = subprocess.run([sys.executable, "-c", src], capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return {"error": f"timeout after {timeout:.0f} s"}
+    if out.returncode != 0:
+        return {"error": out.stderr.strip().splitlines()[-1] if out.stderr.strip() else f"rc {out.returncode}"}
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--length-exp", type=int, default=7, help="lengths cut to 2^-k of their range (default 7)")
+    ap.add_argument("--angle-exp", type=int, default=6, help="angles cut to 2^-k of their range (default 6)")
+    ap.add_argument("--codac-exp", type=int, default=5, help="epsilon 2^-k of the codac comparison (default 5)")
+    ap.add_argument("--codac-timeout", type=float, default=300.0)
+    ap.add_argument("--no-codac", action="store_true")
+    ap.add_argument("--queries", type=int, default=300)
+    args = ap.parse_args()
+    print(f"machine: {os.cpu_count()} cores; B = {B}; envelopes: {len(compile_model(4).envelopes)}")
+
+    # 1. paving
+    eps = 2.0 ** -args.length_exp
+    t0 = time.perf_counter()
+    p = pave(CFG, eps, progress=False, angle_extra_cuts=args.angle_exp - args.length_exp)
+    t_pave = time.perf_counter() - t0
+    st = p.stats
+    # 3. graph: adjacency (already inside pave) + CSR/components/clusters
+    t1 = time.perf_counter()
+    g = BoxGraph(p)
+    t_graph_obj = time.perf_counter() - t1
+    main_comp = int(g.component_sizes.max()) if g.n else 0
+    print(f"paving: lengths 2^-{args.length_exp}, angles 2^-{args.angle_exp} of their ranges")
+    print(f"  evaluated {st['evaluated']:,} boxes, inner {p.size:,}, boundary {st['boundary']:,}, "
+          f"{st['generations']} generations")
+    print(f"  time {t_pave:.2f} s (evaluation {st['seconds_eval']:.2f} s, adjacency {st['seconds_graph']:.2f} s)"
+          f"  [target <= 10 s]")
+    print(f"  main component {main_comp:,} boxes of {g.n_components:,} components  [target >= 200 000]")
+    print(f"graph: {st['edges']:,} edges; adjacency {st['seconds_graph']:.2f} s + CSR/components/clusters "
+          f"{t_graph_obj:.2f} s = {st['seconds_graph'] + t_graph_obj:.2f} s  [target <= 5 s]")
+
+    # 4. path queries
+    pl = Planner.__new__(Planner)
+    pl.__init__(p) if False else None
+    planner = Planner(p)
+    rng = np.random.default_rng(0)
+    pool = np.flatnonzero(g.component == int(np.argmax(g.component_sizes)))
+    for alg in ("astar", "dijkstra"):
+        times, lens = [], []
+        n = args.queries if alg == "astar" else max(20, args.queries // 10)
+        for _ in range(n):
+            b = rng.choice(pool, 2)
+            s, e = rng.uniform(g.lo[b[0]], g.hi[b[0]]), rng.uniform(g.lo[b[1]], g.hi[b[1]])
+            t = time.perf_counter()
+            r = planner.plan(s, e, alg)
+            times.append(time.perf_counter() - t)
+            assert r.ok, r.message
+            lens.append(len(r.boxes))
+        tm = np.array(times) * 1e3
+        print(f"path queries ({alg}, {n} random pairs in the main component, mean {np.mean(lens):.0f} boxes): "
+              f"p50 {np.percentile(tm, 50):.2f} ms, p99 {np.percentile(tm, 99):.2f} ms, max {tm.max():.1f} ms"
+              + ("  [target p50 <= 5 ms, p99 <= 50 ms]" if alg == "astar" else ""))
+    times = []
+    for _ in range(30):
+        b = rng.choice(pool, 2)
+        s, e = rng.uniform(g.lo[b[0]], g.hi[b[0]]), rng.uniform(g.lo[b[1]], g.hi[b[1]])
+        t = time.perf_counter()
+        r = planner.plan(s, e, "astar", smooth=True)
+        times.append(time.perf_counter() - t)
+    print(f"path queries with certified smoothing: p50 {np.percentile(times, 50) * 1e3:.1f} ms")
+
+    # 2. codac on the identical envelope CSP
+    ceps = 2.0 ** -args.codac_exp
+    t = time.perf_counter()
+    lo, hi, nb, ne = pave_envelope(CFG, "H1234", ceps)
+    ours = time.perf_counter() - t
+    print(f"envelope CSP H1234, epsilon 2^-{args.codac_exp}: numpy {ours:.2f} s ({lo.shape[0]:,} inner, "
+          f"{ne:,} evaluated)")
+    if not args.no_codac:
+        c = run_codac(CFG, "H1234", ceps, args.codac_timeout)
+        if "error" in c:
+            print(f"  codac: {c['error']}")
+        else:
+            print(f"  codac 2.1.2 sivia (subprocess): {c['seconds']:.2f} s"
+                  + f" ({c['inner']:,} inner of {c['leaves']:,} leaves; codac bisects at 0.49, not 0.5)"
+                  + f"; ratio codac / numpy = {c['seconds'] / ours:.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
