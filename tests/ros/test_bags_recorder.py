@@ -192,7 +192,7 @@ def test_recorder_follows_a_new_best_effort_publisher(processes, tmp_path: Path)
         wait_for(lambda: be.get_subscription_count() > 0, 30, spin, what="recorder re-subscribed best effort")
         be.publish(String(data="from best effort"))
         wait_for(lambda: status.topic("/test/mixed").written >= 2, 20, spin, what="second message")
-        assert rec.stop(signal.SIGINT) == 0
+        assert rec.stop(signal.SIGTERM) == 0  # SIGTERM closes the bag like SIGINT
     assert "re-subscribing" in rec.output()
     from rosbags.highlevel import AnyReader
 
