@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import Any, Callable, Sequence
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 
 def declare(node: Any, name: str, default: Any, description: str, lo: float | None = None, hi: float | None = None,

@@ -8,7 +8,6 @@ silence): exactly one zero command, never a repeat.
 
 from __future__ import annotations
 
-import math
 import os
 import signal
 import threading

@@ -13,7 +13,6 @@ repetition of the last command. Logic: b2p2_core.teleop. Mappings: config/teleop
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import fields
 

@@ -32,7 +32,7 @@ follows garbage, a truncated frame or a corrupted one is recovered.
 from __future__ import annotations
 
 import struct
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, fields, replace
 
 from b2p2_core.protocols.crc import crc16_ccitt
 

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 DEFAULT_OFFSET = 1024.0
 DEFAULT_SENSITIVITY = 819.0   # counts per g

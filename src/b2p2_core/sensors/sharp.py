@@ -22,7 +22,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 # (distance cm, voltage V); first point = peak of the curve. chosen: approximate readings
 # of the datasheet typical curves (white reflector).
