@@ -18,6 +18,7 @@ faults (FAULT_DERAILED when the tension monitor says so) are written into the bo
 from __future__ import annotations
 
 import errno
+import select
 import math
 import os
 import termios
@@ -125,6 +126,7 @@ class SimDevices:
             for name in sim.motors:
                 self.boards[name] = (Pty(self._link(f"motor_{name}")), mb.MotorBoardEmulator(name, clock=lambda: sim.time))
         self._applied: dict[str, tuple[bool, int, int, int]] = {}
+        self._masters = [pty.master for pty, _ in self.boards.values()]
         if self.run_dir is not None:
             self.write_manifest()
 
@@ -180,21 +182,26 @@ class SimDevices:
     def _serve_boards(self) -> None:
         sim = self.sim
         derailed = sim.tension.derailed
-        js = sim.joint_state().as_dict()
+        try:  # one syscall for the four boards: which ones have bytes from a driver
+            ready = set(select.select(self._masters, [], [], 0)[0])
+        except (OSError, ValueError):
+            ready = set(self._masters)
+        js = sim.joint_state().as_dict() if ready else None
         for name, (pty, board) in self.boards.items():
-            k = self.k[name]
             st = board.state
-            pos, vel = self._measure(name, js)
-            st.position = int(round(pos * k))
-            st.velocity = int(round(vel * k))
             if derailed and name in (sim.robot.left_track_joint, sim.robot.right_track_joint):
                 st.faults |= mb.FAULT_DERAILED
-            data = pty.read()
-            if data:
-                reply = board.feed(data)
-                if reply:
-                    pty.write(reply)
-                self.stats.motor_commands[name] = st.commands
+            if pty.master in ready and js is not None:
+                k = self.k[name]
+                pos, vel = self._measure(name, js)  # encoders sampled when a command arrives
+                st.position = int(round(pos * k))
+                st.velocity = int(round(vel * k))
+                data = pty.read()
+                if data:
+                    reply = board.feed(data)
+                    if reply:
+                        pty.write(reply)
+                    self.stats.motor_commands[name] = st.commands
             board.check_watchdog()
             key = (st.enabled, st.mode, st.setpoint, st.velocity_limit)
             if self._applied.get(name) != key:

@@ -87,21 +87,24 @@ class SimSensors:
         self._last_ir: tuple[list[float], list[float], tuple[int, ...], tuple[int, ...]] | None = None
 
     # ------------------------------------------------------------------ rays
-    def _cast(self, origins: np.ndarray, dirs: np.ndarray, length: float) -> np.ndarray:
-        c = self.sim.client
-        frm = origins.tolist()
-        to = (origins + dirs * length).tolist()
-        res = c.rayTestBatch(frm, to, collisionFilterMask=RAY_GROUP_WORLD)
-        return np.array([r[2] * length if r[0] >= 0 else math.inf for r in res])
-
-    def _beam(self, origin: np.ndarray, direction: np.ndarray, up: np.ndarray, curve: SharpCurve) -> float:
+    def _beams(self, beams: list[tuple[np.ndarray, np.ndarray, np.ndarray, SharpCurve]]) -> list[float]:
+        """Nearest hit (m) of each beam (origin, direction, up, curve): one batched ray test."""
         n = max(1, self.cfg.rays_per_beam)
-        half = 0.5 * curve.field_of_view
-        angles = [0.0] if n == 1 else list(np.linspace(-half, half, n))
-        dirs = np.array([math.cos(a) * direction + math.sin(a) * up for a in angles])
-        length = 1.5 * curve.max_range + 0.5
-        d = self._cast(np.repeat(origin[None, :], len(dirs), axis=0), dirs, length)
-        return float(d.min())
+        frm: list[np.ndarray] = []
+        to: list[np.ndarray] = []
+        lengths: list[float] = []
+        for origin, direction, up, curve in beams:
+            half = 0.5 * curve.field_of_view
+            angles = [0.0] if n == 1 else list(np.linspace(-half, half, n))
+            length = 1.5 * curve.max_range + 0.5
+            for a in angles:
+                frm.append(origin)
+                to.append(origin + length * (math.cos(a) * direction + math.sin(a) * up))
+                lengths.append(length)
+        res = self.sim.client.rayTestBatch([f.tolist() for f in frm], [t.tolist() for t in to],
+                                           collisionFilterMask=RAY_GROUP_WORLD)
+        d = [r[2] * ln if r[0] >= 0 else math.inf for r, ln in zip(res, lengths)]
+        return [min(d[i * n:(i + 1) * n]) for i in range(len(beams))]
 
     def _mv(self, curve: SharpCurve, distance: float) -> int:
         v = curve.distance_to_voltage(distance)
@@ -124,11 +127,12 @@ class SimSensors:
             support = pos + rot @ self.support
             heading = np.array([math.cos(yaw), math.sin(yaw), 0.0])
             up = np.array([0.0, 0.0, 1.0])
-            fd = [self._beam(support + dz * up, heading, up, cv) for dz, cv in zip(self.cfg.front_vertical_offsets, self.front_curves)]
-            ld = []
+            beams = [(support + dz * up, heading, up, cv) for dz, cv in zip(self.cfg.front_vertical_offsets, self.front_curves)]
             for k, (off, cv) in enumerate(zip(self.lateral, self.lateral_curves)):
                 d = rot @ np.array([0.0, 1.0 if k == 0 else -1.0, 0.0])
-                ld.append(self._beam(pos + rot @ off, d, rot[:, 2], cv))
+                beams.append((pos + rot @ off, d, rot[:, 2], cv))
+            dist = self._beams(beams)
+            fd, ld = dist[:4], dist[4:]
             fmv = tuple(self._mv(cv, d) for cv, d in zip(self.front_curves, fd))
             lmv = tuple(self._mv(cv, d) for cv, d in zip(self.lateral_curves, ld))
             self._last_ir = (fd, ld, fmv, lmv)
