@@ -280,3 +280,49 @@ def test_evdev_backend_stand_in(processes, tmp_path):
                  "events mapped like joydev")
         os.close(fd)
         assert p.alive()
+
+
+def test_stamped_twist_and_runtime_parameters(processes):
+    """Any Joy publisher works; publish_stamped_twist; scales changed at run time; bad values refused."""
+    tele = processes.start(python_node("b2p2_control.nodes.teleop", "--ros-args", "--params-file",
+                                       str(CONFIG / "teleop_ps4.yaml"), "-p", "publish_stamped_twist:=true"),
+                           name="teleop")
+    with spinning_node("stamped_test") as (node, spin):
+        from geometry_msgs.msg import TwistStamped
+        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+        from rcl_interfaces.srv import SetParameters
+        from sensor_msgs.msg import Joy
+
+        got: list = []
+        node.create_subscription(TwistStamped, "cmd_vel", got.append, 10)
+        pub = node.create_publisher(Joy, "joy", 10)
+        buttons = [0] * 13
+
+        def send(ly: float, enable: bool) -> None:
+            b = list(buttons)
+            b[4] = int(enable)
+            pub.publish(Joy(axes=[0.0, ly, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0], buttons=b))
+
+        def moving(speed):
+            def c():
+                send(1.0, True)
+                return bool(got) and got[-1].twist.linear.x == pytest.approx(speed)
+            return c
+
+        wait_for(moving(0.5), 30, spin, "stamped command")
+        assert got[-1].header.frame_id == "base_link"
+        cli = node.create_client(SetParameters, "/teleop/set_parameters")
+        wait_for(cli.service_is_ready, 10, spin, "parameter service")
+
+        def set_param(name, value):
+            fut = cli.call_async(SetParameters.Request(parameters=[Parameter(
+                name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))]))
+            wait_for(fut.done, 10, spin, "set_parameters reply")
+            return fut.result().results[0]
+
+        assert set_param("scale_linear.x", 0.25).successful
+        wait_for(moving(0.25), 10, spin, "new scale in force")
+        assert not set_param("joy_timeout", -1.0).successful            # out of its range: refused
+        send(0.0, False)
+        wait_for(lambda: got[-1].twist.linear.x == 0.0, 10, spin, "zero on release")
+        assert tele.alive()
