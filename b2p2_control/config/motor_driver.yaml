@@ -14,3 +14,4 @@ motor_driver:
     feedback_timeout: 0.2
     reconnect_period: 0.5
     check_identity: true
+    lost_after: 2                 # missed cycles (each after its retries) before a board is reported lost

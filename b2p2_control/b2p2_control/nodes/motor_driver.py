@@ -54,11 +54,14 @@ class MotorDriver(Node):
         reconnect = p("reconnect_period", 0.5, "s between attempts to open a missing port", 0.05, 60.0,
                       read_only=True)
         check_id = p("check_identity", True, "refuse a board whose ATI name is not its joint", read_only=True)
+        lost_after = p("lost_after", 2, "cycles without a reply (after retries) before a board is declared lost",
+                       1, 1000, read_only=True)
         if not (len(self.joint_names) == len(ports) == len(cpu)):
             raise ValueError("joint_names, ports and counts_per_unit need the same length")
         self.track_joints = {robot.left_track_joint, robot.right_track_joint}
         self.channels = [MotorChannel(n, port, float(k), baud, timeout, retries, wdt, 1.0 / self.status_rate,
-                                      reconnect, check_id) for n, port, k in zip(self.joint_names, ports, cpu)]
+                                      reconnect, check_id, lost_after=lost_after)
+                         for n, port, k in zip(self.joint_names, ports, cpu)]
         self.lock = threading.Lock()
         self.commands: dict[str, tuple[JointCommand, float]] = {}
         self.ever_commanded = False

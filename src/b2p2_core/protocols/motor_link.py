@@ -47,7 +47,7 @@ class MotorChannel:
     def __init__(self, name: str, port: str, counts_per_unit: float | None = None, baud_rate: int = mb.BAUD_RATE,
                  reply_timeout: float = 0.05, retries: int = 2, board_watchdog_ms: int = 250,
                  status_period: float = 0.1, reconnect_period: float = 0.5, check_identity: bool = True,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, lost_after: int = 2) -> None:
         self.name = name
         self.k = float(counts_per_unit or mb.DEFAULT_COUNTS_PER_UNIT[name])
         if not (math.isfinite(self.k) and self.k > 0):
@@ -64,6 +64,7 @@ class MotorChannel:
         self._next_status = 0.0
         self._sent: tuple[int, int, int] | None = None
         self.consecutive_failures = 0
+        self.lost_after = max(1, lost_after)
         self.board_errors = 0
 
     # -- conversions --------------------------------------------------------------
@@ -127,9 +128,15 @@ class MotorChannel:
             with self.lock:
                 self.fb.last_error = ""
         except mb.BoardTimeout as exc:
+            # one missed cycle (after the retries) is counted and reported in last_error;
+            # the board is declared lost from `lost_after` missed cycles in a row, and
+            # its port re-opened one cycle later
             self.consecutive_failures += 1
-            self._mark_lost(str(exc))
-            if self.consecutive_failures >= 3:  # silent board: reopen the port
+            with self.lock:
+                self.fb.last_error = str(exc)
+            if self.consecutive_failures >= self.lost_after or not self._initialised:
+                self._mark_lost(str(exc))
+            if self.consecutive_failures >= self.lost_after + 1:
                 self.link.close("no reply")
         except mb.BoardError as exc:
             self.board_errors += 1
