@@ -157,10 +157,20 @@ class ExactChecker:
                 for i, (p, lab) in enumerate(zip(pts, labels)):
                     order = self.hull_order(p)
                     true = "H" + "".join(str(w + 1) for w in order)
-                    if lab != true and len(order) >= 3:
+                    if lab != true and len(order) >= 3 and not self._nearly_valid(p, lab):
                         rep.ok = False
                         rep.failures.append(f"waypoint {i}: label {lab} but hull is {true}")
             return rep
+
+    def _nearly_valid(self, q, label: str, rel: float = 1e-9) -> bool:
+        """A degenerate waypoint (a wheel within rel of a hull edge) may carry either envelope."""
+        if label not in self.names:
+            return False
+        env = self.model.envelopes[self.names.index(label)]
+        box = [self.ctx.mpf(float(v)) for v in q]
+        crosses, _ = self._evaluate(box)
+        scale = (self.cfg.base_length + sum(abs(float(v)) for v in q[1::2])) ** 2
+        return all(crosses[ci].b >= -rel * scale for ci in env.constraints)
 
     # ---- independent hull computations (no envelope characterisation)
     def wheels(self, q):

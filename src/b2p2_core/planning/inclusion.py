@@ -46,6 +46,13 @@ class Evaluator:
         self.model = model
         self.base_length = float(base_length)
         self.centred = centred
+        nh = len(model.envelopes)
+        self._excl_matrix = np.zeros((nh, len(model.cross)), dtype=np.float32)
+        self._edge_matrix = np.zeros((nh, len(model.dists)))
+        for h, env in enumerate(model.envelopes):
+            self._excl_matrix[h, list(env.constraints)] = 1.0
+            for di in env.edges:
+                self._edge_matrix[h, di] += 1.0
 
     def _links(self, lo: Arr, hi: Arr) -> list[ia.IBatch]:
         n = lo.shape[0]
@@ -170,10 +177,16 @@ class Evaluator:
             centred = self.centred
         crosses, dists = self.crosses(lo, hi)
         n, nh = lo.shape[0], len(self.model.envelopes)
-        neg = np.stack([c[1] < 0.0 for c in crosses])
-        excluded = np.zeros((n, nh), dtype=bool)
-        l_lo = np.zeros((n, nh))
-        l_hi = np.zeros((n, nh))
+        # exclusion: one matrix product (envelopes x constraints) @ (constraints x boxes)
+        neg = np.stack([c[1] < 0.0 for c in crosses]).astype(np.float32)
+        excluded = (self._excl_matrix @ neg).T > 0.5
+        # perimeters: sums of non-negative distances, one product each, rounded once (gamma_k
+        # bound of summation holds in any order; k <= number of wheels)
+        dlo = np.stack([dd[0] for dd in dists])
+        dhi = np.stack([dd[1] for dd in dists])
+        k = float(self.model.n_wheels)
+        l_lo = np.maximum(ia.down((self._edge_matrix @ dlo) * (1.0 - k * 2.0 ** -51)), 0.0).T
+        l_hi = ia.up((self._edge_matrix @ dhi) * (1.0 + k * 2.0 ** -51)).T
         if centred:
             spreads = self._dist_spreads(lo, hi, dists)
             mid = 0.5 * (lo + hi)
@@ -181,18 +194,16 @@ class Evaluator:
             links_m = self._links(mid, mid)
             _s, c_m, _cs = self._pairs(mid, mid, links_m)
             dists_m = self._dists(links_m, c_m)
-        for h, env in enumerate(self.model.envelopes):
-            excluded[:, h] = np.any(neg[list(env.constraints)], axis=0)
-            lo_h, hi_h = ia.sum_nonneg([dists[di] for di in env.edges])
-            if centred:
+            l_lo = l_lo.copy()
+            l_hi = l_hi.copy()
+            for h, env in enumerate(self.model.envelopes):
                 lm, hm = ia.sum_nonneg([dists_m[di] for di in env.edges])
                 g = spreads[env.edges[0]].copy()
                 for di in env.edges[1:]:
                     g += spreads[di]
                 spread = ia.up(np.sum(ia.up(g * (1.0 + 8 * 2.0 ** -50)) * rad, axis=1) * (1.0 + 8 * 2.0 ** -50))
-                lo_h = np.maximum(lo_h, ia.down(lm - spread))
-                hi_h = np.minimum(hi_h, ia.up(hm + spread))
-            l_lo[:, h], l_hi[:, h] = lo_h, hi_h
+                l_lo[:, h] = np.maximum(l_lo[:, h], ia.down(lm - spread))
+                l_hi[:, h] = np.minimum(l_hi[:, h], ia.up(hm + spread))
         cross_ok = np.ones(n, dtype=bool)
         cross_bad = np.zeros(n, dtype=bool)
         for i1, i2, i3, i4 in self.model.crossings:

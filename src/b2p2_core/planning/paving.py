@@ -78,43 +78,6 @@ class Paving:
                        tuple(str(s) for s in z["envelope_names"]), ast.literal_eval(str(z["stats"])))
 
 
-class _Store:
-    """Growable arrays of all boxes ever created."""
-
-    def __init__(self, d: int, nh: int) -> None:
-        self.n = 0
-        self.lo = np.empty((1024, d))
-        self.hi = np.empty((1024, d))
-        self.cuts = np.zeros((1024, d), dtype=np.int16)
-        self.status = np.zeros(1024, dtype=np.int8)
-        self.child = np.full((1024, 2), -1, dtype=np.int64)
-        self.possible = np.zeros((1024, nh), dtype=bool)
-
-    def grow(self, extra: int) -> None:
-        need = self.n + extra
-        if need <= self.lo.shape[0]:
-            return
-        cap = max(need, 2 * self.lo.shape[0])
-        for name in ("lo", "hi", "cuts", "status", "child", "possible"):
-            old = getattr(self, name)
-            new = np.empty((cap,) + old.shape[1:], dtype=old.dtype)
-            new[: self.n] = old[: self.n]
-            if name == "child":
-                new[self.n:] = -1
-            if name == "status":
-                new[self.n:] = PENDING
-            setattr(self, name, new)
-
-    def add(self, lo, hi, cuts) -> NDArray[np.int64]:
-        k = lo.shape[0]
-        self.grow(k)
-        idx = np.arange(self.n, self.n + k)
-        self.lo[idx], self.hi[idx], self.cuts[idx] = lo, hi, cuts
-        self.status[idx] = PENDING
-        self.n += k
-        return idx
-
-
 def grid_indices(lo: NDArray[np.float64], cuts: NDArray[np.int16], root_lo, root_hi) -> NDArray[np.int64]:
     """Integer index of each box in each dimension at its own dyadic level."""
     scale = np.ldexp(1.0, cuts.astype(np.int64)) / (root_hi - root_lo)
@@ -208,12 +171,15 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
     ev = Evaluator(model, config.base_length)
     d, nh = config.dim, len(model.envelopes)
     root_lo, root_hi, periodic = config.lo, config.hi, config.periodic
-    st = _Store(d, nh)
-    pending = st.add(root_lo[None], root_hi[None], np.zeros((1, d), dtype=np.int16))
+    # the frontier only: inner and boundary boxes are moved out, outer ones dropped
+    f_lo, f_hi = root_lo[None].copy(), root_hi[None].copy()
+    f_cuts = np.zeros((1, d), dtype=np.int16)
     min_cut = int(np.ceil(np.log2(1.0 / epsilon)))  # split while 2^-min(cuts) > epsilon
     # angle dimensions may be cut `angle_extra_cuts` more times than lengths (anisotropic resolution)
     bias = np.zeros(d, dtype=np.int16)
     bias[0::2] = angle_extra_cuts
+    in_lo, in_hi, in_cuts, in_poss, bd_lo, bd_hi = [], [], [], [], [], []
+    n_inner = 0
     evaluated = 0
     bar = None
     if progress is None:
@@ -225,66 +191,65 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
                    leave=False, mininterval=0.5)
     t_eval = 0.0
     generation = 0
-    while pending.size:
+    while f_lo.shape[0]:
         generation += 1
+        m = f_lo.shape[0]
+        if m > max_boxes:
+            raise MemoryError(f"paving frontier would exceed max_boxes={max_boxes}: raise epsilon")
         ta = time.perf_counter()
-        inner = np.empty(pending.size, dtype=bool)
-        outer = np.empty(pending.size, dtype=bool)
-        for s in range(0, pending.size, chunk):
-            sl = pending[s: s + chunk]
-            e = ev.evaluate(st.lo[sl], st.hi[sl])
-            i_, o_, p_ = classify(e, config.track_min, config.track_max)
-            inner[s: s + chunk], outer[s: s + chunk] = i_, o_
-            st.possible[sl] = p_
-        evaluated += pending.size
+        inner = np.empty(m, dtype=bool)
+        outer = np.empty(m, dtype=bool)
+        poss = np.empty((m, nh), dtype=bool)
+        for s in range(0, m, chunk):
+            e = ev.evaluate(f_lo[s: s + chunk], f_hi[s: s + chunk])
+            inner[s: s + chunk], outer[s: s + chunk], poss[s: s + chunk] = classify(
+                e, config.track_min, config.track_max)
+        evaluated += m
         t_eval += time.perf_counter() - ta
         und = ~inner & ~outer
-        cuts = st.cuts[pending] - bias
-        can_split = cuts.min(axis=1) < min_cut
+        can_split = (f_cuts - bias).min(axis=1) < min_cut
         split = und & can_split
-        st.status[pending[inner]] = INNER
-        st.status[pending[outer]] = OUTER
-        st.status[pending[und & ~can_split]] = BOUNDARY
-        parents = pending[split]
-        if st.n + 2 * parents.size > max_boxes:
-            raise MemoryError(f"paving would exceed max_boxes={max_boxes}: raise epsilon")
-        st.status[parents] = SPLIT
-        k = np.argmin(st.cuts[parents] - bias, axis=1)
-        plo, phi = st.lo[parents], st.hi[parents]
-        rows = np.arange(parents.size)
+        bnd = und & ~can_split
+        if inner.any():
+            in_lo.append(f_lo[inner])
+            in_hi.append(f_hi[inner])
+            in_cuts.append(f_cuts[inner])
+            in_poss.append(poss[inner])
+            n_inner += int(np.count_nonzero(inner))
+        if bnd.any():
+            bd_lo.append(f_lo[bnd])
+            bd_hi.append(f_hi[bnd])
+        plo, phi, pc = f_lo[split], f_hi[split], f_cuts[split]
+        k = np.argmin(pc - bias, axis=1)
+        rows = np.arange(plo.shape[0])
         mid = 0.5 * (plo[rows, k] + phi[rows, k])
-        lo1, hi1 = plo.copy(), phi.copy()
-        hi1[rows, k] = mid
-        lo2, hi2 = plo.copy(), phi.copy()
-        lo2[rows, k] = mid
-        ncuts = st.cuts[parents].copy()
-        ncuts[rows, k] += 1
-        both_lo = np.empty((2 * parents.size, d))
-        both_hi = np.empty((2 * parents.size, d))
-        both_lo[0::2], both_lo[1::2] = lo1, lo2
-        both_hi[0::2], both_hi[1::2] = hi1, hi2
-        kids = st.add(both_lo, both_hi, np.repeat(ncuts, 2, axis=0))
-        c1, c2 = kids[0::2], kids[1::2]
-        st.child[parents, 0], st.child[parents, 1] = c1, c2
-        pending = kids
+        f_lo = np.concatenate([plo, plo])
+        f_hi = np.concatenate([phi, phi])
+        n2 = plo.shape[0]
+        f_hi[rows, k] = mid
+        f_lo[n2 + rows, k] = mid
+        pc = pc.copy()
+        pc[rows, k] += 1
+        f_cuts = np.concatenate([pc, pc])
         if bar is not None:
-            bar.update(int(evaluated - bar.n))
-            bar.set_postfix(gen=generation, inner=int(np.count_nonzero(st.status[: st.n] == INNER)),
-                            frontier=int(pending.size))
+            bar.update(m)
+            bar.set_postfix(gen=generation, inner=n_inner, frontier=int(f_lo.shape[0]))
     if bar is not None:
         bar.close()
     tc = time.perf_counter()
-    status = st.status[: st.n]
-    inner_idx = np.flatnonzero(status == INNER)
-    e = face_adjacency(st.lo[inner_idx], st.cuts[inner_idx], root_lo, root_hi, periodic)
-    bnd = np.flatnonzero(status == BOUNDARY)
+    cat = lambda xs, shape, dt=float: np.concatenate(xs) if xs else np.empty(shape, dtype=dt)  # noqa: E731
+    lo_in, hi_in = cat(in_lo, (0, d)), cat(in_hi, (0, d))
+    cuts_in = cat(in_cuts, (0, d), np.int16)
+    poss_in = cat(in_poss, (0, nh), bool)
+    e = face_adjacency(lo_in, cuts_in, root_lo, root_hi, periodic)
     t_graph = time.perf_counter() - tc
-    stats = {"evaluated": int(evaluated), "inner": int(inner_idx.size), "boundary": int(bnd.size),
+    boundary_lo, boundary_hi = cat(bd_lo, (0, d)), cat(bd_hi, (0, d))
+    stats = {"evaluated": int(evaluated), "inner": int(lo_in.shape[0]), "boundary": int(boundary_lo.shape[0]),
              "edges": int(e.shape[0]), "generations": generation, "seconds": time.perf_counter() - t0,
              "seconds_eval": t_eval, "seconds_graph": t_graph, "method": "sivia", "contact": contact,
              "forbid_crossing": forbid_crossing, "angle_extra_cuts": angle_extra_cuts}
-    return Paving(config, float(epsilon), contact, st.lo[inner_idx].copy(), st.hi[inner_idx].copy(),
-                  st.possible[inner_idx].copy(), e, st.lo[bnd].copy(), st.hi[bnd].copy(), model.names, stats)
+    return Paving(config, float(epsilon), contact, lo_in, hi_in, poss_in, e, boundary_lo, boundary_hi,
+                  model.names, stats)
 
 
 def pave_envelope(config: VgstvConfig, envelope: str, epsilon: float, *, chunk: int = 1 << 16):
