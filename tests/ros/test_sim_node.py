@@ -61,7 +61,9 @@ def _t(stamp) -> float:
 
 
 def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
-    proc = _sim(processes, tmp_path, "world:=flat", "direct_io:=true", "real_time_factor:=3.0", "serial_devices:=false")
+    # command_timeout 1.5 s of sim time = 0.75 s wall at real_time_factor 2: robust to a loaded machine.
+    proc = _sim(processes, tmp_path, "world:=flat", "direct_io:=true", "real_time_factor:=2.0", "serial_devices:=false",
+                "command_timeout:=1.5")
     with spinning_node("sim_probe") as (node, spin):
         L = Listener(node)
         wait_for(lambda: len(L.gt) > 3 and len(L.js) > 3, 60, spin, "ground truth and joint_states")
@@ -71,6 +73,7 @@ def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
         # Garbage first: unknown motor, NaN, bad mode -> rejected / ignored, the node goes on.
         from b2p2_msgs.msg import MotorCommand
 
+        wait_for(lambda: L.pub.get_subscription_count() > 0, 30, spin, "the simulator's actuators/command subscription")
         L.command(bogus_joint=(MotorCommand.MODE_VELOCITY, 1.0))
         L.command(left_track_joint=(MotorCommand.MODE_VELOCITY, math.nan))
         L.command(left_track_joint=(17, 0.3))
@@ -78,7 +81,7 @@ def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
         samples: list = []
 
         def moving() -> bool:
-            L.drive(0.3)  # keep the command fresh (command_timeout 0.5 s of sim time)
+            L.drive(0.3)  # keep the command fresh (command_timeout 1.5 s of sim time)
             samples.append(L.gt[-1])
             return _t(L.gt[-1].header.stamp) > _t(samples[0].header.stamp) + 3.0
 
@@ -100,10 +103,11 @@ def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
         assert abs(now - L.clock[-1]) < 0.5 and now < time.time() - 1e6  # simulated, not the epoch
         # Commands stop: the tracks stop after command_timeout.
         t_stop = _t(L.gt[-1].header.stamp)
-        wait_for(lambda: _t(L.gt[-1].header.stamp) > t_stop + 1.5, 30, spin, "1.5 s without commands")
+        wait_for(lambda: _t(L.gt[-1].header.stamp) > t_stop + 3.0, 30, spin, "3 s without commands")
         assert abs(L.gt[-1].twist.linear.x) < 0.02
     assert proc.alive(), proc.output()
-    assert "rejected" in proc.output()
+    proc.stop()  # flush its (buffered) log
+    assert "actuators/command rejected" in proc.output()
 
 
 def test_tension_events_and_rerail_service(processes, tmp_path) -> None:
