@@ -213,7 +213,10 @@ class SensorBoardDriver(Node):
             d.header.frame_id = self.frames["front"]
             d.radiation_type = Range.INFRARED
             d.field_of_view = float(max(c.field_of_view for c in self.conv.front_curves))
-            d.min_range = float(min(c.min_range for c in self.conv.front_curves))
+            # nose reference: the offset varies with gamma and l, so the lower bound is 0
+            # (a target behind the nose plane reads -Inf); sensor reference: the sensors' own
+            d.min_range = 0.0 if self.distance_reference == "nose" else \
+                float(min(c.min_range for c in self.conv.front_curves))
             d.max_range = float(max(c.max_range for c in self.conv.front_curves))
             d.range = float(r.distance_from_nose)
             d.variance = float(r.fused.variance)
