@@ -74,6 +74,10 @@ class SimNode(Node):
         seed = p("seed", 0, "random seed of the sensor noise", 0, 2**31 - 1)
         self.max_sim_time = p("max_sim_time", 0.0, "s of simulated time after which the node exits; 0 = never", 0.0, 1e9)
 
+        if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            # pybullet's GUI would print "cannot connect to X server" and end the process.
+            self.get_logger().error("gui:=true but no DISPLAY: running headless")
+            gui = False
         self.robot = load_robot()
         params = load_sim_params(physics or None, mass_model or None)
         self.world = load_world(self.world_name)

@@ -41,14 +41,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     import threading
 
-    rclpy.init(args=full)
+    # The options win over parameter files: they go last, as -p overrides.
+    extra: list[str] = []
+    for k, v in overrides.items():
+        extra += ["-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}"]
+    rclpy.init(args=full + (["--ros-args", *extra] if extra else []))
     node = None
     ex = None
     spin = None
     try:
         from b2p2_sim.sim_node import SimNode
 
-        node = SimNode(overrides)
+        node = SimNode()
         ex = SingleThreadedExecutor()
         ex.add_node(node)
         spin = threading.Thread(target=ex.spin, name="executor", daemon=True)
