@@ -112,3 +112,21 @@ def test_evdev_mapping_matches_joydev_order_and_trigger_rest():
     assert s.axes[1] == 1.0 and s.axes[5] == -1.0 and s.buttons[4] == 1   # same indices as the js API
     assert m.translate(InputEvent(0, 0, EV_KEY, BTN_A, 2)) is None          # key repeat is no change
     assert joydev_button_order([0x130, 0x120, 0x100, 0x2C0]) == [0x120, 0x130, 0x2C0, 0x100]
+
+
+def test_garbage_event_bytes_are_bounded_and_harmless():
+    import random
+
+    rng = random.Random(4)
+    s = JoyState(autorepeat_rate=0.0)
+    p = EventParser()
+    for _ in range(2000):
+        for ev in p.feed(bytes(rng.randrange(256) for _ in range(rng.randint(1, 50)))):
+            s.apply(ev)
+        if s.due(0.0):
+            s.published(0.0)
+    assert len(s.axes) <= 64 and len(s.buttons) <= 128 and s.rejected > 0 and p.unknown > 0
+    assert all(-1.0 <= a <= 1.0 for a in s.axes) and set(s.buttons) <= {0, 1}
+    s.limit(8, 11)
+    s.apply(JsEvent(0, 1, JS_EVENT_BUTTON, 11))
+    assert s.rejected > 0

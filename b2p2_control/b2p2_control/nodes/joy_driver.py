@@ -132,6 +132,7 @@ class JoyDriver(Node):
         self.warned = False
         self.state.reset()
         self.state._grow(self.device.axes, self.device.buttons)
+        self.state.limit(self.device.axes, self.device.buttons)
         if evdev:
             real = mapper_from_device(path) if self.device.is_char_device else None
             self.mapper = real or EvdevMapper(self.standin_axes, self.standin_buttons)
@@ -199,7 +200,8 @@ class JoyDriver(Node):
         arr.status = [diag_status(f"{self.get_name()}: joystick", path or self._what(), level, msg, {
             "connected": self.connected, "connects": self.connects, "losses": self.losses,
             "messages": self.published, "events": self.state.events, "axes": len(self.state.axes),
-            "buttons": len(self.state.buttons), "unknown_events": self.parser.unknown, "backend": self.backend})]
+            "buttons": len(self.state.buttons), "unknown_events": self.parser.unknown,
+            "rejected_events": self.state.rejected, "backend": self.backend})]
         self.pub_diag.publish(arr)
 
     def close(self) -> None:

@@ -45,6 +45,9 @@ class JoyState:
     autorepeat_rate: float = 20.0        # Hz, 0 = off
     min_axes: int = 0
     min_buttons: int = 0
+    max_axes: int = 64                   # bound: events beyond it are rejected (garbage input)
+    max_buttons: int = 128
+    rejected: int = 0
     axes: list[float] = field(default_factory=list)
     buttons: list[int] = field(default_factory=list)
     _raw_buttons: list[int] = field(default_factory=list)
@@ -74,9 +77,21 @@ class JoyState:
         self._grow(self.min_axes, self.min_buttons)
         self.ready = False
         self._dirty = self._publish_now = False
+        self.max_axes, self.max_buttons = 64, 128
+
+    def limit(self, axes: int, buttons: int) -> None:
+        """Bound the arrays to what the device reports (ioctl); 0 = keep the default bound."""
+        if axes > 0:
+            self.max_axes = axes
+        if buttons > 0:
+            self.max_buttons = buttons
 
     def apply(self, ev: JsEvent) -> None:
         self.events += 1
+        if (ev.kind == JS_EVENT_AXIS and ev.number >= self.max_axes) or \
+                (ev.kind == JS_EVENT_BUTTON and ev.number >= self.max_buttons):
+            self.rejected += 1
+            return
         if ev.kind == JS_EVENT_AXIS:
             self._grow(ev.number + 1, 0)
             v = scale_axis(ev.value, self.deadzone)
