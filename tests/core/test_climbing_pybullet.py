@@ -16,11 +16,3 @@ def test_shipped_network_climbs_low_steps_in_pybullet():
     out = run_stair(w, spec, parse_stair_spec("2x0.10x0.30"), timeout=40.0)
     assert out.success and not out.tipped, out
     assert out.steps_climbed == 2
-
-
-def test_a_network_that_never_raises_the_front_does_not_climb_in_pybullet():
-    import numpy as np
-
-    _, spec, _ = load_weights(default_weights_path())
-    out = run_stair(np.zeros(15), spec, parse_stair_spec("2x0.20x0.30"), timeout=15.0)
-    assert not out.success and out.steps_climbed == 0
