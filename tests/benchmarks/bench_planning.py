@@ -113,13 +113,14 @@ def main() -> int:
     ap.add_argument("--no-codac", action="store_true")
     ap.add_argument("--queries", type=int, default=300)
     args = ap.parse_args()
-    print(f"machine: {os.cpu_count()} cores; B = {B}; envelopes: {len(compile_model(4).envelopes)}")
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} (shared); B = {B}; "
+          f"envelopes: {len(compile_model(4).envelopes)}")
 
     # 1. paving
     eps = 2.0 ** -args.length_exp
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     p = pave(CFG, eps, progress=False, angle_extra_cuts=args.angle_exp - args.length_exp)
-    t_pave = time.perf_counter() - t0
+    t_pave, c_pave = time.perf_counter() - t0, time.process_time() - c0
     st = p.stats
     # 3. graph: adjacency (already inside pave) + CSR/components/clusters
     t1 = time.perf_counter()
@@ -129,32 +130,32 @@ def main() -> int:
     print(f"paving: lengths 2^-{args.length_exp}, angles 2^-{args.angle_exp} of their ranges")
     print(f"  evaluated {st['evaluated']:,} boxes, inner {p.size:,}, boundary {st['boundary']:,}, "
           f"{st['generations']} generations")
-    print(f"  time {t_pave:.2f} s (evaluation {st['seconds_eval']:.2f} s, adjacency {st['seconds_graph']:.2f} s)"
+    print(f"  time {t_pave:.2f} s wall, {c_pave:.2f} s CPU (evaluation {st['seconds_eval']:.2f} s, adjacency {st['seconds_graph']:.2f} s)"
           f"  [target <= 10 s]")
     print(f"  main component {main_comp:,} boxes of {g.n_components:,} components  [target >= 200 000]")
     print(f"graph: {st['edges']:,} edges; adjacency {st['seconds_graph']:.2f} s + CSR/components/clusters "
           f"{t_graph_obj:.2f} s = {st['seconds_graph'] + t_graph_obj:.2f} s  [target <= 5 s]")
 
     # 4. path queries
-    pl = Planner.__new__(Planner)
-    pl.__init__(p) if False else None
     planner = Planner(p)
     rng = np.random.default_rng(0)
     pool = np.flatnonzero(g.component == int(np.argmax(g.component_sizes)))
     for alg in ("astar", "dijkstra"):
-        times, lens = [], []
+        times, cpu, lens = [], [], []
         n = args.queries if alg == "astar" else max(20, args.queries // 10)
         for _ in range(n):
             b = rng.choice(pool, 2)
             s, e = rng.uniform(g.lo[b[0]], g.hi[b[0]]), rng.uniform(g.lo[b[1]], g.hi[b[1]])
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             r = planner.plan(s, e, alg)
             times.append(time.perf_counter() - t)
+            cpu.append(time.process_time() - c)
             assert r.ok, r.message
             lens.append(len(r.boxes))
-        tm = np.array(times) * 1e3
+        tm, tc = np.array(times) * 1e3, np.array(cpu) * 1e3
         print(f"path queries ({alg}, {n} random pairs in the main component, mean {np.mean(lens):.0f} boxes): "
-              f"p50 {np.percentile(tm, 50):.2f} ms, p99 {np.percentile(tm, 99):.2f} ms, max {tm.max():.1f} ms"
+              f"wall p50 {np.percentile(tm, 50):.2f} ms, p99 {np.percentile(tm, 99):.2f} ms; "
+              f"CPU p50 {np.percentile(tc, 50):.2f} ms, p99 {np.percentile(tc, 99):.2f} ms"
               + ("  [target p50 <= 5 ms, p99 <= 50 ms]" if alg == "astar" else ""))
     times = []
     for _ in range(30):

@@ -13,7 +13,7 @@ continuous; each segment records the shift that brings it back into its box.
 
 Searches: Dijkstra on the whole graph (scipy, C, optimal on the graph) and A*, here
 hierarchical: boxes are grouped into clusters (the connected pieces of the graph inside the
-cells of a coarse dyadic grid), A* runs on the cluster graph with the Euclidean heuristic,
+cells of a dyadic grid, ~16 boxes per cell), A* runs on the cluster graph with the Euclidean heuristic,
 then Dijkstra runs inside the corridor of clusters it returned. Like the thesis's A*, it is
 fast and not always optimal; unlike a flat A* in Python it answers in milliseconds on graphs of
 10^5-10^6 boxes.
@@ -46,7 +46,7 @@ class Route:
 class BoxGraph:
     """CSR adjacency of the inner boxes of a paving, with components and a cluster index."""
 
-    def __init__(self, paving: Paving, cluster_size: int = 48) -> None:
+    def __init__(self, paving: Paving, cluster_size: int = 16) -> None:
         self.paving = paving
         cfg = paving.config
         self.lo, self.hi = paving.lo, paving.hi
@@ -103,8 +103,9 @@ class BoxGraph:
             return
         d = self.lo.shape[1]
         cuts = np.log2(self.width / (self.hi - self.lo)).round().astype(np.int64)
-        levels = max(0, int(np.floor(np.log2(max(n / cluster_size, 1.0)) / d)))
-        lev = np.minimum(cuts.min(axis=0), levels)
+        bits = max(0, int(np.ceil(np.log2(max(n / cluster_size, 1.0)))))
+        lev = np.array([bits // d + (1 if j < bits % d else 0) for j in range(d)], dtype=np.int64)
+        lev = np.minimum(cuts.min(axis=0), lev)
         cell = np.floor((self.centre - self.paving.config.lo) * self.scale * (1 << lev)).astype(np.int64)
         cell = np.minimum(cell, (1 << lev) - 1)
         key = np.zeros(n, dtype=np.int64)
@@ -168,9 +169,9 @@ class BoxGraph:
             lft = np.searchsorted(self._loc_sorted, key, side="left")
             rgt = np.searchsorted(self._loc_sorted, key, side="right")
             cands.append(self._loc_order[lft:rgt])
-        c = np.unique(np.concatenate(cands)) if cands else np.zeros(0, dtype=np.int64)
+        c = np.concatenate(cands) if len(cands) > 1 else cands[0]
         inside = np.all((self.lo[c] <= q) & (q <= self.hi[c]), axis=1)
-        return c[inside]
+        return np.unique(c[inside])
 
     def nearest(self, q: NDArray[np.float64], k: int = 8) -> NDArray[np.int64]:
         """The k inner boxes closest to q (scaled metric)."""
@@ -240,10 +241,15 @@ class BoxGraph:
         cs = {int(self.cluster[s]) for s in sources}
         ct = {int(self.cluster[t]) for t in targets}
         goal = self.cluster_centre[list(ct)].mean(axis=0)
-        m = self.cluster_csr
+        hvec = np.linalg.norm((self.cluster_centre - goal) * self.scale, axis=1).tolist()
+        if not hasattr(self, "_cl_lists"):
+            m = self.cluster_csr
+            self._cl_lists = (m.indptr.tolist(), m.indices.tolist(), m.data.tolist())
+        indptr, indices, data = self._cl_lists
         g = {c: 0.0 for c in cs}
         prev: dict[int, int] = {}
-        heap = [(0.0, c) for c in cs]
+        heap = [(hvec[c], c) for c in cs]
+        heapq.heapify(heap)
         closed = set()
         found = None
         while heap:
@@ -254,15 +260,14 @@ class BoxGraph:
                 found = u
                 break
             closed.add(u)
-            s, e = m.indptr[u], m.indptr[u + 1]
             gu = g[u]
-            for v, wv in zip(m.indices[s:e].tolist(), m.data[s:e].tolist()):
-                nv = gu + wv
-                if nv < g.get(v, np.inf):
+            for i in range(indptr[u], indptr[u + 1]):
+                v = indices[i]
+                nv = gu + data[i]
+                if nv < g.get(v, 1e300):
                     g[v] = nv
                     prev[v] = u
-                    h = float(np.linalg.norm((self.cluster_centre[v] - goal) * self.scale))
-                    heapq.heappush(heap, (nv + h, v))
+                    heapq.heappush(heap, (nv + hvec[v], v))
         if found is None:
             return None
         chain = [found]
@@ -270,58 +275,80 @@ class BoxGraph:
             chain.append(prev[chain[-1]])
         nodes = np.concatenate([self.cluster_members[c] for c in chain] +
                                [self.cluster_members[c] for c in (cs | ct) if c not in chain])
-        nodes = np.unique(nodes)
-        sub = self.csr[nodes][:, nodes]
-        pos = {int(v): i for i, v in enumerate(nodes)}
-        src = [pos[int(s)] for s in sources if int(s) in pos]
-        tgt = [pos[int(t)] for t in targets if int(t) in pos]
-        path = self._dijkstra(sub, src, tgt, nodes)
+        sub, nodes = self._subgraph(nodes)
+        pos = np.searchsorted(nodes, np.asarray(list(sources) + list(targets), dtype=np.int64))
+        src = [int(p) for p, v in zip(pos[:len(sources)], sources) if p < nodes.size and nodes[p] == v]
+        tgt = [int(p) for p, v in zip(pos[len(sources):], targets) if p < nodes.size and nodes[p] == v]
+        path = self._dijkstra(sub, src, tgt, nodes) if src and tgt else None
         if path is None:  # cannot happen (clusters are connected), fall back to the full graph
             path = self._dijkstra(self.csr, sources, targets)
         return path
+
+    def _subgraph(self, nodes: NDArray[np.int64]):
+        """CSR of the graph restricted to ``nodes`` (returned sorted, unique)."""
+        nodes = np.unique(nodes)
+        ip, ix, dt = self.csr.indptr, self.csr.indices, self.csr.data
+        starts, ends = ip[nodes], ip[nodes + 1]
+        cnt = ends - starts
+        rows = np.repeat(np.arange(nodes.size), cnt)
+        offs = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt) + np.repeat(starts, cnt)
+        cols_g = ix[offs]
+        posn = np.searchsorted(nodes, cols_g)
+        posn = np.minimum(posn, nodes.size - 1)
+        keep = nodes[posn] == cols_g
+        sub = sp.csr_matrix((dt[offs][keep], (rows[keep], posn[keep])), shape=(nodes.size, nodes.size))
+        return sub, nodes
+
+    def edge_of(self, u: NDArray[np.int64], v: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Edge ids of the directed pairs u -> v (negative: stored as v -> u)."""
+        ip, ix = self.csr.indptr, self.csr.indices
+        out = np.empty(len(u), dtype=np.int64)
+        for i, (a, b) in enumerate(zip(u.tolist(), v.tolist())):
+            s, e = ip[a], ip[a + 1]
+            out[i] = self._eid_csr[s + int(np.searchsorted(ix[s:e], b))]
+        return out
 
     def route(self, boxes: list[int], start: NDArray[np.float64] | None = None,
               goal: NDArray[np.float64] | None = None) -> Route:
         """Polyline start -> (A∩B centre) -> B centre -> ... -> goal through the box sequence."""
         d = self.lo.shape[1]
-        pts = []
+        bx = np.asarray(boxes, dtype=np.int64)
+        k = bx.size - 1
+        if k > 0:
+            eid = self.edge_of(bx[:-1], bx[1:])
+            fwd = eid >= 0
+            e = np.where(fwd, eid, -1 - eid)
+            sh = np.where(fwd[:, None], self.edge_shift[e], -self.edge_shift[e])
+            mid = np.where(fwd[:, None], self.edge_mid[e], self.edge_mid[e] - self.edge_shift[e])
+            offset = np.vstack([np.zeros((1, d)), np.cumsum(sh, axis=0)])  # frame of box i
+        else:
+            mid = np.zeros((0, d))
+            offset = np.zeros((1, d))
+        pts = [start.copy() if start is not None else self.centre[bx[0]].copy()]
         seg_boxes: list[int] = []
         seg_shift = []
-        offset = np.zeros(d)
-        first = boxes[0]
-        pts.append(start.copy() if start is not None else self.centre[first].copy())
-        cur = first
-        for i, nxt in enumerate(boxes[1:]):
-            if i > 0 or start is None:
-                pass
+        for i in range(k):
             if i > 0:
-                pts.append(self.centre[cur] + offset)
-                seg_boxes.append(cur)
-                seg_shift.append(offset.copy())
-            sh = self._shift(np.array([cur]), np.array([nxt]))[0]
-            blo, bhi = self.lo[nxt] + sh, self.hi[nxt] + sh
-            mid = 0.5 * (np.maximum(self.lo[cur], blo) + np.minimum(self.hi[cur], bhi))
-            pts.append(mid + offset)
-            seg_boxes.append(cur)
-            seg_shift.append(offset.copy())
-            offset = offset + sh
-            cur = nxt
-        if len(boxes) > 1 and goal is None:
-            pts.append(self.centre[cur] + offset)
-            seg_boxes.append(cur)
-            seg_shift.append(offset.copy())
+                pts.append(self.centre[bx[i]] + offset[i])
+                seg_boxes.append(int(bx[i]))
+                seg_shift.append(offset[i])
+            pts.append(mid[i] + offset[i])
+            seg_boxes.append(int(bx[i]))
+            seg_shift.append(offset[i])
+        last = offset[k]
+        if k > 0 and goal is None:
+            pts.append(self.centre[bx[k]] + last)
+            seg_boxes.append(int(bx[k]))
+            seg_shift.append(last)
         if goal is not None:
-            pts.append(goal + offset if len(boxes) > 1 else goal.copy())
-            seg_boxes.append(cur)
-            seg_shift.append(offset.copy())
+            pts.append(goal + last)
+            seg_boxes.append(int(bx[k]))
+            seg_shift.append(last)
         P = np.array(pts)
-        # drop repeated points (a start at a centre, etc.)
-        keep = [0]
-        for i in range(1, len(P)):
-            if not np.array_equal(P[i], P[keep[-1]]):
-                keep.append(i)
-        sb = [seg_boxes[i - 1] for i in keep[1:]]
-        ss = [seg_shift[i - 1] for i in keep[1:]]
-        P = P[keep]
+        keep = np.concatenate([[True], np.any(P[1:] != P[:-1], axis=1)]) if len(P) > 1 else np.array([True])
+        idx = np.flatnonzero(keep)
+        sb = [seg_boxes[i - 1] for i in idx[1:]]
+        ss = [seg_shift[i - 1] for i in idx[1:]]
+        P = P[idx]
         cost = float(np.sum(np.linalg.norm(np.diff(P, axis=0) * self.scale, axis=1))) if len(P) > 1 else 0.0
         return Route(list(boxes), P, sb, np.array(ss).reshape(-1, d), cost)

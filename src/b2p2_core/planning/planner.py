@@ -53,7 +53,7 @@ class PlanResult:
 class Planner:
     """Holds one paving + graph per configuration and answers path queries."""
 
-    def __init__(self, paving: Paving, cluster_size: int = 48) -> None:
+    def __init__(self, paving: Paving, cluster_size: int = 16) -> None:
         self.paving = paving
         self.config = paving.config
         self.graph = BoxGraph(paving, cluster_size)
@@ -91,6 +91,18 @@ class Planner:
         ev = self.evaluator.evaluate(q[None], q[None])
         poss = np.flatnonzero(~ev.excluded[0])
         return self.model.envelopes[int(poss[-1])].name if poss.size else ""
+
+    def envelopes_at(self, P: NDArray[np.float64]) -> list[str]:
+        """Envelope of the convex hull at each point (batch): the one envelope not excluded at
+        the point (rigorous point evaluation); at a degenerate point (a wheel on a hull edge,
+        several envelopes possible) the one with fewest wheels, i.e. the strict hull."""
+        P = np.atleast_2d(P)
+        ev = self.evaluator.evaluate(P, P)
+        names = self.model.names
+        sizes = np.array([len(e.order) for e in self.model.envelopes])
+        choice = np.where(ev.excluded, 1 << 20, sizes[None, :]).argmin(axis=1)
+        ok = (~ev.excluded).any(axis=1)
+        return [names[int(c)] if o else "" for c, o in zip(choice, ok)]
 
     def _entry(self, q: NDArray[np.float64], reverse: bool):
         """Boxes to enter the graph from q: (boxes, connector pieces [(a, b, mask)])."""
@@ -171,7 +183,7 @@ class Planner:
         if smooth and len(P) > 2:
             P, masks = self.smooth(P, masks)
         P = P + s_off
-        envs = [self.envelope_at(p) for p in P]
+        envs = self.envelopes_at(P)
         cost = float(np.sum(np.linalg.norm(np.diff(P, axis=0) * self.graph.scale, axis=1)))
         return PlanResult(PlanError.OK, f"{len(P)} waypoints through {len(boxes)} boxes", P, envs,
                           [np.asarray(m) for m in masks], names, boxes, cost, time.perf_counter() - t0)
