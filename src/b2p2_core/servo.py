@@ -62,6 +62,9 @@ LIMIT_ELONGATION_RATE = 32
 LIMIT_TRACK_MIN = 64
 LIMIT_TRACK_MAX = 128
 
+# Relaxed-mode targets sit this fraction of perimeter_margin inside the band edges.
+TARGET_INSET = 0.25
+
 # Motor modes (identical to b2p2_msgs/MotorCommand MODE_*).
 MOTOR_DISABLED = 0
 MOTOR_VELOCITY = 1
@@ -311,9 +314,9 @@ class TensionServo:
             bits |= LIMIT_ELONGATION_UPPER
         pmin, pmax = tension.perimeter_box_bounds(self.robot, th_lo, th_hi, l_lo, l_hi)
         lo, hi = self.perimeter_limits()
-        if pmin < lo:
+        if pmin < lo - 1e-12:  # 1 pm: floating-point slack of the band edges
             bits |= LIMIT_TRACK_MIN
-        if pmax > hi:
+        if pmax > hi + 1e-12:
             bits |= LIMIT_TRACK_MAX
         return bits == 0, bits
 
@@ -384,24 +387,58 @@ class TensionServo:
             self.l_cmd = self.sp_l
         self._reach.push(now, self.sp_theta, self.sp_l)
 
+    def _projected_measurement(self) -> tuple[float, float]:
+        """The measured posture, projected into the feasible set when it is just outside.
+
+        A position loop holds its joint a hair off the set-point (steady-state error, noise):
+        at a band edge or a joint limit that alone would make every box infeasible and lock
+        the servo in recovery. Within half the perimeter margin (and 1 mrad / 0.1 mm of the
+        joint limits) the measurement is projected onto the edge; the margin then covers
+        noise + that projection (assumption A3). Farther out, recovery takes over.
+        """
+        th, el = self.meas_theta, self.meas_l
+        tl, tu = self.theta_lim
+        if tl - 1e-3 <= th < tl:
+            th = tl
+        elif tu < th <= tu + 1e-3:
+            th = tu
+        ll, lu = self.l_lim
+        if ll - 1e-4 <= el < ll:
+            el = ll
+        elif lu < el <= lu + 1e-4:
+            el = lu
+        lo_p, hi_p = self.perimeter_limits()
+        half = 0.5 * self.config.perimeter_margin
+        p = tension.perimeter_scalar(self.robot, th, el)
+        if lo_p - half <= p < lo_p:
+            el = max(el, tension.elongation_for_length_scalar(self.robot, th, lo_p))
+        elif hi_p < p <= hi_p + half:
+            el = min(el, tension.elongation_for_length_scalar(self.robot, th, hi_p))
+        return th, el
+
     def _move(self, now: float) -> tuple[int, bool, float]:
         """One tick of the position law; returns (limit bits, retensioning, step fraction)."""
         cfg = self.config
         dt = cfg.period
         self._reach.prune(now, cfg.feedback_latency)
-        box = self._reach.box(self.meas_theta, self.meas_l)
+        m_theta, m_l = self._projected_measurement()
+        box = self._reach.box(m_theta, m_l)
         ok0, bits0 = self._box_ok(*box)
         if not ok0:
             # Outside the feasible set already (disturbance, start-up posture, model error):
-            # forget the history, hold θ where it is measured and bring l back into the band.
+            # forget the history, hold θ where it is measured and bring l back into the band,
+            # aiming half a margin deeper so that normal operation resumes afterwards.
             self.counters.recoveries += 1
             self._reach.items.clear()
             lo_p, hi_p = self.perimeter_limits()
-            a_lo, a_hi = tension.box_elongation_band(self.robot, self.meas_theta, self.meas_theta, lo_p, hi_p)
+            half = 0.5 * cfg.perimeter_margin
+            th = min(max(self.meas_theta, self.theta_lim[0]), self.theta_lim[1])
+            a_lo, a_hi = tension.box_elongation_band(self.robot, th, th, lo_p + half, hi_p - half)
             target = min(max(self.meas_l, a_lo), a_hi) if a_lo <= a_hi else self.meas_l
             vl = cfg.elongation_rate_max * dt
-            self.sp_theta = min(max(self.meas_theta, self.theta_lim[0]), self.theta_lim[1])
+            self.sp_theta = th
             self.sp_l = self.meas_l + max(-vl, min(vl, target - self.meas_l))
+            self.sp_l = min(max(self.sp_l, self.l_lim[0]), self.l_lim[1])
             self._reach.push(now, self.sp_theta, self.sp_l)
             return bits0, False, 0.0
 
@@ -429,7 +466,11 @@ class TensionServo:
         else:
             l_goal, lbits = self._elongation_goal(dt)
             bits |= lbits
+            # Targets aim a quarter margin inside the band: a joint that settles a hair off its
+            # set-point then does not sit beyond the edge the box check uses (no stall there).
+            inset = TARGET_INSET * cfg.perimeter_margin
             lo_p, hi_p = self.perimeter_limits()
+            lo_p, hi_p = lo_p + inset, hi_p - inset
             band_goal = tension.box_elongation_band(self.robot, goal, goal, lo_p, hi_p)
             l_goal_c = min(max(l_goal, band_goal[0]), band_goal[1])
             if l_goal_c > l_goal + 1e-12:

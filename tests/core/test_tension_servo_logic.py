@@ -89,14 +89,15 @@ def test_relaxed_clamps_elongation_into_the_band():
     rig = Rig()
     st = rig.tick(S.FrontPartInput(mode=S.MODE_RELAXED, theta=0.8, elongation=0.0))
     st = rig.run(400)
-    lo_p = R.track_min_length + rig.servo.config.perimeter_margin
+    inset = (1.0 + S.TARGET_INSET) * rig.servo.config.perimeter_margin
+    lo_p = R.track_min_length + inset
     band_lo = float(tension.elongation_for_length(R, 0.8, lo_p))
     assert st.elongation_setpoint == pytest.approx(band_lo, abs=1e-9)
     assert st.active_limits & S.LIMIT_TRACK_MIN
     assert st.perimeter >= R.track_min_length
     rig.tick(S.FrontPartInput(mode=S.MODE_KEEP, elongation=0.2))
     st = rig.run(400)
-    hi_p = R.track_max_length - rig.servo.config.perimeter_margin
+    hi_p = R.track_max_length - inset
     assert st.elongation_setpoint == pytest.approx(float(tension.elongation_for_length(R, 0.8, hi_p)), abs=1e-9)
     assert st.active_limits & S.LIMIT_TRACK_MAX
     # in between: free, no limit
@@ -239,3 +240,30 @@ def test_config_validation():
         S.TensionServo(R, S.ServoConfig(rate_hz=0.0))
     with pytest.raises(ValueError):
         S.TensionServo(R, S.ServoConfig(perimeter_margin=0.01))  # above L_max - K = 5 mm
+
+
+def test_no_livelock_with_a_steady_state_error_at_the_band_edge():
+    """A position loop that holds l a hair above its set-point (seen with the simulator):
+    with l on the top edge of the band the servo must still bring θ down and then l down,
+    not stall in recovery."""
+    rig = Rig(theta=0.6, tau=0.0)
+
+    def run(n):
+        st = None
+        for _ in range(n):
+            st = rig.tick()
+            if rig.el.mode == S.MOTOR_POSITION and abs(rig.el.position - rig.el.setpoint) < 1e-4:
+                rig.el.position = rig.el.setpoint + 3e-7  # settles 0.3 µm outwards
+        return st
+
+    rig.tick(S.FrontPartInput(mode=S.MODE_RELAXED, theta=0.6, elongation=0.2))
+    run(300)
+    rig.tick(S.FrontPartInput(theta=0.1, elongation=0.2))  # along the top edge of the band
+    st = run(600)
+    assert st.theta_setpoint == pytest.approx(0.1, abs=1e-6)
+    rig.tick(S.FrontPartInput(theta=0.1, elongation=0.0))
+    st = run(300)
+    assert st.active_limits & S.LIMIT_TRACK_MIN
+    assert rig.el.position == pytest.approx(float(tension.elongation_for_length(
+        R, 0.1, R.track_min_length + (1.0 + S.TARGET_INSET) * rig.servo.config.perimeter_margin)), abs=1e-5)
+    assert st.violations == 0

@@ -4,7 +4,8 @@ Thousands of random command sequences (positions and rates, out-of-range and ext
 values, NaN = keep, mode switches, feedback drop-outs, an emergency stop) go through the
 servo, whose set-points drive two motor models (first-order or pure rate-limited, the
 lead screw and the hinge with different speeds and time constants, sometimes jammed),
-with the measurement and the command delayed by whole ticks. The motors are integrated
+with the measurement and the command delayed by whole ticks, measurement noise and a
+position-loop steady-state error (both inside the perimeter margin). The motors are integrated
 with several sub-steps per tick; on each sub-step each joint moves linearly, so the
 exact perimeter bounds over the box of two consecutive sub-samples
 (tension.perimeter_box_bounds) cover the continuous trajectory, not only the samples.
@@ -13,6 +14,7 @@ exact perimeter bounds over the box of two consecutive sub-samples
 from __future__ import annotations
 
 import math
+import random
 from collections import deque
 
 from hypothesis import HealthCheck, given, settings
@@ -50,6 +52,8 @@ plant = st.fixed_dictionaries({
     "start_mode": st.sampled_from([S.MODE_TENSIONED, S.MODE_RELAXED]),
     "theta0": st.floats(-1.5, 1.5),
     "el_frac": st.floats(0.0, 1.0),
+    "noise": st.sampled_from([0.0, 0.0, 1e-6, 2e-5]),   # uniform measurement noise, rad and m
+    "bias": st.sampled_from([0.0, 0.0, 3e-7, -3e-7, 1e-5]),  # position-loop steady-state error, m
 })
 
 
@@ -66,6 +70,8 @@ def simulate(p, segments):
     el = S.MotorModel(el0, tau=p["tau_l"], max_velocity=p["v_l"], lower=R.elongation.lower,
                       upper=R.elongation.upper)
     meas = deque([(th.position, el.position)] * (p["meas_delay"] + 1), maxlen=p["meas_delay"] + 1)
+    rnd = random.Random(hash((p["theta0"], p["el_frac"], len(segments))))
+    noise = p["noise"]
     pending = deque()
     t = 0.0
     worst = (math.inf, -math.inf)
@@ -80,7 +86,8 @@ def simulate(p, segments):
                                                                   elongation_rate=cmd.elongation_rate), t)
             servo.velocity(0.2, 0.1, t)
             if cond != "no_feedback":
-                servo.feedback(*meas[0], t)
+                m_th, m_l = meas[0]
+                servo.feedback(m_th + rnd.uniform(-noise, noise), m_l + rnd.uniform(-noise, noise), t)
             state = servo.step(t)
             ticks += 1
             m = {x.name: x for x in state.motors}
@@ -97,6 +104,9 @@ def simulate(p, segments):
             for _ in range(SUBSTEPS):
                 th.advance(dt / SUBSTEPS)
                 el.advance(dt / SUBSTEPS)
+                if p["bias"] and el.mode == S.MOTOR_POSITION and abs(el.position - el.setpoint) < 1e-4:
+                    # the loop settles a hair off its set-point (model error inside the margin)
+                    el.position = min(max(el.setpoint + p["bias"], R.elongation.lower), R.elongation.upper)
                 pmin, pmax = tension.perimeter_box_bounds(R, prev[0], th.position, prev[1], el.position)
                 worst = (min(worst[0], pmin), max(worst[1], pmax))
                 assert R.track_min_length <= pmin and pmax <= R.track_max_length, (
@@ -120,7 +130,7 @@ def test_no_perimeter_violation_along_the_executed_motion(p, segments):
 def test_the_property_test_is_not_vacuous():
     """The same rig without the servo's box check does violate: the check is what protects."""
     p = {"tau_theta": 0.0, "tau_l": 0.08, "v_theta": 3.0, "v_l": 0.05, "meas_delay": 0, "cmd_delay": 0,
-         "start_mode": S.MODE_TENSIONED, "theta0": 1.3, "el_frac": 0.5}
+         "start_mode": S.MODE_TENSIONED, "theta0": 1.3, "el_frac": 0.5, "noise": 0.0, "bias": 0.0}
     segs = [(S.FrontPartInput(mode=S.MODE_TENSIONED, theta=1.3), 10, "ok", 1.0),
             (S.FrontPartInput(theta=0.0), 150, "ok", 1.0)]
     worst, _ = simulate(p, segs)  # with the check: fine

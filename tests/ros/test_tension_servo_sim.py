@@ -13,9 +13,22 @@ from pathlib import Path
 
 import pytest
 
-from ros_harness import python_node, spinning_node, wait_for
+from ros_harness import python_node, spinning_node
+from ros_harness import wait_for as _wait_for
 
 pytest.importorskip("pybullet")
+
+
+_STATES: list = []
+
+
+def wait_for(cond, timeout, spin, what):
+    """ros_harness.wait_for, with the servo's last state in the failure message."""
+    try:
+        _wait_for(cond, timeout, spin, what)
+    except AssertionError as exc:
+        s = _STATES[-1] if _STATES else None
+        raise AssertionError(f"{exc}; last state: {s}") from None
 
 
 def executable(pkg: str, exe: str) -> str:
@@ -40,7 +53,8 @@ def test_servo_drives_the_simulator_without_tension_events(processes, tmp_path):
         states: list = []
         events: list = []
         perimeters: list = []
-        node.create_subscription(TensionState, "front_part/state", states.append, 50)
+        _STATES.clear()
+        node.create_subscription(TensionState, "front_part/state", lambda m: (states.append(m), _STATES.append(m)), 50)
         qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(TensionEvent, "sim/tension_events", events.append, qos)
         node.create_subscription(GroundTruth, "sim/ground_truth", lambda m: perimeters.append(m.track_perimeter), 50)
