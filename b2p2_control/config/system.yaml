@@ -40,6 +40,7 @@ processes:
     executable: motor_driver
     params_files: [b2p2_control/config/motor_driver.yaml]
     parameters:
+      reply_timeout: 0.1        # the simulator answers from its physics loop: allow it 100 ms
       ports: ["${run_dir}/devices/motor_left_track_joint", "${run_dir}/devices/motor_right_track_joint",
               "${run_dir}/devices/motor_front_joint", "${run_dir}/devices/motor_elongation_joint"]
     modes: [sim, teleop]

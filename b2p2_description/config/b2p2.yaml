@@ -108,12 +108,16 @@ inertias:                         # [ixx, ixy, ixz, iyy, iyz, izz] about the CoG
   extension: [0.02523, 0.0, -0.00002, 0.02964, 0.0, 0.05229]
 
 sensors:
-  # Mounting poses (in base_link, m). chosen where the thesis has no figure: the
-  # stabilised infrared support sits on the front-part hinge, 8 cm above axle 2
-  # (chapter 5: slaved to the front inclinometer γ so it looks level); the lateral
-  # sensors at mid-chassis on each side (§5.7), the chassis inclinometer at the CoG.
-  ir_support: {frame: ir_support_link, xyz: [0.32, 0.0, 0.08]}
-  lateral_left: {frame: ir_lateral_left_link, xyz: [0.16, 0.185, 0.03]}
-  lateral_right: {frame: ir_lateral_right_link, xyz: [0.16, -0.185, 0.03]}
-  chassis_inclinometer: {frame: chassis_imu_link, xyz: [0.16, 0.0, 0.035]}
-  front_inclinometer: {frame: front_imu_link, xyz: [0.10, 0.0, 0.0]}
+  # Mounting poses (parent frame, xyz in m, rpy in rad). chosen where the thesis has no
+  # figure: the stabilised infrared support sits on the front-part hinge, 8 cm above
+  # axle 2, on a servo (ir_support_joint, about -y like θ: > 0 tilts the beams up),
+  # slaved to the front inclinometer γ so it looks level (chapter 5); its four SHARP
+  # sensors look along its +x. The lateral sensors at mid-chassis on each side look
+  # sideways (§5.7: keep the heading square to the stair): +x of their frames points
+  # left / right (REP 103: Range beams along +x). The chassis inclinometer at the CoG.
+  ir_support: {frame: ir_support_link, xyz: [0.32, 0.0, 0.08], rpy: [0.0, 0.0, 0.0],
+               joint: {name: ir_support_joint, lower: -1.5708, upper: 1.5708, velocity: 5.0, effort: 1.0}}
+  lateral_left: {frame: ir_lateral_left_link, xyz: [0.16, 0.185, 0.03], rpy: [0.0, 0.0, 1.5707963267948966]}
+  lateral_right: {frame: ir_lateral_right_link, xyz: [0.16, -0.185, 0.03], rpy: [0.0, 0.0, -1.5707963267948966]}
+  chassis_inclinometer: {frame: chassis_imu_link, xyz: [0.16, 0.0, 0.035], rpy: [0.0, 0.0, 0.0]}
+  front_inclinometer: {frame: front_imu_link, parent: front_link, xyz: [0.10, 0.0, 0.0], rpy: [0.0, 0.0, 0.0]}

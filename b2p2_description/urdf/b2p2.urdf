@@ -176,10 +176,12 @@
       <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>
     </inertial>
   </link>
-  <joint name="ir_support_joint" type="fixed">
+  <joint name="ir_support_joint" type="revolute">
     <parent link="base_link"/>
     <child link="ir_support_link"/>
     <origin xyz="0.32 0 0.08" rpy="0 0 0"/>
+    <axis xyz="0 -1 0"/>
+    <limit lower="-1.5708" upper="1.5708" effort="1" velocity="5"/>
   </joint>
   <link name="ir_lateral_left_link">
     <inertial>
@@ -190,7 +192,7 @@
   <joint name="ir_lateral_left_joint" type="fixed">
     <parent link="base_link"/>
     <child link="ir_lateral_left_link"/>
-    <origin xyz="0.16 0.185 0.03" rpy="0 0 0"/>
+    <origin xyz="0.16 0.185 0.03" rpy="0 0 1.57079633"/>
   </joint>
   <link name="ir_lateral_right_link">
     <inertial>
@@ -201,6 +203,6 @@
   <joint name="ir_lateral_right_joint" type="fixed">
     <parent link="base_link"/>
     <child link="ir_lateral_right_link"/>
-    <origin xyz="0.16 -0.185 0.03" rpy="0 0 0"/>
+    <origin xyz="0.16 -0.185 0.03" rpy="0 0 -1.57079633"/>
   </joint>
 </robot>

@@ -60,10 +60,11 @@ def _massless(name: str) -> str:
     )
 
 
-def _fixed(name: str, parent: str, child: str, xyz: tuple[float, ...] | list[float]) -> str:
+def _fixed(name: str, parent: str, child: str, xyz: tuple[float, ...] | list[float],
+           rpy: tuple[float, ...] | list[float] = (0.0, 0.0, 0.0)) -> str:
     return (
         f'  <joint name="{name}" type="fixed">\n    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
-        f'    <origin xyz="{_vec(tuple(xyz))}" rpy="0 0 0"/>\n  </joint>\n'
+        f'    <origin xyz="{_vec(tuple(xyz))}" rpy="{_vec(tuple(rpy))}"/>\n  </joint>\n'
     )
 
 
@@ -128,12 +129,23 @@ def urdf(robot: Robot | None = None) -> str:
         f'    <origin xyz="0 0 0" rpy="0 0 0"/>\n    <axis xyz="1 0 0"/>\n'
         f'    <limit lower="{_f(el.lower)}" upper="{_f(el.upper)}" effort="{_f(el.effort)}" velocity="{_f(el.velocity)}"/>\n  </joint>\n'
     )
-    # Sensor frames (fixed, massless).
-    parents = {"front_inclinometer": "front_link"}
+    # Sensor frames (massless): fixed, except the servo-stabilised infrared support.
     for key, spec in sorted(r.sensors.items()):
         frame = str(spec["frame"])
+        parent = str(spec.get("parent", "base_link"))
+        xyz, rpy = spec["xyz"], spec.get("rpy", (0.0, 0.0, 0.0))
         add(_massless(frame))
-        add(_fixed(f"{frame[:-5] if frame.endswith('_link') else frame}_joint", parents.get(key, "base_link"), frame, spec["xyz"]))
+        joint = spec.get("joint")
+        if joint:
+            add(
+                f'  <joint name="{joint["name"]}" type="revolute">\n    <parent link="{parent}"/>\n'
+                f'    <child link="{frame}"/>\n    <origin xyz="{_vec(tuple(xyz))}" rpy="{_vec(tuple(rpy))}"/>\n'
+                f'    <axis xyz="0 -1 0"/>\n    <limit lower="{_f(joint["lower"])}" upper="{_f(joint["upper"])}" '
+                f'effort="{_f(joint["effort"])}" velocity="{_f(joint["velocity"])}"/>\n  </joint>\n'
+            )
+        else:
+            name = f"{frame[:-5] if frame.endswith('_link') else frame}_joint"
+            add(_fixed(name, parent, frame, xyz, rpy))
     add("</robot>\n")
     return "".join(parts)
 
