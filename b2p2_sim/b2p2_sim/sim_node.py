@@ -110,6 +110,8 @@ class SimNode(Node):
             self.js_pub = self.create_publisher(JointState, "joint_states", 10)
             self.create_subscription(ActuatorCommand, "actuators/command", self._on_cmd, 10)
         self.create_service(Trigger, "sim/rerail", self._on_rerail)
+        self.create_service(Trigger, "sim/reset", self._on_reset)
+        self.reset_requests: list[threading.Event] = []
         self.add_on_set_parameters_callback(self._on_params)
 
     # ------------------------------------------------------------- callbacks
@@ -138,11 +140,26 @@ class SimNode(Node):
         resp.message = "tracks back on the pulleys" if ok else "perimeter still below L_min: cannot re-rail"
         return resp
 
+    def _on_reset(self, req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        ev = threading.Event()
+        with self.lock:
+            self.reset_requests.append(ev)
+        resp.success = ev.wait(5.0)
+        resp.message = "robot back at its start pose" if resp.success else "simulation loop did not answer"
+        return resp
+
     # ----------------------------------------------------------- loop pieces
     def _apply_commands(self) -> None:
         with self.lock:
             cmds, self.pending_cmds = self.pending_cmds, []
             rer, self.rerail_requests = self.rerail_requests, []
+            rst, self.reset_requests = self.reset_requests, []
+        for ev in rst:
+            self.sim.reset_robot()
+            self.last_cmd_time = -math.inf
+            if self.devices is not None:
+                self.devices.resync()
+            ev.set()
         for msg in cmds:
             for m in msg.motors:
                 try:

@@ -105,6 +105,18 @@ def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
         t_stop = _t(L.gt[-1].header.stamp)
         wait_for(lambda: _t(L.gt[-1].header.stamp) > t_stop + 3.0, 30, spin, "3 s without commands")
         assert abs(L.gt[-1].twist.linear.x) < 0.02
+        # sim/reset: back at the start pose (x = 0), the clock going on.
+        from std_srvs.srv import Trigger
+
+        cli = node.create_client(Trigger, "sim/reset")
+        wait_for(cli.service_is_ready, 20, spin, "sim/reset")
+        assert L.gt[-1].pose.position.x > 0.5
+        t_reset = L.clock[-1]
+        fut = cli.call_async(Trigger.Request())
+        wait_for(fut.done, 20, spin, "reset reply")
+        assert fut.result().success
+        wait_for(lambda: L.clock[-1] > t_reset + 0.5, 20, spin, "time after the reset")
+        assert abs(L.gt[-1].pose.position.x) < 0.02 and not L.gt[-1].tipped_over
     assert proc.alive(), proc.output()
     proc.stop()  # flush its (buffered) log
     assert "actuators/command rejected" in proc.output()

@@ -1,7 +1,7 @@
 """`ros2 run b2p2_sim sim`: B2P2 simulated in pybullet (b2p2_core.sim), headless by default.
 
 Publishes /clock (simulation time), sim/ground_truth (b2p2_msgs/GroundTruth) and
-sim/tension_events (b2p2_msgs/TensionEvent); serves sim/rerail (std_srvs/Trigger). The
+sim/tension_events (b2p2_msgs/TensionEvent); serves sim/rerail and sim/reset (std_srvs/Trigger). The
 robot's electronics are pseudo-terminals speaking the sensor-board and motor-board
 protocols (symlinks in run_dir: sensor_board, motor_<joint>), for the unchanged driver
 nodes; with direct_io:=true it consumes actuators/command and publishes joint_states

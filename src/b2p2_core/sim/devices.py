@@ -208,6 +208,10 @@ class SimDevices:
                 self._applied[name] = key
                 self._apply(name, st)
 
+    def resync(self) -> None:
+        """Apply every board's current command again at the next poll (after a robot reset)."""
+        self._applied.clear()
+
     def _apply(self, name: str, st: mb.BoardState) -> None:
         sim = self.sim
         k = self.k[name]

@@ -132,6 +132,33 @@ class Simulation:
         self.tension.update(0.0, theta0, l0)
         self.pending_events: list[TensionEvent] = []
         self.gt = GroundTruthEstimator(self)
+        self._start = (list(self.client.getBasePositionAndOrientation(self.body)[0]),
+                       list(self.client.getBasePositionAndOrientation(self.body)[1]), theta0, l0)
+        self._apply_motors()
+
+    def reset_robot(self) -> None:
+        """Put the robot back at its start pose, at rest (θ0, l0, motors as at start, monitor and
+        ground-truth latches cleared). The simulated time goes on (the clock never runs back)."""
+        c, r = self.client, self.robot
+        pos, orn, theta0, l0 = self._start
+        c.resetBasePositionAndOrientation(self.body, pos, orn)
+        c.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
+        for j in range(c.getNumJoints(self.body)):
+            c.resetJointState(self.body, j, 0.0, 0.0)
+        c.resetJointState(self.body, self.j_front, theta0, 0.0)
+        c.resetJointState(self.body, self.j_elong, l0, 0.0)
+        for name, m in self.motors.items():
+            track = name in (r.left_track_joint, r.right_track_joint)
+            m.mode = MODE_VELOCITY if track else MODE_POSITION
+            m.setpoint = 0.0 if track else (theta0 if name == r.front.name else l0)
+            m.hold_position, m.velocity_limit, m.enabled = m.setpoint, 0.0, True
+        self.belt_speed = {"left": 0.0, "right": 0.0}
+        self._locked = {"left": False, "right": False}
+        self._motor_cache.clear()
+        self.track_travel = {"left": 0.0, "right": 0.0}
+        self.tension = TensionMonitor(r)
+        self.tension.update(self.time, theta0, l0)
+        self.gt = GroundTruthEstimator(self)
         self._apply_motors()
 
     # ----------------------------------------------------------------- set-up
