@@ -22,7 +22,7 @@ class PlannerPool:
     """Named configurations + an LRU of planners keyed by configuration and precision."""
 
     def __init__(self, robots_file: str = "", cache_dir: str = "", default_epsilon: float = 1 / 64,
-                 min_epsilon: float = 1 / 512, max_planners: int = 8, cluster_size: int = 48) -> None:
+                 min_epsilon: float = 1 / 512, max_planners: int = 8, cluster_size: int = 16) -> None:
         self.named = load_robot_configs(robots_file or None)
         self.cache_dir = cache_dir or None
         self.default_epsilon = default_epsilon

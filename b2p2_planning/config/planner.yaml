@@ -7,5 +7,5 @@ planner:
     default_epsilon: 0.015625   # 1/64, for inline configurations
     min_epsilon: 0.001953125    # 1/512
     max_planners: 8
-    cluster_size: 48
+    cluster_size: 16
     diagnostics_period: 1.0

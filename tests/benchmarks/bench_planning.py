@@ -112,6 +112,7 @@ def main() -> int:
     ap.add_argument("--codac-timeout", type=float, default=300.0)
     ap.add_argument("--no-codac", action="store_true")
     ap.add_argument("--queries", type=int, default=300)
+    ap.add_argument("--workers", type=int, default=2, help="paving processes (default 2 = the cores here)")
     args = ap.parse_args()
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} (shared); B = {B}; "
           f"envelopes: {len(compile_model(4).envelopes)}")
@@ -119,7 +120,7 @@ def main() -> int:
     # 1. paving
     eps = 2.0 ** -args.length_exp
     t0, c0 = time.perf_counter(), time.process_time()
-    p = pave(CFG, eps, progress=False, angle_extra_cuts=args.angle_exp - args.length_exp)
+    p = pave(CFG, eps, progress=False, angle_extra_cuts=args.angle_exp - args.length_exp, workers=args.workers)
     t_pave, c_pave = time.perf_counter() - t0, time.process_time() - c0
     st = p.stats
     # 3. graph: adjacency (already inside pave) + CSR/components/clusters
@@ -127,7 +128,8 @@ def main() -> int:
     g = BoxGraph(p)
     t_graph_obj = time.perf_counter() - t1
     main_comp = int(g.component_sizes.max()) if g.n else 0
-    print(f"paving: lengths 2^-{args.length_exp}, angles 2^-{args.angle_exp} of their ranges")
+    print(f"paving: lengths 2^-{args.length_exp}, angles 2^-{args.angle_exp} of their ranges, "
+          f"{args.workers} process(es)")
     print(f"  evaluated {st['evaluated']:,} boxes, inner {p.size:,}, boundary {st['boundary']:,}, "
           f"{st['generations']} generations")
     print(f"  time {t_pave:.2f} s wall, {c_pave:.2f} s CPU (evaluation {st['seconds_eval']:.2f} s, adjacency {st['seconds_graph']:.2f} s)"

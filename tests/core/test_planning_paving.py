@@ -113,3 +113,12 @@ def test_cache_roundtrip(tmp_path) -> None:
 def test_progress_bar_does_not_break(capsys) -> None:
     p = pave(fig421(16.0), 1 / 64, progress=True)
     assert p.size > 0
+
+
+def test_parallel_paving_is_identical() -> None:
+    cfg = VgstvConfig(1, 9.75, (-math.pi, 5.0), (math.pi, 30.0), 49.0, 50.0)
+    p1 = pave(cfg, 1 / 128, progress=False)
+    p2 = pave(cfg, 1 / 128, progress=False, workers=2)
+    o1, o2 = np.lexsort(p1.lo.T), np.lexsort(p2.lo.T)
+    assert np.array_equal(p1.lo[o1], p2.lo[o2]) and np.array_equal(p1.possible[o1], p2.possible[o2])
+    assert p1.edges.shape == p2.edges.shape

@@ -30,7 +30,7 @@ PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
                         (1.0 / 4096, 0.5)),
     "min_epsilon": (1.0 / 512, "finest precision a request may ask for (bounds the paving time)", (1.0 / 4096, 0.5)),
     "max_planners": (8, "pavings kept in memory (LRU)", (1, 64)),
-    "cluster_size": (48, "mean boxes per cluster of the hierarchical A*", (4, 4096)),
+    "cluster_size": (16, "mean boxes per cell of the hierarchical A*'s cluster grid", (2, 4096)),
     "diagnostics_period": (1.0, "period of /diagnostics, s", (0.1, 60.0)),
 }
 

@@ -74,12 +74,12 @@ class BoxGraph:
         cols = np.concatenate([b, a])
         eid = np.concatenate([np.arange(e.shape[0]), -1 - np.arange(e.shape[0])])
         order = np.lexsort((cols, rows))
-        self.csr = sp.csr_matrix((np.concatenate([w, w])[order], (rows[order], cols[order])), shape=(n, n))
-        self.csr.sort_indices()
+        rows_s, cols_s = rows[order], cols[order]
+        indptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(rows_s, minlength=n), out=indptr[1:])
+        self.csr = sp.csr_matrix((np.concatenate([w, w])[order], cols_s, indptr), shape=(n, n))
         # edge id per CSR entry (negative: reversed direction)
-        self._eid_csr = np.empty(2 * e.shape[0], dtype=np.int64)
-        coo_order = np.lexsort((cols, rows))
-        self._eid_csr[:] = eid[coo_order]
+        self._eid_csr = eid[order]
         self.n_components, self.component = connected_components(self.csr, directed=False)
         self.component_sizes = np.bincount(self.component, minlength=self.n_components)
         self._build_clusters(cluster_size)

@@ -120,7 +120,7 @@ def face_adjacency(lo: NDArray[np.float64], cuts: NDArray[np.int16], root_lo, ro
                 kp = (kp << (max_bits + 1)) | fp
                 kq = (kq << (max_bits + 1)) | fq
                 valid = fp >= 0
-                order = np.argsort(kq, kind="stable")
+                order = np.argsort(kq)
                 sq = kq[order]
                 left = np.searchsorted(sq, kp, side="left")
                 right = np.searchsorted(sq, kp, side="right")
@@ -136,7 +136,8 @@ def face_adjacency(lo: NDArray[np.float64], cuts: NDArray[np.int16], root_lo, ro
     e = np.concatenate(out)
     e = e[e[:, 0] != e[:, 1]]
     e.sort(axis=1)
-    return np.unique(e, axis=0)
+    code = np.unique(e[:, 0] * np.int64(n) + e[:, 1])
+    return np.stack([code // n, code % n], axis=1)
 
 
 def touching(lo_a, hi_a, lo_b, hi_b, root_lo, root_hi, periodic, contact: str = "face",
@@ -159,40 +160,18 @@ def touching(lo_a, hi_a, lo_b, hi_b, root_lo, root_hi, periodic, contact: str = 
     return ok
 
 
-def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
-         progress: bool | None = None, chunk: int = 1 << 16, max_boxes: int = 20_000_000,
-         angle_extra_cuts: int = 0) -> Paving:
-    """SIVIA over all envelopes (Algorithm 2, union semantics) with the graph built while bisecting."""
+def _sivia(config: VgstvConfig, f_lo, f_hi, f_cuts, min_cut: int, bias, forbid_crossing: bool, chunk: int,
+           max_boxes: int, bar=None) -> dict:
+    """The breadth-first SIVIA loop from a frontier; returns the inner and boundary boxes."""
     ia.assert_round_to_nearest()
-    if not 0 < epsilon < 1:
-        raise ValueError("epsilon is a relative width in (0, 1)")
-    t0 = time.perf_counter()
     model = compile_model(config.n_wheels, forbid_crossing)
     ev = Evaluator(model, config.base_length)
-    d, nh = config.dim, len(model.envelopes)
-    root_lo, root_hi, periodic = config.lo, config.hi, config.periodic
-    # the frontier only: inner and boundary boxes are moved out, outer ones dropped
-    f_lo, f_hi = root_lo[None].copy(), root_hi[None].copy()
-    f_cuts = np.zeros((1, d), dtype=np.int16)
-    min_cut = int(np.ceil(np.log2(1.0 / epsilon)))  # split while 2^-min(cuts) > epsilon
-    # angle dimensions may be cut `angle_extra_cuts` more times than lengths (anisotropic resolution)
-    bias = np.zeros(d, dtype=np.int16)
-    bias[0::2] = angle_extra_cuts
-    in_lo, in_hi, in_cuts, in_poss, bd_lo, bd_hi = [], [], [], [], [], []
+    nh = len(model.envelopes)
+    out = {"in_lo": [], "in_hi": [], "in_cuts": [], "in_poss": [], "bd_lo": [], "bd_hi": [],
+           "evaluated": 0, "generations": 0, "t_eval": 0.0}
     n_inner = 0
-    evaluated = 0
-    bar = None
-    if progress is None:
-        progress = os.isatty(2)
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=None, unit="box", desc=f"paving {config.name or 'robot'} eps={epsilon:g}",
-                   leave=False, mininterval=0.5)
-    t_eval = 0.0
-    generation = 0
     while f_lo.shape[0]:
-        generation += 1
+        out["generations"] += 1
         m = f_lo.shape[0]
         if m > max_boxes:
             raise MemoryError(f"paving frontier would exceed max_boxes={max_boxes}: raise epsilon")
@@ -204,38 +183,101 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
             e = ev.evaluate(f_lo[s: s + chunk], f_hi[s: s + chunk])
             inner[s: s + chunk], outer[s: s + chunk], poss[s: s + chunk] = classify(
                 e, config.track_min, config.track_max)
-        evaluated += m
-        t_eval += time.perf_counter() - ta
+        out["evaluated"] += m
+        out["t_eval"] += time.perf_counter() - ta
         und = ~inner & ~outer
         can_split = (f_cuts - bias).min(axis=1) < min_cut
         split = und & can_split
         bnd = und & ~can_split
         if inner.any():
-            in_lo.append(f_lo[inner])
-            in_hi.append(f_hi[inner])
-            in_cuts.append(f_cuts[inner])
-            in_poss.append(poss[inner])
+            out["in_lo"].append(f_lo[inner])
+            out["in_hi"].append(f_hi[inner])
+            out["in_cuts"].append(f_cuts[inner])
+            out["in_poss"].append(poss[inner])
             n_inner += int(np.count_nonzero(inner))
         if bnd.any():
-            bd_lo.append(f_lo[bnd])
-            bd_hi.append(f_hi[bnd])
-        plo, phi, pc = f_lo[split], f_hi[split], f_cuts[split]
-        k = np.argmin(pc - bias, axis=1)
-        rows = np.arange(plo.shape[0])
-        mid = 0.5 * (plo[rows, k] + phi[rows, k])
-        f_lo = np.concatenate([plo, plo])
-        f_hi = np.concatenate([phi, phi])
-        n2 = plo.shape[0]
-        f_hi[rows, k] = mid
-        f_lo[n2 + rows, k] = mid
-        pc = pc.copy()
-        pc[rows, k] += 1
-        f_cuts = np.concatenate([pc, pc])
+            out["bd_lo"].append(f_lo[bnd])
+            out["bd_hi"].append(f_hi[bnd])
+        f_lo, f_hi, f_cuts = _bisect(f_lo[split], f_hi[split], f_cuts[split], bias)
         if bar is not None:
             bar.update(m)
-            bar.set_postfix(gen=generation, inner=n_inner, frontier=int(f_lo.shape[0]))
-    if bar is not None:
-        bar.close()
+            bar.set_postfix(gen=out["generations"], inner=n_inner, frontier=int(f_lo.shape[0]))
+    return out
+
+
+def _bisect(plo, phi, pc, bias):
+    """Cut each box in its least-cut dimension (relative width, round robin)."""
+    k = np.argmin(pc - bias, axis=1)
+    rows = np.arange(plo.shape[0])
+    mid = 0.5 * (plo[rows, k] + phi[rows, k])
+    f_lo = np.concatenate([plo, plo])
+    f_hi = np.concatenate([phi, phi])
+    n2 = plo.shape[0]
+    f_hi[rows, k] = mid
+    f_lo[n2 + rows, k] = mid
+    pc = pc.copy()
+    pc[rows, k] += 1
+    return f_lo, f_hi, np.concatenate([pc, pc])
+
+
+def _worker(args):
+    return _sivia(*args)
+
+
+def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
+         progress: bool | None = None, chunk: int = 1 << 16, max_boxes: int = 20_000_000,
+         angle_extra_cuts: int = 0, workers: int = 1) -> Paving:
+    """SIVIA over all envelopes (Algorithm 2, union semantics), then the face graph.
+
+    ``workers`` > 1 cuts the root into that many dyadic sub-boxes (the first bisections of the
+    same schedule, so the result is identical) and paves them in forked processes."""
+    ia.assert_round_to_nearest()
+    if not 0 < epsilon < 1:
+        raise ValueError("epsilon is a relative width in (0, 1)")
+    t0 = time.perf_counter()
+    model = compile_model(config.n_wheels, forbid_crossing)
+    d, nh = config.dim, len(model.envelopes)
+    root_lo, root_hi, periodic = config.lo, config.hi, config.periodic
+    f_lo, f_hi = root_lo[None].copy(), root_hi[None].copy()
+    f_cuts = np.zeros((1, d), dtype=np.int16)
+    min_cut = int(np.ceil(np.log2(1.0 / epsilon)))  # split while 2^-min(cuts) > epsilon
+    # angle dimensions may be cut `angle_extra_cuts` more times than lengths (anisotropic resolution)
+    bias = np.zeros(d, dtype=np.int16)
+    bias[0::2] = angle_extra_cuts
+    if progress is None:
+        progress = os.isatty(2)
+    if workers > 1:
+        pre = 0
+        while f_lo.shape[0] < workers and (f_cuts - bias).min() < min_cut - 1:
+            f_lo, f_hi, f_cuts = _bisect(f_lo, f_hi, f_cuts, bias)
+            pre += f_lo.shape[0] // 2
+        import multiprocessing as mp
+
+        parts = np.array_split(np.arange(f_lo.shape[0]), workers)
+        jobs = [(config, f_lo[p], f_hi[p], f_cuts[p], min_cut, bias, forbid_crossing, chunk, max_boxes)
+                for p in parts if p.size]
+        with mp.get_context("fork").Pool(len(jobs)) as pool:
+            results = pool.map(_worker, jobs)
+        res = {k: [] for k in ("in_lo", "in_hi", "in_cuts", "in_poss", "bd_lo", "bd_hi")}
+        for r in results:
+            for k_ in res:
+                res[k_].extend(r[k_])
+        res["evaluated"] = sum(r["evaluated"] for r in results) + pre
+        res["generations"] = max(r["generations"] for r in results) + int(np.log2(max(f_lo.shape[0], 1)))
+        res["t_eval"] = max(r["t_eval"] for r in results)
+    else:
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=None, unit="box", desc=f"paving {config.name or 'robot'} eps={epsilon:g}",
+                       leave=False, mininterval=0.5)
+        res = _sivia(config, f_lo, f_hi, f_cuts, min_cut, bias, forbid_crossing, chunk, max_boxes, bar)
+        if bar is not None:
+            bar.close()
+    in_lo, in_hi, in_cuts, in_poss = res["in_lo"], res["in_hi"], res["in_cuts"], res["in_poss"]
+    bd_lo, bd_hi = res["bd_lo"], res["bd_hi"]
+    evaluated, generation, t_eval = res["evaluated"], res["generations"], res["t_eval"]
     tc = time.perf_counter()
     cat = lambda xs, shape, dt=float: np.concatenate(xs) if xs else np.empty(shape, dtype=dt)  # noqa: E731
     lo_in, hi_in = cat(in_lo, (0, d)), cat(in_hi, (0, d))
@@ -313,7 +355,7 @@ def cache_path(config: VgstvConfig, epsilon: float, contact: str, forbid_crossin
 
 def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
                 directory: str | os.PathLike[str] | None = None, progress: bool | None = None,
-                use_cache: bool = True, angle_extra_cuts: int = 0) -> Paving:
+                use_cache: bool = True, angle_extra_cuts: int = 0, workers: int = 1) -> Paving:
     """:func:`pave`, read from / written to the on-disk cache (npz, keyed by config and precision)."""
     path = cache_path(config, epsilon, contact, forbid_crossing, directory, angle_extra_cuts)
     if use_cache and path.is_file():
@@ -324,7 +366,7 @@ def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", f
         except (ValueError, KeyError, OSError):
             pass
     p = pave(config, epsilon, contact=contact, forbid_crossing=forbid_crossing, progress=progress,
-             angle_extra_cuts=angle_extra_cuts)
+             angle_extra_cuts=angle_extra_cuts, workers=workers)
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".tmp{os.getpid()}.npz")
