@@ -123,6 +123,27 @@ def parked_stability(iterations: int | None) -> dict[str, float]:
     return {"creep_m": creep, "max_speed_parked": vmax, "incl_deg": math.degrees(-b.pitch), "tipped": b.tipped_over}
 
 
+def node_rtf(world: str, sim_time: float) -> dict[str, float]:
+    """The ROS node itself (real_time_factor 0, serial devices on, nothing connected): its
+    simulated seconds per wall and per CPU second, start-up included."""
+    import os
+    import resource
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "b2p2_sim.nodes.sim", "--world", world, "--real-time-factor", "0",
+                        "--run-dir", d, "--ros-args", "-p", f"max_sim_time:={sim_time}"],
+                       check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=os.environ.copy())
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"wall": wall, "cpu": cpu, "rtf_wall": sim_time / wall, "rtf_cpu": sim_time / cpu}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--world", default="thesis_real")
@@ -130,6 +151,8 @@ def main() -> int:
     ap.add_argument("--sub-steps", type=int, default=None)
     ap.add_argument("--mass-model", default=None)
     ap.add_argument("--robustness", action="store_true", help="also start offsets x speeds and the thesis masses")
+    ap.add_argument("--node", type=float, default=0.0, metavar="SIM_S",
+                    help="also run the ROS node for SIM_S simulated seconds at real_time_factor 0")
     a = ap.parse_args()
     p = load_sim_params()
     import os
@@ -147,6 +170,10 @@ def main() -> int:
               f"(per CPU s: {r['rtf_cpu']:5.1f}x) | "
               f"climbed {r['steps_climbed']}/10 done={r['done']} tipped={r['tipped']} max incl {r['max_incl_deg']:.1f} deg | "
               f"parked 5 s: creep {1000 * s['creep_m']:.1f} mm, max speed {s['max_speed_parked']:.3f} m/s, tipped={s['tipped']}")
+    if a.node > 0:
+        r = node_rtf(a.world, a.node)
+        print(f"node (rtf 0, ptys open, robot idle): {a.node:.0f} s simulated in {r['wall']:.1f} s wall "
+              f"({r['rtf_wall']:.1f}x), {r['cpu']:.1f} s CPU ({r['rtf_cpu']:.1f}x per CPU s), start-up included")
     if a.robustness:
         ok = 0
         n = 0

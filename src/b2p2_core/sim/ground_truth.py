@@ -51,10 +51,19 @@ class GroundTruth:
 
 
 def _hull(points: np.ndarray) -> np.ndarray:
-    """Convex hull (counter-clockwise) of 2-D points (monotone chain)."""
+    """Convex hull (counter-clockwise) of 2-D points (qhull, monotone chain if degenerate)."""
     pts = np.unique(np.round(points, 6), axis=0)
     if len(pts) < 3:
         return pts
+    try:
+        from scipy.spatial import ConvexHull, QhullError
+
+        try:
+            return pts[ConvexHull(pts).vertices]  # counter-clockwise in 2-D
+        except QhullError:
+            pass  # collinear: fall through
+    except ImportError:  # pragma: no cover - scipy is a project dependency
+        pass
     pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
 
     def cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
@@ -88,11 +97,11 @@ def stability_margin(cog_xy: np.ndarray, contacts_xy: np.ndarray) -> float:
         return -float(np.linalg.norm(cog_xy - hull[0]))
     if len(hull) == 2:
         return -_seg_dist(cog_xy, hull[0], hull[1])
-    d = min(_seg_dist(cog_xy, hull[i], hull[(i + 1) % len(hull)]) for i in range(len(hull)))
-    inside = all(
-        (hull[(i + 1) % len(hull)][0] - hull[i][0]) * (cog_xy[1] - hull[i][1])
-        - (hull[(i + 1) % len(hull)][1] - hull[i][1]) * (cog_xy[0] - hull[i][0]) >= 0
-        for i in range(len(hull)))
+    a, b = hull, np.roll(hull, -1, axis=0)
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", cog_xy - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18), 0.0, 1.0)
+    d = float(np.min(np.linalg.norm(cog_xy - (a + t[:, None] * ab), axis=1)))
+    inside = bool(np.all(ab[:, 0] * (cog_xy[1] - a[:, 1]) - ab[:, 1] * (cog_xy[0] - a[:, 0]) >= 0))
     return d if inside else -d
 
 
