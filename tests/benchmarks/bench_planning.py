@@ -76,9 +76,9 @@ x = VectorVar({cfg.dim})
 f = AnalyticFunction([x], vec({', '.join(exprs)}, {perim}))
 X0 = IntervalVector([[0, 1]] * {cfg.dim})
 Y = IntervalVector([{y}])
-t = time.perf_counter()
+t, c = time.perf_counter(), time.process_time()
 p = sivia(X0, f, Y, {eps!r})
-dt = time.perf_counter() - t
+dt, dc = time.perf_counter() - t, time.process_time() - c
 inner = leaves = 0
 def visit(n):
     global inner, leaves
@@ -89,7 +89,7 @@ def visit(n):
             inner += 1
     return True
 p.tree().visit(visit)
-print(json.dumps({{"seconds": dt, "inner": inner, "leaves": leaves}}))
+print(json.dumps({{"seconds": dt, "cpu": dc, "inner": inner, "leaves": leaves}}))
 """
 
 
@@ -170,19 +170,24 @@ def main() -> int:
 
     # 2. codac on the identical envelope CSP
     ceps = 2.0 ** -args.codac_exp
-    t = time.perf_counter()
+    t, c0 = time.perf_counter(), time.process_time()
     lo, hi, nb, ne = pave_envelope(CFG, "H1234", ceps)
-    ours = time.perf_counter() - t
-    print(f"envelope CSP H1234, epsilon 2^-{args.codac_exp}: numpy {ours:.2f} s ({lo.shape[0]:,} inner, "
-          f"{ne:,} evaluated)")
+    ours, ours_cpu = time.perf_counter() - t, time.process_time() - c0
+    print(f"envelope CSP H1234, epsilon 2^-{args.codac_exp}: numpy {ours:.2f} s wall, {ours_cpu:.2f} s CPU "
+          f"({lo.shape[0]:,} inner, {ne:,} boxes evaluated, {nb:,} boundary)")
     if not args.no_codac:
         c = run_codac(CFG, "H1234", ceps, args.codac_timeout)
         if "error" in c:
             print(f"  codac: {c['error']}")
         else:
-            print(f"  codac 2.1.2 sivia (subprocess): {c['seconds']:.2f} s"
-                  + f" ({c['inner']:,} inner of {c['leaves']:,} leaves; codac bisects at 0.49, not 0.5)"
-                  + f"; ratio codac / numpy = {c['seconds'] / ours:.1f}")
+            print(f"  codac 2.1.2 sivia (subprocess): {c['seconds']:.2f} s wall, {c['cpu']:.2f} s CPU"
+                  + f" ({c['inner']:,} inner of {c['leaves']:,} leaves; codac cuts at 0.49 of the width, so it"
+                  + " goes one level deeper at the same epsilon)")
+            per_codac = c["cpu"] / max(2 * c["leaves"] - 1, 1)
+            per_ours = ours_cpu / max(ne, 1)
+            print(f"  ratio codac / numpy: wall {c['seconds'] / ours:.0f}x, CPU {c['cpu'] / max(ours_cpu, 1e-9):.0f}x, "
+                  f"CPU per evaluated box {per_codac / per_ours:.0f}x "
+                  f"({per_codac * 1e6:.1f} vs {per_ours * 1e6:.2f} us)")
     return 0
 
 

@@ -225,7 +225,7 @@ def _worker(args):
 
 
 def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
-         progress: bool | None = None, chunk: int = 1 << 16, max_boxes: int = 20_000_000,
+         progress: bool | None = None, chunk: int = 1 << 13, max_boxes: int = 20_000_000,
          angle_extra_cuts: int = 0, workers: int = 1) -> Paving:
     """SIVIA over all envelopes (Algorithm 2, union semantics), then the face graph.
 
@@ -294,7 +294,7 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
                   model.names, stats)
 
 
-def pave_envelope(config: VgstvConfig, envelope: str, epsilon: float, *, chunk: int = 1 << 16):
+def pave_envelope(config: VgstvConfig, envelope: str, epsilon: float, *, chunk: int = 1 << 13):
     """One CSP per envelope (4.28) solved as Algorithm 3 with the inclusion test as inner and
     outer contractor (a box proven in S_H is kept whole, a box proven outside is emptied),
     bisecting the rest by relative width. Returns (inner_lo, inner_hi, boundary_count, evaluated)."""
