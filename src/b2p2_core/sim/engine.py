@@ -126,6 +126,7 @@ class Simulation:
         self._locked = {"left": False, "right": False}   # belt at rest, held in position
         self._motor_cache: dict[str, tuple] = {}          # last motor settings sent to pybullet
         self._lateral_scale = -1.0
+        self._base_inv: tuple | None = None
         self._lock_angles: dict[str, list[float]] = {"left": [], "right": []}
         self.track_travel = {"left": 0.0, "right": 0.0}  # m of belt driven (integrated)
         self.tension = TensionMonitor(r)
@@ -370,9 +371,10 @@ class Simulation:
         j = self.link_index[link]
         if j == -1:
             pos, orn = c.getBasePositionAndOrientation(self.body)
-            info = c.getDynamicsInfo(self.body, -1)
-            inv_p, inv_o = c.invertTransform(info[3], info[4])
-            pos, orn = c.multiplyTransforms(pos, orn, inv_p, inv_o)
+            if self._base_inv is None:  # base_link frame = inertial frame ∘ inverse(local inertial pose)
+                info = c.getDynamicsInfo(self.body, -1)
+                self._base_inv = c.invertTransform(info[3], info[4])
+            pos, orn = c.multiplyTransforms(pos, orn, *self._base_inv)
         else:
             st = c.getLinkState(self.body, j, computeForwardKinematics=True)
             pos, orn = st[4], st[5]

@@ -163,10 +163,8 @@ class GroundTruthEstimator:
         rot = np.array(c.getMatrixFromQuaternion(orn.tolist())).reshape(3, 3)
         roll, pitch, yaw = c.getEulerFromQuaternion(orn.tolist())
         cog = self.cog()
-        contacts = []
-        for wb in sim.world_bodies:
-            for cp in c.getContactPoints(sim.body, wb):
-                contacts.append(cp[6])  # position on the world body
+        # One query for every contact of the robot; keep those with the world (position on B).
+        contacts = [cp[6] for cp in c.getContactPoints(bodyA=sim.body) if cp[2] != sim.body]
         cts = np.array(contacts) if contacts else np.zeros((0, 3))
         z_s = float(cts[:, 2].min()) if len(cts) else 0.0
         zmp = np.array([cog[0], cog[1], z_s])

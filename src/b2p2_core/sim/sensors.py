@@ -117,13 +117,13 @@ class SimSensors:
         sim = self.sim
         c = sim.client
         pos, orn = sim.link_pose("base_link")
-        rot = np.array(c.getMatrixFromQuaternion(orn.tolist())).reshape(3, 3)
         roll, pitch, yaw = c.getEulerFromQuaternion(orn.tolist())
         _, forn = sim.link_pose("front_link")
         gamma = -c.getEulerFromQuaternion(forn.tolist())[1]
         flags = 0
         if sim.time - self._last_ir_time >= self.cfg.ir_period - 1e-9 or self._last_ir is None:
             self._last_ir_time = sim.time
+            rot = np.array(c.getMatrixFromQuaternion(orn.tolist())).reshape(3, 3)
             support = pos + rot @ self.support
             heading = np.array([math.cos(yaw), math.sin(yaw), 0.0])
             up = np.array([0.0, 0.0, 1.0])
