@@ -29,6 +29,8 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         *data("config", "*.yaml"),
+        *data("config/worlds", "*.yaml"),
+        *data("doc", "*.md"),
         *data("launch", "*.launch.py"),
         *data("urdf", "*.urdf"),
     ],
