@@ -22,13 +22,15 @@ class PlannerPool:
     """Named configurations + an LRU of planners keyed by configuration and precision."""
 
     def __init__(self, robots_file: str = "", cache_dir: str = "", default_epsilon: float = 1 / 64,
-                 min_epsilon: float = 1 / 512, max_planners: int = 8, cluster_size: int = 16) -> None:
+                 min_epsilon: float = 1 / 512, max_planners: int = 8, cluster_size: int = 16,
+                 max_paving_boxes: int = 20_000_000) -> None:
         self.named = load_robot_configs(robots_file or None)
         self.cache_dir = cache_dir or None
         self.default_epsilon = default_epsilon
         self.min_epsilon = min_epsilon
         self.max_planners = max_planners
         self.cluster_size = cluster_size
+        self.max_paving_boxes = max_paving_boxes
         self._planners: OrderedDict[tuple[str, float], Planner] = OrderedDict()
 
     def resolve(self, robot: Any, epsilon: float) -> tuple[VgstvConfig, float]:
@@ -69,7 +71,8 @@ class PlannerPool:
         if key in self._planners:
             self._planners.move_to_end(key)
             return self._planners[key], False
-        pl = Planner(cached_pave(cfg, eps, directory=self.cache_dir, progress=False), self.cluster_size)
+        pl = Planner(cached_pave(cfg, eps, directory=self.cache_dir, progress=False,
+                                 max_boxes=self.max_paving_boxes), self.cluster_size)
         pl.config = cfg  # keep names / offsets of this configuration
         self._planners[key] = pl
         while len(self._planners) > self.max_planners:

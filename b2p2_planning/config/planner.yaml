@@ -8,4 +8,5 @@ planner:
     min_epsilon: 0.001953125    # 1/512
     max_planners: 8
     cluster_size: 16
+    max_paving_boxes: 20000000
     diagnostics_period: 1.0

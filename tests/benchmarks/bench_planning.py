@@ -113,30 +113,41 @@ def main() -> int:
     ap.add_argument("--no-codac", action="store_true")
     ap.add_argument("--queries", type=int, default=300)
     ap.add_argument("--workers", type=int, default=2, help="paving processes (default 2 = the cores here)")
+    ap.add_argument("--save", default="", help="also write the paving to this .npz")
     args = ap.parse_args()
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} (shared); B = {B}; "
           f"envelopes: {len(compile_model(4).envelopes)}")
 
     # 1. paving
     eps = 2.0 ** -args.length_exp
-    t0, c0 = time.perf_counter(), time.process_time()
+    t0, c0, k0 = time.perf_counter(), time.process_time(), os.times()
     p = pave(CFG, eps, progress=False, angle_extra_cuts=args.angle_exp - args.length_exp, workers=args.workers)
-    t_pave, c_pave = time.perf_counter() - t0, time.process_time() - c0
+    k1 = os.times()
+    t_pave = time.perf_counter() - t0
+    c_pave = time.process_time() - c0 + (k1.children_user - k0.children_user) + (k1.children_system - k0.children_system)
+    if args.save:
+        p.save(args.save)
     st = p.stats
     # 3. graph: adjacency (already inside pave) + CSR/components/clusters
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     g = BoxGraph(p)
-    t_graph_obj = time.perf_counter() - t1
+    t_graph_obj, c_graph_obj = time.perf_counter() - t1, time.process_time() - c1
+    c2 = time.process_time()
+    from b2p2_core.planning.paving import grid_indices  # noqa: F401  (re-time the adjacency join alone)
+    cuts = np.rint(np.log2((CFG.hi - CFG.lo) / (p.hi - p.lo))).astype(np.int16)
+    face_adjacency(p.lo, cuts, CFG.lo, CFG.hi, CFG.periodic)
+    c_adj = time.process_time() - c2
     main_comp = int(g.component_sizes.max()) if g.n else 0
     print(f"paving: lengths 2^-{args.length_exp}, angles 2^-{args.angle_exp} of their ranges, "
           f"{args.workers} process(es)")
     print(f"  evaluated {st['evaluated']:,} boxes, inner {p.size:,}, boundary {st['boundary']:,}, "
           f"{st['generations']} generations")
-    print(f"  time {t_pave:.2f} s wall, {c_pave:.2f} s CPU (evaluation {st['seconds_eval']:.2f} s, adjacency {st['seconds_graph']:.2f} s)"
+    print(f"  time {t_pave:.2f} s wall, {c_pave:.2f} s CPU of all processes (evaluation {st['seconds_eval']:.2f} s, adjacency {st['seconds_graph']:.2f} s)"
           f"  [target <= 10 s]")
     print(f"  main component {main_comp:,} boxes of {g.n_components:,} components  [target >= 200 000]")
     print(f"graph: {st['edges']:,} edges; adjacency {st['seconds_graph']:.2f} s + CSR/components/clusters "
-          f"{t_graph_obj:.2f} s = {st['seconds_graph'] + t_graph_obj:.2f} s  [target <= 5 s]")
+          f"{t_graph_obj:.2f} s = {st['seconds_graph'] + t_graph_obj:.2f} s wall; CPU {c_adj:.2f} + "
+          f"{c_graph_obj:.2f} = {c_adj + c_graph_obj:.2f} s  [target <= 5 s]")
 
     # 4. path queries
     planner = Planner(p)

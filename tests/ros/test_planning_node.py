@@ -33,7 +33,7 @@ def test_help_exits_quickly() -> None:
 @pytest.fixture
 def planner(processes, tmp_path):
     proc = processes.start([executable("b2p2_planning", "planner"), "--ros-args", "-p", "precompute:=b2p2",
-                            "-p", f"cache_dir:={tmp_path}"], name="planner")
+                            "-p", f"cache_dir:={tmp_path}", "-p", "max_paving_boxes:=100000"], name="planner")
     from b2p2_msgs.srv import PlanPath
 
     with spinning_node("planning_test_client") as (node, spin):
@@ -113,6 +113,11 @@ def test_plan_path_codes_and_recovery(planner) -> None:
         res = call(**kw)
         assert not res.success and res.error_code == PlanPath.Response.MALFORMED_REQUEST, (kw, res.message)
         assert res.message
+    # a request whose paving exceeds max_paving_boxes: INTERNAL_ERROR, quickly, and the node lives
+    two = {"name": "", "stages": 2, "base_length": 15.0, "lower": [-math.pi, 5.0, -math.pi, 5.0],
+           "upper": [math.pi, 20.0, math.pi, 20.0], "track_min": 59.0, "track_max": 62.0}
+    res = call(robot=two, start=[0.0, 10.0, 0.0, 10.0], goal=[0.5, 10.0, 0.0, 10.0], epsilon=1 / 128)
+    assert res.error_code == PlanPath.Response.INTERNAL_ERROR and "too large" in res.message
     # still up and still right
     again = call(robot={"name": "b2p2"}, start=s, goal=g)
     assert again.success and proc.alive
@@ -126,3 +131,4 @@ def test_plan_path_codes_and_recovery(planner) -> None:
     st = next(s for m in seen for s in m.status if s.name == "planner: plan_path")
     vals = {kv.key: kv.value for kv in st.values}
     assert int(vals["malformed_request"]) == len(malformed) and int(vals["ok"]) >= 3
+    assert int(vals["internal_error"]) == 1 and int(vals["different_components"]) == 1

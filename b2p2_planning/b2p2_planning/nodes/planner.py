@@ -31,6 +31,8 @@ PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
     "min_epsilon": (1.0 / 512, "finest precision a request may ask for (bounds the paving time)", (1.0 / 4096, 0.5)),
     "max_planners": (8, "pavings kept in memory (LRU)", (1, 64)),
     "cluster_size": (16, "mean boxes per cell of the hierarchical A*'s cluster grid", (2, 4096)),
+    "max_paving_boxes": (20_000_000, "largest SIVIA frontier a request may need (memory bound); beyond: "
+                         "INTERNAL_ERROR 'paving too large'", (1000, 200_000_000)),
     "diagnostics_period": (1.0, "period of /diagnostics, s", (0.1, 60.0)),
 }
 
@@ -91,7 +93,7 @@ def _make_node_class():
                 self.declare_parameter(name, default, d)
             p = {n: self.get_parameter(n).value for n in PARAMETERS}
             self.pool = PlannerPool(p["robots_file"], p["cache_dir"], p["default_epsilon"], p["min_epsilon"],
-                                    p["max_planners"], p["cluster_size"])
+                                    p["max_planners"], p["cluster_size"], p["max_paving_boxes"])
             self.counters = {"requests": 0, **{c.name.lower(): 0 for c in PlanError}}
             self.last_error = ""
             for name in filter(None, (s.strip() for s in str(p["precompute"]).split(","))):
@@ -146,6 +148,8 @@ def _make_node_class():
                 res = pl.plan(start, goal, alg, smooth=bool(req.smooth))
             except RequestError as exc:
                 return self._fail(resp, PlanError.MALFORMED_REQUEST, str(exc))
+            except MemoryError as exc:
+                return self._fail(resp, PlanError.INTERNAL_ERROR, f"paving too large: {exc}")
             except Exception as exc:  # noqa: BLE001 - the service stays up
                 return self._fail(resp, PlanError.INTERNAL_ERROR, f"{type(exc).__name__}: {exc}")
             resp.paving_boxes = int(pl.paving.size)

@@ -46,8 +46,9 @@ class Route:
 class BoxGraph:
     """CSR adjacency of the inner boxes of a paving, with components and a cluster index."""
 
-    def __init__(self, paving: Paving, cluster_size: int = 16) -> None:
+    def __init__(self, paving: Paving, cluster_size: int = 16, heuristic_weight: float = 1.0) -> None:
         self.paving = paving
+        self.heuristic_weight = heuristic_weight
         cfg = paving.config
         self.lo, self.hi = paving.lo, paving.hi
         self.centre = 0.5 * (self.lo + self.hi)
@@ -241,7 +242,9 @@ class BoxGraph:
         cs = {int(self.cluster[s]) for s in sources}
         ct = {int(self.cluster[t]) for t in targets}
         goal = self.cluster_centre[list(ct)].mean(axis=0)
-        hvec = np.linalg.norm((self.cluster_centre - goal) * self.scale, axis=1).tolist()
+        # weighted A* (h x heuristic_weight): fewer clusters expanded, a path at most that factor
+        # longer than the cluster-graph optimum; the thesis's A* is not optimal either
+        hvec = (self.heuristic_weight * np.linalg.norm((self.cluster_centre - goal) * self.scale, axis=1)).tolist()
         if not hasattr(self, "_cl_lists"):
             m = self.cluster_csr
             self._cl_lists = (m.indptr.tolist(), m.indices.tolist(), m.data.tolist())

@@ -355,7 +355,8 @@ def cache_path(config: VgstvConfig, epsilon: float, contact: str, forbid_crossin
 
 def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
                 directory: str | os.PathLike[str] | None = None, progress: bool | None = None,
-                use_cache: bool = True, angle_extra_cuts: int = 0, workers: int = 1) -> Paving:
+                use_cache: bool = True, angle_extra_cuts: int = 0, workers: int = 1,
+                max_boxes: int = 20_000_000) -> Paving:
     """:func:`pave`, read from / written to the on-disk cache (npz, keyed by config and precision)."""
     path = cache_path(config, epsilon, contact, forbid_crossing, directory, angle_extra_cuts)
     if use_cache and path.is_file():
@@ -366,7 +367,7 @@ def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", f
         except (ValueError, KeyError, OSError):
             pass
     p = pave(config, epsilon, contact=contact, forbid_crossing=forbid_crossing, progress=progress,
-             angle_extra_cuts=angle_extra_cuts, workers=workers)
+             angle_extra_cuts=angle_extra_cuts, workers=workers, max_boxes=max_boxes)
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".tmp{os.getpid()}.npz")
