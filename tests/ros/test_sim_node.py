@@ -185,3 +185,13 @@ def test_unchanged_drivers_run_against_the_simulator(processes, tmp_path) -> Non
         assert L.clock[-1] <= (time.monotonic() - wall0) * 1.1 + 3.0
     for p in (sim, motor, sensor):
         assert p.alive(), p.output()
+
+
+def test_bad_world_is_a_clear_error(processes, tmp_path) -> None:
+    proc = _sim(processes, tmp_path, "world:=no_such_world")
+    deadline = time.monotonic() + 60
+    while proc.alive():
+        assert time.monotonic() < deadline, "the simulator should exit on an unknown world"
+        time.sleep(0.05)  # polling a process exit, not a synchronisation delay
+    assert proc.proc.returncode == 2
+    assert "unknown world 'no_such_world'" in proc.output()

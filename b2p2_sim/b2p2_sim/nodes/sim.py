@@ -52,7 +52,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         from b2p2_sim.sim_node import SimNode
 
-        node = SimNode()
+        try:
+            node = SimNode()
+        except (ValueError, FileNotFoundError, KeyError) as exc:  # bad world / physics file / mass model
+            print(f"sim: cannot start: {exc}", file=sys.stderr)
+            return 2
         ex = SingleThreadedExecutor()
         ex.add_node(node)
         spin = threading.Thread(target=ex.spin, name="executor", daemon=True)
