@@ -214,3 +214,20 @@ def test_ground_truth_at_rest_cog_zmp_margin() -> None:
         want = min(g.cog[0] - xmin, xmax - g.cog[0], g.cog[1] - ymin, ymax - g.cog[1])
         assert g.stability_margin == pytest.approx(want, abs=0.01) and g.stability_margin > 0
         assert not g.tipped_over and g.steps_climbed == 0
+
+
+def test_two_simulations_in_one_process_are_independent_and_deterministic() -> None:
+    a, b = Simulation(world=load_world("curb")), Simulation(world=load_world("curb"))
+    try:
+        for sim in (a, b):
+            sim.command_front(theta=0.5, elongation=float(tensioned_elongation(sim.robot, 0.5)))
+            sim.command_tracks(0.2, 0.25)
+        for _ in range(4):  # interleaved: one client's steps do not disturb the other
+            a.step(120)
+            b.step(120)
+        ga, gb = a.ground_truth(), b.ground_truth()
+        assert ga.position == gb.position and ga.orientation == gb.orientation
+        assert ga.position[0] > 0.2
+    finally:
+        a.close()
+        b.close()
