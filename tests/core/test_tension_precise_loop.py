@@ -35,8 +35,10 @@ def test_loop_runs_at_its_rate_and_counts_overruns():
     s = loop.stats.summary()
     assert s["ticks"] >= 60 and s["overruns"] >= 2
     periods = sorted(b - a for a, b in zip(ticks, ticks[1:]))
-    assert periods[len(periods) // 2] == pytest.approx(0.01, abs=0.002)
-    assert min(periods) > 0.005  # no burst after the slow tick
+    # Loose bounds: this checks the loop's logic (deadlines skipped, not burst), not the
+    # machine's timing, which the benchmark measures. A catch-up burst would give ~0 s.
+    assert periods[len(periods) // 2] == pytest.approx(0.01, abs=0.004)
+    assert min(periods) > 0.001  # no burst after the slow tick
     assert s["body_max"] >= 0.03 and "period_error_p99" in s
 
 
