@@ -11,7 +11,6 @@ import math
 import os
 import threading
 import time
-from pathlib import Path
 from typing import Any
 
 import rclpy

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import errno
 import select
-import math
 import os
 import termios
 import tty

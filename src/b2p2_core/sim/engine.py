@@ -14,8 +14,8 @@ b2p2_description (base_link on axle 1). Usage::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Sequence
+from dataclasses import dataclass
+
 
 import numpy as np
 import pybullet

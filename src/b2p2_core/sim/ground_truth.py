@@ -13,7 +13,7 @@ tipped over (the chassis up axis more than ``tip_angle`` from the vertical, latc
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np

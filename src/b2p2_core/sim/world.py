@@ -21,7 +21,7 @@ radius, 0.15 m, is chosen (a sheet-metal half cylinder a little higher than the 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
