@@ -1,25 +1,26 @@
-"""The main job (`./b2p2 sim`): the simulated B2P2 with no hardware.
+"""The main job (`./b2p2 sim [bringup options]`): the whole simulated B2P2 system.
 
-Until the bringup (issue 9) lands this runs what exists and says so: it prints the
-installed robot description and lists the executables the workspace provides.
+It is `ros2 run b2p2_control bringup --mode sim` (see README.md, "Bringup"): simulator,
+drivers on its serial devices, tension servo, stair climber, teleop, planner, recorder
+and the climb mission, from b2p2_control/config/system.yaml. Any bringup option may
+follow (`--mode teleop`, `--set world=curb_020`, `--dry-run`, ...).
 """
 
 from __future__ import annotations
 
-import subprocess
+import os
 import sys
-from importlib import metadata
+from pathlib import Path
+
+from ament_index_python.packages import get_package_prefix
 
 
 def main() -> int:
-    print("b2p2 main job: the full simulated bringup has not landed yet; running what exists.")
-    subprocess.run([sys.executable, "-m", "b2p2_description.show"], check=True)
-    print("\nexecutables (./b2p2 run PKG EXE, or ros2 run PKG EXE on a real Jazzy install):")
-    for pkg in ("b2p2_core", "b2p2_description", "b2p2_control", "b2p2_planning", "b2p2_sim"):
-        for ep in metadata.distribution(pkg).entry_points:
-            if ep.group == "console_scripts":
-                print(f"  {pkg:18s} {ep.name}")
-    return 0
+    exe = Path(get_package_prefix("b2p2_control")) / "lib" / "b2p2_control" / "bringup"
+    root = Path(__file__).resolve().parents[1]
+    os.environ.setdefault("B2P2_BAGS", str(root / "bags"))
+    os.execv(str(exe), [str(exe), "--mode", "sim", *sys.argv[1:]])
+    return 0  # not reached
 
 
 if __name__ == "__main__":
