@@ -39,7 +39,8 @@ def _bringup(run_dir: Path, *extra: str) -> list[str]:
 
 def test_full_graph_climbs_a_short_stair(tmp_path):
     run_dir = tmp_path / "run"
-    proc = Process(_bringup(run_dir, "--set", "world=3x0.20x0.25", "--set", "steps=3",
+    # rtf 0.5: half real time gives every node twice the CPU headroom on a 2-core CI machine.
+    proc = Process(_bringup(run_dir, "--set", "world=3x0.20x0.25", "--set", "steps=3", "--set", "rtf=0.5",
                             "--set", "mission_timeout=120.0", "--timeout", "400"),
                    log=tmp_path / "bringup.log")
     try:

@@ -38,6 +38,10 @@ class ClimbMission(Node):
         self.declare_parameter("startup_timeout", 120.0, ParameterDescriptor(
             description="s (wall time) allowed for the graph to come up",
             floating_point_range=[FloatingPointRange(from_value=1.0, to_value=3600.0, step=0.0)]))
+        self.declare_parameter("settle", 2.0, ParameterDescriptor(
+            description="s (ROS time) to wait after the graph is up, before engaging",
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=60.0, step=0.0)]))
+        self.settle = float(self.get_parameter("settle").value)
         self.steps = int(self.get_parameter("steps").value)
         self.timeout = float(self.get_parameter("timeout").value)
         self.startup_timeout = float(self.get_parameter("startup_timeout").value)
@@ -61,6 +65,15 @@ class ClimbMission(Node):
         while not (self.engage.service_is_ready() and self.truth is not None):
             if time.monotonic() - t0 > self.startup_timeout:
                 self.get_logger().error("the stair climber or the simulator never came up")
+                return 3
+            spin()
+        # With use_sim_time a node's clock reads 0 until its first /clock message: give every
+        # node time to see the clock and fresh sensor data before engaging.
+        settle_from = self.get_clock().now()
+        while (self.get_clock().now() - settle_from).nanoseconds < int(self.settle * 1e9) \
+                or self.get_clock().now().nanoseconds == 0:
+            if time.monotonic() - t0 > self.startup_timeout:
+                self.get_logger().error("the clock never advanced")
                 return 3
             spin()
         # The climber refuses while its inputs are not yet fresh (drivers starting): ask again
