@@ -96,6 +96,8 @@ def face_adjacency(lo: NDArray[np.float64], cuts: NDArray[np.int16], root_lo, ro
     members = [np.flatnonzero(cls == c) for c in range(cls_keys.shape[0])]
     max_bits = int(cls_keys.max()) + 1
     out = []
+    sorted_q: dict = {}  # (q, k, coarse levels, m) -> (order, sorted keys): shared by the p's
+    sorted_p: dict = {}
     for p in range(cls_keys.shape[0]):
         for q in range(cls_keys.shape[0]):
             cp, cq = cls_keys[p].astype(np.int64), cls_keys[q].astype(np.int64)
@@ -103,32 +105,39 @@ def face_adjacency(lo: NDArray[np.float64], cuts: NDArray[np.int16], root_lo, ro
             for k in range(d):
                 g = np.minimum(cp, cq)
                 m = max(cp[k], cq[k])
-                kp = np.zeros(ip.shape[0], dtype=np.int64)
-                kq = np.zeros(iq.shape[0], dtype=np.int64)
-                for j in range(d):
-                    if j == k:
-                        continue
-                    kp = (kp << max_bits) | (ip[:, j] >> (cp[j] - g[j]))
-                    kq = (kq << max_bits) | (iq[:, j] >> (cq[j] - g[j]))
-                fp = (ip[:, k] + 1) << (m - cp[k])
-                fq = iq[:, k] << (m - cq[k])
-                if periodic[k]:
-                    fp = fp % (1 << m)
-                else:
-                    keep = fp < (1 << m)
-                    fp = np.where(keep, fp, -1)
-                kp = (kp << (max_bits + 1)) | fp
-                kq = (kq << (max_bits + 1)) | fq
-                valid = fp >= 0
-                order = np.argsort(kq)
-                sq = kq[order]
-                left = np.searchsorted(sq, kp, side="left")
-                right = np.searchsorted(sq, kp, side="right")
-                cnt = np.where(valid, right - left, 0)
-                if not cnt.any():
+                pk = (p, k, tuple(int(g[j]) for j in range(d) if j != k), m)
+                if pk not in sorted_p:
+                    kp = np.zeros(ip.shape[0], dtype=np.int64)
+                    for j in range(d):
+                        if j != k:
+                            kp = (kp << max_bits) | (ip[:, j] >> (cp[j] - g[j]))
+                    fp = (ip[:, k] + 1) << (m - cp[k])
+                    if periodic[k]:
+                        fp = fp % (1 << m)
+                    else:
+                        fp = np.where(fp < (1 << m), fp, -1)
+                    kp = (kp << (max_bits + 1)) | fp
+                    op = np.argsort(kp)
+                    sorted_p[pk] = (op, kp[op], fp[op] >= 0)
+                op, spk, valid_s = sorted_p[pk]
+                ck = (q, k, tuple(int(g[j]) for j in range(d) if j != k), m)
+                if ck not in sorted_q:
+                    kq = np.zeros(iq.shape[0], dtype=np.int64)
+                    for j in range(d):
+                        if j != k:
+                            kq = (kq << max_bits) | (iq[:, j] >> (cq[j] - g[j]))
+                    kq = (kq << (max_bits + 1)) | (iq[:, k] << (m - cq[k]))
+                    order = np.argsort(kq)
+                    sorted_q[ck] = (order, kq[order])
+                order, sq = sorted_q[ck]
+                left = np.searchsorted(sq, spk, side="left")
+                right = np.searchsorted(sq, spk, side="right")
+                cnt = np.where(valid_s, right - left, 0)
+                tot = int(cnt.sum())
+                if not tot:
                     continue
-                src = np.repeat(np.arange(ip.shape[0]), cnt)
-                offs = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+                src = np.repeat(op, cnt)
+                offs = np.arange(tot) - np.repeat(np.cumsum(cnt) - cnt, cnt)
                 dst = order[np.repeat(left, cnt) + offs]
                 out.append(np.stack([members[p][src], members[q][dst]], axis=1))
     if not out:
