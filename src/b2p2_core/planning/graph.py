@@ -22,6 +22,7 @@ fast and not always optimal; unlike a flat A* in Python it answers in millisecon
 from __future__ import annotations
 
 import heapq
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -242,16 +243,31 @@ class BoxGraph:
         cs = {int(self.cluster[s]) for s in sources}
         ct = {int(self.cluster[t]) for t in targets}
         goal = self.cluster_centre[list(ct)].mean(axis=0)
-        # weighted A* (h x heuristic_weight): fewer clusters expanded, a path at most that factor
-        # longer than the cluster-graph optimum; the thesis's A* is not optimal either
-        hvec = (self.heuristic_weight * np.linalg.norm((self.cluster_centre - goal) * self.scale, axis=1)).tolist()
         if not hasattr(self, "_cl_lists"):
             m = self.cluster_csr
-            self._cl_lists = (m.indptr.tolist(), m.indices.tolist(), m.data.tolist())
-        indptr, indices, data = self._cl_lists
+            self._cl_lists = (m.indptr.tolist(), m.indices.tolist(), m.data.tolist(),
+                              [tuple(r) for r in (self.cluster_centre * self.scale).tolist()])
+        indptr, indices, data, cc = self._cl_lists
+        gs = tuple((goal * self.scale).tolist())
+        wh = self.heuristic_weight  # weighted A* if > 1 (not optimal; neither is the thesis's A*)
+        dist = math.dist
+        # ALT heuristic (landmarks + triangle inequality) where it is tighter than the Euclidean one
+        lm = self._landmarks()
+        tl = list(ct)
+        dgoal = [[row[t] for t in tl] for row in lm]
+
+        def h(v: int) -> float:
+            best = dist(cc[v], gs)
+            for row, dg in zip(lm, dgoal):
+                dv = row[v]
+                lb = min(abs(x - dv) for x in dg) if len(dg) > 1 else abs(dg[0] - dv)
+                if lb > best and lb < 1e300:
+                    best = lb
+            return wh * best
+
         g = {c: 0.0 for c in cs}
         prev: dict[int, int] = {}
-        heap = [(hvec[c], c) for c in cs]
+        heap = [(h(c), c) for c in cs]
         heapq.heapify(heap)
         closed = set()
         found = None
@@ -270,7 +286,7 @@ class BoxGraph:
                 if nv < g.get(v, 1e300):
                     g[v] = nv
                     prev[v] = u
-                    heapq.heappush(heap, (nv + hvec[v], v))
+                    heapq.heappush(heap, (nv + h(v), v))
         if found is None:
             return None
         chain = [found]
@@ -287,6 +303,33 @@ class BoxGraph:
             path = self._dijkstra(self.csr, sources, targets)
         return path
 
+    def _landmarks(self, k: int = 8) -> list[list[float]]:
+        """Cluster-graph distances from k landmarks (farthest-point picks per component)."""
+        if getattr(self, "_lm", None) is not None:
+            return self._lm
+        m = self.cluster_csr
+        nc = m.shape[0]
+        if nc == 0:
+            self._lm = []
+            return self._lm
+        ncomp, lab = connected_components(m, directed=False)
+        big = int(np.argmax(np.bincount(lab)))
+        start = int(np.flatnonzero(lab == big)[0])
+        picks, rows = [], []
+        d_min = None
+        cur = start
+        for _ in range(k):
+            d = dijkstra(m, directed=False, indices=cur)
+            if picks:
+                rows.append(d)
+            d_min = d if d_min is None else np.minimum(d_min, d)
+            picks.append(cur)
+            finite = np.where(np.isfinite(d_min), d_min, -1.0)
+            cur = int(np.argmax(finite))
+        rows.append(dijkstra(m, directed=False, indices=picks[0]))
+        self._lm = [np.where(np.isfinite(r), r, 1e300).tolist() for r in rows]
+        return self._lm
+
     def _subgraph(self, nodes: NDArray[np.int64]):
         """CSR of the graph restricted to ``nodes`` (returned sorted, unique)."""
         nodes = np.unique(nodes)
@@ -299,7 +342,11 @@ class BoxGraph:
         posn = np.searchsorted(nodes, cols_g)
         posn = np.minimum(posn, nodes.size - 1)
         keep = nodes[posn] == cols_g
-        sub = sp.csr_matrix((dt[offs][keep], (rows[keep], posn[keep])), shape=(nodes.size, nodes.size))
+        kept_per_row = np.bincount(rows[keep], minlength=nodes.size)
+        indptr = np.zeros(nodes.size + 1, dtype=np.int64)
+        np.cumsum(kept_per_row, out=indptr[1:])
+        # rows are in order and columns stay sorted within a row: CSR directly, no conversion
+        sub = sp.csr_matrix((dt[offs][keep], posn[keep], indptr), shape=(nodes.size, nodes.size))
         return sub, nodes
 
     def edge_of(self, u: NDArray[np.int64], v: NDArray[np.int64]) -> NDArray[np.int64]:
