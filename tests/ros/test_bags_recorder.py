@@ -13,7 +13,7 @@ from ros_harness import python_node, spinning_node, wait_for
 
 rclpy = pytest.importorskip("rclpy")
 
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
 
 def _recorder(processes, out: Path, *extra: str, name: str = "recorder"):
@@ -68,8 +68,10 @@ def test_recorder_latched_late_pause_resume_split(processes, tmp_path: Path):
         status = StatusWatch(node)
         wait_for(lambda: status.topic("/test/latched") is not None and status.topic("/test/latched").received >= 1,
                  30, spin, what="latched sample recorded")
-        # a topic that appears after the recorder started, reliable
-        late = node.create_publisher(type(_imu(0)), "test/late", 50)
+        # a topic that appears after the recorder started, reliable; KEEP_ALL so that a burst
+        # published faster than the recorder acknowledges is not overwritten in the writer cache
+        late = node.create_publisher(type(_imu(0)), "test/late",
+                                     QoSProfile(depth=400, history=HistoryPolicy.KEEP_ALL))
         wait_for(lambda: late.get_subscription_count() > 0, 20, spin, what="recorder subscribes to /test/late")
         for k in range(200):
             late.publish(_imu(k))
@@ -132,7 +134,7 @@ def test_recorder_sim_time_and_sigkill_repair(processes, tmp_path: Path):
     bag = tmp_path / "simbag"
     with spinning_node("bags_test_sim") as (node, spin):
         clock = node.create_publisher(Clock, "/clock", 10)
-        pub = node.create_publisher(type(_imu(0)), "test/sim", 100)
+        pub = node.create_publisher(type(_imu(0)), "test/sim", QoSProfile(depth=400, history=HistoryPolicy.KEEP_ALL))
 
         def tick(sec: int) -> None:
             c = Clock()
