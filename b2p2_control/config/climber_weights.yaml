@@ -1,7 +1,7 @@
 # Trained stair-climber network (b2p2_core.climbing); see b2p2_control/doc/stair_climbing.md
 format: b2p2_climber_weights/1
 name: climber_ga_seed0
-version: ga-s0-g40
+version: ga-s0-g40-bench
 network:
   inputs:
   - ir_distance_m
@@ -16,31 +16,39 @@ network:
   beta_scale: 0.5
   out_limit: 1.5707963267948966
 weights:
-- 0.37689346114188016
-- 0.7550578117435922
-- 0.6613885310354619
-- -0.24934834616919788
-- -0.8244642264810265
-- 0.9410266831819294
-- 0.337726358520928
-- -0.7170348715433923
-- 0.4115748310645939
-- 0.8122385498462956
-- 0.25821630307941845
-- -0.3046845285065578
-- 0.6454125603630039
-- 0.7807241565670258
+- -0.09386250933728002
+- 0.030320733805284217
+- -0.7221366417596049
+- 0.9502905420933727
+- -0.13337332802591995
+- 0.7168706511083744
+- -0.005154609024762058
+- 0.5471124566185981
+- 0.12280153510044589
+- 0.6875686988880536
+- -0.2054073119113058
+- 0.6424532121558448
+- -0.7747726689188856
+- 0.6262462368813049
 - -0.423157571137579
 provenance:
-  created: '2026-12-13T18:14:04+00:00'
-  git: 967938c
+  created: '2026-12-13T18:55:51+00:00'
+  git: db65e45
   python: 3.11.7
   method: ga
   seed: 0
   generations: 40
   population: 100
-  best_fitness: 246.06901157821952
+  best_fitness: 247.82247674299904
   training_stairs:
   - thesis_training
-  command: train_climber --compare --generations 40 --seed 0 --out /tmp/cmp0_weights.yaml
-    --plot /tmp/compare0.png --json /tmp/cmp0.json --no-progress
+  fresh_random_per_generation: 0
+  command: ./b2p2 bench climbing --seeds 5 (tests/benchmarks/bench_climbing.py)
+  selection: 'best of the benchmark''s runs: thesis real+training climbed, then random-stair
+    success, then grid'
+  quasi_static:
+    grid_success: 12
+    grid_tipovers: 3
+    random_success: 0.82
+    random_tipovers: 36
+    random_set: random_stairs(200, seed=424242)
