@@ -374,31 +374,35 @@ class BoxGraph:
         else:
             mid = np.zeros((0, d))
             offset = np.zeros((1, d))
-        pts = [start.copy() if start is not None else self.centre[bx[0]].copy()]
-        seg_boxes: list[int] = []
-        seg_shift = []
-        for i in range(k):
-            if i > 0:
-                pts.append(self.centre[bx[i]] + offset[i])
-                seg_boxes.append(int(bx[i]))
-                seg_shift.append(offset[i])
-            pts.append(mid[i] + offset[i])
-            seg_boxes.append(int(bx[i]))
-            seg_shift.append(offset[i])
-        last = offset[k]
-        if k > 0 and goal is None:
-            pts.append(self.centre[bx[k]] + last)
-            seg_boxes.append(int(bx[k]))
-            seg_shift.append(last)
-        if goal is not None:
-            pts.append(goal + last)
-            seg_boxes.append(int(bx[k]))
-            seg_shift.append(last)
-        P = np.array(pts)
+        first = start if start is not None else self.centre[bx[0]]
+        if k == 0:
+            pts = [first[None]]
+            seg_boxes = np.zeros(0, dtype=np.int64)
+            seg_shift = np.zeros((0, d))
+        else:
+            body = np.empty((2 * k - 1, d))
+            body[0::2] = mid + offset[:k]  # centre of A_i ∩ A_i+1, in the unwrapped frame
+            body[1::2] = self.centre[bx[1:k]] + offset[1:k]  # centres of the inner boxes
+            pts = [first[None], body]
+            seg_boxes = np.empty(2 * k, dtype=np.int64)
+            seg_boxes[0] = bx[0]
+            seg_boxes[1::2] = bx[1:]
+            seg_boxes[2::2] = bx[1:k]
+            seg_shift = np.empty((2 * k, d))
+            seg_shift[0] = offset[0]
+            seg_shift[1::2] = offset[1:]
+            seg_shift[2::2] = offset[1:k]
+            end = goal if goal is not None else self.centre[bx[k]]
+            pts.append((end + offset[k])[None])
+        if k == 0 and goal is not None:
+            pts.append(goal[None])
+            seg_boxes = np.array([bx[0]], dtype=np.int64)
+            seg_shift = np.zeros((1, d))
+        P = np.concatenate(pts)
         keep = np.concatenate([[True], np.any(P[1:] != P[:-1], axis=1)]) if len(P) > 1 else np.array([True])
         idx = np.flatnonzero(keep)
-        sb = [seg_boxes[i - 1] for i in idx[1:]]
-        ss = [seg_shift[i - 1] for i in idx[1:]]
+        sb = seg_boxes[idx[1:] - 1].tolist()
+        ss = seg_shift[idx[1:] - 1]
         P = P[idx]
         cost = float(np.sum(np.linalg.norm(np.diff(P, axis=0) * self.scale, axis=1))) if len(P) > 1 else 0.0
-        return Route(list(boxes), P, sb, np.array(ss).reshape(-1, d), cost)
+        return Route(list(boxes), P, sb, ss.reshape(-1, d), cost)
