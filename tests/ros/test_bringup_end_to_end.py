@@ -46,10 +46,10 @@ def test_full_graph_climbs_a_short_stair(tmp_path):
     try:
         code = proc.proc.wait(timeout=480)
     except subprocess.TimeoutExpired:
-        proc.stop()
+        proc.stop(timeout=25)
         pytest.fail("bringup did not finish\n" + proc.output()[-3000:])
     finally:
-        proc.stop()
+        proc.stop(timeout=25)  # the bringup's own shutdown may take up to 16 s
     logs = "\n".join(f"--- {p.name}\n{p.read_text(errors='replace')[-1500:]}"
                      for p in sorted((run_dir / "logs").glob("*.log")))
     assert code == 0, f"the mission failed (exit {code})\n{proc.output()[-3000:]}\n{logs}"

@@ -3,7 +3,10 @@
 Starts every process of the chosen mode (sim, teleop, hardware) as a separate OS process,
 exactly as `ros2 run PKG EXE --ros-args ...` would, with the same parameter files as the
 launch files (b2p2_control/launch/b2p2.launch.py reads the same system file). Ctrl-C (or
-SIGTERM) stops every process cleanly, the recorder last-but-not-least so the bag closes.
+SIGTERM) stops every process cleanly so the bag closes; if the bringup itself is killed,
+its processes get SIGTERM from the kernel (PR_SET_PDEATHSIG). Exit code: the `until`
+process's (0 = mission accomplished), 1 if a required process died or a process was
+killed, 2 on --timeout, 128 + N when interrupted by signal N.
 """
 
 from __future__ import annotations
@@ -115,7 +118,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for spec, cmd in plan:
             run = sup.start(spec, cmd)
-            if spec.ready_log and not sup.wait_ready(run, timeout=60.0):
+            if spec.ready_log and not sup.wait_ready(run, timeout=60.0, interrupted=lambda: bool(stop["signal"])):
+                if stop["signal"]:
+                    break
                 print(f"bringup: {spec.name} did not become ready; see {run.log_path}", file=sys.stderr)
                 code = 1
                 break
@@ -130,11 +135,13 @@ def main(argv: list[str] | None = None) -> int:
                 break
             ended = [r for r in sup.running if r.spec.until and not r.alive()]
             if ended:
-                code = ended[0].popen.returncode or 0
-                print(f"bringup: {ended[0].spec.name} finished ({code}); stopping the system", flush=True)
+                rc = ended[0].popen.returncode
+                code = rc if rc > 0 else (1 if rc < 0 else 0)  # killed by a signal: a failure
+                print(f"bringup: {ended[0].spec.name} finished ({rc}); stopping the system", flush=True)
                 break
             if time.monotonic() > deadline:
                 print("bringup: timeout reached; stopping the system", flush=True)
+                code = 2
                 break
             time.sleep(0.1)  # supervision period
     finally:
@@ -142,6 +149,7 @@ def main(argv: list[str] | None = None) -> int:
         print("bringup: stopped: " + ", ".join(f"{k}={v}" for k, v in codes.items()), flush=True)
     if stop["signal"]:
         print(f"bringup: interrupted by signal {stop['signal']}", flush=True)
+        code = code or 128 + int(stop["signal"])
     for step in system.finally_steps:
         if args.mode not in step.modes:
             continue

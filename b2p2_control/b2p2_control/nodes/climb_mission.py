@@ -51,10 +51,12 @@ class ClimbMission(Node):
         self.create_subscription(ClimberState, "stair_climber/state", self._on_state, 10)
         self.engage = self.create_client(EngageClimber, "stair_climber/engage")
         self.result: int | None = None
+        self.truth_wall = 0.0
         self.last_steps = -1
 
     def _on_truth(self, msg: GroundTruth) -> None:
         self.truth = msg
+        self.truth_wall = time.monotonic()
 
     def _on_state(self, msg: ClimberState) -> None:
         self.state = msg
@@ -83,9 +85,10 @@ class ClimbMission(Node):
             if time.monotonic() - last_try >= 1.0:
                 last_try = time.monotonic()
                 future = self.engage.call_async(EngageClimber.Request(engage=True, source="climb_mission"))
-                while not future.done():
+                call_deadline = time.monotonic() + 10.0
+                while not future.done() and time.monotonic() < call_deadline:
                     spin()
-                reply = future.result()
+                reply = future.result() if future.done() else None
                 if reply is not None and reply.success:
                     break
                 why = reply.message if reply else "no reply"
@@ -98,6 +101,10 @@ class ClimbMission(Node):
         start = self.get_clock().now()
         while True:
             spin()
+            if time.monotonic() - self.truth_wall > 10.0:
+                # The judge is gone (simulator killed or hung): sim time no longer advances.
+                self.get_logger().error("no sim/ground_truth for 10 s (wall): the simulator is gone")
+                return 3
             t = self.truth
             if t is not None and t.steps_climbed != self.last_steps:
                 self.last_steps = t.steps_climbed
@@ -127,7 +134,7 @@ class ClimbMission(Node):
 def main(argv: list[str] | None = None) -> int:
     args = remove_ros_args(sys.argv if argv is None else ["climb_mission", *argv])
     argparse.ArgumentParser(prog="climb_mission", description=__doc__.splitlines()[0]).parse_args(args[1:])
-    rclpy.init(args=sys.argv if argv is None else None)
+    rclpy.init(args=sys.argv if argv is None else ["climb_mission", *argv])
     node = ClimbMission()
     try:
         code = node.run()

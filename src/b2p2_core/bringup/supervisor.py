@@ -8,9 +8,11 @@ recorder close its bag.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import subprocess
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,6 +40,18 @@ class Running:
             return ""
 
 
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    """In the child, before exec: get SIGTERM if the supervisor dies (even by SIGKILL)."""
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+        except (OSError, AttributeError):
+            pass
+
+
 class Supervisor:
     """Owns the system's processes."""
 
@@ -54,18 +68,20 @@ class Supervisor:
         log_path = self.log_dir / f"{spec.name}.log"
         with open(log_path, "wb") as out:
             popen = subprocess.Popen(list(argv), env=self.env, stdout=out, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
+                                     stdin=subprocess.DEVNULL, start_new_session=True,
+                                     preexec_fn=_die_with_parent)
         run = Running(spec, popen, log_path, time.monotonic())
         self.running.append(run)
         self.say(f"started {spec.name} (pid {popen.pid}): {' '.join(argv[:1])}")
         return run
 
-    def wait_ready(self, run: Running, timeout: float) -> bool:
-        """Wait for the process's ready_log line (if any); False if it died or timed out."""
+    def wait_ready(self, run: Running, timeout: float, interrupted: Callable[[], bool] = lambda: False) -> bool:
+        """Wait for the process's ready_log line (if any); False if it died, timed out or
+        ``interrupted()`` became true (Ctrl-C during start-up)."""
         if not run.spec.ready_log:
             return run.alive()
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not interrupted():
             if run.spec.ready_log in run.log_text():
                 return True
             if not run.alive():
