@@ -25,7 +25,7 @@ sys.path.insert(0, str(HERE.parent / "ros"))
 from ros_harness import ROOT, Process, isolate_ros_environment, python_node, spinning_node, wait_for  # noqa: E402
 
 isolate_ros_environment(random.Random(os.getpid()).randint(101, 200))
-from test_drivers_joy_teleop import FifoJoystick  # noqa: E402
+from drivers_fakes import FifoJoystick  # noqa: E402
 
 
 def summary(name: str, xs: list[float]) -> None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import errno
 import os
+import random
 import select
 import threading
 import time
@@ -16,6 +17,7 @@ import tty
 from pathlib import Path
 from typing import Callable
 
+from b2p2_core.joystick.events import JS_EVENT_AXIS, JS_EVENT_BUTTON, JS_EVENT_INIT, JsEvent
 from b2p2_core.protocols import motor_board as mb
 from b2p2_core.protocols import sensor_board as sb
 
@@ -85,6 +87,21 @@ class PtyDevice:
         self.unplug()
 
 
+def sensor_garbage(rng: random.Random, kind: int, enc: sb.SensorFrameEncoder, frame: sb.SensorFrame,
+                   max_junk: int = 120) -> bytes:
+    """One chunk of line damage, ``kind`` 0..3: random bytes (1..max_junk), a valid frame with a
+    corrupted byte (CRC-16 detects it), a truncated frame, a fake header (sync + bogus fields)."""
+    if kind == 0:
+        return bytes(rng.randrange(256) for _ in range(rng.randint(1, max_junk)))
+    if kind == 1:
+        f = bytearray(enc.encode(frame))
+        f[rng.randrange(2, len(f))] ^= rng.randrange(1, 256)   # <= 8 flipped bits in one byte
+        return bytes(f)
+    if kind == 2:
+        return enc.encode(frame)[: rng.randint(1, sb.FRAME_SIZE - 1)]
+    return sb.SYNC + bytes([rng.choice([1, 2]), 1, rng.randrange(256), rng.randrange(256), rng.randrange(256)])
+
+
 class SensorBoardStreamer(threading.Thread):
     """Streams frames (from ``make_frame()``) at ``rate`` Hz to a PtyDevice, like the board."""
 
@@ -124,7 +141,10 @@ class SensorBoardStreamer(threading.Thread):
                 if off == len(data):
                     self.sent += 1
             t += self.period
-            self.stop_event.wait(max(0.0, t - time.monotonic()))
+            now = time.monotonic()
+            if now - t > self.period:      # stalled (GIL, loaded CPU): a real board does not burst to catch up
+                t = now
+            self.stop_event.wait(max(0.0, t - now))
 
     def stop(self) -> None:
         self.stop_event.set()
@@ -176,3 +196,45 @@ class MotorBoardSim(threading.Thread):
     def stop(self) -> None:
         self.stop_event.set()
         self.join(2.0)
+
+
+class FifoJoystick:
+    """The kernel side of /dev/input/jsN, played through a FIFO."""
+
+    def __init__(self, path: Path, n_axes: int = 8, n_buttons: int = 11) -> None:
+        self.path = path
+        if not path.exists():
+            os.mkfifo(path)
+        self.n_axes, self.n_buttons = n_axes, n_buttons
+        self.fd = -1
+        self.t0 = time.monotonic()
+
+    def plug(self, timeout: float = 20.0) -> None:
+        """Open the writer end (blocks until the driver opens it) and send the init burst."""
+        box: dict = {}
+        t = threading.Thread(target=lambda: box.setdefault("fd", os.open(self.path, os.O_WRONLY)), daemon=True)
+        t.start()
+        t.join(timeout)
+        assert "fd" in box, "joy_driver never opened the stand-in"
+        self.fd = box["fd"]
+        burst = b""
+        for a in range(self.n_axes):  # triggers (2, 5) rest at -32767: joy reads +1.0
+            burst += JsEvent(self.ms(), -32767 if a in (2, 5) else 0, JS_EVENT_AXIS | JS_EVENT_INIT, a).pack()
+        for b in range(self.n_buttons):
+            burst += JsEvent(self.ms(), 0, JS_EVENT_BUTTON | JS_EVENT_INIT, b).pack()
+        os.write(self.fd, burst)
+
+    def ms(self) -> int:
+        return int((time.monotonic() - self.t0) * 1000)
+
+    def axis(self, n: int, value: int) -> None:
+        os.write(self.fd, JsEvent(self.ms(), value, JS_EVENT_AXIS, n).pack())
+
+    def button(self, n: int, pressed: bool) -> None:
+        os.write(self.fd, JsEvent(self.ms(), int(pressed), JS_EVENT_BUTTON, n).pack())
+
+    def unplug(self) -> float:
+        t = time.monotonic()
+        os.close(self.fd)
+        self.fd = -1
+        return t

@@ -18,7 +18,7 @@ from netns import netns_available, two_hosts
 from ros_harness import ROOT, wait_for
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_drivers_joy_teleop import FifoJoystick  # noqa: E402
+from drivers_fakes import FifoJoystick  # noqa: E402
 
 reason = netns_available()
 pytestmark = pytest.mark.skipif(bool(reason), reason=reason or "")
