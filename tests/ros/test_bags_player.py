@@ -116,3 +116,40 @@ def test_player_pause_resume_loop(processes, bag: Path):
         assert len(set(frozen)) == 1 and status["all"][-1]["loops"] >= 2
         assert call("player/toggle_paused") == "playing"
         assert proc.stop(signal.SIGINT) == 0
+
+
+def test_player_exits_non_zero_on_a_corrupt_chunk(processes, tmp_path: Path):
+    """An exception in the playback thread is logged and ends the process (exit 1), no silent spin."""
+    from mcap.reader import make_reader
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    from b2p2_core.bag import qos
+    from b2p2_core.bag.writer import BagWriter, TopicSpec
+
+    path = tmp_path / "corrupt"
+    w = BagWriter(path, chunk_size=200)
+    w.add_topic(TopicSpec("/c/a", "std_msgs/msg/String", [qos.make_profile()]))
+    for k in range(40):
+        w.write("/c/a", serialize_message(String(data=f"message {k} " + "x" * 40)), T0 + k * 10_000_000)
+    w.close()
+    (mcap_file,) = path.glob("*.mcap")
+    with open(mcap_file, "rb") as fh:
+        chunks = sorted(make_reader(fh).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    assert len(chunks) >= 4 and chunks[-1].compression == "zstd"
+    raw = bytearray(mcap_file.read_bytes())
+    # record header (9) + chunk fields (32) + "zstd" (4) + data length (8): the zstd frame magic
+    at = chunks[-1].chunk_start_offset + 9 + 32 + 4 + 8
+    assert raw[at:at + 4] == b"\x28\xb5\x2f\xfd"
+    raw[at:at + 4] = b"\0\0\0\0"
+    mcap_file.write_bytes(bytes(raw))
+
+    with spinning_node("bags_test_player3") as (node, spin):
+        got: list[str] = []
+        node.create_subscription(String, "/c/a", lambda m: got.append(m.data), 100)
+        proc = processes.start(python_node("b2p2_control.nodes.player", str(path), "--rate", "10",
+                                           "--wait-for-subscribers", "20"), name="player3")
+        wait_for(lambda: not proc.alive(), 30, spin, what="player exits after the corrupt chunk")
+        assert proc.proc.returncode == 1, proc.output()
+    assert "playback failed" in proc.output() and "[ERROR]" in proc.output()
+    assert got and got[0] == "message 0 " + "x" * 40 and len(got) < 40  # played up to the bad chunk

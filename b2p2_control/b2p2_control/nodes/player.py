@@ -7,6 +7,8 @@ transient_local when all were (latched topics stay latched for late subscribers)
 --clock publishes rosgraph_msgs/Clock (the bag time) on /clock at the given rate, so
 nodes with use_sim_time follow the replay. Services player/pause, player/resume,
 player/toggle_paused (std_srvs/Trigger); topic player/status (std_msgs/String, JSON).
+Exit code: 0 at the end or on SIGINT / SIGTERM, 1 if playback failed (error logged and in
+player/status "error"), 2 on a bag that cannot be opened.
 """
 
 from __future__ import annotations
@@ -157,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     status_pub = node.create_publisher(String, "player/status", 10)
     stop = threading.Event()
     timeline = Timeline(args.rate, args.start_paused)
-    counters = {"published": 0, "loops": 0, "done": False}
+    counters: dict[str, Any] = {"published": 0, "loops": 0, "done": False, "error": ""}
 
     def svc(paused: bool | None):
         def handler(_req: Any, resp: Any) -> Any:
@@ -185,7 +187,8 @@ def main(argv: list[str] | None = None) -> int:
     def publish_status() -> None:
         status_pub.publish(String(data=json.dumps({
             "bag": str(reader.path), "paused": timeline.paused, "rate": args.rate, "published": counters["published"],
-            "loops": counters["loops"], "bag_time": timeline.bag_now() / 1e9, "done": counters["done"]})))
+            "loops": counters["loops"], "bag_time": timeline.bag_now() / 1e9, "done": counters["done"],
+            "error": counters["error"]})))
 
     steady = RosClock(clock_type=ClockType.STEADY_TIME)
     if clock_pub is not None:
@@ -193,6 +196,16 @@ def main(argv: list[str] | None = None) -> int:
     node.create_timer(0.5, publish_status, clock=steady)
 
     def play() -> None:
+        """The player thread: an exception (unreadable chunk, vanished file...) is logged and
+        stops the node with a non-zero exit code instead of leaving it spinning."""
+        try:
+            _play()
+        except Exception as exc:  # noqa: BLE001 - any failure of the playback ends the process
+            counters["error"] = f"{type(exc).__name__}: {exc}"
+            log.error(f"playback failed after {counters['published']} messages: {counters['error']}")
+            stop.set()
+
+    def _play() -> None:
         if args.delay > 0:
             stop.wait(args.delay)
         deadline = time.monotonic() + args.wait_for_subscribers
@@ -247,7 +260,7 @@ def main(argv: list[str] | None = None) -> int:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return 1 if counters["error"] else 0
 
 
 if __name__ == "__main__":
