@@ -14,8 +14,8 @@ must never be imported in a process that uses this module (see :func:`assert_rou
 sin and cos. Their extrema over [a, b] are found exactly by locating the critical points
 pi/2 + k pi inside [a, b] (a conservative test that may report a critical point that is not
 there, which only widens the result); the values at the end points come from numpy's
-libm-quality sin/cos, whose error is far below 1e-15 (measured against mpmath over 10^6
-arguments in the tests), and are widened by TRIG_ABS_ERR = 2^-48 ~ 3.6e-15 (16 ulp of 1)
+libm-quality sin/cos, whose error is far below 1e-15 (the tests measure it against 120-bit
+mpmath on 4000 arguments up to |x| = 1e4 and require < 2^-51), and are widened by TRIG_ABS_ERR = 2^-48 ~ 3.6e-15 (16 ulp of 1)
 before clipping to [-1, 1]. Multiplications by 2 and negations are exact in binary floating
 point and need no widening.
 """
