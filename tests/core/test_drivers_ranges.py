@@ -62,6 +62,25 @@ def test_converter_flags_and_nose_distance():
         SensorBoardConverter.from_config({"front_models": ["GP2D12"]})
 
 
+def test_nose_distance_invalid_when_front_inclinometer_faulty():
+    """Nose reference (geometry given) with the front inclinometer fault flag: NaN, counted and
+    warned, never the sensor-referenced value; the sensor reference is unaffected."""
+    c = SensorBoardConverter.from_config({"filter_window": 1})
+    mvs = tuple(round(1000 * cv.distance_to_voltage(0.4)) for cv in c.front_curves)
+    fr = sb.SensorFrame(ir_front_mv=mvs, ir_lateral_mv=(400, 400), front_raw=1024)  # type: ignore
+    g = {"axle_2_3_min": 0.23, "pulley_radius": 0.06, "axle_1_2": 0.32, "support_x": 0.32}
+    faulty = fr.with_(flags=sb.FLAG_FRONT_INCLINOMETER_FAULT)
+    r = c.convert(faulty, 0.1, g)
+    assert r.fused.valid and r.fused.distance == pytest.approx(0.4, abs=2e-3)
+    assert math.isnan(r.distance_from_nose) and not r.front_valid
+    assert c.nose_distance_invalid == 1 and any("ir/distance invalid" in w for w in r.warnings)
+    r = c.convert(faulty, 0.1, None)                       # sensor reference: the fused value
+    assert r.distance_from_nose == r.fused.distance and c.nose_distance_invalid == 1
+    r = c.convert(fr, 0.1, g)                              # fault gone: the nose distance is back
+    assert r.distance_from_nose == pytest.approx(r.fused.distance - nose_offset(0.0, 0.1, 0.23, 0.06, 0.32, 0.32))
+    assert c.nose_distance_invalid == 1
+
+
 class _Board(threading.Thread):
     def __init__(self, name: str) -> None:
         super().__init__(daemon=True)

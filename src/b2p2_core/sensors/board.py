@@ -26,7 +26,8 @@ class BoardReadings:
     front: list[SensorReading]
     lateral: list[SensorReading]
     fused: FusedRange
-    distance_from_nose: float          # m, fused minus the nose offset (REP 117 semantics)
+    distance_from_nose: float          # m, fused minus the nose offset (REP 117 semantics); with a
+                                       # geometry and the front inclinometer faulty: NaN; no geometry: fused
     chassis_roll: float                # rad, REP 103
     chassis_pitch: float
     chassis_variance: tuple[float, float]
@@ -63,6 +64,7 @@ class SensorBoardConverter:
         self.front = front
         self.filters = [RangeFilter(filter_window, outlier_threshold) for _ in range(6)]
         self.invalid_readings = 0
+        self.nose_distance_invalid = 0   # frames whose nose-referenced distance was unavailable (front fault)
 
     @staticmethod
     def from_config(cfg: Mapping[str, Any]) -> "SensorBoardConverter":
@@ -141,11 +143,17 @@ class SensorBoardConverter:
             warn.append("front inclinometer fault flag")
 
         g = geometry or {}
-        if fused.valid and f_ok and g:
+        if not g or not fused.valid:
+            dn = fused.distance
+        elif not f_ok:
+            # nose reference wanted but gamma unknown: the nose offset cannot be computed, and the
+            # sensor-referenced value would silently mean something else: invalid (NaN)
+            dn = math.nan
+            self.nose_distance_invalid += 1
+            warn.append("ir/distance invalid: nose offset needs the front inclinometer (fault flag)")
+        else:
             off = nose_offset(gamma, elongation, g["axle_2_3_min"], g["pulley_radius"], g["support_x"], g["axle_1_2"])
             dn = fused.distance - off
             dn = dn if dn >= 0 else -math.inf
-        else:
-            dn = fused.distance
         return BoardReadings(front, lateral, fused, dn, roll, pitch, cvar, c_ok, froll, -gamma, gamma, fvar, f_ok,
                              frame.servo_angle_rad, fl, warn)
