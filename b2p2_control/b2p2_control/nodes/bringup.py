@@ -103,7 +103,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     run_dir.mkdir(parents=True, exist_ok=True)
-    sup = Supervisor(run_dir / "logs", say=lambda s: print(f"bringup: {s}", flush=True))
+    # B2P2_RUN_DIR tells every process (and tools watching them) which run it belongs to.
+    sup = Supervisor(run_dir / "logs", env={**os.environ, "B2P2_RUN_DIR": str(run_dir)},
+                     say=lambda s: print(f"bringup: {s}", flush=True))
     stop = {"signal": 0}
 
     def on_signal(signum, _frame):
