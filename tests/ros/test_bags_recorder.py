@@ -210,3 +210,51 @@ def test_recorder_follows_a_new_best_effort_publisher(processes, tmp_path: Path)
     changes = json.loads(doc["custom_data"]["b2p2.recorder.qos_changes"])
     # ... and notes the later publisher set
     assert sorted(p["reliability"] for p in changes["/test/mixed"][-1]) == ["best_effort", "reliable"]
+
+
+def test_recorder_write_errors_throttled_counted_on_diagnostics(processes, tmp_path: Path):
+    """A full disk (here RLIMIT_FSIZE: writes past 64 KiB fail with EFBIG) fails every message:
+    the recorder goes on, logs the error at most every 5 s and counts it on /diagnostics."""
+    import base64
+    import os
+    import shlex
+    import sys
+
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from std_msgs.msg import String
+
+    bag = tmp_path / "full"
+    cmd = " ".join(shlex.quote(a) for a in python_node(
+        "b2p2_control.nodes.recorder", "-o", str(bag), "/test/full", "--discovery-interval", "0.1",
+        "--status-rate", "10", "--chunk-size", "4096"))
+    assert sys.executable in cmd
+    log = tmp_path / "full.log"
+    # the limit applies to the log file too: the log goes through a pipe to cat (no limit)
+    rec = processes.start(["bash", "-c", f"(ulimit -f 64 && exec {cmd}) 2>&1 | cat > {shlex.quote(str(log))}"],
+                          name="recorder_full")
+    with spinning_node("bags_test_full") as (node, spin):
+        diags: list = []
+        node.create_subscription(DiagnosticArray, "/diagnostics",
+                                 lambda m: diags.extend(s for s in m.status if "bag writer" in s.name), 50)
+        status = StatusWatch(node)
+        pub = node.create_publisher(String, "test/full", QoSProfile(depth=100, history=HistoryPolicy.KEEP_ALL))
+        wait_for(lambda: pub.get_subscription_count() > 0, 30, spin, what="recorder subscribed")
+        wait_for(lambda: any(d.level == DiagnosticStatus.OK for d in diags), 20, spin, what="diagnostics OK")
+        payload = base64.b64encode(os.urandom(6000)).decode()  # ~8 KB that zstd cannot shrink
+        for k in range(60):
+            pub.publish(String(data=f"{k} {payload}"))
+            spin(0.0)
+        wait_for(lambda: status.topic("/test/full") is not None and status.topic("/test/full").received == 60, 20,
+                 spin, what="60 received")
+
+        def errors() -> int:
+            return max((int(dict((v.key, v.value) for v in d.values)["write_errors"]) for d in diags), default=0)
+        wait_for(lambda: errors() >= 40, 20, spin, what="write errors counted")
+        err = [d for d in diags if d.level == DiagnosticStatus.ERROR]
+        assert err and "File too large" in dict((v.key, v.value) for v in err[-1].values)["last_error"]
+        assert status.topic("/test/full").written < 20
+        assert rec.alive()  # the node goes on
+        rec.stop(signal.SIGINT)
+    out = log.read_text(errors="replace")
+    assert out.count("write failed") <= 2, out  # throttled: not one line per message
+    assert "write failed" in out

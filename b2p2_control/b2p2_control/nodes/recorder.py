@@ -12,7 +12,10 @@ the executor only takes messages.
 Topics / services (relative names): recorder/status (b2p2_msgs/RecorderStatus),
 recorder/pause, recorder/resume, recorder/split (std_srvs/Trigger).
 Parameters: use_sim_time (log times from /clock), discovery_interval (s), status_rate (Hz).
-SIGINT / SIGTERM: finish the bag (summary, metadata.yaml) and exit 0.
+SIGINT / SIGTERM: finish the bag (summary, metadata.yaml) and exit 0 (1 if any write failed).
+Write errors (full disk...) are counted, logged at most every 5 s and published on
+/diagnostics (diagnostic_msgs/DiagnosticArray, with the recorder/status rate); the recorder
+goes on with the next messages.
 """
 
 from __future__ import annotations
@@ -85,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from std_srvs.srv import Trigger
 
     from b2p2_control.bag_ros import message_class, profile_from_rclpy, rclpy_from_profile
@@ -133,47 +137,55 @@ def main(argv: list[str] | None = None) -> int:
     clock = node.get_clock()
 
     # -- writer thread -------------------------------------------------------------------------
+    errors = {"count": 0, "reported": 0}  # write errors (a full disk fails every message)
+
+    def write_failed(what: str, exc: Exception) -> None:
+        errors["count"] += 1
+        state["error"] = f"{type(exc).__name__}: {exc}"
+        log.error(f"{what} failed ({errors['count']} write error(s) so far): {state['error']}",
+                  throttle_duration_sec=5.0)
+
+    def handle(item: tuple) -> None:
+        kind = item[0]
+        try:
+            if kind == "m":
+                _, ts, data, log_time, pub_time, seq = item
+                writer.write(ts.name, data, log_time, pub_time, seq)
+                ts.written += 1
+            elif kind == "topic":
+                writer.add_topic(item[1])
+                writer.write_metadata()
+            elif kind == "split":
+                item[2]["file"] = str(writer.split())
+        except Exception as exc:  # noqa: BLE001 - keep recording the other messages
+            write_failed({"m": "write", "topic": "adding a topic", "split": "split"}.get(kind, kind), exc)
+        finally:
+            if kind == "split":
+                item[1].set()
+
     def writer_loop() -> None:
-        write = writer.write
         while True:
             try:
                 item = work.get(timeout=0.1)
             except queue.Empty:
-                writer.tick()
+                try:
+                    writer.tick()
+                except Exception as exc:  # noqa: BLE001 - closing an idle chunk hits the same disk
+                    write_failed("chunk flush", exc)
                 if stop.is_set():
                     break
                 continue
             if item is None:
                 break
-            kind = item[0]
-            try:
-                if kind == "m":
-                    _, ts, data, log_time, pub_time, seq = item
-                    write(ts.name, data, log_time, pub_time, seq)
-                    ts.written += 1
-                elif kind == "topic":
-                    writer.add_topic(item[1])
-                    writer.write_metadata()
-                elif kind == "split":
-                    item[2]["file"] = str(writer.split())
-                    item[1].set()
-            except Exception as exc:  # noqa: BLE001 - keep recording the other messages
-                state["error"] = f"{type(exc).__name__}: {exc}"
-                log.error(f"write failed: {state['error']}")
-                if kind == "split":
-                    item[1].set()
-        # drain what is left, then close
+            handle(item)
+        # drain what is left (the bag is closed by the main thread afterwards)
         while True:
             try:
                 item = work.get_nowait()
             except queue.Empty:
                 break
-            if item and item[0] == "m":
-                _, ts, data, log_time, pub_time, seq = item
-                writer.write(ts.name, data, log_time, pub_time, seq)
-                ts.written += 1
-            elif item and item[0] == "topic":
-                writer.add_topic(item[1])
+            if item is not None:
+                handle(item)
 
     wthread = threading.Thread(target=writer_loop, name="bag-writer", daemon=True)
     wthread.start()
@@ -248,6 +260,26 @@ def main(argv: list[str] | None = None) -> int:
 
     # -- status and services -------------------------------------------------------------------
     status_pub = node.create_publisher(RecorderStatus, "recorder/status", 10)
+    # RecorderStatus has no error field: write errors go to /diagnostics with the status
+    diag_pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+
+    def publish_diagnostics() -> None:
+        count, new = errors["count"], errors["count"] - errors["reported"]
+        errors["reported"] = count
+        st = DiagnosticStatus(name=f"{node.get_name()}: bag writer", hardware_id=str(writer.path))
+        if new:
+            st.level, st.message = DiagnosticStatus.ERROR, f"{new} write error(s) since the last status: {state['error']}"
+        elif count:
+            st.level, st.message = DiagnosticStatus.WARN, f"writing again; {count} write error(s) earlier"
+        else:
+            st.level, st.message = DiagnosticStatus.OK, "paused" if state["paused"] else "recording"
+        st.values = [KeyValue(key="write_errors", value=str(count)), KeyValue(key="last_error", value=state["error"]),
+                     KeyValue(key="current_file", value=str(writer.current_file)),
+                     KeyValue(key="bytes_written", value=str(int(writer.bytes_written))),
+                     KeyValue(key="paused", value=str(bool(state["paused"])).lower())]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = clock.now().to_msg()
+        diag_pub.publish(arr)
 
     def publish_status() -> None:
         now = time.monotonic()
@@ -265,6 +297,7 @@ def main(argv: list[str] | None = None) -> int:
             msg.topics.append(TopicStatistics(topic=ts.name, type=ts.type, received=ts.received, written=ts.written,
                                               lost=ts.tracker.lost, rate=float(ts.rate)))
         status_pub.publish(msg)
+        publish_diagnostics()
 
     def on_pause(_req: Any, resp: Any) -> Any:
         resp.success, resp.message = True, "already paused" if state["paused"] else "paused"
@@ -318,13 +351,21 @@ def main(argv: list[str] | None = None) -> int:
             writer.custom_data["b2p2.recorder.skipped_topics"] = json.dumps(skipped)
         if qos_changes:
             writer.custom_data["b2p2.recorder.qos_changes"] = json.dumps(qos_changes)
-        writer.close()
-        log.info(f"closed {writer.path}: {sum(t.written for t in topics.values())} messages, "
-                 f"lost {sum(t.tracker.lost for t in topics.values())}")
+        if errors["count"]:
+            writer.custom_data["b2p2.recorder.write_errors"] = json.dumps(
+                {"count": errors["count"], "last": state["error"]})
+        try:
+            writer.close()
+            log.info(f"closed {writer.path}: {sum(t.written for t in topics.values())} messages, "
+                     f"lost {sum(t.tracker.lost for t in topics.values())}, write errors {errors['count']}")
+        except Exception as exc:  # noqa: BLE001 - e.g. no room left for the summary
+            errors["count"] += 1
+            log.error(f"closing {writer.path} failed: {type(exc).__name__}: {exc} "
+                      f"(the bag is torn: `bag repair` recovers the written chunks)")
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return 1 if errors["count"] else 0
 
 
 if __name__ == "__main__":
