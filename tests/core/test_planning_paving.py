@@ -122,3 +122,18 @@ def test_parallel_paving_is_identical() -> None:
     o1, o2 = np.lexsort(p1.lo.T), np.lexsort(p2.lo.T)
     assert np.array_equal(p1.lo[o1], p2.lo[o2]) and np.array_equal(p1.possible[o1], p2.possible[o2])
     assert p1.edges.shape == p2.edges.shape
+
+
+@pytest.mark.parametrize("cfg,eps", [(fig421(15.0), 1 / 256),
+                                     (VgstvConfig(2, 15.0, (-math.pi, 5, -math.pi, 5), (math.pi, 20, math.pi, 20),
+                                                  59, 62), 1 / 32)])
+def test_mirrored_paving_equals_the_direct_one(cfg: VgstvConfig, eps: float) -> None:
+    """Paving half (q1 >= 0) and mirroring it gives the same boxes and envelope sets."""
+    p0 = pave(cfg, eps, progress=False, mirror=False)
+    p1 = pave(cfg, eps, progress=False)
+    assert p1.stats["mirror"] and not p0.stats["mirror"]
+    o0, o1 = np.lexsort(p0.lo.T), np.lexsort(p1.lo.T)
+    assert np.array_equal(p0.lo[o0], p1.lo[o1]) and np.array_equal(p0.hi[o0], p1.hi[o1])
+    assert np.array_equal(p0.possible[o0], p1.possible[o1])
+    assert p0.edges.shape == p1.edges.shape
+    assert p1.stats["evaluated"] < 0.6 * p0.stats["evaluated"]

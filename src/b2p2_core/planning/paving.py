@@ -229,17 +229,35 @@ def _bisect(plo, phi, pc, bias):
     return f_lo, f_hi, np.concatenate([pc, pc])
 
 
+def mirror_permutation(model: CompiledModel) -> NDArray[np.intp]:
+    """perm[h] = envelope of the mirror image (all angles negated) of envelope h's postures:
+    the same wheels in reverse cyclic order."""
+    idx = {e.order: h for h, e in enumerate(model.envelopes)}
+    out = np.empty(len(model.envelopes), dtype=np.intp)
+    for h, e in enumerate(model.envelopes):
+        rev = (e.order[0],) + tuple(reversed(e.order[1:]))
+        out[idx[rev]] = h  # mirrored box: possible[:, perm] puts H's flag at rev(H)
+    return out
+
+
 def _worker(args):
     return _sivia(*args)
 
 
 def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
          progress: bool | None = None, chunk: int = 1 << 13, max_boxes: int = 20_000_000,
-         angle_extra_cuts: int = 0, workers: int = 1) -> Paving:
+         angle_extra_cuts: int = 0, workers: int = 1, mirror: bool | None = None) -> Paving:
     """SIVIA over all envelopes (Algorithm 2, union semantics), then the face graph.
 
     ``workers`` > 1 cuts the root into that many dyadic sub-boxes (the first bisections of the
-    same schedule, so the result is identical) and paves them in forked processes."""
+    same schedule, so the result is identical) and paves them in forked processes.
+
+    ``mirror`` (default: when every angle domain is symmetric, [-a, a]): negating all angles
+    reflects the robot about the chassis line, which keeps the hull perimeter and reverses the
+    envelope's order (H1234 <-> H1432), so the constrained set is symmetric. Only the half
+    q1 >= 0 (the first bisection) is paved; the other half is its exact mirror image (negation
+    is exact and midpoints commute with it, so the mirrored boxes are the grid cells direct
+    paving would have made; a mirrored box is inner because the set is symmetric)."""
     ia.assert_round_to_nearest()
     if not 0 < epsilon < 1:
         raise ValueError("epsilon is a relative width in (0, 1)")
@@ -255,6 +273,12 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
     bias[0::2] = angle_extra_cuts
     if progress is None:
         progress = os.isatty(2)
+    if mirror is None:
+        mirror = bool(np.all(root_lo[0::2] == -root_hi[0::2]))
+    if mirror:
+        # cut q1 at 0 first and keep the half q1 >= 0 (the schedule then goes on round robin)
+        f_lo[0, 0] = 0.0
+        f_cuts[0, 0] = 1
     if workers > 1:
         pre = 0
         while f_lo.shape[0] < workers and (f_cuts - bias).min() < min_cut - 1:
@@ -287,6 +311,25 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
     in_lo, in_hi, in_cuts, in_poss = res["in_lo"], res["in_hi"], res["in_cuts"], res["in_poss"]
     bd_lo, bd_hi = res["bd_lo"], res["bd_hi"]
     evaluated, generation, t_eval = res["evaluated"], res["generations"], res["t_eval"]
+    if mirror:
+        perm = mirror_permutation(model)
+        ang = np.zeros(d, dtype=bool)
+        ang[0::2] = True
+
+        def flip(lo_, hi_):
+            return np.where(ang, -hi_, lo_), np.where(ang, -lo_, hi_)
+
+        for i in range(len(in_lo)):
+            mlo, mhi = flip(in_lo[i], in_hi[i])
+            in_lo.append(mlo)
+            in_hi.append(mhi)
+            in_cuts.append(in_cuts[i])
+            in_poss.append(in_poss[i][:, perm])
+        for i in range(len(bd_lo)):
+            mlo, mhi = flip(bd_lo[i], bd_hi[i])
+            bd_lo.append(mlo)
+            bd_hi.append(mhi)
+
     tc = time.perf_counter()
     cat = lambda xs, shape, dt=float: np.concatenate(xs) if xs else np.empty(shape, dtype=dt)  # noqa: E731
     lo_in, hi_in = cat(in_lo, (0, d)), cat(in_hi, (0, d))
@@ -298,7 +341,7 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
     stats = {"evaluated": int(evaluated), "inner": int(lo_in.shape[0]), "boundary": int(boundary_lo.shape[0]),
              "edges": int(e.shape[0]), "generations": generation, "seconds": time.perf_counter() - t0,
              "seconds_eval": t_eval, "seconds_graph": t_graph, "method": "sivia", "contact": contact,
-             "forbid_crossing": forbid_crossing, "angle_extra_cuts": angle_extra_cuts}
+             "forbid_crossing": forbid_crossing, "angle_extra_cuts": angle_extra_cuts, "mirror": bool(mirror)}
     return Paving(config, float(epsilon), contact, lo_in, hi_in, poss_in, e, boundary_lo, boundary_hi,
                   model.names, stats)
 
