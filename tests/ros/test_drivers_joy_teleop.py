@@ -268,14 +268,16 @@ def test_stamped_twist_and_runtime_parameters(processes):
         wait_for(cli.service_is_ready, 10, spin, "parameter service")
 
         def set_param(name, value):
-            fut = cli.call_async(SetParameters.Request(parameters=[Parameter(
-                name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))]))
+            v = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value) if isinstance(value, str) \
+                else ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+            fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=v)]))
             wait_for(fut.done, 10, spin, "set_parameters reply")
             return fut.result().results[0]
 
         assert set_param("scale_linear.x", 0.25).successful
         wait_for(moving(0.25), 10, spin, "new scale in force")
         assert not set_param("joy_timeout", -1.0).successful            # out of its range: refused
+        assert not set_param("frame", "odom").successful                 # read at start-up only: read-only
         send(0.0, False)
         wait_for(lambda: got[-1].twist.linear.x == 0.0, 10, spin, "zero on release")
         assert tele.alive()

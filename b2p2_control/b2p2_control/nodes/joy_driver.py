@@ -49,7 +49,8 @@ class JoyDriver(Node):
         coalesce = p("coalesce_interval_ms", 1, "ms: axis events within this interval share one message", 0, 1000,
                      read_only=True)
         sticky = p("sticky_buttons", False, "a press toggles the button, a release does nothing", read_only=True)
-        self.reconnect_period = p("reconnect_period", 0.5, "s between polls for a missing device", 0.01, 60.0)
+        self.reconnect_period = p("reconnect_period", 0.5, "s between polls for a missing device", 0.01, 60.0,
+                                  read_only=True)
         self.frame_id = p("frame_id", "joy", "header.frame_id of Joy", read_only=True)
         self.backend = p("backend", "js", "'js' (joystick API, /dev/input/jsN) or 'evdev' (/dev/input/event*)",
                          read_only=True)

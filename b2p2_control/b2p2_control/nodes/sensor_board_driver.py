@@ -45,11 +45,13 @@ class SensorBoardDriver(Node):
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
         self.port = p("port", "/dev/b2p2_sensor_board", "serial device (or symlink) of the sensor board", read_only=True)
         self.baud = p("baud_rate", sb.BAUD_RATE, "baud rate", 1200, 4000000, read_only=True)
-        self.reconnect_period = p("reconnect_period", 0.5, "s between attempts to open a missing device", 0.05, 60.0)
+        self.reconnect_period = p("reconnect_period", 0.5, "s between attempts to open a missing device", 0.05, 60.0,
+                                  read_only=True)
         self.frame_timeout = p("frame_timeout", 0.5, "s without a valid frame before the link is reported down",
-                               0.02, 60.0)
+                               0.02, 60.0, read_only=True)
         self.max_buffer = p("max_buffer", 4096, "decoder buffer bound, bytes", 128, 1 << 20, read_only=True)
-        self.status_rate = p("status_rate", 1.0, "Hz of sensor_board/status and /diagnostics", 0.1, 50.0)
+        self.status_rate = p("status_rate", 1.0, "Hz of sensor_board/status and /diagnostics", 0.1, 50.0,
+                             read_only=True)
         front_models = p("front_models", list(DEFAULT_FRONT_MODELS), "SHARP model of front_0..front_3", read_only=True)
         lateral_models = p("lateral_models", [DEFAULT_LATERAL_MODEL] * 2, "SHARP model of lateral left, right",
                            read_only=True)
@@ -66,15 +68,22 @@ class SensorBoardDriver(Node):
         f_sen = p("front_sensitivity", 819.0, "front inclinometer counts per g", -1e6, 1e6, read_only=True)
         noise = p("inclinometer_noise_counts", 1.5, "1-sigma inclinometer noise (counts)", 0.0, 1000.0,
                   read_only=True)
-        self.yaw_variance = p("yaw_variance", 1.0e6, "rad^2 reported for the unobservable yaw", 0.0, 1e12)
-        self.distance_reference = p("distance_reference", "nose", "ir/distance from the 'nose' or the 'sensor'")
-        self.default_elongation = p("default_elongation", 0.10, "m, l used until joint_states gives it", 0.0, 1.0)
+        self.yaw_variance = p("yaw_variance", 1.0e6, "rad^2 reported for the unobservable yaw", 0.0, 1e12,
+                              read_only=True)
+        self.distance_reference = p("distance_reference", "nose", "ir/distance from the 'nose' or the 'sensor'",
+                                    read_only=True)
+        self.default_elongation = p("default_elongation", 0.10, "m, l used until joint_states gives it", 0.0, 1.0,
+                                    read_only=True)
         self.frames = {
-            "front": p("front_frame", "ir_support_link", "frame of the four front IR sensors"),
-            "lateral_left": p("lateral_left_frame", "ir_lateral_left_link", "frame of the left lateral IR"),
-            "lateral_right": p("lateral_right_frame", "ir_lateral_right_link", "frame of the right lateral IR"),
-            "chassis": p("chassis_imu_frame", "chassis_imu_link", "frame of the chassis inclinometer"),
-            "front_imu": p("front_imu_frame", "front_imu_link", "frame of the front inclinometer"),
+            "front": p("front_frame", "ir_support_link", "frame of the four front IR sensors", read_only=True),
+            "lateral_left": p("lateral_left_frame", "ir_lateral_left_link", "frame of the left lateral IR",
+                              read_only=True),
+            "lateral_right": p("lateral_right_frame", "ir_lateral_right_link", "frame of the right lateral IR",
+                               read_only=True),
+            "chassis": p("chassis_imu_frame", "chassis_imu_link", "frame of the chassis inclinometer",
+                         read_only=True),
+            "front_imu": p("front_imu_frame", "front_imu_link", "frame of the front inclinometer",
+                           read_only=True),
         }
         if self.distance_reference not in ("nose", "sensor"):
             raise ValueError("distance_reference must be 'nose' or 'sensor'")
@@ -101,7 +110,8 @@ class SensorBoardDriver(Node):
         self.pub_dist = self.create_publisher(Range, "ir/distance", qos)
         self.pub_imu_c = self.create_publisher(Imu, "imu/chassis", qos)
         self.pub_imu_f = self.create_publisher(Imu, "imu/front", qos)
-        self.servo_joint = p("servo_joint", "ir_support_joint", "joint name of the IR support servo angle")
+        self.servo_joint = p("servo_joint", "ir_support_joint", "joint name of the IR support servo angle",
+                             read_only=True)
         self.pub_servo = self.create_publisher(JointState, "sensor_board/joint_states", 10)
         self.pub_status = self.create_publisher(SensorBoardStatus, "sensor_board/status", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -268,6 +278,7 @@ class SensorBoardDriver(Node):
             level, msg = DiagnosticStatus.OK, f"{rate} frames/s"
         values = dict(s, reconnects=self.link.reconnects, losses=self.link.losses, frame_rate=rate,
                       ir_outliers=self.conv.outliers, ir_invalid=self.conv.invalid_readings,
+                      nose_distance_invalid=self.conv.nose_distance_invalid,
                       publish_errors=self.publish_errors, port=self.port, baud_rate=self.baud,
                       servo_angle=self.last_servo, flags=hex(self.last_flags))
         arr = DiagnosticArray()

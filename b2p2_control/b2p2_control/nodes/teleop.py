@@ -55,8 +55,9 @@ class Teleop(Node):
             lo, hi = RANGES.get(f.name, (-1, 63) if isinstance(default, int) and not isinstance(default, bool)
                                 else (-100.0, 100.0))
             values[name] = declare(self, name, default, DOCS.get(f.name, f.name.replace("_", " ")), lo, hi)
-        self.stamped = declare(self, "publish_stamped_twist", False, "publish TwistStamped instead of Twist")
-        self.frame = declare(self, "frame", "base_link", "frame_id of TwistStamped")
+        self.stamped = declare(self, "publish_stamped_twist", False, "publish TwistStamped instead of Twist",
+                               read_only=True)
+        self.frame = declare(self, "frame", "base_link", "frame_id of TwistStamped", read_only=True)
         rate = declare(self, "check_rate", 50.0, "Hz of the Joy-timeout check", 1.0, 1000.0, read_only=True)
         self.logic = TeleopLogic(TeleopConfig.from_dict(values))
         self.add_on_set_parameters_callback(self._on_params)
