@@ -102,7 +102,8 @@ def main() -> int:
               f"random {100 * statistics.median(r['random'] for r in rows):.1f} %, "
               f"tip-overs (sum) {sum(r['grid_tips'] + r['random_tips'] for r in rows)}, "
               f"CPU {statistics.median(r['cpu_s'] for r in rows):.1f} s, "
-              f"evals to GA final (median) {statistics.median([r.get('evals_to_ga_final') or 10**9 for r in rows])}")
+              f"reached the GA's final best in {sum(r.get('evals_to_ga_final') is not None for r in rows)}/{len(rows)} "
+              f"seeds, evaluations {[r.get('evals_to_ga_final') for r in rows]}")
         if args.json:
             with open(args.json, "w", encoding="utf-8") as fh:
                 json.dump(out, fh, indent=1)
