@@ -5,6 +5,17 @@ executor, behind every other callback of the node; this loop instead sleeps on t
 monotonic clock until each absolute deadline k·T (coarse sleep, then a short spin for
 the last ``spin_s``), so one late tick does not shift the following ones. When it falls
 more than one period behind it skips the missed deadlines (no burst) and counts them.
+
+Guarantees (tested with a fake clock in tests/core/test_tension_precise_loop.py):
+  * every tick starts at or after its deadline, and deadlines are the grid t0 + k·T;
+  * every grid deadline is either ticked once or counted in ``stats.overruns``;
+  * a tick that ends less than one period behind is followed at once by the next
+    deadline's tick (one late tick, then back on the grid: deadlines never shift);
+  * a tick that ends more than one period behind skips to the first grid deadline
+    after its end, so skipped deadlines never produce a burst of catch-up ticks.
+
+``clock`` and ``sleep`` are injectable (defaults ``time.monotonic`` / ``time.sleep``) so
+that this logic is checked deterministically; ``sleep`` must advance ``clock``.
 """
 
 from __future__ import annotations
@@ -73,8 +84,13 @@ class PreciseLoop:
     """Call ``body(tick_time)`` every ``period`` s on a daemon thread until :meth:`stop`."""
 
     def __init__(self, period: float, body: Callable[[float], None], spin_s: float = 0.0003,
-                 realtime_priority: int = 0, name: str = "precise_loop") -> None:
+                 realtime_priority: int = 0, name: str = "precise_loop",
+                 clock: Callable[[], float] = time.monotonic,
+                 sleep: Callable[[float], None] = time.sleep) -> None:
+        """``period`` and ``spin_s`` in s; ``clock()`` returns s (monotonic), ``sleep(s)`` blocks."""
         self.period = float(period)
+        self.clock = clock
+        self.sleep = sleep
         self.body = body
         self.spin_s = spin_s
         self.realtime_priority = realtime_priority
@@ -103,18 +119,27 @@ class PreciseLoop:
 
     def _run(self) -> None:
         self.scheduler = try_realtime(self.realtime_priority)
-        clock = time.monotonic
+        self.run()
+
+    def run(self, max_ticks: int | None = None) -> None:
+        """The loop itself, in the calling thread, until :meth:`stop` (or ``max_ticks`` ticks).
+
+        :meth:`start` runs it on the loop thread; tests call it directly with a fake clock.
+        """
+        clock, sleep = self.clock, self.sleep
         next_t = clock() + self.period
         last: float | None = None
-        while not self._stop.is_set():
+        done = 0
+        while not self._stop.is_set() and (max_ticks is None or done < max_ticks):
             remaining = next_t - clock()
             if remaining > self.spin_s:
-                time.sleep(remaining - self.spin_s)
+                sleep(remaining - self.spin_s)
             while clock() < next_t:
                 pass
             now = clock()
             self.stats.record(None if last is None else now - last, now - next_t)
             last = now
+            done += 1
             try:
                 self.body(now)
             except Exception as exc:  # noqa: BLE001 - the loop must survive a bad tick
