@@ -186,3 +186,56 @@ def test_garbage_messages_are_counted_not_fatal(tmp_path: Path):
     r = analyze(tmp_path / "bad")
     assert r["sensor_health"]["decode_errors"] == {"/imu/chassis": 50, "/stair_climber/state": 50}
     assert r["mass_transfers"] == [] and r["sensor_health"]["topics"]["/imu/chassis"]["count"] == 50
+
+
+@pytest.mark.parametrize("ns", ["", "/b2p2"])
+def test_robot_joint_states_not_mixed_with_the_sensor_board_servo(tmp_path: Path, ns: str):
+    """A bringup with --all records <ns>/joint_states and <ns>/sensor_board/joint_states (the IR
+    support servo): only the robot's is analysed, each topic has its own decode throttle."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from b2p2_core.bag import qos
+    from b2p2_core.bag.analysis import collect, robot_joint_states_topic
+    from b2p2_core.bag.reader import BagReader
+    from b2p2_core.bag.writer import BagWriter, TopicSpec
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    T = ts.types
+    JS, Header, Time = T["sensor_msgs/msg/JointState"], T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
+    w = BagWriter(tmp_path / "both")
+    for topic in (f"{ns}/sensor_board/joint_states", f"{ns}/joint_states"):
+        w.add_topic(TopicSpec(topic, "sensor_msgs/msg/JointState", [qos.make_profile()]))
+    t0 = 10**9
+    n = 100
+    for k in range(n):  # 100 Hz each; the servo's message 1 µs before the robot's
+        t = t0 + k * 10_000_000
+        servo = JS(Header(Time(t // 10**9, t % 10**9), ""), ["ir_support_joint"], np.array([0.3]), np.zeros(0),
+                   np.zeros(0))
+        robot = JS(Header(Time(t // 10**9, t % 10**9), ""), ["left_track_joint", "right_track_joint", "front_joint",
+                                                             "elongation_joint"],
+                   np.array([0.0, 0.0, 0.5, 0.12]), np.array([1.0, 1.0, 0.0, 0.0]), np.zeros(0))
+        w.write(f"{ns}/sensor_board/joint_states", bytes(ts.serialize_cdr(servo, "sensor_msgs/msg/JointState")), t - 1000)
+        w.write(f"{ns}/joint_states", bytes(ts.serialize_cdr(robot, "sensor_msgs/msg/JointState")), t)
+    w.close()
+    reader = BagReader(tmp_path / "both")
+    assert robot_joint_states_topic(reader.topics, None) == f"{ns}/joint_states"
+    s = collect(reader)
+    assert len(s.js) == n  # every robot message, none of the servo's (a shared throttle kept the servo's)
+    assert all(row == (0.5, 0.12, 1.0, 1.0) for row in s.js)
+    # without the robot's topic, a servo-only JointState topic adds no NaN rows either
+    s2 = collect(BagReader(tmp_path / "both"), AnalysisConfig(joint_states_topic=f"{ns}/sensor_board/joint_states"))
+    assert s2.js == []
+
+
+def test_robot_joint_states_topic_follows_the_imu_namespace():
+    from types import SimpleNamespace
+
+    from b2p2_core.bag.analysis import robot_joint_states_topic
+
+    js = SimpleNamespace(type="sensor_msgs/msg/JointState")
+    topics = {"/joint_states": js, "/r2/joint_states": js, "/r2/sensor_board/joint_states": js,
+              "/r2/imu/chassis": SimpleNamespace(type="sensor_msgs/msg/Imu"), "/my_joint_states": js}
+    assert robot_joint_states_topic(topics, "/r2/imu/chassis") == "/r2/joint_states"
+    assert robot_joint_states_topic(topics, None) == "/joint_states"
+    assert robot_joint_states_topic({"/sensor_board/joint_states": js}, None) == "/sensor_board/joint_states"
+    assert robot_joint_states_topic({"/my_joint_states": js}, None) is None

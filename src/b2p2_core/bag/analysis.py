@@ -54,7 +54,8 @@ class AnalysisConfig:
     gap_factor: float = 4.0  # a gap is longer than gap_factor × median period ...
     min_gap: float = 0.05  # ... and than this, s
     cog_hz: float = 50.0  # grid of the CoG / ZMP trajectories, Hz
-    max_decode_hz: float = 250.0  # IMU / joint states decoded at most this often (the grids are ≤ 100 Hz)
+    max_decode_hz: float = 250.0  # IMU / joint states decoded at most this often per topic (grids ≤ 100 Hz)
+    joint_states_topic: str = ""  # the robot's joint states ("": <namespace of imu/chassis>/joint_states)
     zmp: bool = True
 
 
@@ -84,6 +85,24 @@ def _suffix(topic: str, name: str) -> bool:
     return topic == "/" + name or topic.endswith("/" + name)
 
 
+def robot_joint_states_topic(topics: dict[str, Any], imu_topic: str | None) -> str | None:
+    """The robot's sensor_msgs/JointState topic (θ, l, track joints) among ``topics`` (name → info).
+
+    Only a topic named exactly ``<ns>/joint_states`` counts, not e.g. ``/sensor_board/joint_states``
+    (the IR support servo, recorded too by a bringup with --all): the one in the namespace of
+    the chassis IMU if there is one, else the one with the shortest name.
+    """
+    cands = sorted((n for n, i in topics.items() if n.rsplit("/", 1)[-1] == "joint_states"
+                    and getattr(i, "type", "sensor_msgs/msg/JointState") == "sensor_msgs/msg/JointState"),
+                   key=lambda n: (n.count("/"), n))
+    if imu_topic is not None and imu_topic.endswith("/imu/chassis"):
+        ns = imu_topic[:-len("/imu/chassis")]
+        if ns + "/joint_states" in cands:
+            return ns + "/joint_states"
+    plain = [n for n in cands if "/sensor_board/" not in n]
+    return (plain or cands or [None])[0]
+
+
 def _stamp_aligned(stamps: np.ndarray, logs: np.ndarray) -> np.ndarray:
     """Sensor stamps moved onto the log clock (median offset); log times if stamps unusable."""
     if len(stamps) < 2 or np.any(stamps <= 0) or np.any(np.diff(stamps) < 0):
@@ -98,6 +117,7 @@ def collect(reader: BagReader, cfg: AnalysisConfig | None = None) -> Series:
     dec = Decoder(reader)
     t0 = reader.start_ns
     imu_topic = next((t for t in reader.topics if _suffix(t, "imu/chassis")), None)
+    js_topic = cfg.joint_states_topic or robot_joint_states_topic(reader.topics, imu_topic)
     js_names: dict[tuple[str, ...], tuple[int, int, int, int]] = {}
     imu_stamps: list[int] = []
     imu_logs: list[int] = []
@@ -113,12 +133,13 @@ def collect(reader: BagReader, cfg: AnalysisConfig | None = None) -> Series:
                 s.decode_errors[topic] = s.decode_errors.get(topic, 0) + 1
         return h
 
-    last_decoded = {"imu": -(1 << 62), "js": -(1 << 62)}
+    last_decoded: dict[str, int] = {}  # decode throttle, per topic
+    never = -(1 << 62)
 
     def on_imu(m: Any) -> None:
-        if m.log_time - last_decoded["imu"] < min_dt:
+        if m.log_time - last_decoded.get(m.topic, never) < min_dt:
             return
-        last_decoded["imu"] = m.log_time
+        last_decoded[m.topic] = m.log_time
         try:
             st, x, y, z, w = cdr.imu_stamp_orientation(m.data)
         except (cdr.CdrError, ValueError, IndexError, Exception):  # noqa: BLE001
@@ -132,9 +153,9 @@ def collect(reader: BagReader, cfg: AnalysisConfig | None = None) -> Series:
     js_cache: dict[str, Any] = {}
 
     def on_js(m: Any) -> None:
-        if m.log_time - last_decoded["js"] < min_dt:
+        if m.log_time - last_decoded.get(m.topic, never) < min_dt:
             return
-        last_decoded["js"] = m.log_time
+        last_decoded[m.topic] = m.log_time
         try:
             st, names, pos, vel = cdr.joint_state(m.data, js_cache)
         except Exception:  # noqa: BLE001
@@ -146,6 +167,8 @@ def collect(reader: BagReader, cfg: AnalysisConfig | None = None) -> Series:
             idx = tuple(names.index(n) if n in names else -1 for n in
                         ("front_joint", "elongation_joint", "left_track_joint", "right_track_joint"))  # type: ignore[assignment]
             js_names[key] = idx  # type: ignore[assignment]
+        if max(idx) < 0:
+            return  # none of the robot's joints (another JointState publisher on the topic): no NaN row
         th = pos[idx[0]] if 0 <= idx[0] < len(pos) else math.nan
         el = pos[idx[1]] if 0 <= idx[1] < len(pos) else math.nan
         vl = vel[idx[2]] if 0 <= idx[2] < len(vel) else math.nan
@@ -184,7 +207,7 @@ def collect(reader: BagReader, cfg: AnalysisConfig | None = None) -> Series:
         s.topic_types[name] = info.type
         if name == imu_topic and info.type == "sensor_msgs/msg/Imu":
             handlers[name] = on_imu
-        elif _suffix(name, "joint_states") and info.type == "sensor_msgs/msg/JointState":
+        elif name == js_topic and info.type == "sensor_msgs/msg/JointState":
             handlers[name] = on_js
         elif _suffix(name, "sim/ground_truth"):
             handlers[name] = generic(name, on_gt)
