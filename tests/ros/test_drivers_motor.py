@@ -37,8 +37,12 @@ class Rig:
         from b2p2_msgs.msg import ActuatorCommand, MotorBoardStatus
         from sensor_msgs.msg import JointState
 
+        from diagnostic_msgs.msg import DiagnosticArray
+
         self.js: list = []
         self.status: list = []
+        self.diag: list = []
+        node.create_subscription(DiagnosticArray, "/diagnostics", self.diag.append, 10)
         node.create_subscription(JointState, "joint_states", self.js.append, 10)
         node.create_subscription(MotorBoardStatus, "motors/status", self.status.append, 10)
         self.pub = node.create_publisher(ActuatorCommand, "actuators/command", 10)
@@ -56,6 +60,16 @@ class Rig:
             if name in m.name:
                 i = list(m.name).index(name)
                 return m.position[i], m.velocity[i]
+        return None
+
+    def diag_value(self, key: str) -> int | None:
+        """The last /diagnostics value ``key`` of the motor driver (the same in every board status)."""
+        for arr in reversed(self.diag):
+            for st in arr.status:
+                if st.name.startswith("motor_driver:"):
+                    for kv in st.values:
+                        if kv.key == key:
+                            return int(kv.value)
         return None
 
     def motor(self, name: str):
@@ -93,15 +107,56 @@ def test_commands_become_at_and_feedback_becomes_joint_states(rig):
         from b2p2_msgs.msg import ActuatorCommand, MotorCommand
         bad = ActuatorCommand(motors=[MotorCommand(name="left_track_joint", mode=V, setpoint=math.nan),
                                       MotorCommand(name="no_such_joint", mode=V, setpoint=1.0)])
+        wait_for(lambda: r.diag_value("rejected_commands") == 0, 10, spin, "diagnostics")
         r.pub.publish(bad)
-        spin(0.05)
-        assert sims[0].board.state.setpoint in (round(0.3 * k["left_track_joint"]), 0)
+        wait_for(lambda: r.diag_value("rejected_commands") == 2, 10, spin, "NaN and unknown joint rejected")
+        assert sims[0].board.state.setpoint in (round(0.3 * k["left_track_joint"]), 0)   # not NaN, not garbage
+        assert r.diag_value("clamped_commands") == 0
         # command timeout: tracks stop, joints hold (never repeat a stale set-point)
         wait_for(lambda: sims[0].board.state.setpoint == 0 and sims[2].board.state.mode == mb.MODE_HOLD, 5, spin,
                  "stale command -> stop and hold")
         # explicit disable
         r.command(left_track_joint=(M, 0), right_track_joint=(M, 0), front_joint=(M, 0), elongation_joint=(M, 0))
         wait_for(lambda: all(not s.board.state.enabled for s in sims), 5, spin, "all disabled")
+        assert proc.alive()
+
+
+def test_position_setpoints_clamped_to_joint_limits(rig):
+    """front_joint / elongation_joint position set-points beyond b2p2.yaml's limits: clamped, counted."""
+    from b2p2_core.robot import load_robot
+
+    devs, sims, proc = rig
+    robot = load_robot()
+    k = mb.DEFAULT_COUNTS_PER_UNIT
+    P, V = mb.MODE_POSITION, mb.MODE_VELOCITY
+    with spinning_node("motor_test") as (node, spin):
+        r = Rig(node)
+        wait_for(lambda: r.status and r.status[-1].connected and r.diag_value("clamped_commands") == 0, 30, spin,
+                 "boards answering")
+
+        def commanding(front, elong, cond, what):
+            def c():
+                r.command(left_track_joint=(V, 0.0), right_track_joint=(V, 0.0), front_joint=(P, front),
+                          elongation_joint=(P, elong))
+                return cond()
+            wait_for(c, 20, lambda t: spin(0.02), what)
+
+        commanding(5.0, -0.3, lambda: sims[2].board.state.setpoint == round(robot.front.upper * k["front_joint"]) and
+                   sims[3].board.state.setpoint == round(robot.elongation.lower * k["elongation_joint"]),
+                   "clamped to the upper front / lower elongation limits")
+        commanding(-5.0, 1.0, lambda: sims[2].board.state.setpoint == round(robot.front.lower * k["front_joint"]) and
+                   sims[3].board.state.setpoint == round(robot.elongation.upper * k["elongation_joint"]),
+                   "clamped to the lower front / upper elongation limits")
+        wait_for(lambda: (r.diag_value("clamped_commands") or 0) >= 4, 5, spin, "clamps counted in /diagnostics")
+        commanding(0.3, 0.1, lambda: sims[2].board.state.setpoint == round(0.3 * k["front_joint"]) and
+                   sims[3].board.state.setpoint == round(0.1 * k["elongation_joint"]), "within the limits")
+        d = len(r.diag)
+        wait_for(lambda: len(r.diag) > d + 1, 5, spin, "fresh diagnostics")
+        m = r.diag_value("clamped_commands")
+        d = len(r.diag)
+        commanding(0.3, 0.1, lambda: len(r.diag) > d + 2, "more in-limit commands")
+        assert r.diag_value("clamped_commands") == m                      # in-limit set-points are not counted
+        assert r.diag_value("rejected_commands") == 0
         assert proc.alive()
 
 

@@ -9,7 +9,9 @@ watchdog, AT+CLR). Publishes:
   joint_states  sensor_msgs/JointState at `rate`: left/right_track_joint (rad, rad/s of the
       drive pulley), front_joint (rad), elongation_joint (m); only joints with fresh feedback
   motors/status  b2p2_msgs/MotorBoardStatus at `status_rate` (+ /diagnostics)
-No command yet: motors disabled. Commands older than `command_timeout`: tracks at zero
+Position set-points beyond the joint limits of b2p2.yaml (front_joint, elongation_joint) are
+clamped (counted: clamped_commands in /diagnostics); NaN/Inf or unknown joints are rejected
+(rejected_commands). No command yet: motors disabled. Commands older than `command_timeout`: tracks at zero
 velocity, the two joints hold (the board watchdog backs this up if the driver dies).
 """
 
@@ -47,10 +49,12 @@ class MotorDriver(Node):
         timeout = p("reply_timeout", 0.05, "s to wait for a board's reply", 0.001, 5.0, read_only=True)
         retries = p("retries", 2, "re-sends after a timeout", 0, 10, read_only=True)
         wdt = p("board_watchdog_ms", 250, "board command watchdog (AT+WDT), 0 = off", 0, 60000, read_only=True)
-        self.command_timeout = p("command_timeout", 0.3, "s: older commands -> zero velocity / hold", 0.01, 60.0)
-        self.status_rate = p("status_rate", 10.0, "Hz of motors/status and /diagnostics", 0.1, 100.0)
+        self.command_timeout = p("command_timeout", 0.3, "s: older commands -> zero velocity / hold", 0.01, 60.0,
+                                 read_only=True)
+        self.status_rate = p("status_rate", 10.0, "Hz of motors/status and /diagnostics", 0.1, 100.0,
+                             read_only=True)
         self.feedback_timeout = p("feedback_timeout", 0.2, "s: older feedback is left out of joint_states",
-                                  0.01, 10.0)
+                                  0.01, 10.0, read_only=True)
         reconnect = p("reconnect_period", 0.5, "s between attempts to open a missing port", 0.05, 60.0,
                       read_only=True)
         check_id = p("check_identity", True, "refuse a board whose ATI name is not its joint", read_only=True)
@@ -59,6 +63,8 @@ class MotorDriver(Node):
         if not (len(self.joint_names) == len(ports) == len(cpu)):
             raise ValueError("joint_names, ports and counts_per_unit need the same length")
         self.track_joints = {robot.left_track_joint, robot.right_track_joint}
+        # position set-points are clamped to the joint limits of b2p2_description/config/b2p2.yaml
+        self.position_limits = {j.name: (j.lower, j.upper) for j in (robot.front, robot.elongation)}
         self.channels = [MotorChannel(n, port, float(k), baud, timeout, retries, wdt, 1.0 / self.status_rate,
                                       reconnect, check_id, lost_after=lost_after)
                          for n, port, k in zip(self.joint_names, ports, cpu)]
@@ -67,6 +73,7 @@ class MotorDriver(Node):
         self.ever_commanded = False
         self.stale_warned = False
         self.rejected_commands = 0
+        self.clamped_commands = 0
         self.create_subscription(ActuatorCommand, "actuators/command", self._on_command, 10)
         self.pub_js = self.create_publisher(JointState, "joint_states", 10)
         self.pub_status = self.create_publisher(MotorBoardStatus, "motors/status", 10)
@@ -91,7 +98,15 @@ class MotorDriver(Node):
                     self.get_logger().warning(f"actuators/command: rejected {m.name!r} mode {m.mode} "
                                               f"setpoint {m.setpoint}", throttle_duration_sec=2.0)
                     continue
-                self.commands[m.name] = (JointCommand(int(m.mode), float(m.setpoint), float(m.velocity_limit)), now)
+                sp = float(m.setpoint)
+                lim = self.position_limits.get(m.name)
+                if m.mode == MotorCommand.MODE_POSITION and lim is not None and not lim[0] <= sp <= lim[1]:
+                    sp = min(max(sp, lim[0]), lim[1])
+                    self.clamped_commands += 1
+                    self.get_logger().warning(f"actuators/command: {m.name} position {m.setpoint:.4g} beyond the "
+                                              f"joint limits [{lim[0]:.4g}, {lim[1]:.4g}]: clamped to {sp:.4g}",
+                                              throttle_duration_sec=2.0)
+                self.commands[m.name] = (JointCommand(int(m.mode), sp, float(m.velocity_limit)), now)
                 self.ever_commanded = True
 
     def _command_for(self, name: str, now: float) -> JointCommand:
@@ -177,7 +192,8 @@ class MotorDriver(Node):
                 "connected": fb.connected, "enabled": fb.enabled, "mode": fb.mode, "faults": hex(fb.faults),
                 "position": fb.position, "velocity": fb.velocity, "commands": s.commands, "timeouts": s.timeouts,
                 "retries": s.retries, "errors": s.errors, "stale_replies": s.stale, "board_errors": ch.board_errors,
-                "reconnects": ch.link.reconnects, "rejected_commands": self.rejected_commands}))
+                "reconnects": ch.link.reconnects, "rejected_commands": self.rejected_commands,
+                "clamped_commands": self.clamped_commands}))
         st.connected = all(c.fb.connected for c in self.channels)
         self.pub_status.publish(st)
         self.pub_diag.publish(arr)
