@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import os
 import random
-import threading
+import sys
+from pathlib import Path
 
 import pytest
 import serial
@@ -12,6 +13,9 @@ import serial
 from b2p2_core.protocols import motor_board as mb
 from b2p2_core.protocols import sensor_board as sb
 from b2p2_core.protocols.crc import crc16_ccitt
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros"))  # the shared fakes (ROS-free)
+from drivers_fakes import MotorBoardSim, PtyDevice  # noqa: E402
 
 
 def random_frame(rng: random.Random) -> sb.SensorFrame:
@@ -215,42 +219,8 @@ def test_emulator_fuzz_never_raises():
     assert b.state.commands > 0
 
 
-class _PtyBoard(threading.Thread):
-    """A board emulator on the master side of a real pty (the slave opened with pyserial)."""
-
-    def __init__(self, name: str, drop_first: int = 0) -> None:
-        super().__init__(daemon=True)
-        import tty
-        self.master, slave = os.openpty()
-        tty.setraw(slave)
-        self.path = os.ttyname(slave)
-        os.close(slave)
-        self.board = mb.MotorBoardEmulator(name)
-        self.drop_first = drop_first
-        self.stop = False
-
-    def run(self) -> None:
-        import select
-        while not self.stop:
-            r, _, _ = select.select([self.master], [], [], 0.05)
-            if not r:
-                continue
-            try:
-                data = os.read(self.master, 1024)
-            except OSError:  # EIO while no one holds the slave open yet
-                import time
-                time.sleep(0.01)
-                continue
-            reply = self.board.feed(data)
-            if reply and self.drop_first > 0:
-                self.drop_first -= 1
-                continue
-            if reply:
-                os.write(self.master, reply)
-
-
-def test_client_over_real_pty_with_retry():
-    t = _PtyBoard("right_track_joint", drop_first=1)
+def test_client_over_real_pty_with_retry(tmp_path):
+    t = MotorBoardSim(PtyDevice(tmp_path / "motor"), "right_track_joint", drop_first=1)
     t.start()
     try:
         port = serial.Serial(t.path, mb.BAUD_RATE, timeout=0.01)
@@ -270,6 +240,5 @@ def test_client_over_real_pty_with_retry():
         assert c.stats.timeouts == 1 + 3
         port.close()
     finally:
-        t.stop = True
-        t.join(2)
-        os.close(t.master)
+        t.stop()
+        t.dev.close()

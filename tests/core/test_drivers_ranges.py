@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import math
-import os
-import threading
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -13,6 +13,9 @@ from b2p2_core.protocols import sensor_board as sb
 from b2p2_core.protocols.motor_link import JointCommand, MotorChannel
 from b2p2_core.sensors.board import SensorBoardConverter, nose_offset
 from b2p2_core.sensors.range_filter import RangeFilter, SensorReading, fuse
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros"))  # the shared fakes (ROS-free)
+from drivers_fakes import MotorBoardSim, PtyDevice  # noqa: E402
 
 
 def test_median_rejects_spikes_and_follows_steps():
@@ -81,36 +84,8 @@ def test_nose_distance_invalid_when_front_inclinometer_faulty():
     assert c.nose_distance_invalid == 1
 
 
-class _Board(threading.Thread):
-    def __init__(self, name: str) -> None:
-        super().__init__(daemon=True)
-        self.master, slave = os.openpty()
-        import tty
-        tty.setraw(slave)
-        self.path = os.ttyname(slave)
-        os.close(slave)
-        self.board = mb.MotorBoardEmulator(name)
-        self.stop = False
-
-    def run(self) -> None:
-        import select
-        while not self.stop:
-            r, _, _ = select.select([self.master], [], [], 0.02)
-            if r:
-                try:
-                    data = os.read(self.master, 1024)
-                except OSError:  # EIO while no one holds the slave open: wait for the next opener
-                    import time
-                    time.sleep(0.01)
-                    continue
-                s = self.board.state
-                out = self.board.feed(data)
-                s.position += s.setpoint if s.mode == mb.MODE_VELOCITY else 0
-                os.write(self.master, out)
-
-
 def test_motor_channel_si_conversion_and_identity_check(tmp_path):
-    b = _Board("front_joint")
+    b = MotorBoardSim(PtyDevice(tmp_path / "motor"), "front_joint")
     b.start()
     try:
         ch = MotorChannel("front_joint", b.path, reply_timeout=0.1)
@@ -128,6 +103,5 @@ def test_motor_channel_si_conversion_and_identity_check(tmp_path):
         assert b.board.state.mode != mb.MODE_VELOCITY
         wrong.close()
     finally:
-        b.stop = True
-        b.join(2)
-        os.close(b.master)
+        b.stop()
+        b.dev.close()

@@ -1,5 +1,10 @@
 """Fake devices for the driver tests: real pseudo-terminals behind a symlink, FIFOs.
 
+ROS-free (stdlib + b2p2_core only), so the core tests use it too: tests/core/test_drivers_*.py
+put tests/ros on sys.path. ``MotorBoardSim`` is THE motor-board emulator of the driver
+tests and benchmarks; ``SensorBoardStreamer`` the sensor board; ``FifoJoystick`` the
+kernel side of /dev/input/jsN; ``sensor_garbage`` the line-damage generator.
+
 ``PtyDevice`` opens a pty pair, makes the slave raw, and exposes it at ``link`` (a
 symlink, the path the driver's ``port`` names). ``unplug()`` closes the master (the
 driver's reads fail with EIO); ``replug()`` opens a new pty and re-points the symlink.
@@ -81,6 +86,7 @@ class PtyDevice:
         except (OSError, ValueError) as exc:
             if getattr(exc, "errno", None) not in (errno.EIO, errno.EBADF, None):
                 raise
+            time.sleep(timeout)   # EIO while no one holds the slave open: do not spin
         return b""
 
     def close(self) -> None:
@@ -152,15 +158,21 @@ class SensorBoardStreamer(threading.Thread):
 
 
 class MotorBoardSim(threading.Thread):
-    """One emulated motor board on a PtyDevice with a first-order plant (counts)."""
+    """One emulated motor board on a PtyDevice with a first-order plant (counts).
 
-    def __init__(self, dev: PtyDevice, name: str) -> None:
+    ``drop_first``: the next n replies are swallowed (the command is executed, the answer
+    lost: the client's timeout/retry path); ``mute``: no reply at all; ``garble``: replies
+    corrupted. ``path``: what a serial client opens (the PtyDevice's symlink).
+    """
+
+    def __init__(self, dev: PtyDevice, name: str, drop_first: int = 0) -> None:
         super().__init__(daemon=True)
         self.dev = dev
         self.board = mb.MotorBoardEmulator(name)
         self.stop_event = threading.Event()
         self.mute = threading.Event()       # set: the board stops answering
         self.garble = threading.Event()     # set: replies corrupted
+        self.drop_first = drop_first
         self.last = time.monotonic()
         self.lines = 0
 
@@ -189,9 +201,16 @@ class MotorBoardSim(threading.Thread):
             self.lines += 1
             if self.mute.is_set() or not reply:
                 continue
+            if self.drop_first > 0:
+                self.drop_first -= 1
+                continue
             if self.garble.is_set():
                 reply = reply.replace(b"*", b"#")
             self.dev.write(reply)
+
+    @property
+    def path(self) -> str:
+        return str(self.dev.link)
 
     def stop(self) -> None:
         self.stop_event.set()
