@@ -1,9 +1,12 @@
-"""ROS-side helpers shared by the recorder and the player (QoS and type conversions)."""
+"""ROS-side helpers shared by the recorder and the player (QoS and type conversions, the
+spin-until-stopped main loop)."""
 
 from __future__ import annotations
 
 import importlib
-from typing import Any, Mapping
+import signal
+import threading
+from typing import Any, Callable, Mapping
 
 from rclpy.duration import Duration
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
@@ -61,3 +64,43 @@ def rclpy_from_profile(p: Mapping[str, Any], depth: int | None = None) -> QoSPro
         if d != qos_mod.INFINITE:
             setattr(q, key, Duration(seconds=d["sec"], nanoseconds=d["nsec"]))
     return q
+
+
+def stop_on_signals(stop: threading.Event, on_stop: Callable[[], None] | None = None) -> None:
+    """SIGINT and SIGTERM set ``stop`` (then call ``on_stop``, e.g. to wake a waiting thread).
+
+    Use with ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``, so that the node
+    can finish its work (close a bag...) before rclpy shuts down.
+    """
+    def handler(_signum: int, _frame: Any) -> None:
+        stop.set()
+        if on_stop is not None:
+            on_stop()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+
+
+def spin_until_stopped(node: Any, stop: threading.Event, finish: Callable[[], None], period: float = 0.1) -> None:
+    """Spin ``node`` on a single-threaded executor until ``stop`` is set or rclpy shuts down.
+
+    Then set ``stop``, run ``finish()`` (join threads, close files, last status...) and,
+    even if ``finish`` raises, shut down the executor, destroy the node and shut rclpy down.
+    ``period`` (s) bounds how long a stop request waits.
+    """
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=period)
+    finally:
+        stop.set()
+        try:
+            finish()
+        finally:
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown()

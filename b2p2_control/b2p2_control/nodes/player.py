@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 import threading
 import time
@@ -106,7 +105,6 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(remove_ros_args(raw_argv)[1:])
 
     from rclpy.clock import Clock as RosClock, ClockType
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
@@ -114,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     from std_msgs.msg import String
     from std_srvs.srv import Trigger
 
-    from b2p2_control.bag_ros import message_class
+    from b2p2_control.bag_ros import message_class, spin_until_stopped, stop_on_signals
     from b2p2_core.bag import qos as qos_mod
     from b2p2_core.bag.reader import BagReader
     from b2p2_core.bag.selection import TopicSelection, parse_remaps
@@ -238,28 +236,19 @@ def main(argv: list[str] | None = None) -> int:
             stop.wait(args.keep_alive)
         stop.set()
 
-    def on_signal(signum: int, _frame: Any) -> None:
-        stop.set()
+    def wake() -> None:
         with timeline.cond:
             timeline.cond.notify_all()
 
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    player = threading.Thread(target=play, name="bag-player", daemon=True)
-    player.start()
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
-    finally:
-        stop.set()
+    def finish() -> None:
         player.join(timeout=5.0)
         publish_status()
         log.info(f"published {counters['published']} messages ({counters['loops']} loop(s))")
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+
+    stop_on_signals(stop, wake)
+    player = threading.Thread(target=play, name="bag-player", daemon=True)
+    player.start()
+    spin_until_stopped(node, stop, finish, period=0.05)
     return 1 if counters["error"] else 0
 
 

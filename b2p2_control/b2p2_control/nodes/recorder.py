@@ -24,7 +24,6 @@ import argparse
 import datetime as _dt
 import json
 import queue
-import signal
 import sys
 import threading
 import time
@@ -84,14 +83,14 @@ def main(argv: list[str] | None = None) -> int:
 
     from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
     from rclpy.clock import Clock, ClockType
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from std_srvs.srv import Trigger
 
-    from b2p2_control.bag_ros import message_class, profile_from_rclpy, rclpy_from_profile
+    from b2p2_control.bag_ros import (message_class, profile_from_rclpy, rclpy_from_profile, spin_until_stopped,
+                                      stop_on_signals)
     from b2p2_core.bag import qos as qos_mod
     from b2p2_core.bag.selection import TopicSelection
     from b2p2_core.bag.sequence import SequenceTracker
@@ -326,20 +325,8 @@ def main(argv: list[str] | None = None) -> int:
     node.create_timer(float(discovery_interval), discover, clock=steady)
     node.create_timer(1.0 / float(status_rate), publish_status, clock=steady)
 
-    def on_signal(signum: int, _frame: Any) -> None:
-        stop.set()
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    log.info(f"bag {writer.path} ({'paused' if state['paused'] else 'recording'})")
-    discover()
-    try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    finally:
+    def finish() -> None:
+        """Close the bag: drain the queue, statistics into custom_data, summary, metadata.yaml."""
         work.put(None)
         wthread.join(timeout=60.0)
         stats = {ts.name: {"type": ts.type, "received": ts.received, "written": ts.written, "lost": ts.tracker.lost,
@@ -362,9 +349,11 @@ def main(argv: list[str] | None = None) -> int:
             errors["count"] += 1
             log.error(f"closing {writer.path} failed: {type(exc).__name__}: {exc} "
                       f"(the bag is torn: `bag repair` recovers the written chunks)")
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+
+    stop_on_signals(stop)
+    log.info(f"bag {writer.path} ({'paused' if state['paused'] else 'recording'})")
+    discover()
+    spin_until_stopped(node, stop, finish, period=0.1)
     return 1 if errors["count"] else 0
 
 
