@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from mcap.reader import make_reader
 
 from b2p2_core.bag import qos
 from b2p2_core.bag.info import bag_info, format_info
@@ -100,7 +101,6 @@ def test_rosbags_and_mcap_ros2_read_everything(tmp_path: Path, ts):
 def test_mcap_records_follow_the_ros2_profile(tmp_path: Path, ts):
     bag = tmp_path / "p"
     _write(bag, ts, n=20).close()
-    from mcap.reader import make_reader
 
     with open(bag / "p_0.mcap", "rb") as f:
         r = make_reader(f)
@@ -148,6 +148,7 @@ def test_split_by_size_and_duration(tmp_path: Path, ts):
 def test_torn_file_reads_to_last_chunk_and_repairs(tmp_path: Path, ts):
     bag = tmp_path / "k"
     w = _write(bag, ts, n=200, chunk_interval=1e9)
+    w.add_topic(TopicSpec("/empty", "std_msgs/msg/String", [qos.make_profile()]))  # declared, no message
     w.flush()  # everything so far is in completed chunks
     for k in range(50):  # these stay in the open chunk: lost with the process
         w.write("/imu/chassis", _imu(ts, 1000 + k), 10**12 + k, 10**12 + k)
@@ -165,6 +166,12 @@ def test_torn_file_reads_to_last_chunk_and_repairs(tmp_path: Path, ts):
     assert report.repaired and report.message_count == 220
     assert report.files[0].messages_recovered == 220 and report.files[0].bytes_dropped == 4
     assert (torn / "k_0.mcap.torn").exists() and is_complete(mc)
+    with open(mc, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    chans = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+    assert chans == {"/imu/chassis": "sensor_msgs/msg/Imu", "/stair_climber/state": "b2p2_msgs/msg/ClimberState",
+                     "/empty": "std_msgs/msg/String"}  # the message-less channel is kept too
+    assert len(summary.schemas) == 3
     from rosbags.highlevel import AnyReader
 
     with AnyReader([torn]) as ar:

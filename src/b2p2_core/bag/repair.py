@@ -59,14 +59,18 @@ def repair_file(path: Path, keep_original: bool = True) -> FileRepair:
     counts: dict[int, int] = {}
     times = [2**63, 0]
 
+    def _register(ch: Channel, schema: Schema | None) -> None:
+        """Declare a channel of the torn file (and its schema, once) in the new file."""
+        sid = 0
+        if schema is not None:
+            if schema.id not in schema_ids:
+                schema_ids[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
+            sid = schema_ids[schema.id]
+        channel_ids[ch.id] = writer.register_channel(ch.topic, ch.message_encoding, sid, dict(ch.metadata))
+
     def on_msg(ch: Channel, schema: Schema | None, m: Message) -> None:
         if ch.id not in channel_ids:
-            sid = 0
-            if schema is not None:
-                if schema.id not in schema_ids:
-                    schema_ids[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
-                sid = schema_ids[schema.id]
-            channel_ids[ch.id] = writer.register_channel(ch.topic, ch.message_encoding, sid, dict(ch.metadata))
+            _register(ch, schema)
         writer.add_message(channel_ids[ch.id], m.log_time, m.data, m.publish_time, m.sequence)
         rep.messages_recovered += 1
         counts[ch.id] = counts.get(ch.id, 0) + 1
@@ -77,13 +81,7 @@ def repair_file(path: Path, keep_original: bool = True) -> FileRepair:
     # channels declared in the torn file but without any surviving message are kept too
     for ch in scan.channels.values():
         if ch.id not in channel_ids:
-            schema = scan.schemas.get(ch.schema_id)
-            sid = 0
-            if schema is not None:
-                if schema.id not in schema_ids:
-                    schema_ids[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
-                sid = schema_ids[schema.id]
-            channel_ids[ch.id] = writer.register_channel(ch.topic, ch.message_encoding, sid, dict(ch.metadata))
+            _register(ch, scan.schemas.get(ch.schema_id))
     rep.error = scan.error
     rep.bytes_dropped = rep.bytes_before - scan.valid_bytes
     topics = []
