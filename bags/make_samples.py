@@ -37,7 +37,10 @@ import subprocess
 import sys
 import tempfile
 import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Iterator
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -88,6 +91,58 @@ class Graph:
             self.stop(n)
 
 
+@dataclass
+class Run:
+    """One sample run: its processes, scratch directory (logs, simulator devices) and result."""
+
+    graph: Graph
+    work: Path
+    bag: Path
+    result: dict[str, Any] = field(default_factory=dict)
+
+
+@contextmanager
+def sample_run(name: str, out_dir: Path, keep_logs: bool, **result: Any) -> Iterator[Run]:
+    """A run's set-up and teardown: private ROS_DOMAIN_ID, scratch directory, fresh bag
+    directory; at the end (also on an error) rclpy shut down, every process stopped, the
+    logs removed (or kept and named in the result) and the bag size in the result."""
+    import rclpy
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ["ROS_DOMAIN_ID"] = str(random.Random(name + str(os.getpid())).randint(101, 200))
+    work = Path(tempfile.mkdtemp(prefix=f"b2p2_sample_{name}_"))
+    bag = out_dir / name
+    if bag.exists():
+        shutil.rmtree(bag)
+    run = Run(Graph(work), work, bag, {"sample": name, **result})
+    try:
+        yield run
+    finally:
+        rclpy.try_shutdown()
+        run.graph.stop_all()
+        if not keep_logs:
+            shutil.rmtree(work, ignore_errors=True)
+        else:
+            run.result["logs"] = str(work)
+        run.result["size_bytes"] = sum(f.stat().st_size for f in bag.glob("*.mcap")) if bag.exists() else 0
+
+
+def finish_run(run: Run, node: Any, truth: list, **extra: Any) -> None:
+    """End of a run: 1 s more of recording, the last ground truth into the result, the
+    operator node down and the recorder stopped (SIGINT: the bag is closed properly)."""
+    import rclpy
+
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    gt = truth[-1]
+    run.result.update({"steps_climbed": int(gt.steps_climbed), "tipped_over": bool(gt.tipped_over),
+                       "x": float(gt.pose.position.x), **extra})
+    node.destroy_node()
+    rclpy.shutdown()
+    run.result["recorder_exit"] = run.graph.stop("recorder")
+
+
 def run_sample(name: str, out_dir: Path, keep_logs: bool = False) -> dict:
     import rclpy
     from geometry_msgs.msg import Twist
@@ -98,16 +153,9 @@ def run_sample(name: str, out_dir: Path, keep_logs: bool = False) -> dict:
     from b2p2_msgs.msg import FrontPartCommand, GroundTruth
 
     world, mode, timeout, speed = SAMPLES[name]
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    os.environ["ROS_DOMAIN_ID"] = str(random.Random(name + str(os.getpid())).randint(101, 200))
-    work = Path(tempfile.mkdtemp(prefix=f"b2p2_sample_{name}_"))
-    run_dir = work / "run"
-    bag = out_dir / name
-    if bag.exists():
-        shutil.rmtree(bag)
-    g = Graph(work)
-    result: dict = {"sample": name, "world": world, "mode": mode}
-    try:
+    with sample_run(name, out_dir, keep_logs, world=world, mode=mode) as run:
+        g, work, bag = run.graph, run.work, run.bag
+        run_dir = work / "run"
         g.start("sim", _py("b2p2_sim.nodes.sim", "--world", world, "--direct-io", "--run-dir", str(run_dir),
                            "--real-time-factor", "1.0", "--ros-args", "-p", "seed:=1"))
         deadline = time.monotonic() + 60
@@ -151,7 +199,8 @@ def run_sample(name: str, out_dir: Path, keep_logs: bool = False) -> dict:
         relaxed = False
         gauge = robot.track_gauge
         if mode == "autonomous":
-            return _autonomous(node, truth, result, timeout, x_end, g, bag, work, keep_logs)
+            _autonomous(run, node, truth, timeout)
+            return run.result
         while True:
             rclpy.spin_once(node, timeout_sec=0.02)
             if not truth:
@@ -185,27 +234,11 @@ def run_sample(name: str, out_dir: Path, keep_logs: bool = False) -> dict:
             if gt.tipped_over or x > x_end or t - t_start > timeout:
                 break
         cmd_pub.publish(Twist())
-        stop_at = time.monotonic() + 1.0
-        while time.monotonic() < stop_at:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        gt = truth[-1]
-        result.update({"steps_climbed": int(gt.steps_climbed), "tipped_over": bool(gt.tipped_over),
-                       "x": float(gt.pose.position.x), "sim_time": float(t - (t_start or t)),
-                       "relaxed_last_step": relaxed})
-        node.destroy_node()
-        rclpy.shutdown()
-        result["recorder_exit"] = g.stop("recorder")
-    finally:
-        g.stop_all()
-        if not keep_logs:
-            shutil.rmtree(work, ignore_errors=True)
-        else:
-            result["logs"] = str(work)
-    result["size_bytes"] = sum(f.stat().st_size for f in bag.glob("*.mcap")) if bag.exists() else 0
-    return result
+        finish_run(run, node, truth, sim_time=float(t - (t_start or t)), relaxed_last_step=relaxed)
+    return run.result
 
 
-def _autonomous(node, truth, result, timeout, x_end, g, bag, work, keep_logs) -> dict:
+def _autonomous(run: Run, node: Any, truth: list, timeout: float) -> None:
     """Engage the stair climber and record until DONE, a fault, a tip-over or the timeout."""
     import rclpy
 
@@ -218,43 +251,26 @@ def _autonomous(node, truth, result, timeout, x_end, g, bag, work, keep_logs) ->
     deadline = time.monotonic() + 60
     while not cli.service_is_ready():
         if time.monotonic() > deadline:
-            raise RuntimeError(f"stair_climber/engage never came up; logs in {work}")
+            raise RuntimeError(f"stair_climber/engage never came up; logs in {run.work}")
         rclpy.spin_once(node, timeout_sec=0.1)
     fut = cli.call_async(EngageClimber.Request(engage=True, source="make_samples"))
     while not fut.done():
         rclpy.spin_once(node, timeout_sec=0.05)
-    result["engage"] = fut.result().message
+    run.result["engage"] = fut.result().message
     t_start = None
-    try:
-        while True:
-            rclpy.spin_once(node, timeout_sec=0.05)
-            if not truth:
-                continue
-            gt = truth[-1]
-            t = gt.header.stamp.sec + gt.header.stamp.nanosec * 1e-9
-            t_start = t if t_start is None else t_start
-            st = states[-1].state if states else 0
-            if gt.tipped_over or st in (ClimberState.STATE_DONE, ClimberState.STATE_FAULT) or t - t_start > timeout:
-                break
-        end = time.monotonic() + 1.0
-        while time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.05)
+    while True:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        if not truth:
+            continue
         gt = truth[-1]
-        result.update({"steps_climbed": int(gt.steps_climbed), "tipped_over": bool(gt.tipped_over),
-                       "x": float(gt.pose.position.x), "sim_time": float(t - t_start),
-                       "climber_state": int(states[-1].state) if states else None,
-                       "climber_reason": states[-1].reason if states else ""})
-        node.destroy_node()
-        rclpy.shutdown()
-        result["recorder_exit"] = g.stop("recorder")
-    finally:
-        g.stop_all()
-        if not keep_logs:
-            shutil.rmtree(work, ignore_errors=True)
-        else:
-            result["logs"] = str(work)
-    result["size_bytes"] = sum(f.stat().st_size for f in bag.glob("*.mcap")) if bag.exists() else 0
-    return result
+        t = gt.header.stamp.sec + gt.header.stamp.nanosec * 1e-9
+        t_start = t if t_start is None else t_start
+        st = states[-1].state if states else 0
+        if gt.tipped_over or st in (ClimberState.STATE_DONE, ClimberState.STATE_FAULT) or t - t_start > timeout:
+            break
+    finish_run(run, node, truth, sim_time=float(t - t_start),
+               climber_state=int(states[-1].state) if states else None,
+               climber_reason=states[-1].reason if states else "")
 
 
 def main() -> int:
