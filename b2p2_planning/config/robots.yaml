@@ -26,11 +26,12 @@ robots:
     upper: [pi/2, 20]
     track: [49, 50]
     epsilon: 0.00390625
-  # Thesis §4.5 (4.34, 4.35): B is not given; chosen B = 15: with B = 10 the H123 region (wheel 4 inside
-  # the triangle 1-2-3, Fig. 4.23) is a sliver of one box at 1/64 (see b2p2_planning/doc/planner.md).
+  # Thesis §4.5 (4.34, 4.35): B is not given; chosen B = 12.5: with B = 10 the H123 region (wheel 4 inside
+  # the triangle 1-2-3, Fig. 4.23) is a sliver of one box at 1/64, B = 15 shrinks the main component
+  # (see b2p2_planning/doc/planner.md).
   thesis_2stage:
     stages: 2
-    base_length: 15
+    base_length: 12.5
     lower: [-pi, 5, -pi, 5]
     upper: [pi, 20, pi, 20]
     track: [59, 62]

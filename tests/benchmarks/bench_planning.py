@@ -2,7 +2,7 @@
 """Benchmark of the constrained joint-space planner (issue 7 targets). Prints figures.
 
 2-stage robot of thesis §4.5: q = [-π, π] x [5, 20] x [-π, π] x [5, 20], L in [59, 62], and
-B = 15 (the thesis does not give B; chosen so that H123 -> H1234 (Fig. 4.23) exists: see
+B = 12.5 (the thesis does not give B; chosen so that H123 -> H1234 (Fig. 4.23) exists and the set is rich: see
 b2p2_planning/doc/planner.md). All 14 envelopes (the thesis's 12 + H134, H143).
 
 1. Paving (SIVIA over all envelopes, numpy, outward rounding) at the given resolution: time,
@@ -16,7 +16,7 @@ b2p2_planning/doc/planner.md). All 14 envelopes (the thesis's 12 + H134, H143).
 4. Path queries between random points of the main component: p50 / p99. Target p50 <= 5 ms,
    p99 <= 50 ms.
 
-Usage: ./b2p2 bench planning [--length-exp 7 --angle-exp 6 --codac-exp 5 --queries 300]
+Usage: ./b2p2 bench planning [--exp 6 --extra-cuts 0,1,0,0 --codac-exp 5 --queries 300 --workers 2]
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from b2p2_core.planning.model import VgstvConfig
 from b2p2_core.planning.paving import face_adjacency, pave, pave_envelope
 from b2p2_core.planning.planner import Planner
 
-B = 15.0
+B = 12.5
 CFG = VgstvConfig(2, B, (-math.pi, 5.0, -math.pi, 5.0), (math.pi, 20.0, math.pi, 20.0), 59.0, 62.0,
                   name="thesis_2stage")
 
@@ -106,8 +106,9 @@ def run_codac(cfg: VgstvConfig, envelope: str, eps: float, timeout: float) -> di
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--length-exp", type=int, default=7, help="lengths cut to 2^-k of their range (default 7)")
-    ap.add_argument("--angle-exp", type=int, default=6, help="angles cut to 2^-k of their range (default 6)")
+    ap.add_argument("--exp", type=int, default=6, help="every joint cut to 2^-k of its range (default 6)")
+    ap.add_argument("--extra-cuts", default="0,1,0,0",
+                    help="extra cuts per joint q1..q4 (default 0,1,0,0: q2 to 2^-7)")
     ap.add_argument("--codac-exp", type=int, default=5, help="epsilon 2^-k of the codac comparison (default 5)")
     ap.add_argument("--codac-timeout", type=float, default=300.0)
     ap.add_argument("--no-codac", action="store_true")
@@ -119,9 +120,10 @@ def main() -> int:
           f"envelopes: {len(compile_model(4).envelopes)}")
 
     # 1. paving
-    eps = 2.0 ** -args.length_exp
+    eps = 2.0 ** -args.exp
+    extra = tuple(int(v) for v in args.extra_cuts.split(","))
     t0, c0, k0 = time.perf_counter(), time.process_time(), os.times()
-    p = pave(CFG, eps, progress=False, angle_extra_cuts=args.angle_exp - args.length_exp, workers=args.workers)
+    p = pave(CFG, eps, progress=False, extra_cuts=extra, workers=args.workers)
     k1 = os.times()
     t_pave = time.perf_counter() - t0
     c_pave = time.process_time() - c0 + (k1.children_user - k0.children_user) + (k1.children_system - k0.children_system)
@@ -138,8 +140,8 @@ def main() -> int:
     face_adjacency(p.lo, cuts, CFG.lo, CFG.hi, CFG.periodic)
     c_adj = time.process_time() - c2
     main_comp = int(g.component_sizes.max()) if g.n else 0
-    print(f"paving: lengths 2^-{args.length_exp}, angles 2^-{args.angle_exp} of their ranges, "
-          f"{args.workers} process(es)")
+    print(f"paving: joints cut to 2^-{args.exp} of their ranges, + {extra} extra cuts, "
+          f"{args.workers} process(es), mirror symmetry {p.stats['mirror']}")
     print(f"  evaluated {st['evaluated']:,} boxes, inner {p.size:,}, boundary {st['boundary']:,}, "
           f"{st['generations']} generations")
     print(f"  time {t_pave:.2f} s wall, {c_pave:.2f} s CPU of all processes (evaluation {st['seconds_eval']:.2f} s, adjacency {st['seconds_graph']:.2f} s)"

@@ -246,7 +246,8 @@ def _worker(args):
 
 def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
          progress: bool | None = None, chunk: int = 1 << 13, max_boxes: int = 20_000_000,
-         angle_extra_cuts: int = 0, workers: int = 1, mirror: bool | None = None) -> Paving:
+         angle_extra_cuts: int = 0, workers: int = 1, mirror: bool | None = None,
+         extra_cuts: tuple[int, ...] | None = None) -> Paving:
     """SIVIA over all envelopes (Algorithm 2, union semantics), then the face graph.
 
     ``workers`` > 1 cuts the root into that many dyadic sub-boxes (the first bisections of the
@@ -271,6 +272,10 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
     # angle dimensions may be cut `angle_extra_cuts` more times than lengths (anisotropic resolution)
     bias = np.zeros(d, dtype=np.int16)
     bias[0::2] = angle_extra_cuts
+    if extra_cuts is not None:  # per dimension: cut dimension j extra_cuts[j] more times
+        if len(extra_cuts) != d:
+            raise ValueError(f"extra_cuts needs {d} values")
+        bias = np.asarray(extra_cuts, dtype=np.int16)
     if progress is None:
         progress = os.isatty(2)
     if mirror is None:
@@ -341,7 +346,8 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
     stats = {"evaluated": int(evaluated), "inner": int(lo_in.shape[0]), "boundary": int(boundary_lo.shape[0]),
              "edges": int(e.shape[0]), "generations": generation, "seconds": time.perf_counter() - t0,
              "seconds_eval": t_eval, "seconds_graph": t_graph, "method": "sivia", "contact": contact,
-             "forbid_crossing": forbid_crossing, "angle_extra_cuts": angle_extra_cuts, "mirror": bool(mirror)}
+             "forbid_crossing": forbid_crossing, "angle_extra_cuts": angle_extra_cuts, "mirror": bool(mirror),
+             "extra_cuts": [int(b) for b in bias]}
     return Paving(config, float(epsilon), contact, lo_in, hi_in, poss_in, e, boundary_lo, boundary_hi,
                   model.names, stats)
 
