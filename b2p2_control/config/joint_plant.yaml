@@ -9,3 +9,4 @@ joint_plant:
     initial_theta: 0.0        # rad
     initial_elongation: -1.0  # m; < 0: f(initial_theta)
     command_timeout: 0.5      # s; 0 = never hold
+    diagnostics_period: 1.0   # s, /diagnostics (rejected motor commands, timeout holds)

@@ -64,7 +64,8 @@ def test_servo_with_plant_over_dds(processes):
     from b2p2_core.robot import load_robot
 
     robot = load_robot()
-    plant = processes.start([executable("b2p2_control", "joint_plant"), "--ros-args", "-p", "initial_theta:=0.0"],
+    plant = processes.start([executable("b2p2_control", "joint_plant"), "--ros-args", "-p", "initial_theta:=0.0",
+                             "-p", "diagnostics_period:=0.2"],
                             name="joint_plant")
     cfg = str(Path(__file__).resolve().parents[2] / "b2p2_control" / "config" / "tension_servo.yaml")
     servo = processes.start([executable("b2p2_control", "tension_servo"), "--ros-args", "--params-file", cfg,
@@ -198,6 +199,34 @@ def test_servo_with_plant_over_dds(processes):
                  "still running after garbage")
         assert servo.alive() and plant.alive()
         assert last("state").violations == 0
+
+        # 7b. Garbage motor commands reach the plant: counted, reported on /diagnostics, ignored.
+        pub_act = node.create_publisher(ActuatorCommand, "actuators/command", 10)
+        bad = ActuatorCommand(motors=[MotorCommand(name="no_such_joint", mode=MotorCommand.MODE_HOLD),
+                                      MotorCommand(name="front_joint", mode=MotorCommand.MODE_POSITION,
+                                                   setpoint=math.nan, velocity_limit=1.0),
+                                      MotorCommand(name="front_joint", mode=77)])
+
+        def plant_status():
+            for arr in reversed(got["diag"]):
+                for st in arr.status:
+                    if st.name == "joint_plant: motors":
+                        return st
+            return None
+
+        def plant_rejected():
+            st = plant_status()
+            return int({kv.key: kv.value for kv in st.values}["rejected_motor_commands"]) if st else 0
+
+        wait_for(lambda: plant_status() is not None, 10.0, spin, "joint_plant diagnostics")
+        assert plant_rejected() == 0
+        wait_for(lambda: (pub_act.publish(bad), plant_rejected() >= 3)[1], 10.0, spin,
+                 "rejected motor commands in the plant's diagnostics")
+        wait_for(lambda: plant_status().level == b"\x01" and "rejected" in plant_status().message, 5.0, spin,
+                 "plant diagnostics WARN on rejections")
+        assert "rejected motor command" in plant.output()
+        wait_for(lambda: abs(last("joints").position[list(last("joints").name).index("front_joint")]) < 3e-3,
+                 5.0, spin, "plant still at θ = 0 (garbage ignored)")
 
         # 8. Parameters: in range accepted, out of range refused.
         client = node.create_client(SetParameters, "tension_servo/set_parameters")

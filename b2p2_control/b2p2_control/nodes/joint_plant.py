@@ -8,6 +8,12 @@ b2p2_core.servo.MotorModel: position mode = first-order approach with a clipped 
 Like a motor board, it holds every motor when actuators/command has been silent for
 ``command_timeout`` seconds. No contact, no load, no track: the simulator (b2p2_sim)
 does that.
+
+Motor commands it cannot use (unknown motor name, unknown mode, non-finite set-point or
+velocity limit) are ignored, counted (``rejected_motor_commands``), logged (throttled
+warning) and reported on /diagnostics (diagnostic_msgs/DiagnosticArray, status
+``joint_plant: motors``, every ``diagnostics_period`` s; WARN while rejections occur or
+while the command timeout holds the motors). The counters are logged again on shutdown.
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ PARAMETERS = {
     "initial_elongation": (-1.0, "l at start, m (< 0: f(initial_theta), the tensioned posture)", (-1.0, 1.0)),
     "command_timeout": (0.5, "hold all motors when actuators/command is silent this long, s (0 = never)",
                         (0.0, 600.0)),
+    "diagnostics_period": (1.0, "period of /diagnostics, s", (0.05, 60.0)),
 }
 
 
@@ -44,25 +51,10 @@ def main(argv: list[str] | None = None) -> int:
     raw = list(sys.argv if argv is None else ["joint_plant", *argv])
     parse_args(remove_ros_args(raw)[1:])
 
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from b2p2_control.node_runtime import run_node
 
-    rclpy.init(args=raw)
-    node = None
-    try:
-        node = JointPlantNode()
-        ex = SingleThreadedExecutor()
-        ex.add_node(node)
-        try:
-            ex.spin()
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    # SIGINT / SIGTERM: stop spinning, log the counters (close()), then shut down.
+    return run_node(JointPlantNode, raw)
 
 
 def _node_base():
@@ -74,6 +66,7 @@ def _node_base():
 class JointPlantNode(_node_base()):  # type: ignore[misc]
     def __init__(self) -> None:
         from b2p2_msgs.msg import ActuatorCommand
+        from diagnostic_msgs.msg import DiagnosticArray
         from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
         from sensor_msgs.msg import JointState
 
@@ -104,32 +97,52 @@ class JointPlantNode(_node_base()):  # type: ignore[misc]
         }
         self.command_timeout = p["command_timeout"]
         self.t_command = -math.inf
-        self.rejected = 0
+        self.commands = 0          # actuators/command messages received
+        self.rejected = 0          # motor entries ignored (unknown name or mode, non-finite values)
+        self.timeout_holds = 0     # times the command timeout put the motors on hold
+        self.last_rejection = ""
+        self._rejected_reported = 0
+        self._timed_out = False
         self._JointState = JointState
         self.pub = self.create_publisher(JointState, "joint_states", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(ActuatorCommand, "actuators/command", self._on_command, 10)
         self._last = time.monotonic()
         self.create_timer(1.0 / p["rate_hz"], self._integrate)
         self.create_timer(1.0 / p["publish_rate_hz"], self._publish)
+        self.create_timer(p["diagnostics_period"], self._publish_diagnostics)
         self.get_logger().info(f"joint plant: θ0 = {th0:.3f} rad, l0 = {el0:.4f} m")
 
     def _on_command(self, msg) -> None:
         S = self.S
+        self.commands += 1
         for m in msg.motors:
             motor = self.motors.get(m.name)
-            if motor is None or m.mode not in (S.MOTOR_DISABLED, S.MOTOR_VELOCITY, S.MOTOR_POSITION, S.MOTOR_HOLD) \
-                    or not math.isfinite(m.setpoint) or not math.isfinite(m.velocity_limit):
-                self.rejected += 1
+            if motor is None:
+                why = f"unknown motor '{m.name}'"
+            elif m.mode not in (S.MOTOR_DISABLED, S.MOTOR_VELOCITY, S.MOTOR_POSITION, S.MOTOR_HOLD):
+                why = f"'{m.name}': unknown mode {m.mode}"
+            elif not math.isfinite(m.setpoint) or not math.isfinite(m.velocity_limit):
+                why = f"'{m.name}': non-finite set-point {m.setpoint} or velocity limit {m.velocity_limit}"
+            else:
+                # Tracks: belt speed in m/s; the model runs in belt units, published as pulley rad.
+                motor.command(m.mode, m.setpoint, max(0.0, m.velocity_limit))
                 continue
-            # Tracks: belt speed in m/s; the model runs in belt units, published as pulley rad.
-            motor.command(m.mode, m.setpoint, max(0.0, m.velocity_limit))
+            self.rejected += 1
+            self.last_rejection = why
+            self.get_logger().warning(f"rejected motor command ({self.rejected} so far): {why}",
+                                      throttle_duration_sec=2.0)
         self.t_command = time.monotonic()
 
     def _integrate(self) -> None:
         now = time.monotonic()
         h = min(now - self._last, 0.1)
         self._last = now
-        if self.command_timeout > 0.0 and now - self.t_command > self.command_timeout:
+        timed_out = self.command_timeout > 0.0 and now - self.t_command > self.command_timeout
+        if timed_out and not self._timed_out:
+            self.timeout_holds += 1
+        self._timed_out = timed_out
+        if timed_out:
             for motor in self.motors.values():
                 if motor.mode != self.S.MOTOR_HOLD:
                     motor.command(self.S.MOTOR_HOLD, 0.0)
@@ -150,6 +163,34 @@ class JointPlantNode(_node_base()):  # type: ignore[misc]
             vel.append(m.velocity * k)
         msg.position, msg.velocity = pos, vel
         self.pub.publish(msg)
+
+    def counters(self) -> dict[str, object]:
+        return {"commands": self.commands, "rejected_motor_commands": self.rejected,
+                "last_rejection": self.last_rejection, "command_timeout_holds": self.timeout_holds,
+                "holding_on_timeout": self._timed_out}
+
+    def _publish_diagnostics(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+        from b2p2_control.drivers_common import diag_status
+
+        new = self.rejected - self._rejected_reported
+        self._rejected_reported = self.rejected
+        if new:
+            level, text = DiagnosticStatus.WARN, f"{new} motor commands rejected (last: {self.last_rejection})"
+        elif self._timed_out:
+            level, text = DiagnosticStatus.WARN, "actuators/command silent: all motors hold"
+        else:
+            level, text = DiagnosticStatus.OK, "running"
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [diag_status("joint_plant: motors", "b2p2", level, text, self.counters())]
+        self.pub_diag.publish(arr)
+
+    def close(self) -> None:
+        """Called by node_runtime on SIGINT / SIGTERM: log the counters."""
+        self.get_logger().info("joint plant stopped: " + ", ".join(f"{k} {v}" for k, v in self.counters().items()
+                                                                  if k != "last_rejection"))
 
 
 if __name__ == "__main__":

@@ -68,37 +68,24 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name} = {default!r}  # {desc}" + (f" [{rng[0]}, {rng[1]}]" if rng else ""))
         return 0
 
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from b2p2_control.node_runtime import run_node
 
-    rclpy.init(args=raw)
-    node = None
-    try:
-        node = TensionServoNode()
-        # After the node exists, so the DDS threads created so far keep their normal policy.
-        from b2p2_control.precise_loop import try_realtime
+    # One executor thread (this one) for the subscriptions; the control loop has its own
+    # thread. (Measured here: a MultiThreadedExecutor's Python thread pool contends for the
+    # GIL and made the 100 Hz loop miss deadlines by 10-160 ms under load.) On SIGINT /
+    # SIGTERM the loop stops and a last command holds all four motors (close()).
+    return run_node(TensionServoNode, raw, on_started=_on_started)
 
-        node.executor_scheduler = try_realtime(int(node.get_parameter("executor_priority").value))
-        # Objects created at start-up (modules, the node) never become garbage: keep them out
-        # of the cyclic collector, whose full passes would otherwise pause the loop thread.
-        gc.collect()
-        gc.freeze()
-        # One executor thread for the subscriptions; the control loop has its own thread.
-        # (Measured here: a MultiThreadedExecutor's Python thread pool contends for the GIL
-        # and made the 100 Hz loop miss deadlines by 10-160 ms under load.)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        try:
-            executor.spin()
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+
+def _on_started(node: "TensionServoNode") -> None:
+    # After the node exists, so the DDS threads created so far keep their normal policy.
+    from b2p2_control.precise_loop import try_realtime
+
+    node.executor_scheduler = try_realtime(int(node.get_parameter("executor_priority").value))
+    # Objects created at start-up (modules, the node) never become garbage: keep them out
+    # of the cyclic collector, whose full passes would otherwise pause the loop thread.
+    gc.collect()
+    gc.freeze()
 
 
 def _node_base():
@@ -406,23 +393,42 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         arr.status = [loop, tens]
         self.pub_diag.publish(arr)
 
-    def close(self) -> None:
-        """Stop the loop and leave the motors holding (best effort)."""
+    def final_command(self):
+        """The last actuators/command: all four motors MODE_HOLD, or MODE_DISABLED while the
+        emergency stop is engaged (shutting down must not re-energise disabled motors)."""
+        ActuatorCommand, _, _ = self._msgs
+        from b2p2_msgs.msg import MotorCommand
+
+        mode = MotorCommand.MODE_DISABLED if self.servo.estop else MotorCommand.MODE_HOLD
+        cmd = ActuatorCommand()
+        cmd.header.stamp = self.get_clock().now().to_msg()
+        cmd.header.frame_id = "base_link"
+        for name in (self.robot.left_track_joint, self.robot.right_track_joint, self.robot.front.name,
+                     self.robot.elongation.name):
+            cmd.motors.append(MotorCommand(name=name, mode=mode, setpoint=0.0, velocity_limit=0.0))
+        return cmd
+
+    def close(self, ack_timeout: float = 1.0) -> None:
+        """Stop the loop, then publish the final command (see final_command) and wait up to
+        ``ack_timeout`` s for reliable subscribers to acknowledge it. Called by node_runtime
+        on SIGINT / SIGTERM while the context is still alive."""
+        from rclpy.duration import Duration
+
         if self._loop is not None:
             self._loop.stop()
+            if self._loop._thread.is_alive():
+                self.get_logger().error("control loop thread did not stop within 2 s")
+        else:
+            self._timer.cancel()
         try:
-            ActuatorCommand, _, _ = self._msgs
-            from b2p2_msgs.msg import MotorCommand
-
-            cmd = ActuatorCommand()
-            cmd.header.stamp = self.get_clock().now().to_msg()
-            for name in (self.robot.left_track_joint, self.robot.right_track_joint, self.robot.front.name,
-                         self.robot.elongation.name):
-                cmd.motors.append(MotorCommand(name=name, mode=MotorCommand.MODE_HOLD))
+            cmd = self.final_command()
             self.pub_cmd.publish(cmd)
-        except Exception:  # noqa: BLE001 - shutting down, the context may be gone
-            pass
-
+            acked = self.pub_cmd.wait_for_all_acked(Duration(seconds=ack_timeout))
+            mode = "disabled (emergency stop)" if self.servo.estop else "hold"
+            self.get_logger().info(f"final actuators/command sent: all four motors {mode}"
+                                   + ("" if acked else f" (not acknowledged within {ack_timeout:.1f} s)"))
+        except Exception as exc:  # noqa: BLE001 - shutting down: report, do not mask the exit
+            self.get_logger().error(f"final actuators/command not sent: {exc.__class__.__name__}: {exc}")
 
 if __name__ == "__main__":
     sys.exit(main())

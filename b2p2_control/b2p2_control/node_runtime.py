@@ -1,0 +1,92 @@
+"""Run one rclpy node until SIGINT / SIGTERM, then shut it down cleanly (tension_servo, joint_plant).
+
+rclpy's default signal handlers shut the context down as soon as the signal arrives, so a
+node can no longer publish anything on the way out (the tension servo's final HOLD command
+was lost that way). Here rclpy is initialised with ``SignalHandlerOptions.NO`` and our own
+SIGINT / SIGTERM handlers only ask the spin loop to stop. Then, in order, with the context
+still alive:
+
+1. the spin loop returns (within ``poll_s``, the executor's wait timeout);
+2. ``node.close()``, if the node has one: stop its threads, publish its last messages;
+3. the executor and the node are destroyed, rclpy is shut down, the previous signal
+   handlers are restored.
+
+The exit code is 0 after a signal (a clean stop). An exception while building the node or
+in a callback propagates (non-zero exit, traceback), after the same clean-up.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from typing import Any, Callable, Sequence
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class StopRequest:
+    """Set by the signal handlers; remembers which signal asked first."""
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self.signum: int | None = None
+
+    def __call__(self, signum: int, _frame: Any = None) -> None:
+        if self.signum is None:
+            self.signum = signum
+        self.event.set()
+
+    def is_set(self) -> bool:
+        return self.event.is_set()
+
+    def name(self) -> str:
+        return signal.Signals(self.signum).name if self.signum is not None else "shutdown"
+
+
+def run_node(factory: Callable[[], Any], args: Sequence[str], *, on_started: Callable[[Any], None] | None = None,
+             poll_s: float = 0.05) -> int:
+    """Init rclpy with ``args`` (ROS arguments included), build ``factory()``, spin it on a
+    SingleThreadedExecutor in this (main) thread until SIGINT / SIGTERM or an external
+    shutdown, then close it cleanly (see the module docstring). ``on_started(node)`` runs
+    in this thread before spinning (e.g. to set this thread's scheduling policy).
+    ``poll_s``: executor wait timeout, s, hence the longest delay between a signal and the
+    start of the shutdown. Returns the exit code (0)."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = StopRequest()
+    # Installed before rclpy.init: a signal during start-up also ends in a clean stop.
+    previous = {s: signal.signal(s, stop) for s in STOP_SIGNALS}
+    node = None
+    executor = None
+    try:
+        rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
+        if not stop.is_set():
+            node = factory()
+        if node is not None and on_started is not None and not stop.is_set():
+            on_started(node)
+        if node is not None and not stop.is_set():
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            while not stop.is_set() and rclpy.ok():
+                executor.spin_once(timeout_sec=poll_s)
+    except ExternalShutdownException:
+        pass
+    finally:
+        try:
+            if node is not None:
+                if stop.is_set():
+                    node.get_logger().info(f"{stop.name()} received: stopping")
+                close = getattr(node, "close", None)
+                if close is not None:
+                    close()
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)
+            if node is not None:
+                node.destroy_node()
+        finally:
+            rclpy.try_shutdown()
+            for s, h in previous.items():
+                signal.signal(s, h)
+    return 0
