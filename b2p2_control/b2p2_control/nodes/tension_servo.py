@@ -430,5 +430,6 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         except Exception as exc:  # noqa: BLE001 - shutting down: report, do not mask the exit
             self.get_logger().error(f"final actuators/command not sent: {exc.__class__.__name__}: {exc}")
 
+
 if __name__ == "__main__":
     sys.exit(main())
