@@ -1,0 +1,55 @@
+"""The riser-height limit of the quasi-static model is the model's (CoG calibration), not the controller's.
+
+Finding behind the grid / random-stair figures (see b2p2_control/doc/stair_climbing.md,
+"Why 0.25 m rises and the ~0.20 m random stairs fail"): with the default calibration no
+theta(d, beta) posture policy of a broad family gets over a 0.21 m riser from a flat (it
+rears up with the rear pulley driving along the floor until |beta| > 80 deg, the CoG staying
+just behind the nosing); moving the chassis CoG forward raises the limit.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from b2p2_core.climbing.model import Calibration, PlanarRobot
+from b2p2_core.climbing.simulator import simulate
+from b2p2_core.climbing.stairsets import StairBatch
+from b2p2_core.stairs import parse_stair_spec
+
+
+class _PosturePolicies:
+    """Row i: front to A within D of a step, then theta = max(T - beta, 0) once beta > 5 deg + B."""
+
+    takes_rows = True
+
+    def __init__(self, params: np.ndarray) -> None:
+        self.p = params
+
+    def __call__(self, d, b, th, rows):
+        p = self.p[rows]
+        approach = np.where(d < p[:, 1], p[:, 0], 0.0)
+        climbing = np.maximum(p[:, 2] - b, 0.0)
+        return np.where(b >= np.radians(5.0) + p[:, 3], climbing, approach)
+
+
+def _run(model: PlanarRobot, rises: tuple[float, ...]) -> np.ndarray:
+    variants = list(itertools.product([20, 40, 60], [0.5, 0.7], [0, 30, 50], [0, 15]))
+    params = np.array([(np.radians(a), dd, np.radians(t), np.radians(bb)) for a, dd, t, bb in variants])
+    stairs = [parse_stair_spec(f"2x{r:.2f}x0.25") for r in rises]
+    batch = StairBatch.from_stairs(stairs * len(variants))
+    res = simulate(_PosturePolicies(np.repeat(params, len(stairs), 0)), batch, model, noise_seeds=None)
+    return res.success.reshape(len(variants), len(stairs))
+
+
+def test_no_posture_policy_crosses_a_021_riser_with_the_default_calibration():
+    ok = _run(PlanarRobot.from_robot(), (0.20, 0.21))
+    assert ok[:, 0].any(), "some policy of the family climbs 0.20 m risers"
+    assert not ok[:, 1].any(), "none gets over 0.21 m: the limit is the model's"
+
+
+def test_a_more_forward_cog_raises_the_riser_limit():
+    fwd = PlanarRobot.from_robot(calibration=Calibration(chassis_cog_offset=(0.12, -0.03)))
+    ok = _run(fwd, (0.22,))
+    assert ok[:, 0].any()
