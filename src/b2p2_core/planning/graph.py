@@ -13,8 +13,9 @@ continuous; each segment records the shift that brings it back into its box.
 
 Searches: Dijkstra on the whole graph (scipy, C, optimal on the graph) and A*, here
 hierarchical: boxes are grouped into clusters (the connected pieces of the graph inside the
-cells of a dyadic grid, ~16 boxes per cell), A* runs on the cluster graph with the Euclidean heuristic,
-then Dijkstra runs inside the corridor of clusters it returned. Like the thesis's A*, it is
+cells of a dyadic grid, ~16 boxes per cell), A* runs on the cluster graph with the larger of the
+Euclidean and the ALT (8 landmarks, triangle inequality) lower bounds, then Dijkstra runs inside
+the corridor of clusters it returned. Like the thesis's A*, it is
 fast and not always optimal; unlike a flat A* in Python it answers in milliseconds on graphs of
 10^5-10^6 boxes.
 """

@@ -262,6 +262,8 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
     ia.assert_round_to_nearest()
     if not 0 < epsilon < 1:
         raise ValueError("epsilon is a relative width in (0, 1)")
+    if contact != "face":
+        raise ValueError("only face contact is implemented by the adjacency index")
     t0 = time.perf_counter()
     model = compile_model(config.n_wheels, forbid_crossing)
     d, nh = config.dim, len(model.envelopes)
