@@ -12,7 +12,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -69,8 +68,6 @@ def cmd_pave(args) -> int:
 
 
 def cmd_plan(args) -> int:
-    import numpy as np
-
     cfg, eps = _named(args, args.robot)
     pl = _planner(args, cfg, args.epsilon or eps)
     s = cfg.from_joint([float(v) for v in args.start.split(",")])
@@ -90,7 +87,6 @@ def cmd_plan(args) -> int:
         deformation_frames(Path(args.png), cfg, res, f"{args.robot}: {res.envelopes[0]} -> {res.envelopes[-1]}",
                            radius=radius)
         print(f"wrote {args.png}")
-    del np
     return 0
 
 
@@ -218,4 +214,3 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-    math.pi  # noqa: B018

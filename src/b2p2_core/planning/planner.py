@@ -7,7 +7,6 @@ the CLI convert joint values with ``VgstvConfig.from_joint`` / ``to_joint``.
 from __future__ import annotations
 
 import enum
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -221,6 +220,3 @@ def trajectory_times(config: VgstvConfig, points: NDArray[np.float64]) -> NDArra
     dt = np.max(np.abs(np.diff(points, axis=0)) / v, axis=1)
     return np.concatenate([[0.0], np.cumsum(dt)])
 
-
-def _unused() -> None:  # keep math imported for type checkers of older numpy
-    math.isfinite(0.0)
