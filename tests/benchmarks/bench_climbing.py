@@ -34,9 +34,20 @@ def score(policy, grid, rnd, noise_seed):
     g = evaluate(policy, grid, noise_seed=noise_seed)
     r = evaluate(policy, rnd, noise_seed=noise_seed + 1)
     real = evaluate(policy, [NAMED_STAIRS["thesis_real"], NAMED_STAIRS["thesis_training"]], noise_seed=noise_seed + 2)
+    top = [max(st.rise for st in s.steps) for s in rnd]
+    climbed = [t for t, ok in zip(top, r.result.success) if ok]
+    tipped = [t for t, ok in zip(top, r.result.tipped) if ok]
     return {"grid": int(g.result.success.sum()), "grid_tips": g.tipovers,
             "random": float(r.success_rate), "random_tips": r.tipovers,
-            "real_training": [bool(v) for v in real.result.success]}
+            "real_training": [bool(v) for v in real.result.success],
+            "highest_riser_climbed": max(climbed, default=0.0),
+            "lowest_top_riser_tipped": min(tipped, default=float("inf"))}
+
+
+def ceiling(rnd, highest: float) -> float:
+    """Share of the random stairs whose every riser is <= ``highest`` (m): the success any
+    controller can reach if the model's riser limit is ``highest``."""
+    return float(np.mean([max(st.rise for st in s.steps) <= highest for s in rnd]))
 
 
 def main() -> int:
@@ -47,9 +58,11 @@ def main() -> int:
     ap.add_argument("--population", type=int, default=100)
     ap.add_argument("--random", type=int, default=200)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--fresh-random", type=int, default=0,
+                    help="train on the training stair plus N fresh random stairs per generation (disjoint seeds)")
     args = ap.parse_args()
     grid = thesis_grid()
-    rnd = random_stairs(args.random, seed=424242)  # unseen: training uses the thesis training stair only
+    rnd = random_stairs(args.random, seed=424242)  # unseen: training uses the thesis training stair (+ --fresh-random stairs of seeds 9e6+)
     out: dict = {"runs": []}
     print(f"grid: {len(grid)} stairs (runs 15-30 cm x rises 10-25 cm); random: {len(rnd)} stairs")
     t0 = time.perf_counter()
@@ -57,6 +70,10 @@ def main() -> int:
     print(f"hand-written policy: grid {hp['grid']}/16 (tips {hp['grid_tips']}), random {100 * hp['random']:.1f} % "
           f"(tips {hp['random_tips']}), thesis real/training {hp['real_training']}  [{time.perf_counter() - t0:.1f} s]")
     out["hand"] = hp
+    hi = hp["highest_riser_climbed"]
+    print(f"model riser limit: highest riser of a climbed random stair {hi:.4f} m, lowest top riser of a tipped one "
+          f"{hp['lowest_top_riser_tipped']:.4f} m; random stairs with every riser <= {hi:.4f} m: "
+          f"{100 * ceiling(rnd, hi):.1f} % (the ceiling for any controller with this limit)")
     try:
         w, spec, doc = load_weights(default_weights_path())
         sp = score(NetworkPolicy(w[None, :], spec), grid, rnd, 7)
@@ -69,11 +86,11 @@ def main() -> int:
     for seed in range(args.seeds):
         ga_final = None
         for meth in methods:
-            ev = Evaluator()
+            ev = Evaluator(fresh_random=args.fresh_random)
             r = train(meth, ev, seed, args.generations, args.population)
             s = score(NetworkPolicy(r.weights[None, :]), grid, rnd, 1000 + seed)
             row = {"method": meth, "seed": seed, "wall_s": r.wall_time, "evaluations": r.evaluations,
-                   "best_fitness": r.best_fitness, **s, "history": r.history.rows,
+                   "best_fitness": r.best_fitness, "fresh_random": args.fresh_random, **s, "history": r.history.rows,
                    "weights": [float(v) for v in r.weights], "cpu_s": r.cpu_time}
             if meth == "ga":
                 ga_final = r.best_fitness
