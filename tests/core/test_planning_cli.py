@@ -1,0 +1,30 @@
+"""plan_cli: the pictures of the thesis examples and a planned path (in-process, no ROS graph)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("matplotlib")
+plan_cli = pytest.importorskip("b2p2_planning.nodes.plan_cli")
+
+
+def test_figures_and_plan(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "figs"
+    assert plan_cli.main(["--cache-dir", str(tmp_path / "cache"), "figures", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    names = ["fig_4_21_one_stage.png", "two_stage_projections.png", "fig_4_23_H123_to_H1234.png",
+             "fig_4_24_H1234_to_H1243.png", "b2p2_theta_l.png"]
+    for n in names:
+        f = out / n
+        assert f.is_file() and f.stat().st_size > 10_000 and f.read_bytes()[:4] == b"\x89PNG", n
+    assert "H1234 -> H124 -> H1243" in text  # Fig. 4.24 passes through H124
+    rc = plan_cli.main(["--cache-dir", str(tmp_path / "cache"), "plan", "--robot", "b2p2", "--start=-1.2,0.16",
+                        "--goal=1.2,0.16", "--smooth", "--png", str(tmp_path / "p.png")])
+    text = capsys.readouterr().out
+    assert rc == 0 and text.startswith("OK") and "H132" in text and "H123" in text
+    assert (tmp_path / "p.png").is_file()
+    rc = plan_cli.main(["--cache-dir", str(tmp_path / "cache"), "plan", "--robot", "thesis_1stage",
+                        "--start=0.9,16.2", "--goal=-0.9,16.2"])
+    assert rc == 1 and "DIFFERENT_COMPONENTS" in capsys.readouterr().out
