@@ -247,8 +247,11 @@ def _worker(args):
 def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
          progress: bool | None = None, chunk: int = 1 << 13, max_boxes: int = 20_000_000,
          angle_extra_cuts: int = 0, workers: int = 1, mirror: bool | None = None,
-         extra_cuts: tuple[int, ...] | None = None) -> Paving:
+         extra_cuts: tuple[int, ...] | None = None, method: str = "sivia") -> Paving:
     """SIVIA over all envelopes (Algorithm 2, union semantics), then the face graph.
+
+    ``method="contractors"``: instead, one paving per envelope by Algorithm 3 with the
+    forward-backward contractors (:func:`pave_contractors`); boxes are then not dyadic cells.
 
     ``workers`` > 1 cuts the root into that many dyadic sub-boxes (the first bisections of the
     same schedule, so the result is identical) and paves them in forked processes.
@@ -264,6 +267,12 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
         raise ValueError("epsilon is a relative width in (0, 1)")
     if contact != "face":
         raise ValueError("only face contact is implemented by the adjacency index")
+    if method == "contractors":
+        if forbid_crossing:
+            raise ValueError("method='contractors' does not implement forbid_crossing")
+        return pave_contractors(config, epsilon, mirror=mirror, max_boxes=max_boxes)
+    if method != "sivia":
+        raise ValueError(f"unknown paving method {method!r} (sivia, contractors)")
     t0 = time.perf_counter()
     model = compile_model(config.n_wheels, forbid_crossing)
     d, nh = config.dim, len(model.envelopes)
@@ -354,13 +363,24 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
                   model.names, stats)
 
 
-def pave_envelope(config: VgstvConfig, envelope: str, epsilon: float, *, chunk: int = 1 << 13):
-    """One CSP per envelope (4.28) solved as Algorithm 3 with the inclusion test as inner and
-    outer contractor (a box proven in S_H is kept whole, a box proven outside is emptied),
-    bisecting the rest by relative width. Returns (inner_lo, inner_hi, boundary_count, evaluated)."""
+def pave_envelope(config: VgstvConfig, envelope: str, epsilon: float, *, chunk: int = 1 << 13,
+                  method: str = "inclusion"):
+    """One CSP per envelope (4.28) solved as Algorithm 3. ``method="inclusion"``: the inclusion
+    test as inner and outer contractor (a box proven in S_H is kept whole, a box proven outside is
+    emptied), bisecting the rest by relative width on the dyadic grid. ``method="contractors"``:
+    the forward-backward contractors of :mod:`.contractors` (non-dyadic boxes).
+    Returns (inner_lo, inner_hi, boundary_count, evaluated)."""
     ia.assert_round_to_nearest()
     model = compile_model(config.n_wheels)
     h = model.index(envelope)
+    if method == "contractors":
+        from .contractors import pave_envelope_contractors
+
+        lo, hi, blo, _bhi, n = pave_envelope_contractors(model, config.base_length, h, config.lo, config.hi,
+                                                         config.track_min, config.track_max, epsilon)
+        return lo, hi, int(blo.shape[0]), n
+    if method != "inclusion":
+        raise ValueError(f"unknown method {method!r} (inclusion, contractors)")
     ev = Evaluator(model, config.base_length)
     d = config.dim
     w = config.hi - config.lo
@@ -396,6 +416,113 @@ def pave_envelope(config: VgstvConfig, envelope: str, epsilon: float, *, chunk: 
     return np.concatenate(out_lo), np.concatenate(out_hi), boundary, evaluated
 
 
+def box_adjacency(lo: NDArray[np.float64], hi: NDArray[np.float64], root_lo, root_hi, periodic,
+                  block: int = 256) -> NDArray[np.int64]:
+    """Edges (i < j) between arbitrary closed boxes that overlap or share a face patch (positive
+    overlap in all dimensions but at most one, where they touch); periodic dimensions spanning the
+    whole domain wrap around. Sweep over the boxes sorted by their lower bound in dimension 0,
+    brute force inside the window of possible partners."""
+    n, d = lo.shape
+    if n == 0:
+        return np.empty((0, 2), dtype=np.int64)
+    period = np.asarray(root_hi) - np.asarray(root_lo)
+    # wrap: copies of the boxes on the upper face of a periodic dimension, shifted down one period
+    ids, L, H = [np.arange(n)], [lo], [hi]
+    for j in np.flatnonzero(np.asarray(periodic)):
+        m = hi[:, j] == root_hi[j]
+        if m.any():
+            sl, sh = lo[m].copy(), hi[m].copy()
+            sl[:, j] -= period[j]
+            sh[:, j] = root_lo[j]  # touches the lower face exactly
+            ids.append(np.flatnonzero(m))
+            L.append(sl)
+            H.append(sh)
+    ids_a, La, Ha = np.concatenate(ids), np.concatenate(L), np.concatenate(H)
+    order = np.argsort(La[:, 0], kind="stable")
+    ids_a, La, Ha = ids_a[order], La[order], Ha[order]
+    wmax = float(np.max(Ha[:, 0] - La[:, 0]))
+    out = []
+    for s in range(0, La.shape[0], block):
+        a_lo, a_hi = La[s:s + block], Ha[s:s + block]
+        j0 = int(np.searchsorted(La[:, 0], a_lo[:, 0].min() - wmax, side="left"))
+        j1 = int(np.searchsorted(La[:, 0], a_hi[:, 0].max(), side="right"))
+        b_lo, b_hi = La[j0:j1], Ha[j0:j1]
+        ov = np.minimum(a_hi[:, None], b_hi[None]) - np.maximum(a_lo[:, None], b_lo[None])
+        ok = np.all(ov >= 0.0, axis=2) & (np.sum(ov == 0.0, axis=2) <= 1)
+        i, j = np.nonzero(ok)
+        gi, gj = ids_a[s + i], ids_a[j0 + j]
+        keep = gi != gj
+        out.append(np.stack([np.minimum(gi, gj)[keep], np.maximum(gi, gj)[keep]], axis=1))
+    e = np.concatenate(out) if out else np.empty((0, 2), dtype=np.int64)
+    return np.unique(e.astype(np.int64), axis=0)
+
+
+def pave_contractors(config: VgstvConfig, epsilon: float, *, mirror: bool | None = None,
+                     max_boxes: int = 20_000_000) -> Paving:
+    """Per-envelope pavings (Algorithm 3 with forward-backward contractors, :mod:`.contractors`)
+    merged into one :class:`Paving`: the inner boxes of every envelope, plus the boundary boxes of
+    the per-envelope pavings that the union test of Algorithm 2 proves (they straddle the frontier
+    between envelopes, e.g. the flat posture q1 = 0 of Fig. 4.21 b, which no per-envelope inner set
+    can reach: there the envelope's constraint is 0). ``possible`` comes from the union evaluator;
+    edges from :func:`box_adjacency` (boxes are not dyadic cells; overlapping boxes are joined).
+    ``mirror``: envelopes whose mirror image was paved are mirrored (symmetric angle domains)."""
+    from .contractors import pave_envelope_contractors
+
+    ia.assert_round_to_nearest()
+    t0 = time.perf_counter()
+    model = compile_model(config.n_wheels)
+    d, nh = config.dim, len(model.envelopes)
+    root_lo, root_hi, periodic = config.lo, config.hi, config.periodic
+    if mirror is None:
+        mirror = bool(np.all(root_lo[0::2] == -root_hi[0::2]))
+    perm = mirror_permutation(model)
+    ang = np.zeros(d, dtype=bool)
+    ang[0::2] = True
+    res: dict[int, tuple] = {}
+    processed = 0
+    for h in range(nh):
+        src = int(np.flatnonzero(perm == h)[0])  # the envelope h is the mirror image of
+        if mirror and src in res:
+            ilo, ihi, blo, bhi = res[src]
+            f = lambda a, b: (np.where(ang, -b, a), np.where(ang, -a, b))  # noqa: E731
+            res[h] = (*f(ilo, ihi), *f(blo, bhi))
+            continue
+        ilo, ihi, blo, bhi, n = pave_envelope_contractors(model, config.base_length, h, root_lo, root_hi,
+                                                          config.track_min, config.track_max, epsilon,
+                                                          max_boxes=max_boxes)
+        processed += n
+        res[h] = (ilo, ihi, blo, bhi)
+    t_eval = time.perf_counter() - t0
+    in_lo = np.concatenate([r[0] for r in res.values()])
+    in_hi = np.concatenate([r[1] for r in res.values()])
+    bd_lo = np.concatenate([r[2] for r in res.values()])
+    bd_hi = np.concatenate([r[3] for r in res.values()])
+    ev = Evaluator(model, config.base_length)
+    poss_parts, prom_lo, prom_hi = [], [], []
+    chunk = 1 << 13
+    for s in range(0, in_lo.shape[0], chunk):
+        e = ev.evaluate(in_lo[s:s + chunk], in_hi[s:s + chunk])
+        poss_parts.append(~e.excluded)
+    keep_bd = np.zeros(bd_lo.shape[0], dtype=bool)
+    for s in range(0, bd_lo.shape[0], chunk):
+        e = ev.evaluate(bd_lo[s:s + chunk], bd_hi[s:s + chunk])
+        inner, _outer, poss = classify(e, config.track_min, config.track_max)
+        keep_bd[s:s + chunk] = inner & np.all(bd_hi[s:s + chunk] > bd_lo[s:s + chunk], axis=1)
+        poss_parts.append(poss[keep_bd[s:s + chunk]])
+    lo_all = np.concatenate([in_lo, bd_lo[keep_bd]])
+    hi_all = np.concatenate([in_hi, bd_hi[keep_bd]])
+    poss_all = np.concatenate(poss_parts) if poss_parts else np.empty((0, nh), dtype=bool)
+    tc = time.perf_counter()
+    edges = box_adjacency(lo_all, hi_all, root_lo, root_hi, periodic)
+    t_graph = time.perf_counter() - tc
+    stats = {"evaluated": int(processed), "inner": int(lo_all.shape[0]), "boundary": int((~keep_bd).sum()),
+             "promoted_boundary": int(keep_bd.sum()), "edges": int(edges.shape[0]),
+             "seconds": time.perf_counter() - t0, "seconds_eval": t_eval, "seconds_graph": t_graph,
+             "method": "contractors", "contact": "face", "forbid_crossing": False, "mirror": bool(mirror)}
+    return Paving(config, float(epsilon), "face", lo_all, hi_all, poss_all, edges, bd_lo[~keep_bd],
+                  bd_hi[~keep_bd], model.names, stats)
+
+
 def cache_dir() -> Path:
     """$B2P2_CACHE_DIR/planning, else $XDG_CACHE_HOME/b2p2/planning, else ~/.cache/b2p2/planning."""
     base = os.environ.get("B2P2_CACHE_DIR")
@@ -406,19 +533,20 @@ def cache_dir() -> Path:
 
 
 def cache_path(config: VgstvConfig, epsilon: float, contact: str, forbid_crossing: bool,
-               directory: str | os.PathLike[str] | None = None, angle_extra_cuts: int = 0) -> Path:
+               directory: str | os.PathLike[str] | None = None, angle_extra_cuts: int = 0,
+               method: str = "sivia") -> Path:
     d = Path(directory) if directory else cache_dir()
     tag = (f"{config.key()}-eps{epsilon:.6g}-a{angle_extra_cuts:+d}-{contact}{'-nocross' if forbid_crossing else ''}"
-           f"-v{PAVING_VERSION}")
+           f"{'' if method == 'sivia' else '-' + method}-v{PAVING_VERSION}")
     return d / f"paving-{tag}.npz"
 
 
 def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
                 directory: str | os.PathLike[str] | None = None, progress: bool | None = None,
                 use_cache: bool = True, angle_extra_cuts: int = 0, workers: int = 1,
-                max_boxes: int = 20_000_000) -> Paving:
-    """:func:`pave`, read from / written to the on-disk cache (npz, keyed by config and precision)."""
-    path = cache_path(config, epsilon, contact, forbid_crossing, directory, angle_extra_cuts)
+                max_boxes: int = 20_000_000, method: str = "sivia") -> Paving:
+    """:func:`pave`, read from / written to the on-disk cache (npz, keyed by config, precision and method)."""
+    path = cache_path(config, epsilon, contact, forbid_crossing, directory, angle_extra_cuts, method)
     if use_cache and path.is_file():
         try:
             p = Paving.load(path, config)
@@ -427,7 +555,7 @@ def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", f
         except (ValueError, KeyError, OSError):
             pass
     p = pave(config, epsilon, contact=contact, forbid_crossing=forbid_crossing, progress=progress,
-             angle_extra_cuts=angle_extra_cuts, workers=workers, max_boxes=max_boxes)
+             angle_extra_cuts=angle_extra_cuts, workers=workers, max_boxes=max_boxes, method=method)
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".tmp{os.getpid()}.npz")
