@@ -215,8 +215,8 @@ def test_pave_contractors_inner_boxes_are_feasible_on_two_stages() -> None:
     assert p.size > 20
     from b2p2_core.planning.model import hull_perimeter
     rng = np.random.default_rng(4)
-    for i in rng.choice(p.size, 300, replace=False):
-        for q in sample_in(p.lo[i], p.hi[i], 3, rng):
+    for i in range(p.size):
+        for q in sample_in(p.lo[i], p.hi[i], 20, rng):
             assert 59.0 - 1e-9 <= hull_perimeter(cfg, q) <= 62.0 + 1e-9
     assert p.possible.any(axis=1).all()
 
