@@ -115,7 +115,14 @@ def main() -> int:
     ap.add_argument("--queries", type=int, default=300)
     ap.add_argument("--workers", type=int, default=2, help="paving processes (default 2 = the cores here)")
     ap.add_argument("--save", default="", help="also write the paving to this .npz")
+    ap.add_argument("--contractors-exp", type=int, default=0,
+                    help="also pave envelope H1234 at 2^-k with the forward-backward contractors (Algorithm 3)"
+                         " and with the inclusion test (0 = off, the default; 5 takes ~2 s, 6 ~20 s)")
+    ap.add_argument("--contractors-only", action="store_true", help="only the contractor comparison")
     args = ap.parse_args()
+    if args.contractors_only:
+        bench_contractors(args.contractors_exp or 5)
+        return 0
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} (shared); B = {B}; "
           f"envelopes: {len(compile_model(4).envelopes)}")
 
@@ -201,7 +208,24 @@ def main() -> int:
             print(f"  ratio codac / numpy: wall {c['seconds'] / ours:.0f}x, CPU {c['cpu'] / max(ours_cpu, 1e-9):.0f}x, "
                   f"CPU per evaluated box {per_codac / per_ours:.0f}x "
                   f"({per_codac * 1e6:.1f} vs {per_ours * 1e6:.2f} us)")
+    if args.contractors_exp:
+        bench_contractors(args.contractors_exp)
     return 0
+
+
+def bench_contractors(k: int) -> None:
+    """Envelope H1234 of the 2-stage robot at epsilon 2^-k: Algorithm 3 with the forward-backward
+    contractors vs the inclusion test as degenerate contractor (same CSP, same epsilon)."""
+    eps = 2.0 ** -k
+    w = CFG.hi - CFG.lo
+    for method in ("inclusion", "contractors"):
+        t, c0 = time.perf_counter(), time.process_time()
+        lo, hi, nb, ne = pave_envelope(CFG, "H1234", eps, method=method)
+        dt, dc = time.perf_counter() - t, time.process_time() - c0
+        vol = float(np.sum(np.prod((hi - lo) / w, axis=1)))
+        print(f"envelope CSP H1234, epsilon 2^-{k}, {method:>11}: {dt:.2f} s wall, {dc:.2f} s CPU, "
+              f"{lo.shape[0]:,} inner boxes (relative volume {vol:.3e}), {nb:,} boundary, {ne:,} boxes processed "
+              f"({dc / max(ne, 1) * 1e6:.1f} us CPU each)")
 
 
 if __name__ == "__main__":
