@@ -237,3 +237,43 @@ def test_algorithm_3_agrees_with_the_inclusion_paving_of_the_same_csp() -> None:
     for i in rng.choice(s_lo.shape[0], 100, replace=False):
         p = sample_in(s_lo[i], s_hi[i], 1, rng)[0]
         assert np.any(np.all((allo <= p) & (p <= alhi), axis=1))
+
+
+def test_paths_on_a_contractor_paving_pass_the_exact_checker(tmp_path) -> None:
+    """Planner on the merged contractor paving: H123 -> flat posture -> H132 (Fig. 4.21 b),
+    verified with mpmath by ExactChecker (nothing from the planner but the path)."""
+    from b2p2_core.planning.checker import ExactChecker
+    from b2p2_core.planning.paving import cached_pave
+    from b2p2_core.planning.planner import Planner
+
+    cfg = VgstvConfig(1, 9.75, (-HALF_PI, 15.0), (HALF_PI, 20.0), 49.0, 50.0)
+    p = cached_pave(cfg, 1 / 256, method="contractors", directory=tmp_path, progress=False)
+    again = cached_pave(cfg, 1 / 256, method="contractors", directory=tmp_path, progress=False)
+    assert again.stats["cached"] and again.stats["method"] == "contractors" and again.size == p.size
+    pl = Planner(p)
+    chk = ExactChecker(cfg)
+    rng = np.random.default_rng(11)
+    done = 0
+    for _ in range(6):
+        s = pl.graph.centre[rng.integers(pl.graph.n)]
+        g = pl.graph.centre[rng.integers(pl.graph.n)]
+        if s[0] * g[0] >= 0:
+            g = g * np.array([-1.0, 1.0])  # opposite sides: through the flat posture
+        res = pl.plan(s, g)
+        if not res.ok:
+            continue
+        rep = chk.check_path(res.points, res.segment_masks, res.envelopes)
+        assert rep.ok, rep.failures
+        assert {"H123", "H132"} <= set(res.envelopes)
+        done += 1
+    assert done >= 3
+
+
+def test_plan_cli_method_contractors(tmp_path, capsys) -> None:
+    pytest.importorskip("matplotlib")
+    plan_cli = pytest.importorskip("b2p2_planning.nodes.plan_cli")
+    rc = plan_cli.main(["--cache-dir", str(tmp_path), "pave", "--robot", "thesis_1stage", "--method", "contractors"])
+    assert rc == 0 and "2 components" in capsys.readouterr().out
+    rc = plan_cli.main(["--cache-dir", str(tmp_path), "plan", "--robot", "thesis_1stage_joined", "--method",
+                        "contractors", "--start=0.9,16.2", "--goal=-0.9,16.2"])
+    assert rc == 0 and capsys.readouterr().out.startswith("OK")

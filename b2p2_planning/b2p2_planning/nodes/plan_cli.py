@@ -27,9 +27,15 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     f.add_argument("--eps-2stage", type=float, default=1 / 64, help="precision of the 2-stage paving (1/64)")
     pv = sub.add_parser("pave", help="compute and cache a paving")
     pv.add_argument("--robot", required=True)
+    pv.add_argument("--method", choices=["sivia", "contractors"], default="sivia",
+                    help="sivia: union SIVIA (Algorithm 2, default); contractors: per-envelope Algorithm 3 "
+                         "with forward-backward contractors, merged")
     pv.add_argument("--epsilon", type=float, default=0.0, help="0 = the configuration's default")
     pl = sub.add_parser("plan", help="plan a path")
     pl.add_argument("--robot", required=True)
+    pl.add_argument("--method", choices=["sivia", "contractors"], default="sivia",
+                    help="sivia: union SIVIA (Algorithm 2, default); contractors: per-envelope Algorithm 3 "
+                         "with forward-backward contractors, merged")
     pl.add_argument("--epsilon", type=float, default=0.0)
     pl.add_argument("--start", required=True, help="comma-separated joint values")
     pl.add_argument("--goal", required=True)
@@ -52,7 +58,8 @@ def _planner(args, cfg, eps, progress=True):
     from b2p2_core.planning.paving import cached_pave
     from b2p2_core.planning.planner import Planner
 
-    pl = Planner(cached_pave(cfg, eps, directory=args.cache_dir or None, progress=progress))
+    pl = Planner(cached_pave(cfg, eps, directory=args.cache_dir or None, progress=progress,
+                             method=getattr(args, "method", "sivia")))
     pl.config = cfg
     return pl
 
