@@ -48,9 +48,9 @@ def test_interrupt_stops_everything_and_keeps_the_bag(tmp_path, sig):
     proc = Process(_bringup(run_dir), log=tmp_path / "bringup.log")
     try:
         # Mid-run: the recorder is writing and the climb mission has started.
-        wait_for(lambda: (run_dir / "logs" / "climb_mission.log").exists()
-                 and "recording /sim/ground_truth" in (run_dir / "logs" / "recorder.log").read_text(errors="replace"),
-                 timeout=120, what="the system to be up and recording")
+        mission = run_dir / "logs" / "climb_mission.log"
+        wait_for(lambda: mission.exists() and "climber engaged" in mission.read_text(errors="replace"),
+                 timeout=120, what="the climb to be under way (the recorder has been writing since start-up)")
         assert len(_processes_of(run_dir)) >= 8, "the system's processes are not all there"
         os.kill(proc.pid, sig)
         proc.proc.wait(timeout=40)
