@@ -215,18 +215,29 @@ def main() -> int:
 
 def bench_contractors(k: int) -> None:
     """Envelope H1234 of the 2-stage robot at epsilon 2^-k: Algorithm 3 with the forward-backward
-    contractors vs the inclusion test as degenerate contractor (same CSP, same epsilon)."""
+    contractors vs the inclusion test as degenerate contractor (same CSP, same epsilon). Volumes are
+    relative to the domain; the boundary volume bounds how much of the outer approximation is
+    undecided."""
+    from b2p2_core.planning.contractors import pave_envelope_contractors
+
     eps = 2.0 ** -k
     w = CFG.hi - CFG.lo
+    model = compile_model(4)
     for method in ("inclusion", "contractors"):
         t, c0 = time.perf_counter(), time.process_time()
-        lo, hi, nb, ne = pave_envelope(CFG, "H1234", eps, method=method)
+        if method == "inclusion":
+            lo, hi, nb, ne = pave_envelope(CFG, "H1234", eps, method=method)
+            bvol = nb * eps ** CFG.dim  # dyadic cells cut k times in every dimension
+        else:
+            lo, hi, blo, bhi, ne = pave_envelope_contractors(model, CFG.base_length, model.index("H1234"), CFG.lo,
+                                                             CFG.hi, CFG.track_min, CFG.track_max, eps)
+            nb = blo.shape[0]
+            bvol = float(np.sum(np.prod((bhi - blo) / w, axis=1)))
         dt, dc = time.perf_counter() - t, time.process_time() - c0
         vol = float(np.sum(np.prod((hi - lo) / w, axis=1)))
         print(f"envelope CSP H1234, epsilon 2^-{k}, {method:>11}: {dt:.2f} s wall, {dc:.2f} s CPU, "
-              f"{lo.shape[0]:,} inner boxes (relative volume {vol:.3e}), {nb:,} boundary, {ne:,} boxes processed "
-              f"({dc / max(ne, 1) * 1e6:.1f} us CPU each)")
-
+              f"{lo.shape[0]:,} inner boxes (volume {vol:.2e}), {nb:,} boundary (volume {bvol:.2e}), "
+              f"{ne:,} boxes processed ({dc / max(ne, 1) * 1e6:.1f} us CPU each)")
 
 if __name__ == "__main__":
     sys.exit(main())
