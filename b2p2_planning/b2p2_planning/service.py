@@ -23,7 +23,10 @@ class PlannerPool:
 
     def __init__(self, robots_file: str = "", cache_dir: str = "", default_epsilon: float = 1 / 64,
                  min_epsilon: float = 1 / 512, max_planners: int = 8, cluster_size: int = 16,
-                 max_paving_boxes: int = 20_000_000) -> None:
+                 max_paving_boxes: int = 20_000_000, paving_method: str = "sivia") -> None:
+        if paving_method not in ("sivia", "contractors"):
+            raise ValueError(f"paving_method must be 'sivia' or 'contractors', got {paving_method!r}")
+        self.paving_method = paving_method
         self.named = load_robot_configs(robots_file or None)
         self.cache_dir = cache_dir or None
         self.default_epsilon = default_epsilon
@@ -72,7 +75,7 @@ class PlannerPool:
             self._planners.move_to_end(key)
             return self._planners[key], False
         pl = Planner(cached_pave(cfg, eps, directory=self.cache_dir, progress=False,
-                                 max_boxes=self.max_paving_boxes), self.cluster_size)
+                                 max_boxes=self.max_paving_boxes, method=self.paving_method), self.cluster_size)
         pl.config = cfg  # keep names / offsets of this configuration
         self._planners[key] = pl
         while len(self._planners) > self.max_planners:

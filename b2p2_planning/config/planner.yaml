@@ -10,3 +10,4 @@ planner:
     cluster_size: 16
     max_paving_boxes: 20000000
     diagnostics_period: 1.0
+    paving_method: "sivia"      # or "contractors" (per-envelope Algorithm 3, forward-backward contractors)

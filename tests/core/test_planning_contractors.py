@@ -277,3 +277,15 @@ def test_plan_cli_method_contractors(tmp_path, capsys) -> None:
     rc = plan_cli.main(["--cache-dir", str(tmp_path), "plan", "--robot", "thesis_1stage_joined", "--method",
                         "contractors", "--start=0.9,16.2", "--goal=-0.9,16.2"])
     assert rc == 0 and capsys.readouterr().out.startswith("OK")
+
+
+def test_planner_pool_paving_method(tmp_path) -> None:
+    pytest.importorskip("b2p2_planning.service")
+    from b2p2_planning.service import PlannerPool
+
+    with pytest.raises(ValueError):
+        PlannerPool(cache_dir=str(tmp_path), paving_method="magic")
+    pool = PlannerPool(cache_dir=str(tmp_path), paving_method="contractors")
+    cfg, eps = pool.named["thesis_1stage"]
+    pl, built = pool.planner(cfg, eps)
+    assert built and pl.paving.stats["method"] == "contractors" and pl.graph.n_components == 2

@@ -34,6 +34,8 @@ PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
     "max_paving_boxes": (20_000_000, "largest SIVIA frontier a request may need (memory bound); beyond: "
                          "INTERNAL_ERROR 'paving too large'", (1000, 200_000_000)),
     "diagnostics_period": (1.0, "period of /diagnostics, s", (0.1, 60.0)),
+    "paving_method": ("sivia", "'sivia' (union SIVIA, Algorithm 2) or 'contractors' (per-envelope Algorithm 3 "
+                      "with forward-backward contractors, merged; slower); anything else: error, sivia", None),
 }
 
 
@@ -92,8 +94,12 @@ def _make_node_class():
                     d.integer_range = [IntegerRange(from_value=int(rng[0]), to_value=int(rng[1]), step=1)]
                 self.declare_parameter(name, default, d)
             p = {n: self.get_parameter(n).value for n in PARAMETERS}
+            method = str(p["paving_method"])
+            if method not in ("sivia", "contractors"):
+                self.get_logger().error(f"paving_method {method!r} is not 'sivia' or 'contractors': using 'sivia'")
+                method = "sivia"
             self.pool = PlannerPool(p["robots_file"], p["cache_dir"], p["default_epsilon"], p["min_epsilon"],
-                                    p["max_planners"], p["cluster_size"], p["max_paving_boxes"])
+                                    p["max_planners"], p["cluster_size"], p["max_paving_boxes"], method)
             self.counters = {"requests": 0, **{c.name.lower(): 0 for c in PlanError}}
             self.last_error = ""
             for name in filter(None, (s.strip() for s in str(p["precompute"]).split(","))):
