@@ -289,3 +289,19 @@ def test_planner_pool_paving_method(tmp_path) -> None:
     cfg, eps = pool.named["thesis_1stage"]
     pl, built = pool.planner(cfg, eps)
     assert built and pl.paving.stats["method"] == "contractors" and pl.graph.n_components == 2
+
+
+def test_numpy_asin_acos_error_is_below_the_assumed_bound() -> None:
+    """ASIN_ABS_ERR (2^-46) covers numpy's arcsin / arccos, measured against 120-bit mpmath,
+    near +-1 (where the derivative is unbounded) included."""
+    from b2p2_core.planning.contractors import ASIN_ABS_ERR
+
+    rng = np.random.default_rng(8)
+    x = np.concatenate([rng.uniform(-1, 1, 3000), 1 - 10.0 ** -rng.uniform(1, 16, 500),
+                        -1 + 10.0 ** -rng.uniform(1, 16, 500), [-1.0, 0.0, 1.0]])
+    worst = 0.0
+    with mpmath.workprec(120):
+        for v in x:
+            for f, g in ((np.arcsin, mpmath.asin), (np.arccos, mpmath.acos)):
+                worst = max(worst, abs(float(mpmath.mpf(float(f(v))) - g(mpmath.mpf(float(v))))))
+    assert worst < ASIN_ABS_ERR / 8, worst
