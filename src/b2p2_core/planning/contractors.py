@@ -63,6 +63,13 @@ def div(a: IB, b: IB) -> IB:
     return np.where(ok, lo, -np.inf), np.where(ok, hi, np.inf)
 
 
+def div_const(a: IB, c: float) -> IB:
+    """[a] / c for a float constant c != 0, outward rounded (infinite bounds stay infinite)."""
+    lo, hi = (a[0] / c, a[1] / c) if c > 0 else (a[1] / c, a[0] / c)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(lo), ia.down(lo), lo), np.where(np.isfinite(hi), ia.up(hi), hi)
+
+
 def _sub(a: IB, b: IB) -> IB:
     with np.errstate(invalid="ignore", over="ignore"):
         lo, hi = a[0] - b[1], a[1] - b[0]
@@ -167,7 +174,7 @@ class EnvelopeContractor:
         f = _meet(f, *div(t, p))
         # p = ℓ_a ℓ_b
         if a == 0:
-            self._set_link(q, b, div(p, (np.full_like(p[0], self.B),) * 2))
+            self._set_link(q, b, div_const(p, self.B))
         else:
             self._set_link(q, a, div(p, lb))
             self._set_link(q, b, div(p, la))
@@ -194,7 +201,7 @@ class EnvelopeContractor:
                 s = c
             else:
                 s = _meet(scaled[i], *_sub(c, _sum([v for j, v in enumerate(scaled) if j != i])))
-            t = _meet(fw[-1], *(_scale(s, coef) if abs(coef) == 1 else div(s, (np.full_like(s[0], float(coef)),) * 2)))
+            t = _meet(fw[-1], *(_scale(s, coef) if abs(coef) == 1 else div_const(s, float(coef))))
             self._bwd_term(q, a, b, fw, t, "sin")
 
     def revise_perimeter(self, q: list[IB], tlo: float, thi: float) -> None:
@@ -239,7 +246,7 @@ class EnvelopeContractor:
                                           ia.up(np.sqrt(np.maximum(t[1], 0.0)))))
                 else:
                     a, b, coef, fw, _ = cr[i - len(sq)]
-                    tt = _meet(fw[-1], *div(t, (np.full_like(t[0], float(coef)),) * 2))
+                    tt = _meet(fw[-1], *div_const(t, float(coef)))
                     self._bwd_term(q, a, b, fw, tt, "cos")
 
     # -- contractors ---------------------------------------------------------------------
