@@ -132,3 +132,38 @@ def test_plan_path_codes_and_recovery(planner) -> None:
     vals = {kv.key: kv.value for kv in st.values}
     assert int(vals["malformed_request"]) == len(malformed) and int(vals["ok"]) >= 3
     assert int(vals["internal_error"]) == 1 and int(vals["different_components"]) == 1
+
+
+def test_paving_method_contractors_over_dds(processes, tmp_path) -> None:
+    """paving_method:=contractors: Fig. 4.21 b planned through the flat posture (merged per-envelope
+    contractor pavings) and verified by the exact checker; Fig. 4.21 a still two components."""
+    processes.start([executable("b2p2_planning", "planner"), "--ros-args", "-p", f"cache_dir:={tmp_path}",
+                     "-p", "paving_method:=contractors"], name="planner_contractors")
+    from b2p2_msgs.srv import PlanPath
+
+    from b2p2_core.planning.checker import ExactChecker
+    from b2p2_core.planning.model import VgstvConfig
+
+    half = math.pi / 2
+    with spinning_node("planning_test_client_c") as (node, spin):
+        cli = node.create_client(PlanPath, "plan_path")
+        wait_for(cli.service_is_ready, 60.0, spin, "plan_path service")
+
+        def call(q2_low: float):
+            req = PlanPath.Request()
+            req.robot.stages, req.robot.base_length = 1, 9.75
+            req.robot.lower, req.robot.upper = [-half, q2_low], [half, 20.0]
+            req.robot.track_min, req.robot.track_max = 49.0, 50.0
+            req.start, req.goal, req.epsilon = [0.9, 16.2], [-0.9, 16.2], 1 / 256
+            fut = cli.call_async(req)
+            wait_for(fut.done, 60.0, spin, "plan_path response")
+            return fut.result()
+
+        ok = call(15.0)
+        assert ok.success, ok.message
+        pts = np.array([p.positions for p in ok.trajectory.points])
+        assert {"H123", "H132"} <= set(ok.waypoint_envelopes)
+        chk = ExactChecker(VgstvConfig(1, 9.75, (-half, 15.0), (half, 20.0), 49.0, 50.0))
+        assert chk.check_path(pts, [np.ones(len(chk.names), bool)] * (len(pts) - 1),
+                              list(ok.waypoint_envelopes)).ok
+        assert call(16.0).error_code == PlanPath.Response.DIFFERENT_COMPONENTS
