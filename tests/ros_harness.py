@@ -87,6 +87,15 @@ class Process:
         return self.proc.wait(timeout=timeout)
 
 
+def installed_executable(package: str, executable: str) -> str:
+    """Where `ros2 run package executable` finds it: <ament prefix>/lib/<package>/<executable>."""
+    from ament_index_python.packages import get_package_prefix
+
+    path = Path(get_package_prefix(package)) / "lib" / package / executable
+    assert path.is_file(), f"{package}/{executable}: no executable at {path}"
+    return str(path)
+
+
 def python_node(module_or_script: str, *args: str) -> list[str]:
     """argv that runs a Python module (``-m pkg.mod``) or script with this interpreter."""
     if module_or_script.endswith(".py"):

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from ros_harness import ROOT, Process
+from ros_harness import ROOT, Process, installed_executable
 
 pytest.importorskip("pybullet")
 rosbags_reader = pytest.importorskip("rosbags.rosbag2")
@@ -31,9 +31,7 @@ EXPECTED_TOPICS = {
 
 
 def _bringup(run_dir: Path, *extra: str) -> list[str]:
-    from ament_index_python.packages import get_package_prefix
-
-    exe = Path(get_package_prefix("b2p2_control")) / "lib" / "b2p2_control" / "bringup"
+    exe = installed_executable("b2p2_control", "bringup")
     return [str(exe), "--mode", "sim", "--run-dir", str(run_dir), "--joystick", "no", *extra]
 
 

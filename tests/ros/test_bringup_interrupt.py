@@ -8,15 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from ros_harness import Process, wait_for
+from ros_harness import Process, installed_executable, wait_for
 
 pytest.importorskip("pybullet")
 
 
 def _bringup(run_dir: Path) -> list[str]:
-    from ament_index_python.packages import get_package_prefix
-
-    exe = Path(get_package_prefix("b2p2_control")) / "lib" / "b2p2_control" / "bringup"
+    exe = installed_executable("b2p2_control", "bringup")
     return [str(exe), "--mode", "sim", "--run-dir", str(run_dir), "--joystick", "no",
             "--set", "world=3x0.20x0.25", "--set", "steps=3"]
 

@@ -21,12 +21,7 @@ from ros_harness import ROOT, spinning_node, wait_for
 pytest.importorskip("rclpy")
 
 
-def executable(pkg: str, exe: str) -> str:
-    from ament_index_python.packages import get_package_prefix
-
-    path = Path(get_package_prefix(pkg)) / "lib" / pkg / exe
-    assert path.is_file(), f"{path} missing: run ./b2p2 setup"
-    return str(path)
+from ros_harness import installed_executable as executable  # noqa: E402
 
 
 def test_help_exits_quickly():

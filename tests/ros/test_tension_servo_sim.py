@@ -31,10 +31,7 @@ def wait_for(cond, timeout, spin, what):
         raise AssertionError(f"{exc}; last state: {s}") from None
 
 
-def executable(pkg: str, exe: str) -> str:
-    from ament_index_python.packages import get_package_prefix
-
-    return str(Path(get_package_prefix(pkg)) / "lib" / pkg / exe)
+from ros_harness import installed_executable as executable  # noqa: E402
 
 
 def test_servo_drives_the_simulator_without_tension_events(processes, tmp_path):

@@ -20,12 +20,7 @@ pytest.importorskip("rclpy")
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def executable(pkg: str, exe: str) -> str:
-    from ament_index_python.packages import get_package_prefix
-
-    path = Path(get_package_prefix(pkg)) / "lib" / pkg / exe
-    assert path.is_file(), f"{path} missing: run ./b2p2 setup"
-    return str(path)
+from ros_harness import installed_executable as executable  # noqa: E402
 
 
 def test_signal_sends_a_final_hold_then_exits_cleanly(processes):
