@@ -30,7 +30,7 @@ import mpmath
 import numpy as np
 
 from .envelopes import compile_model
-from .model import VgstvConfig
+from .model import VgstvConfig, hull_order_of
 
 PREC = 113
 
@@ -187,23 +187,7 @@ class ExactChecker:
 
     def hull_order(self, q) -> list[int]:
         with mpmath.workprec(self.prec):
-            pts = sorted((p[0], p[1], i) for i, p in enumerate(self.wheels(q)))
-
-            def cross(o, a, b):
-                return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-            lower, upper = [], []
-            for p in pts:
-                while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-                    lower.pop()
-                lower.append(p)
-            for p in reversed(pts):
-                while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-                    upper.pop()
-                upper.append(p)
-            hull = [p[2] for p in lower[:-1] + upper[:-1]]
-            k = hull.index(min(hull))
-            return hull[k:] + hull[:k]
+            return hull_order_of(self.wheels(q))
 
     def hull_perimeter(self, q):
         with mpmath.workprec(self.prec):

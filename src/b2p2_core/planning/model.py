@@ -18,6 +18,7 @@ import hashlib
 import json
 import math
 from dataclasses import dataclass, field
+from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -133,12 +134,14 @@ def wheel_positions(cfg: VgstvConfig, q: ArrayLike) -> NDArray[np.float64]:
     return np.concatenate([zero, np.cumsum(steps, axis=-2)], axis=-2)
 
 
-def convex_hull_order(points: NDArray[np.float64]) -> list[int]:
-    """Indices of the strict convex hull, counter-clockwise from the lowest index (monotone chain)."""
-    pts = [(float(x), float(y), i) for i, (x, y) in enumerate(points)]
-    pts.sort()
+def hull_order_of(points: Sequence[tuple[Any, Any]]) -> list[int]:
+    """Indices of the strict convex hull, counter-clockwise from the lowest index (monotone chain).
 
-    def cross(o, a, b) -> float:
+    Generic over the number type: floats here, mpmath numbers in the exact checker.
+    """
+    pts = sorted((x, y, i) for i, (x, y) in enumerate(points))
+
+    def cross(o: Any, a: Any, b: Any) -> Any:
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
     lower: list = []
@@ -154,6 +157,11 @@ def convex_hull_order(points: NDArray[np.float64]) -> list[int]:
     hull = [p[2] for p in lower[:-1] + upper[:-1]]
     k = hull.index(min(hull))
     return hull[k:] + hull[:k]
+
+
+def convex_hull_order(points: NDArray[np.float64]) -> list[int]:
+    """Indices of the strict convex hull of float points (see :func:`hull_order_of`)."""
+    return hull_order_of([(float(x), float(y)) for x, y in points])
 
 
 def hull_perimeter(cfg: VgstvConfig, q: ArrayLike) -> float:
