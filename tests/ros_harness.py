@@ -32,12 +32,16 @@ def isolate_ros_environment(domain_id: int) -> None:
 
 
 def wait_for(condition: Callable[[], bool], timeout: float, spin: Callable[[float], None] | None = None,
-             what: str = "condition") -> None:
-    """Spin (or poll) until ``condition()`` is true; AssertionError after ``timeout`` s."""
+             what: str = "condition", context: Callable[[], str] | None = None) -> None:
+    """Spin (or poll) until ``condition()`` is true; AssertionError after ``timeout`` s.
+
+    ``context()``, if given, is appended to the failure message (e.g. a node's last state).
+    """
     deadline = time.monotonic() + timeout
     while not condition():
         if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout:.1f} s waiting for {what}")
+            extra = f"; {context()}" if context is not None else ""
+            raise AssertionError(f"timed out after {timeout:.1f} s waiting for {what}{extra}")
         if spin is not None:
             spin(0.02)
         else:

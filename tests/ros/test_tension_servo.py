@@ -24,14 +24,14 @@ pytest.importorskip("rclpy")
 _LAST_STATE: list = []
 
 
+def _last_state() -> str:
+    st = _LAST_STATE[-1] if _LAST_STATE else None
+    return f"last state: holding={getattr(st, 'holding', None)} reason={getattr(st, 'hold_reason', None)!r}"
+
+
 def wait_for(cond, timeout, spin, what):
     """ros_harness.wait_for, with the servo's last hold reason in the failure message."""
-    try:
-        _wait_for(cond, timeout, spin, what)
-    except AssertionError as exc:
-        st = _LAST_STATE[-1] if _LAST_STATE else None
-        raise AssertionError(f"{exc}; last state: holding={getattr(st, 'holding', None)} "
-                             f"reason={getattr(st, 'hold_reason', None)!r}") from None
+    _wait_for(cond, timeout, spin, what, context=_last_state)
 
 
 def executable(pkg: str, exe: str) -> str:

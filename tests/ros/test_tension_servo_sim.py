@@ -24,11 +24,7 @@ _STATES: list = []
 
 def wait_for(cond, timeout, spin, what):
     """ros_harness.wait_for, with the servo's last state in the failure message."""
-    try:
-        _wait_for(cond, timeout, spin, what)
-    except AssertionError as exc:
-        s = _STATES[-1] if _STATES else None
-        raise AssertionError(f"{exc}; last state: {s}") from None
+    _wait_for(cond, timeout, spin, what, context=lambda: f"last state: {_STATES[-1] if _STATES else None}")
 
 
 from ros_harness import installed_executable as executable  # noqa: E402
