@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -106,6 +106,34 @@ class TrainResult:
     cpu_time: float = 0.0
 
 
+class _Run:
+    """Bookkeeping shared by the optimisers: best so far, learning curve, timing, result."""
+
+    def __init__(self, method: str, seed: int, evaluator: Evaluator, best_w: np.ndarray,
+                 callback: Callable[[int, History], None] | None) -> None:
+        self.method, self.seed, self.evaluator, self.callback = method, seed, evaluator, callback
+        self.hist = History()
+        self.best_w, self.best_f = best_w.copy(), -np.inf
+        self.t0, self.c0 = time.perf_counter(), time.process_time()
+        self.start_evals = evaluator.evaluations
+
+    def record(self, gen: int, pop: np.ndarray, f: np.ndarray, res: Any) -> int:
+        """Log generation ``gen``; returns the index of its best individual."""
+        k = int(np.argmax(f))
+        if f[k] > self.best_f:
+            self.best_f, self.best_w = float(f[k]), pop[k].copy()
+        self.hist.rows.append((gen, float(f.mean()), float(f[k]), self.best_f, float(res.success.mean()),
+                               self.evaluator.evaluations - self.start_evals, time.perf_counter() - self.t0))
+        if self.callback:
+            self.callback(gen, self.hist)
+        return k
+
+    def result(self) -> TrainResult:
+        return TrainResult(self.method, self.seed, self.best_w, self.best_f, self.hist,
+                           time.perf_counter() - self.t0, self.evaluator.evaluations - self.start_evals,
+                           time.process_time() - self.c0)
+
+
 def roulette_reproduction(pop: np.ndarray, f: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Algorithm 8: every gene of every new individual drawn from a per-gene roulette.
 
@@ -125,20 +153,10 @@ def train_ga(evaluator: Evaluator, seed: int, generations: int = 40, popsize: in
     """The thesis GA (Algorithms 7-8): U[-1, 1] genes, per-gene roulette, elitism, 10 % mutation."""
     rng = np.random.default_rng(seed)
     pop = rng.uniform(-1.0, 1.0, (popsize, N_WEIGHTS))
-    hist = History()
-    best_w, best_f = pop[0].copy(), -np.inf
-    t0 = time.perf_counter()
-    c0 = time.process_time()
-    start_evals = evaluator.evaluations
+    run = _Run("ga", seed, evaluator, pop[0], callback)
     for gen in range(generations):
         f, res = evaluator(pop, noise_seed=seed * 10007 + gen)
-        k = int(np.argmax(f))
-        if f[k] > best_f:
-            best_f, best_w = float(f[k]), pop[k].copy()
-        hist.rows.append((gen, float(f.mean()), float(f[k]), best_f, float(res.success.mean()),
-                          evaluator.evaluations - start_evals, time.perf_counter() - t0))
-        if callback:
-            callback(gen, hist)
+        k = run.record(gen, pop, f, res)
         if gen == generations - 1:
             break
         new = roulette_reproduction(pop, f, rng)
@@ -148,8 +166,7 @@ def train_ga(evaluator: Evaluator, seed: int, generations: int = 40, popsize: in
         gene = rng.integers(0, N_WEIGHTS, size=n_mut)
         new[who, gene] = rng.uniform(-1.0, 1.0, size=n_mut)
         pop = new
-    return TrainResult("ga", seed, best_w, best_f, hist, time.perf_counter() - t0, evaluator.evaluations - start_evals,
-                       time.process_time() - c0)
+    return run.result()
 
 
 def train_cmaes(evaluator: Evaluator, seed: int, generations: int = 40, popsize: int = 100,
@@ -162,24 +179,13 @@ def train_cmaes(evaluator: Evaluator, seed: int, generations: int = 40, popsize:
               "maxiter": generations, "tolfun": 0, "tolx": 0, "tolflatfitness": 10**9, "tolstagnation": 10**9})
     x0 = np.random.default_rng(seed).uniform(-0.5, 0.5, N_WEIGHTS)
     es = cma.CMAEvolutionStrategy(x0, sigma0, opts)
-    hist = History()
-    best_w, best_f = x0.copy(), -np.inf
-    t0 = time.perf_counter()
-    c0 = time.process_time()
-    start_evals = evaluator.evaluations
+    run = _Run("cmaes", seed, evaluator, x0, callback)
     for gen in range(generations):
         pop = np.asarray(es.ask())
         f, res = evaluator(pop, noise_seed=seed * 10007 + gen)
         es.tell(list(pop), list(-f))
-        k = int(np.argmax(f))
-        if f[k] > best_f:
-            best_f, best_w = float(f[k]), pop[k].copy()
-        hist.rows.append((gen, float(f.mean()), float(f[k]), best_f, float(res.success.mean()),
-                          evaluator.evaluations - start_evals, time.perf_counter() - t0))
-        if callback:
-            callback(gen, hist)
-    return TrainResult("cmaes", seed, best_w, best_f, hist, time.perf_counter() - t0, evaluator.evaluations - start_evals,
-                       time.process_time() - c0)
+        run.record(gen, pop, f, res)
+    return run.result()
 
 
 def train(method: str, evaluator: Evaluator, seed: int, generations: int = 40, popsize: int = 100,
