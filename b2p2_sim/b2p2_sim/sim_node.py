@@ -3,6 +3,9 @@
 Threads: the physics loop owns pybullet and runs in the main thread; an executor spins
 the node's callbacks in a background thread; callbacks only hand data over under a lock.
 All stamps are simulation time (the node is the clock source: it ignores use_sim_time).
+/diagnostics is published by the physics loop itself once per wall-clock second
+(``diagnostics_period``), so its counters are read without locks and its period does not
+depend on the real-time factor.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from typing import Any
 
 import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
@@ -72,6 +76,7 @@ class SimNode(Node):
         noise = p("sensor_noise", True, "add the sensors' noise")
         seed = p("seed", 0, "random seed of the sensor noise", 0, 2**31 - 1)
         self.max_sim_time = p("max_sim_time", 0.0, "s of simulated time after which the node exits; 0 = never", 0.0, 1e9)
+        self.diag_period = p("diagnostics_period", 1.0, "s (wall clock) between /diagnostics messages", 0.1, 60.0)
 
         if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
             # pybullet's GUI would print "cannot connect to X server" and end the process.
@@ -98,12 +103,20 @@ class SimNode(Node):
         self.pending_cmds: list[ActuatorCommand] = []
         self.rerail_requests: list[threading.Event] = []
         self.last_cmd_time = -math.inf
-        self.bad_commands = 0
+        self.bad_commands = 0  # motor commands rejected: unknown joint or mode (counted per MotorCommand)
+        self.nan_setpoints = 0  # velocity / position set-points not finite: ignored, the last command kept
+        self.commands = 0  # ActuatorCommand messages consumed
+        self.last_rejection = ""
+        self.tension_events = 0
+        self.step_overruns = 0  # loop iterations that ended behind the real-time schedule (rtf > 0)
+        self.pace_resets = 0  # times the loop fell > 0.5 s behind and gave up catching up
+        self._diag_last: tuple[float, float, int, int, int] | None = None  # wall, sim, steps, rejected, nan
 
         self.clock_pub = self.create_publisher(Clock, "/clock", 10)
         self.gt_pub = self.create_publisher(GroundTruth, "sim/ground_truth", 10)
         ev_qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.ev_pub = self.create_publisher(TensionEvent, "sim/tension_events", ev_qos)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.js_pub = None
         if self.direct_io:
             self.js_pub = self.create_publisher(JointState, "joint_states", 10)
@@ -159,18 +172,23 @@ class SimNode(Node):
             if self.devices is not None:
                 self.devices.resync()
             ev.set()
+        self.commands += len(cmds)
         for msg in cmds:
             for m in msg.motors:
                 try:
                     if m.mode not in (MODE_DISABLED, MODE_VELOCITY, MODE_POSITION, MODE_HOLD):
                         raise ValueError(f"unknown mode {m.mode}")
                     if m.mode in (MODE_VELOCITY, MODE_POSITION) and not math.isfinite(m.setpoint):
-                        continue  # NaN: keep the command
+                        if m.name not in self.sim.motors:
+                            raise KeyError(f"unknown motor {m.name!r}")
+                        self.nan_setpoints += 1  # NaN / inf: ignored, the motor keeps its last command
+                        continue
                     self.sim.set_motor(m.name, m.mode, m.setpoint if math.isfinite(m.setpoint) else 0.0,
                                        m.velocity_limit if math.isfinite(m.velocity_limit) else 0.0)
                     self.last_cmd_time = self.sim.time
                 except (KeyError, ValueError) as exc:
                     self.bad_commands += 1
+                    self.last_rejection = f"{m.name!r}: {exc}"
                     self.get_logger().warn(f"actuators/command rejected ({self.bad_commands} so far): {exc}",
                                            throttle_duration_sec=2.0)
         for ev in rer:
@@ -211,6 +229,7 @@ class SimNode(Node):
 
     def publish_events(self) -> None:
         evs, self.sim.pending_events = self.sim.pending_events, []
+        self.tension_events += len(evs)
         for e in evs:
             m = TensionEvent()
             m.header.stamp = stamp(e.time)
@@ -222,6 +241,48 @@ class SimNode(Node):
             self.get_logger().warn(f"track tension event {e.kind.name}: perimeter {e.perimeter:.4f} m "
                                    f"(band [{e.perimeter_min:.4f}, {e.perimeter_max:.4f}]) at θ={e.theta:.3f} l={e.elongation:.3f}")
 
+    def publish_diagnostics(self, wall: float) -> None:
+        """One DiagnosticStatus "b2p2_sim: simulation" (hardware_id "b2p2").
+
+        Level ERROR while the robot is tipped over (latched) or a track is derailed, else
+        WARN when motor commands were rejected or NaN set-points ignored since the last
+        message, or when the loop achieved < 80 % of a non-zero real_time_factor; else OK.
+        """
+        sim = self.sim
+        steps, rejected, nan = sim.steps, self.bad_commands, self.nan_setpoints
+        last = self._diag_last or (wall, sim.time, steps, rejected, nan)
+        self._diag_last = (wall, sim.time, steps, rejected, nan)
+        d_wall, d_sim = wall - last[0], sim.time - last[1]
+        rtf = d_sim / d_wall if d_wall > 0 else math.nan
+        new_rej, new_nan = rejected - last[3], nan - last[4]
+        tipped, derailed = bool(sim.gt.tipped), bool(sim.tension.derailed)
+        st = DiagnosticStatus(name="b2p2_sim: simulation", hardware_id="b2p2")
+        if tipped or derailed:
+            st.level = DiagnosticStatus.ERROR
+            st.message = " and ".join(t for t, on in (("tipped over", tipped), ("track derailed", derailed)) if on)
+        elif new_rej or new_nan:
+            st.level = DiagnosticStatus.WARN
+            st.message = f"{new_rej} motor commands rejected, {new_nan} NaN set-points ignored in the last {d_wall:.1f} s"
+        elif self.rtf > 0 and rtf < 0.8 * self.rtf:
+            st.level = DiagnosticStatus.WARN
+            st.message = f"behind real time: achieved real-time factor {rtf:.2f} < target {self.rtf:g}"
+        else:
+            st.level = DiagnosticStatus.OK
+            st.message = f"running, real-time factor {rtf:.2f}"
+        values = {
+            "world": self.world.name, "sim_time": f"{sim.time:.3f}", "physics_steps": steps,
+            "physics_steps_per_s": f"{(steps - last[2]) / d_wall:.0f}" if d_wall > 0 else "nan",
+            "real_time_factor_target": self.rtf, "real_time_factor_achieved": f"{rtf:.3f}",
+            "step_overruns": self.step_overruns, "pace_resets": self.pace_resets,
+            "actuator_commands": self.commands, "rejected_commands": rejected,
+            "nan_setpoints_ignored": nan, "last_rejection": self.last_rejection,
+            "tension_events": self.tension_events, "derailed": derailed, "tipped_over": tipped,
+            "direct_io": self.direct_io}
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = stamp(sim.time)
+        self.diag_pub.publish(arr)
+
     def run(self) -> None:
         """The physics loop (main thread) until shutdown."""
         sim = self.sim
@@ -230,6 +291,7 @@ class SimNode(Node):
         next_js = 0.0
         self._pace_reset = True
         wall0 = sim0 = 0.0
+        next_diag = time.monotonic()
         while rclpy.ok(context=self.context):
             if self._pace_reset:
                 wall0, sim0 = time.monotonic(), sim.time
@@ -250,12 +312,19 @@ class SimNode(Node):
             if self.max_sim_time > 0 and sim.time >= self.max_sim_time:
                 self.get_logger().info(f"max_sim_time {self.max_sim_time} s reached")
                 break
+            now = time.monotonic()
+            if now >= next_diag:
+                next_diag = max(next_diag + self.diag_period, now)
+                self.publish_diagnostics(now)
             if self.rtf > 0:
-                ahead = (sim.time - sim0) / self.rtf - (time.monotonic() - wall0)
+                ahead = (sim.time - sim0) / self.rtf - (now - wall0)
                 if ahead > 0:
                     time.sleep(min(ahead, 0.1))
-                elif ahead < -0.5:  # cannot keep up: do not try to catch up forever
-                    wall0, sim0 = time.monotonic(), sim.time
+                else:
+                    self.step_overruns += 1
+                    if ahead < -0.5:  # cannot keep up: do not try to catch up forever
+                        wall0, sim0 = time.monotonic(), sim.time
+                        self.pace_resets += 1
             elif sim.steps % 64 == 0:
                 time.sleep(0)  # let the executor thread take the GIL
 

@@ -18,3 +18,4 @@
     sensor_noise: true
     seed: 0
     max_sim_time: 0.0             # s; 0 = run until stopped
+    diagnostics_period: 1.0       # s (wall clock) between /diagnostics messages

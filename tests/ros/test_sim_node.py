@@ -34,12 +34,17 @@ class Listener:
         self.js: list = []
         self.ev: list = []
         self.imu: list = []
+        self.diag: list = []  # DiagnosticStatus "b2p2_sim: simulation", oldest first
         node.create_subscription(Clock, "/clock", lambda m: self.clock.append(m.clock.sec + 1e-9 * m.clock.nanosec), 100)
         node.create_subscription(GroundTruth, "sim/ground_truth", self.gt.append, 50)
         node.create_subscription(JointState, "joint_states", self.js.append, 50)
         node.create_subscription(Imu, "imu/chassis", self.imu.append, qos_profile_sensor_data)
         qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         node.create_subscription(TensionEvent, "sim/tension_events", self.ev.append, qos)
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: self.diag.extend(
+            s for s in m.status if s.name == "b2p2_sim: simulation"), 20)
         self.pub = node.create_publisher(ActuatorCommand, "actuators/command", 10)
 
     def command(self, **motors) -> None:
@@ -49,6 +54,9 @@ class Listener:
         for name, (mode, sp) in motors.items():
             msg.motors.append(MotorCommand(name=name, mode=mode, setpoint=float(sp), velocity_limit=0.0))
         self.pub.publish(msg)
+
+    def diag_values(self, k: int = -1) -> dict[str, str]:
+        return {kv.key: kv.value for kv in self.diag[k].values} if self.diag else {}
 
     def drive(self, v: float) -> None:
         from b2p2_msgs.msg import MotorCommand
@@ -70,13 +78,31 @@ def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
         assert set(L.js[-1].name) == {"left_track_joint", "right_track_joint", "front_joint", "elongation_joint"}
         assert L.clock and L.clock[-1] > 0
         assert L.gt[-1].header.frame_id == "odom" and not L.gt[-1].tipped_over
-        # Garbage first: unknown motor, NaN, bad mode -> rejected / ignored, the node goes on.
+        # Garbage first: unknown motor, NaN, bad mode -> rejected / ignored, counted on /diagnostics,
+        # the node goes on. Re-sent until the counters say so: a message published right after our
+        # writer matched may be lost (the sim's reader may not have matched us yet, and the
+        # KEEP_LAST 10 history is overwritten by the drive commands that follow).
         from b2p2_msgs.msg import MotorCommand
 
-        wait_for(lambda: L.pub.get_subscription_count() > 0, 30, spin, "the simulator's actuators/command subscription")
-        L.command(bogus_joint=(MotorCommand.MODE_VELOCITY, 1.0))
-        L.command(left_track_joint=(MotorCommand.MODE_VELOCITY, math.nan))
-        L.command(left_track_joint=(17, 0.3))
+        wait_for(lambda: L.diag and L.diag_values()["rejected_commands"] == "0", 30, spin,
+                 "a clean /diagnostics status from the simulator", context=lambda: str(L.diag_values()))
+        d0 = L.diag_values()
+        assert d0["world"] == "flat" and d0["tipped_over"] == "False" and int(d0["physics_steps"]) > 0
+        assert d0["nan_setpoints_ignored"] == "0"
+
+        def garbage_counted() -> bool:
+            L.command(bogus_joint=(MotorCommand.MODE_VELOCITY, 1.0))
+            L.command(left_track_joint=(MotorCommand.MODE_VELOCITY, math.nan))
+            L.command(left_track_joint=(17, 0.3))
+            d = L.diag_values()
+            return int(d["rejected_commands"]) >= 2 and int(d["nan_setpoints_ignored"]) >= 1
+
+        wait_for(garbage_counted, 30, spin, "garbage counted on /diagnostics", context=lambda: str(L.diag_values()))
+        first_bad = next(s for s in L.diag if dict((kv.key, kv.value) for kv in s.values)["rejected_commands"] != "0")
+        from diagnostic_msgs.msg import DiagnosticStatus
+
+        assert first_bad.level == DiagnosticStatus.WARN and "rejected" in first_bad.message
+        assert L.diag_values()["last_rejection"] != ""
         L.drive(0.3)
         samples: list = []
 
@@ -117,9 +143,19 @@ def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
         assert fut.result().success
         wait_for(lambda: L.clock[-1] > t_reset + 0.5, 20, spin, "time after the reset")
         assert abs(L.gt[-1].pose.position.x) < 0.02 and not L.gt[-1].tipped_over
+        # Valid commands only since the garbage: the counters stand still, no longer WARN for them
+        # (the level may still be WARN for "behind real time" on a loaded machine).
+        n_diag = len(L.diag)
+        wait_for(lambda: len(L.diag) > n_diag, 10, spin, "a /diagnostics status after the reset")
+        d = L.diag_values()
+        bad = L.diag_values(n_diag - 1)
+        assert (d["rejected_commands"], d["nan_setpoints_ignored"]) == (bad["rejected_commands"],
+                                                                          bad["nan_setpoints_ignored"])
+        assert L.diag[-1].level in (DiagnosticStatus.OK, DiagnosticStatus.WARN), L.diag[-1].message
+        assert "rejected" not in L.diag[-1].message, L.diag[-1].message
+        assert int(d["actuator_commands"]) > int(bad["rejected_commands"]) and d["tipped_over"] == "False"
+        assert float(d["real_time_factor_achieved"]) > 0.0
     assert proc.alive(), proc.output()
-    proc.stop()  # flush its (buffered) log
-    assert "actuators/command rejected" in proc.output()
 
 
 def test_tension_events_and_rerail_service(processes, tmp_path) -> None:

@@ -25,7 +25,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                  epilog="Every option is also a ROS parameter (--ros-args -p name:=value); "
                                         "the options win. Parameters: world, physics_config, mass_model, "
                                         "real_time_factor, gui, direct_io, serial_devices, run_dir, ground_truth_rate, "
-                                        "joint_states_rate, command_timeout, initial_theta, sensor_noise, seed, max_sim_time.")
+                                        "joint_states_rate, command_timeout, initial_theta, sensor_noise, seed, max_sim_time, "
+                                        "diagnostics_period (s wall of /diagnostics).")
     ap.add_argument("--world", help="world name (b2p2_sim/config/worlds), YAML path or stair spec like 10x0.20x0.25")
     ap.add_argument("--gui", action="store_true", default=None, help="open the pybullet GUI")
     ap.add_argument("--real-time-factor", type=float, help="1.0 = real time, 0 = as fast as possible")
