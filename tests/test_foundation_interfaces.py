@@ -33,12 +33,19 @@ def test_every_interface_round_trips(processes):
                  and all(node.count_publishers(f"roundtrip/out/{n}") > 0 for n in pubs),
                  timeout=30, spin=spin, what="echo server discovery")
         assert server.alive(), server.output()
-        sent = {}
-        for i, cls in enumerate(msgs):
-            sent[cls.__name__] = fill(cls, 1000 + i)
-            pubs[cls.__name__].publish(sent[cls.__name__])
-        wait_for(lambda: all(received[n] for n in sent), timeout=30, spin=spin,
-                 what="all echoed messages: missing " + ", ".join(n for n in sent if not received[n]))
+        sent = {cls.__name__: fill(cls, 1000 + i) for i, cls in enumerate(msgs)}
+
+        def all_echoed() -> bool:
+            # Re-send (the same content) what has not come back yet: our wait does not prove that
+            # the server's echo publisher has matched our subscription (a volatile writer drops
+            # what it publishes before), nor that its reader has matched our writer.
+            missing = [n for n in sent if not received[n]]
+            for n in missing:
+                pubs[n].publish(sent[n])
+            return not missing
+
+        wait_for(all_echoed, timeout=30, spin=spin,
+                 what="all echoed messages", context=lambda: "missing " + ", ".join(n for n in sent if not received[n]))
         for name, msg in sent.items():
             assert received[name][0] == msg, f"{name} changed in transit"
 

@@ -168,8 +168,10 @@ def test_tension_events_and_rerail_service(processes, tmp_path) -> None:
         L = Listener(node)
         cli = node.create_client(Trigger, "sim/rerail")
         wait_for(lambda: len(L.gt) > 2 and cli.service_is_ready(), 60, spin, "sim up")
-        L.command(elongation_joint=(MotorCommand.MODE_POSITION, 0.0))  # θ = 0, l = 0: slack -> derail
-        wait_for(lambda: any(e.kind == TensionEvent.DERAILED for e in L.ev), 60, spin, "DERAILED event")
+        # θ = 0, l = 0: slack -> derail. Re-sent until it happens: our publisher was created just now
+        # and a message published before it has matched the sim's subscription is lost.
+        wait_for(lambda: (L.command(elongation_joint=(MotorCommand.MODE_POSITION, 0.0)),
+                          any(e.kind == TensionEvent.DERAILED for e in L.ev))[1], 60, spin, "DERAILED event")
         ev = next(e for e in L.ev if e.kind == TensionEvent.DERAILED)
         assert ev.perimeter < ev.perimeter_min and ev.theta == pytest.approx(0.0, abs=0.05)
 
@@ -179,8 +181,8 @@ def test_tension_events_and_rerail_service(processes, tmp_path) -> None:
             return fut.result()
 
         assert not call().success  # still slack
-        L.command(elongation_joint=(MotorCommand.MODE_POSITION, 0.10))
-        wait_for(lambda: any(e.kind == TensionEvent.RECOVERED for e in L.ev), 60, spin, "RECOVERED event")
+        wait_for(lambda: (L.command(elongation_joint=(MotorCommand.MODE_POSITION, 0.10)),
+                          any(e.kind == TensionEvent.RECOVERED for e in L.ev))[1], 60, spin, "RECOVERED event")
         assert call().success
     assert proc.alive(), proc.output()
 
