@@ -40,8 +40,12 @@ def test_pressing_the_front_part_down_on_a_high_step_tips_the_robot_over():
     # the front part bent far under the chassis line levers the chassis up: CoG behind the rear contact
     def press(d, b, th):
         return np.where(b > np.radians(5), -1.5, np.where(d < 0.7, np.radians(40), 0.0))
-    res = simulate(press, StairBatch.from_stairs([parse_stair_spec("6x0.25x0.30")]), noise_seeds=None)
+    st = StairBatch.from_stairs([parse_stair_spec("6x0.25x0.30")])
+    res = simulate(press, st, cfg=SimConfig(abort_inclination=None), noise_seeds=None)
     assert res.tipped[0] and not res.success[0]
+    # with the climber's safety layer (the node's 65 deg margin) it stops before that
+    safe = simulate(press, st, noise_seeds=None)
+    assert safe.aborted[0] and not safe.tipped[0] and not safe.success[0]
 
 
 def test_batch_gives_the_same_results_as_one_by_one():

@@ -35,6 +35,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--simulator", choices=("quasi-static", "pybullet"), default="quasi-static")
     p.add_argument("--timeout", type=float, default=150.0, help="pybullet: simulated seconds per stair")
     p.add_argument("--picture", default=None, help="PNG of the climb on the first stair")
+    p.add_argument("--max-inclination-deg", type=float, default=65.0,
+                   help="the climber's tip-over margin (the stair_climber node's max_inclination_deg, default 65): "
+                        "beyond it the climber disengages and the robot stops; 0 = no safety layer")
     return p
 
 
@@ -51,6 +54,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from b2p2_core.climbing.artifact import default_weights_path, load_weights
     from b2p2_core.climbing.evaluation import evaluate, grid_table
     from b2p2_core.climbing.network import NetworkPolicy, hand_policy
+    from b2p2_core.climbing.simulator import SimConfig
     from b2p2_core.climbing.stairsets import random_stairs, thesis_grid
     from b2p2_core.stairs import parse_stair_spec
 
@@ -84,11 +88,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"\n== {kind} (pybullet) ==")
             ok = tips = 0
             for st in stairs:
-                o = run_stair(w, spec, st, timeout=args.timeout, seed=args.seed)
+                o = run_stair(w, spec, st, timeout=args.timeout, seed=args.seed,
+                              max_inclination=math.radians(args.max_inclination_deg or 180.0))
                 ok += o.success
                 tips += o.tipped
                 print(f"{(st.name or 'stair')[:32]:<32} {o.n_steps:>5} {o.steps_climbed:>7} "
-                      f"{'OK' if o.success else ('TIPPED' if o.tipped else 'NOK'):>8} "
+                      f"{'OK' if o.success else 'TIPPED' if o.tipped else 'ABORTED' if 'margin' in o.reason else 'NOK':>8} "
                       f"{math.degrees(o.max_inclination):>7.1f}° {o.time:>6.1f}s  {o.reason}", flush=True)
             print(f"success {ok}/{len(stairs)} ({100 * ok / len(stairs):.1f} %), tip-overs {tips}")
         return 0
@@ -96,7 +101,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"controller: {label}; simulator: quasi-static")
     first = True
     for kind, stairs in sets:
-        ev = evaluate(policy, stairs, noise_seed=noise, record=bool(args.picture) and first)
+        cfg = SimConfig(abort_inclination=math.radians(args.max_inclination_deg) if args.max_inclination_deg > 0 else None)
+        ev = evaluate(policy, stairs, cfg=cfg, noise_seed=noise, record=bool(args.picture) and first)
         print(f"\n== {kind} ==")
         print(ev.table() if kind != "random" or len(stairs) <= 30 else ev.table().splitlines()[-1])
         if kind == "grid":

@@ -32,12 +32,13 @@ class Evaluation:
         lines = [f"{'stair':<32} {'steps':>5} {'climbed':>7} {'result':>8} {'beta_max':>8} {'rate_max':>8} {'time':>6}",
                  "-" * 80]
         for i, s in enumerate(self.stairs):
-            outcome = "OK" if r.success[i] else ("TIPPED" if r.tipped[i] else ("STUCK" if r.stuck[i] else "BUDGET"))
+            outcome = ("OK" if r.success[i] else "TIPPED" if r.tipped[i] else "ABORTED" if r.aborted[i]
+                       else "STUCK" if r.stuck[i] else "BUDGET")
             lines.append(f"{(s.name or 'stair')[:32]:<32} {len(s.steps):>5} {int(r.steps_climbed[i]):>7} {outcome:>8} "
                          f"{np.degrees(r.beta_max[i]):>7.1f}° {np.degrees(r.beta_rate_max[i]):>6.0f}°/s {r.time[i]:>5.1f}s")
         lines.append("-" * 80)
         lines.append(f"success {int(r.success.sum())}/{len(self.stairs)} ({100 * self.success_rate:.1f} %), "
-                     f"tip-overs {self.tipovers}")
+                     f"tip-overs {self.tipovers}, aborted by the safety margin {int(r.aborted.sum())}")
         return "\n".join(lines)
 
 

@@ -34,7 +34,11 @@ class PybulletOutcome:
 
 
 def run_stair(weights: np.ndarray, spec: NetworkSpec, stair: Stair, timeout: float = 120.0,
-              speed: float = 0.20, seed: int = 0) -> PybulletOutcome:
+              speed: float = 0.20, seed: int = 0, max_inclination: float = ClimberConfig.max_inclination,
+              settle_time: float = 3.0) -> PybulletOutcome:
+    """Climb ``stair`` with the node's logic; ``max_inclination`` is its tip-over margin (rad,
+    the node's default). After a disengage the robot is watched for ``settle_time`` s (sim
+    time) with the tracks stopped: it either stays up (not a tip-over) or falls."""
     from ..sim.engine import Simulation
     from ..sim.sensors import SensorConfig, SimSensors
     from ..sim.world import world_from_mapping
@@ -45,7 +49,7 @@ def run_stair(weights: np.ndarray, spec: NetworkSpec, stair: Stair, timeout: flo
         sensors = SimSensors(sim, SensorConfig(seed=seed))
         core = ClimberCore(weights, spec, ClimberConfig(forward_speed=speed, distance_reference="sensor",
                                                         sensor_timeout=1e9, done_time=1e9,
-                                                        max_inclination=math.radians(80.0)))
+                                                        max_inclination=max_inclination))
         dt = sim.params.time_step
         per = max(1, int(round(0.05 / dt)))
         nos = world.nosings()
@@ -66,7 +70,14 @@ def run_stair(weights: np.ndarray, spec: NetworkSpec, stair: Stair, timeout: flo
                 engaged = ok
             out = core.step(now)
             if not out.engaged:
+                # disengaged (the tip-over margin, a fault): the tracks stop, the front part
+                # holds; let the physics run on to see whether the robot stays up
                 sim.command_tracks(0.0, 0.0)
+                sim.command_front(js.position[2], js.position[3])
+                t_end = sim.time + settle_time
+                while sim.time < t_end and not g.tipped_over:
+                    sim.step(per)
+                    g = sim.ground_truth()
                 return PybulletOutcome(False, g.tipped_over, g.steps_climbed, len(stair.steps), sim.time,
                                        g.max_inclination, out.reason)
             err = math.atan2(math.sin(-g.yaw), math.cos(-g.yaw))

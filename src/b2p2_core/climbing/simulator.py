@@ -22,7 +22,10 @@ simulation is ``drive_step`` metres of belt travel (``drive_step / speed`` secon
    projection behind the rearmost contact (or beta beyond ``tip_pitch``) is a tip-over.
 
 The run of an element ends on success (rear axle past the last nosing), tip-over,
-stuck (no progress for ``stuck_time``) or the step budget.
+stuck (no progress for ``stuck_time``), the step budget, or an abort: the controller's
+safety layer (the ``stair_climber`` node's ``ClimberCore``) disengages when the measured
+inclination passes its tip-over margin and the tracks stop; the robot then stays where it
+is unless that pose is statically unstable (then it is a tip-over).
 """
 
 from __future__ import annotations
@@ -61,6 +64,10 @@ class SimConfig:
     goal_margin: float = 0.08  # m past the last nosing for the rear axle: success
     budget_factor: float = 2.5  # step budget = factor x path length / drive_step + 100
     initial_theta: float = 0.0
+    #: The climber's tip-over margin (``ClimberConfig.max_inclination``, node parameter
+    #: ``max_inclination_deg``): |measured beta| beyond it disengages and stops the robot.
+    #: None: no safety layer (the bare network drives on until it tips over).
+    abort_inclination: float | None = float(np.radians(65.0))
 
 
 class Policy(Protocol):
@@ -78,6 +85,7 @@ class SimResult:
     success: np.ndarray  # bool
     tipped: np.ndarray  # bool
     stuck: np.ndarray  # bool
+    aborted: np.ndarray  # bool: the safety layer stopped the robot (beyond the tip-over margin)
     steps_climbed: np.ndarray  # int, nosings passed by the rear axle
     beta_max: np.ndarray  # rad, max |beta|
     beta_rate_max: np.ndarray  # rad/s, max |d beta / dt|
@@ -88,7 +96,7 @@ class SimResult:
 
     def row(self, i: int) -> dict[str, float]:
         return {k: float(getattr(self, k)[i]) for k in (
-            "progress", "x_end", "success", "tipped", "stuck", "steps_climbed", "beta_max",
+            "progress", "x_end", "success", "tipped", "stuck", "aborted", "steps_climbed", "beta_max",
             "beta_rate_max", "theta_move_mean", "time", "blocked_fraction")}
 
 
@@ -272,6 +280,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
     success = np.zeros(bsz, dtype=bool)
     tipped = np.zeros(bsz, dtype=bool)
     stuck = np.zeros(bsz, dtype=bool)
+    aborted = np.zeros(bsz, dtype=bool)
     best_x = x1.copy()
     best_t = np.zeros(bsz)
     beta_max = np.zeros(bsz)
@@ -296,6 +305,24 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         d = np.where(np.isfinite(d_true), np.clip(d, cfg.ir_min, cfg.ir_max), cfg.ir_max)
         d = np.where(d_true > cfg.ir_max, cfg.ir_max, d)
         b_meas = sb + n_b[t, idx]
+        if cfg.abort_inclination is not None:
+            stop = np.abs(b_meas) > cfg.abort_inclination
+            if stop.any():
+                # disengaged: the tracks stop and the robot stays, unless it is already
+                # falling (CoG behind the rearmost contact: counted by behind_n)
+                si = idx[stop]
+                falling = behind_n[si] > 0
+                tipped[si] |= falling
+                aborted[si] |= ~falling
+                active[si] = False
+                keep = ~stop
+                idx = idx[keep]
+                if idx.size == 0:
+                    continue
+                sx1, sz1, sb, sth, sl = sx1[keep], sz1[keep], sb[keep], sth[keep], sl[keep]
+                sub = StairBatch(a=stairs.a[idx], b=stairs.b[idx], h=stairs.h[idx], first_riser=stairs.first_riser[idx],
+                                 last_nosing=stairs.last_nosing[idx], n_steps=stairs.n_steps[idx], stairs=())
+                d, b_meas = d[keep], b_meas[keep]
         # 2. controller and joints
         cmd = np.asarray(policy(d, b_meas, sth, rows=idx) if getattr(policy, "takes_rows", False)
                          else policy(d, b_meas, sth), dtype=float)
@@ -387,7 +414,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
     trace = None
     if record:
         trace = {k: np.array(v) for k, v in tr.items()}
-    return SimResult(progress=progress, x_end=x1, success=success, tipped=tipped, stuck=stuck,
+    return SimResult(progress=progress, x_end=x1, success=success, tipped=tipped, stuck=stuck, aborted=aborted,
                      steps_climbed=climbed.sum(-1), beta_max=beta_max, beta_rate_max=rate_max,
                      theta_move_mean=dtheta_sum / np.maximum(steps, 1), time=steps * dt,
                      blocked_fraction=blocked_n / np.maximum(steps, 1), trace=trace)
