@@ -150,6 +150,34 @@ def centre_of_gravity(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: Floa
             (m.m_chassis * z_c + m.m_front * z_f + m.m_ext * z_e) / mt)
 
 
+def axles_and_cog(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArray, theta: FloatArray,
+                  l: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """:func:`axles` and :func:`centre_of_gravity` of the same poses, sharing the trigonometry.
+
+    Same float operations as the two functions (bit-identical results): (xs, zs, gx, gz).
+    """
+    cb, sb = np.cos(beta), np.sin(beta)
+    cf, sf = np.cos(beta + theta), np.sin(beta + theta)
+    a = m.l2 + l
+    x2 = x1 + m.l1 * cb
+    z2 = z1 + m.l1 * sb
+    xs = np.stack(np.broadcast_arrays(x1, x2, x2 + a * cf), axis=-1)
+    zs = np.stack(np.broadcast_arrays(z1, z2, z2 + a * sf), axis=-1)
+    cx, cz = m.cog_chassis
+    x_c = x1 + cx * cb - cz * sb
+    z_c = z1 + cx * sb + cz * cb
+    fx, fz = m.cog_front
+    x_f = x2 + fx * cf - fz * sf
+    z_f = z2 + fx * sf + fz * cf
+    ex, ez = m.cog_ext
+    ex = ex + l
+    x_e = x2 + ex * cf - ez * sf
+    z_e = z2 + ex * sf + ez * cf
+    mt = m.mass
+    return (xs, zs, (m.m_chassis * x_c + m.m_front * x_f + m.m_ext * x_e) / mt,
+            (m.m_chassis * z_c + m.m_front * z_f + m.m_ext * z_e) / mt)
+
+
 def ir_sensor_position(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArray) -> tuple[FloatArray, FloatArray]:
     """World position of the stabilised IR support (chassis mount of the robot YAML)."""
     cb, sb = np.cos(beta), np.sin(beta)
@@ -157,30 +185,17 @@ def ir_sensor_position(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: Flo
     return x1 + mx * cb - mz * sb, z1 + mx * sb + mz * cb
 
 
-def lower_envelope(xs: FloatArray, zs: FloatArray, r: float, x: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Lowest hull point above abscissa ``x`` and the hull's slope there.
+#: Piece indices of :func:`envelope_pieces`: 0-2 the pulley circles, 3-5 the edges
+#: (A1-A2, A2-A3, A3-A1), 6 none (outside the hull's horizontal extent).
+NO_PIECE = 6
+_EDGES = ((0, 1), (1, 2), (2, 0))
 
-    ``xs``, ``zs``: axle centres (..., 3); ``x``: (..., C) abscissas (broadcast against
-    the leading dims of xs). Returns (g, slope) of shape (..., C); +inf where x is
-    outside the hull's horizontal extent. The hull is the union of the three edge
-    capsules, so its lower envelope is the minimum of the three circles' lower arcs and
-    the three edges' offset segments (offset by r along the downward normal).
-    """
-    big = np.inf
-    g = np.full(np.broadcast_shapes(x.shape, xs.shape[:-1] + (1,)), big)
-    slope = np.zeros_like(g)
-    r2 = r * r
-    for i in range(3):
-        cx = xs[..., i:i + 1]
-        cz = zs[..., i:i + 1]
-        dx = x - cx
-        inside = np.abs(dx) <= r
-        root = np.sqrt(np.maximum(r2 - dx * dx, 1e-12))
-        v = np.where(inside, cz - root, big)
-        better = v < g
-        g = np.where(better, v, g)
-        slope = np.where(better, np.clip(dx / root, -1e3, 1e3), slope)
-    for i, j in ((0, 1), (1, 2), (2, 0)):
+
+def _edge_terms(xs: FloatArray, zs: FloatArray, r: float):
+    """Per-pose constants of the three offset edges (shapes (..., 1) each), and the edge slopes (..., 3)."""
+    out = []
+    slopes = []
+    for i, j in _EDGES:
         px, pz = xs[..., i:i + 1], zs[..., i:i + 1]
         qx, qz = xs[..., j:j + 1], zs[..., j:j + 1]
         dx, dz = qx - px, qz - pz
@@ -194,11 +209,80 @@ def lower_envelope(xs: FloatArray, zs: FloatArray, r: float, x: FloatArray) -> t
         lo = np.minimum(ax, bx)
         hi = np.maximum(ax, bx)
         denom = np.where(np.abs(bx - ax) < 1e-9, 1e-9, bx - ax)
-        s = dz / np.where(np.abs(dx) < 1e-9, 1e-9, dx)
-        v = az + (x - ax) * (bz - az) / denom
-        ok = (x >= lo) & (x <= hi) & (np.abs(dx) > 1e-6)
-        v = np.where(ok, v, big)
-        better = v < g
-        g = np.where(better, v, g)
-        slope = np.where(better, s, slope)
-    return g, slope
+        slopes.append(dz / np.where(np.abs(dx) < 1e-9, 1e-9, dx))
+        out.append((ax, az, bz - az, denom, lo, hi, np.abs(dx) > 1e-6))
+    return out, np.concatenate(slopes, -1)
+
+
+def envelope_pieces(xs: FloatArray, zs: FloatArray, r: float, x: FloatArray,
+                    edges=None) -> tuple[FloatArray, NDArray[np.int8]]:
+    """Lowest hull point above ``x`` (+inf outside) and which piece gives it (int8, see NO_PIECE).
+
+    The values are those of :func:`lower_envelope` bit for bit (same float operations,
+    ties go to the lower piece index); the slope is left to :func:`envelope_slope`,
+    so that callers compute it only where they need it.
+    """
+    big = np.inf
+    shape = np.broadcast_shapes(x.shape, xs.shape[:-1] + (1,))
+    g = np.full(shape, big)
+    win = np.full(shape, NO_PIECE, dtype=np.int8)
+    r2 = r * r
+    better = np.empty(shape, dtype=bool)
+    for i in range(3):
+        cx = xs[..., i:i + 1]
+        cz = zs[..., i:i + 1]
+        dx = x - cx
+        inside = np.abs(dx) <= r
+        t = np.multiply(dx, dx, out=dx)
+        t = np.subtract(r2, t, out=t)
+        root = np.sqrt(np.maximum(t, 1e-12, out=t), out=t)
+        v = np.subtract(cz, root, out=root)
+        np.copyto(v, big, where=~inside)
+        np.less(v, g, out=better)
+        np.copyto(g, v, where=better)
+        np.copyto(win, i, where=better)
+    if edges is None:
+        edges, _ = _edge_terms(xs, zs, r)
+    for e, (ax, az, dbz, denom, lo, hi, nondeg) in enumerate(edges):
+        t = x - ax
+        t = np.multiply(t, dbz, out=t)
+        t = np.divide(t, denom, out=t)
+        v = np.add(az, t, out=t)
+        ok = (x >= lo) & (x <= hi)
+        ok &= nondeg
+        np.copyto(v, big, where=~ok)
+        np.less(v, g, out=better)
+        np.copyto(g, v, where=better)
+        np.copyto(win, 3 + e, where=better)
+    return g, win
+
+
+def envelope_slope(cx: FloatArray, r: float, x: FloatArray, win: NDArray[np.int8],
+                   edge_slope: FloatArray) -> FloatArray:
+    """Hull slope at ``x`` given the piece ``win`` (from :func:`envelope_pieces`).
+
+    ``cx``: x of the circle centre of that piece (any value for the edges and none),
+    ``edge_slope``: slope of that edge (any value for circles). Element-wise arrays.
+    """
+    dx = x - cx
+    root = np.sqrt(np.maximum(r * r - dx * dx, 1e-12))
+    cs = np.clip(dx / root, -1e3, 1e3)
+    return np.where(win < 3, cs, np.where(win == NO_PIECE, 0.0, edge_slope))
+
+
+def lower_envelope(xs: FloatArray, zs: FloatArray, r: float, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Lowest hull point above abscissa ``x`` and the hull's slope there.
+
+    ``xs``, ``zs``: axle centres (..., 3); ``x``: (..., C) abscissas (broadcast against
+    the leading dims of xs). Returns (g, slope) of shape (..., C); +inf where x is
+    outside the hull's horizontal extent. The hull is the union of the three edge
+    capsules, so its lower envelope is the minimum of the three circles' lower arcs and
+    the three edges' offset segments (offset by r along the downward normal).
+    """
+    x = np.asarray(x, dtype=float)
+    edges, es = _edge_terms(xs, zs, r)
+    g, win = envelope_pieces(xs, zs, r, x, edges)
+    wi = win.astype(np.intp)
+    cx = np.take_along_axis(np.broadcast_to(xs, g.shape[:-1] + (3,)), np.minimum(wi, 2), -1)
+    esl = np.take_along_axis(np.broadcast_to(es, g.shape[:-1] + (3,)), np.clip(wi - 3, 0, 2), -1)
+    return g, envelope_slope(cx, r, np.broadcast_to(x, g.shape), win, esl)

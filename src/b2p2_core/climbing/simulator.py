@@ -35,7 +35,8 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from .model import PlanarRobot, axles, centre_of_gravity, ir_sensor_position, lower_envelope
+from .model import (PlanarRobot, _edge_terms, axles, axles_and_cog, envelope_pieces, envelope_slope,
+                    ir_sensor_position)
 from .stairsets import StairBatch
 
 EPS_COL = 1e-6
@@ -110,6 +111,29 @@ class _Rest:
     drive_angle: np.ndarray  # (B,K) tangent angle of the frontmost climbable contact (or 0)
 
 
+def _column_window(a: np.ndarray, b: np.ndarray, h: np.ndarray, j0: np.ndarray, width: int,
+                   lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Columns [j0, j0 + width) of each row (B, C), trimmed to those that can touch [lo, hi] (B,).
+
+    A column with ``b < lo`` or ``a + EPS_COL > hi`` touches no hull in that extent: it can
+    only ever be masked out, so dropping it changes no result. The window keeps one width
+    for the batch (the widest row) and stays inside [j0, j0 + width).
+    """
+    ncol = a.shape[1]
+    jj = np.arange(ncol)[None, :]
+    need = (jj >= j0[:, None]) & (jj < (j0 + width)[:, None]) & (a + EPS_COL <= hi[:, None]) & (b >= lo[:, None])
+    has = need.any(1)
+    s = np.where(has, np.argmax(need, 1), j0)
+    e = np.where(has, ncol - 1 - np.argmax(need[:, ::-1], 1), j0 + width - 1)
+    w = int((e - s).max()) + 1 if s.size else width
+    if w >= ncol:
+        return a, b, h
+    start = np.minimum(s, j0 + width - w)
+    cols = start[:, None] + np.arange(w)[None, :]
+    rr = np.arange(a.shape[0])[:, None]
+    return a[rr, cols], b[rr, cols], h[rr, cols]
+
+
 def _rest(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, beta: np.ndarray,
           theta: np.ndarray, l: np.ndarray, rows: np.ndarray | None = None) -> _Rest:
     """Rest the robots at rear-axle abscissa x1 (B,) for candidate pitches beta (B,K)."""
@@ -117,38 +141,51 @@ def _rest(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, beta: 
     b = st.b if rows is None else st.b[rows]
     h = st.h if rows is None else st.h[rows]
     x1 = np.broadcast_to(x1 if x1.ndim == 2 else x1[:, None], beta.shape)
+    bsz, kc = beta.shape
+    zero = np.zeros_like(beta)
+    xs, zs, gx, gz = axles_and_cog(m, x1, zero, beta, theta[:, None], l[:, None])  # (B,K,3), (B,K)
+    r = m.r
+    lo = xs.min(-1) - r
+    hi = xs.max(-1) + r
     ncol = a.shape[1]
     if ncol > cfg.column_window:
         # only the columns near the robot: from the one under its rear end
         j0 = np.clip((b < (x1.min(-1) - 0.15)[:, None]).sum(-1), 0, ncol - cfg.column_window)
-        cols = j0[:, None] + np.arange(cfg.column_window)[None, :]
-        a = np.take_along_axis(a, cols, 1)
-        b = np.take_along_axis(b, cols, 1)
-        h = np.take_along_axis(h, cols, 1)
+        width = cfg.column_window
+    else:
+        j0, width = np.zeros(bsz, dtype=np.intp), ncol
+    a, b, h = _column_window(a, b, h, j0, width, lo.min(-1), hi.max(-1))
     a, b, h = a[:, None, :], b[:, None, :], h[:, None, :]
-    zero = np.zeros_like(beta)
-    xs, zs = axles(m, x1, zero, beta, theta[:, None], l[:, None])  # (B,K,3)
-    r = m.r
-    lo = xs.min(-1) - r
-    hi = xs.max(-1) + r
+    ib_k = np.arange(bsz)[:, None]
+    ik_k = np.arange(kc)[None, :]
     lowest = np.argmin(zs, axis=-1)
-    xstar = np.take_along_axis(xs, lowest[..., None], axis=-1)  # (B,K,1)
-    xe = np.clip(xstar, a + EPS_COL, b)  # (B,K,C)
-    valid = (a + EPS_COL <= hi[..., None]) & (b >= lo[..., None])
-    g, slope = lower_envelope(xs, zs, r, xe)
+    xstar = xs[ib_k, ik_k, lowest][..., None]  # (B,K,1)
+    ae = a + EPS_COL
+    xe = np.clip(xstar, ae, b)  # (B,K,C)
+    valid = (ae <= hi[..., None]) & (b >= lo[..., None])
+    edges, edge_slope = _edge_terms(xs, zs, r)
+    g, win = envelope_pieces(xs, zs, r, xe, edges)
     lift = np.where(valid & np.isfinite(g), h - g, -np.inf)
     z = lift.max(-1)
     contact = lift >= (z[..., None] - cfg.contact_tol)
     cx = np.where(contact, xe, -np.inf)
-    fidx = np.argmax(cx, axis=-1)[..., None]
-    front_x = np.take_along_axis(cx, fidx, -1)[..., 0]
-    front_angle = np.arctan(np.take_along_axis(slope, fidx, -1)[..., 0])
-    ang = np.arctan(slope)
-    climbable = contact & (ang <= m.calibration.max_climb_angle)
-    cxc = np.where(climbable, xe, -np.inf)
-    didx = np.argmax(cxc, axis=-1)[..., None]
-    drive_angle = np.where(climbable.any(-1), np.take_along_axis(ang, didx, -1)[..., 0], 0.0)
-    gx, gz = centre_of_gravity(m, x1, zero, beta, theta[:, None], l[:, None])
+    fidx = np.argmax(cx, axis=-1)
+    front_x = cx[ib_k, ik_k, fidx]
+    # slopes (and their angles) only at the contacts: the front contact is one of them
+    ib, ik, ic = np.nonzero(contact)
+    wc = win[ib, ik, ic]
+    xc = xe[ib, ik, ic]
+    sl = envelope_slope(xs[ib, ik, np.minimum(wc, 2)], r, xc, wc, edge_slope[ib, ik, np.clip(wc - 3, 0, 2)])
+    ang_c = np.arctan(sl)
+    ang = np.zeros(xe.shape)
+    ang[ib, ik, ic] = ang_c
+    front_angle = ang[ib_k, ik_k, fidx]
+    cl = ang_c <= m.calibration.max_climb_angle
+    cxc = np.full(xe.shape, -np.inf)
+    cxc[ib[cl], ik[cl], ic[cl]] = xc[cl]
+    didx = np.argmax(cxc, axis=-1)
+    climbable_any = cxc[ib_k, ik_k, didx] > -np.inf
+    drive_angle = np.where(climbable_any, ang[ib_k, ik_k, didx], 0.0)
     return _Rest(z=z, cog_x=gx, cog_z=gz + z, front_angle=front_angle, front_x=front_x,
                  drive_angle=drive_angle)
 
@@ -167,23 +204,25 @@ def support_interval(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndar
     b = st.b if rows is None else st.b[rows]
     h = st.h if rows is None else st.h[rows]
     xs, zs = axles(m, x1, z1, beta, theta, l)  # (B,3)
-    pts = np.concatenate([np.broadcast_to(xs[:, None, :], a.shape + (3,)), (a + EPS_COL)[..., None]], -1)
-    pts = np.clip(pts, (a + EPS_COL)[..., None], b[..., None])  # (B,C,4)
     lo = xs.min(-1) - m.r
     hi = xs.max(-1) + m.r
+    bsz = xs.shape[0]
+    a, b, h = _column_window(a, b, h, np.zeros(bsz, dtype=np.intp), a.shape[1], lo, hi)
+    pts = np.concatenate([np.broadcast_to(xs[:, None, :], a.shape + (3,)), (a + EPS_COL)[..., None]], -1)
+    pts = np.clip(pts, (a + EPS_COL)[..., None], b[..., None])  # (B,C,4)
     inside = (pts >= lo[:, None, None]) & (pts <= hi[:, None, None])
-    g, _ = lower_envelope(xs[:, None, :], zs[:, None, :], m.r, pts)
+    g, _ = envelope_pieces(xs[:, None, :], zs[:, None, :], m.r, pts)
     touch = inside & (g <= h[..., None] + cfg.contact_tol)
-    bsz = pts.shape[0]
     flat_r = np.where(touch, pts, np.inf).reshape(bsz, -1)
     flat_f = np.where(touch, pts, -np.inf).reshape(bsz, -1)
     hh = np.broadcast_to(h[..., None], pts.shape).reshape(bsz, -1)
     ir = np.argmin(flat_r, -1)
     jf = np.argmax(flat_f, -1)
-    rear = flat_r[np.arange(bsz), ir]
-    front = flat_f[np.arange(bsz), jf]
-    zr = hh[np.arange(bsz), ir]
-    zf = hh[np.arange(bsz), jf]
+    rr = np.arange(bsz)
+    rear = flat_r[rr, ir]
+    front = flat_f[rr, jf]
+    zr = hh[rr, ir]
+    zf = hh[rr, jf]
     # no contact at all (free fall): pivot about the rear axle
     none = ~np.isfinite(rear)
     rear = np.where(none, x1, rear); zr = np.where(none, z1 - m.r, zr)
