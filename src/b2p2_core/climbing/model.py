@@ -26,6 +26,11 @@ from .. import tension
 
 FloatArray = NDArray[np.float64]
 
+try:  # the ufunc behind np.clip, without its Python wrapper (same results)
+    _clip = np._core.umath.clip
+except AttributeError:  # pragma: no cover - older numpy
+    _clip = np.clip
+
 
 @dataclass(frozen=True)
 class Calibration:
@@ -161,8 +166,13 @@ def axles_and_cog(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArr
     a = m.l2 + l
     x2 = x1 + m.l1 * cb
     z2 = z1 + m.l1 * sb
-    xs = np.stack(np.broadcast_arrays(x1, x2, x2 + a * cf), axis=-1)
-    zs = np.stack(np.broadcast_arrays(z1, z2, z2 + a * sf), axis=-1)
+    x3 = x2 + a * cf
+    z3 = z2 + a * sf
+    shape = np.broadcast_shapes(np.shape(x1), np.shape(z1), x3.shape, z3.shape)
+    xs = np.empty(shape + (3,))
+    zs = np.empty(shape + (3,))
+    xs[..., 0], xs[..., 1], xs[..., 2] = x1, x2, x3
+    zs[..., 0], zs[..., 1], zs[..., 2] = z1, z2, z3
     cx, cz = m.cog_chassis
     x_c = x1 + cx * cb - cz * sb
     z_c = z1 + cx * sb + cz * cb
@@ -188,76 +198,80 @@ def ir_sensor_position(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: Flo
 #: Piece indices of :func:`envelope_pieces`: 0-2 the pulley circles, 3-5 the edges
 #: (A1-A2, A2-A3, A3-A1), 6 none (outside the hull's horizontal extent).
 NO_PIECE = 6
-_EDGES = ((0, 1), (1, 2), (2, 0))
+_NEXT = np.array([1, 2, 0])  # edge i runs from axle i to axle _NEXT[i]
+
+
+def _piece_first(a: FloatArray) -> FloatArray:
+    """View of (..., 3) as (3, ...)."""
+    return a.transpose((a.ndim - 1,) + tuple(range(a.ndim - 1)))
 
 
 def _edge_terms(xs: FloatArray, zs: FloatArray, r: float):
-    """Per-pose constants of the three offset edges (shapes (..., 1) each), and the edge slopes (..., 3)."""
-    out = []
-    slopes = []
-    for i, j in _EDGES:
-        px, pz = xs[..., i:i + 1], zs[..., i:i + 1]
-        qx, qz = xs[..., j:j + 1], zs[..., j:j + 1]
-        dx, dz = qx - px, qz - pz
-        length = np.sqrt(dx * dx + dz * dz)
-        nx, nz = -dz / length, dx / length
-        flip = nz > 0
-        nx = np.where(flip, -nx, nx)
-        nz = np.where(flip, -nz, nz)
-        ax, az = px + r * nx, pz + r * nz
-        bx, bz = qx + r * nx, qz + r * nz
-        lo = np.minimum(ax, bx)
-        hi = np.maximum(ax, bx)
-        denom = np.where(np.abs(bx - ax) < 1e-9, 1e-9, bx - ax)
-        slopes.append(dz / np.where(np.abs(dx) < 1e-9, 1e-9, dx))
-        out.append((ax, az, bz - az, denom, lo, hi, np.abs(dx) > 1e-6))
-    return out, np.concatenate(slopes, -1)
+    """Per-pose constants of the three offset edges A1-A2, A2-A3, A3-A1, edge index first.
+
+    Returns ((ax, az, bz - az, denom, lo, hi, non-degenerate), each (3, ..., 1)) and the
+    edge slopes (..., 3).
+    """
+    px, pz = _piece_first(xs)[..., None], _piece_first(zs)[..., None]  # (3, ..., 1)
+    qx, qz = px[_NEXT], pz[_NEXT]
+    dx, dz = qx - px, qz - pz
+    length = np.sqrt(dx * dx + dz * dz)
+    nx, nz = -dz / length, dx / length
+    flip = nz > 0
+    nx = np.where(flip, -nx, nx)
+    nz = np.where(flip, -nz, nz)
+    ax, az = px + r * nx, pz + r * nz
+    bx, bz = qx + r * nx, qz + r * nz
+    lo = np.minimum(ax, bx)
+    hi = np.maximum(ax, bx)
+    denom = np.where(np.abs(bx - ax) < 1e-9, 1e-9, bx - ax)
+    slope = dz / np.where(np.abs(dx) < 1e-9, 1e-9, dx)
+    sl = slope[..., 0]
+    return (ax, az, bz - az, denom, lo, hi, np.abs(dx) > 1e-6), sl.transpose(tuple(range(1, sl.ndim)) + (0,))
 
 
 def envelope_pieces(xs: FloatArray, zs: FloatArray, r: float, x: FloatArray,
-                    edges=None) -> tuple[FloatArray, NDArray[np.int8]]:
-    """Lowest hull point above ``x`` (+inf outside) and which piece gives it (int8, see NO_PIECE).
+                    edges=None) -> tuple[FloatArray, NDArray[np.intp]]:
+    """Lowest hull point above ``x`` (+inf outside) and which piece gives it (see NO_PIECE).
 
-    The values are those of :func:`lower_envelope` bit for bit (same float operations,
-    ties go to the lower piece index); the slope is left to :func:`envelope_slope`,
-    so that callers compute it only where they need it.
+    The values are those of the original piece-by-piece minimum bit for bit (same float
+    operations per piece; ties go to the lowest piece index, like a running strict
+    minimum); the slope is left to :func:`envelope_slope`, so that callers compute it
+    only where they need it. The three circles and the three edges are each evaluated
+    in one vectorised pass (piece index first).
     """
-    big = np.inf
+    x = np.asarray(x, dtype=float)
     shape = np.broadcast_shapes(x.shape, xs.shape[:-1] + (1,))
-    g = np.full(shape, big)
-    win = np.full(shape, NO_PIECE, dtype=np.int8)
+    v = np.empty((6,) + shape)
     r2 = r * r
-    better = np.empty(shape, dtype=bool)
-    for i in range(3):
-        cx = xs[..., i:i + 1]
-        cz = zs[..., i:i + 1]
-        dx = x - cx
-        inside = np.abs(dx) <= r
-        t = np.multiply(dx, dx, out=dx)
-        t = np.subtract(r2, t, out=t)
-        root = np.sqrt(np.maximum(t, 1e-12, out=t), out=t)
-        v = np.subtract(cz, root, out=root)
-        np.copyto(v, big, where=~inside)
-        np.less(v, g, out=better)
-        np.copyto(g, v, where=better)
-        np.copyto(win, i, where=better)
+    cx = _piece_first(xs)[..., None]
+    cz = _piece_first(zs)[..., None]
+    dx = np.subtract(x, cx, out=v[:3])
+    outside = np.abs(dx) > r
+    t = np.multiply(dx, dx, out=dx)
+    t = np.subtract(r2, t, out=t)
+    np.maximum(t, 1e-12, out=t)
+    np.sqrt(t, out=t)
+    np.subtract(cz, t, out=t)
+    t[outside] = np.inf
     if edges is None:
         edges, _ = _edge_terms(xs, zs, r)
-    for e, (ax, az, dbz, denom, lo, hi, nondeg) in enumerate(edges):
-        t = x - ax
-        t = np.multiply(t, dbz, out=t)
-        t = np.divide(t, denom, out=t)
-        v = np.add(az, t, out=t)
-        ok = (x >= lo) & (x <= hi)
-        ok &= nondeg
-        np.copyto(v, big, where=~ok)
-        np.less(v, g, out=better)
-        np.copyto(g, v, where=better)
-        np.copyto(win, 3 + e, where=better)
+    ax, az, dbz, denom, lo, hi, nondeg = edges
+    t = np.subtract(x, ax, out=v[3:])
+    np.multiply(t, dbz, out=t)
+    np.divide(t, denom, out=t)
+    np.add(az, t, out=t)
+    ok = (x >= lo) & (x <= hi)
+    ok &= nondeg
+    np.logical_not(ok, out=ok)
+    t[ok] = np.inf
+    win = np.argmin(v, axis=0)
+    g = v.min(0)
+    win[g == np.inf] = NO_PIECE
     return g, win
 
 
-def envelope_slope(cx: FloatArray, r: float, x: FloatArray, win: NDArray[np.int8],
+def envelope_slope(cx: FloatArray, r: float, x: FloatArray, win: NDArray[np.intp],
                    edge_slope: FloatArray) -> FloatArray:
     """Hull slope at ``x`` given the piece ``win`` (from :func:`envelope_pieces`).
 
@@ -266,7 +280,7 @@ def envelope_slope(cx: FloatArray, r: float, x: FloatArray, win: NDArray[np.int8
     """
     dx = x - cx
     root = np.sqrt(np.maximum(r * r - dx * dx, 1e-12))
-    cs = np.clip(dx / root, -1e3, 1e3)
+    cs = _clip(dx / root, -1e3, 1e3)
     return np.where(win < 3, cs, np.where(win == NO_PIECE, 0.0, edge_slope))
 
 
@@ -281,8 +295,7 @@ def lower_envelope(xs: FloatArray, zs: FloatArray, r: float, x: FloatArray) -> t
     """
     x = np.asarray(x, dtype=float)
     edges, es = _edge_terms(xs, zs, r)
-    g, win = envelope_pieces(xs, zs, r, x, edges)
-    wi = win.astype(np.intp)
+    g, wi = envelope_pieces(xs, zs, r, x, edges)
     cx = np.take_along_axis(np.broadcast_to(xs, g.shape[:-1] + (3,)), np.minimum(wi, 2), -1)
     esl = np.take_along_axis(np.broadcast_to(es, g.shape[:-1] + (3,)), np.clip(wi - 3, 0, 2), -1)
-    return g, envelope_slope(cx, r, np.broadcast_to(x, g.shape), win, esl)
+    return g, envelope_slope(cx, r, np.broadcast_to(x, g.shape), wi, esl)

@@ -35,7 +35,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from .model import (PlanarRobot, _edge_terms, axles, axles_and_cog, envelope_pieces, envelope_slope,
+from .model import (PlanarRobot, _clip, _edge_terms, axles, axles_and_cog, envelope_pieces, envelope_slope,
                     ir_sensor_position)
 from .stairsets import StairBatch
 
@@ -116,16 +116,19 @@ def _column_window(a: np.ndarray, b: np.ndarray, h: np.ndarray, j0: np.ndarray, 
     """Columns [j0, j0 + width) of each row (B, C), trimmed to those that can touch [lo, hi] (B,).
 
     A column with ``b < lo`` or ``a + EPS_COL > hi`` touches no hull in that extent: it can
-    only ever be masked out, so dropping it changes no result. The window keeps one width
-    for the batch (the widest row) and stays inside [j0, j0 + width).
+    only ever be masked out, so dropping it changes no result. The columns of a row are
+    sorted (a and b ascending), so the ones left are a contiguous range. The window keeps
+    one width for the batch (the widest row) and stays inside [j0, j0 + width); a row
+    with no such column keeps its whole window.
     """
     ncol = a.shape[1]
-    jj = np.arange(ncol)[None, :]
-    need = (jj >= j0[:, None]) & (jj < (j0 + width)[:, None]) & (a + EPS_COL <= hi[:, None]) & (b >= lo[:, None])
-    has = need.any(1)
-    s = np.where(has, np.argmax(need, 1), j0)
-    e = np.where(has, ncol - 1 - np.argmax(need[:, ::-1], 1), j0 + width - 1)
-    w = int((e - s).max()) + 1 if s.size else width
+    s = np.maximum(j0, (b < lo[:, None]).sum(1))
+    e = np.minimum(j0 + width, (a + EPS_COL <= hi[:, None]).sum(1)) - 1
+    empty = s > e
+    if empty.any():
+        s = np.where(empty, j0, s)
+        e = np.where(empty, j0 + width - 1, e)
+    w = int((e - s).max()) + 1
     if w >= ncol:
         return a, b, h
     start = np.minimum(s, j0 + width - w)
@@ -150,18 +153,40 @@ def _rest(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, beta: 
     ncol = a.shape[1]
     if ncol > cfg.column_window:
         # only the columns near the robot: from the one under its rear end
-        j0 = np.clip((b < (x1.min(-1) - 0.15)[:, None]).sum(-1), 0, ncol - cfg.column_window)
+        j0 = _clip((b < (x1.min(-1) - 0.15)[:, None]).sum(-1), 0, ncol - cfg.column_window)
         width = cfg.column_window
     else:
         j0, width = np.zeros(bsz, dtype=np.intp), ncol
+    a_full, b_full, h_full = a, b, h
     a, b, h = _column_window(a, b, h, j0, width, lo.min(-1), hi.max(-1))
+    if a.shape[1] < width:
+        rest = _rest_columns(m, cfg, xs, zs, lo, hi, a, b, h)
+        if np.isfinite(rest[0]).all():
+            return _Rest(rest[0], gx, gz + rest[0], *rest[1:])
+        # a candidate touches none of the kept columns: use the whole window (as the
+        # un-trimmed computation does, its result then depends on every column)
+    if ncol > width:
+        cols = j0[:, None] + np.arange(width)[None, :]
+        rr = np.arange(bsz)[:, None]
+        a, b, h = a_full[rr, cols], b_full[rr, cols], h_full[rr, cols]
+    else:
+        a, b, h = a_full, b_full, h_full
+    rest = _rest_columns(m, cfg, xs, zs, lo, hi, a, b, h)
+    return _Rest(rest[0], gx, gz + rest[0], *rest[1:])
+
+
+def _rest_columns(m: PlanarRobot, cfg: SimConfig, xs: np.ndarray, zs: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                  a: np.ndarray, b: np.ndarray, h: np.ndarray):
+    """Rest of the poses (B,K) on the columns (B,C): (z, front_angle, front_x, drive_angle)."""
+    bsz, kc = lo.shape
+    r = m.r
     a, b, h = a[:, None, :], b[:, None, :], h[:, None, :]
     ib_k = np.arange(bsz)[:, None]
     ik_k = np.arange(kc)[None, :]
     lowest = np.argmin(zs, axis=-1)
     xstar = xs[ib_k, ik_k, lowest][..., None]  # (B,K,1)
     ae = a + EPS_COL
-    xe = np.clip(xstar, ae, b)  # (B,K,C)
+    xe = _clip(xstar, ae, b)  # (B,K,C)
     valid = (ae <= hi[..., None]) & (b >= lo[..., None])
     edges, edge_slope = _edge_terms(xs, zs, r)
     g, win = envelope_pieces(xs, zs, r, xe, edges)
@@ -175,7 +200,7 @@ def _rest(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, beta: 
     ib, ik, ic = np.nonzero(contact)
     wc = win[ib, ik, ic]
     xc = xe[ib, ik, ic]
-    sl = envelope_slope(xs[ib, ik, np.minimum(wc, 2)], r, xc, wc, edge_slope[ib, ik, np.clip(wc - 3, 0, 2)])
+    sl = envelope_slope(xs[ib, ik, np.minimum(wc, 2)], r, xc, wc, edge_slope[ib, ik, _clip(wc - 3, 0, 2)])
     ang_c = np.arctan(sl)
     ang = np.zeros(xe.shape)
     ang[ib, ik, ic] = ang_c
@@ -186,8 +211,7 @@ def _rest(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, beta: 
     didx = np.argmax(cxc, axis=-1)
     climbable_any = cxc[ib_k, ik_k, didx] > -np.inf
     drive_angle = np.where(climbable_any, ang[ib_k, ik_k, didx], 0.0)
-    return _Rest(z=z, cog_x=gx, cog_z=gz + z, front_angle=front_angle, front_x=front_x,
-                 drive_angle=drive_angle)
+    return z, front_angle, front_x, drive_angle
 
 
 def support_interval(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, z1: np.ndarray,
@@ -209,7 +233,7 @@ def support_interval(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndar
     bsz = xs.shape[0]
     a, b, h = _column_window(a, b, h, np.zeros(bsz, dtype=np.intp), a.shape[1], lo, hi)
     pts = np.concatenate([np.broadcast_to(xs[:, None, :], a.shape + (3,)), (a + EPS_COL)[..., None]], -1)
-    pts = np.clip(pts, (a + EPS_COL)[..., None], b[..., None])  # (B,C,4)
+    pts = _clip(pts, (a + EPS_COL)[..., None], b[..., None])  # (B,C,4)
     inside = (pts >= lo[:, None, None]) & (pts <= hi[:, None, None])
     g, _ = envelope_pieces(xs[:, None, :], zs[:, None, :], m.r, pts)
     touch = inside & (g <= h[..., None] + cfg.contact_tol)
@@ -254,7 +278,7 @@ def _choose(rest: _Rest, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _pick(arr: np.ndarray, k: np.ndarray) -> np.ndarray:
-    return np.take_along_axis(arr, k[:, None], -1)[:, 0]
+    return arr[np.arange(arr.shape[0]), k]
 
 
 def measure_distance(m: PlanarRobot, st: StairBatch, x1: np.ndarray, z1: np.ndarray, beta: np.ndarray) -> np.ndarray:
@@ -341,7 +365,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         # 1. sensors
         d_true = measure_distance(m, sub, sx1, sz1, sb)
         d = d_true * (1.0 + n_ir_rel[t, idx]) + n_ir_abs[t, idx]
-        d = np.where(np.isfinite(d_true), np.clip(d, cfg.ir_min, cfg.ir_max), cfg.ir_max)
+        d = np.where(np.isfinite(d_true), _clip(d, cfg.ir_min, cfg.ir_max), cfg.ir_max)
         d = np.where(d_true > cfg.ir_max, cfg.ir_max, d)
         b_meas = sb + n_b[t, idx]
         if cfg.abort_inclination is not None:
@@ -365,12 +389,13 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         # 2. controller and joints
         cmd = np.asarray(policy(d, b_meas, sth, rows=idx) if getattr(policy, "takes_rows", False)
                          else policy(d, b_meas, sth), dtype=float)
-        cmd = np.clip(np.nan_to_num(cmd, nan=0.0), m.theta_min, m.theta_max)
+        # NaN -> 0 (+-inf end at the limits, as np.nan_to_num then the clip did)
+        cmd = _clip(np.where(np.isnan(cmd), 0.0, cmd), m.theta_min, m.theta_max)
         dth_max = m.theta_rate * dt
-        nth = sth + np.clip(cmd - sth, -dth_max, dth_max)
+        nth = sth + _clip(cmd - sth, -dth_max, dth_max)
         l_target = m.relaxed_elongation(nth)
         dl_max = m.l_rate * dt
-        nl = sl + np.clip(l_target - sl, -dl_max, dl_max)
+        nl = sl + _clip(l_target - sl, -dl_max, dl_max)
         # 3. drive along the tangent at the driving contact, then rotations about the
         #    (translated) contacts
         da = drive_angle[idx]
@@ -449,7 +474,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         active[idx] = ~(tip | win | stk) & (steps[idx] < budget[idx])
 
     climbed = (x1[:, None] > stairs.a[:, 1:] + 1e-9) & (stairs.a[:, 1:] < 1e8)
-    progress = np.clip((x1 - x_start) / path, 0.0, 1.0)
+    progress = _clip((x1 - x_start) / path, 0.0, 1.0)
     trace = None
     if record:
         trace = {k: np.array(v) for k, v in tr.items()}
