@@ -60,3 +60,32 @@ def test_weights_artifact_round_trip_and_the_shipped_artifact(tmp_path):
     shipped = default_weights_path()
     ws, _, doc = load_weights(shipped)
     assert ws.shape == (15,) and doc["provenance"]["method"] in ("ga", "cmaes")
+
+
+@pytest.mark.parametrize("method", ["ga", "cmaes"])
+def test_two_worker_processes_give_the_same_training_as_in_process(method):
+    small = (parse_stair_spec("2x0.10x0.30"), parse_stair_spec("1x0.15x0.30"))
+    one = train(method, Evaluator(stairs=small), seed=5, generations=2, popsize=12, workers=1)
+    ev = Evaluator(stairs=small)
+    two = train(method, ev, seed=5, generations=2, popsize=12, workers=2)
+    assert one.workers == 1 and two.workers == 2
+    assert np.array_equal(one.weights, two.weights) and one.best_fitness == two.best_fitness
+    assert [r[:6] for r in one.history.rows] == [r[:6] for r in two.history.rows]
+    assert ev.worker_cpu > 0.0 and ev._workers is None  # the worker did simulate, and is gone
+
+
+def test_workers_are_stopped_when_training_fails():
+    import multiprocessing
+
+    small = (parse_stair_spec("2x0.10x0.30"),)
+
+    def boom(gen, hist):
+        raise KeyboardInterrupt  # as a Ctrl-C between generations
+
+    before = {p.pid for p in multiprocessing.active_children()}
+    with pytest.raises(KeyboardInterrupt):
+        train("ga", Evaluator(stairs=small), seed=1, generations=3, popsize=8, callback=boom, workers=2)
+    left = [p for p in multiprocessing.active_children() if p.pid not in before]
+    assert left == []
+    with pytest.raises(ValueError):
+        train("ga", Evaluator(stairs=small), seed=1, generations=1, popsize=4, workers=0)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from typing import Sequence
 
@@ -29,7 +30,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", default=None, help="write the learning curve (PNG) here (cf. Fig. 5.19)")
     p.add_argument("--json", default=None, help="write the history as JSON here")
     p.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes evaluating each generation (default: the usable cores, at most 2; "
+                        "1 = in-process); the result does not depend on it")
     return p
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -41,6 +49,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ImportError:  # pragma: no cover - the core runs without ROS
         pass
     args = build_parser().parse_args(raw)
+    if args.workers is not None and args.workers < 1:
+        build_parser().error("--workers must be >= 1")
 
     from tqdm import tqdm
 
@@ -51,20 +61,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     stairs = [parse_stair_spec(s) for s in (args.stair or ["thesis_training"])]
     methods = ["ga", "cmaes"] if args.compare else [args.method]
     results = {}
-    for meth in methods:
-        ev = Evaluator(stairs=tuple(stairs), fresh_random=args.fresh_random)
-        bar = tqdm(total=args.generations, desc=meth, disable=args.no_progress, unit="gen")
+    # SIGTERM as Ctrl-C: the evaluation workers are stopped on the way out (no orphans)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        for meth in methods:
+            ev = Evaluator(stairs=tuple(stairs), fresh_random=args.fresh_random)
+            # the evaluation workers start before the progress bar (and its monitor thread);
+            # they are stopped on leaving the block, at once on Ctrl-C or an error
+            with ev.parallel(args.workers, rows=args.population * len(stairs)):
+                bar = tqdm(total=args.generations, desc=meth, disable=args.no_progress, unit="gen")
 
-        def cb(gen, hist, bar=bar):
-            r = hist.rows[-1]
-            bar.set_postfix(mean=f"{r[1]:.1f}", best=f"{r[3]:.1f}", success=f"{r[4]:.2f}")
-            bar.update(1)
+                def cb(gen, hist, bar=bar):
+                    r = hist.rows[-1]
+                    bar.set_postfix(mean=f"{r[1]:.1f}", best=f"{r[3]:.1f}", success=f"{r[4]:.2f}")
+                    bar.update(1)
 
-        results[meth] = train(meth, ev, args.seed, args.generations, args.population, callback=cb)
-        bar.close()
+                try:
+                    results[meth] = train(meth, ev, args.seed, args.generations, args.population, callback=cb,
+                                          workers=args.workers)
+                finally:
+                    bar.close()
+    except KeyboardInterrupt:
+        print("train_climber: interrupted, evaluation workers stopped", file=sys.stderr)
+        return 130
 
     for meth, r in results.items():
-        print(f"{meth}: best fitness {r.best_fitness:.2f}, {r.evaluations} evaluations, {r.wall_time:.1f} s")
+        print(f"{meth}: best fitness {r.best_fitness:.2f}, {r.evaluations} evaluations, {r.wall_time:.1f} s wall, "
+              f"{r.cpu_time:.1f} s CPU, {r.workers} process(es)")
     if args.compare:
         target = results["ga"].best_fitness
         for meth, r in results.items():
@@ -78,7 +101,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump({m: {"rows": r.history.rows, "best_fitness": r.best_fitness, "weights": list(map(float, r.weights)),
-                           "wall_time": r.wall_time} for m, r in results.items()}, fh, indent=1)
+                           "wall_time": r.wall_time, "cpu_time": r.cpu_time, "workers": r.workers}
+                       for m, r in results.items()}, fh, indent=1)
     if args.out:
         best = max(results.values(), key=lambda r: r.best_fitness) if args.compare else results[args.method]
         ev = Evaluator()

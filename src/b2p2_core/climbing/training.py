@@ -3,13 +3,25 @@
 Both optimisers see the same simulator, stair, sensor noise (common random numbers: one
 noise seed per generation, shared by the whole population) and budget (generations x
 population evaluations), so their learning curves compare directly.
+
+Parallel evaluation: ``workers=N`` splits each generation's batch into N contiguous
+chunks; the training process simulates the first one and N - 1 worker processes
+(started once per training run) the others. The simulator's
+rows do not depend on the batch they run in, so the results are bit-identical to
+``workers=1`` (in-process).
 """
 
 from __future__ import annotations
 
+import contextlib
+import multiprocessing
+import os
+import signal
+import threading
 import time
-from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
+from dataclasses import dataclass, field, fields
+from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -47,6 +59,108 @@ def fitness(res: SimResult, spec: FitnessSpec = FitnessSpec()) -> np.ndarray:
     return f - spec.tip_penalty * res.tipped
 
 
+#: Populations smaller than this (rows = individuals x stairs) are evaluated in-process
+#: when the number of workers is left to its default: a worker start costs more.
+MIN_ROWS_FOR_WORKERS = 32
+
+
+def default_workers() -> int:
+    """Processes used to evaluate a population by default: the usable cores, at most 2.
+
+    One generation is one batch of ~100 rows; each process pays the simulator's fixed
+    per-step cost (numpy call overhead) for the whole run of its chunk, so beyond two
+    chunks the gain is small, and the machines this runs on are shared (2 cores here).
+    """
+    try:
+        n = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        n = os.cpu_count() or 1
+    return max(1, min(2, n))
+
+
+def merge_results(parts: Sequence[SimResult]) -> SimResult:
+    """Concatenate per-element results of consecutive chunks (traces are not merged)."""
+    if len(parts) == 1:
+        return parts[0]
+    kw = {f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(SimResult) if f.name != "trace"}
+    return SimResult(**kw, trace=None)
+
+
+# --- worker side ---------------------------------------------------------------------------
+_WORKER: dict[str, Any] = {}
+
+
+def _watch_parent(parent_pid: int) -> None:  # pragma: no cover - runs in the workers
+    """Exit the worker if the training process is gone (killed without clean-up)."""
+    while True:
+        time.sleep(0.5)
+        try:
+            os.kill(parent_pid, 0)
+        except ProcessLookupError:
+            os._exit(3)
+        except PermissionError:
+            pass
+
+
+def _worker_init(model: PlanarRobot, cfg: SimConfig, net: NetworkSpec, parent_pid: int) -> None:  # pragma: no cover
+    # Ctrl-C goes to the whole process group: the training process handles it (and
+    # stops the workers); a worker must not die half-way through a chunk on its own.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _WORKER.update(model=model, cfg=cfg, net=net)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+
+
+def _simulate_chunk(weights: np.ndarray, stairs: Sequence[Stair], noise_seed: int) -> tuple[SimResult, float]:  # pragma: no cover
+    c0 = time.process_time()
+    res = simulate(NetworkPolicy(weights, _WORKER["net"]), StairBatch.from_stairs(stairs), _WORKER["model"],
+                   _WORKER["cfg"], noise_seeds=noise_seed)
+    return res, time.process_time() - c0
+
+
+class _Workers:
+    """N - 1 worker processes; the caller's process simulates the first chunk itself."""
+
+    def __init__(self, n: int, model: PlanarRobot, cfg: SimConfig, net: NetworkSpec) -> None:
+        self.n = n
+        # fork (fast, nothing re-imported, works from any script) while this process has
+        # no other thread; forkserver otherwise (forking a multi-threaded process can
+        # deadlock the child; forkserver re-imports the main module, which then needs
+        # the ``if __name__ == "__main__"`` guard, as the CLIs have).
+        single = threading.active_count() == 1
+        self.method = "fork" if single and "fork" in multiprocessing.get_all_start_methods() else "forkserver"
+        ctx = multiprocessing.get_context(self.method)
+        if self.method == "forkserver":
+            ctx.set_forkserver_preload(["b2p2_core.climbing.training"])
+        self.pool = ProcessPoolExecutor(max_workers=n - 1, mp_context=ctx, initializer=_worker_init,
+                                        initargs=(model, cfg, net, os.getpid()))
+        try:
+            # start the workers now (before a progress bar or other threads exist)
+            for fu in [self.pool.submit(os.getpid) for _ in range(n - 1)]:
+                fu.result()
+        except BaseException:
+            self.close(abort=True)
+            raise
+
+    def submit(self, weights: np.ndarray, stairs: Sequence[Stair], noise_seed: int) -> Future:
+        return self.pool.submit(_simulate_chunk, weights, stairs, noise_seed)
+
+    def close(self, abort: bool = False) -> None:
+        """Stop the workers: after the queued work, or at once (``abort``: Ctrl-C, errors)."""
+        procs = list((getattr(self.pool, "_processes", None) or {}).values())
+        if abort:
+            self.pool.shutdown(wait=False, cancel_futures=True)
+            for p in procs:
+                if p.is_alive():
+                    p.terminate()
+            for p in procs:
+                p.join(timeout=5.0)
+                if p.is_alive():  # pragma: no cover - did not stop on SIGTERM
+                    p.kill()
+                    p.join(timeout=5.0)
+        else:
+            self.pool.shutdown(wait=True)
+
+
 @dataclass
 class Evaluator:
     """Evaluates populations of weight vectors on a set of training stairs."""
@@ -60,6 +174,32 @@ class Evaluator:
     #: from the generation's seed (disjoint from the benchmark's), added to the training set
     fresh_random: int = 0
     evaluations: int = 0
+    #: CPU seconds spent in worker processes (the training process's own CPU not included)
+    worker_cpu: float = 0.0
+    _workers: _Workers | None = field(default=None, init=False, repr=False, compare=False)
+
+    @contextlib.contextmanager
+    def parallel(self, workers: int | None = None, rows: int | None = None) -> Iterator["Evaluator"]:
+        """Evaluate in ``workers`` processes inside the ``with`` block (None: :func:`default_workers`,
+        in-process if the batch has fewer than MIN_ROWS_FOR_WORKERS ``rows``). The workers
+        start once here and are stopped on leaving the block, at once on an exception
+        (KeyboardInterrupt included)."""
+        n = default_workers() if workers is None else int(workers)
+        if n < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
+        if workers is None and rows is not None and rows < MIN_ROWS_FOR_WORKERS:
+            n = 1
+        if n == 1 or self._workers is not None:
+            yield self
+            return
+        self._workers = _Workers(n, self.model, self.cfg, self.net)
+        ok = False
+        try:
+            yield self
+            ok = True
+        finally:
+            w, self._workers = self._workers, None
+            w.close(abort=not ok)
 
     def __call__(self, pop: np.ndarray, noise_seed: int) -> tuple[np.ndarray, SimResult]:
         """Mean fitness over the stairs for each row of ``pop`` (N, 15)."""
@@ -70,9 +210,23 @@ class Evaluator:
 
             stairs += random_stairs(self.fresh_random, seed=9_000_000 + noise_seed)
         n, s = pop.shape[0], len(stairs)
-        batch = StairBatch.from_stairs([st for st in stairs for _ in range(n)])
+        rows = [st for st in stairs for _ in range(n)]
         w = np.tile(pop, (s, 1))
-        res = simulate(NetworkPolicy(w, self.net), batch, self.model, self.cfg, noise_seeds=noise_seed)
+        if self._workers is None or len(rows) < 2:
+            res = simulate(NetworkPolicy(w, self.net), StairBatch.from_stairs(rows), self.model, self.cfg,
+                           noise_seeds=noise_seed)
+        else:
+            cuts = np.linspace(0, len(rows), min(self._workers.n, len(rows)) + 1).round().astype(int)
+            futs = [self._workers.submit(w[i:j], rows[i:j], noise_seed) for i, j in zip(cuts[1:-1], cuts[2:])]
+            i, j = cuts[0], cuts[1]
+            first = simulate(NetworkPolicy(w[i:j], self.net), StairBatch.from_stairs(rows[i:j]), self.model, self.cfg,
+                             noise_seeds=noise_seed)
+            parts = [first]
+            for fu in futs:
+                r, cpu = fu.result()
+                parts.append(r)
+                self.worker_cpu += cpu
+            res = merge_results(parts)
         f = fitness(res, self.fit).reshape(s, n).mean(0)
         self.evaluations += n
         return f, res
@@ -103,7 +257,9 @@ class TrainResult:
     history: History
     wall_time: float
     evaluations: int
+    #: CPU seconds of the training process plus those of its evaluation workers
     cpu_time: float = 0.0
+    workers: int = 1
 
 
 class _Run:
@@ -115,6 +271,7 @@ class _Run:
         self.hist = History()
         self.best_w, self.best_f = best_w.copy(), -np.inf
         self.t0, self.c0 = time.perf_counter(), time.process_time()
+        self.w0 = evaluator.worker_cpu
         self.start_evals = evaluator.evaluations
 
     def record(self, gen: int, pop: np.ndarray, f: np.ndarray, res: Any) -> int:
@@ -129,9 +286,11 @@ class _Run:
         return k
 
     def result(self) -> TrainResult:
+        ws = self.evaluator._workers
         return TrainResult(self.method, self.seed, self.best_w, self.best_f, self.hist,
                            time.perf_counter() - self.t0, self.evaluator.evaluations - self.start_evals,
-                           time.process_time() - self.c0)
+                           time.process_time() - self.c0 + self.evaluator.worker_cpu - self.w0,
+                           workers=1 if ws is None else ws.n)
 
 
 def roulette_reproduction(pop: np.ndarray, f: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -149,49 +308,58 @@ def roulette_reproduction(pop: np.ndarray, f: np.ndarray, rng: np.random.Generat
 
 
 def train_ga(evaluator: Evaluator, seed: int, generations: int = 40, popsize: int = 100,
-             mutation_rate: float = 0.10, callback: Callable[[int, History], None] | None = None) -> TrainResult:
-    """The thesis GA (Algorithms 7-8): U[-1, 1] genes, per-gene roulette, elitism, 10 % mutation."""
-    rng = np.random.default_rng(seed)
-    pop = rng.uniform(-1.0, 1.0, (popsize, N_WEIGHTS))
-    run = _Run("ga", seed, evaluator, pop[0], callback)
-    for gen in range(generations):
-        f, res = evaluator(pop, noise_seed=seed * 10007 + gen)
-        k = run.record(gen, pop, f, res)
-        if gen == generations - 1:
-            break
-        new = roulette_reproduction(pop, f, rng)
-        new[0] = pop[k]  # elitism: the best individual kept as is
-        n_mut = int(round(mutation_rate * popsize))
-        who = rng.choice(np.arange(1, popsize), size=n_mut, replace=False)
-        gene = rng.integers(0, N_WEIGHTS, size=n_mut)
-        new[who, gene] = rng.uniform(-1.0, 1.0, size=n_mut)
-        pop = new
-    return run.result()
+             mutation_rate: float = 0.10, callback: Callable[[int, History], None] | None = None,
+             workers: int | None = None) -> TrainResult:
+    """The thesis GA (Algorithms 7-8): U[-1, 1] genes, per-gene roulette, elitism, 10 % mutation.
+
+    ``workers``: evaluation processes (see :meth:`Evaluator.parallel`); the result does not depend on it.
+    """
+    with evaluator.parallel(workers, rows=popsize * len(evaluator.stairs)):
+        rng = np.random.default_rng(seed)
+        pop = rng.uniform(-1.0, 1.0, (popsize, N_WEIGHTS))
+        run = _Run("ga", seed, evaluator, pop[0], callback)
+        for gen in range(generations):
+            f, res = evaluator(pop, noise_seed=seed * 10007 + gen)
+            k = run.record(gen, pop, f, res)
+            if gen == generations - 1:
+                break
+            new = roulette_reproduction(pop, f, rng)
+            new[0] = pop[k]  # elitism: the best individual kept as is
+            n_mut = int(round(mutation_rate * popsize))
+            who = rng.choice(np.arange(1, popsize), size=n_mut, replace=False)
+            gene = rng.integers(0, N_WEIGHTS, size=n_mut)
+            new[who, gene] = rng.uniform(-1.0, 1.0, size=n_mut)
+            pop = new
+        return run.result()
 
 
 def train_cmaes(evaluator: Evaluator, seed: int, generations: int = 40, popsize: int = 100,
-                sigma0: float = 0.5, callback: Callable[[int, History], None] | None = None) -> TrainResult:
+                sigma0: float = 0.5, callback: Callable[[int, History], None] | None = None,
+                workers: int | None = None) -> TrainResult:
     """CMA-ES (pycma) on the same simulator, stair, noise and budget; genes bounded to [-1, 1]."""
     import cma
 
-    opts = cma.CMAOptions()
-    opts.set({"popsize": popsize, "seed": seed + 1, "bounds": [-1.0, 1.0], "verbose": -9,
-              "maxiter": generations, "tolfun": 0, "tolx": 0, "tolflatfitness": 10**9, "tolstagnation": 10**9})
-    x0 = np.random.default_rng(seed).uniform(-0.5, 0.5, N_WEIGHTS)
-    es = cma.CMAEvolutionStrategy(x0, sigma0, opts)
-    run = _Run("cmaes", seed, evaluator, x0, callback)
-    for gen in range(generations):
-        pop = np.asarray(es.ask())
-        f, res = evaluator(pop, noise_seed=seed * 10007 + gen)
-        es.tell(list(pop), list(-f))
-        run.record(gen, pop, f, res)
-    return run.result()
+    with evaluator.parallel(workers, rows=popsize * len(evaluator.stairs)):
+        opts = cma.CMAOptions()
+        opts.set({"popsize": popsize, "seed": seed + 1, "bounds": [-1.0, 1.0], "verbose": -9,
+                  "maxiter": generations, "tolfun": 0, "tolx": 0, "tolflatfitness": 10**9, "tolstagnation": 10**9})
+        x0 = np.random.default_rng(seed).uniform(-0.5, 0.5, N_WEIGHTS)
+        es = cma.CMAEvolutionStrategy(x0, sigma0, opts)
+        run = _Run("cmaes", seed, evaluator, x0, callback)
+        for gen in range(generations):
+            pop = np.asarray(es.ask())
+            f, res = evaluator(pop, noise_seed=seed * 10007 + gen)
+            es.tell(list(pop), list(-f))
+            run.record(gen, pop, f, res)
+        return run.result()
 
 
 def train(method: str, evaluator: Evaluator, seed: int, generations: int = 40, popsize: int = 100,
-          callback: Callable[[int, History], None] | None = None) -> TrainResult:
+          callback: Callable[[int, History], None] | None = None, workers: int | None = None) -> TrainResult:
+    """Run ``method`` ("ga" or "cmaes"). ``workers``: evaluation processes, None = :func:`default_workers`
+    (in-process for tiny batches), 1 = in-process; the result is the same for every value."""
     if method == "ga":
-        return train_ga(evaluator, seed, generations, popsize, callback=callback)
+        return train_ga(evaluator, seed, generations, popsize, callback=callback, workers=workers)
     if method == "cmaes":
-        return train_cmaes(evaluator, seed, generations, popsize, callback=callback)
+        return train_cmaes(evaluator, seed, generations, popsize, callback=callback, workers=workers)
     raise ValueError(f"unknown method {method!r} (ga, cmaes)")
