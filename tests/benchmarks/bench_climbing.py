@@ -2,9 +2,15 @@
 
     ./b2p2 bench climbing                       # 5 seeds, GA and CMA-ES (long: ~10 trainings)
     ./b2p2 bench climbing --seeds 1 --methods ga
+    ./b2p2 bench climbing --speed-only          # training speed only: 40x100 GA and CMA-ES (~1-2 min)
 
 Figures printed (targets of issue 6):
-- wall time of 40 generations x 100 individuals on the thesis training stair (target <= 120 s);
+- wall time of 40 generations x 100 individuals on the thesis training stair (target <= 120 s),
+  its CPU time (training process + evaluation workers, and the OS's count of reaped child
+  processes), the number of processes (``--workers``, default: usable cores, at most 2), the
+  machine load; and the speed-up against an in-process (workers=1) run of the first
+  ``--baseline-generations`` generations measured in the same run (same seed: the bench also
+  checks that those generations are bit-identical);
 - per training seed: success on the thesis grid of Fig. 5.21 (physical reading, target 16/16),
   on >= 200 unseen random stairs (rise 0.10-0.22, run 0.22-0.32, 5-12 steps, jitter, sensor
   noise; target >= 90 % median over 5 seeds), tip-overs (target 0);
@@ -17,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import time
 
@@ -26,7 +33,7 @@ from b2p2_core.climbing.artifact import default_weights_path, load_weights
 from b2p2_core.climbing.evaluation import evaluate
 from b2p2_core.climbing.network import NetworkPolicy, hand_policy
 from b2p2_core.climbing.stairsets import random_stairs, thesis_grid
-from b2p2_core.climbing.training import Evaluator, train
+from b2p2_core.climbing.training import Evaluator, default_workers, train
 from b2p2_core.stairs import NAMED_STAIRS
 
 
@@ -50,6 +57,52 @@ def ceiling(rnd, highest: float) -> float:
     return float(np.mean([max(st.rise for st in s.steps) <= highest for s in rnd]))
 
 
+def timed_train(meth: str, ev: Evaluator, seed: int, args, generations: int | None = None, workers: int | None = -1):
+    """train() with the figures of the speed target: (TrainResult, {children_cpu_s, load (before, after)})."""
+    w = args.workers if workers == -1 else workers
+    load0 = os.getloadavg()[0]
+    ch0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    r = train(meth, ev, seed, args.generations if generations is None else generations, args.population, workers=w)
+    ch1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r, {"children_cpu_s": (ch1.ru_utime + ch1.ru_stime) - (ch0.ru_utime + ch0.ru_stime),
+               "load": (load0, os.getloadavg()[0])}
+
+
+def speedup_line(meth: str, r, args) -> dict | None:
+    """In-process baseline of the first generations (seed 0) against the run ``r``: speed-up and identity."""
+    g = min(args.baseline_generations, args.generations)
+    if g <= 0 or r.workers == 1:
+        return None
+    b, t = timed_train(meth, Evaluator(fresh_random=args.fresh_random), 0, args, generations=g, workers=1)
+    same = [h[:6] for h in b.history.rows] == [h[:6] for h in r.history.rows[:g]]
+    par = r.history.rows[g - 1][6]  # wall s of the parallel run after g generations
+    ratio = b.wall_time / par if par > 0 else float("nan")
+    print(f"  {meth:>5} speed-up: first {g} generations in {par:.1f} s with {r.workers} processes vs {b.wall_time:.1f} s "
+          f"in-process (workers=1, {b.cpu_time:.1f} s CPU, load {t['load'][0]:.1f}->{t['load'][1]:.1f}): "
+          f"x{ratio:.2f}; in-process 40-generation estimate {b.wall_time * args.generations / g:.0f} s; "
+          f"results identical: {same}", flush=True)
+    return {"generations": g, "parallel_s": par, "inprocess_s": b.wall_time, "ratio": ratio, "identical": same}
+
+
+def speed(args) -> int:
+    """--speed-only: 40 x 100 on the thesis training stair, seed 0, each method, with the in-process baseline."""
+    print(f"training speed: {args.generations} generations x {args.population} individuals, thesis training stair, "
+          f"seed 0, workers {args.workers if args.workers is not None else default_workers()} "
+          f"(cores usable {len(os.sched_getaffinity(0))}), load {os.getloadavg()[0]:.2f}", flush=True)
+    out = {}
+    for meth in [m for m in args.methods.split(",") if m]:
+        r, t = timed_train(meth, Evaluator(fresh_random=args.fresh_random), 0, args)
+        print(f"{meth:>5}: {args.generations}x{args.population} in {r.wall_time:.1f} s wall (target <= 120 s), "
+              f"{r.cpu_time:.1f} s CPU over {r.workers} process(es) (reaped children: {t['children_cpu_s']:.1f} s), "
+              f"load {t['load'][0]:.2f}->{t['load'][1]:.2f}, best f {r.best_fitness:.2f}", flush=True)
+        out[meth] = {"wall_s": r.wall_time, "cpu_s": r.cpu_time, "workers": r.workers, "best_fitness": r.best_fitness,
+                     "children_cpu_s": t["children_cpu_s"], "load": t["load"], "speedup": speedup_line(meth, r, args)}
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump({"speed": out}, fh, indent=1)
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=5)
@@ -60,7 +113,15 @@ def main() -> int:
     ap.add_argument("--json", default=None)
     ap.add_argument("--fresh-random", type=int, default=0,
                     help="train on the training stair plus N fresh random stairs per generation (disjoint seeds)")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="evaluation processes per training (default: usable cores, at most 2; 1 = in-process)")
+    ap.add_argument("--baseline-generations", type=int, default=5,
+                    help="in-process (workers=1) baseline of the first N generations, seed 0, for the speed-up (0: none)")
+    ap.add_argument("--speed-only", action="store_true",
+                    help="only the training speed figures (one seed, no scoring on the grid / random stairs)")
     args = ap.parse_args()
+    if args.speed_only:
+        return speed(args)
     grid = thesis_grid()
     rnd = random_stairs(args.random, seed=424242)  # unseen: training uses the thesis training stair (+ --fresh-random stairs of seeds 9e6+)
     out: dict = {"runs": []}
@@ -87,11 +148,14 @@ def main() -> int:
         ga_final = None
         for meth in methods:
             ev = Evaluator(fresh_random=args.fresh_random)
-            r = train(meth, ev, seed, args.generations, args.population)
+            r, t = timed_train(meth, ev, seed, args)
+            if seed == 0:
+                speedup_line(meth, r, args)
             s = score(NetworkPolicy(r.weights[None, :]), grid, rnd, 1000 + seed)
             row = {"method": meth, "seed": seed, "wall_s": r.wall_time, "evaluations": r.evaluations,
                    "best_fitness": r.best_fitness, "fresh_random": args.fresh_random, **s, "history": r.history.rows,
-                   "weights": [float(v) for v in r.weights], "cpu_s": r.cpu_time}
+                   "weights": [float(v) for v in r.weights], "cpu_s": r.cpu_time, "workers": r.workers,
+                   "children_cpu_s": t["children_cpu_s"], "load": t["load"]}
             if meth == "ga":
                 ga_final = r.best_fitness
             out["runs"].append(row)
@@ -99,7 +163,7 @@ def main() -> int:
                 with open(args.json, "w", encoding="utf-8") as fh:
                     json.dump(out, fh, indent=1)
             print(f"seed {seed} {meth:>5}: {args.generations}x{args.population} in {r.wall_time:6.1f} s wall "
-                  f"({r.cpu_time:.1f} s CPU, load {os.getloadavg()[0]:.1f}), "
+                  f"({r.cpu_time:.1f} s CPU over {r.workers} process(es), load {t['load'][0]:.1f}->{t['load'][1]:.1f}), "
                   f"best f {r.best_fitness:7.2f}, grid {s['grid']:2d}/16 (tips {s['grid_tips']}), "
                   f"random {100 * s['random']:5.1f} % (tips {s['random_tips']}), real/training {s['real_training']}",
                   flush=True)
