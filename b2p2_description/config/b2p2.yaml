@@ -107,6 +107,18 @@ inertias:                         # [ixx, ixy, ixz, iyy, iyz, izz] about the CoG
   # R8 -> link: x = z8, y = -y8, z = x8. I8 = diag(.05229,.02964,.02523), ixz8 = -.00002
   extension: [0.02523, 0.0, -0.00002, 0.02964, 0.0, 0.05229]
 
+# Model calibration: what the simulators need and the thesis does not give. NOT the robot's
+# data (the URDF keeps the B.3 values above); one value, read by both simulators (pybullet:
+# b2p2_sim mass model "calibrated"; the quasi-static stair simulator: b2p2_core.climbing).
+model_calibration:
+  # m, chassis (base_link) axes, added to the S1 CoG. With the B.3 CoG (mid-chassis, 3.5 cm
+  # above the axle line) neither simulator gets the robot over a 0.20 m riser (the CoG cannot
+  # pass a 0.20 m nosing while pulley 1 is still below), yet the real B2P2 climbed
+  # 10 x (0.20 x 0.25) and clears 0.35 m steps. +10 cm forward, 3 cm down is what a battery
+  # pack mounted low at the front would do; it is the value the pybullet model was validated
+  # with (b2p2_sim/doc/simulator.md) and the quasi-static model uses the same.
+  chassis_cog_offset: [0.10, 0.0, -0.03]
+
 sensors:
   # Mounting poses (parent frame, xyz in m, rpy in rad). chosen where the thesis has no
   # figure: the stabilised infrared support sits on the front-part hinge, 8 cm above

@@ -65,6 +65,9 @@ class Robot:
     extension: Inertial
     sensors: Mapping[str, Mapping[str, Any]]
     source: str
+    #: Model calibration (YAML ``model_calibration.chassis_cog_offset``): m, base_link axes,
+    #: added to the chassis CoG by the simulators; not part of the robot's data (URDF).
+    chassis_cog_calibration: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @property
     def total_mass(self) -> float:
@@ -119,6 +122,13 @@ def _joint(data: Mapping[str, Any]) -> JointLimits:
     )
 
 
+def _offset(v: Any) -> tuple[float, float, float]:
+    off = tuple(float(x) for x in v)
+    if len(off) != 3 or not all(math.isfinite(x) for x in off):
+        raise ValueError(f"model_calibration.chassis_cog_offset needs 3 finite values, got {v!r}")
+    return off  # type: ignore[return-value]
+
+
 def robot_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Robot:
     """Build a :class:`Robot` from the parsed YAML, checking its consistency."""
     g, t, j = data["geometry"], data["track"], data["joints"]
@@ -144,6 +154,7 @@ def robot_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Ro
         extension=_inertial(data, "extension"),
         sensors=dict(data.get("sensors", {})),
         source=source,
+        chassis_cog_calibration=_offset(data.get("model_calibration", {}).get("chassis_cog_offset", (0.0, 0.0, 0.0))),
     )
     if not math.isclose(robot.wheel_circumference, 2 * math.pi * robot.pulley_radius, rel_tol=1e-9):
         raise ValueError("track.wheel_circumference must be 2 π geometry.pulley_radius")
