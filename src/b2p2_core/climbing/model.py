@@ -217,17 +217,21 @@ def _edge_terms(xs: FloatArray, zs: FloatArray, r: float):
     dx, dz = qx - px, qz - pz
     length = np.sqrt(dx * dx + dz * dz)
     nx, nz = -dz / length, dx / length
-    flip = nz > 0
-    nx = np.where(flip, -nx, nx)
-    nz = np.where(flip, -nz, nz)
-    ax, az = px + r * nx, pz + r * nz
-    bx, bz = qx + r * nx, qz + r * nz
+    sgn = np.where(nz > 0, -1.0, 1.0)  # the downward normal (x * -1.0 == -x exactly)
+    nx *= sgn
+    nz *= sgn
+    rnx = r * nx
+    rnz = r * nz
+    ax, az = px + rnx, pz + rnz
+    bx, bz = qx + rnx, qz + rnz
     lo = np.minimum(ax, bx)
     hi = np.maximum(ax, bx)
-    denom = np.where(np.abs(bx - ax) < 1e-9, 1e-9, bx - ax)
-    slope = dz / np.where(np.abs(dx) < 1e-9, 1e-9, dx)
+    bxa = bx - ax
+    denom = np.where(np.abs(bxa) < 1e-9, 1e-9, bxa)
+    adx = np.abs(dx)
+    slope = dz / np.where(adx < 1e-9, 1e-9, dx)
     sl = slope[..., 0]
-    return (ax, az, bz - az, denom, lo, hi, np.abs(dx) > 1e-6), sl.transpose(tuple(range(1, sl.ndim)) + (0,))
+    return (ax, az, bz - az, denom, lo, hi, adx > 1e-6), sl.transpose(tuple(range(1, sl.ndim)) + (0,))
 
 
 def envelope_pieces(xs: FloatArray, zs: FloatArray, r: float, x: FloatArray,

@@ -403,7 +403,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         prx, prz, pfx, pfz = piv[0][idx], piv[1][idx], piv[2][idx], piv[3][idx]
         cz_prev = cogz_now[idx]
         cx1, cz1, cb = _pivot_candidates(sx1 + ddx, sz1 + ddz, sb, prx + ddx, prz + ddz, pfx + ddx, pfz + ddz, angs)
-        rd = _rest(m, stairs, cfg, cx1, cb, nth, nl, rows=idx)
+        rd = _rest(m, sub, cfg, cx1, cb, nth, nl)
         # traction bounds how fast the drive can raise the CoG (the climbable slope)
         cz_t = cz_prev + cfg.drive_step * np.sin(m.calibration.max_climb_angle)
         ok_d = (rd.z <= cz1 + cfg.lift_tol) & (rd.cog_z <= cz_t[:, None] + cfg.lift_tol) \
@@ -416,7 +416,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         bl = np.flatnonzero(~any_d)  # only the blocked robots try the posture change alone
         if bl.size:
             px1, pz1, pb = _pivot_candidates(sx1[bl], sz1[bl], sb[bl], prx[bl], prz[bl], pfx[bl], pfz[bl], angs)
-            rp = _rest(m, stairs, cfg, px1, pb, nth[bl], nl[bl], rows=idx[bl])
+            rp = _rest(m, sub, cfg, px1, pb, nth[bl], nl[bl], rows=bl)
             move = np.abs(nth[bl] - sth[bl]) * (m.l2 + nl[bl] + m.r) + np.abs(nl[bl] - sl[bl])
             ok_p = (rp.z <= pz1 + (cfg.lift_tol + move)[:, None]) \
                 & (rp.cog_z <= (cz_prev[bl] + cfg.lift_tol + move)[:, None])
@@ -430,9 +430,9 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         nl = np.where(keep_cfg, sl, nl)
         blocked_n[idx] += ~any_d
         # 5. gravity: rotations about the contacts that lower the CoG
-        grx, gfx, grz, gfz = support_interval(m, stairs, cfg, nx1, nz1, nb, nth, nl, rows=idx)
+        grx, gfx, grz, gfz = support_interval(m, sub, cfg, nx1, nz1, nb, nth, nl)
         gx1, gz1, gb = _pivot_candidates(nx1, nz1, nb, grx, grz, gfx, gfz, angs)
-        rs = _rest(m, stairs, cfg, gx1, gb, nth, nl, rows=idx)
+        rs = _rest(m, sub, cfg, gx1, gb, nth, nl)
         ok_s = rs.z <= gz1 + cfg.lift_tol
         ok_s[:, 0] = True
         ks, _ = _choose(rs, ok_s)
@@ -440,7 +440,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         nx1 = _pick(gx1, ks)
         nz1 = _pick(rs.z, ks)
         cogx = _pick(rs.cog_x, ks)
-        rear_x, front_x, rear_z, front_z = support_interval(m, stairs, cfg, nx1, nz1, nb, nth, nl, rows=idx)
+        rear_x, front_x, rear_z, front_z = support_interval(m, sub, cfg, nx1, nz1, nb, nth, nl)
         piv[0][idx], piv[1][idx], piv[2][idx], piv[3][idx] = rear_x, rear_z, front_x, front_z
         drive_angle[idx] = _pick(rs.drive_angle, ks)
         cogz_now[idx] = _pick(rs.cog_z, ks)
