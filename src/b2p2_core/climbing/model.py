@@ -128,8 +128,13 @@ def axles(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArray,
     cf, sf = np.cos(beta + theta), np.sin(beta + theta)
     x2 = x1 + m.l1 * cb
     z2 = z1 + m.l1 * sb
-    xs = np.stack(np.broadcast_arrays(x1, x2, x2 + a * cf), axis=-1)
-    zs = np.stack(np.broadcast_arrays(z1, z2, z2 + a * sf), axis=-1)
+    x3 = x2 + a * cf
+    z3 = z2 + a * sf
+    shape = np.broadcast_shapes(np.shape(x1), np.shape(z1), np.shape(x3), np.shape(z3))
+    xs = np.empty(shape + (3,))
+    zs = np.empty(shape + (3,))
+    xs[..., 0], xs[..., 1], xs[..., 2] = x1, x2, x3
+    zs[..., 0], zs[..., 1], zs[..., 2] = z1, z2, z3
     return xs, zs
 
 

@@ -232,21 +232,23 @@ def support_interval(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndar
     hi = xs.max(-1) + m.r
     bsz = xs.shape[0]
     a, b, h = _column_window(a, b, h, np.zeros(bsz, dtype=np.intp), a.shape[1], lo, hi)
-    pts = np.concatenate([np.broadcast_to(xs[:, None, :], a.shape + (3,)), (a + EPS_COL)[..., None]], -1)
-    pts = _clip(pts, (a + EPS_COL)[..., None], b[..., None])  # (B,C,4)
+    ae = a + EPS_COL
+    pts = np.empty(a.shape + (4,))
+    pts[..., :3] = xs[:, None, :]
+    pts[..., 3] = ae
+    pts = _clip(pts, ae[..., None], b[..., None], out=pts)  # (B,C,4)
     inside = (pts >= lo[:, None, None]) & (pts <= hi[:, None, None])
     g, _ = envelope_pieces(xs[:, None, :], zs[:, None, :], m.r, pts)
     touch = inside & (g <= h[..., None] + cfg.contact_tol)
     flat_r = np.where(touch, pts, np.inf).reshape(bsz, -1)
     flat_f = np.where(touch, pts, -np.inf).reshape(bsz, -1)
-    hh = np.broadcast_to(h[..., None], pts.shape).reshape(bsz, -1)
     ir = np.argmin(flat_r, -1)
     jf = np.argmax(flat_f, -1)
     rr = np.arange(bsz)
     rear = flat_r[rr, ir]
     front = flat_f[rr, jf]
-    zr = hh[rr, ir]
-    zf = hh[rr, jf]
+    zr = h[rr, ir // 4]  # the column of the point (4 points per column)
+    zf = h[rr, jf // 4]
     # no contact at all (free fall): pivot about the rear axle
     none = ~np.isfinite(rear)
     rear = np.where(none, x1, rear); zr = np.where(none, z1 - m.r, zr)
