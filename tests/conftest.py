@@ -2,20 +2,42 @@
 
 from __future__ import annotations
 
+import fcntl
 import os
 import random
+import signal
 import sys
+import time
 from pathlib import Path
 
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from ros_harness import Process, isolate_ros_environment, live_children  # noqa: E402
+from ros_harness import Process, isolate_ros_environment  # noqa: E402
 
-# A domain of our own per pytest process (xdist workers included), chosen at random in
-# 1..100 so that concurrent runs on the machine do not see each other's nodes.
+# A domain of our own per pytest process (xdist workers included): tried in a random order
+# in 1..100, taken by an exclusive lock held for the whole session, so concurrent runs on
+# the machine never share one (nor see each other's nodes).
 _worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
-isolate_ros_environment(random.Random(f"{os.getpid()}-{_worker}").randint(1, 100))
+
+
+def _claim_domain() -> tuple[int, object]:
+    ids = list(range(1, 101))
+    random.Random(f"{os.getpid()}-{_worker}").shuffle(ids)
+    lock_dir = Path(os.environ.get("TMPDIR", "/tmp"))
+    for i in ids:
+        fh = open(lock_dir / f"b2p2-test-ros-domain-{i}.lock", "a")  # noqa: SIM115 (held all session)
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.close()
+            continue
+        return i, fh
+    raise RuntimeError("no free ROS_DOMAIN_ID in 1..100 (100 test sessions at once?)")
+
+
+_DOMAIN, _DOMAIN_LOCK = _claim_domain()
+isolate_ros_environment(_DOMAIN)
 
 
 @pytest.fixture
@@ -35,8 +57,19 @@ def processes(tmp_path: Path):
     yield group
     for p in reversed(group.items):
         p.stop()
-    leftovers = [pid for pid in live_children() if pid in {p.pid for p in group.items}]
-    assert not leftovers, f"processes left behind: {leftovers}"
+    # Everything the children started carries their token (another process group, a
+    # network namespace: still found). Give late exits a deadline, then kill and fail.
+    deadline = time.monotonic() + 20.0
+    left = [pid for p in group.items for pid in p.leftovers()]
+    while left and time.monotonic() < deadline:
+        time.sleep(0.05)  # polling interval of a condition
+        left = [pid for p in group.items for pid in p.leftovers()]
+    for pid in left:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    assert not left, f"processes left behind: {left} ({[p.argv[:3] for p in group.items]})"
 
 
 def pytest_report_header(config):

@@ -2,8 +2,9 @@
 
 Isolation: the session's conftest gives every pytest process its own ROS_DOMAIN_ID and
 localhost-only discovery before rclpy is imported. Every child process is started in
-its own process group and killed at teardown; `assert_no_children` checks nothing is
-left. No sleeps as synchronisation: `wait_for` spins an executor until a condition
+its own process group and killed at teardown, and carries a token in its environment
+(inherited by everything it starts) so that `processes_with_token` can check afterwards
+that nothing it started is left, wherever it went (another group, session or namespace). No sleeps as synchronisation: `wait_for` spins an executor until a condition
 holds or a deadline passes.
 """
 
@@ -48,6 +49,27 @@ def wait_for(condition: Callable[[], bool], timeout: float, spin: Callable[[floa
             time.sleep(0.01)  # polling interval of a condition, not a synchronisation delay
 
 
+TOKEN_VAR = "B2P2_TEST_PROCESS"
+_tokens = iter(range(1, 1 << 62))
+
+
+def processes_with_token(var: str, value: str) -> list[int]:
+    """PIDs (zombies excluded) whose environment has ``var=value``: what a test started."""
+    needle = f"{var}={value}".encode()
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit() or int(d.name) == os.getpid():
+            continue
+        try:
+            if (d / "stat").read_text().rsplit(")", 1)[1].split()[0] == "Z":
+                continue
+            if needle in (d / "environ").read_bytes().split(b"\0"):
+                out.append(int(d.name))
+        except OSError:
+            continue
+    return out
+
+
 class Process:
     """A child process in its own process group, stopped (SIGINT, then SIGKILL) on close."""
 
@@ -55,8 +77,10 @@ class Process:
                  log: Path | None = None) -> None:
         self.argv = list(argv)
         self.log_path = log
+        self.token = f"{os.getpid()}-{next(_tokens)}"
         out = open(log, "wb") if log else subprocess.DEVNULL  # noqa: SIM115
-        self.proc = subprocess.Popen(self.argv, env={**os.environ, **(env or {})}, cwd=str(cwd or ROOT),
+        self.proc = subprocess.Popen(self.argv, env={**os.environ, **(env or {}), TOKEN_VAR: self.token},
+                                     cwd=str(cwd or ROOT),
                                      stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                      start_new_session=True)
         if log:
@@ -65,6 +89,10 @@ class Process:
     @property
     def pid(self) -> int:
         return self.proc.pid
+
+    def leftovers(self) -> list[int]:
+        """PIDs of processes this one started (itself included) that still run."""
+        return processes_with_token(TOKEN_VAR, self.token)
 
     def alive(self) -> bool:
         return self.proc.poll() is None

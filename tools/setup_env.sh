@@ -62,12 +62,30 @@ mkdir -p "$STAMPS"
 touch "$VENV/COLCON_IGNORE"
 
 reqs=("$ROOT/tools/requirements.txt")
-[ "$ROS_MODE" = wheels ] && reqs+=("$ROOT/tools/requirements-ros.txt")
-want="$(hash_of "${reqs[@]}")-$ROS_MODE"
+cons=()
+if [ "$ROS_MODE" = wheels ]; then
+  reqs+=("$ROOT/tools/requirements-ros.txt")
+  cons+=("$ROOT/tools/constraints-ros.txt")  # the wheels' whole dependency tree, pinned
+fi
+want="$(hash_of "${reqs[@]}" "${cons[@]}")-$ROS_MODE"
 if [ "$(cat "$STAMPS/pip" 2>/dev/null)" != "$want" ]; then
   say "installing Python dependencies (pinned, tools/requirements*.txt)"
   pip_args=(-q --disable-pip-version-check)
+  if [ "$ROS_MODE" = system ]; then
+    # A real Jazzy's Python message packages are compiled against the system numpy
+    # (1.x on Ubuntu 24.04) and fail to import under numpy 2: keep the system numpy and
+    # let the other pins resolve against it.
+    sysnp="$("$VENV/bin/python" -c 'import numpy; print(numpy.__version__)' 2>/dev/null || true)"
+    if [ -n "$sysnp" ]; then
+      say "keeping the system numpy $sysnp (the Jazzy packages are built against it)"
+      grep -v -i '^numpy==' "$ROOT/tools/requirements.txt" > "$STAMPS/requirements-system.txt"
+      printf 'numpy==%s\n' "$sysnp" > "$STAMPS/constraints-system.txt"
+      reqs=("$STAMPS/requirements-system.txt")
+      cons=("$STAMPS/constraints-system.txt")
+    fi
+  fi
   for r in "${reqs[@]}"; do pip_args+=(-r "$r"); done
+  for c in "${cons[@]}"; do pip_args+=(-c "$c"); done
   "$VENV/bin/python" -m pip install "${pip_args[@]}" || die "pip install failed (see above)"
   if [ "$ROS_MODE" = wheels ]; then
     # The wheels' exported CMake targets name the include directories of the machine
