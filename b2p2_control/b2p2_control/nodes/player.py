@@ -42,11 +42,17 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--delay", type=float, default=0.0, help="wait this long after creating publishers, s")
     p.add_argument("--wait-for-subscribers", type=float, default=0.0,
                    help="wait up to this long for every non-latched topic to have a subscriber, s")
+    p.add_argument("--publisher-depth", type=int, default=100,
+                   help="history depth of the (non-latched) publishers, default 100: a subscriber whose discovery "
+                        "completes a moment after the player saw it still gets what was published meanwhile "
+                        "(reliable topics resend from this history)")
     p.add_argument("--keep-alive", type=float, default=0.0,
                    help="keep publishers (latched topics) alive this long after the end, s")
     args = p.parse_args(argv)
     if not args.rate > 0:
         p.error("--rate must be > 0")
+    if args.publisher_depth < 1:
+        p.error("--publisher-depth must be >= 1")
     return args
 
 
@@ -142,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
             log.warning(f"not playing {t.name}: type {t.type} not importable ({exc})")
             continue
         profiles = t.offered_qos_profiles
-        q = QoSProfile(depth=10)
+        q = QoSProfile(depth=args.publisher_depth)
         if profiles and any(p["reliability"] == "best_effort" for p in profiles):
             q.reliability = ReliabilityPolicy.BEST_EFFORT
         if qos_mod.is_latched(profiles):
