@@ -8,6 +8,9 @@ planner:
     min_epsilon: 0.001953125    # 1/512
     max_planners: 8
     cluster_size: 16
-    max_paving_boxes: 20000000
+    max_stages: 3               # inline robot.stages beyond: MALFORMED_REQUEST "too large" (74 envelopes at 3)
+    max_paving_boxes: 20000000  # boxes one paving may evaluate in total (work + memory bound)
+    max_paving_seconds: 60.0    # wall time of one paving (the service is blocked meanwhile), s
+    max_paving_memory_mb: 4096.0  # memory of one paving, MiB (caps max_paving_boxes by bytes per box)
     diagnostics_period: 1.0
     paving_method: "sivia"      # or "contractors" (per-envelope Algorithm 3, forward-backward contractors)

@@ -109,15 +109,29 @@ def test_plan_path_codes_and_recovery(planner) -> None:
         dict(robot={"name": "b2p2"}, start=s, goal=g, epsilon=float("nan")),
         dict(robot={"name": "b2p2"}, start=s, goal=g, algorithm=7),
     ]
-    for kw in malformed:
+
+    def many(n: int) -> dict:  # an inline n-stage robot (the reviewer's hang: 6 stages, MemoryError: 8)
+        return dict(robot={"name": "", "stages": n, "base_length": 12.5, "lower": [-math.pi, 5.0] * n,
+                           "upper": [math.pi, 20.0] * n, "track_min": 30.0 * n, "track_max": 31.0 * n},
+                    start=[0.0, 10.0] * n, goal=[0.5, 10.0] * n)
+
+    too_large = [many(4), many(6), many(8), many(20)]  # beyond max_stages = 3 (default)
+    for kw in malformed + too_large:
+        t0 = time.monotonic()
         res = call(**kw)
         assert not res.success and res.error_code == PlanPath.Response.MALFORMED_REQUEST, (kw, res.message)
         assert res.message
-    # a request whose paving exceeds max_paving_boxes: INTERNAL_ERROR, quickly, and the node lives
+        assert time.monotonic() - t0 < 10.0, "a rejected request must be answered at once"
+    for kw in too_large:
+        assert call(**kw).message.startswith("too large: robot.stages")
+    # a request whose paving exceeds max_paving_boxes (100 000 here): MALFORMED_REQUEST "too large",
+    # quickly, and the node lives
     two = {"name": "", "stages": 2, "base_length": 15.0, "lower": [-math.pi, 5.0, -math.pi, 5.0],
            "upper": [math.pi, 20.0, math.pi, 20.0], "track_min": 59.0, "track_max": 62.0}
+    t0 = time.monotonic()
     res = call(robot=two, start=[0.0, 10.0, 0.0, 10.0], goal=[0.5, 10.0, 0.0, 10.0], epsilon=1 / 128)
-    assert res.error_code == PlanPath.Response.INTERNAL_ERROR and "too large" in res.message
+    assert res.error_code == PlanPath.Response.MALFORMED_REQUEST and res.message.startswith("too large"), res.message
+    assert "100000 boxes" in res.message and time.monotonic() - t0 < 10.0
     # still up and still right
     again = call(robot={"name": "b2p2"}, start=s, goal=g)
     assert again.success and proc.alive
@@ -130,8 +144,10 @@ def test_plan_path_codes_and_recovery(planner) -> None:
     wait_for(lambda: any(s.name == "planner: plan_path" for m in seen for s in m.status), 10.0, spin, "diagnostics")
     st = next(s for m in seen for s in m.status if s.name == "planner: plan_path")
     vals = {kv.key: kv.value for kv in st.values}
-    assert int(vals["malformed_request"]) == len(malformed) and int(vals["ok"]) >= 3
-    assert int(vals["internal_error"]) == 1 and int(vals["different_components"]) == 1
+    n_large = 2 * len(too_large) + 1
+    assert int(vals["malformed_request"]) == len(malformed) + n_large and int(vals["ok"]) >= 3
+    assert int(vals["too_large"]) == n_large
+    assert int(vals["internal_error"]) == 0 and int(vals["different_components"]) == 1
 
 
 def test_paving_method_contractors_over_dds(processes, tmp_path) -> None:

@@ -5,7 +5,9 @@ inline (stages, base_length, lower, upper, track_min, track_max), plus start and
 vectors. The reply is a trajectory_msgs/JointTrajectory (joint_names of the configuration:
 front_joint / elongation_joint for b2p2, q1..q2n otherwise; one point per waypoint, timed at
 the joints' velocity limits) with the envelope of each waypoint, or an error code:
-MALFORMED_REQUEST, START_OUTSIDE, GOAL_OUTSIDE, DIFFERENT_COMPONENTS, INTERNAL_ERROR. Along the
+MALFORMED_REQUEST (also "too large: ..." beyond max_stages or the paving budget
+max_paving_boxes / max_paving_seconds / max_paving_memory_mb), START_OUTSIDE, GOAL_OUTSIDE,
+DIFFERENT_COMPONENTS, INTERNAL_ERROR. Along the
 whole polyline (linear interpolation between waypoints) the hull perimeter is guaranteed inside
 [L_min, L_max]. Angles of full-turn joints are unwrapped (continuous, may leave [-π, π]).
 Pavings are computed on first use and cached on disk (cache_dir). Publishes /diagnostics
@@ -31,8 +33,14 @@ PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
     "min_epsilon": (1.0 / 512, "finest precision a request may ask for (bounds the paving time)", (1.0 / 4096, 0.5)),
     "max_planners": (8, "pavings kept in memory (LRU)", (1, 64)),
     "cluster_size": (16, "mean boxes per cell of the hierarchical A*'s cluster grid", (2, 4096)),
-    "max_paving_boxes": (20_000_000, "largest SIVIA frontier a request may need (memory bound); beyond: "
-                         "INTERNAL_ERROR 'paving too large'", (1000, 200_000_000)),
+    "max_stages": (3, "largest robot.stages of an inline configuration (envelopes grow factorially: 74 for 3 "
+                   "stages, 16 036 for 6); beyond: MALFORMED_REQUEST 'too large'", (1, 5)),
+    "max_paving_boxes": (20_000_000, "boxes one paving may evaluate in total (work and memory bound); beyond: "
+                         "MALFORMED_REQUEST 'too large'", (1000, 200_000_000)),
+    "max_paving_seconds": (60.0, "wall time one paving may take (it blocks the service meanwhile), s; beyond: "
+                           "MALFORMED_REQUEST 'too large'", (0.1, 3600.0)),
+    "max_paving_memory_mb": (4096.0, "memory one paving may use, MiB (lowers max_paving_boxes by the estimated "
+                             "bytes per box)", (16.0, 262144.0)),
     "diagnostics_period": (1.0, "period of /diagnostics, s", (0.1, 60.0)),
     "paving_method": ("sivia", "'sivia' (union SIVIA, Algorithm 2) or 'contractors' (per-envelope Algorithm 3 "
                       "with forward-backward contractors, merged; slower); anything else: error, sivia", None),
@@ -81,7 +89,7 @@ def _make_node_class():
     from b2p2_msgs.srv import PlanPath
 
     from b2p2_core.planning.planner import PlanError, trajectory_times
-    from b2p2_planning.service import PlannerPool, RequestError, joint_vector
+    from b2p2_planning.service import PlannerPool, RequestError, TooLarge, joint_vector
 
     class PlannerNode(Node):
         def __init__(self) -> None:
@@ -99,8 +107,11 @@ def _make_node_class():
                 self.get_logger().error(f"paving_method {method!r} is not 'sivia' or 'contractors': using 'sivia'")
                 method = "sivia"
             self.pool = PlannerPool(p["robots_file"], p["cache_dir"], p["default_epsilon"], p["min_epsilon"],
-                                    p["max_planners"], p["cluster_size"], p["max_paving_boxes"], method)
-            self.counters = {"requests": 0, **{c.name.lower(): 0 for c in PlanError}}
+                                    p["max_planners"], p["cluster_size"], p["max_paving_boxes"], method,
+                                    max_stages=p["max_stages"], max_paving_seconds=p["max_paving_seconds"],
+                                    max_paving_memory=p["max_paving_memory_mb"] * 2.0**20)
+            # too_large: the MALFORMED_REQUEST replies that were over a limit (counted in both)
+            self.counters = {"requests": 0, **{c.name.lower(): 0 for c in PlanError}, "too_large": 0}
             self.last_error = ""
             for name in filter(None, (s.strip() for s in str(p["precompute"]).split(","))):
                 try:
@@ -118,7 +129,7 @@ def _make_node_class():
 
         def _publish_diagnostics(self) -> None:
             st = DiagnosticStatus(name="planner: plan_path", hardware_id="b2p2_planning")
-            errors = sum(v for k, v in self.counters.items() if k not in ("requests", "ok"))
+            errors = sum(v for k, v in self.counters.items() if k not in ("requests", "ok", "too_large"))
             st.level = DiagnosticStatus.OK if not self.last_error else DiagnosticStatus.WARN
             st.message = f"{self.counters['requests']} requests, {errors} errors" + (
                 f"; last: {self.last_error}" if self.last_error else "")
@@ -152,10 +163,13 @@ def _make_node_class():
                                            f"cached={pl.paving.stats.get('cached')})")
                 alg = "astar" if req.algorithm == PlanPath.Request.ALGORITHM_ASTAR else "dijkstra"
                 res = pl.plan(start, goal, alg, smooth=bool(req.smooth))
+            except TooLarge as exc:
+                self.counters["too_large"] += 1
+                return self._fail(resp, PlanError.MALFORMED_REQUEST, str(exc))
             except RequestError as exc:
                 return self._fail(resp, PlanError.MALFORMED_REQUEST, str(exc))
             except MemoryError as exc:
-                return self._fail(resp, PlanError.INTERNAL_ERROR, f"paving too large: {exc}")
+                return self._fail(resp, PlanError.INTERNAL_ERROR, f"out of memory: {exc}")
             except Exception as exc:  # noqa: BLE001 - the service stays up
                 return self._fail(resp, PlanError.INTERNAL_ERROR, f"{type(exc).__name__}: {exc}")
             resp.paving_boxes = int(pl.paving.size)

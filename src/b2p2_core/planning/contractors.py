@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import interval as ia
+from .budget import BudgetClock, PavingBudget
 from .envelopes import CompiledModel
 
 Arr = NDArray[np.float64]
@@ -326,23 +327,28 @@ def box_difference(olo: Arr, ohi: Arr, ilo: Arr, ihi: Arr) -> tuple[Arr, Arr, ND
 
 def pave_envelope_contractors(model: CompiledModel, base_length: float, h: int, root_lo: Arr, root_hi: Arr,
                               track_min: float, track_max: float, epsilon: float, *, chunk: int = 1 << 12,
-                              iterations: int = 2, max_boxes: int = 5_000_000):
+                              iterations: int = 2, max_boxes: int = 5_000_000, clock: BudgetClock | None = None,
+                              limit: int | None = None):
     """Algorithm 3 for envelope h: outer-contract, inner-contract, keep [o] minus [i] as inner boxes,
     bisect [i] (largest relative width) while its relative width exceeds epsilon, else boundary.
-    Returns (inner_lo, inner_hi, boundary_lo, boundary_hi, processed)."""
+    Returns (inner_lo, inner_hi, boundary_lo, boundary_hi, processed).
+    Budget: at most ``limit`` boxes processed (default ``max_boxes``), counted on ``clock`` (shared by
+    the envelopes of one paving, which also carries the time budget); beyond, PavingTooLarge."""
     ia.assert_round_to_nearest()
+    clock = clock or PavingBudget(max_boxes=max_boxes).start()
+    limit = max_boxes if limit is None else limit
     C = EnvelopeContractor(model, base_length, h, track_min, track_max, iterations)
     width = root_hi - root_lo
     lo, hi = root_lo[None].astype(float).copy(), root_hi[None].astype(float).copy()
     in_lo, in_hi, bd_lo, bd_hi = [], [], [], []
     processed = 0
     while lo.shape[0]:
-        if lo.shape[0] > max_boxes:
-            raise MemoryError(f"contractor paving frontier would exceed max_boxes={max_boxes}")
+        clock.charge(lo.shape[0], limit)
         nxt_lo, nxt_hi = [], []
         for s in range(0, lo.shape[0], chunk):
             blo, bhi = lo[s:s + chunk], hi[s:s + chunk]
             processed += blo.shape[0]
+            clock.check_time()
             olo, ohi, oe = C.outer(blo, bhi)
             olo, ohi = olo[~oe], ohi[~oe]
             if not olo.shape[0]:

@@ -21,6 +21,7 @@ adjacent boxes are bit-identical on their common face.
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from dataclasses import dataclass, field
@@ -30,7 +31,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import interval as ia
-from .envelopes import CompiledModel, compile_model
+from .budget import DEFAULT_MAX_BYTES, DEFAULT_MAX_ENVELOPES, BudgetClock, PavingBudget, PavingTooLarge
+from .envelopes import CompiledModel, compile_model, envelope_count
 from .inclusion import Evaluator, classify
 from .model import VgstvConfig
 
@@ -67,10 +69,14 @@ class Paving:
             stats=np.array(repr(self.stats)))
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str], config: VgstvConfig) -> "Paving":
+    def load(cls, path: str | os.PathLike[str], config: VgstvConfig, epsilon: float | None = None) -> "Paving":
+        """Read a saved paving; ValueError if its format version, its configuration key or (when
+        given) its precision differ from the expected ones (exact float comparison)."""
         with np.load(path, allow_pickle=False) as z:
             if int(z["version"]) != PAVING_VERSION or str(z["key"]) != config.key():
                 raise ValueError(f"{path}: stale or foreign paving")
+            if epsilon is not None and float(z["epsilon"]) != float(epsilon):
+                raise ValueError(f"{path}: paving at epsilon {float(z['epsilon'])!r}, not {float(epsilon)!r}")
             import ast
 
             return cls(config, float(z["epsilon"]), str(z["contact"]), z["lo"], z["hi"], z["possible"],
@@ -170,8 +176,10 @@ def touching(lo_a, hi_a, lo_b, hi_b, root_lo, root_hi, periodic, contact: str = 
 
 
 def _sivia(config: VgstvConfig, f_lo, f_hi, f_cuts, min_cut: int, bias, forbid_crossing: bool, chunk: int,
-           max_boxes: int, bar=None) -> dict:
-    """The breadth-first SIVIA loop from a frontier; returns the inner and boundary boxes."""
+           clock: BudgetClock, limit: int, bar=None) -> dict:
+    """The breadth-first SIVIA loop from a frontier; returns the inner and boundary boxes.
+    Raises :class:`PavingTooLarge` before more than ``limit`` boxes would be evaluated or when
+    ``clock``'s time budget runs out (checked after every chunk)."""
     ia.assert_round_to_nearest()
     model = compile_model(config.n_wheels, forbid_crossing)
     ev = Evaluator(model, config.base_length)
@@ -182,8 +190,7 @@ def _sivia(config: VgstvConfig, f_lo, f_hi, f_cuts, min_cut: int, bias, forbid_c
     while f_lo.shape[0]:
         out["generations"] += 1
         m = f_lo.shape[0]
-        if m > max_boxes:
-            raise MemoryError(f"paving frontier would exceed max_boxes={max_boxes}: raise epsilon")
+        clock.charge(m, limit)
         ta = time.perf_counter()
         inner = np.empty(m, dtype=bool)
         outer = np.empty(m, dtype=bool)
@@ -192,6 +199,7 @@ def _sivia(config: VgstvConfig, f_lo, f_hi, f_cuts, min_cut: int, bias, forbid_c
             e = ev.evaluate(f_lo[s: s + chunk], f_hi[s: s + chunk])
             inner[s: s + chunk], outer[s: s + chunk], poss[s: s + chunk] = classify(
                 e, config.track_min, config.track_max)
+            clock.check_time()
         out["evaluated"] += m
         out["t_eval"] += time.perf_counter() - ta
         und = ~inner & ~outer
@@ -247,8 +255,13 @@ def _worker(args):
 def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
          progress: bool | None = None, chunk: int = 1 << 13, max_boxes: int = 20_000_000,
          angle_extra_cuts: int = 0, workers: int = 1, mirror: bool | None = None,
-         extra_cuts: tuple[int, ...] | None = None, method: str = "sivia") -> Paving:
+         extra_cuts: tuple[int, ...] | None = None, method: str = "sivia", max_seconds: float = math.inf,
+         max_bytes: float = DEFAULT_MAX_BYTES, max_envelopes: int = DEFAULT_MAX_ENVELOPES) -> Paving:
     """SIVIA over all envelopes (Algorithm 2, union semantics), then the face graph.
+
+    Budget (:mod:`.budget`): at most ``max_boxes`` boxes evaluated in total (lowered so that
+    they fit in ``max_bytes``), ``max_seconds`` of wall time, ``max_envelopes`` envelopes;
+    beyond, :class:`PavingTooLarge` is raised.
 
     ``method="contractors"``: instead, one paving per envelope by Algorithm 3 with the
     forward-backward contractors (:func:`pave_contractors`); boxes are then not dyadic cells.
@@ -267,15 +280,21 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
         raise ValueError("epsilon is a relative width in (0, 1)")
     if contact != "face":
         raise ValueError("only face contact is implemented by the adjacency index")
+    budget = PavingBudget(max_boxes=max_boxes, max_seconds=max_seconds, max_bytes=max_bytes,
+                          max_envelopes=max_envelopes)
+    budget.check_envelopes(envelope_count(config.n_wheels), config.n_wheels)  # before compiling anything
     if method == "contractors":
         if forbid_crossing:
             raise ValueError("method='contractors' does not implement forbid_crossing")
-        return pave_contractors(config, epsilon, mirror=mirror, max_boxes=max_boxes)
+        return pave_contractors(config, epsilon, mirror=mirror, budget=budget)
     if method != "sivia":
         raise ValueError(f"unknown paving method {method!r} (sivia, contractors)")
     t0 = time.perf_counter()
+    clock = budget.start()
     model = compile_model(config.n_wheels, forbid_crossing)
     d, nh = config.dim, len(model.envelopes)
+    limit = budget.box_limit(d, nh)
+    chunk = max(256, min(chunk, (1 << 21) // nh))  # the evaluator's (chunk, nH) arrays stay ~16 MB
     root_lo, root_hi, periodic = config.lo, config.hi, config.periodic
     f_lo, f_hi = root_lo[None].copy(), root_hi[None].copy()
     f_cuts = np.zeros((1, d), dtype=np.int16)
@@ -303,8 +322,12 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
         import multiprocessing as mp
 
         parts = np.array_split(np.arange(f_lo.shape[0]), workers)
-        jobs = [(config, f_lo[p], f_hi[p], f_cuts[p], min_cut, bias, forbid_crossing, chunk, max_boxes)
-                for p in parts if p.size]
+        parts = [p for p in parts if p.size]
+        clock.charge(pre, limit)
+        share = max(0, limit - clock.evaluated) // len(parts)  # the workers share what is left
+        jobs = [(config, f_lo[p], f_hi[p], f_cuts[p], min_cut, bias, forbid_crossing, chunk,
+                 BudgetClock(budget, clock.t0), share)
+                for p in parts]
         with mp.get_context("fork").Pool(len(jobs)) as pool:
             results = pool.map(_worker, jobs)
         res = {k: [] for k in ("in_lo", "in_hi", "in_cuts", "in_poss", "bd_lo", "bd_hi")}
@@ -321,9 +344,11 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
 
             bar = tqdm(total=None, unit="box", desc=f"paving {config.name or 'robot'} eps={epsilon:g}",
                        leave=False, mininterval=0.5)
-        res = _sivia(config, f_lo, f_hi, f_cuts, min_cut, bias, forbid_crossing, chunk, max_boxes, bar)
-        if bar is not None:
-            bar.close()
+        try:
+            res = _sivia(config, f_lo, f_hi, f_cuts, min_cut, bias, forbid_crossing, chunk, clock, limit, bar)
+        finally:
+            if bar is not None:
+                bar.close()
     in_lo, in_hi, in_cuts, in_poss = res["in_lo"], res["in_hi"], res["in_cuts"], res["in_poss"]
     bd_lo, bd_hi = res["bd_lo"], res["bd_hi"]
     evaluated, generation, t_eval = res["evaluated"], res["generations"], res["t_eval"]
@@ -458,20 +483,25 @@ def box_adjacency(lo: NDArray[np.float64], hi: NDArray[np.float64], root_lo, roo
 
 
 def pave_contractors(config: VgstvConfig, epsilon: float, *, mirror: bool | None = None,
-                     max_boxes: int = 20_000_000) -> Paving:
+                     max_boxes: int = 20_000_000, budget: PavingBudget | None = None) -> Paving:
     """Per-envelope pavings (Algorithm 3 with forward-backward contractors, :mod:`.contractors`)
     merged into one :class:`Paving`: the inner boxes of every envelope, plus the boundary boxes of
     the per-envelope pavings that the union test of Algorithm 2 proves (they straddle the frontier
     between envelopes, e.g. the flat posture q1 = 0 of Fig. 4.21 b, which no per-envelope inner set
     can reach: there the envelope's constraint is 0). ``possible`` comes from the union evaluator;
     edges from :func:`box_adjacency` (boxes are not dyadic cells; overlapping boxes are joined).
-    ``mirror``: envelopes whose mirror image was paved are mirrored (symmetric angle domains)."""
+    ``mirror``: envelopes whose mirror image was paved are mirrored (symmetric angle domains).
+    ``budget`` (default: ``max_boxes`` only) bounds the boxes processed over all envelopes and the time."""
     from .contractors import pave_envelope_contractors
 
     ia.assert_round_to_nearest()
     t0 = time.perf_counter()
+    budget = budget or PavingBudget(max_boxes=max_boxes)
+    budget.check_envelopes(envelope_count(config.n_wheels), config.n_wheels)
+    clock = budget.start()
     model = compile_model(config.n_wheels)
     d, nh = config.dim, len(model.envelopes)
+    limit = budget.box_limit(d, nh)
     root_lo, root_hi, periodic = config.lo, config.hi, config.periodic
     if mirror is None:
         mirror = bool(np.all(root_lo[0::2] == -root_hi[0::2]))
@@ -489,7 +519,7 @@ def pave_contractors(config: VgstvConfig, epsilon: float, *, mirror: bool | None
             continue
         ilo, ihi, blo, bhi, n = pave_envelope_contractors(model, config.base_length, h, root_lo, root_hi,
                                                           config.track_min, config.track_max, epsilon,
-                                                          max_boxes=max_boxes)
+                                                          clock=clock, limit=limit)
         processed += n
         res[h] = (ilo, ihi, blo, bhi)
     t_eval = time.perf_counter() - t0
@@ -535,8 +565,10 @@ def cache_dir() -> Path:
 def cache_path(config: VgstvConfig, epsilon: float, contact: str, forbid_crossing: bool,
                directory: str | os.PathLike[str] | None = None, angle_extra_cuts: int = 0,
                method: str = "sivia") -> Path:
+    """Cache file of a paving. The precision is written with repr (the shortest string that reads
+    back to the same float), so two different epsilons never share a file."""
     d = Path(directory) if directory else cache_dir()
-    tag = (f"{config.key()}-eps{epsilon:.6g}-a{angle_extra_cuts:+d}-{contact}{'-nocross' if forbid_crossing else ''}"
+    tag = (f"{config.key()}-eps{float(epsilon)!r}-a{angle_extra_cuts:+d}-{contact}{'-nocross' if forbid_crossing else ''}"
            f"{'' if method == 'sivia' else '-' + method}-v{PAVING_VERSION}")
     return d / f"paving-{tag}.npz"
 
@@ -544,18 +576,22 @@ def cache_path(config: VgstvConfig, epsilon: float, contact: str, forbid_crossin
 def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
                 directory: str | os.PathLike[str] | None = None, progress: bool | None = None,
                 use_cache: bool = True, angle_extra_cuts: int = 0, workers: int = 1,
-                max_boxes: int = 20_000_000, method: str = "sivia") -> Paving:
-    """:func:`pave`, read from / written to the on-disk cache (npz, keyed by config, precision and method)."""
+                max_boxes: int = 20_000_000, method: str = "sivia", max_seconds: float = math.inf,
+                max_bytes: float = DEFAULT_MAX_BYTES, max_envelopes: int = DEFAULT_MAX_ENVELOPES) -> Paving:
+    """:func:`pave`, read from / written to the on-disk cache (npz, keyed by config, precision and method;
+    a file whose stored key or epsilon differs is ignored and recomputed). The budget applies to
+    computing only: a cached paving is returned whatever its size."""
     path = cache_path(config, epsilon, contact, forbid_crossing, directory, angle_extra_cuts, method)
     if use_cache and path.is_file():
         try:
-            p = Paving.load(path, config)
+            p = Paving.load(path, config, epsilon)
             p.stats["cached"] = True
             return p
         except (ValueError, KeyError, OSError):
             pass
     p = pave(config, epsilon, contact=contact, forbid_crossing=forbid_crossing, progress=progress,
-             angle_extra_cuts=angle_extra_cuts, workers=workers, max_boxes=max_boxes, method=method)
+             angle_extra_cuts=angle_extra_cuts, workers=workers, max_boxes=max_boxes, method=method,
+             max_seconds=max_seconds, max_bytes=max_bytes, max_envelopes=max_envelopes)
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".tmp{os.getpid()}.npz")
