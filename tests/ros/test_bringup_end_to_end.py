@@ -3,30 +3,49 @@
 Simulator → serial drivers (on its pseudo-terminals) → stair climber → tension servo →
 simulator, with the planner, teleop and the recorder running, started by the bringup
 from the system file. Asserts the robot reached the top, no tension limit was violated,
-and the bag holds every expected topic and is read by an independent reader (rosbags).
+the bag holds every expected topic and is read by an independent reader (rosbags), every
+process (the non-required planner and teleop too) ran until the end, and the final
+analysis wrote its report and plots and printed its summary.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import signal
+import re
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from ros_harness import ROOT, Process, installed_executable
+from ros_harness import Process, installed_executable
 
 pytest.importorskip("pybullet")
 rosbags_reader = pytest.importorskip("rosbags.rosbag2")
 
+# Every topic the sim graph publishes for sure (checked against the bag of a run).
 EXPECTED_TOPICS = {
     "/clock", "/sim/ground_truth", "/sim/tension_events", "/joint_states", "/actuators/command",
-    "/front_part/command", "/front_part/state", "/cmd_vel", "/ir/distance", "/ir/front_0", "/ir/front_3",
-    "/ir/lateral_left", "/imu/chassis", "/imu/front", "/sensor_board/status", "/motors/status",
-    "/stair_climber/state", "/recorder/status",
+    "/front_part/command", "/front_part/state", "/cmd_vel", "/ir/distance", "/ir/front_0", "/ir/front_1",
+    "/ir/front_2", "/ir/front_3", "/ir/lateral_left", "/ir/lateral_right", "/imu/chassis", "/imu/front",
+    "/sensor_board/status", "/sensor_board/joint_states", "/motors/status", "/stair_climber/state",
+    "/recorder/status", "/diagnostics", "/emergency_stop",
+}
+# Latched topics published on events only: their channel is recorded (the publisher exists),
+# messages only if the event happens.
+EVENT_TOPICS = {"/sim/tension_events", "/emergency_stop"}
+# Nodes that publish /diagnostics periodically: the prefix of their DiagnosticStatus names.
+DIAGNOSING_NODES = {"b2p2_sim", "motor_driver", "sensor_board_driver", "tension_servo", "planner", "recorder"}
+# Processes of the sim graph and a line each prints once it is up (regex on its log under logs/).
+STARTUP_LINES = {
+    "b2p2_sim": r"\[b2p2_sim\]: serial device motor_elongation_joint: ",
+    "motor_driver": r"\[motor_driver\]: elongation_joint: board on \S+ answering",
+    "sensor_board_driver": r"\[sensor_board_driver\]: sensor board: \S+ open",
+    "tension_servo": r"\[tension_servo\]: tension servo at 100 Hz",
+    "stair_climber": r"\[stair_climber\]: stair climber ready: ",
+    "planner": r"\[planner\]: plan_path ready; named configurations: ",
+    "teleop": r"\[teleop\]: teleop: enable button \d+",
+    "recorder": r"\[recorder\]: bag \S+ \(recording\)",
+    "climb_mission": r"\[climb_mission\]: climber engaged",
 }
 
 
@@ -59,14 +78,49 @@ def test_full_graph_climbs_a_short_stair(tmp_path):
         topics = {c.topic: c.msgcount for c in reader.connections}
         missing = EXPECTED_TOPICS - set(topics)
         assert not missing, f"topics missing from the bag: {sorted(missing)}"
-        empty = [t for t in EXPECTED_TOPICS if topics[t] == 0 and t != "/sim/tension_events"]
+        empty = [t for t in EXPECTED_TOPICS - EVENT_TOPICS if topics[t] == 0]
         assert not empty, f"topics recorded with no message: {empty}"
         truth = [c for c in reader.connections if c.topic == "/sim/ground_truth"]
         last = None
         for conn, _t, raw in reader.messages(connections=truth):
             last = reader.deserialize(raw, conn.msgtype)
         assert last is not None and last.steps_climbed >= 3 and not last.tipped_over
+        diag = [c for c in reader.connections if c.topic == "/diagnostics"]
+        reporters = set()
+        for conn, _t, raw in reader.messages(connections=diag):
+            reporters |= {s.name.split(":")[0] for s in reader.deserialize(raw, conn.msgtype).status}
+        assert DIAGNOSING_NODES <= reporters, f"no /diagnostics from {sorted(DIAGNOSING_NODES - reporters)}"
 
-    # No tension limit violated, per the simulator's events and the analysis report.
-    report = json.loads((run_dir / "analysis" / "report.json").read_text())
-    assert report["tension"]["total_violations"] == 0, report["tension"]
+    # Every process started, printed its start-up line and ran until the bringup stopped it:
+    # the non-required planner and teleop too (their death would not stop the system).
+    out = proc.output()
+    for name, line in STARTUP_LINES.items():
+        log = run_dir / "logs" / f"{name}.log"
+        assert log.is_file(), f"{name} was not started\n{out[-3000:]}"
+        assert re.search(line, log.read_text(errors="replace")), f"{name}: no {line!r} in its log\n{logs}"
+    stopped = re.search(r"^bringup: stopped: (.*)$", out, re.M)
+    assert stopped, out[-3000:]
+    codes = dict(item.split("=", 1) for item in stopped.group(1).split(", "))
+    assert set(codes) == set(STARTUP_LINES), codes
+    assert codes["climb_mission"] == "0", codes
+    for name in ("planner", "teleop", "recorder"):
+        assert codes[name] == "0", f"{name} did not end cleanly when the bringup stopped it: {codes}"
+
+    # The final analysis: its report, its plots, its summary on the bringup's output.
+    analysis = run_dir / "analysis"
+    report = json.loads((analysis / "report.json").read_text())
+    assert report["tension"]["total_violations"] == 0, report["tension"]  # no tension limit violated
+    assert report["steps_climbed"]["value"] >= 3 and not report["tipped_over"], report["steps_climbed"]
+    import matplotlib.image
+
+    for name in ("inclination.png", "cog_zmp.png"):
+        png = analysis / name
+        assert png.is_file(), f"analysis did not write {name}\n{out[-3000:]}"
+        image = matplotlib.image.imread(png)
+        assert image.ndim == 3 and image.shape[0] >= 200 and image.shape[1] >= 400, (name, image.shape)
+        assert float(image.std()) > 0.01, f"{name} is blank"
+        assert f"plot: {png}" in out, f"the analysis did not announce {name}\n{out[-3000:]}"
+    assert f"steps climbed: {report['steps_climbed']['value']} (" in out, out[-3000:]
+    printed = re.findall(r"^MT\d+: [\d.]+-[\d.]+ s  max β ", out, re.M)
+    assert printed and len(printed) == len(report["mass_transfers"]), f"mass transfers not summarised\n{out[-3000:]}"
+    assert "tension-limit violations: 0" in out and f"report: {analysis / 'report.json'}" in out, out[-3000:]
