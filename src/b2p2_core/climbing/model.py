@@ -173,7 +173,7 @@ def axles_and_cog(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArr
     z2 = z1 + m.l1 * sb
     x3 = x2 + a * cf
     z3 = z2 + a * sf
-    shape = np.broadcast_shapes(np.shape(x1), np.shape(z1), x3.shape, z3.shape)
+    shape = x3.shape if x3.shape == z3.shape else np.broadcast_shapes(x3.shape, z3.shape)
     xs = np.empty(shape + (3,))
     zs = np.empty(shape + (3,))
     xs[..., 0], xs[..., 1], xs[..., 2] = x1, x2, x3
@@ -204,6 +204,28 @@ def ir_sensor_position(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: Flo
 #: (A1-A2, A2-A3, A3-A1), 6 none (outside the hull's horizontal extent).
 NO_PIECE = 6
 _NEXT = np.array([1, 2, 0])  # edge i runs from axle i to axle _NEXT[i]
+
+
+_INF_BITS = int(np.array(np.inf).view(np.int64))
+_NEG_INF_BITS = int(np.array(-np.inf).view(np.int64))
+#: above this many elements a masked fill is done arithmetically (numpy's masked
+#: assignment / where are slow on large random masks), below it by assignment
+_BIG = 2048
+
+
+def mask_to(t: FloatArray, mask: NDArray[np.bool_], value: float = np.inf) -> FloatArray:
+    """``t[mask] = value`` (+-inf) in place, and returns ``t``.
+
+    Large arrays: ``t += bits`` where bits is +0.0 or +-inf; x + 0.0 == x for every
+    float but -0.0, and the values masked here are never -0.0 (an IEEE difference or
+    sum of finite values is -0.0 only from -0.0 operands), so the result is the same.
+    """
+    if t.size <= _BIG:
+        t[mask] = value
+        return t
+    bits = _INF_BITS if value > 0 else _NEG_INF_BITS
+    pen = np.multiply(mask, bits, dtype=np.int64)
+    return np.add(t, pen.view(np.float64), out=t)
 
 
 def _piece_first(a: FloatArray) -> FloatArray:
@@ -240,14 +262,15 @@ def _edge_terms(xs: FloatArray, zs: FloatArray, r: float):
 
 
 def envelope_pieces(xs: FloatArray, zs: FloatArray, r: float, x: FloatArray,
-                    edges=None) -> tuple[FloatArray, NDArray[np.intp]]:
+                    edges=None, pieces_only: bool = False) -> tuple[FloatArray, NDArray[np.intp]]:
     """Lowest hull point above ``x`` (+inf outside) and which piece gives it (see NO_PIECE).
 
     The values are those of the original piece-by-piece minimum bit for bit (same float
     operations per piece; ties go to the lowest piece index, like a running strict
     minimum); the slope is left to :func:`envelope_slope`, so that callers compute it
     only where they need it. The three circles and the three edges are each evaluated
-    in one vectorised pass (piece index first).
+    in one vectorised pass (piece index first). ``pieces_only``: return (g, the per-piece
+    values (6, ...)) instead, for :func:`winning_piece` on a subset.
     """
     x = np.asarray(x, dtype=float)
     shape = np.broadcast_shapes(x.shape, xs.shape[:-1] + (1,))
@@ -262,7 +285,7 @@ def envelope_pieces(xs: FloatArray, zs: FloatArray, r: float, x: FloatArray,
     np.maximum(t, 1e-12, out=t)
     np.sqrt(t, out=t)
     np.subtract(cz, t, out=t)
-    t[outside] = np.inf
+    mask_to(t, outside)
     if edges is None:
         edges, _ = _edge_terms(xs, zs, r)
     ax, az, dbz, denom, lo, hi, nondeg = edges
@@ -273,11 +296,20 @@ def envelope_pieces(xs: FloatArray, zs: FloatArray, r: float, x: FloatArray,
     ok = (x >= lo) & (x <= hi)
     ok &= nondeg
     np.logical_not(ok, out=ok)
-    t[ok] = np.inf
-    win = np.argmin(v, axis=0)
+    mask_to(t, ok)
     g = v.min(0)
+    if pieces_only:
+        return g, v
+    win = np.argmin(v, axis=0)
     win[g == np.inf] = NO_PIECE
     return g, win
+
+
+def winning_piece(v: FloatArray, g: FloatArray) -> NDArray[np.intp]:
+    """Piece index from the per-piece values ``v`` (6, n) and their minimum ``g`` (n,) (see NO_PIECE)."""
+    win = np.argmin(v, axis=0)
+    win[g == np.inf] = NO_PIECE
+    return win
 
 
 def envelope_slope(cx: FloatArray, r: float, x: FloatArray, win: NDArray[np.intp],

@@ -36,7 +36,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from .model import (PlanarRobot, _clip, _edge_terms, axles, axles_and_cog, envelope_pieces, envelope_slope,
-                    ir_sensor_position)
+                    ir_sensor_position, mask_to, winning_piece)
 from .stairsets import StairBatch
 
 EPS_COL = 1e-6
@@ -189,16 +189,17 @@ def _rest_columns(m: PlanarRobot, cfg: SimConfig, xs: np.ndarray, zs: np.ndarray
     xe = _clip(xstar, ae, b)  # (B,K,C)
     valid = (ae <= hi[..., None]) & (b >= lo[..., None])
     edges, edge_slope = _edge_terms(xs, zs, r)
-    g, win = envelope_pieces(xs, zs, r, xe, edges)
-    lift = np.where(valid & np.isfinite(g), h - g, -np.inf)
+    g, pv = envelope_pieces(xs, zs, r, xe, edges, pieces_only=True)
+    # g is finite or +inf (outside the hull: h - g = -inf already)
+    lift = mask_to(h - g, ~valid, -np.inf)
     z = lift.max(-1)
     contact = lift >= (z[..., None] - cfg.contact_tol)
-    cx = np.where(contact, xe, -np.inf)
+    cx = mask_to(xe.copy(), ~contact, -np.inf)
     fidx = np.argmax(cx, axis=-1)
     front_x = cx[ib_k, ik_k, fidx]
     # slopes (and their angles) only at the contacts: the front contact is one of them
     ib, ik, ic = np.nonzero(contact)
-    wc = win[ib, ik, ic]
+    wc = winning_piece(pv[:, ib, ik, ic], g[ib, ik, ic])
     xc = xe[ib, ik, ic]
     sl = envelope_slope(xs[ib, ik, np.minimum(wc, 2)], r, xc, wc, edge_slope[ib, ik, _clip(wc - 3, 0, 2)])
     ang_c = np.arctan(sl)
