@@ -57,8 +57,13 @@ def test_checker_rejects_a_straight_line_through_the_gap(planners) -> None:
     """Fig. 4.4: a direct line between two feasible postures can leave the band."""
     pl = planners["one"]
     chk = ExactChecker(pl.config)
-    s, g = np.array([-1.0, 17.0]), np.array([1.0, 17.0])
-    assert 49 <= hull_perimeter(ONE, s) <= 50 or True
+    # q1 = ±1.15 at q2 = 17: P = 9.75 + 17 + sqrt(9.75² + 17² + 2·9.75·17·cos 1.15) = 49.54, inside [49, 50];
+    # halfway, the flat posture q1 = 0 has P = 2 (9.75 + 17) = 53.5: the straight line leaves the band
+    s, g = np.array([-1.15, 17.0]), np.array([1.15, 17.0])
+    for q in (s, g):
+        assert 49.0 < hull_perimeter(ONE, q) < 50.0
+    assert pl.graph.locate(s).size and pl.graph.locate(g).size  # both in the paving's inner set
+    assert hull_perimeter(ONE, 0.5 * (s + g)) == pytest.approx(53.5)
     rep = chk.check_path(np.array([s, g]), [np.ones(len(chk.names), bool)])
     assert not rep.ok
     # and a wrong envelope claim is caught too

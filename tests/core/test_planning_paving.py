@@ -9,7 +9,7 @@ import pytest
 
 from b2p2_core.planning.graph import BoxGraph
 from b2p2_core.planning.model import VgstvConfig, hull_perimeter
-from b2p2_core.planning.paving import cached_pave, pave, pave_envelope, touching
+from b2p2_core.planning.paving import Paving, cache_path, cached_pave, pave, pave_envelope, touching
 
 HALF_PI = math.pi / 2
 
@@ -110,9 +110,31 @@ def test_cache_roundtrip(tmp_path) -> None:
     assert p3.stats["cached"] is False and len(list(tmp_path.glob("*.npz"))) == 2
 
 
-def test_progress_bar_does_not_break(capsys) -> None:
+def test_progress_bar_is_shown(capsys) -> None:
+    quiet = pave(fig421(16.0), 1 / 64, progress=False)
+    assert capsys.readouterr().err == ""
     p = pave(fig421(16.0), 1 / 64, progress=True)
-    assert p.size > 0
+    err = capsys.readouterr().err
+    assert "paving" in err and "eps=0.015625" in err and "box" in err, err  # the tqdm bar (stderr)
+    assert p.size == quiet.size > 0
+
+
+def test_cache_key_is_exact_and_the_stored_epsilon_is_checked(tmp_path) -> None:
+    """Two precisions equal to 6 digits get two files; a file renamed under another epsilon is refused."""
+    cfg = fig421(16.0)
+    e1, e2 = 1 / 64, 1 / 64 + 1e-9  # same under :.6g
+    assert f"{e1:.6g}" == f"{e2:.6g}"
+    assert cache_path(cfg, e1, "face", False, tmp_path) != cache_path(cfg, e2, "face", False, tmp_path)
+    p1 = cached_pave(cfg, e1, directory=tmp_path, progress=False)
+    assert p1.stats["cached"] is False
+    # a stale file under e2's name (e.g. written by an older key format) is not taken for e2
+    cache_path(cfg, e2, "face", False, tmp_path).write_bytes(cache_path(cfg, e1, "face", False, tmp_path).read_bytes())
+    with pytest.raises(ValueError, match="epsilon"):
+        Paving.load(cache_path(cfg, e2, "face", False, tmp_path), cfg, e2)
+    p2 = cached_pave(cfg, e2, directory=tmp_path, progress=False)
+    assert p2.stats["cached"] is False and p2.epsilon == e2  # recomputed, then cached under its own key
+    assert cached_pave(cfg, e2, directory=tmp_path, progress=False).stats["cached"] is True
+    assert cached_pave(cfg, e1, directory=tmp_path, progress=False).stats["cached"] is True
 
 
 def test_parallel_paving_is_identical() -> None:
