@@ -96,7 +96,9 @@ class SimNode(Node):
                                        ParameterDescriptor(description=f"path of the simulated {name}", read_only=True))
                 self.get_logger().info(f"serial device {name}: {link} -> {path}")
         self.get_logger().info(
-            f"world {self.world.name!r}, mass model {params.mass_model.name!r}, step {params.time_step:.6f} s, "
+            f"world {self.world.name!r}, mass model {params.mass_model.name!r} (chassis CoG offset "
+            f"{self.sim.model.chassis_cog_offset} m{', from the robot YAML' if params.mass_model.from_robot else ''}), "
+            f"model {self.sim.model.description.name!r} URDF + track model, step {params.time_step:.6f} s, "
             f"{params.solver_iterations} solver iterations, real_time_factor {self.rtf}, direct_io {self.direct_io}")
 
         self.lock = threading.Lock()

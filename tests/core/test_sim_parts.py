@@ -46,7 +46,7 @@ def test_model_keeps_the_thesis_masses_and_the_chosen_cog() -> None:
                 m_tot += m
                 mom += m * (rot.T @ (np.array(p) - pos))
             cog = mom / m_tot
-            want = np.array(r.chassis.cog) + np.array(params.mass_model.chassis_cog_offset)
+            want = np.array(r.chassis.cog) + np.array(params.mass_model.offset(r))
             assert m_tot == pytest.approx(r.chassis.mass, rel=1e-6)
             assert np.allclose(cog, want, atol=2e-3), (model, cog, want)
 
@@ -199,7 +199,7 @@ def test_ground_truth_at_rest_cog_zmp_margin() -> None:
         r = sim.robot
         # Hand-computed CoG (θ = 0, l = f(0)): each solid's CoG, the chosen offset on S1.
         l0 = sim.joint_state().position[3]
-        off = sim.params.mass_model.chassis_cog_offset
+        off = sim.params.mass_model.offset(sim.robot)
         xs = [(r.chassis.mass, r.chassis.cog[0] + off[0]), (r.front_solid.mass, r.axle_1_2 + r.front_solid.cog[0]),
               (r.extension.mass, r.axle_1_2 + l0 + r.extension.cog[0])]
         x_cog = sum(m * x for m, x in xs) / sum(m for m, _ in xs)

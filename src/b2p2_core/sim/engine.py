@@ -23,7 +23,7 @@ from pybullet_utils.bullet_client import BulletClient
 
 from ..robot import Robot, load_robot
 from .ground_truth import GroundTruth, GroundTruthEstimator
-from .model import SIDES, elements, write_sim_urdf
+from .model import SIDES, sim_model, write_sim_urdf
 from .params import SimParams, load_sim_params
 from .tension_monitor import TensionEvent, TensionMonitor
 from .world import World, world_from_mapping
@@ -91,7 +91,8 @@ class Simulation:
                                     numSubSteps=p.sub_steps, deterministicOverlappingPairs=1,
                                     enableConeFriction=0)  # box friction: see the doc (anisotropy)
         self.world_bodies = self._build_world(self.world)
-        self.urdf_path = write_sim_urdf(self.robot, self.params, cache_dir)
+        self.model = sim_model(self.robot, self.params)   # description URDF + track model
+        self.urdf_path = write_sim_urdf(self.model, cache_dir)
         r = self.robot
         l0 = float(elongation0) if elongation0 is not None else self._tensioned(theta0)
         x0, y0, yaw0 = self.world.robot_start
@@ -104,7 +105,8 @@ class Simulation:
             info = c.getJointInfo(self.body, j)
             self.joint_index[info[1].decode()] = j
             self.link_index[info[12].decode()] = j
-        self.elements = elements(r)
+        self.elements = list(self.model.elements)
+        self._frames = self.model.frames()
         self._pulleys = {s: [self.joint_index[e.joint] for e in self.elements if e.side == s and e.kind == "pulley"] for s in SIDES}
         self._slabs = {s: [self.joint_index[e.joint] for e in self.elements if e.side == s and e.kind == "slab"] for s in SIDES}
         self._all_slabs = self._slabs["left"] + self._slabs["right"]
@@ -366,8 +368,17 @@ class Simulation:
         return out
 
     def link_pose(self, link: str) -> tuple[np.ndarray, np.ndarray]:
-        """URDF frame of a link in odom: (position m, quaternion xyzw)."""
+        """URDF frame of a link in odom: (position m, quaternion xyzw). Any link of the
+        description: the pure frames (base_footprint, sensor frames; not loaded in pybullet)
+        through their joint's origin, a movable one (ir_support_joint) at its zero."""
         c = self.client
+        if link not in self.link_index:
+            joint = self._frames.get(link)
+            if joint is None:
+                raise KeyError(f"unknown link {link!r}")
+            pos, orn = self.link_pose(joint.parent)
+            pos, orn = c.multiplyTransforms(pos.tolist(), orn.tolist(), list(joint.xyz), c.getQuaternionFromEuler(list(joint.rpy)))
+            return np.array(pos), np.array(orn)
         j = self.link_index[link]
         if j == -1:
             pos, orn = c.getBasePositionAndOrientation(self.body)

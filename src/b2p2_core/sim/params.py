@@ -4,28 +4,44 @@ Everything the physics model adds to the robot YAML lives here: step, solver, fr
 motor limits of the track elements, and the *mass model*: the thesis masses as they are
 (``thesis``) or a named, documented calibration (``calibrated``). Nothing is hidden in
 the code: :func:`sim_params_from_mapping` reads every field, unknown keys are errors.
+
+A mass model's ``chassis_cog_offset`` is either ``robot`` (the robot YAML's
+``model_calibration.chassis_cog_offset``, :attr:`b2p2_core.robot.Robot.chassis_cog_calibration`:
+the calibration has one home, shared with the quasi-static stair simulator) or an explicit
+``[x, y, z]`` in m (a user's override).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Mapping
+import math
+from typing import TYPE_CHECKING, Any, Mapping
 
 import yaml
+
+if TYPE_CHECKING:
+    from ..robot import Robot
 
 
 @dataclass(frozen=True)
 class MassModel:
     """A named mass distribution on top of the thesis's solids.
 
-    ``chassis_cog_offset`` (m, base_link axes) moves the chassis (S1) CoG, e.g. to stand for
-    a battery pack placed low and forward; masses are unchanged so the total stays 8.315 kg.
+    The chassis (S1) CoG moves by :meth:`offset` (m, base_link axes), e.g. to stand for a
+    battery pack placed low and forward; masses are unchanged so the total stays 8.315 kg.
+    ``from_robot``: the offset is the robot YAML's calibration (``chassis_cog_offset: robot``
+    in physics.yaml); otherwise it is ``chassis_cog_offset`` as given.
     """
 
     name: str = "thesis"
     chassis_cog_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     note: str = ""
+    from_robot: bool = False
+
+    def offset(self, robot: "Robot") -> tuple[float, float, float]:
+        """The S1 CoG offset this model applies to ``robot`` (m, base_link axes)."""
+        return tuple(robot.chassis_cog_calibration) if self.from_robot else self.chassis_cog_offset  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -66,9 +82,19 @@ def sim_params_from_mapping(data: Mapping[str, Any] | None) -> SimParams:
     data = dict(data or {})
     models: dict[str, MassModel] = {"thesis": MassModel()}
     for name, spec in (data.pop("mass_models", None) or {}).items():
-        off = tuple(float(v) for v in spec.get("chassis_cog_offset", (0.0, 0.0, 0.0)))
-        if len(off) != 3:
-            raise ValueError(f"mass model {name!r}: chassis_cog_offset needs 3 values")
+        spec = dict(spec or {})
+        unknown_keys = set(spec) - {"chassis_cog_offset", "note"}
+        if unknown_keys:
+            raise ValueError(f"mass model {name!r}: unknown keys {sorted(unknown_keys)}")
+        raw = spec.get("chassis_cog_offset", (0.0, 0.0, 0.0))
+        if raw == "robot":  # the robot YAML's model_calibration (one home for the calibration)
+            models[str(name)] = MassModel(str(name), (0.0, 0.0, 0.0), str(spec.get("note", "")), from_robot=True)
+            continue
+        if isinstance(raw, str):
+            raise ValueError(f"mass model {name!r}: chassis_cog_offset is 'robot' or [x, y, z] (m), got {raw!r}")
+        off = tuple(float(v) for v in raw)
+        if len(off) != 3 or not all(math.isfinite(v) for v in off):
+            raise ValueError(f"mass model {name!r}: chassis_cog_offset needs 3 finite values")
         models[str(name)] = MassModel(str(name), off, str(spec.get("note", "")))  # type: ignore[arg-type]
     choice = str(data.pop("mass_model", "thesis"))
     unknown = set(data) - _SCALARS
