@@ -18,15 +18,19 @@ track_accel_limit: 4.0            # m/s^2 of the drive motors
 front_force_gain: 1.0
 body_clearance: 0.012             # m between the belt's lower line and the chassis body box
 
-# Mass models. "thesis": the solids of Appendix B.3 exactly as in the robot YAML (S1 CoG at
-# (0.161, 0.003, 0.035) m from axle 1, 3.5 cm ABOVE the axle line). "calibrated": the S1
-# CoG moved forward and down, which the simulator needs to climb 0.20 m risers (see the doc:
-# with the thesis CoG the CoG cannot pass a 0.20 m nosing while pulley 1 is still below).
+# Mass models. "thesis": the solids of Appendix B.3 exactly as in the description URDF (S1 CoG
+# at (0.161, 0.003, 0.035) m from axle 1, 3.5 cm ABOVE the axle line). "calibrated": the S1 CoG
+# moved forward and down, which the simulator needs to climb 0.20 m risers (see the doc: with
+# the thesis CoG the CoG cannot pass a 0.20 m nosing while pulley 1 is still below).
+# chassis_cog_offset: "robot" = the robot YAML's model_calibration.chassis_cog_offset
+# (b2p2_description/config/b2p2.yaml: the calibration's one home, its value and reasons, shared
+# with the quasi-static stair simulator), or an explicit [x, y, z] in m to override it.
 mass_model: calibrated         # the default of the simulator: see the doc; "thesis" = B.3 as is
 mass_models:
   calibrated:
-    chassis_cog_offset: [0.10, 0.0, -0.03]
+    chassis_cog_offset: robot
     note: >-
-      S1 CoG moved +10 cm forward and 3 cm down (to 0.261, 0.003, 0.005 m), as a battery pack
-      (4 LiPo, about 1.3 kg) mounted low at the front of the chassis would. Not in the thesis:
-      the calibration that lets the simulated robot climb the thesis's 0.20 m x 0.25 m stair.
+      S1 CoG moved by the robot YAML's model_calibration.chassis_cog_offset (forward and down),
+      as a battery pack (4 LiPo, about 1.3 kg) mounted low at the front of the chassis would.
+      Not in the thesis: the calibration that lets the simulated robot climb the thesis's
+      0.20 m x 0.25 m stair.
