@@ -8,6 +8,7 @@ import types
 from pathlib import Path
 
 import pytest
+import yaml
 
 pytest.importorskip("ament_index_python")
 from ament_index_python.packages import get_package_prefix, get_package_share_directory  # noqa: E402
@@ -59,15 +60,56 @@ def test_system_file_errors_are_clear():
         system_from_mapping({"modes": ["sim"], "processes": [{"name": "a"}]})
 
 
+# The launch API the launch files may use: names taken from ros2/launch and ros2/launch_ros
+# (branch jazzy): launch/__init__.py, launch/actions/__init__.py, launch/event_handlers/__init__.py,
+# launch/events/__init__.py, launch/events/process/__init__.py, launch/substitutions/__init__.py,
+# launch_ros/actions/__init__.py. The test doubles below exist only for these names, so a launch
+# file importing anything else fails here as it would on a real install.
+JAZZY_LAUNCH_API = {
+    "launch": {"LaunchDescription", "LaunchContext", "LaunchService", "Action", "Event", "EventHandler",
+               "Substitution", "Condition"},
+    "launch.actions": {"DeclareLaunchArgument", "EmitEvent", "ExecuteLocal", "ExecuteProcess", "GroupAction",
+                       "IncludeLaunchDescription", "LogInfo", "OpaqueFunction", "OpaqueCoroutine",
+                       "RegisterEventHandler", "SetEnvironmentVariable", "SetLaunchConfiguration", "Shutdown",
+                       "TimerAction", "UnregisterEventHandler"},
+    "launch.event_handlers": {"OnExecutionComplete", "OnProcessExit", "OnProcessIO", "OnProcessStart",
+                              "OnShutdown", "event_named"},
+    "launch.events": {"matches_action", "Shutdown", "TimerEvent", "ExecutionComplete"},
+    "launch.events.process": {"ProcessExited", "ProcessStarted", "ShutdownProcess", "SignalProcess",
+                              "matches_name", "matches_pid", "matches_executable"},
+    "launch.substitutions": {"LaunchConfiguration", "EnvironmentVariable", "PathJoinSubstitution",
+                             "PythonExpression", "TextSubstitution", "FindExecutable"},
+    "launch_ros.actions": {"Node", "ComposableNodeContainer", "LoadComposableNodes", "PushRosNamespace",
+                           "SetParameter", "SetRemap"},
+}
+
+
 class _Recorded:
-    """Test double for launch / launch_ros action classes (not installable here):
-    records the keyword arguments the launch file gives them."""
+    """Test double for launch / launch_ros classes (not installable here): records the
+    arguments the launch file gives them."""
 
     made: list["_Recorded"] = []
 
     def __init__(self, *args, **kwargs):
         self.args, self.kwargs = args, kwargs
         _Recorded.made.append(self)
+
+
+class _Matcher:
+    """Double of launch.events.matches_action(action): remembers its target."""
+
+    def __init__(self, target):
+        self.target = target
+
+    def __call__(self, action):
+        return action is self.target
+
+
+class _Exited:
+    """Double of launch.events.process.ProcessExited."""
+
+    def __init__(self, returncode: int):
+        self.returncode = returncode
 
 
 def _install_launch_doubles(monkeypatch, values: dict[str, str]) -> None:
@@ -78,33 +120,56 @@ def _install_launch_doubles(monkeypatch, values: dict[str, str]) -> None:
         def perform(self, _context):
             return values.get(self.name, "")
 
-    mods = {
-        "launch": types.ModuleType("launch"), "launch.actions": types.ModuleType("launch.actions"),
-        "launch.substitutions": types.ModuleType("launch.substitutions"),
-        "launch_ros": types.ModuleType("launch_ros"), "launch_ros.actions": types.ModuleType("launch_ros.actions"),
-    }
-    mods["launch"].LaunchDescription = type("LaunchDescription", (_Recorded,), {})
-    mods["launch.actions"].DeclareLaunchArgument = type("DeclareLaunchArgument", (_Recorded,), {})
-    mods["launch.actions"].OpaqueFunction = type("OpaqueFunction", (_Recorded,), {})
-    mods["launch.substitutions"].LaunchConfiguration = LaunchConfiguration
-    mods["launch_ros.actions"].Node = type("Node", (_Recorded,), {})
-    for name, mod in mods.items():
-        monkeypatch.setitem(sys.modules, name, mod)
+    special = {("launch.substitutions", "LaunchConfiguration"): LaunchConfiguration,
+               ("launch.events", "matches_action"): _Matcher}
+    for mod_name in ["launch_ros", *JAZZY_LAUNCH_API]:
+        mod = types.ModuleType(mod_name)
+        for name in JAZZY_LAUNCH_API.get(mod_name, ()):
+            setattr(mod, name, special.get((mod_name, name)) or type(name, (_Recorded,), {}))
+        monkeypatch.setitem(sys.modules, mod_name, mod)
+
+
+def _imports_from_launch(launch_file: Path) -> dict[str, set[str]]:
+    out: dict[str, set[str]] = {}
+    for node in ast.walk(ast.parse(launch_file.read_text())):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] in ("launch", "launch_ros"):
+            out.setdefault(node.module, set()).update(a.name for a in node.names)
+        elif isinstance(node, ast.Import):
+            assert not any(a.name.split(".")[0] in ("launch", "launch_ros") for a in node.names), \
+                f"{launch_file.name}: use `from launch... import Name`"
+    return out
+
+
+def _run_launch_file(launch_file: Path, monkeypatch, values: dict[str, str]) -> list[_Recorded]:
+    """Execute a launch file against the doubles; returns the actions its OpaqueFunctions made."""
+    _install_launch_doubles(monkeypatch, values)
+    _Recorded.made.clear()
+    namespace: dict = {"__name__": "launch_file", "__file__": str(launch_file)}
+    exec(compile(launch_file.read_text(), str(launch_file), "exec"), namespace)
+    namespace["generate_launch_description"]()
+    actions: list[_Recorded] = []
+    for op in [r for r in _Recorded.made if type(r).__name__ == "OpaqueFunction"]:
+        actions += op.kwargs["function"](object())
+    return actions
+
+
+def _named(items, kind: str) -> list[_Recorded]:
+    return [r for r in items if type(r).__name__ == kind]
+
+
+@pytest.mark.parametrize("launch_file", sorted(LAUNCH_DIR.glob("*.launch.py")), ids=lambda p: p.name)
+def test_launch_files_use_only_the_jazzy_launch_api(launch_file):
+    for module, names in _imports_from_launch(launch_file).items():
+        assert module in JAZZY_LAUNCH_API, f"{launch_file.name}: imports from unknown module {module}"
+        assert names <= JAZZY_LAUNCH_API[module], f"{launch_file.name}: {sorted(names - JAZZY_LAUNCH_API[module])}"
 
 
 @pytest.mark.parametrize("launch_file", sorted(LAUNCH_DIR.glob("*.launch.py")), ids=lambda p: p.name)
 @pytest.mark.parametrize("mode", ["sim", "teleop", "hardware"])
 def test_launch_files_name_only_existing_executables_and_files(launch_file, mode, monkeypatch):
     ast.parse(launch_file.read_text())  # valid Python for a real install
-    _install_launch_doubles(monkeypatch, {"mode": mode, "hosts": "robot,operator", "joystick": "true"})
-    _Recorded.made.clear()
-    namespace: dict = {"__name__": "launch_file", "__file__": str(launch_file)}
-    exec(compile(launch_file.read_text(), str(launch_file), "exec"), namespace)
-    namespace["generate_launch_description"]()
-    opaque = [r for r in _Recorded.made if type(r).__name__ == "OpaqueFunction"]
-    for op in opaque:
-        op.kwargs["function"](object())
-    nodes = [r.kwargs for r in _Recorded.made if type(r).__name__ == "Node"]
+    _run_launch_file(launch_file, monkeypatch, {"mode": mode, "hosts": "robot,operator", "joystick": "true"})
+    nodes = [r.kwargs for r in _named(_Recorded.made, "Node")]
     assert nodes, f"{launch_file.name} starts no node in mode {mode}"
     expected = {p.node_name for p in load_system(SYSTEM).select(mode, conditions={"joystick": True})}
     assert {n["name"] for n in nodes} == expected, "the launch file and the bringup must start the same graph"
@@ -114,3 +179,92 @@ def test_launch_files_name_only_existing_executables_and_files(launch_file, mode
         for p in n["parameters"]:
             if isinstance(p, str):
                 assert Path(p).is_file(), f"{n['name']}: parameter file {p} missing"
+
+
+LAUNCH = LAUNCH_DIR / "b2p2.launch.py"
+
+
+def _graph(monkeypatch, mode: str, hosts: str = "robot,operator") -> dict[str, _Recorded]:
+    actions = _run_launch_file(LAUNCH, monkeypatch, {"mode": mode, "hosts": hosts, "joystick": "true",
+                                                     "run_dir": "/tmp/b2p2_run"})
+    nodes = {n.kwargs["name"]: n for n in _named(actions, "Node")}
+    nodes["<on shutdown>"] = _named(actions, "RegisterEventHandler")[0].args[0]
+    return nodes
+
+
+def _shutdown_only(on_exit) -> bool:
+    return isinstance(on_exit, list) and len(on_exit) == 1 and type(on_exit[0]).__name__ == "Shutdown"
+
+
+@pytest.mark.parametrize("mode", ["sim", "teleop", "hardware"])
+def test_launch_required_processes_end_the_launch(mode, monkeypatch):
+    nodes = _graph(monkeypatch, mode)
+    system = load_system(SYSTEM)
+    for spec in system.select(mode, conditions={"joystick": True}):
+        on_exit = nodes[spec.node_name].kwargs["on_exit"]
+        if spec.until or spec.executable == "recorder":
+            assert callable(on_exit), f"{spec.name}: the end of the run needs an on_exit handler"
+        elif spec.required:
+            assert _shutdown_only(on_exit), f"required {spec.name}: on_exit must be [Shutdown()], not {on_exit!r}"
+        else:
+            assert on_exit is None, f"{spec.name} is not required: its exit must not end the launch"
+        assert nodes[spec.node_name].kwargs["additional_env"] == {"B2P2_RUN_DIR": "/tmp/b2p2_run"}
+
+
+def _analysis_cmd() -> list[str]:
+    exe = Path(get_package_prefix("b2p2_control")) / "lib" / "b2p2_control" / "bag"
+    assert exe.is_file()
+    return [str(exe), "analyze", "/tmp/b2p2_run/bag", "-o", "/tmp/b2p2_run/analysis"]
+
+
+def test_launch_mission_end_stops_the_recorder_then_analyses_then_shuts_down(monkeypatch):
+    nodes = _graph(monkeypatch, "sim")
+    mission, recorder = nodes["climb_mission"], nodes["recorder"]
+    # The recorder dying mid-run (not required) ends nothing.
+    # climb_mission (until: true) exits: the recorder is stopped (SIGINT: the bag closes), nothing else yet.
+    first = mission.kwargs["on_exit"](_Exited(0), object())
+    assert not _named(first, "Shutdown") and not _named(first, "ExecuteProcess"), first
+    stops = [e.kwargs["event"] for e in _named(first, "EmitEvent")]
+    assert len(stops) == 1 and type(stops[0]).__name__ == "ShutdownProcess"
+    assert stops[0].kwargs["process_matcher"].target is recorder
+    assert any("climb_mission finished (0)" in log.kwargs["msg"] for log in _named(first, "LogInfo"))
+    assert mission.kwargs["on_exit"](_Exited(0), object()) is None  # one ending only
+    # The recorder exits: the analysis of the run's bag starts, and its exit shuts the launch down.
+    then = recorder.kwargs["on_exit"](_Exited(0), object())
+    analysis = _named(then, "ExecuteProcess")
+    assert len(analysis) == 1 and analysis[0].kwargs["cmd"] == _analysis_cmd()
+    assert analysis[0].kwargs["output"] == "screen"  # the summary on the screen
+    assert _shutdown_only(analysis[0].kwargs["on_exit"]), analysis[0].kwargs["on_exit"]
+    assert not _named(then, "Shutdown")
+    # The shutdown that follows has nothing more to say.
+    assert nodes["<on shutdown>"].kwargs["on_shutdown"](object(), object()) is None
+
+
+def test_launch_mission_end_with_the_recorder_gone_analyses_at_once(monkeypatch):
+    nodes = _graph(monkeypatch, "sim")
+    assert nodes["recorder"].kwargs["on_exit"](_Exited(1), object()) is None  # not required: goes on
+    actions = nodes["climb_mission"].kwargs["on_exit"](_Exited(2), object())
+    assert not _named(actions, "EmitEvent")
+    assert [a.kwargs["cmd"] for a in _named(actions, "ExecuteProcess")] == [_analysis_cmd()]
+
+
+def test_launch_interrupted_run_tells_how_to_analyse(monkeypatch):
+    nodes = _graph(monkeypatch, "teleop")  # no until process: the run ends by Ctrl-C
+    assert "climb_mission" not in nodes
+    said = nodes["<on shutdown>"].kwargs["on_shutdown"](object(), object())
+    assert len(said) == 1 and " ".join(_analysis_cmd()) in said[0].kwargs["msg"]
+
+
+def test_launch_without_the_recorder_shuts_down_at_the_mission_end(monkeypatch, tmp_path):
+    system = tmp_path / "system.yaml"
+    system.write_text(yaml.safe_dump({
+        "modes": ["sim"],
+        "processes": [{"name": "b2p2_sim", "package": "b2p2_sim", "executable": "sim", "required": True},
+                      {"name": "climb_mission", "package": "b2p2_control", "until": True}],
+        "finally": [{"package": "b2p2_control", "executable": "bag", "args": ["analyze", "${bag_dir}"]}]}))
+    actions = _run_launch_file(LAUNCH, monkeypatch, {"mode": "sim", "hosts": "robot", "system": str(system)})
+    nodes = {n.kwargs["name"]: n for n in _named(actions, "Node")}
+    assert set(nodes) == {"b2p2_sim", "climb_mission"}
+    assert _shutdown_only(nodes["b2p2_sim"].kwargs["on_exit"])
+    out = nodes["climb_mission"].kwargs["on_exit"](_Exited(0), object())
+    assert _named(out, "Shutdown") and not _named(out, "ExecuteProcess"), out  # no bag: no analysis

@@ -6,7 +6,20 @@
     ros2 launch b2p2_control b2p2.launch.py mode:=teleop hosts:=operator   # operator station
 
 It reads share/b2p2_control/config/system.yaml, the file the bringup executable reads, so
-both start the same processes with the same parameter files.
+both start the same processes with the same parameter files, and it ends the same way:
+
+* a ``required`` process that exits ends the launch (``on_exit=Shutdown()``);
+* when the ``until`` process exits (sim mode: climb_mission, when the robot reached the top
+  or failed), the processes that write the run's bag (those given ``${bag_dir}``: the
+  recorder) are stopped with SIGINT so the bag closes, then the system file's ``finally``
+  steps run one after the other (``bag analyze`` of the run's bag: report.json, plots and
+  the summary on the screen), then the launch shuts down. Without ``finally`` steps for
+  the mode, the ``until`` process's exit shuts the launch down at once.
+* Ctrl-C shuts everything down at once (launch starts no process once shutting down): the
+  final steps do not run; their command lines are printed so they can be run by hand.
+
+Unlike the bringup executable, `ros2 launch` does not exit with the mission's code; the
+``until`` process's exit code is logged.
 """
 
 from __future__ import annotations
@@ -14,17 +27,88 @@ from __future__ import annotations
 from datetime import datetime, timezone
 from pathlib import Path
 
-from ament_index_python.packages import get_package_share_directory
+from ament_index_python.packages import get_package_prefix, get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess, LogInfo, OpaqueFunction,
+                            RegisterEventHandler, Shutdown)
+from launch.event_handlers import OnShutdown
+from launch.events import matches_action
+from launch.events.process import ShutdownProcess
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from b2p2_core.bringup.system import load_system, resolve_package_file, substitute
+from b2p2_core.bringup.system import ProcessSpec, load_system, resolve_package_file, substitute
 
 
 def _share(pkg: str) -> Path:
     return Path(get_package_share_directory(pkg))
+
+
+def _executable(pkg: str, exe: str) -> str:
+    """Where `ros2 run pkg exe` finds the executable."""
+    return str(Path(get_package_prefix(pkg)) / "lib" / pkg / exe)
+
+
+def _writes_bag(spec: ProcessSpec) -> bool:
+    """Does this process write the run's bag (the finally steps read it)?"""
+    values = [*spec.args, *(str(v) for v in spec.parameters.values())]
+    return any("${bag_dir}" in v or "${run_dir}/bag" in v for v in values)
+
+
+class _EndOfRun:
+    """The launch-side twin of the bringup's ending: stop the bag writers, wait for them,
+    run the finally steps in order, then shut down."""
+
+    def __init__(self, writers: dict[str, Node], finals: list[tuple[str, list[str]]]) -> None:
+        self.writers = writers                  # process name -> its Node action
+        self.alive = set(writers)               # writers not exited yet
+        self.finals = finals                    # (name, cmd) of each finally step
+        self.ending = False
+        self.finals_started = False
+
+    def _run_finals(self) -> list:
+        self.finals_started = True
+        if not self.finals:
+            return [Shutdown(reason="run finished")]
+        step: list = [Shutdown(reason="run finished; final steps done")]
+        for name, cmd in reversed(self.finals):  # each step's exit starts the next one
+            step = [LogInfo(msg=f"{name}: {' '.join(cmd)}"),
+                    ExecuteProcess(cmd=cmd, name=name, output="screen", on_exit=step)]
+        return step
+
+    def until_exited(self, name: str):
+        """on_exit of the ``until`` process: (ProcessExited event, LaunchContext) -> actions."""
+        def handler(event, _context):
+            if self.ending:
+                return None
+            self.ending = True
+            said = LogInfo(msg=f"{name} finished ({getattr(event, 'returncode', '?')}); ending the run")
+            if not self.finals:
+                return [said, Shutdown(reason=f"{name} finished")]
+            if not self.alive:
+                return [said, *self._run_finals()]
+            return [said, LogInfo(msg=f"stopping {', '.join(sorted(self.alive))} so the bag closes"),
+                    *(EmitEvent(event=ShutdownProcess(process_matcher=matches_action(self.writers[w])))
+                      for w in sorted(self.alive))]
+        return handler
+
+    def writer_exited(self, name: str, required: bool):
+        """on_exit of a bag writer: the finally steps start once every writer has exited."""
+        def handler(_event, _context):
+            self.alive.discard(name)
+            if self.ending:
+                return None if self.alive or self.finals_started else self._run_finals()
+            if required:
+                return [Shutdown(reason=f"required process {name} exited")]
+            return None
+        return handler
+
+    def on_shutdown(self, _event, _context):
+        """At a shutdown before the final steps ran (Ctrl-C, a required process died)."""
+        if self.finals_started or not self.finals:
+            return None
+        return [LogInfo(msg="final steps not run (launch shutting down); run them with: "
+                            + "; ".join(" ".join(cmd) for _n, cmd in self.finals))]
 
 
 def _nodes(context, *_args, **_kwargs):
@@ -33,23 +117,44 @@ def _nodes(context, *_args, **_kwargs):
     joystick = LaunchConfiguration("joystick").perform(context).lower() in ("1", "true", "yes")
     system_file = LaunchConfiguration("system").perform(context) or str(_share("b2p2_control") / "config" / "system.yaml")
     system = load_system(system_file)
-    run_dir = LaunchConfiguration("run_dir").perform(context) or str(
-        Path("bags") / datetime.now(timezone.utc).strftime("run_%Y%m%dT%H%M%SZ"))
+    run_dir = str(Path(LaunchConfiguration("run_dir").perform(context) or
+                       Path("bags") / datetime.now(timezone.utc).strftime("run_%Y%m%dT%H%M%SZ")).absolute())
     variables = {**system.variables, "run_dir": run_dir, "bag_dir": f"{run_dir}/bag",
                  "log_dir": f"{run_dir}/logs", "mode": mode}
-    actions = []
-    for spec in system.select(mode, hosts, {"joystick": joystick}):
+    selected = system.select(mode, hosts, {"joystick": joystick})
+    finals = [(step.name, [_executable(step.package, step.executable),
+                           *(str(substitute(a, variables)) for a in step.args)])
+              for step in system.finally_steps if mode in step.modes]
+    if not any(_writes_bag(s) for s in selected):
+        finals = []  # no bag on this host: nothing to analyse
+    nodes: dict[str, Node] = {}
+    end = _EndOfRun(nodes, finals)
+    end.alive = {s.name for s in selected if _writes_bag(s)}
+    actions: list = []
+    for spec in selected:
         params = [str(resolve_package_file(substitute(ref, variables), _share)) for ref in spec.params_files]
         inline = {k: substitute(v, variables) for k, v in
                   {**system.mode_parameters.get(mode, {}), **spec.parameters}.items()}
-        actions.append(Node(
+        if spec.until:  # the system ends when it exits (the bringup's rule)
+            on_exit = end.until_exited(spec.name)
+        elif spec.name in end.alive:
+            on_exit = end.writer_exited(spec.name, spec.required)
+        elif spec.required:  # a required process ends the launch, as it ends the bringup
+            on_exit = [Shutdown(reason=f"required process {spec.name} exited")]
+        else:
+            on_exit = None
+        node = Node(
             package=spec.package, executable=spec.executable, name=spec.node_name,
             parameters=[*params, inline] if inline else params,
             arguments=[str(substitute(a, variables)) for a in spec.args],
             remappings=list(spec.remappings.items()), output="screen",
-            # A required process ends the launch, as it ends the bringup.
-            on_exit=None,
-        ))
+            additional_env={"B2P2_RUN_DIR": run_dir},
+            on_exit=on_exit,
+        )
+        if spec.name in end.alive:
+            nodes[spec.name] = node
+        actions.append(node)
+    actions.append(RegisterEventHandler(OnShutdown(on_shutdown=end.on_shutdown)))
     return actions
 
 
