@@ -83,36 +83,59 @@ def draw_robot(ax, cfg: VgstvConfig, q: np.ndarray, radius: float, label: str = 
     ax.axis("off")
 
 
-def deformation_frames(path: Path, cfg: VgstvConfig, res: PlanResult, title: str, frames: int = 8,
-                       radius: float = 2.0) -> None:
-    """Frames of the robot along a planned path (like Fig. 4.23-4.24), evenly spaced in arc length."""
-    plt, _pc, _r = _plt()
+def frame_positions(res: PlanResult, frames: int) -> list[np.ndarray]:
+    """Postures of the frames: one at the middle waypoint of every run of waypoints with the same
+    envelope (so a short passage such as H124 in Fig. 4.24 is drawn), the others evenly spaced in
+    arc length, first and last included, in path order."""
     P = res.points
     seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
-    targets = np.linspace(0, s[-1], frames)
-    qs = [P[min(np.searchsorted(s, t, side="right") - 1, len(P) - 2)] +
-          ((t - s[min(np.searchsorted(s, t, side="right") - 1, len(P) - 2)]) /
-           max(seg[min(np.searchsorted(s, t, side="right") - 1, len(P) - 2)], 1e-12)) *
-          (P[min(np.searchsorted(s, t, side="right") - 1, len(P) - 2) + 1] -
-           P[min(np.searchsorted(s, t, side="right") - 1, len(P) - 2)]) for t in targets]
-    cols = min(frames, 4)
-    rows = math.ceil(frames / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3 * cols, 2.6 * rows))
+    env = list(res.envelopes) if len(res.envelopes) == len(P) else [""] * len(P)
+    runs, i = [], 0
+    while i < len(P):
+        j = i
+        while j + 1 < len(P) and env[j + 1] == env[i]:
+            j += 1
+        runs.append((i + j) // 2)
+        i = j + 1
+    keys = {0, len(P) - 1, *runs}  # waypoint indices
+    picks: list[tuple[float, np.ndarray]] = [(float(s[k]), P[k]) for k in sorted(keys)]
+    spare = max(frames - len(picks), 0)
+    for t in np.linspace(0.0, s[-1], spare + 2)[1:-1]:
+        k = min(int(np.searchsorted(s, t, side="right")) - 1, len(P) - 2)
+        u = (t - s[k]) / max(seg[k], 1e-12)
+        picks.append((float(t), P[k] + u * (P[k + 1] - P[k])))
+    picks.sort(key=lambda x: x[0])
+    return [q for _t, q in picks]
+
+
+def deformation_frames(path: Path, cfg: VgstvConfig, res: PlanResult, title: str, frames: int = 8,
+                       radius: float = 2.0) -> list[str]:
+    """Frames of the robot along a planned path (like Fig. 4.23-4.24), see :func:`frame_positions`;
+    each labelled with its number, the envelope of its posture (strict convex hull of the wheel
+    centres) and its perimeter. Returns the envelope names of the frames."""
+    plt, _pc, _r = _plt()
+    qs = frame_positions(res, frames)
+    cols = min(len(qs), 4)
+    rows = math.ceil(len(qs) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3 * cols, 2.6 * rows), squeeze=False)
     from b2p2_core.planning.envelopes import compile_model
 
     model = compile_model(cfg.n_wheels)
-    for ax, q in zip(np.ravel(axes), qs):
+    names = []
+    for k, (ax, q) in enumerate(zip(np.ravel(axes), qs)):
         w = wheel_positions(cfg, q)
         order = tuple(convex_hull_order(w))
         name = next((e.name for e in model.envelopes if e.order == order), "flat")
-        draw_robot(ax, cfg, q, radius, f"{name}  L={_perimeter(w, order):.2f}")
+        names.append(name)
+        draw_robot(ax, cfg, q, radius, f"{k + 1}. {name}  L={_perimeter(w, order):.2f}")
     for ax in np.ravel(axes)[len(qs):]:
         ax.axis("off")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return names
 
 
 def _perimeter(w: np.ndarray, order) -> float:

@@ -164,8 +164,9 @@ def cmd_figures(args) -> int:
     plt.close(fig)
     print(f"wrote {out / 'two_stage_projections.png'}")
     rng = np.random.default_rng(4)
-    for fname, a, b, title in (("fig_4_23_H123_to_H1234.png", "H123", "H1234", "Fig. 4.23: H123 -> H1234"),
-                               ("fig_4_24_H1234_to_H1243.png", "H1234", "H1243", "Fig. 4.24: H1234 -> (H124) -> H1243")):
+    # the title names the envelope sequence of the path; every envelope of it has a labelled frame
+    for fname, a, b, title in (("fig_4_23_H123_to_H1234.png", "H123", "H1234", "Fig. 4.23"),
+                               ("fig_4_24_H1234_to_H1243.png", "H1234", "H1243", "Fig. 4.24")):
         best = None
         comp = _component_with(pl, a, b)
         for _ in range(30):
@@ -180,9 +181,9 @@ def cmd_figures(args) -> int:
         if best is None:
             print(f"no {a} -> {b} pair in one component at this precision")
             continue
-        deformation_frames(out / fname, cfg, best, f"{title}: " + " -> ".join(dict.fromkeys(best.envelopes)),
-                           frames=8, radius=1.5)
-        print(f"wrote {out / fname}  ({' -> '.join(dict.fromkeys(best.envelopes))})")
+        labels = deformation_frames(out / fname, cfg, best,
+                                    f"{title}: " + " -> ".join(dict.fromkeys(best.envelopes)), frames=8, radius=1.5)
+        print(f"wrote {out / fname}  ({' -> '.join(dict.fromkeys(best.envelopes))}; frames: {', '.join(labels)})")
     # B2P2 (θ, l)
     cfg, eps = _named(args, "b2p2")
     pl = _planner(args, cfg, eps)
