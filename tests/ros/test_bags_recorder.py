@@ -258,3 +258,88 @@ def test_recorder_write_errors_throttled_counted_on_diagnostics(processes, tmp_p
     out = log.read_text(errors="replace")
     assert out.count("write failed") <= 2, out  # throttled: not one line per message
     assert "write failed" in out
+
+
+def test_recorder_excludes_topics_and_splits_by_duration_and_size(processes, tmp_path: Path):
+    """`-a` with `-x REGEX` and `--exclude-topics`: excluded topics never subscribed nor in the bag;
+    `--max-bag-duration` / `--max-bag-size` split into several files, each read on its own by
+    mcap-ros2-support and all together by rosbags."""
+    import base64
+    import os
+    import re
+
+    import yaml
+    from b2p2_msgs.msg import RecorderStatus
+    from std_msgs.msg import String
+
+    excluded = ["/test/skip_regex_a", "/test/skip_regex_b", "/test/skip_exact", "/diagnostics", "/recorder/status"]
+    exclusions = ("-a", "-x", "/test/skip_regex_.*|/diagnostics", "--exclude-topics", "/test/skip_exact",
+                  "/recorder/status", "--chunk-size", "4096")
+    bags = {"duration": tmp_path / "by_duration", "size": tmp_path / "by_size"}
+    with spinning_node("bags_test_split") as (node, spin):
+        status: dict[str, RecorderStatus] = {}
+        node.create_subscription(RecorderStatus, "recorder/status",
+                                 lambda m: status.__setitem__(Path(m.bag_path).name, m), 10)
+        # the excluded topics exist before the kept one, and are published all along
+        skipped = [node.create_publisher(String, t, 10) for t in excluded[:3]]
+        _recorder(processes, bags["duration"], *exclusions, "--max-bag-duration", "1.0", name="rec_duration")
+        _recorder(processes, bags["size"], *exclusions, "--max-bag-size", "16384", name="rec_size")
+        kept = node.create_publisher(String, "test/kept", QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL))
+        wait_for(lambda: kept.get_subscription_count() == 2, 30, spin, what="both recorders subscribe /test/kept")
+        payload = base64.b64encode(os.urandom(1000)).decode()  # ~1.3 KB, hardly compressible
+        sent = [0]
+
+        def publish(t: float) -> None:
+            kept.publish(String(data=f"{sent[0]} {payload}"))
+            sent[0] += 1
+            for p in skipped:
+                p.publish(String(data="must not be recorded"))
+            spin(t)
+
+        def file_index(which: str) -> int:
+            m = status.get(bags[which].name)
+            found = re.search(r"_(\d+)\.mcap$", m.current_file) if m is not None else None
+            return int(found.group(1)) if found else -1
+
+        wait_for(lambda: file_index("duration") >= 1 and file_index("size") >= 2, 60, publish,
+                 what="both bags split", context=lambda: f"files {file_index('duration')}, {file_index('size')}")
+        assert sent[0] >= 10
+
+        def written(which: str) -> int:
+            m = status.get(bags[which].name)
+            t = next((t for t in m.topics if t.topic == "/test/kept"), None) if m is not None else None
+            return t.written if t is not None else -1
+
+        wait_for(lambda: written("duration") == sent[0] and written("size") == sent[0], 30, spin,
+                 what="every message written", context=lambda: f"{written('duration')}, {written('size')} of {sent[0]}")
+        for which in bags:  # the exclusions held all along (the graph had them for seconds)
+            assert {t.topic for t in status[bags[which].name].topics} == {"/test/kept"}, which
+        assert [p.get_subscription_count() for p in skipped] == [0, 0, 0]
+        for p in processes.items:
+            assert p.stop(signal.SIGINT) == 0, p.output()
+
+    from mcap_ros2.reader import read_ros2_messages
+    from rosbags.highlevel import AnyReader
+
+    expected = list(range(sent[0]))
+    for which, bag in bags.items():
+        files = sorted(bag.glob("*.mcap"), key=lambda f: int(re.search(r"_(\d+)\.mcap$", f.name).group(1)))
+        assert len(files) >= (2 if which == "duration" else 3), (which, files)
+        got = []
+        for f in files:  # each file complete and readable on its own
+            msgs = [(m.channel.topic, int(m.ros_msg.data.split()[0])) for m in read_ros2_messages(str(f))]
+            assert msgs, f"{f.name} holds no message"
+            assert {t for t, _ in msgs} == {"/test/kept"}, f.name
+            got += [k for _, k in msgs]
+        assert got == expected, which  # split without loss or duplicate, in order
+        with AnyReader([bag]) as r:
+            assert {c.topic for c in r.connections} == {"/test/kept"}
+            assert [int(r.deserialize(raw, c.msgtype).data.split()[0]) for c, _t, raw in r.messages()] == expected
+        doc = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        assert [Path(f["path"]).name for f in doc["files"]] == [f.name for f in files]
+        assert sum(f["message_count"] for f in doc["files"]) == len(expected)
+        if which == "duration":  # every file but the last spans about 1 s of log time
+            spans = [f["duration"]["nanoseconds"] * 1e-9 for f in doc["files"][:-1]]
+            assert all(s < 1.0 for s in spans), spans
+        else:
+            assert all(f.stat().st_size < 16384 + 3 * 4096 for f in files[:-1]), [f.stat().st_size for f in files]
