@@ -114,6 +114,8 @@ def main() -> int:
     ap.add_argument("--no-codac", action="store_true")
     ap.add_argument("--queries", type=int, default=300)
     ap.add_argument("--workers", type=int, default=2, help="paving processes (default 2 = the cores here)")
+    ap.add_argument("--max-boxes", type=int, default=200_000_000,
+                    help="paving budget: boxes evaluated in total (default 2e8; the node's default is 2e7)")
     ap.add_argument("--save", default="", help="also write the paving to this .npz")
     ap.add_argument("--contractors-exp", type=int, default=0,
                     help="also pave envelope H1234 at 2^-k with the forward-backward contractors (Algorithm 3)"
@@ -130,7 +132,8 @@ def main() -> int:
     eps = 2.0 ** -args.exp
     extra = tuple(int(v) for v in args.extra_cuts.split(","))
     t0, c0, k0 = time.perf_counter(), time.process_time(), os.times()
-    p = pave(CFG, eps, progress=False, extra_cuts=extra, workers=args.workers)
+    p = pave(CFG, eps, progress=False, extra_cuts=extra, workers=args.workers, max_boxes=args.max_boxes,
+             max_bytes=float("inf"))
     k1 = os.times()
     t_pave = time.perf_counter() - t0
     c_pave = time.process_time() - c0 + (k1.children_user - k0.children_user) + (k1.children_system - k0.children_system)
