@@ -124,3 +124,4 @@ def test_full_graph_climbs_a_short_stair(tmp_path):
     printed = re.findall(r"^MT\d+: [\d.]+-[\d.]+ s  max β ", out, re.M)
     assert printed and len(printed) == len(report["mass_transfers"]), f"mass transfers not summarised\n{out[-3000:]}"
     assert "tension-limit violations: 0" in out and f"report: {analysis / 'report.json'}" in out, out[-3000:]
+    assert "analysis failed" not in out, out[-3000:]

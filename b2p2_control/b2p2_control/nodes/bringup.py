@@ -161,7 +161,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"bringup: skipping {step.name}: {exc}", file=sys.stderr)
             continue
         print(f"bringup: {step.name}: {' '.join(cmd)}", flush=True)
-        subprocess.run(cmd, check=False)
+        done = subprocess.run(cmd, check=False)
+        if done.returncode != 0:  # the run's code stays the mission's; say the final step failed
+            print(f"bringup: {step.name} failed (exit {done.returncode})", file=sys.stderr, flush=True)
     return code
 
 
