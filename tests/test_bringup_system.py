@@ -13,7 +13,7 @@ import yaml
 pytest.importorskip("ament_index_python")
 from ament_index_python.packages import get_package_prefix, get_package_share_directory  # noqa: E402
 
-from b2p2_core.bringup.system import load_system, ros_arguments, system_from_mapping  # noqa: E402
+from b2p2_core.bringup.system import load_system, parse_hosts, ros_arguments, system_from_mapping  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SYSTEM = ROOT / "b2p2_control" / "config" / "system.yaml"
@@ -58,6 +58,31 @@ def test_system_file_errors_are_clear():
         system_from_mapping({"modes": ["sim"], "processes": [{"name": "a", "package": "p"}, {"name": "a", "package": "p"}]})
     with pytest.raises(ValueError, match="missing or bad field"):
         system_from_mapping({"modes": ["sim"], "processes": [{"name": "a"}]})
+
+
+def test_hosts_parse_and_bad_hosts_are_refused():
+    assert parse_hosts("both") == parse_hosts("robot,operator") == ["robot", "operator"]
+    assert parse_hosts(" operator ") == ["operator"]
+    with pytest.raises(ValueError, match="unknown host 'robt'"):
+        parse_hosts("robt")
+    with pytest.raises(ValueError, match="no host"):
+        parse_hosts(",")
+
+
+def test_bringup_hosts_both_is_the_whole_graph():
+    import subprocess
+
+    exe = Path(get_package_prefix("b2p2_control")) / "lib" / "b2p2_control" / "bringup"
+
+    def dry(hosts: str) -> subprocess.CompletedProcess:
+        return subprocess.run([str(exe), "--dry-run", "--joystick", "yes", "--run-dir", "/tmp/b2p2_dry",
+                               "--hosts", hosts], capture_output=True, text=True, timeout=60)
+    both, default = dry("both"), dry("robot,operator")
+    assert both.returncode == 0 and both.stdout == default.stdout, both.stderr
+    names = {line.split(":")[0] for line in both.stdout.splitlines()}
+    assert names == {p.name for p in load_system(SYSTEM).select("sim", conditions={"joystick": True})}
+    bad = dry("robt")
+    assert bad.returncode == 2 and "unknown host 'robt'" in bad.stderr
 
 
 # The launch API the launch files may use: names taken from ros2/launch and ros2/launch_ros

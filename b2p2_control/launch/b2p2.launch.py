@@ -37,7 +37,7 @@ from launch.events.process import ShutdownProcess
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from b2p2_core.bringup.system import ProcessSpec, load_system, resolve_package_file, substitute
+from b2p2_core.bringup.system import ProcessSpec, load_system, parse_hosts, resolve_package_file, substitute
 
 
 def _share(pkg: str) -> Path:
@@ -113,7 +113,7 @@ class _EndOfRun:
 
 def _nodes(context, *_args, **_kwargs):
     mode = LaunchConfiguration("mode").perform(context)
-    hosts = [h for h in LaunchConfiguration("hosts").perform(context).split(",") if h]
+    hosts = parse_hosts(LaunchConfiguration("hosts").perform(context))
     joystick = LaunchConfiguration("joystick").perform(context).lower() in ("1", "true", "yes")
     system_file = LaunchConfiguration("system").perform(context) or str(_share("b2p2_control") / "config" / "system.yaml")
     system = load_system(system_file)
@@ -161,7 +161,8 @@ def _nodes(context, *_args, **_kwargs):
 def generate_launch_description() -> LaunchDescription:
     return LaunchDescription([
         DeclareLaunchArgument("mode", default_value="sim", description="sim, teleop or hardware"),
-        DeclareLaunchArgument("hosts", default_value="robot,operator", description="robot, operator or both"),
+        DeclareLaunchArgument("hosts", default_value="robot,operator",
+                              description="robot, operator or both (robot,operator)"),
         DeclareLaunchArgument("joystick", default_value="false", description="start the joystick driver"),
         DeclareLaunchArgument("system", default_value="", description="system file (default: the installed one)"),
         DeclareLaunchArgument("run_dir", default_value="", description="bags and logs directory"),

@@ -21,7 +21,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from b2p2_core.bringup.supervisor import Supervisor
-from b2p2_core.bringup.system import ProcessSpec, SystemSpec, load_system, ros_arguments, substitute
+from b2p2_core.bringup.system import ProcessSpec, SystemSpec, load_system, parse_hosts, ros_arguments, substitute
 
 
 def _share(pkg: str) -> Path:
@@ -70,7 +70,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--mode", default="sim", help="sim (default), teleop or hardware")
     parser.add_argument("--system", type=Path, help="system file (default: share/b2p2_control/config/system.yaml)")
     parser.add_argument("--hosts", default="robot,operator",
-                        help="which hosts' processes to start: robot, operator or both (default)")
+                        help="which hosts' processes to start: robot, operator or both "
+                             "(robot,operator: the default)")
     parser.add_argument("--run-dir", type=Path, help="where bags and logs go (default: bags/run_<UTC stamp>)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="override a system-file variable (e.g. world=curb_020)")
@@ -91,7 +92,10 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--set needs NAME=VALUE, got {item!r}")
         variables[k] = v
     joystick = {"yes": True, "no": False}.get(args.joystick, joystick_present())
-    hosts = [h.strip() for h in args.hosts.split(",") if h.strip()]
+    try:
+        hosts = parse_hosts(args.hosts)
+    except ValueError as exc:
+        parser.error(str(exc))
     try:
         plan = command_lines(system, args.mode, hosts, variables, {"joystick": joystick})
     except (FileNotFoundError, ValueError) as exc:

@@ -91,6 +91,20 @@ class SystemSpec:
         return out
 
 
+def parse_hosts(text: str) -> list[str]:
+    """``robot``, ``operator``, ``robot,operator`` or ``both`` -> the hosts' list; ValueError otherwise."""
+    hosts: list[str] = []
+    for h in (x.strip() for x in str(text).split(",")):
+        for name in (HOSTS if h == "both" else (h,) if h else ()):
+            if name not in HOSTS:
+                raise ValueError(f"unknown host {name!r}; hosts are {', '.join(HOSTS)} or both")
+            if name not in hosts:
+                hosts.append(name)
+    if not hosts:
+        raise ValueError(f"no host given; hosts are {', '.join(HOSTS)} or both")
+    return hosts
+
+
 def _tuple(v: Any) -> tuple[str, ...]:
     if v is None:
         return ()
