@@ -7,7 +7,7 @@
 Figures printed (targets of issue 6):
 - wall time of 40 generations x 100 individuals on the thesis training stair (target <= 120 s),
   its CPU time (training process + evaluation workers, and the OS's count of reaped child
-  processes), the number of processes (``--workers``, default: usable cores, at most 2), the
+  processes), the number of processes (``--workers``, default: idle usable cores, 1 to 2), the
   machine load; and the speed-up against an in-process (workers=1) run of the first
   ``--baseline-generations`` generations measured in the same run (same seed: the bench also
   checks that those generations are bit-identical);
@@ -71,8 +71,12 @@ def timed_train(meth: str, ev: Evaluator, seed: int, args, generations: int | No
 def speedup_line(meth: str, r, args) -> dict | None:
     """In-process baseline of the first generations (seed 0) against the run ``r``: speed-up and identity."""
     g = min(args.baseline_generations, args.generations)
-    if g <= 0 or r.workers == 1:
+    if g <= 0:
         return None
+    if r.workers == 1:
+        print(f"  {meth:>5} speed-up: x1.00, this run was in-process (workers=1: no idle core at its start, "
+              f"load {os.getloadavg()[0]:.1f}; --workers 2 forces two processes)", flush=True)
+        return {"generations": g, "ratio": 1.0, "identical": True, "inprocess": True}
     b, t = timed_train(meth, Evaluator(fresh_random=args.fresh_random), 0, args, generations=g, workers=1)
     same = [h[:6] for h in b.history.rows] == [h[:6] for h in r.history.rows[:g]]
     par = r.history.rows[g - 1][6]  # wall s of the parallel run after g generations
@@ -114,7 +118,7 @@ def main() -> int:
     ap.add_argument("--fresh-random", type=int, default=0,
                     help="train on the training stair plus N fresh random stairs per generation (disjoint seeds)")
     ap.add_argument("--workers", type=int, default=None,
-                    help="evaluation processes per training (default: usable cores, at most 2; 1 = in-process)")
+                    help="evaluation processes per training (default: idle usable cores, 1 to 2; 1 = in-process)")
     ap.add_argument("--baseline-generations", type=int, default=5,
                     help="in-process (workers=1) baseline of the first N generations, seed 0, for the speed-up (0: none)")
     ap.add_argument("--speed-only", action="store_true",

@@ -31,8 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", default=None, help="write the history as JSON here")
     p.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
     p.add_argument("--workers", type=int, default=None,
-                   help="processes evaluating each generation (default: the usable cores, at most 2; "
-                        "1 = in-process); the result does not depend on it")
+                   help="processes evaluating each generation (default: the idle usable cores, i.e. cores minus "
+                        "the load average, 1 to 2; 1 = in-process); the result does not depend on it")
     return p
 
 

@@ -65,17 +65,25 @@ MIN_ROWS_FOR_WORKERS = 32
 
 
 def default_workers() -> int:
-    """Processes used to evaluate a population by default: the usable cores, at most 2.
+    """Processes used to evaluate a population by default: the idle usable cores, 1 to 2.
 
-    One generation is one batch of ~100 rows; each process pays the simulator's fixed
-    per-step cost (numpy call overhead) for the whole run of its chunk, so beyond two
-    chunks the gain is small, and the machines this runs on are shared (2 cores here).
+    Idle cores = usable cores (``sched_getaffinity``) minus the 1-minute load average,
+    rounded. Why at most 2, and only on idle cores: the simulator's cost per step is
+    mostly a fixed numpy call overhead, and each process pays it for every step of the
+    slowest robot of its chunk, so two processes burn ~40 % more CPU in total than one
+    (measured: 40 x 100 GA, ~59 s CPU in-process vs ~81 s over two). They halve the wall
+    time of the per-robot work only when the second core is free; on a machine already
+    busy they just compete with the other jobs. Pass ``workers`` explicitly to override.
     """
     try:
         n = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):  # pragma: no cover - not Linux
         n = os.cpu_count() or 1
-    return max(1, min(2, n))
+    try:
+        idle = n - int(round(os.getloadavg()[0]))
+    except OSError:  # pragma: no cover - no load average
+        idle = n
+    return max(1, min(2, n, idle))
 
 
 def merge_results(parts: Sequence[SimResult]) -> SimResult:
