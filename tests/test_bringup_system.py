@@ -273,11 +273,27 @@ def test_launch_mission_end_with_the_recorder_gone_analyses_at_once(monkeypatch)
     assert [a.kwargs["cmd"] for a in _named(actions, "ExecuteProcess")] == [_analysis_cmd()]
 
 
+class _ShuttingDown:
+    """Double of a LaunchContext after a Shutdown event (Ctrl-C)."""
+
+    is_shutdown = True
+
+
 def test_launch_interrupted_run_tells_how_to_analyse(monkeypatch):
     nodes = _graph(monkeypatch, "teleop")  # no until process: the run ends by Ctrl-C
     assert "climb_mission" not in nodes
-    said = nodes["<on shutdown>"].kwargs["on_shutdown"](object(), object())
+    said = nodes["<on shutdown>"].kwargs["on_shutdown"](object(), _ShuttingDown())
     assert len(said) == 1 and " ".join(_analysis_cmd()) in said[0].kwargs["msg"]
+    assert nodes["recorder"].kwargs["on_exit"](_Exited(0), _ShuttingDown()) is None
+
+
+def test_launch_ctrl_c_during_a_mission_starts_nothing(monkeypatch):
+    nodes = _graph(monkeypatch, "sim")
+    # Ctrl-C: every process exits at once; launch starts no process any more, so nothing is tried
+    assert nodes["climb_mission"].kwargs["on_exit"](_Exited(-2), _ShuttingDown()) is None
+    assert nodes["recorder"].kwargs["on_exit"](_Exited(0), _ShuttingDown()) is None
+    said = nodes["<on shutdown>"].kwargs["on_shutdown"](object(), _ShuttingDown())
+    assert len(said) == 1 and "final steps not run" in said[0].kwargs["msg"]
 
 
 def test_launch_without_the_recorder_shuts_down_at_the_mission_end(monkeypatch, tmp_path):

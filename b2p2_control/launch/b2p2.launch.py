@@ -78,8 +78,8 @@ class _EndOfRun:
 
     def until_exited(self, name: str):
         """on_exit of the ``until`` process: (ProcessExited event, LaunchContext) -> actions."""
-        def handler(event, _context):
-            if self.ending:
+        def handler(event, context):
+            if self.ending or getattr(context, "is_shutdown", False):  # Ctrl-C: on_shutdown speaks
                 return None
             self.ending = True
             said = LogInfo(msg=f"{name} finished ({getattr(event, 'returncode', '?')}); ending the run")
@@ -94,8 +94,10 @@ class _EndOfRun:
 
     def writer_exited(self, name: str, required: bool):
         """on_exit of a bag writer: the finally steps start once every writer has exited."""
-        def handler(_event, _context):
+        def handler(_event, context):
             self.alive.discard(name)
+            if getattr(context, "is_shutdown", False):
+                return None
             if self.ending:
                 return None if self.alive or self.finals_started else self._run_finals()
             if required:
