@@ -59,8 +59,8 @@ class _EndOfRun:
     """The launch-side twin of the bringup's ending: stop the bag writers, wait for them,
     run the finally steps in order, then shut down."""
 
-    def __init__(self, writers: dict[str, Node], finals: list[tuple[str, list[str]]]) -> None:
-        self.writers = writers                  # process name -> its Node action
+    def __init__(self, writers: set[str], finals: list[tuple[str, list[str]]]) -> None:
+        self.writers: dict[str, Node] = {}      # process name -> its Node action (filled by _nodes)
         self.alive = set(writers)               # writers not exited yet
         self.finals = finals                    # (name, cmd) of each finally step
         self.ending = False
@@ -129,9 +129,7 @@ def _nodes(context, *_args, **_kwargs):
               for step in system.finally_steps if mode in step.modes]
     if not any(_writes_bag(s) for s in selected):
         finals = []  # no bag on this host: nothing to analyse
-    nodes: dict[str, Node] = {}
-    end = _EndOfRun(nodes, finals)
-    end.alive = {s.name for s in selected if _writes_bag(s)}
+    end = _EndOfRun({s.name for s in selected if _writes_bag(s)}, finals)
     actions: list = []
     for spec in selected:
         params = [str(resolve_package_file(substitute(ref, variables), _share)) for ref in spec.params_files]
@@ -154,7 +152,7 @@ def _nodes(context, *_args, **_kwargs):
             on_exit=on_exit,
         )
         if spec.name in end.alive:
-            nodes[spec.name] = node
+            end.writers[spec.name] = node
         actions.append(node)
     actions.append(RegisterEventHandler(OnShutdown(on_shutdown=end.on_shutdown)))
     return actions
