@@ -12,7 +12,9 @@ driver's reads fail with EIO); ``replug()`` opens a new pty and re-points the sy
 
 from __future__ import annotations
 
+import bisect
 import errno
+import math
 import os
 import random
 import select
@@ -108,6 +110,115 @@ def sensor_garbage(rng: random.Random, kind: int, enc: sb.SensorFrameEncoder, fr
     return sb.SYNC + bytes([rng.choice([1, 2]), 1, rng.randrange(256), rng.randrange(256), rng.randrange(256)])
 
 
+def uart_resample(data: bytes, tx_baud: int, rx_baud: int, phase: float = 0.37) -> bytes:
+    """What a UART receiving 8N1 at ``rx_baud`` reads from ``data`` sent 8N1 at ``tx_baud``.
+
+    Bit-level model: the line idles high; the receiver waits for a falling edge, samples
+    the start bit, 8 data bits (LSB first) and the stop bit at the middle of its own bit
+    times; a framing error (stop bit low) is delivered as NUL, as Linux does without
+    PARMRK / IGNPAR. ``phase`` (0..1 bit) shifts the first byte against the receiver.
+    """
+    bits: list[int] = []
+    for b in data:
+        bits += [0] + [(b >> i) & 1 for i in range(8)] + [1]
+    tb, rb = 1.0 / tx_baud, 1.0 / rx_baud
+    lows = [i for i, v in enumerate(bits) if v == 0]
+    highs = [i for i, v in enumerate(bits) if v == 1]
+
+    def index(t: float) -> int:
+        return int(math.floor(t / tb + phase))
+
+    def level(t: float) -> int:
+        i = index(t)
+        return bits[i] if 0 <= i < len(bits) else 1
+
+    def next_at(t: float, where: list[int]) -> float | None:
+        """Earliest time >= t at which the line is at the level listed in ``where``."""
+        i = index(t)
+        k = bisect.bisect_left(where, i)
+        if k == len(where):
+            return None
+        return t if where[k] == i else (where[k] - phase + 1e-6) * tb
+
+    out = bytearray()
+    t: float | None = (1e-6 - phase) * tb      # the first start bit's edge
+    while True:
+        t = next_at(t, lows)                   # falling edge (or already low)
+        if t is None:
+            break
+        if level(t + rb / 2) != 0:             # shorter than half a bit: no start bit
+            t = (index(t) + 1 - phase + 1e-6) * tb
+            continue
+        v = 0
+        for i in range(8):
+            v |= level(t + rb * (1.5 + i)) << i
+        stop = level(t + rb * 9.5)
+        out.append(v if stop else 0)
+        t = t + rb * 9.5
+        if not stop:                           # a framing error / break: wait for the line to rise
+            t = next_at(t, highs)
+            if t is None:
+                break
+    return bytes(out)
+
+
+MOTOR_GARBAGE_KINDS = ("random", "high_bit", "wrong_baud", "truncated", "bad_checksum", "burst", "nul_crlf_storm",
+                       "overlong", "board_err", "mutated")
+
+
+def _mutate_once(rng: random.Random, line: bytes) -> bytes:
+    """One byte substituted, inserted or deleted inside the body or checksum of ``line``
+    (``body*HH\\r\\n``); the XOR checksum detects every such change (an inserted NUL or
+    control byte is refused as non-printable)."""
+    b = bytearray(line.rstrip(b"\r\n"))
+    op = rng.randrange(3)
+    if op == 0:
+        i = rng.randrange(len(b))
+        b[i] = rng.choice([c for c in range(256) if c not in (b[i], 0x2B)])   # not a new '+': no new reply start
+    elif op == 1:    # inside (before the first or after the last byte it would be garbage next to a valid reply)
+        i = rng.randrange(1, len(b))
+        b[i:i] = bytes([rng.choice([0, 1, 9, 0x1B, 0x7F, 0x80 | rng.randrange(128)])])
+    else:
+        del b[rng.randrange(len(b))]
+    return bytes(b) + b"\r\n"
+
+
+def motor_garbage(rng: random.Random, kind: str, reply: bytes, stale: Callable[[], bytes]) -> bytes:
+    """One chunk of reply-line damage for the motor-board link (host side), ``kind`` in
+    MOTOR_GARBAGE_KINDS. ``reply``: the board's real reply (``body*HH\\r\\n``) whose damaged
+    copies are made; ``stale()``: a well-formed reply to another command (bursts).
+    None of the chunks contains a valid reply with ``reply``'s keyword. Chunks may end
+    without a terminator (they are glued to the next reply)."""
+    term = rng.choice([b"", b"\r\n", b"\r", b"\n"])
+    if kind == "random":
+        return bytes(rng.randrange(256) for _ in range(rng.randint(1, 120))) + term
+    if kind == "high_bit":       # what a mismatched baud rate mostly looks like
+        return bytes(rng.choice([0x00, 0x80, 0xF8, 0xFE, 0xE0, 0xFC, 0xC0, 0x1C]) | rng.choice([0, 0x80])
+                     for _ in range(rng.randint(1, 300))) + term
+    if kind == "wrong_baud":     # real replies as a receiver at 115200 sees them sent at another rate
+        tx = rng.choice([1200, 9600, 19200, 38400, 57600, 230400, 460800])
+        return uart_resample(stale() + reply, tx, mb.BAUD_RATE, rng.random())
+    if kind == "truncated":      # cut before its '*': what follows cannot complete it by chance
+        return reply[:rng.randint(1, reply.index(b"*"))]
+    if kind == "bad_checksum":
+        body = reply.rstrip(b"\r\n")[:-2]
+        good = int(reply.rstrip(b"\r\n")[-2:], 16)
+        return body + b"%02X" % (good ^ rng.randrange(1, 256)) + b"\r\n"
+    if kind == "burst":
+        return b"".join(stale() for _ in range(rng.randint(5, 40)))
+    if kind == "nul_crlf_storm":
+        return bytes(rng.choice(b"\x00\r\n") for _ in range(rng.randint(1, 600)))
+    if kind == "overlong":
+        n = rng.randint(mb.MAX_LINE + 1, 2000)
+        return bytes(rng.choice(b"+*,:-0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZ") for _ in range(n)) + term
+    if kind == "board_err":      # the board complains about a line it could not read
+        return mb.seal(f"+ERR:?,{rng.choice([mb.ERR_CHECKSUM, mb.ERR_UNKNOWN_COMMAND, mb.ERR_LINE_TOO_LONG])}",
+                       b"\r\n")
+    if kind == "mutated":
+        return _mutate_once(rng, reply)
+    raise ValueError(kind)
+
+
 class SensorBoardStreamer(threading.Thread):
     """Streams frames (from ``make_frame()``) at ``rate`` Hz to a PtyDevice, like the board."""
 
@@ -175,6 +286,12 @@ class MotorBoardSim(threading.Thread):
         self.drop_first = drop_first
         self.last = time.monotonic()
         self.lines = 0
+        self.noisy = threading.Event()      # set: replies damaged by motor_garbage (see noise_*)
+        self.noise_rng = random.Random(0)
+        self.noise_lose = 0.08              # share of replies replaced by garbage alone (lost)
+        self.noise_malformed = 0.03         # share replaced by a well-sealed but malformed reply
+        self.damaged = 0                    # replies sent damaged (with garbage before them)
+        self.lost = 0                       # replies replaced by garbage
 
     def _physics(self) -> None:
         now = time.monotonic()
@@ -206,7 +323,47 @@ class MotorBoardSim(threading.Thread):
                 continue
             if self.garble.is_set():
                 reply = reply.replace(b"*", b"#")
-            self.dev.write(reply)
+            elif self.noisy.is_set():
+                reply = self._noise(reply)
+            self._write_all(reply)
+
+    def _stale(self, keyword: str) -> bytes:
+        """A well-formed reply to another command than ``keyword``'s (a late one)."""
+        s = self.board.state
+        return self.rng_choice([r for r in (mb.seal(f"+ENC:{s.position - 17},{s.velocity}", b"\r\n"),
+                                             mb.seal(f"+FLT:{s.faults:X}", b"\r\n"),
+                                             mb.seal(f"+WDT:{s.watchdog_ms}", b"\r\n"))
+                                if mb.parse_reply(r).keyword != keyword])
+
+    def rng_choice(self, seq):
+        return seq[self.noise_rng.randrange(len(seq))]
+
+    def _noise(self, reply: bytes) -> bytes:
+        """Garbage before every reply (1..3 chunks of motor_garbage); some replies lost or malformed."""
+        rng = self.noise_rng
+        kw = mb.parse_reply(reply).keyword
+        junk = b"".join(motor_garbage(rng, self.rng_choice(MOTOR_GARBAGE_KINDS), reply, lambda: self._stale(kw))
+                        for _ in range(rng.randint(1, 3)))
+        u = rng.random()
+        if u < self.noise_lose:
+            self.lost += 1
+            return junk
+        if u < self.noise_lose + self.noise_malformed:   # firmware bug: sealed, but not numbers
+            self.lost += 1
+            return junk + mb.seal(f"+{kw}:x{rng.randrange(99)},,zz" if kw != "OK" else "+OK:?", b"\r\n")
+        self.damaged += 1
+        return junk + b"\r\n" * rng.randint(0, 1) + reply
+
+    def _write_all(self, data: bytes, timeout: float = 0.5) -> None:
+        off = 0
+        deadline = time.monotonic() + timeout
+        while off < len(data) and time.monotonic() < deadline and not self.stop_event.is_set():
+            n = self.dev.write(data[off:])
+            if n == 0:
+                if self.dev.master < 0:
+                    return
+                self.stop_event.wait(0.001)   # the pty is full: let the reader drain it
+            off += n
 
     @property
     def path(self) -> str:

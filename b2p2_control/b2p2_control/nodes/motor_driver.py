@@ -177,7 +177,7 @@ class MotorDriver(Node):
             m = MotorStatus(name=ch.name, enabled=fb.enabled, mode=fb.mode, faults=fb.faults,
                             position=float(fb.position), velocity=float(fb.velocity), current=float(fb.current),
                             temperature=float(fb.temperature), timeouts=s.timeouts, retries=s.retries,
-                            errors=s.errors + ch.board_errors)
+                            errors=s.errors + ch.board_errors + ch.malformed_replies)
             st.motors.append(m)
             faults = [n for b, n in mb.FAULT_NAMES.items() if fb.faults & b]
             if not fb.connected:
@@ -192,6 +192,8 @@ class MotorDriver(Node):
                 "connected": fb.connected, "enabled": fb.enabled, "mode": fb.mode, "faults": hex(fb.faults),
                 "position": fb.position, "velocity": fb.velocity, "commands": s.commands, "timeouts": s.timeouts,
                 "retries": s.retries, "errors": s.errors, "stale_replies": s.stale, "board_errors": ch.board_errors,
+                "recovered_replies": s.recovered, "overlong_lines": s.overlong,
+                "malformed_replies": ch.malformed_replies, "internal_errors": ch.internal_errors,
                 "reconnects": ch.link.reconnects, "rejected_commands": self.rejected_commands,
                 "clamped_commands": self.clamped_commands}))
         st.connected = all(c.fb.connected for c in self.channels)

@@ -156,7 +156,10 @@ class Reply:
             return 0
 
 
-_REPLY_RE = re.compile(r"^\+([A-Z]+):(.*)$")
+# fields: numbers (decimal, hex), NA, joint names, firmware versions, '?': never '+', ':' or '*'.
+# Strict on purpose: the XOR checksum cannot see two identical fragments glued into one
+# line (they cancel), e.g. "+FLT:" + "+FLT:" + "+ERR:?,1*HH" checks out as a whole.
+_REPLY_RE = re.compile(r"^\+([A-Z]+):([A-Za-z0-9_.,?-]*)$")
 
 
 def parse_reply(line: bytes) -> Reply:
@@ -218,19 +221,31 @@ class FullStatus:
 class LineSplitter:
     """Incremental, bounded line splitter (``\\r`` and/or ``\\n`` terminated).
 
-    ``feed(bytes) -> [line, ...]``; a line longer than ``max_line`` is dropped whole and
-    counted in ``overlong``.
+    ``feed(bytes) -> [line, ...]``; a line longer than ``max_line`` is counted in
+    ``overlong`` and either dropped whole (the board side: it answers ERR_LINE_TOO_LONG)
+    or, with ``keep_tail=True`` (the host side), cut to its last ``max_line`` bytes: a
+    reply glued to the end of a long run of garbage (a wrong baud rate, noise without any
+    terminator) is still found there. The buffer never holds more than ``max_line`` bytes
+    between calls.
     """
 
-    def __init__(self, max_line: int = MAX_LINE) -> None:
+    def __init__(self, max_line: int = MAX_LINE, keep_tail: bool = False) -> None:
         self.max_line = max_line
+        self.keep_tail = keep_tail
         self._buf = bytearray()
         self._skipping = False
+        self._cut = False
         self.overlong = 0
+
+    @property
+    def pending(self) -> int:
+        """Bytes of the unfinished line held."""
+        return len(self._buf)
 
     def reset(self) -> None:
         self._buf.clear()
         self._skipping = False
+        self._cut = False
 
     def feed(self, data: bytes) -> list[bytes]:
         out: list[bytes] = []
@@ -240,13 +255,42 @@ class LineSplitter:
                     out.append(bytes(self._buf))
                 self._buf.clear()
                 self._skipping = False
+                self._cut = False
             elif chunk and not self._skipping:
                 self._buf += chunk
                 if len(self._buf) > self.max_line:
-                    self._buf.clear()
-                    self._skipping = True
-                    self.overlong += 1
+                    if not self._cut:
+                        self.overlong += 1
+                    if self.keep_tail:
+                        del self._buf[:-self.max_line]
+                        self._cut = True
+                    else:
+                        self._buf.clear()
+                        self._skipping = True
         return out
+
+
+# one reply inside a damaged line: '+' never occurs in a reply body, '*' only before the checksum
+_EMBEDDED_RE = re.compile(rb"(?=(\+[A-Z]+:[\x20-\x29\x2c-\x7e]*|OK)\*([0-9A-F]{2}))")
+
+
+def find_replies(line: bytes) -> list[Reply]:
+    """The well-sealed replies embedded in a damaged ``line`` (garbage glued before or after a
+    reply when a terminator was lost), left to right; overlapping candidates: the first wins.
+    Each must pass the same checks as :func:`parse_reply` (checksum, syntax)."""
+    out: list[Reply] = []
+    end = -1
+    for m in _EMBEDDED_RE.finditer(line):
+        start = m.start()
+        if start < end:
+            continue
+        cand = m.group(1) + b"*" + m.group(2)
+        try:
+            out.append(parse_reply(cand))
+        except ProtocolError:
+            continue
+        end = start + len(cand)
+    return out
 
 
 # ----------------------------------------------------------------------------- board side
@@ -473,8 +517,10 @@ class ClientStats:
     commands: int = 0
     timeouts: int = 0      # attempts that got no matching reply in time
     retries: int = 0       # commands re-sent
-    errors: int = 0        # replies rejected (malformed, checksum, +ERR)
+    errors: int = 0        # lines rejected (malformed, checksum, garbage, +ERR)
     stale: int = 0         # well-formed replies to another command (late), skipped
+    recovered: int = 0     # valid replies dug out of a damaged line (garbage glued to them)
+    overlong: int = 0      # lines longer than MAX_LINE (cut to their tail)
 
 
 class MotorBoardClient:
@@ -482,6 +528,11 @@ class MotorBoardClient:
 
     ``transport.read`` must return within its own (short) timeout. A reply matches a
     command when its keyword is the command's (``ERR`` naming it, or ``OK`` for ``AT``).
+    Every line that is not a valid reply is counted in ``stats.errors`` and searched for a
+    valid reply glued to garbage (:func:`find_replies`, ``stats.recovered``); after
+    ``+ERR:?`` (the board could not read a line, maybe our command) the reply is awaited a
+    short grace only (timeout / 5, >= 5 ms), then the command re-sent; late replies to other commands are skipped
+    (``stats.stale``). The line buffer is bounded (MAX_LINE).
     """
 
     def __init__(self, transport: Transport, timeout: float = 0.05, retries: int = 2,
@@ -491,7 +542,7 @@ class MotorBoardClient:
         self.retries = retries
         self.clock = clock
         self.stats = ClientStats()
-        self._lines = LineSplitter()
+        self._lines = LineSplitter(keep_tail=True)
 
     @staticmethod
     def _keyword(name: str) -> str:
@@ -513,6 +564,8 @@ class MotorBoardClient:
                     self.transport.reset_input_buffer()
                 except Exception:  # noqa: BLE001 - a vanished port shows at write
                     pass
+                if self._lines.pending:
+                    self.stats.errors += 1      # an unfinished line (garbage) dropped
                 self._lines.reset()
             self.transport.write(line)
             deadline = self.clock() + self.timeout
@@ -520,20 +573,32 @@ class MotorBoardClient:
                 data = self.transport.read(256)
                 if not data:
                     continue
-                for raw in self._lines.feed(data):
-                    try:
-                        r = parse_reply(raw)
-                    except ProtocolError:
-                        self.stats.errors += 1
-                        continue
-                    if r.is_error and r.error_command in (want, "?"):
-                        self.stats.errors += 1
-                        if r.error_command == "?" and r.error_code == ERR_CHECKSUM:
-                            deadline = self.clock()  # board saw garbage: resend now
-                            break
-                        raise BoardError(want, r.error_code)
-                    if r.keyword == want:
-                        return r
-                    self.stats.stale += 1
+                lines = self._lines.feed(data)
+                self.stats.overlong, self._lines.overlong = self.stats.overlong + self._lines.overlong, 0
+                for raw in lines:
+                    for r in self._replies(raw):
+                        if r.is_error and r.error_command == "?":
+                            # the board could not read a line: noise before our command (its
+                            # reply follows at once, in order) or our command itself (nothing
+                            # follows): wait a short grace, then re-send without the full timeout
+                            self.stats.errors += 1
+                            deadline = min(deadline, self.clock() + max(0.005, self.timeout / 5))
+                        elif r.is_error and r.error_command == want:
+                            self.stats.errors += 1
+                            raise BoardError(want, r.error_code)
+                        elif r.keyword == want:
+                            return r
+                        else:
+                            self.stats.stale += 1
             self.stats.timeouts += 1
         raise BoardTimeout(f"AT{name}: no reply after {self.retries + 1} attempts")
+
+    def _replies(self, raw: bytes) -> list[Reply]:
+        """The reply in line ``raw``; a damaged line is counted and searched for one."""
+        try:
+            return [parse_reply(raw)]
+        except ProtocolError:
+            self.stats.errors += 1
+        found = find_replies(raw)
+        self.stats.recovered += len(found)
+        return found

@@ -65,7 +65,9 @@ class MotorChannel:
         self._sent: tuple[int, int, int] | None = None
         self.consecutive_failures = 0
         self.lost_after = max(1, lost_after)
-        self.board_errors = 0
+        self.board_errors = 0          # +ERR replies and identity mismatches
+        self.malformed_replies = 0     # sealed replies whose fields do not parse
+        self.internal_errors = 0       # unexpected exceptions caught by cycle()
 
     # -- conversions --------------------------------------------------------------
     def to_counts(self, x: float) -> int:
@@ -103,7 +105,15 @@ class MotorChannel:
             self.fb.connected = True
 
     def cycle(self, cmd: JointCommand) -> None:
-        """Connect if needed, send ``cmd``, read feedback. Never raises."""
+        """Connect if needed, send ``cmd``, read feedback. Never raises (a bug in here is
+        counted in ``internal_errors``, the board re-initialised and the cycle ends)."""
+        try:
+            self._cycle(cmd)
+        except Exception as exc:  # noqa: BLE001 - the board's thread must survive anything
+            self.internal_errors += 1
+            self._mark_lost(f"internal error: {exc!r}")
+
+    def _cycle(self, cmd: JointCommand) -> None:
         if not self.link.ensure_open():
             self._mark_lost(self.link.last_error or "port closed")
             return
@@ -145,7 +155,15 @@ class MotorChannel:
             if exc.code == mb.ERR_FAULT:
                 self._sent = None
             self._read_status_quietly()
-        except (mb.ProtocolError, RuntimeError) as exc:
+        except mb.ProtocolError as exc:
+            # a well-sealed reply with bad contents (firmware bug, or a corruption the 8-bit
+            # checksum missed): rejected and counted, the board stays in service; the next
+            # cycle re-sends. Repeated ones show as last_error / diagnostics WARN.
+            self.malformed_replies += 1
+            with self.lock:
+                self.fb.last_error = str(exc)
+            self._sent = None
+        except RuntimeError as exc:       # wrong board on this port
             self.board_errors += 1
             self._mark_lost(str(exc))
 
@@ -172,8 +190,11 @@ class MotorChannel:
                     self.fb.mode = mb.MODE_DISABLED
         if mode == mb.MODE_DISABLED:
             r = self.client.command("+ENC?")
-            if len(r.fields) == 2:
-                self._apply_short(mb.ShortStatus(int(r.fields[0]), int(r.fields[1]), self.fb.faults))
+            try:
+                pos, vel = (int(f) for f in r.fields)
+            except ValueError as exc:       # also a wrong field count
+                raise mb.ProtocolError("+ENC: need 2 numbers") from exc
+            self._apply_short(mb.ShortStatus(pos, vel, self.fb.faults))
             return
         if mode == mb.MODE_VELOCITY:
             r = self.client.command("+VEL", self.to_counts(cmd.setpoint))
