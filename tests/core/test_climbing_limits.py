@@ -1,10 +1,11 @@
 """The riser-height limit of the quasi-static model is the model's (CoG calibration), not the controller's.
 
 Finding behind the grid / random-stair figures (see b2p2_control/doc/stair_climbing.md,
-"Why 0.25 m rises and the ~0.20 m random stairs fail"): with the default calibration no
-theta(d, beta) posture policy of a broad family gets over a 0.21 m riser from a flat (it
-rears up with the rear pulley driving along the floor until |beta| > 80 deg, the CoG staying
-just behind the nosing); moving the chassis CoG forward raises the limit.
+"Where the limits come from"): with the default calibration (the robot YAML's
+model_calibration, chassis CoG +0.10 / -0.03 m) no theta(d, beta) posture policy of a broad
+family gets over a 0.22 m riser from a flat (it rears up with the rear pulley driving along
+the floor until the safety margin, the CoG staying just behind the nosing), while 0.215 m
+is crossed; moving the chassis CoG further forward raises the limit.
 """
 
 from __future__ import annotations
@@ -43,10 +44,10 @@ def _run(model: PlanarRobot, rises: tuple[float, ...]) -> np.ndarray:
     return res.success.reshape(len(variants), len(stairs))
 
 
-def test_no_posture_policy_crosses_a_021_riser_with_the_default_calibration():
-    ok = _run(PlanarRobot.from_robot(), (0.20, 0.21))
-    assert ok[:, 0].any(), "some policy of the family climbs 0.20 m risers"
-    assert not ok[:, 1].any(), "none gets over 0.21 m: the limit is the model's"
+def test_no_posture_policy_crosses_a_022_riser_with_the_default_calibration():
+    ok = _run(PlanarRobot.from_robot(), (0.215, 0.22))
+    assert ok[:, 0].any(), "some policy of the family climbs 0.215 m risers"
+    assert not ok[:, 1].any(), "none gets over 0.22 m: the limit is the model's"
 
 
 def test_a_more_forward_cog_raises_the_riser_limit():

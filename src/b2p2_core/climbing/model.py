@@ -46,12 +46,12 @@ class Calibration:
     #: the value must exceed 59 deg; 68 deg (tan = 2.5) is used.
     max_climb_angle: float = float(np.radians(68.0))
     #: Offset added to the chassis (S1) CoG of the robot YAML, (dx, dz) in the chassis
-    #: frame, m. With the plain B.3 reading (CoG 3.5 cm above the axle line, mid-chassis)
-    #: no policy crosses a 0.15 m riser from the floor here: the CoG never gets ahead of
-    #: the first nosing while the rear pulley is down (same finding as the field notes'
-    #: pybullet probe). (+0.08, -0.03), the offset with which that probe climbed,
-    #: makes the thesis's own capabilities reachable; see the doc ("Calibration").
-    chassis_cog_offset: tuple[float, float] = (0.08, -0.03)
+    #: frame, m; None (default): the robot YAML's ``model_calibration.chassis_cog_offset``
+    #: (its x and z), the one calibration both simulators share (+0.10, -0.03). With the
+    #: plain B.3 reading (CoG 3.5 cm above the axle line, mid-chassis; offset (0, 0)) no
+    #: policy crosses a 0.15 m riser from the floor here: the CoG never gets ahead of the
+    #: first nosing while the rear pulley is down (as in pybullet); see the doc ("Calibration").
+    chassis_cog_offset: tuple[float, float] | None = None
     #: Track slack the climber keeps in relaxed mode: l is set so that the hull
     #: perimeter is K - slack (then clipped to the lead-screw travel), m.
     relaxed_slack: float = 0.01
@@ -89,6 +89,9 @@ class PlanarRobot:
         robot = robot or load_robot()
         cal = calibration or Calibration()
         cc = robot.chassis.cog
+        off = cal.chassis_cog_offset
+        if off is None:
+            off = (robot.chassis_cog_calibration[0], robot.chassis_cog_calibration[2])
         ir = robot.sensors.get("ir_support", {}).get("xyz", [robot.axle_1_2, 0.0, 0.08])
         return cls(
             r=robot.pulley_radius,
@@ -104,7 +107,7 @@ class PlanarRobot:
             m_front=robot.front_solid.mass,
             m_ext=robot.extension.mass,
             # The URDF link frames are x forward, z up: (x, z) is the planar CoG.
-            cog_chassis=(cc[0] + cal.chassis_cog_offset[0], cc[2] + cal.chassis_cog_offset[1]),
+            cog_chassis=(cc[0] + off[0], cc[2] + off[1]),
             cog_front=(robot.front_solid.cog[0], robot.front_solid.cog[2]),
             cog_ext=(robot.extension.cog[0], robot.extension.cog[2]),
             ir_mount=(float(ir[0]), float(ir[2])),
