@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import random
+import time
 
 import pytest
 from ros_harness import python_node, spinning_node, wait_for
@@ -15,8 +17,7 @@ JOINTS = ["left_track_joint", "right_track_joint", "front_joint", "elongation_jo
 R = 0.06
 
 
-@pytest.fixture
-def rig(tmp_path, processes):
+def start_rig(tmp_path, processes, *params: str):
     devs = [PtyDevice(tmp_path / f"motor_{j}") for j in JOINTS]
     sims = [MotorBoardSim(d, j) for d, j in zip(devs, JOINTS)]
     for s in sims:
@@ -24,12 +25,22 @@ def rig(tmp_path, processes):
     ports = "[" + ",".join(str(d.link) for d in devs) + "]"
     proc = processes.start(python_node("b2p2_control.nodes.motor_driver", "--ros-args", "-p", f"ports:={ports}",
                                        "-p", "reconnect_period:=0.1", "-p", "command_timeout:=0.5",
-                                       "-p", "reply_timeout:=0.03"), name="motor_driver")
-    yield devs, sims, proc
+                                       "-p", "reply_timeout:=0.03", *params), name="motor_driver")
+    return devs, sims, proc
+
+
+def stop_rig(devs, sims) -> None:
     for s in sims:
         s.stop()
     for d in devs:
         d.close()
+
+
+@pytest.fixture
+def rig(tmp_path, processes):
+    devs, sims, proc = start_rig(tmp_path, processes)
+    yield devs, sims, proc
+    stop_rig(devs, sims)
 
 
 class Rig:
@@ -70,6 +81,21 @@ class Rig:
                     for kv in st.values:
                         if kv.key == key:
                             return int(kv.value)
+        return None
+
+    def board_diag(self, joint: str, key: str) -> int | None:
+        """The last /diagnostics value ``key`` of the board of ``joint``."""
+        for arr in reversed(self.diag):
+            for st in arr.status:
+                if st.name == f"motor_driver: {joint}":
+                    return next((int(kv.value) for kv in st.values if kv.key == key), None)
+        return None
+
+    def board_level(self, joint: str) -> bytes | None:
+        for arr in reversed(self.diag):
+            for st in arr.status:
+                if st.name == f"motor_driver: {joint}":
+                    return st.level
         return None
 
     def motor(self, name: str):
@@ -189,3 +215,102 @@ def test_faults_timeouts_garbage_and_replug(rig):
         devs[1].replug()
         wait_for(lambda: r.status[-1].connected and r.joint("right_track_joint") is not None, 15, spin, "replugged")
         assert proc.alive()
+
+
+def test_garbage_on_every_reply_line_node_keeps_publishing_and_recovers(tmp_path, processes):
+    """All four boards' reply lines damaged (drivers_fakes.MotorBoardSim.noisy: before every
+    reply 1..3 chunks of random bytes, high-bit bytes, replies at a wrong baud rate,
+    truncated replies, wrong checksums, bursts of late replies, NUL/CR/LF storms, over-long
+    lines, +ERR:?, mutated replies; 8 % of the replies lost, 3 % sealed but malformed) while
+    the tracks and joints are commanded: joint_states keeps coming with the commanded
+    values, every board's rejection counters grow (motors/status errors, /diagnostics),
+    the node stays responsive; when the garbage stops the counters freeze, every board is
+    OK again and new commands still take effect."""
+    devs, sims, proc = start_rig(tmp_path, processes, "-p", "rate:=50.0", "-p", "reply_timeout:=0.1",
+                                 "-p", "lost_after:=3", "-p", "feedback_timeout:=0.5")
+    V, P = mb.MODE_VELOCITY, mb.MODE_POSITION
+    try:
+        with spinning_node("motor_test") as (node, spin):
+            r = Rig(node)
+            target = {"v": 0.2}
+
+            def commanding(cond):
+                def c():
+                    r.command(left_track_joint=(V, target["v"]), right_track_joint=(V, -target["v"]),
+                              front_joint=(P, 0.3), elongation_joint=(P, 0.1))
+                    return cond()
+                return c
+
+            def all_fresh(m=None) -> bool:
+                m = m or (r.js[-1] if r.js else None)
+                return m is not None and set(m.name) == set(JOINTS)
+
+            def tracking() -> bool:
+                j, f = r.joint("left_track_joint"), r.joint("front_joint")
+                return all_fresh() and j is not None and abs(j[1] - target["v"] / R) < 1e-3 and \
+                    f is not None and abs(f[0] - 0.3) < 1e-3
+
+            wait_for(commanding(lambda: bool(r.status) and r.status[-1].connected and tracking() and
+                                r.board_diag("left_track_joint", "errors") is not None), 30,
+                     lambda t: spin(0.02), "boards answering, commands tracked")
+            base = {j: r.motor(j).errors for j in JOINTS}
+            rec0 = {j: r.board_diag(j, "recovered_replies") for j in JOINTS}
+            for i, s in enumerate(sims):
+                s.noise_rng = random.Random(100 + i)
+                s.noisy.set()
+            n_js, t0 = len(r.js), time.monotonic()
+
+            def damaged_enough() -> bool:
+                return all(r.motor(j).errors > base[j] + 40 and (r.board_diag(j, "recovered_replies") or 0) > rec0[j]
+                           and (r.board_diag(j, "stale_replies") or 0) > 0 for j in JOINTS) and \
+                    all(s.damaged > 100 and s.lost > 3 for s in sims)
+
+            wait_for(commanding(damaged_enough), 40, lambda t: spin(0.02), "garbage rejected and counted on every board",
+                     context=lambda: f"errors {[r.motor(j).errors - base[j] for j in JOINTS]} "
+                                     f"damaged {[s.damaged for s in sims]}")
+            # meanwhile joint_states kept coming, nearly always with all four joints, and right
+            during = r.js[n_js:]
+            span = time.monotonic() - t0
+            print(f"garbage {span:.1f} s: joint_states {len(during)} ({sum(all_fresh(m) for m in during)} with all "
+                  f"four), errors +{[r.motor(j).errors - base[j] for j in JOINTS]}, recovered "
+                  f"{[r.board_diag(j, 'recovered_replies') for j in JOINTS]}, damaged {[s.damaged for s in sims]}, "
+                  f"lost {[s.lost for s in sims]}, timeouts {[r.motor(j).timeouts for j in JOINTS]}")
+            assert len(during) > 10 * span, (len(during), span)           # rate 50 Hz: > 20 % of it
+            assert sum(all_fresh(m) for m in during) > 0.8 * len(during)
+            target["v"] = 0.1                                               # a new command during the garbage
+            wait_for(commanding(tracking), 20, lambda t: spin(0.02), "new command tracked through the garbage")
+            assert all((r.board_diag(j, "malformed_replies") or 0) + (r.board_diag(j, "overlong_lines") or 0) > 0
+                       for j in JOINTS)
+            assert all(r.board_diag(j, "internal_errors") == 0 for j in JOINTS)
+            assert proc.alive()
+            from rcl_interfaces.srv import GetParameters
+            cli = node.create_client(GetParameters, "/motor_driver/get_parameters")
+            wait_for(cli.service_is_ready, 10, spin, "parameter service")
+            fut = cli.call_async(GetParameters.Request(names=["rate"]))
+            wait_for(fut.done, 10, spin, "parameter reply during the garbage")
+            assert fut.result().values[0].double_value == 50.0
+
+            # the garbage stops: counters freeze, every board OK, new commands still tracked
+            for s in sims:
+                s.noisy.clear()
+            hist: list = []
+
+            def settled() -> bool:
+                if not r.status:
+                    return False
+                st = r.status[-1]
+                t = st.header.stamp.sec + 1e-9 * st.header.stamp.nanosec
+                if not hist or hist[-1][0] != t:
+                    hist.append((t, tuple(m.errors for m in st.motors), st.connected))
+                recent = [h for h in hist if h[0] >= t - 1.0]
+                return hist[0][0] <= t - 1.0 and len(recent) >= 5 and len({h[1] for h in recent}) == 1 and \
+                    all(h[2] for h in recent) and all(r.board_level(j) == b"\x00" for j in JOINTS)
+
+            wait_for(commanding(settled), 30, lambda t: spin(0.02), "counters frozen, all boards OK",
+                     context=lambda: f"last {hist[-3:]} levels {[r.board_level(j) for j in JOINTS]}")
+            target["v"] = -0.15
+            wait_for(commanding(tracking), 10, lambda t: spin(0.02), "commands tracked after the garbage")
+            assert all(r.board_diag(j, "internal_errors") == 0 for j in JOINTS)
+            assert proc.alive()
+    finally:
+        stop_rig(devs, sims)
