@@ -3,11 +3,14 @@
 For each gamepad mapping (config/teleop_xbox.yaml, config/teleop_ps4.yaml): trigger rest
 values from the start, deadman, turbo, front part, relaxed elongation, mode switch,
 e-stop, climber engage, and the safety cases (enable release, joystick loss, Joy
-silence): exactly one zero command, never a repeat.
+silence): exactly one zero command, never a repeat. Also: the no-device warning and
+hot-plug, the evdev backend, TwistStamped, the front part's position mode, run-time
+parameters.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import threading
@@ -169,14 +172,18 @@ def test_mapping_and_safety_cases(mapping, processes, tmp_path):
         assert joyp.alive() and tele.alive()
 
 
-def test_joy_silence_timeout_and_no_device_warning(processes, tmp_path):
-    fifo, joyp, tele = start(processes, tmp_path, "xbox")
-    js = FifoJoystick(fifo)
+@pytest.mark.parametrize("mapping", sorted(MAPPINGS))
+def test_joy_silence_timeout(mapping, processes, tmp_path):
+    """joy_driver killed (no 'lost' message, Joy just stops): one zero command after
+    joy_timeout, then nothing; for each shipped mapping."""
+    _, enable, _, _, _, _, _, nb = MAPPINGS[mapping]
+    fifo, joyp, tele = start(processes, tmp_path, mapping)
+    js = FifoJoystick(fifo, n_buttons=nb)
     with spinning_node("teleop_test") as (node, spin):
         g = Graph(node)
         js.plug()
         wait_for(lambda: g.joy and node.count_publishers("cmd_vel") > 0, 30, spin, "graph up")
-        js.button(4, True)
+        js.button(enable, True)
         js.axis(1, -32767)
         wait_for(lambda: g.twist and g.twist[-1].linear.x == pytest.approx(0.5), 10, spin, "moving")
         os.killpg(joyp.pid, signal.SIGKILL)                          # the driver dies: no 'lost' message
@@ -187,7 +194,12 @@ def test_joy_silence_timeout_and_no_device_warning(processes, tmp_path):
         n = len(g.twist)
         observe(spin, 0.5)
         assert len(g.twist) == n
-    # no device: a clear warning, the node keeps running and picks the device up when it appears
+        assert g.twist[-1].angular.z == 0.0 and g.front and g.front[-1].theta_rate == 0.0
+        assert tele.alive()
+
+
+def test_no_device_warning_and_hot_plug(processes, tmp_path):
+    """No device: a clear warning, the node keeps running and picks the device up when it appears."""
     missing = tmp_path / "js7"
     p = processes.start(python_node("b2p2_control.nodes.joy_driver", "--ros-args", "-p", f"dev:={missing}",
                                     "-p", "reconnect_period:=0.05", "-r", "__node:=joy2", "-r", "joy:=joy2"),
@@ -238,23 +250,28 @@ def test_evdev_backend_stand_in(processes, tmp_path):
 def test_stamped_twist_and_runtime_parameters(processes):
     """Any Joy publisher works; publish_stamped_twist; scales changed at run time; bad values refused."""
     tele = processes.start(python_node("b2p2_control.nodes.teleop", "--ros-args", "--params-file",
-                                       str(CONFIG / "teleop_ps4.yaml"), "-p", "publish_stamped_twist:=true"),
+                                       str(CONFIG / "teleop_ps4.yaml"), "-p", "publish_stamped_twist:=true",
+                                       "-p", "front_command:=position", "-p", "scale_front:=0.5",
+                                       "-p", "front_offset:=0.1"),
                            name="teleop")
     with spinning_node("stamped_test") as (node, spin):
+        from b2p2_msgs.msg import FrontPartCommand
         from geometry_msgs.msg import TwistStamped
         from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
         from rcl_interfaces.srv import SetParameters
         from sensor_msgs.msg import Joy
 
         got: list = []
+        front: list = []
         node.create_subscription(TwistStamped, "cmd_vel", got.append, 10)
+        node.create_subscription(FrontPartCommand, "front_part/command", front.append, 10)
         pub = node.create_publisher(Joy, "joy", 10)
         buttons = [0] * 13
 
-        def send(ly: float, enable: bool) -> None:
+        def send(ly: float, enable: bool, ry: float = 0.0) -> None:
             b = list(buttons)
             b[4] = int(enable)
-            pub.publish(Joy(axes=[0.0, ly, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0], buttons=b))
+            pub.publish(Joy(axes=[0.0, ly, 1.0, 0.0, ry, 1.0, 0.0, 0.0], buttons=b))
 
         def moving(speed):
             def c():
@@ -264,6 +281,16 @@ def test_stamped_twist_and_runtime_parameters(processes):
 
         wait_for(moving(0.5), 30, spin, "stamped command")
         assert got[-1].header.frame_id == "base_link"
+        # front part in position mode: theta = front_offset + axis * scale_front (rad), l kept (tensioned)
+        def theta(value):
+            def c():
+                send(1.0, True, ry=0.6)
+                return bool(front) and front[-1].command_type == FrontPartCommand.COMMAND_POSITION and \
+                    front[-1].theta == pytest.approx(value)
+            return c
+
+        wait_for(theta(0.1 + 0.6 * 0.5), 10, spin, "theta position set-point")
+        assert math.isnan(front[-1].elongation) and front[-1].theta_rate == 0.0 and front[-1].source == "teleop"
         cli = node.create_client(SetParameters, "/teleop/set_parameters")
         wait_for(cli.service_is_ready, 10, spin, "parameter service")
 
@@ -280,4 +307,7 @@ def test_stamped_twist_and_runtime_parameters(processes):
         assert not set_param("frame", "odom").successful                 # read at start-up only: read-only
         send(0.0, False)
         wait_for(lambda: got[-1].twist.linear.x == 0.0, 10, spin, "zero on release")
+        # ... and the front part holds (a zero rate, not the last position set-point repeated)
+        wait_for(lambda: front[-1].command_type == FrontPartCommand.COMMAND_RATE, 10, spin, "front part holds")
+        assert front[-1].theta_rate == 0.0 and math.isnan(front[-1].theta)
         assert tele.alive()

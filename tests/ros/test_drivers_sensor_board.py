@@ -111,11 +111,17 @@ def test_valid_stream_decodes_exactly(rig):
         fq = L.last("imu/front").orientation
         assert 2 * math.asin(fq.y) == pytest.approx(-0.3, abs=3e-3) or math.asin(2 * (fq.w * fq.y - fq.z * fq.x)) == \
             pytest.approx(-0.3, abs=3e-3)
-        # REP 117 classes: too close, out of range, invalid
+        # REP 117 classes: too close (-Inf: between the curve's peak and min_range, where the
+        # output is above the voltage at min_range), out of range (+Inf), invalid (NaN)
+        c0 = CURVES[0]
+        too_close = mv(c0, 0.5 * (c0.peak_distance + c0.min_range))
+        assert too_close > 1000 * c0.voltage_at_min_range
         with scene.lock:
-            scene.override = (mv(CURVES[0], 0.01 + CURVES[0].peak_distance), 5000, sb.INVALID_MV, 100)
-        wait_for(lambda: L.last("ir/front_3").range == math.inf and math.isnan(L.last("ir/front_2").range), 10, spin,
-                 "REP 117 classes")
+            scene.override = (too_close, 5000, sb.INVALID_MV, 100)
+        wait_for(lambda: L.last("ir/front_0").range == -math.inf and L.last("ir/front_3").range == math.inf and
+                 math.isnan(L.last("ir/front_2").range), 10, spin, "REP 117 classes")
+        r0 = L.last("ir/front_0")
+        assert r0.min_range == pytest.approx(c0.min_range) and r0.max_range == pytest.approx(c0.max_range)
         wait_for(lambda: L.last("sensor_board/status") is not None and L.last("sensor_board/status").frame_rate > 50,
                  10, spin, "status at the board's rate")
         st = L.last("sensor_board/status")
