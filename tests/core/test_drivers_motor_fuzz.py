@@ -158,6 +158,8 @@ def test_client_fuzz_thousands_of_damaged_reply_streams():
         if "burst" in kinds and not lost:
             assert c.stats.stale > before.stale
         prev_lost = lost
+    print(f"client fuzz: {c.stats}, {timeouts_expected} commands answered by garbage only, "
+          f"{recovered_glued} replies recovered from behind unterminated garbage")
     assert min(kinds_seen.values()) > 500                         # every kind of damage exercised a lot
     assert c.stats.timeouts >= timeouts_expected * 3
     assert c.stats.recovered > 300 and recovered_glued > 100      # replies glued to garbage were found
