@@ -33,7 +33,7 @@ from b2p2_core.climbing.artifact import default_weights_path, load_weights
 from b2p2_core.climbing.evaluation import evaluate
 from b2p2_core.climbing.network import NetworkPolicy, hand_policy
 from b2p2_core.climbing.stairsets import random_stairs, thesis_grid
-from b2p2_core.climbing.training import Evaluator, default_workers, train
+from b2p2_core.climbing.training import Evaluator, default_validation_stairs, default_workers, train
 from b2p2_core.stairs import NAMED_STAIRS
 
 
@@ -77,7 +77,7 @@ def speedup_line(meth: str, r, args) -> dict | None:
         print(f"  {meth:>5} speed-up: x1.00, this run was in-process (workers=1: no idle core at its start, "
               f"load {os.getloadavg()[0]:.1f}; --workers 2 forces two processes)", flush=True)
         return {"generations": g, "ratio": 1.0, "identical": True, "inprocess": True}
-    b, t = timed_train(meth, Evaluator(fresh_random=args.fresh_random), 0, args, generations=g, workers=1)
+    b, t = timed_train(meth, Evaluator(fresh_random=args.fresh_random, validation=default_validation_stairs(args.validation)), 0, args, generations=g, workers=1)
     same = [h[:6] for h in b.history.rows] == [h[:6] for h in r.history.rows[:g]]
     par = r.history.rows[g - 1][6]  # wall s of the parallel run after g generations
     ratio = b.wall_time / par if par > 0 else float("nan")
@@ -95,7 +95,7 @@ def speed(args) -> int:
           f"(cores usable {len(os.sched_getaffinity(0))}), load {os.getloadavg()[0]:.2f}", flush=True)
     out = {}
     for meth in [m for m in args.methods.split(",") if m]:
-        r, t = timed_train(meth, Evaluator(fresh_random=args.fresh_random), 0, args)
+        r, t = timed_train(meth, Evaluator(fresh_random=args.fresh_random, validation=default_validation_stairs(args.validation)), 0, args)
         print(f"{meth:>5}: {args.generations}x{args.population} in {r.wall_time:.1f} s wall (target <= 120 s), "
               f"{r.cpu_time:.1f} s CPU over {r.workers} process(es) (reaped children: {t['children_cpu_s']:.1f} s), "
               f"load {t['load'][0]:.2f}->{t['load'][1]:.2f}, best f {r.best_fitness:.2f}", flush=True)
@@ -115,6 +115,8 @@ def main() -> int:
     ap.add_argument("--population", type=int, default=100)
     ap.add_argument("--random", type=int, default=200)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--validation", type=int, default=12,
+                    help="validation stairs for the final model selection (0: the thesis's best training fitness)")
     ap.add_argument("--fresh-random", type=int, default=0,
                     help="train on the training stair plus N fresh random stairs per generation (disjoint seeds)")
     ap.add_argument("--workers", type=int, default=None,
@@ -151,7 +153,7 @@ def main() -> int:
     for seed in range(args.seeds):
         ga_final = None
         for meth in methods:
-            ev = Evaluator(fresh_random=args.fresh_random)
+            ev = Evaluator(fresh_random=args.fresh_random, validation=default_validation_stairs(args.validation))
             r, t = timed_train(meth, ev, seed, args)
             if seed == 0:
                 speedup_line(meth, r, args)

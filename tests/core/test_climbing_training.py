@@ -89,3 +89,17 @@ def test_workers_are_stopped_when_training_fails():
     assert left == []
     with pytest.raises(ValueError):
         train("ga", Evaluator(stairs=small), seed=1, generations=1, popsize=4, workers=0)
+
+
+def test_validation_picks_the_generation_best_that_climbs_most_validation_stairs():
+    short = (parse_stair_spec("2x0.15x0.28"),)
+    val = (parse_stair_spec("2x0.12x0.30"), parse_stair_spec("2x0.18x0.25"), parse_stair_spec("3x0.10x0.22"))
+    plain = train("ga", Evaluator(stairs=short, validation=()), seed=4, generations=4, popsize=16, workers=1)
+    ev = Evaluator(stairs=short, validation=val)
+    chosen = train("ga", ev, seed=4, generations=4, popsize=16, workers=1)
+    assert plain.validation_success is None and plain.validation_candidates == 0
+    assert [r[:6] for r in chosen.history.rows] == [r[:6] for r in plain.history.rows]  # the search is unchanged
+    assert 1 <= chosen.validation_candidates <= 4 and 0.0 <= chosen.validation_success <= 1.0
+    # the returned individual climbs as many validation stairs as the best-fitness one, or more
+    rate = ev.validate(np.stack([chosen.weights, plain.weights]))
+    assert rate[0] == chosen.validation_success and rate[0] >= rate[1]

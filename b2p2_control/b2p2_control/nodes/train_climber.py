@@ -26,6 +26,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="training stair(s): name, YAML file or NxRISExRUN (default: thesis_training)")
     p.add_argument("--fresh-random", type=int, default=0,
                    help="deviation: add N fresh random stairs per generation to the training set (default 0)")
+    p.add_argument("--validation", type=int, default=12,
+                   help="deviation: return, among every generation's best, the one that climbs most of N validation "
+                        "random stairs (seed 31337, disjoint from the evaluation sets; default 12); 0 = the thesis's "
+                        "best training fitness")
     p.add_argument("--out", default=None, help="write the best weights artifact (YAML) here")
     p.add_argument("--plot", default=None, help="write the learning curve (PNG) here (cf. Fig. 5.19)")
     p.add_argument("--json", default=None, help="write the history as JSON here")
@@ -55,7 +59,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from tqdm import tqdm
 
     from b2p2_core.climbing.artifact import save_weights
-    from b2p2_core.climbing.training import Evaluator, train
+    from b2p2_core.climbing.training import Evaluator, default_validation_stairs, train
     from b2p2_core.stairs import parse_stair_spec
 
     stairs = [parse_stair_spec(s) for s in (args.stair or ["thesis_training"])]
@@ -65,7 +69,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         for meth in methods:
-            ev = Evaluator(stairs=tuple(stairs), fresh_random=args.fresh_random)
+            ev = Evaluator(stairs=tuple(stairs), fresh_random=args.fresh_random,
+                           validation=default_validation_stairs(args.validation))
             # the evaluation workers start before the progress bar (and its monitor thread);
             # they are stopped on leaving the block, at once on Ctrl-C or an error
             with ev.parallel(args.workers, rows=args.population * len(stairs)):
@@ -86,8 +91,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
     for meth, r in results.items():
+        val = (f", chosen among {r.validation_candidates} generation bests by validation "
+               f"({100 * r.validation_success:.0f} % of {args.validation} stairs)" if r.validation_success is not None else "")
         print(f"{meth}: best fitness {r.best_fitness:.2f}, {r.evaluations} evaluations, {r.wall_time:.1f} s wall, "
-              f"{r.cpu_time:.1f} s CPU, {r.workers} process(es)")
+              f"{r.cpu_time:.1f} s CPU, {r.workers} process(es){val}")
     if args.compare:
         target = results["ga"].best_fitness
         for meth, r in results.items():
@@ -112,6 +119,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      "population": args.population, "best_fitness": best.best_fitness,
                                      "training_stairs": [s.name for s in stairs],
                                      "fresh_random_per_generation": args.fresh_random,
+                                     "validation_stairs": args.validation,
+                                     "validation_success": best.validation_success,
                                      "command": "train_climber " + " ".join(raw)})
         print(f"weights: {p}")
     return 0

@@ -181,6 +181,12 @@ class Evaluator:
     #: deviation (off by default): this many fresh random stairs per generation, drawn
     #: from the generation's seed (disjoint from the benchmark's), added to the training set
     fresh_random: int = 0
+    #: deviation (off by default): model selection on a validation set. The best individual
+    #: of every generation (the "hall of fame", duplicates dropped) is run once, at the end,
+    #: on these stairs (disjoint from the benchmark's unseen set), and the one climbing most of
+    #: them is returned (ties: the higher training fitness) instead of the best training
+    #: fitness. The thesis keeps the best training individual.
+    validation: Sequence[Stair] = field(default_factory=lambda: default_validation_stairs())
     evaluations: int = 0
     #: CPU seconds spent in worker processes (the training process's own CPU not included)
     worker_cpu: float = 0.0
@@ -240,6 +246,28 @@ class Evaluator:
         return f, res
 
 
+    def validate(self, cands: np.ndarray, noise_seed: int = 777) -> np.ndarray:
+        """Success rate of each row of ``cands`` (N, 15) over the validation stairs, [0, 1]."""
+        cands = np.atleast_2d(cands)
+        stairs = list(self.validation)
+        n, s = cands.shape[0], len(stairs)
+        rows = [st for st in stairs for _ in range(n)]
+        res = simulate(NetworkPolicy(np.tile(cands, (s, 1)), self.net), StairBatch.from_stairs(rows), self.model,
+                       self.cfg, noise_seeds=noise_seed)  # not counted in ``evaluations`` (the search's budget)
+        return res.success.reshape(s, n).mean(0)
+
+
+VALIDATION_SEED = 31337  # random_stairs seed of the validation set (benchmark: 424242; fresh: 9 000 000 +)
+VALIDATION_STAIRS = 12
+
+
+def default_validation_stairs(n: int = VALIDATION_STAIRS) -> tuple[Stair, ...]:
+    """The default validation set: ``n`` random stairs, disjoint from every evaluation set."""
+    from .stairsets import random_stairs
+
+    return tuple(random_stairs(n, seed=VALIDATION_SEED)) if n > 0 else ()
+
+
 @dataclass
 class History:
     """Per generation: (generation, mean fitness, best fitness, best-so-far, success rate, evals, wall s)."""
@@ -268,6 +296,9 @@ class TrainResult:
     #: CPU seconds of the training process plus those of its evaluation workers
     cpu_time: float = 0.0
     workers: int = 1
+    #: with a validation set: the returned individual's success rate on it (else None)
+    validation_success: float | None = None
+    validation_candidates: int = 0
 
 
 class _Run:
@@ -281,10 +312,13 @@ class _Run:
         self.t0, self.c0 = time.perf_counter(), time.process_time()
         self.w0 = evaluator.worker_cpu
         self.start_evals = evaluator.evaluations
+        self.fame: list[tuple[np.ndarray, float]] = []  # best of each generation
 
     def record(self, gen: int, pop: np.ndarray, f: np.ndarray, res: Any) -> int:
         """Log generation ``gen``; returns the index of its best individual."""
         k = int(np.argmax(f))
+        if not any(np.array_equal(pop[k], w) for w, _ in self.fame):
+            self.fame.append((pop[k].copy(), float(f[k])))
         if f[k] > self.best_f:
             self.best_f, self.best_w = float(f[k]), pop[k].copy()
         self.hist.rows.append((gen, float(f.mean()), float(f[k]), self.best_f, float(res.success.mean()),
@@ -295,10 +329,18 @@ class _Run:
 
     def result(self) -> TrainResult:
         ws = self.evaluator._workers
-        return TrainResult(self.method, self.seed, self.best_w, self.best_f, self.hist,
+        best_w, best_f, vs = self.best_w, self.best_f, None
+        if self.evaluator.validation and self.fame:
+            cands = np.array([w for w, _ in self.fame])
+            fits = np.array([fv for _, fv in self.fame])
+            rate = self.evaluator.validate(cands)
+            k = int(np.lexsort((fits, rate))[-1])  # highest validation success, then training fitness
+            best_w, best_f, vs = cands[k].copy(), float(fits[k]), float(rate[k])
+        return TrainResult(self.method, self.seed, best_w, best_f, self.hist,
                            time.perf_counter() - self.t0, self.evaluator.evaluations - self.start_evals,
                            time.process_time() - self.c0 + self.evaluator.worker_cpu - self.w0,
-                           workers=1 if ws is None else ws.n)
+                           workers=1 if ws is None else ws.n, validation_success=vs,
+                           validation_candidates=len(self.fame) if self.evaluator.validation else 0)
 
 
 def roulette_reproduction(pop: np.ndarray, f: np.ndarray, rng: np.random.Generator) -> np.ndarray:
