@@ -15,6 +15,8 @@ from typing import Any, Mapping
 
 import yaml
 
+from .package_files import package_file_candidates
+
 DESCRIPTION_PACKAGE = "b2p2_description"
 ROBOT_YAML_RELATIVE = Path("config") / "b2p2.yaml"
 ENV_OVERRIDE = "B2P2_ROBOT_YAML"
@@ -81,15 +83,8 @@ def _share_candidates() -> list[Path]:
     override = os.environ.get(ENV_OVERRIDE)
     if override:
         out.append(Path(override))
-    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
-        out.append(Path(prefix) / "share" / DESCRIPTION_PACKAGE / ROBOT_YAML_RELATIVE)
-    # Source checkout: src/b2p2_core/robot.py -> <repo>/b2p2_description/config/b2p2.yaml.
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        cand = parent / DESCRIPTION_PACKAGE / ROBOT_YAML_RELATIVE
-        if cand.is_file():
-            out.append(cand)
-            break
+    # installed share dirs, then the source checkout (<repo>/b2p2_description/config/b2p2.yaml)
+    out += package_file_candidates(DESCRIPTION_PACKAGE, ROBOT_YAML_RELATIVE)
     return out
 
 

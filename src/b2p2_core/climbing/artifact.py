@@ -65,13 +65,7 @@ def load_weights(path: str | os.PathLike[str]) -> tuple[np.ndarray, NetworkSpec,
 
 def default_weights_path() -> Path:
     """b2p2_control/config/climber_weights.yaml: installed share dir first, then the checkout."""
-    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
-        cand = Path(prefix) / "share" / "b2p2_control" / "config" / "climber_weights.yaml"
-        if cand.is_file():
-            return cand
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        cand = parent / "b2p2_control" / "config" / "climber_weights.yaml"
-        if cand.is_file():
-            return cand
-    return here.parents[3] / "b2p2_control" / "config" / "climber_weights.yaml"
+    from ..package_files import find_package_file
+
+    found = find_package_file("b2p2_control", "config/climber_weights.yaml")
+    return found or Path(__file__).resolve().parents[3] / "b2p2_control" / "config" / "climber_weights.yaml"

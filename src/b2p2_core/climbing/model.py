@@ -144,23 +144,8 @@ def axles(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArray,
 def centre_of_gravity(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArray,
                       theta: FloatArray, l: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Whole-robot CoG in the world plane, m (the static criterion of §3.3 uses its x)."""
-    cb, sb = np.cos(beta), np.sin(beta)
-    cf, sf = np.cos(beta + theta), np.sin(beta + theta)
-    cx, cz = m.cog_chassis
-    x_c = x1 + cx * cb - cz * sb
-    z_c = z1 + cx * sb + cz * cb
-    x2 = x1 + m.l1 * cb
-    z2 = z1 + m.l1 * sb
-    fx, fz = m.cog_front
-    x_f = x2 + fx * cf - fz * sf
-    z_f = z2 + fx * sf + fz * cf
-    ex, ez = m.cog_ext
-    ex = ex + l
-    x_e = x2 + ex * cf - ez * sf
-    z_e = z2 + ex * sf + ez * cf
-    mt = m.mass
-    return ((m.m_chassis * x_c + m.m_front * x_f + m.m_ext * x_e) / mt,
-            (m.m_chassis * z_c + m.m_front * z_f + m.m_ext * z_e) / mt)
+    _, _, gx, gz = axles_and_cog(m, x1, z1, beta, theta, l)
+    return gx, gz
 
 
 def axles_and_cog(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArray, theta: FloatArray,

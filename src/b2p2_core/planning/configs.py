@@ -25,6 +25,7 @@ from typing import Any, Mapping
 
 import yaml
 
+from ..package_files import find_package_file
 from .model import VgstvConfig
 
 DEFAULT_EPSILON = 1.0 / 64
@@ -32,15 +33,7 @@ DEFAULT_EPSILON = 1.0 / 64
 
 def tension_servo_yaml() -> Path | None:
     """b2p2_control/config/tension_servo.yaml: installed share (AMENT_PREFIX_PATH) or source checkout."""
-    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
-        p = Path(prefix) / "share" / "b2p2_control" / "config" / "tension_servo.yaml"
-        if p.is_file():
-            return p
-    for parent in Path(__file__).resolve().parents:
-        p = parent / "b2p2_control" / "config" / "tension_servo.yaml"
-        if p.is_file():
-            return p
-    return None
+    return find_package_file("b2p2_control", "config/tension_servo.yaml")
 
 
 def servo_perimeter_margin(path: str | os.PathLike[str] | None = None) -> float:
@@ -114,15 +107,7 @@ def config_from_mapping(name: str, data: Mapping[str, Any]) -> tuple[VgstvConfig
 
 def default_robots_yaml() -> Path | None:
     """b2p2_planning/config/robots.yaml: installed share (AMENT_PREFIX_PATH) or source checkout."""
-    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
-        p = Path(prefix) / "share" / "b2p2_planning" / "config" / "robots.yaml"
-        if p.is_file():
-            return p
-    for parent in Path(__file__).resolve().parents:
-        p = parent / "b2p2_planning" / "config" / "robots.yaml"
-        if p.is_file():
-            return p
-    return None
+    return find_package_file("b2p2_planning", "config/robots.yaml")
 
 
 def load_robot_configs(path: str | os.PathLike[str] | None = None) -> dict[str, tuple[VgstvConfig, float]]:

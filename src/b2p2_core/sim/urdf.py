@@ -112,15 +112,9 @@ class UrdfModel:
 # ------------------------------------------------------------------ location
 def description_urdf_candidates() -> list[Path]:
     """Installed share dirs (AMENT_PREFIX_PATH order), then this source checkout."""
-    out = [Path(prefix) / "share" / DESCRIPTION_PACKAGE / URDF_RELATIVE
-           for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep))]
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        cand = parent / DESCRIPTION_PACKAGE / URDF_RELATIVE
-        if cand.is_file():
-            out.append(cand)
-            break
-    return out
+    from ..package_files import package_file_candidates
+
+    return package_file_candidates(DESCRIPTION_PACKAGE, URDF_RELATIVE)
 
 
 def description_urdf_path() -> Path:

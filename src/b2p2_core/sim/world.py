@@ -142,17 +142,12 @@ def world_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Wo
 
 def worlds_dir() -> Path:
     """b2p2_sim/config/worlds: installed share dir first, then this source checkout."""
-    import os
+    from ..package_files import find_package_file
 
-    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
-        cand = Path(prefix) / "share" / "b2p2_sim" / "config" / "worlds"
-        if cand.is_dir():
-            return cand
-    for parent in Path(__file__).resolve().parents:
-        cand = parent / "b2p2_sim" / "config" / "worlds"
-        if cand.is_dir():
-            return cand
-    raise FileNotFoundError("cannot find b2p2_sim/config/worlds")
+    found = find_package_file("b2p2_sim", "config/worlds", directory=True)
+    if found is None:
+        raise FileNotFoundError("cannot find b2p2_sim/config/worlds")
+    return found
 
 
 def load_world(spec: str | Path) -> World:
