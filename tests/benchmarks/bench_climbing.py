@@ -170,7 +170,7 @@ def main() -> int:
                     json.dump(out, fh, indent=1)
             print(f"seed {seed} {meth:>5}: {args.generations}x{args.population} in {r.wall_time:6.1f} s wall "
                   f"({r.cpu_time:.1f} s CPU over {r.workers} process(es), load {t['load'][0]:.1f}->{t['load'][1]:.1f}), "
-                  f"best f {r.best_fitness:7.2f}, grid {s['grid']:2d}/16 (tips {s['grid_tips']}), "
+                  f"best f {r.best_fitness:7.2f} (returned {r.fitness:7.2f}, validation {100 * (r.validation_success or 0):.0f} %), grid {s['grid']:2d}/16 (tips {s['grid_tips']}), "
                   f"random {100 * s['random']:5.1f} % (tips {s['random_tips']}), real/training {s['real_training']}",
                   flush=True)
         if ga_final is not None:

@@ -97,7 +97,8 @@ def test_validation_picks_the_generation_best_that_climbs_most_validation_stairs
     plain = train("ga", Evaluator(stairs=short, validation=()), seed=4, generations=4, popsize=16, workers=1)
     ev = Evaluator(stairs=short, validation=val)
     chosen = train("ga", ev, seed=4, generations=4, popsize=16, workers=1)
-    assert plain.validation_success is None and plain.validation_candidates == 0
+    assert plain.validation_success is None and plain.validation_candidates == 0 and plain.fitness == plain.best_fitness
+    assert chosen.best_fitness == plain.best_fitness and chosen.fitness <= chosen.best_fitness
     assert [r[:6] for r in chosen.history.rows] == [r[:6] for r in plain.history.rows]  # the search is unchanged
     assert 1 <= chosen.validation_candidates <= 4 and 0.0 <= chosen.validation_success <= 1.0
     # the returned individual climbs as many validation stairs as the best-fitness one, or more

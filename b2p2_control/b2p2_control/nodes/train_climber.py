@@ -91,8 +91,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
     for meth, r in results.items():
-        val = (f", chosen among {r.validation_candidates} generation bests by validation "
-               f"({100 * r.validation_success:.0f} % of {args.validation} stairs)" if r.validation_success is not None else "")
+        val = (f"; returned: fitness {r.fitness:.2f}, chosen among {r.validation_candidates} generation bests by "
+               f"validation ({100 * r.validation_success:.0f} % of {args.validation} stairs)"
+               if r.validation_success is not None else "")
         print(f"{meth}: best fitness {r.best_fitness:.2f}, {r.evaluations} evaluations, {r.wall_time:.1f} s wall, "
               f"{r.cpu_time:.1f} s CPU, {r.workers} process(es){val}")
     if args.compare:
@@ -117,6 +118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                          version=f"{best.method}-s{best.seed}-g{args.generations}",
                          provenance={"method": best.method, "seed": best.seed, "generations": args.generations,
                                      "population": args.population, "best_fitness": best.best_fitness,
+                                     "fitness": best.fitness,
                                      "training_stairs": [s.name for s in stairs],
                                      "fresh_random_per_generation": args.fresh_random,
                                      "validation_stairs": args.validation,

@@ -289,13 +289,15 @@ class TrainResult:
     method: str
     seed: int
     weights: np.ndarray
-    best_fitness: float
+    best_fitness: float  # the best training fitness the search reached (the learning curve's end)
     history: History
     wall_time: float
     evaluations: int
     #: CPU seconds of the training process plus those of its evaluation workers
     cpu_time: float = 0.0
     workers: int = 1
+    #: training fitness of the returned ``weights`` (= best_fitness without a validation set)
+    fitness: float = float("nan")
     #: with a validation set: the returned individual's success rate on it (else None)
     validation_success: float | None = None
     validation_candidates: int = 0
@@ -329,17 +331,17 @@ class _Run:
 
     def result(self) -> TrainResult:
         ws = self.evaluator._workers
-        best_w, best_f, vs = self.best_w, self.best_f, None
+        best_w, sel_f, vs = self.best_w, self.best_f, None
         if self.evaluator.validation and self.fame:
             cands = np.array([w for w, _ in self.fame])
             fits = np.array([fv for _, fv in self.fame])
             rate = self.evaluator.validate(cands)
             k = int(np.lexsort((fits, rate))[-1])  # highest validation success, then training fitness
-            best_w, best_f, vs = cands[k].copy(), float(fits[k]), float(rate[k])
-        return TrainResult(self.method, self.seed, best_w, best_f, self.hist,
+            best_w, sel_f, vs = cands[k].copy(), float(fits[k]), float(rate[k])
+        return TrainResult(self.method, self.seed, best_w, self.best_f, self.hist,
                            time.perf_counter() - self.t0, self.evaluator.evaluations - self.start_evals,
                            time.process_time() - self.c0 + self.evaluator.worker_cpu - self.w0,
-                           workers=1 if ws is None else ws.n, validation_success=vs,
+                           workers=1 if ws is None else ws.n, fitness=sel_f, validation_success=vs,
                            validation_candidates=len(self.fame) if self.evaluator.validation else 0)
 
 
