@@ -218,7 +218,14 @@ def test_unchanged_drivers_run_against_the_simulator(processes, tmp_path) -> Non
             i = list(js.name).index("left_track_joint")
             return abs(js.velocity[i] - 0.25 / R) < 0.1 * 0.25 / R and L.gt[-1].pose.position.x > x0 + 0.3
 
-        wait_for(driving, 60, spin, "the robot driven through motor_driver -> pty -> simulator")
+        def state() -> str:
+            js = L.js[-1]
+            tail = motor.output().strip().splitlines()[-3:]
+            return (f"{len(L.js)} joint_states, last {dict(zip(js.name, js.velocity))} rad/s; ground truth x "
+                    f"{L.gt[-1].pose.position.x:.3f} m (start {x0:.3f}), {len(L.gt)} samples, sim clock "
+                    f"{L.clock[-1] if L.clock else None}; motor_driver: {tail}; sim: {sim.output().strip().splitlines()[-2:]}")
+
+        wait_for(driving, 60, spin, "the robot driven through motor_driver -> pty -> simulator", context=state)
         # real_time_factor 1: simulated time never runs ahead of the wall clock.
         assert L.clock[-1] <= (time.monotonic() - wall0) * 1.1 + 3.0
     for p in (sim, motor, sensor):
