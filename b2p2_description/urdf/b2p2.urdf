@@ -7,7 +7,7 @@
   <material name="rubber"><color rgba="0.05 0.05 0.05 1"/></material>
   <link name="base_link">
     <inertial>
-      <origin xyz="0.160894 0.002784 0.034997" rpy="0 0 0"/>
+      <origin xyz="0.161147533 0.00278838697 0.0350521475" rpy="0 0 0"/>
       <mass value="6.346067"/>
       <inertia ixx="0.128728" ixy="-0.002259" ixz="-0.033872" iyy="0.283586" iyz="-0.001158" izz="0.363749"/>
     </inertial>

@@ -73,7 +73,12 @@ def urdf(robot: Robot | None = None) -> str:
     r = robot or load_robot()
     rad, half_gauge, tw = r.pulley_radius, r.track_gauge / 2.0, r.track_width
     l1, l2 = r.axle_1_2, r.axle_2_3_min
-    chassis = Inertial(r.chassis.mass - 2 * SPROCKET_MASS, r.chassis.cog, r.chassis.inertia)
+    # The two sprocket links (axle 1, at the origin, symmetric in y) take 2 x SPROCKET_MASS out
+    # of the chassis; its CoG moves away from the origin so that base_link + sprockets keep the
+    # B.3 CoG exactly: c' = c m / (m - 2 m_s).
+    m_body = r.chassis.mass - 2 * SPROCKET_MASS
+    chassis = Inertial(m_body, tuple(c * r.chassis.mass / m_body for c in r.chassis.cog),  # type: ignore[arg-type]
+                       r.chassis.inertia)
     sprocket_i = 0.5 * SPROCKET_MASS * rad * rad  # thin disc about its axle, kg m^2
     sprocket_t = SPROCKET_MASS * (3 * rad * rad + tw * tw) / 12.0
     parts: list[str] = []
