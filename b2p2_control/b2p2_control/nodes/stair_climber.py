@@ -31,7 +31,21 @@ PARAMETERS = {
     "distance_reference": ("nose", "what ir/distance measures: 'nose' (the driver's default) or 'sensor'", None),
     "weights_file": ("", "weights artifact YAML; empty = the shipped climber_weights.yaml", None),
     "done_time": (1.5, "s level with nothing ahead after climbing: DONE", (0.0, 30.0)),
+    "heading_gain": (2.0, "(rad/s)/rad: cmd_vel angular.z = gain x chassis roll, which keeps the heading square to "
+                          "the stair (skewed on nosings the robot rolls, about -0.6 rad of roll per rad of yaw); "
+                          "0 = off", (0.0, 10.0)),
+    "max_turn_rate": (0.4, "rad/s: limit of that heading correction", (0.0, 2.0)),
 }
+
+
+def _roll(q) -> float:
+    """REP 103 roll (rad) of a geometry_msgs/Quaternion; NaN for a non-finite or zero quaternion."""
+    x, y, z, w = q.x, q.y, q.z, q.w
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not math.isfinite(n) or n < 1e-9:
+        return math.nan
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
 
 
 def _pitch(q) -> float:
@@ -73,6 +87,8 @@ def _make_node():
                                 max_inclination=math.radians(g("max_inclination_deg")), ir_max=g("ir_max"),
                                 distance_reference=ref, done_time=g("done_time"))
             self.core = ClimberCore(w, spec, cfg)
+            self.heading_gain, self.max_turn_rate = float(g("heading_gain")), float(g("max_turn_rate"))
+            self.roll = 0.0
             self._lock = threading.Lock()
             self.Twist, self.FrontPartCommand, self.ClimberState = Twist, FrontPartCommand, ClimberState
             self.pub_cmd = self.create_publisher(FrontPartCommand, "front_part/command", 10)
@@ -111,6 +127,8 @@ def _make_node():
         def _on_chassis(self, msg) -> None:
             with self._lock:
                 self.core.on_chassis(-_pitch(msg.orientation), self._now())
+                r = _roll(msg.orientation)
+                self.roll = r if math.isfinite(r) else 0.0
 
         def _on_front(self, msg) -> None:
             with self._lock:
@@ -171,6 +189,13 @@ def _make_node():
                 self.pub_cmd.publish(c)
                 v = self.Twist()
                 v.linear.x = out.speed
+                # heading keeping (the thesis uses its lateral IR sensors, §5.7): a robot skewed on
+                # the nosings rolls (yaw to the left -> right side up -> negative roll), so turning
+                # with the roll squares it up again
+                with self._lock:
+                    roll = self.roll
+                lim = self.max_turn_rate
+                v.angular.z = max(-lim, min(lim, self.heading_gain * roll)) if out.speed != 0.0 else 0.0
                 self.pub_vel.publish(v)
             s = self.ClimberState()
             s.header.stamp = self.get_clock().now().to_msg()
