@@ -38,23 +38,30 @@ PARAMETERS = {
 }
 
 
-def _roll(q) -> float:
-    """REP 103 roll (rad) of a geometry_msgs/Quaternion; NaN for a non-finite or zero quaternion."""
+def _unit(q) -> tuple[float, float, float, float] | None:
+    """(x, y, z, w) of a geometry_msgs/Quaternion normalised; None if non-finite or zero."""
     x, y, z, w = q.x, q.y, q.z, q.w
     n = math.sqrt(x * x + y * y + z * z + w * w)
     if not math.isfinite(n) or n < 1e-9:
+        return None
+    return x / n, y / n, z / n, w / n
+
+
+def _roll(q) -> float:
+    """REP 103 roll (rad) of a geometry_msgs/Quaternion; NaN for a non-finite or zero quaternion."""
+    u = _unit(q)
+    if u is None:
         return math.nan
-    x, y, z, w = x / n, y / n, z / n, w / n
+    x, y, z, w = u
     return math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
 
 
 def _pitch(q) -> float:
     """REP 103 pitch (rad) of a geometry_msgs/Quaternion; NaN for a non-finite or zero quaternion."""
-    x, y, z, w = q.x, q.y, q.z, q.w
-    n = math.sqrt(x * x + y * y + z * z + w * w)
-    if not math.isfinite(n) or n < 1e-9:
+    u = _unit(q)
+    if u is None:
         return math.nan
-    x, y, z, w = x / n, y / n, z / n, w / n
+    x, y, z, w = u
     return math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
 
 

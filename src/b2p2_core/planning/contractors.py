@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 from . import interval as ia
 from .budget import BudgetClock, PavingBudget
 from .envelopes import CompiledModel
+from .paving import halve
 
 Arr = NDArray[np.float64]
 IB = tuple[Arr, Arr]
@@ -367,12 +368,7 @@ def pave_envelope_contractors(model: CompiledModel, base_length: float, h: int, 
             bd_lo.append(ilo[small])
             bd_hi.append(ihi[small])
             ilo, ihi, rel = ilo[~small], ihi[~small], rel[~small]
-            k = np.argmax(rel, axis=1)
-            rows = np.arange(ilo.shape[0])
-            mid = 0.5 * (ilo[rows, k] + ihi[rows, k])
-            l2, h1 = ilo.copy(), ihi.copy()
-            h1[rows, k] = mid
-            l2[rows, k] = mid
+            _, h1, l2, _ = halve(ilo, ihi, np.argmax(rel, axis=1))
             nxt_lo += [ilo, l2]
             nxt_hi += [h1, ihi]
         d = root_lo.shape[0]

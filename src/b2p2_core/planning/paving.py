@@ -222,16 +222,27 @@ def _sivia(config: VgstvConfig, f_lo, f_hi, f_cuts, min_cut: int, bias, forbid_c
     return out
 
 
+def halve(lo, hi, k):
+    """Cut box ``i`` of (lo, hi) (rows) in two at the middle of dimension ``k[i]``.
+
+    Returns (lo, hi_first, lo_second, hi): the first halves are (lo, hi_first), the second
+    halves (lo_second, hi); the inputs are not modified.
+    """
+    rows = np.arange(lo.shape[0])
+    mid = 0.5 * (lo[rows, k] + hi[rows, k])
+    h1, l2 = hi.copy(), lo.copy()
+    h1[rows, k] = mid
+    l2[rows, k] = mid
+    return lo, h1, l2, hi
+
+
 def _bisect(plo, phi, pc, bias):
     """Cut each box in its least-cut dimension (relative width, round robin)."""
     k = np.argmin(pc - bias, axis=1)
     rows = np.arange(plo.shape[0])
-    mid = 0.5 * (plo[rows, k] + phi[rows, k])
-    f_lo = np.concatenate([plo, plo])
-    f_hi = np.concatenate([phi, phi])
-    n2 = plo.shape[0]
-    f_hi[rows, k] = mid
-    f_lo[n2 + rows, k] = mid
+    _, h1, l2, _ = halve(plo, phi, k)
+    f_lo = np.concatenate([plo, l2])
+    f_hi = np.concatenate([h1, phi])
     pc = pc.copy()
     pc[rows, k] += 1
     return f_lo, f_hi, np.concatenate([pc, pc])
@@ -430,10 +441,7 @@ def pave_envelope(config: VgstvConfig, envelope: str, epsilon: float, *, chunk: 
         lo, hi, cuts = lo[sel], hi[sel], cuts[sel]
         k = np.argmin(cuts, axis=1)
         rows = np.arange(lo.shape[0])
-        mid = 0.5 * (lo[rows, k] + hi[rows, k])
-        lo2, hi1 = lo.copy(), hi.copy()
-        hi1[rows, k] = mid
-        lo2[rows, k] = mid
+        _, hi1, lo2, _ = halve(lo, hi, k)
         cuts = cuts.copy()
         cuts[rows, k] += 1
         lo, hi, cuts = np.concatenate([lo, lo2]), np.concatenate([hi1, hi]), np.concatenate([cuts, cuts])
