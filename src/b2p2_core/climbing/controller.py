@@ -37,6 +37,12 @@ class ClimberConfig:
     done_inclination: float = math.radians(3.0)  # rad: level again at the top
     done_time: float = 1.5  # s level with nothing ahead after climbing -> DONE
     transfer_drop: float = math.radians(6.0)  # rad: pitch drop counted as one mass transfer
+    #: s: pitched beyond hook_inclination with the inclination inside +-stall_band the whole
+    #: time: the robot is jammed on the stair with the tracks slipping -> disengage (stop the
+    #: tracks before the slip turns it sideways); 0 disables. Climbing moves the pitch by more
+    #: than a transfer_drop at every step (about every 2-3 s at 0.2 m/s).
+    stall_time: float = 6.0
+    stall_band: float = math.radians(2.0)  # rad
 
 
 @dataclass
@@ -84,7 +90,10 @@ class ClimberCore:
         self._level_since: float | None = None
         self._climbed = False
         self._stop_pending = False
-        self.counters = {"invalid_distance": 0, "stale_disengage": 0, "overrides": 0, "rejected_inputs": 0}
+        self._stall_ref = math.nan
+        self._stall_since: float | None = None
+        self.counters = {"invalid_distance": 0, "stale_disengage": 0, "overrides": 0, "rejected_inputs": 0,
+                         "stalls": 0}
 
     # -- inputs -----------------------------------------------------------------------
     def on_distance(self, rng: float, now: float) -> None:
@@ -134,6 +143,7 @@ class ClimberCore:
         self.reason = f"engaged by {source or 'request'}"
         self.steps, self._peak, self._armed, self._climbed, self._level_since = 0, 0.0, False, False, None
         self.invalid_since = None
+        self._stall_since = None
         return True, self.reason
 
     def _disengage(self, state: int, reason: str) -> None:
@@ -191,6 +201,11 @@ class ClimberCore:
             if self.engaged and worst > cfg.max_inclination:
                 self._disengage(FAULT, f"inclination {math.degrees(worst):.1f} deg beyond the tip-over margin "
                                        f"{math.degrees(cfg.max_inclination):.1f} deg")
+            if self.engaged and self._stalled(beta, now):
+                self.counters["stalls"] += 1
+                self._disengage(FAULT, f"stalled: inclination {math.degrees(beta):.1f} deg within "
+                                       f"+-{math.degrees(cfg.stall_band):.1f} deg for {cfg.stall_time:.1f} s "
+                                       f"(jammed, tracks slipping)")
         if not self.engaged:
             stop, self._stop_pending = self._stop_pending, False
             return Output(False, math.nan, math.nan, 0.0, self.state, False, self.reason, d_in, beta, self.steps, stop)
@@ -203,6 +218,17 @@ class ClimberCore:
             self._disengage(DONE, f"done: {self.steps} mass transfers, level at the top")
             return Output(False, math.nan, math.nan, 0.0, DONE, False, self.reason, d_in, beta, self.steps, True)
         return Output(True, theta_cmd, l_cmd, cfg.forward_speed, self.state, True, self.reason, d_in, beta, self.steps)
+
+    def _stalled(self, beta: float, now: float) -> bool:
+        """True once the pitched robot's inclination has stayed within the stall band for stall_time."""
+        cfg = self.config
+        if cfg.stall_time <= 0 or not math.isfinite(beta) or abs(beta) <= cfg.hook_inclination:
+            self._stall_since = None
+            return False
+        if self._stall_since is None or abs(beta - self._stall_ref) > cfg.stall_band:
+            self._stall_ref, self._stall_since = beta, now
+            return False
+        return now - self._stall_since >= cfg.stall_time
 
     def _phase(self, beta: float, d: float, now: float) -> None:
         cfg = self.config
