@@ -10,7 +10,8 @@ stair_climber:
     distance_reference: nose   # ir/distance from the nose (sensor_board_driver default) or 'sensor'
     weights_file: ""           # empty: the shipped config/climber_weights.yaml
     done_time: 1.5             # s level at the top before DONE
-    stall_time: 6.0            # s pitched with the inclination inside +-stall_band_deg: jammed, disengage; 0 = off
+    stall_time: 6.0            # s pitched, inclination and distance inside their bands: jammed, disengage; 0 = off
     stall_band_deg: 2.0        # deg
+    stall_distance: 0.05       # m
     heading_gain: 2.0          # (rad/s)/rad: angular.z = gain x chassis roll (heading keeping); 0 = off
     max_turn_rate: 0.4         # rad/s: limit of the heading correction

@@ -17,19 +17,19 @@ def _engaged(**cfg) -> ClimberCore:
     return core
 
 
-def _feed(core: ClimberCore, beta: float, now: float) -> None:
-    core.on_distance(0.4, now)
+def _feed(core: ClimberCore, beta: float, now: float, distance: float = 0.4) -> None:
+    core.on_distance(distance, now)
     core.on_front(beta, now)  # theta = 0: beta = gamma
     core.on_chassis(beta, now)
     core.on_joints(0.0, 0.095, now)
 
 
-def _run(core: ClimberCore, beta_of_t, until: float, dt: float = 0.05):
+def _run(core: ClimberCore, beta_of_t, until: float, dt: float = 0.05, distance_of_t=lambda t: 0.4):
     """Steps the core at 20 Hz; returns the first disengaged output and its time, or (None, until)."""
     t = 0.0
     while t < until:
         t += dt
-        _feed(core, beta_of_t(t), t)
+        _feed(core, beta_of_t(t), t, distance_of_t(t))
         out = core.step(t)
         if not out.engaged:
             return out, t
@@ -49,6 +49,11 @@ def test_climbing_pitch_swings_and_level_driving_never_stall():
     # a climb: the pitch swings by 12 deg every 2.5 s (one mass transfer per step)
     core = _engaged()
     out, _ = _run(core, lambda t: math.radians(30.0 + 6.0 * math.sin(2 * math.pi * t / 2.5)), 60.0)
+    assert out is None
+    # a stair whose nosings the chassis spans: the pitch stays at the stair angle, the range
+    # to the next riser runs down and jumps back at every step (0.25 m run at ~0.17 m/s)
+    core = _engaged()
+    out, _ = _run(core, lambda t: math.radians(33.7), 60.0, distance_of_t=lambda t: 0.45 - 0.17 * (t % 1.5))
     assert out is None
     # level on a long landing or the approach: no stall detection below hook_inclination
     core = _engaged()

@@ -31,9 +31,10 @@ PARAMETERS = {
     "distance_reference": ("nose", "what ir/distance measures: 'nose' (the driver's default) or 'sensor'", None),
     "weights_file": ("", "weights artifact YAML; empty = the shipped climber_weights.yaml", None),
     "done_time": (1.5, "s level with nothing ahead after climbing: DONE", (0.0, 30.0)),
-    "stall_time": (6.0, "s pitched with the inclination inside +-stall_band_deg: jammed (tracks slipping), "
-                        "disengages; 0 = off", (0.0, 120.0)),
+    "stall_time": (6.0, "s pitched with the inclination inside +-stall_band_deg and the distance inside "
+                        "+-stall_distance: jammed (tracks slipping), disengages; 0 = off", (0.0, 120.0)),
     "stall_band_deg": (2.0, "deg: inclination band of the stall detection", (0.1, 20.0)),
+    "stall_distance": (0.05, "m: distance band of the stall detection", (0.005, 1.0)),
     "heading_gain": (2.0, "(rad/s)/rad: cmd_vel angular.z = gain x chassis roll, which keeps the heading square to "
                           "the stair (skewed on nosings the robot rolls, about -0.6 rad of roll per rad of yaw); "
                           "0 = off", (0.0, 10.0)),
@@ -96,7 +97,8 @@ def _make_node():
                                 invalid_timeout=g("invalid_timeout"),
                                 max_inclination=math.radians(g("max_inclination_deg")), ir_max=g("ir_max"),
                                 distance_reference=ref, done_time=g("done_time"), stall_time=g("stall_time"),
-                                stall_band=math.radians(g("stall_band_deg")))
+                                stall_band=math.radians(g("stall_band_deg")),
+                                stall_distance=g("stall_distance"))
             self.core = ClimberCore(w, spec, cfg)
             self.heading_gain, self.max_turn_rate = float(g("heading_gain")), float(g("max_turn_rate"))
             self.roll = 0.0

@@ -37,12 +37,15 @@ class ClimberConfig:
     done_inclination: float = math.radians(3.0)  # rad: level again at the top
     done_time: float = 1.5  # s level with nothing ahead after climbing -> DONE
     transfer_drop: float = math.radians(6.0)  # rad: pitch drop counted as one mass transfer
-    #: s: pitched beyond hook_inclination with the inclination inside +-stall_band the whole
-    #: time: the robot is jammed on the stair with the tracks slipping -> disengage (stop the
-    #: tracks before the slip turns it sideways); 0 disables. Climbing moves the pitch by more
-    #: than a transfer_drop at every step (about every 2-3 s at 0.2 m/s).
+    #: s: pitched beyond hook_inclination with the inclination inside +-stall_band and the
+    #: network's distance inside +-stall_distance the whole time: the robot is jammed on the
+    #: stair with the tracks slipping -> disengage (stop the tracks before the slip turns it
+    #: sideways); 0 disables. A climb moves the distance to the next riser (or the pitch, on
+    #: the last step) by more than that within a step. The pitch alone is not enough: on a
+    #: stair whose nosings the chassis spans, it stays at the stair angle all the way up.
     stall_time: float = 6.0
     stall_band: float = math.radians(2.0)  # rad
+    stall_distance: float = 0.05  # m
 
 
 @dataclass
@@ -90,7 +93,7 @@ class ClimberCore:
         self._level_since: float | None = None
         self._climbed = False
         self._stop_pending = False
-        self._stall_ref = math.nan
+        self._stall_ref = (math.nan, math.nan)
         self._stall_since: float | None = None
         self.counters = {"invalid_distance": 0, "stale_disengage": 0, "overrides": 0, "rejected_inputs": 0,
                          "stalls": 0}
@@ -201,10 +204,11 @@ class ClimberCore:
             if self.engaged and worst > cfg.max_inclination:
                 self._disengage(FAULT, f"inclination {math.degrees(worst):.1f} deg beyond the tip-over margin "
                                        f"{math.degrees(cfg.max_inclination):.1f} deg")
-            if self.engaged and self._stalled(beta, now):
+            if self.engaged and self._stalled(beta, d_in, now):
                 self.counters["stalls"] += 1
-                self._disengage(FAULT, f"stalled: inclination {math.degrees(beta):.1f} deg within "
-                                       f"+-{math.degrees(cfg.stall_band):.1f} deg for {cfg.stall_time:.1f} s "
+                self._disengage(FAULT, f"stalled: inclination {math.degrees(beta):.1f} deg and distance "
+                                       f"within +-{math.degrees(cfg.stall_band):.1f} deg / "
+                                       f"+-{cfg.stall_distance:.2f} m for {cfg.stall_time:.1f} s "
                                        f"(jammed, tracks slipping)")
         if not self.engaged:
             stop, self._stop_pending = self._stop_pending, False
@@ -219,14 +223,16 @@ class ClimberCore:
             return Output(False, math.nan, math.nan, 0.0, DONE, False, self.reason, d_in, beta, self.steps, True)
         return Output(True, theta_cmd, l_cmd, cfg.forward_speed, self.state, True, self.reason, d_in, beta, self.steps)
 
-    def _stalled(self, beta: float, now: float) -> bool:
-        """True once the pitched robot's inclination has stayed within the stall band for stall_time."""
+    def _stalled(self, beta: float, d: float, now: float) -> bool:
+        """True once the pitched robot's inclination and distance have stayed in their bands for stall_time."""
         cfg = self.config
         if cfg.stall_time <= 0 or not math.isfinite(beta) or abs(beta) <= cfg.hook_inclination:
             self._stall_since = None
             return False
-        if self._stall_since is None or abs(beta - self._stall_ref) > cfg.stall_band:
-            self._stall_ref, self._stall_since = beta, now
+        d = cfg.ir_max if math.isnan(d) else d
+        b0, d0 = self._stall_ref
+        if self._stall_since is None or abs(beta - b0) > cfg.stall_band or abs(d - d0) > cfg.stall_distance:
+            self._stall_ref, self._stall_since = (beta, d), now
             return False
         return now - self._stall_since >= cfg.stall_time
 
