@@ -95,3 +95,16 @@ def test_thesis_masses_climb_low_steps() -> None:
     with Simulation(world=world, params=load_sim_params(mass_model="thesis")) as sim:
         res = run_climb(sim, speed=0.2, timeout=60.0)
     assert res["done"] and res["steps_climbed"] == 3 and not res["tipped_over"], res
+
+
+def test_inclination_and_tip_over_are_those_of_base_link_not_of_pybullets_inertial_frame() -> None:
+    """pybullet's base frame is the principal axes of base_link's inertia (8 deg of pitch from
+    base_link through its ixz): standing level, the ground truth must read ~0, not 8 deg."""
+    with Simulation(world=load_world("flat")) as sim:
+        sim.step(int(1.0 / sim.params.time_step))
+        _, inertial = sim.client.getBasePositionAndOrientation(sim.body)
+        assert abs(sim.client.getEulerFromQuaternion(inertial)[1]) > math.radians(3.0)  # the trap is real
+        g = sim.ground_truth()
+        assert abs(g.pitch) < math.radians(1.0)
+        assert g.max_inclination < math.radians(1.0), math.degrees(g.max_inclination)
+        assert not g.tipped_over

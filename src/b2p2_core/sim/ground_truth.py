@@ -135,7 +135,11 @@ class GroundTruthEstimator:
         if sim.steps % self._every:
             return
         c = sim.client
-        pos, orn = c.getBasePositionAndOrientation(sim.body)
+        pos, _ = c.getBasePositionAndOrientation(sim.body)
+        # the base_link frame, not pybullet's base (the principal axes of its inertia, pitched
+        # 8 deg from base_link by the inertia's ixz): tip-over and inclination are base_link's
+        _, orn = sim.link_pose("base_link")
+        orn = orn.tolist()
         m = c.getMatrixFromQuaternion(orn)
         up_z = m[8]
         if up_z < self._cos_tip:
