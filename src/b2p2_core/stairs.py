@@ -173,6 +173,8 @@ NAMED_STAIRS: dict[str, Stair] = {
     "thesis_zmp": regular(10, 0.15, 0.28, name="thesis_zmp"),
     # A single 0.20 m curb (§3.1.2.1 "trottoir").
     "curb_020": Stair(steps=(Step(0.20, 2.0),), top=0.5, name="curb_020"),
+    # A single 0.25 m step: the highest rise of Fig. 5.21's grid (the climber's second training stair).
+    "curb_025": Stair(steps=(Step(0.25, 0.50),), name="curb_025"),
     "flat": Stair(steps=(), top=5.0, name="flat"),
 }
 

@@ -6,14 +6,16 @@ For a single riser of height h, the rear pulley on the floor and the belly on th
 pose from which the rear must lift: the CoG must pass the nosing while pulley 1 is still down),
 the best horizontal margin "CoG ahead of the nosing" over every chassis pitch (5-80 deg, 0.5 deg
 steps) and front-part angle (-90..+90 deg, 5 deg steps, l = the relaxed elongation; pulley 3 may
-not be below the tread it is over). A negative margin: no controller can get over h.
+not be below the tread it is over). A negative margin: no controller can get over h. The second
+table keeps the front part at theta >= 0: bent under the chassis line it levers the chassis up
+(in both simulators), and that table's zero crossing is where the rigid simulator's limit is.
 
 Rows: the chassis CoG of Appendix B.3 (offset (0, 0)) and the shared calibration of the robot
 YAML (``model_calibration.chassis_cog_offset``); a rigid belly (the quasi-static simulator
 today) and a slack belly whose span a nosing presses in (thesis §3.1.2.1: in relaxed mode "the
-chassis hugs the obstacle ... and lowers the CoG"): the belt T1-N-T2 takes up the slack s, so
-the nosing sits sqrt(2 s s1 s2 / L1) inside the chord (small-depth ellipse), capped at 4.5 or
-6 cm. The thesis's robot climbs 10 x 0.20 x 0.25 and clears a 0.35 m step.
+chassis hugs the obstacle ... and lowers the CoG"): the belt T1-N-T2 takes up the slack, so
+the nosing sits inside the chord by the simulator's ``hug_depth`` (the ellipse of the slack,
+capped, tapered toward the pulleys); 1 cm of slack is what the climber keeps. The thesis's robot climbs 10 x 0.20 x 0.25 and clears a 0.35 m step.
 """
 
 from __future__ import annotations
@@ -22,15 +24,21 @@ import argparse
 
 import numpy as np
 
-from b2p2_core.climbing.model import Calibration, PlanarRobot, axles_and_cog
+from b2p2_core.climbing.model import Calibration, PlanarRobot, axles_and_cog, hug_depth
 
 
-def best_margin(m: PlanarRobot, rise: float, slack: float, cap: float) -> tuple[float, float, float]:
-    """(margin m, pitch deg, theta deg) of the best pose; margin -inf if none is admissible."""
+def best_margin(m: PlanarRobot, rise: float, slack: float, cap: float,
+                theta_min_deg: float = -90.0) -> tuple[float, float, float]:
+    """(margin m, pitch deg, theta deg) of the best pose; margin -inf if none is admissible.
+
+    The belly gives as the simulator's :func:`hug_depth` with slack ``slack`` and
+    ``hug_max_depth = cap`` (0: rigid)."""
+    m = PlanarRobot.from_robot(calibration=Calibration(chassis_cog_offset=m.calibration.chassis_cog_offset,
+                                                       hug_max_depth=cap))
     best = (-np.inf, np.nan, np.nan)
     r, l1 = m.r, m.l1
     for beta in np.radians(np.arange(5.0, 80.0, 0.5)):
-        for theta in np.radians(np.arange(-90.0, 91.0, 5.0)):
+        for theta in np.radians(np.arange(theta_min_deg, 91.0, 5.0)):
             l = float(m.relaxed_elongation(theta))
             depth = 0.0
             s = np.nan
@@ -38,7 +46,7 @@ def best_margin(m: PlanarRobot, rise: float, slack: float, cap: float) -> tuple[
                 s = (rise - r + (r - depth) * np.cos(beta)) / np.sin(beta)
                 if not 0.0 < s < l1:
                     break
-                depth = min(cap, float(np.sqrt(max(0.0, 2.0 * slack * s * (l1 - s) / l1))))
+                depth = float(hug_depth(m, s, slack)) if cap > 0 else 0.0
             if not 0.0 < s < l1:
                 continue
             x1 = -(s * np.cos(beta) + (r - depth) * np.sin(beta))  # nosing at x = 0
@@ -57,15 +65,18 @@ def main() -> None:
     args = ap.parse_args()
     rises = [float(v) for v in args.rises.split(",")]
     rows = [("B.3 CoG", (0.0, 0.0)), ("calibrated CoG", None)]
-    bellies = [("rigid belly", 0.0, 0.0), ("slack 1 cm, cap 4.5 cm", 0.01, 0.045), ("slack 2 cm, cap 6 cm", 0.02, 0.06)]
-    print("best CoG margin ahead of the nosing, cm (rear pulley on the floor, belly on the nosing)")
-    print(f"{'model':56s}" + "".join(f"{f'h={h:.2f}':>9s}" for h in rises))
-    for name, off in rows:
-        m = PlanarRobot.from_robot(calibration=Calibration(chassis_cog_offset=off))
-        for bname, slack, cap in bellies:
-            cells = [best_margin(m, h, slack, cap)[0] * 100 for h in rises]
-            label = f"{name} {tuple(round(c, 3) for c in m.cog_chassis)}, {bname}"
-            print(f"{label:56s}" + "".join(f"{c:9.1f}" for c in cells))
+    bellies = [("rigid belly", 0.0, 0.0), ("slack belly (1 cm, <= 4 cm)", 0.01, 0.04),
+               ("slack belly (2 cm, <= 6 cm)", 0.02, 0.06)]
+    for tmin, what in ((-90.0, "front part at any angle"),
+                       (0.0, "front part not below the chassis line (theta >= 0): what climbs in the simulators")):
+        print(f"\nbest CoG margin ahead of the nosing, cm (rear pulley on the floor, belly on the nosing); {what}")
+        print(f"{'model':56s}" + "".join(f"{f'h={h:.2f}':>9s}" for h in rises))
+        for name, off in rows:
+            m = PlanarRobot.from_robot(calibration=Calibration(chassis_cog_offset=off))
+            for bname, slack, cap in bellies:
+                cells = [best_margin(m, h, slack, cap, tmin)[0] * 100 for h in rises]
+                label = f"{name} {tuple(round(c, 3) for c in m.cog_chassis)}, {bname}"
+                print(f"{label:56s}" + "".join(f"{c:9.1f}" for c in cells))
 
 
 if __name__ == "__main__":

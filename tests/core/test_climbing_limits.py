@@ -1,11 +1,13 @@
-"""The riser-height limit of the quasi-static model is the model's (CoG calibration), not the controller's.
+"""The riser-height limit of the quasi-static model is the model's, not the controller's.
 
-Finding behind the grid / random-stair figures (see b2p2_control/doc/stair_climbing.md,
-"Where the limits come from"): with the default calibration (the robot YAML's
-model_calibration, chassis CoG +0.10 / -0.03 m) no theta(d, beta) posture policy of a broad
-family gets over a 0.22 m riser from a flat (it rears up with the rear pulley driving along
-the floor until the safety margin, the CoG staying just behind the nosing), while 0.215 m
-is crossed; moving the chassis CoG further forward raises the limit.
+Findings behind the grid / random-stair figures (see b2p2_control/doc/stair_climbing.md,
+"Where the limits come from"): with a rigid belly (``hug_max_depth = 0``, the model before
+2026-12-14) and the default CoG calibration (the robot YAML's model_calibration, chassis CoG
++0.10 / -0.03 m), no theta(d, beta) posture policy of a broad family gets over a 0.22 m riser
+from a flat (it rears up with the rear pulley driving along the floor until the safety
+margin, the CoG staying just behind the nosing), while 0.215 m is crossed; moving the
+chassis CoG further forward raises the limit. The slack belly of relaxed mode (the nosing
+pressed into the belly span, thesis §3.1.2.1) is what gets the same family over 0.25 m.
 """
 
 from __future__ import annotations
@@ -44,13 +46,21 @@ def _run(model: PlanarRobot, rises: tuple[float, ...]) -> np.ndarray:
     return res.success.reshape(len(variants), len(stairs))
 
 
-def test_no_posture_policy_crosses_a_022_riser_with_the_default_calibration():
-    ok = _run(PlanarRobot.from_robot(), (0.215, 0.22))
+RIGID = Calibration(hug_max_depth=0.0)
+
+
+def test_rigid_belly_no_posture_policy_crosses_a_022_riser_with_the_default_calibration():
+    ok = _run(PlanarRobot.from_robot(calibration=RIGID), (0.215, 0.22, 0.25))
     assert ok[:, 0].any(), "some policy of the family climbs 0.215 m risers"
-    assert not ok[:, 1].any(), "none gets over 0.22 m: the limit is the model's"
+    assert not ok[:, 1:].any(), "none gets over 0.22 m: the limit is the model's"
 
 
-def test_a_more_forward_cog_raises_the_riser_limit():
-    fwd = PlanarRobot.from_robot(calibration=Calibration(chassis_cog_offset=(0.12, -0.03)))
+def test_rigid_belly_a_more_forward_cog_raises_the_riser_limit():
+    fwd = PlanarRobot.from_robot(calibration=Calibration(chassis_cog_offset=(0.12, -0.03), hug_max_depth=0.0))
     ok = _run(fwd, (0.22,))
     assert ok[:, 0].any()
+
+
+def test_the_slack_belly_gets_the_same_policies_over_025_risers():
+    ok = _run(PlanarRobot.from_robot(), (0.22, 0.25))
+    assert ok[:, 0].sum() > 5 and ok[:, 1].sum() > 5, ok.sum(0)

@@ -91,3 +91,18 @@ def test_thesis_grid_uses_the_physical_reading_and_random_stairs_stay_in_bounds(
         assert 5 <= len(s.steps) <= 12
         assert all(0.10 <= st.rise <= 0.22 and 0.22 <= st.run <= 0.32 for st in s.steps)
         assert len({st.rise for st in s.steps}) > 1  # per-step jitter
+
+
+def test_hug_depth_of_the_slack_belly():
+    from b2p2_core.climbing.model import hug_depth
+
+    m = PlanarRobot.from_robot()
+    s = np.array([0.0, 0.02, 0.05, 0.10, m.l1 / 2, m.l1 - 0.05, m.l1])
+    d = hug_depth(m, s, 0.01)
+    # mid-span: the ellipse of 1 cm slack (foci 0.32 m apart) is 4.03 cm deep, capped at 4 cm
+    assert d[4] == pytest.approx(0.04)
+    assert d[0] == 0.0 and d[-1] == 0.0  # at the pulleys the belt wraps them
+    assert d[1] < d[2] < d[3] <= d[4] and d[2] == pytest.approx(d[5])  # tapers, symmetric
+    assert np.all(hug_depth(m, s, 0.0) == 0.0)  # a taut belt does not give
+    small = hug_depth(m, np.array([m.l1 / 2]), 0.002)[0]  # 2 mm of slack: sqrt(2 s s1 s2 / L1)
+    assert small == pytest.approx(np.sqrt(2 * 0.002 * (m.l1 / 2) ** 2 / m.l1), rel=0.02)

@@ -23,7 +23,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--population", type=int, default=100)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--stair", action="append", default=None,
-                   help="training stair(s): name, YAML file or NxRISExRUN (default: thesis_training)")
+                   help="training stair(s): name, YAML file or NxRISExRUN (default: thesis_training and "
+                        "curb_025, the grid's 0.25 m rise; --stair thesis_training alone is the thesis's set)")
     p.add_argument("--fresh-random", type=int, default=0,
                    help="deviation: add N fresh random stairs per generation to the training set (default 0)")
     p.add_argument("--validation", type=int, default=12,
@@ -59,10 +60,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     from tqdm import tqdm
 
     from b2p2_core.climbing.artifact import save_weights
-    from b2p2_core.climbing.training import Evaluator, default_validation_stairs, train
+    from b2p2_core.climbing.training import DEFAULT_TRAINING_STAIRS, Evaluator, default_validation_stairs, train
     from b2p2_core.stairs import parse_stair_spec
 
-    stairs = [parse_stair_spec(s) for s in (args.stair or ["thesis_training"])]
+    stairs = [parse_stair_spec(s) for s in (args.stair or DEFAULT_TRAINING_STAIRS)]
     methods = ["ga", "cmaes"] if args.compare else [args.method]
     results = {}
     # SIGTERM as Ctrl-C: the evaluation workers are stopped on the way out (no orphans)

@@ -55,6 +55,12 @@ class Calibration:
     #: Track slack the climber keeps in relaxed mode: l is set so that the hull
     #: perimeter is K - slack (then clipped to the lead-screw travel), m.
     relaxed_slack: float = 0.01
+    #: Deepest a nosing may press into the slack belly span (axles 1-2), m (thesis §3.1.2.1:
+    #: in relaxed mode "the chassis hugs the obstacle ... and lowers the CoG"); 0: a rigid
+    #: belly (the model before 2026-12-14). See :func:`hug_depth`.
+    hug_max_depth: float = 0.04
+    #: Length over which that depth tapers to 0 toward each pulley of the span, m.
+    hug_taper: float = 0.10
 
 
 @dataclass(frozen=True)
@@ -179,6 +185,28 @@ def axles_and_cog(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArr
     mt = m.mass
     return (xs, zs, (m.m_chassis * x_c + m.m_front * x_f + m.m_ext * x_e) / mt,
             (m.m_chassis * z_c + m.m_front * z_f + m.m_ext * z_e) / mt)
+
+
+def track_slack(m: PlanarRobot, theta: FloatArray, l: FloatArray) -> FloatArray:
+    """Belt length the hull does not use (K - hull perimeter, >= 0) at posture (theta, l), m."""
+    return np.maximum(m.robot.track_nominal_length - tension.hull_perimeter(m.robot, theta, l), 0.0)
+
+
+def hug_depth(m: PlanarRobot, s1: FloatArray, slack: FloatArray) -> FloatArray:
+    """How deep a nosing at chord abscissa ``s1`` (m from the belly's rear tangent point) sits
+    inside the slack belly span, m.
+
+    The belt T1-N-T2, of length L1 + slack, puts N on the ellipse of foci T1, T2; the depth is
+    capped by ``Calibration.hug_max_depth`` and tapers linearly to 0 over
+    ``Calibration.hug_taper`` toward each pulley (where the belt wraps the pulley).
+    """
+    cal = m.calibration
+    half = 0.5 * m.l1
+    a = half + 0.5 * slack
+    x = s1 - half
+    ell = np.sqrt((a * a - half * half) * np.maximum(1.0 - x * x / (a * a), 0.0))
+    taper = cal.hug_max_depth * np.clip(np.minimum(s1, m.l1 - s1) / cal.hug_taper, 0.0, 1.0)
+    return np.minimum(np.minimum(ell, taper), cal.hug_max_depth)
 
 
 def ir_sensor_position(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArray) -> tuple[FloatArray, FloatArray]:

@@ -36,7 +36,7 @@ from typing import Callable, Protocol
 import numpy as np
 
 from .model import (PlanarRobot, _clip, _edge_terms, axles, axles_and_cog, envelope_pieces, envelope_slope,
-                    ir_sensor_position, mask_to, winning_piece)
+                    hug_depth, ir_sensor_position, mask_to, track_slack, winning_piece)
 from .stairsets import StairBatch
 
 EPS_COL = 1e-6
@@ -109,6 +109,8 @@ class _Rest:
     front_angle: np.ndarray  # (B,K) climb angle of the frontmost contact
     front_x: np.ndarray
     drive_angle: np.ndarray  # (B,K) tangent angle of the frontmost climbable contact (or 0)
+    hug_s: np.ndarray | None = None  # (B,K) belly abscissa (m from T1) of the nosing pressed in; NaN: none
+    cog_z_rigid: np.ndarray | None = None  # (B,K) CoG height of the rigid pose (the traction bound's), m
 
 
 def _column_window(a: np.ndarray, b: np.ndarray, h: np.ndarray, j0: np.ndarray, width: int,
@@ -162,7 +164,7 @@ def _rest(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, beta: 
     if a.shape[1] < width:
         rest = _rest_columns(m, cfg, xs, zs, lo, hi, a, b, h)
         if np.isfinite(rest[0]).all():
-            return _Rest(rest[0], gx, gz + rest[0], *rest[1:])
+            return _hugged(m, theta, l, beta, rest, gx, gz)
         # a candidate touches none of the kept columns: use the whole window (as the
         # un-trimmed computation does, its result then depends on every column)
     if ncol > width:
@@ -172,7 +174,25 @@ def _rest(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, beta: 
     else:
         a, b, h = a_full, b_full, h_full
     rest = _rest_columns(m, cfg, xs, zs, lo, hi, a, b, h)
-    return _Rest(rest[0], gx, gz + rest[0], *rest[1:])
+    return _hugged(m, theta, l, beta, rest, gx, gz)
+
+
+def _hugged(m: PlanarRobot, theta: np.ndarray, l: np.ndarray, beta: np.ndarray, rest, gx: np.ndarray,
+            gz: np.ndarray) -> _Rest:
+    """The _Rest of the poses, the CoG moved by the slack belly's hug (thesis §3.1.2.1).
+
+    A nosing under the belly presses into the slack span by :func:`hug_depth`, so the robot
+    sits that much lower on it, along the chassis normal. The hull stays the rigid convex one
+    (the local search of the settling needs it); the CoG used by the settling, the traction
+    bound and the static criterion is the hugged one, which is what decides the mass transfer.
+    """
+    z, front_angle, front_x, drive_angle, belly_s = rest
+    gz = gz + z
+    if belly_s is None or m.calibration.hug_max_depth <= 0:
+        return _Rest(z, gx, gz, front_angle, front_x, drive_angle, None, gz)
+    slack = track_slack(m, theta, l)[:, None]
+    d = np.where(np.isfinite(belly_s), hug_depth(m, np.nan_to_num(belly_s), slack), 0.0)
+    return _Rest(z, gx + d * np.sin(beta), gz - d * np.cos(beta), front_angle, front_x, drive_angle, belly_s, gz)
 
 
 def _rest_columns(m: PlanarRobot, cfg: SimConfig, xs: np.ndarray, zs: np.ndarray, lo: np.ndarray, hi: np.ndarray,
@@ -212,7 +232,17 @@ def _rest_columns(m: PlanarRobot, cfg: SimConfig, xs: np.ndarray, zs: np.ndarray
     didx = np.argmax(cxc, axis=-1)
     climbable_any = cxc[ib_k, ik_k, didx] > -np.inf
     drive_angle = np.where(climbable_any, ang[ib_k, ik_k, didx], 0.0)
-    return z, front_angle, front_x, drive_angle
+    belly_s = None
+    if m.calibration.hug_max_depth > 0:
+        # a nosing touching the belly span (edge A1-A2) between its tangent points
+        on_belly = contact & (xstar < ae) & (pv[3] <= g)
+        if on_belly.any():
+            ax0, den0 = edges[0][0], edges[3][0]
+            u = (xe - ax0) / den0
+            on_belly &= (u > 0.0) & (u < 1.0) & (den0 > 0.0)
+            belly_s = np.where(on_belly, u * m.l1, np.inf).min(-1)
+            belly_s = np.where(np.isfinite(belly_s), belly_s, np.nan)
+    return z, front_angle, front_x, drive_angle, belly_s
 
 
 def support_interval(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, z1: np.ndarray,
@@ -337,7 +367,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
     rest0 = _rest(m, stairs, cfg, x1, beta[:, None] + zero_c, theta, l)
     z1 = rest0.z[:, 0]
     drive_angle = rest0.drive_angle[:, 0]
-    cogz_now = rest0.cog_z[:, 0].copy()
+    cogz_now = rest0.cog_z_rigid[:, 0].copy()  # the traction bound's (rigid pose) CoG height
     angs = np.asarray(cfg.settle_angles)
     rx0, fx0, rz0, fz0 = support_interval(m, stairs, cfg, x1, z1, beta, theta, l)
     piv = [rx0, rz0, fx0, fz0]
@@ -409,7 +439,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         rd = _rest(m, sub, cfg, cx1, cb, nth, nl)
         # traction bounds how fast the drive can raise the CoG (the climbable slope)
         cz_t = cz_prev + cfg.drive_step * np.sin(m.calibration.max_climb_angle)
-        ok_d = (rd.z <= cz1 + cfg.lift_tol) & (rd.cog_z <= cz_t[:, None] + cfg.lift_tol) \
+        ok_d = (rd.z <= cz1 + cfg.lift_tol) & (rd.cog_z_rigid <= cz_t[:, None] + cfg.lift_tol) \
             & (rd.front_angle <= m.calibration.max_climb_angle) & (np.abs(cb) < cfg.tip_pitch + 0.2)
         kd, any_d = _choose(rd, ok_d)
         # 4. blocked: posture change only (the front part may lift the robot by as much
@@ -422,7 +452,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
             rp = _rest(m, sub, cfg, px1, pb, nth[bl], nl[bl], rows=bl)
             move = np.abs(nth[bl] - sth[bl]) * (m.l2 + nl[bl] + m.r) + np.abs(nl[bl] - sl[bl])
             ok_p = (rp.z <= pz1 + (cfg.lift_tol + move)[:, None]) \
-                & (rp.cog_z <= (cz_prev[bl] + cfg.lift_tol + move)[:, None])
+                & (rp.cog_z_rigid <= (cz_prev[bl] + cfg.lift_tol + move)[:, None])
             kp, ap = _choose(rp, ok_p)
             any_p[bl] = ap
             nx1[bl] = np.where(ap, _pick(px1, kp), sx1[bl])
@@ -446,7 +476,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         rear_x, front_x, rear_z, front_z = support_interval(m, sub, cfg, nx1, nz1, nb, nth, nl)
         piv[0][idx], piv[1][idx], piv[2][idx], piv[3][idx] = rear_x, rear_z, front_x, front_z
         drive_angle[idx] = _pick(rs.drive_angle, ks)
-        cogz_now[idx] = _pick(rs.cog_z, ks)
+        cogz_now[idx] = _pick(rs.cog_z_rigid, ks)
         # bookkeeping
         rate = np.abs(nb - sb) / dt
         rate_max[idx] = np.maximum(rate_max[idx], rate)

@@ -169,11 +169,18 @@ class _Workers:
             self.pool.shutdown(wait=True)
 
 
+#: The default training stairs: the thesis's training stair (§5.5, its highest rise 0.20 m) and,
+#: a deviation, a single 0.25 m step, the highest rise of the Fig. 5.21 grid. Without it the
+#: networks never raise the front part for a riser higher than the training stair's, and stop
+#: under every 0.25 m nosing (b2p2_control/doc/stair_climbing.md, "Training").
+DEFAULT_TRAINING_STAIRS = ("thesis_training", "curb_025")
+
+
 @dataclass
 class Evaluator:
     """Evaluates populations of weight vectors on a set of training stairs."""
 
-    stairs: Sequence[Stair] = (NAMED_STAIRS["thesis_training"],)
+    stairs: Sequence[Stair] = tuple(NAMED_STAIRS[n] for n in DEFAULT_TRAINING_STAIRS)
     model: PlanarRobot = field(default_factory=PlanarRobot.from_robot)
     cfg: SimConfig = field(default_factory=SimConfig)
     net: NetworkSpec = field(default_factory=NetworkSpec)
