@@ -5,7 +5,7 @@
     ./b2p2 bench climbing --speed-only          # training speed only: 40x100 GA and CMA-ES (~1-2 min)
 
 Figures printed (targets of issue 6):
-- wall time of 40 generations x 100 individuals on the thesis training stair (target <= 120 s),
+- wall time of 40 generations x 100 individuals on the default training stairs (the thesis training stair and the 0.25 m curb; target <= 120 s),
   its CPU time (training process + evaluation workers, and the OS's count of reaped child
   processes), the number of processes (``--workers``, default: idle usable cores, 1 to 2), the
   machine load; and the speed-up against an in-process (workers=1) run of the first
@@ -33,7 +33,7 @@ from b2p2_core.climbing.artifact import default_weights_path, load_weights
 from b2p2_core.climbing.evaluation import evaluate
 from b2p2_core.climbing.network import NetworkPolicy, hand_policy
 from b2p2_core.climbing.stairsets import random_stairs, thesis_grid
-from b2p2_core.climbing.training import Evaluator, default_validation_stairs, default_workers, train
+from b2p2_core.climbing.training import DEFAULT_TRAINING_STAIRS, Evaluator, default_validation_stairs, default_workers, train
 from b2p2_core.stairs import NAMED_STAIRS
 
 
@@ -89,8 +89,8 @@ def speedup_line(meth: str, r, args) -> dict | None:
 
 
 def speed(args) -> int:
-    """--speed-only: 40 x 100 on the thesis training stair, seed 0, each method, with the in-process baseline."""
-    print(f"training speed: {args.generations} generations x {args.population} individuals, thesis training stair, "
+    """--speed-only: 40 x 100 on the default training stairs, seed 0, each method, with the in-process baseline."""
+    print(f"training speed: {args.generations} generations x {args.population} individuals, training stairs " + "+".join(DEFAULT_TRAINING_STAIRS) + ", "
           f"seed 0, workers {args.workers if args.workers is not None else default_workers()} "
           f"(cores usable {len(os.sched_getaffinity(0))}), load {os.getloadavg()[0]:.2f}", flush=True)
     out = {}
@@ -129,7 +129,7 @@ def main() -> int:
     if args.speed_only:
         return speed(args)
     grid = thesis_grid()
-    rnd = random_stairs(args.random, seed=424242)  # unseen: training uses the thesis training stair (+ --fresh-random stairs of seeds 9e6+)
+    rnd = random_stairs(args.random, seed=424242)  # unseen: training uses the thesis training stair and curb_025 (+ --fresh-random stairs of seeds 9e6+)
     out: dict = {"runs": []}
     print(f"grid: {len(grid)} stairs (runs 15-30 cm x rises 10-25 cm); random: {len(rnd)} stairs")
     t0 = time.perf_counter()

@@ -234,14 +234,16 @@ def _rest_columns(m: PlanarRobot, cfg: SimConfig, xs: np.ndarray, zs: np.ndarray
     drive_angle = np.where(climbable_any, ang[ib_k, ik_k, didx], 0.0)
     belly_s = None
     if m.calibration.hug_max_depth > 0:
-        # a nosing touching the belly span (edge A1-A2) between its tangent points
-        on_belly = contact & (xstar < ae) & (pv[3] <= g)
-        if on_belly.any():
-            ax0, den0 = edges[0][0], edges[3][0]
-            u = (xe - ax0) / den0
-            on_belly &= (u > 0.0) & (u < 1.0) & (den0 > 0.0)
-            belly_s = np.where(on_belly, u * m.l1, np.inf).min(-1)
-            belly_s = np.where(np.isfinite(belly_s), belly_s, np.nan)
+        # a nosing touching the belly span (edge A1-A2) between its tangent points (at the
+        # contacts only, like the slopes)
+        on = (wc == 3) & (xstar[ib, ik, 0] < ae[ib, 0, ic])
+        if on.any():
+            ax0, den0 = edges[0][0][ib, ik, 0], edges[3][0][ib, ik, 0]
+            u = (xc - ax0) / den0
+            on &= (u > 0.0) & (u < 1.0) & (den0 > 0.0)
+            bs = np.full(z.shape, np.inf)
+            np.minimum.at(bs, (ib[on], ik[on]), u[on] * m.l1)
+            belly_s = np.where(np.isfinite(bs), bs, np.nan)
     return z, front_angle, front_x, drive_angle, belly_s
 
 

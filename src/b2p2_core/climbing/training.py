@@ -94,6 +94,12 @@ def merge_results(parts: Sequence[SimResult]) -> SimResult:
     return SimResult(**kw, trace=None)
 
 
+def _take(res: SimResult, idx: np.ndarray) -> SimResult:
+    """The per-element results in the order ``idx`` (traces are not kept)."""
+    kw = {f.name: getattr(res, f.name)[idx] for f in fields(SimResult) if f.name != "trace"}
+    return SimResult(**kw, trace=None)
+
+
 # --- worker side ---------------------------------------------------------------------------
 _WORKER: dict[str, Any] = {}
 
@@ -237,7 +243,13 @@ class Evaluator:
             res = simulate(NetworkPolicy(w, self.net), StairBatch.from_stairs(rows), self.model, self.cfg,
                            noise_seeds=noise_seed)
         else:
-            cuts = np.linspace(0, len(rows), min(self._workers.n, len(rows)) + 1).round().astype(int)
+            # rows dealt out in turn (row i to chunk i mod k), so that every chunk gets its share
+            # of each stair: a chunk runs as long as its slowest robot, and a short stair (the
+            # curb) in a chunk of its own would leave that process idle
+            k = min(self._workers.n, len(rows))
+            order = np.argsort(np.arange(len(rows)) % k, kind="stable")
+            w, rows = w[order], [rows[i] for i in order]
+            cuts = np.linspace(0, len(rows), k + 1).round().astype(int)
             futs = [self._workers.submit(w[i:j], rows[i:j], noise_seed) for i, j in zip(cuts[1:-1], cuts[2:])]
             i, j = cuts[0], cuts[1]
             first = simulate(NetworkPolicy(w[i:j], self.net), StairBatch.from_stairs(rows[i:j]), self.model, self.cfg,
@@ -247,7 +259,7 @@ class Evaluator:
                 r, cpu = fu.result()
                 parts.append(r)
                 self.worker_cpu += cpu
-            res = merge_results(parts)
+            res = _take(merge_results(parts), np.argsort(order, kind="stable"))
         f = fitness(res, self.fit).reshape(s, n).mean(0)
         self.evaluations += n
         return f, res
