@@ -1,7 +1,7 @@
 # Trained stair-climber network (b2p2_core.climbing); see b2p2_control/doc/stair_climbing.md
 format: b2p2_climber_weights/1
-name: climber_ga_seed0
-version: ga-s0-g40-bench
+name: climber_cmaes_seed0
+version: cmaes-s0-g40
 network:
   inputs:
   - ir_distance_m
@@ -16,39 +16,36 @@ network:
   beta_scale: 0.5
   out_limit: 1.5707963267948966
 weights:
-- -0.09386250933728002
-- 0.030320733805284217
-- -0.7221366417596049
-- 0.9502905420933727
-- -0.13337332802591995
-- 0.7168706511083744
-- -0.005154609024762058
-- 0.5471124566185981
-- 0.12280153510044589
-- 0.6875686988880536
-- -0.2054073119113058
-- 0.6424532121558448
-- -0.7747726689188856
-- 0.6262462368813049
-- -0.423157571137579
+- -0.13879197985242686
+- -0.4383026864420386
+- 0.025466758460423025
+- -0.08846516462401871
+- -0.0075483505185330035
+- 0.8250858194514793
+- 0.35259748666732876
+- -0.31829195213676664
+- -0.8778706960832469
+- 0.6934583653731993
+- 0.2622239549782434
+- 0.4633305343607331
+- -0.19080503769558899
+- -0.41697324769783045
+- 0.24983571769759738
 provenance:
-  created: '2026-12-13T18:55:51+00:00'
-  git: db65e45
+  created: '2026-12-14T00:14:17+00:00'
+  git: 49d9070
   python: 3.11.7
-  method: ga
+  method: cmaes
   seed: 0
   generations: 40
   population: 100
-  best_fitness: 247.82247674299904
+  best_fitness: 247.95836203172752
+  fitness: 247.95836203172752
   training_stairs:
   - thesis_training
+  - curb_025
   fresh_random_per_generation: 0
-  command: ./b2p2 bench climbing --seeds 5 (tests/benchmarks/bench_climbing.py)
-  selection: 'best of the benchmark''s runs: thesis real+training climbed, then random-stair
-    success, then grid'
-  quasi_static:
-    grid_success: 12
-    grid_tipovers: 3
-    random_success: 0.82
-    random_tipovers: 36
-    random_set: random_stairs(200, seed=424242)
+  validation_stairs: 12
+  validation_success: 1.0
+  command: train_climber --method cmaes --seed 0 --workers 2 --out b2p2_control/config/climber_weights.yaml
+    --plot b2p2_control/doc/images/learning_cmaes_seed0.png --no-progress
