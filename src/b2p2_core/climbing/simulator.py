@@ -21,6 +21,10 @@ simulation is ``drive_step`` metres of belt travel (``drive_step / speed`` secon
 5. a second settling pass (gravity only), then the static criterion: the CoG
    projection behind the rearmost contact (or beta beyond ``tip_pitch``) is a tip-over.
 
+In relaxed mode the belt is slack: a nosing under the belly span presses into it
+(``model.hug_depth``, thesis §3.1.2.1), and the CoG that the settling and the static
+criterion use is that of the robot sitting that much lower on the nosing (see ``_hugged``).
+
 The run of an element ends on success (rear axle past the last nosing), tip-over,
 stuck (no progress for ``stuck_time``), the step budget, or an abort: the controller's
 safety layer (the ``stair_climber`` node's ``ClimberCore``) disengages when the measured
@@ -183,8 +187,10 @@ def _hugged(m: PlanarRobot, theta: np.ndarray, l: np.ndarray, beta: np.ndarray, 
 
     A nosing under the belly presses into the slack span by :func:`hug_depth`, so the robot
     sits that much lower on it, along the chassis normal. The hull stays the rigid convex one
-    (the local search of the settling needs it); the CoG used by the settling, the traction
-    bound and the static criterion is the hugged one, which is what decides the mass transfer.
+    (the local search of the settling needs it); the CoG the settling minimises and the static
+    criterion tests is the hugged one, which is what decides the mass transfer; the traction
+    bound of a drive keeps the rigid pose's CoG (``cog_z_rigid``): leaving the pressed-in
+    nosing is the belt's work, not a climb.
     """
     z, front_angle, front_x, drive_angle, belly_s = rest
     gz = gz + z
