@@ -231,22 +231,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="stair_climber", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.parse_known_args(remove_ros_args(raw)[1:])
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from b2p2_control.node_runtime import run_node
 
-    rclpy.init(args=raw)
-    node = None
-    try:
-        node = _make_node()()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    # our own SIGINT / SIGTERM handling: rclpy's default handler shuts the context down under
+    # a running take, which can end the process with a RuntimeError (exit 1) instead of a stop
+    return run_node(_make_node(), raw)
 
 
 if __name__ == "__main__":

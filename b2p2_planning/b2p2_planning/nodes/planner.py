@@ -72,6 +72,13 @@ def main(argv: list[str] | None = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # rclpy's SIGINT handler shuts the context down at once; a subscription take still
+        # running then fails ("Unable to convert call argument ...", seen once in CI when the
+        # bringup stopped the planner). That is the stop we were asked for, not an error.
+        if rclpy.ok():
+            raise
+        node.get_logger().info("stopped (context shut down during a take)")
     finally:
         node.destroy_node()
         if rclpy.ok():
