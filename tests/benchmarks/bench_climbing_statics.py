@@ -25,16 +25,15 @@ import argparse
 import numpy as np
 
 from b2p2_core.climbing.model import Calibration, PlanarRobot, axles_and_cog, hug_depth
+from b2p2_core.robot import load_robot
 
 
-def best_margin(m: PlanarRobot, rise: float, slack: float, cap: float,
+def best_margin(m: PlanarRobot, rise: float, slack: float,
                 theta_min_deg: float = -90.0) -> tuple[float, float, float]:
     """(margin m, pitch deg, theta deg) of the best pose; margin -inf if none is admissible.
 
-    The belly gives as the simulator's :func:`hug_depth` with slack ``slack`` and
-    ``hug_max_depth = cap`` (0: rigid)."""
-    m = PlanarRobot.from_robot(calibration=Calibration(chassis_cog_offset=m.calibration.chassis_cog_offset,
-                                                       hug_max_depth=cap))
+    The belly gives as the simulator's :func:`hug_depth` with slack ``slack`` and the model's
+    ``hug_max_depth`` (0: rigid)."""
     best = (-np.inf, np.nan, np.nan)
     r, l1 = m.r, m.l1
     for beta in np.radians(np.arange(5.0, 80.0, 0.5)):
@@ -46,7 +45,7 @@ def best_margin(m: PlanarRobot, rise: float, slack: float, cap: float,
                 s = (rise - r + (r - depth) * np.cos(beta)) / np.sin(beta)
                 if not 0.0 < s < l1:
                     break
-                depth = float(hug_depth(m, s, slack)) if cap > 0 else 0.0
+                depth = float(hug_depth(m, s, slack))
             if not 0.0 < s < l1:
                 continue
             x1 = -(s * np.cos(beta) + (r - depth) * np.sin(beta))  # nosing at x = 0
@@ -64,6 +63,7 @@ def main() -> None:
     ap.add_argument("--rises", default="0.15,0.20,0.22,0.25,0.30,0.35")
     args = ap.parse_args()
     rises = [float(v) for v in args.rises.split(",")]
+    robot = load_robot()
     rows = [("B.3 CoG", (0.0, 0.0)), ("calibrated CoG", None)]
     bellies = [("rigid belly", 0.0, 0.0), ("slack belly (1 cm, <= 4 cm)", 0.01, 0.04),
                ("slack belly (2 cm, <= 6 cm)", 0.02, 0.06)]
@@ -72,9 +72,9 @@ def main() -> None:
         print(f"\nbest CoG margin ahead of the nosing, cm (rear pulley on the floor, belly on the nosing); {what}")
         print(f"{'model':56s}" + "".join(f"{f'h={h:.2f}':>9s}" for h in rises))
         for name, off in rows:
-            m = PlanarRobot.from_robot(calibration=Calibration(chassis_cog_offset=off))
             for bname, slack, cap in bellies:
-                cells = [best_margin(m, h, slack, cap, tmin)[0] * 100 for h in rises]
+                m = PlanarRobot.from_robot(robot, Calibration(chassis_cog_offset=off, hug_max_depth=cap))
+                cells = [best_margin(m, h, slack, tmin)[0] * 100 for h in rises]
                 label = f"{name} {tuple(round(c, 3) for c in m.cog_chassis)}, {bname}"
                 print(f"{label:56s}" + "".join(f"{c:9.1f}" for c in cells))
 

@@ -113,8 +113,7 @@ class _Rest:
     front_angle: np.ndarray  # (B,K) climb angle of the frontmost contact
     front_x: np.ndarray
     drive_angle: np.ndarray  # (B,K) tangent angle of the frontmost climbable contact (or 0)
-    hug_s: np.ndarray | None = None  # (B,K) belly abscissa (m from T1) of the nosing pressed in; NaN: none
-    cog_z_rigid: np.ndarray | None = None  # (B,K) CoG height of the rigid pose (the traction bound's), m
+    cog_z_rigid: np.ndarray  # (B,K) CoG height of the rigid pose (the traction bound's), m
 
 
 def _column_window(a: np.ndarray, b: np.ndarray, h: np.ndarray, j0: np.ndarray, width: int,
@@ -195,10 +194,10 @@ def _hugged(m: PlanarRobot, theta: np.ndarray, l: np.ndarray, beta: np.ndarray, 
     z, front_angle, front_x, drive_angle, belly_s = rest
     gz = gz + z
     if belly_s is None or m.calibration.hug_max_depth <= 0:
-        return _Rest(z, gx, gz, front_angle, front_x, drive_angle, None, gz)
+        return _Rest(z, gx, gz, front_angle, front_x, drive_angle, gz)
     slack = track_slack(m, theta, l)[:, None]
     d = np.where(np.isfinite(belly_s), hug_depth(m, np.nan_to_num(belly_s), slack), 0.0)
-    return _Rest(z, gx + d * np.sin(beta), gz - d * np.cos(beta), front_angle, front_x, drive_angle, belly_s, gz)
+    return _Rest(z, gx + d * np.sin(beta), gz - d * np.cos(beta), front_angle, front_x, drive_angle, gz)
 
 
 def _rest_columns(m: PlanarRobot, cfg: SimConfig, xs: np.ndarray, zs: np.ndarray, lo: np.ndarray, hi: np.ndarray,

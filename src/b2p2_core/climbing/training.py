@@ -264,7 +264,6 @@ class Evaluator:
         self.evaluations += n
         return f, res
 
-
     def validate(self, cands: np.ndarray, noise_seed: int = 777) -> np.ndarray:
         """Success rate of each row of ``cands`` (N, 15) over the validation stairs, [0, 1]."""
         cands = np.atleast_2d(cands)
