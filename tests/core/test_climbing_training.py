@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import yaml
 
 from b2p2_core.climbing.artifact import default_weights_path, load_weights, save_weights
 from b2p2_core.climbing.network import N_WEIGHTS, NetworkSpec, forward
@@ -20,8 +21,12 @@ def test_network_has_15_weights_no_bias_and_a_clipped_output():
     big = forward(np.full(15, 1.0), np.array([0.8]), np.array([1.0]))
     assert big[0] == pytest.approx(np.pi / 2)
     neg = np.ones(15)
-    neg[10:] = -1.0  # output weights negated: the opposite saturation
-    assert forward(neg, np.array([0.8]), np.array([1.0]))[0] == pytest.approx(-np.pi / 2)
+    neg[10:] = -1.0  # output weights negated: the lower saturation, the chassis line by default
+    assert spec.out_min == 0.0
+    assert forward(neg, np.array([0.8]), np.array([1.0]))[0] == 0.0
+    thesis = NetworkSpec(out_min=-np.pi / 2)  # the thesis's symmetric clip
+    assert forward(neg, np.array([0.8]), np.array([1.0]), thesis)[0] == pytest.approx(-np.pi / 2)
+    assert forward(np.full(15, 1.0), np.array([0.8]), np.array([1.0]), thesis)[0] == pytest.approx(np.pi / 2)
     with pytest.raises(ValueError):
         forward(np.ones(14), np.array([0.3]), np.array([0.0]))
     # a batch: one weight row per robot
@@ -54,6 +59,11 @@ def test_weights_artifact_round_trip_and_the_shipped_artifact(tmp_path):
     p = save_weights(tmp_path / "w.yaml", w, NetworkSpec(), "t", "1", {"method": "test"})
     w2, spec, doc = load_weights(p)
     assert np.array_equal(w, w2) and spec == NetworkSpec() and doc["provenance"]["method"] == "test"
+    # an artifact written before out_min existed keeps the thesis's symmetric saturation
+    old = yaml.safe_load(p.read_text())
+    del old["network"]["out_min"]
+    (tmp_path / "old.yaml").write_text(yaml.safe_dump(old))
+    assert load_weights(tmp_path / "old.yaml")[1].out_min == pytest.approx(-np.pi / 2)
     (tmp_path / "bad.yaml").write_text("format: b2p2_climber_weights/1\nweights: [1, 2]\n")
     with pytest.raises(ValueError):
         load_weights(tmp_path / "bad.yaml")

@@ -28,9 +28,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fresh-random", type=int, default=0,
                    help="deviation: add N fresh random stairs per generation to the training set (default 0)")
     p.add_argument("--validation", type=int, default=12,
-                   help="deviation: return, among every generation's best, the one that climbs most of N validation "
-                        "random stairs (seed 31337, disjoint from the evaluation sets; default 12); 0 = the thesis's "
-                        "best training fitness")
+                   help="deviation: return, among every generation's best, the one that climbs most of 2 N validation "
+                        "random stairs, N of the benchmark's distribution (seed 31337) and N of the grid's domain "
+                        "(rise 0.10-0.25 m, run 0.15-0.30 m, seed 31338), disjoint from the evaluation sets; "
+                        "default 12; 0 = the thesis's best training fitness")
     p.add_argument("--out", default=None, help="write the best weights artifact (YAML) here")
     p.add_argument("--plot", default=None, help="write the learning curve (PNG) here (cf. Fig. 5.19)")
     p.add_argument("--json", default=None, help="write the history as JSON here")
@@ -93,7 +94,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     for meth, r in results.items():
         val = (f"; returned: fitness {r.fitness:.2f}, chosen among {r.validation_candidates} generation bests by "
-               f"validation ({100 * r.validation_success:.0f} % of {args.validation} stairs)"
+               f"validation ({100 * r.validation_success:.0f} % of {2 * args.validation} stairs)"
                if r.validation_success is not None else "")
         print(f"{meth}: best fitness {r.best_fitness:.2f}, {r.evaluations} evaluations, {r.wall_time:.1f} s wall, "
               f"{r.cpu_time:.1f} s CPU, {r.workers} process(es){val}")
@@ -122,7 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      "fitness": best.fitness,
                                      "training_stairs": [s.name for s in stairs],
                                      "fresh_random_per_generation": args.fresh_random,
-                                     "validation_stairs": args.validation,
+                                     "validation_stairs": 2 * args.validation if args.validation > 0 else 0,
                                      "validation_success": best.validation_success,
                                      "command": "train_climber " + " ".join(raw)})
         print(f"weights: {p}")

@@ -35,7 +35,7 @@ def save_weights(path: str | os.PathLike[str], weights: np.ndarray, spec: Networ
         "name": name,
         "version": version,
         "network": {"inputs": ["ir_distance_m", "chassis_inclination_rad"], "hidden": 5,
-                    "activation": "tanh(k_hidden x)", "output": "clip(k_out x, +-out_limit) = theta command (rad)",
+                    "activation": "tanh(k_hidden x)", "output": "clip(k_out x, max(-out_limit, out_min), out_limit) = theta command (rad)",
                     **spec.to_mapping()},
         "weights": w,
         "provenance": {"created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
@@ -59,7 +59,10 @@ def load_weights(path: str | os.PathLike[str]) -> tuple[np.ndarray, NetworkSpec,
         raise ValueError(f"{path}: need {N_WEIGHTS} finite weights")
     net = doc.get("network", {})
     fields = NetworkSpec.__dataclass_fields__
-    spec = NetworkSpec(**{k: float(v) for k, v in net.items() if k in fields})
+    kw = {k: float(v) for k, v in net.items() if k in fields}
+    # artifacts written before out_min existed saturate at -out_limit (the thesis's network)
+    kw.setdefault("out_min", -kw.get("out_limit", NetworkSpec.out_limit))
+    spec = NetworkSpec(**kw)
     return w, spec, doc
 
 

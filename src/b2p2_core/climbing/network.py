@@ -3,7 +3,8 @@
 Inputs: the distance from the IR support to the step ahead ``d`` (m, the ``ir/distance``
 range; out of range = the maximum range) and the chassis inclination ``beta`` (rad,
 nose-up > 0, beta = gamma - theta, 5.5). Output: the front-part command theta (rad),
-``k_out * sum`` clipped to ±π/2. 15 weights, no biases, as in the thesis.
+``k_out * sum`` clipped to ±π/2 in the thesis; here to [out_min, π/2] with out_min = 0
+(deviation, see :class:`NetworkSpec`). 15 weights, no biases, as in the thesis.
 
 Deviation (documented): the inputs are normalised before the first layer,
 ``x_d = (d - d_ref) / d_scale`` and ``x_beta = beta / beta_scale``. Centring the distance
@@ -35,6 +36,13 @@ class NetworkSpec:
     d_scale: float = 0.40  # m
     beta_scale: float = 0.5  # rad
     out_limit: float = float(np.pi / 2)
+    #: rad, the output's lower saturation (deviation, since 2026-12-14; the thesis: -out_limit).
+    #: 0 = the front part is never commanded below the chassis line: bent under it, it levers
+    #: the chassis up about the rear pulley and moves the CoG back (a flip; field notes, and
+    #: the hand policy's max(., 0)). The bias-free network can then hold theta = 0 exactly
+    #: over a whole region of inputs (any negative sum), which lowering the front part
+    #: flat for the mass transfer over a 0.25 m nosing needs.
+    out_min: float = 0.0
 
     def to_mapping(self) -> dict:
         return asdict(self)
@@ -55,7 +63,7 @@ def forward(weights: np.ndarray, distance: np.ndarray, beta: np.ndarray, spec: N
     for j in range(N_HIDDEN):
         h = np.tanh(spec.k_hidden * (w[..., 2 * j] * xd + w[..., 2 * j + 1] * xb))
         out = out + w[..., 10 + j] * h
-    return np.clip(spec.k_out * out, -spec.out_limit, spec.out_limit)
+    return np.clip(spec.k_out * out, max(-spec.out_limit, spec.out_min), spec.out_limit)
 
 
 class NetworkPolicy:

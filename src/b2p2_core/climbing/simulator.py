@@ -310,6 +310,32 @@ def _pivot_candidates(x1: np.ndarray, z1: np.ndarray, beta: np.ndarray, px: np.n
     return bx, bz, bb
 
 
+#: rad: the rock-back search, nose-up about the rear contact (0.5 deg steps up to 15 deg)
+ROCK_ANGLES = np.radians(np.arange(0.5, 15.01, 0.5))
+
+
+def _rock_back(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, z1: np.ndarray, beta: np.ndarray,
+               theta: np.ndarray, l: np.ndarray, px: np.ndarray, pz: np.ndarray,
+               rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Robots (B,) whose CoG is behind their rearmost contact (px, pz), rotated nose-up about it
+    until the hull meets the stair behind (first of ROCK_ANGLES), rested there.
+
+    Returns (caught, x1, z1, beta): ``caught`` where that pose exists, is below ``tip_pitch``
+    and has its (hugged) CoG over its new support, i.e. the robot rocks back onto the stair
+    instead of tipping over; the pose (m, m, rad) is meaningful where caught.
+    """
+    k = ROCK_ANGLES.size
+    cx1, cz1, cb = _pivot_candidates(x1, z1, beta, px, pz, px, pz, ROCK_ANGLES)
+    cx1, cz1, cb = cx1[:, :k], cz1[:, :k], cb[:, :k]
+    rd = _rest(m, st, cfg, cx1, cb, theta, l, rows=rows)
+    hit = rd.z > cz1 + cfg.lift_tol  # the rotated hull reaches into the stair: it met it there
+    j = np.argmax(hit, -1)
+    bx, bz, bb, gx = _pick(cx1, j), _pick(rd.z, j), _pick(cb, j), _pick(rd.cog_x, j)
+    rx, _, _, _ = support_interval(m, st, cfg, bx, bz, bb, theta, l, rows=rows)
+    caught = hit.any(-1) & (gx >= rx - 1e-3) & (np.abs(bb) < cfg.tip_pitch)
+    return caught, bx, bz, bb
+
+
 def _choose(rest: _Rest, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Index of the admissible candidate with the lowest CoG; and whether any exists."""
     score = np.where(ok, rest.cog_z, np.inf)
@@ -484,6 +510,30 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         piv[0][idx], piv[1][idx], piv[2][idx], piv[3][idx] = rear_x, rear_z, front_x, front_z
         drive_angle[idx] = _pick(rs.drive_angle, ks)
         cogz_now[idx] = _pick(rs.cog_z_rigid, ks)
+        # static criterion: the CoG behind the rearmost contact. A robot balanced on a
+        # nosing rocks back onto the support behind it within a step or two (gravity
+        # pass); it tips over when it stays behind for tip_steps steps or pitches beyond
+        # tip_pitch.
+        behind = cogx < rear_x - 1e-3
+        if behind.any():
+            # balanced on a nosing with the CoG behind it, the robot rocks back about that
+            # contact until the hull meets the stair behind: if the CoG is then over the new
+            # support, that is a rock-back (the settling's small steps can stall short of it),
+            # not a tip-over
+            bh = np.flatnonzero(behind)
+            caught, rx1, rz1, rb = _rock_back(m, sub, cfg, nx1[bh], nz1[bh], nb[bh], nth[bh], nl[bh],
+                                              rear_x[bh], rear_z[bh], bh)
+            if caught.any():
+                ci = bh[caught]
+                nx1[ci], nz1[ci], nb[ci] = rx1[caught], rz1[caught], rb[caught]
+                rear_x[ci], front_x[ci], rear_z[ci], front_z[ci] = support_interval(
+                    m, sub, cfg, nx1[ci], nz1[ci], nb[ci], nth[ci], nl[ci], rows=ci)
+                piv[0][idx[ci]], piv[1][idx[ci]], piv[2][idx[ci]], piv[3][idx[ci]] = \
+                    rear_x[ci], rear_z[ci], front_x[ci], front_z[ci]
+                rc = _rest(m, sub, cfg, nx1[ci], nb[ci][:, None], nth[ci], nl[ci], rows=ci)
+                drive_angle[idx[ci]] = rc.drive_angle[:, 0]
+                cogz_now[idx[ci]] = rc.cog_z_rigid[:, 0]
+                behind[ci] = False
         # bookkeeping
         rate = np.abs(nb - sb) / dt
         rate_max[idx] = np.maximum(rate_max[idx], rate)
@@ -496,11 +546,6 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
                 tr[k].append(v.copy())
             dd = np.full(bsz, np.nan); dd[idx] = d
             tr["distance"].append(dd)
-        # static criterion: the CoG behind the rearmost contact. A robot balanced on a
-        # nosing rocks back onto the support behind it within a step or two (gravity
-        # pass); it tips over when it stays behind for tip_steps steps or pitches beyond
-        # tip_pitch.
-        behind = cogx < rear_x - 1e-3
         behind_n[idx] = np.where(behind, behind_n[idx] + 1, 0)
         tip = (behind_n[idx] >= cfg.tip_steps) | (np.abs(nb) > cfg.tip_pitch)
         win = (nx1 >= x_goal[idx]) & ~tip
