@@ -48,6 +48,30 @@ def test_pressing_the_front_part_down_on_a_high_step_tips_the_robot_over():
     assert safe.aborted[0] and not safe.tipped[0] and not safe.success[0]
 
 
+# Two networks trained on 2026-12-14 that the simulator declared tipped over before the rock-back:
+# balanced on one nosing, the CoG 0.3-2.3 cm behind it, the rear pulley 3-13 mm above the stair
+# behind, at 41.7 and 62 deg of pitch (the settling's small rotations stalled short of that contact).
+_TIPPED_AT_45 = [0.9810369074847564, 0.8688840315829862, -0.11710354384345234, 0.3855580254474457,
+                 -0.2630064274956962, 0.02477422163304153, -0.37789241497007797, -0.97104086039368,
+                 -0.03648535658136581, -0.6291996971954485, -0.62215553396053, 0.09327536132315686,
+                 -0.18024816339551875, 0.47018564551240116, -0.32830785172720683]
+_TIPPED_AT_62 = [-0.3154065879970298, -0.6029739109814893, 0.7779613160386929, 0.12446368445691403,
+                 0.56416212087482, 0.5243433261207753, -0.469014739336977, -0.2246515760886214,
+                 -0.934855300370778, -0.8140190798686648, -0.507501112158947, 0.42598726187584135,
+                 0.1282641200357204, 0.8383799784757964, 0.6944930487218395]
+
+
+def test_a_robot_balanced_on_a_nosing_rocks_back_onto_the_stair_instead_of_tipping():
+    st = random_stairs(200, seed=424242)[79]  # 12 steps of about 0.20 x 0.30
+    res = simulate(NetworkPolicy(np.array(_TIPPED_AT_45)), StairBatch.from_stairs([st]), noise_seeds=np.array([8079]))
+    assert not res.tipped[0] and res.success[0] and res.beta_max[0] < np.radians(50)
+    grid = thesis_grid()
+    steep = grid[3]  # run 0.15 x rise 0.25, the 59 deg cell
+    assert steep.name == "grid_run0.15_rise0.25"
+    res = simulate(NetworkPolicy(np.array(_TIPPED_AT_62)), StairBatch.from_stairs([steep]), noise_seeds=np.array([7003]))
+    assert not res.tipped[0] and not res.success[0]  # it stalls on that stair, standing
+
+
 def test_batch_gives_the_same_results_as_one_by_one():
     rng = np.random.default_rng(5)
     w = rng.uniform(-1, 1, (5, 15))

@@ -24,7 +24,13 @@ def test_network_has_15_weights_no_bias_and_a_clipped_output():
     neg[10:] = -1.0  # output weights negated: the lower saturation, the chassis line by default
     assert spec.out_min == 0.0
     assert forward(neg, np.array([0.8]), np.array([1.0]))[0] == 0.0
-    thesis = NetworkSpec(out_min=-np.pi / 2)  # the thesis's symmetric clip
+    # nose-down pitch is fed as level (beta_min 0): the same command as at beta = 0
+    wr = np.random.default_rng(1).uniform(-1, 1, 15)
+    d = np.array([0.2, 0.5, 0.8])
+    assert np.array_equal(forward(wr, d, np.full(3, -0.2)), forward(wr, d, np.zeros(3)))
+    assert not np.array_equal(forward(wr, d, np.full(3, 0.2)), forward(wr, d, np.zeros(3)))
+    thesis = NetworkSpec(out_min=-np.pi / 2, beta_min=-np.inf)  # the thesis's network
+    assert not np.array_equal(forward(wr, d, np.full(3, -0.2), thesis), forward(wr, d, np.zeros(3), thesis))
     assert forward(neg, np.array([0.8]), np.array([1.0]), thesis)[0] == pytest.approx(-np.pi / 2)
     assert forward(np.full(15, 1.0), np.array([0.8]), np.array([1.0]), thesis)[0] == pytest.approx(np.pi / 2)
     with pytest.raises(ValueError):
@@ -59,11 +65,12 @@ def test_weights_artifact_round_trip_and_the_shipped_artifact(tmp_path):
     p = save_weights(tmp_path / "w.yaml", w, NetworkSpec(), "t", "1", {"method": "test"})
     w2, spec, doc = load_weights(p)
     assert np.array_equal(w, w2) and spec == NetworkSpec() and doc["provenance"]["method"] == "test"
-    # an artifact written before out_min existed keeps the thesis's symmetric saturation
+    # an artifact written before out_min / beta_min existed keeps the thesis's network
     old = yaml.safe_load(p.read_text())
-    del old["network"]["out_min"]
+    del old["network"]["out_min"], old["network"]["beta_min"]
     (tmp_path / "old.yaml").write_text(yaml.safe_dump(old))
-    assert load_weights(tmp_path / "old.yaml")[1].out_min == pytest.approx(-np.pi / 2)
+    old_spec = load_weights(tmp_path / "old.yaml")[1]
+    assert old_spec.out_min == pytest.approx(-np.pi / 2) and old_spec.beta_min == -np.inf
     (tmp_path / "bad.yaml").write_text("format: b2p2_climber_weights/1\nweights: [1, 2]\n")
     with pytest.raises(ValueError):
         load_weights(tmp_path / "bad.yaml")

@@ -60,8 +60,10 @@ def load_weights(path: str | os.PathLike[str]) -> tuple[np.ndarray, NetworkSpec,
     net = doc.get("network", {})
     fields = NetworkSpec.__dataclass_fields__
     kw = {k: float(v) for k, v in net.items() if k in fields}
-    # artifacts written before out_min existed saturate at -out_limit (the thesis's network)
+    # artifacts written before out_min / beta_min existed: the thesis's network (symmetric
+    # saturation at -out_limit, no floor on the beta input)
     kw.setdefault("out_min", -kw.get("out_limit", NetworkSpec.out_limit))
+    kw.setdefault("beta_min", -np.inf)
     spec = NetworkSpec(**kw)
     return w, spec, doc
 

@@ -43,6 +43,12 @@ class NetworkSpec:
     #: over a whole region of inputs (any negative sum), which lowering the front part
     #: flat for the mass transfer over a 0.25 m nosing needs.
     out_min: float = 0.0
+    #: rad, the beta input's floor (deviation, since 2026-12-14; the thesis: none). Nose-down
+    #: pitch happens only past the last nosing (the top landing) or going down, which the
+    #: training never shows the network; it is fed as level. Without it the shipped network
+    #: answered the nose-down dip of pybullet's last step by raising the front part (+5 deg
+    #: per degree of dip), which took away the nose's support: a forward tip-over.
+    beta_min: float = 0.0
 
     def to_mapping(self) -> dict:
         return asdict(self)
@@ -58,7 +64,7 @@ def forward(weights: np.ndarray, distance: np.ndarray, beta: np.ndarray, spec: N
     if w.shape[-1] != N_WEIGHTS:
         raise ValueError(f"need {N_WEIGHTS} weights per network, got {w.shape[-1]}")
     xd = (np.asarray(distance, dtype=float) - spec.d_ref) / spec.d_scale
-    xb = np.asarray(beta, dtype=float) / spec.beta_scale
+    xb = np.maximum(np.asarray(beta, dtype=float), spec.beta_min) / spec.beta_scale
     out = np.zeros(np.broadcast_shapes(xd.shape, w.shape[:-1]))
     for j in range(N_HIDDEN):
         h = np.tanh(spec.k_hidden * (w[..., 2 * j] * xd + w[..., 2 * j + 1] * xb))
