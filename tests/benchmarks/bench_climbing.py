@@ -116,7 +116,8 @@ def main() -> int:
     ap.add_argument("--random", type=int, default=200)
     ap.add_argument("--json", default=None)
     ap.add_argument("--validation", type=int, default=12,
-                    help="validation stairs for the final model selection (0: the thesis's best training fitness)")
+                    help="final model selection on 2 N validation stairs: N of the random-stair distribution and N of the "
+                         "grid's domain (training.default_validation_stairs; 0: the thesis's best training fitness)")
     ap.add_argument("--fresh-random", type=int, default=0,
                     help="train on the training stair plus N fresh random stairs per generation (disjoint seeds)")
     ap.add_argument("--workers", type=int, default=None,
