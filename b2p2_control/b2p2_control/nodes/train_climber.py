@@ -67,12 +67,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     stairs = [parse_stair_spec(s) for s in (args.stair or DEFAULT_TRAINING_STAIRS)]
     methods = ["ga", "cmaes"] if args.compare else [args.method]
     results = {}
+    validation = default_validation_stairs(args.validation)
     # SIGTERM as Ctrl-C: the evaluation workers are stopped on the way out (no orphans)
     signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         for meth in methods:
             ev = Evaluator(stairs=tuple(stairs), fresh_random=args.fresh_random,
-                           validation=default_validation_stairs(args.validation))
+                           validation=validation)
             # the evaluation workers start before the progress bar (and its monitor thread);
             # they are stopped on leaving the block, at once on Ctrl-C or an error
             with ev.parallel(args.workers, rows=args.population * len(stairs)):
@@ -94,7 +95,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     for meth, r in results.items():
         val = (f"; returned: fitness {r.fitness:.2f}, chosen among {r.validation_candidates} generation bests by "
-               f"validation ({100 * r.validation_success:.0f} % of {2 * args.validation} stairs)"
+               f"validation ({100 * r.validation_success:.0f} % of {len(validation)} stairs)"
                if r.validation_success is not None else "")
         print(f"{meth}: best fitness {r.best_fitness:.2f}, {r.evaluations} evaluations, {r.wall_time:.1f} s wall, "
               f"{r.cpu_time:.1f} s CPU, {r.workers} process(es){val}")
@@ -123,7 +124,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      "fitness": best.fitness,
                                      "training_stairs": [s.name for s in stairs],
                                      "fresh_random_per_generation": args.fresh_random,
-                                     "validation_stairs": 2 * args.validation if args.validation > 0 else 0,
+                                     "validation_stairs": len(validation),
                                      "validation_success": best.validation_success,
                                      "command": "train_climber " + " ".join(raw)})
         print(f"weights: {p}")

@@ -11,7 +11,7 @@ from ..stairs import Stair
 from .model import PlanarRobot
 from .network import NetworkPolicy, NetworkSpec
 from .simulator import SimConfig, SimResult, simulate
-from .stairsets import StairBatch
+from .stairsets import GRID_RISES, GRID_RUNS, StairBatch
 
 
 @dataclass
@@ -57,8 +57,7 @@ def evaluate(policy, stairs: Sequence[Stair], model: PlanarRobot | None = None, 
 
 def grid_table(ev: Evaluation) -> str:
     """Fig. 5.21 layout (physical reading): rows = rise, columns = run."""
-    runs = (0.15, 0.20, 0.25, 0.30)
-    rises = (0.10, 0.15, 0.20, 0.25)
+    runs, rises = GRID_RUNS, GRID_RISES
     ok = {(round(s.steps[0].run, 3), round(s.steps[0].rise, 3)): bool(ev.result.success[i]) for i, s in enumerate(ev.stairs)}
     lines = ["rise \\ run " + "".join(f"{int(r * 100):>6} cm" for r in runs)]
     for rise in rises:

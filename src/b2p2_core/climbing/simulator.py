@@ -294,20 +294,21 @@ def support_interval(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndar
     return rear, front, zr, zf
 
 
+def _rotated(x1: np.ndarray, z1: np.ndarray, beta: np.ndarray, ox: np.ndarray, oz: np.ndarray,
+             angles: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Poses (B,) rotated about the points (ox, oz) by each of ``angles`` (K,), nose-up > 0:
+    x1, z1, beta of shape (B, K)."""
+    c, s_ = np.cos(angles)[None, :], np.sin(angles)[None, :]
+    dx = (x1 - ox)[:, None]
+    dz = (z1 - oz)[:, None]
+    return ox[:, None] + c * dx - s_ * dz, oz[:, None] + s_ * dx + c * dz, beta[:, None] + angles[None, :]
+
+
 def _pivot_candidates(x1: np.ndarray, z1: np.ndarray, beta: np.ndarray, px: np.ndarray, pz: np.ndarray,
                       qx: np.ndarray, qz: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Poses rotated about pivot P (rear contact) and Q (front contact): x1, z1, beta of shape (B, 2K)."""
-    c, s_ = np.cos(angles)[None, :], np.sin(angles)[None, :]
-    outs_x, outs_z = [], []
-    for ox, oz in ((px, pz), (qx, qz)):
-        dx = (x1 - ox)[:, None]
-        dz = (z1 - oz)[:, None]
-        outs_x.append(ox[:, None] + c * dx - s_ * dz)
-        outs_z.append(oz[:, None] + s_ * dx + c * dz)
-    bx = np.concatenate(outs_x, 1)
-    bz = np.concatenate(outs_z, 1)
-    bb = beta[:, None] + np.concatenate([angles, angles])[None, :]
-    return bx, bz, bb
+    p, q = _rotated(x1, z1, beta, px, pz, angles), _rotated(x1, z1, beta, qx, qz, angles)
+    return tuple(np.concatenate([a, b], 1) for a, b in zip(p, q))  # type: ignore[return-value]
 
 
 #: rad: the rock-back search, nose-up about the rear contact (0.5 deg steps up to 15 deg)
@@ -324,9 +325,7 @@ def _rock_back(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, z
     and has its (hugged) CoG over its new support, i.e. the robot rocks back onto the stair
     instead of tipping over; the pose (m, m, rad) is meaningful where caught.
     """
-    k = ROCK_ANGLES.size
-    cx1, cz1, cb = _pivot_candidates(x1, z1, beta, px, pz, px, pz, ROCK_ANGLES)
-    cx1, cz1, cb = cx1[:, :k], cz1[:, :k], cb[:, :k]
+    cx1, cz1, cb = _rotated(x1, z1, beta, px, pz, ROCK_ANGLES)
     rd = _rest(m, st, cfg, cx1, cb, theta, l, rows=rows)
     hit = rd.z > cz1 + cfg.lift_tol  # the rotated hull reaches into the stair: it met it there
     j = np.argmax(hit, -1)

@@ -75,6 +75,11 @@ class StairBatch:
         return StairBatch.from_stairs(list(self.stairs) * count)
 
 
+#: Fig. 5.21, physical reading (m): the grid's runs and rises
+GRID_RUNS = (0.15, 0.20, 0.25, 0.30)
+GRID_RISES = (0.10, 0.15, 0.20, 0.25)
+
+
 def thesis_grid(steps: int = 6) -> list[Stair]:
     """The 4 x 4 grid of Fig. 5.21, PHYSICAL reading: runs 0.15-0.30 m x rises 0.10-0.25 m.
 
@@ -84,8 +89,8 @@ def thesis_grid(steps: int = 6) -> list[Stair]:
     ``steps`` steps (the thesis does not say how many).
     """
     out = []
-    for run in (0.15, 0.20, 0.25, 0.30):
-        for rise in (0.10, 0.15, 0.20, 0.25):
+    for run in GRID_RUNS:
+        for rise in GRID_RISES:
             out.append(Stair(steps=tuple(Step(rise, run) for _ in range(steps)),
                              approach=1.0, top=1.5, name=f"grid_run{run:.2f}_rise{rise:.2f}"))
     return out

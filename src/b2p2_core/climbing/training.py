@@ -278,9 +278,6 @@ class Evaluator:
 VALIDATION_SEED = 31337  # random_stairs seed of the validation set (benchmark: 424242; fresh: 9 000 000 +)
 WIDE_VALIDATION_SEED = 31338  # the second half: stairs of the grid's domain
 VALIDATION_STAIRS = 12
-#: the domain of the Fig. 5.21 grid (physical reading), m: the second half of the validation set
-GRID_RISES = (0.10, 0.25)
-GRID_RUNS = (0.15, 0.30)
 
 
 def default_validation_stairs(n: int = VALIDATION_STAIRS) -> tuple[Stair, ...]:
@@ -291,12 +288,12 @@ def default_validation_stairs(n: int = VALIDATION_STAIRS) -> tuple[Stair, ...]:
     not the grid's. With the first half only, the selection never saw a riser above 0.22 m and
     returned networks that stall under the grid's 0.25 m nosings (GA median 12/16 on the grid).
     """
-    from .stairsets import random_stairs
+    from .stairsets import GRID_RISES, GRID_RUNS, random_stairs
 
     if n <= 0:
         return ()
-    return (tuple(random_stairs(n, seed=VALIDATION_SEED))
-            + tuple(random_stairs(n, seed=WIDE_VALIDATION_SEED, rise=GRID_RISES, run=GRID_RUNS)))
+    grid = {"rise": (min(GRID_RISES), max(GRID_RISES)), "run": (min(GRID_RUNS), max(GRID_RUNS))}
+    return tuple(random_stairs(n, seed=VALIDATION_SEED)) + tuple(random_stairs(n, seed=WIDE_VALIDATION_SEED, **grid))
 
 
 @dataclass
