@@ -1,29 +1,51 @@
-"""CPU and memory of the whole simulated system (the main job's graph).
+"""Reliability, CPU and memory of the whole simulated system (the main job's graph).
 
-Runs `bringup --mode sim` (default world: the thesis's real stair) and samples /proc for
-every process of the run: CPU time (user + system) and resident memory. Prints, per
-process and in total, the mean CPU load (cores) over the run and the peak RSS, plus the
-outcome of the climb.
+Runs `bringup --mode sim` (default world: the thesis's real stair) --runs times, each in a
+fresh run directory, optionally with --burn background processes each spinning one core.
+Per run it prints, from the run's bag (sim/ground_truth, the simulator's judge): top
+reached, steps climbed / expected, tipped over, max inclination; and from the OS: wall
+time, total CPU of the run's process tree (core-seconds, mean cores), peak total RSS, exit
+code; for a failed run the reason (last ERROR of climb_mission.log, disengaged lines of
+stair_climber.log, the bringup's complaints). The per-process table (mean CPU, peak RSS,
+sampled from /proc) is printed for the first run and as a mean over the runs at the end,
+then a summary with the load average seen during the runs.
 
-    ./b2p2 bench system [--set world=3x0.20x0.25 --set steps=3] [--set rtf=1.0]
+    ./b2p2 bench system                                        # one run of the default stair
+    ./b2p2 bench system --runs 20 --burn 2 --set rtf=1.0 --json /tmp/sys.json
+    ./b2p2 bench system --runs 2 --set world=3x0.20x0.25 --set steps=3 --burn 1
+
+Run directories are temporary and deleted after a run that reached the top (--keep keeps
+them all); the paths of the kept ones are printed. Exit code 0 when every run reached the
+top.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import os
+import shutil
+import signal
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
-from ament_index_python.packages import get_package_prefix
+from ament_index_python.packages import get_package_prefix, get_package_share_directory
+
+from burn import Burners, die_with_parent
 
 TICK = os.sysconf("SC_CLK_TCK")
 PAGE = os.sysconf("SC_PAGE_SIZE")
+GROUND_TRUTH = "sim/ground_truth"
 
 
+# -- /proc sampling ------------------------------------------------------------------------------
 def _stat(pid: int) -> tuple[int, str, float, int] | None:
     """(ppid, name, cpu seconds, rss bytes) of a process, None if gone."""
     try:
@@ -47,71 +69,370 @@ def _cmdname(pid: int) -> str:
     return Path(argv[0].decode(errors="replace")).name if argv and argv[0] else "?"
 
 
+def _tree(root: int) -> dict[int, tuple[int, str, float, int]]:
+    """Every live process descending from ``root`` (root included)."""
+    procs = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            st = _stat(int(d))
+            if st:
+                procs[int(d)] = st
+    members = {root}
+    grew = True
+    while grew:
+        grew = False
+        for pid, (ppid, *_rest) in procs.items():
+            if ppid in members and pid not in members:
+                members.add(pid)
+                grew = True
+    return {pid: procs[pid] for pid in members if pid in procs}
+
+
+@dataclass
+class Usage:
+    """Per-process figures of one run: CPU (s, last sample) and peak RSS (bytes) by pid."""
+
+    names: dict[int, str] = field(default_factory=dict)
+    cpu: dict[int, float] = field(default_factory=dict)
+    peak: dict[int, int] = field(default_factory=dict)
+    total_rss_peak: int = 0
+
+    def sample(self, root: int) -> None:
+        rss_now = 0
+        for pid, (_ppid, _name, c, rss) in _tree(root).items():
+            if pid not in self.names:
+                self.names[pid] = _cmdname(pid)
+            self.cpu[pid] = c
+            self.peak[pid] = max(self.peak.get(pid, 0), rss)
+            rss_now += rss
+        self.total_rss_peak = max(self.total_rss_peak, rss_now)
+
+    def by_name(self, wall: float) -> dict[str, tuple[float, float]]:
+        """name -> (mean CPU in cores over ``wall``, peak RSS in MB); short-lived helpers dropped."""
+        out: dict[str, list[float]] = {}
+        for pid, name in self.names.items():
+            used = self.cpu[pid]
+            if used < 0.05 and self.peak[pid] < 30e6:
+                continue  # short-lived helpers (shell, re-exec wrappers)
+            agg = out.setdefault(name, [0.0, 0.0])
+            agg[0] += used / wall
+            agg[1] = max(agg[1], self.peak[pid] / 1e6)
+        return {k: (v[0], v[1]) for k, v in out.items()}
+
+
+# -- ground truth and logs -----------------------------------------------------------------------
+@dataclass
+class Truth:
+    """What sim/ground_truth of a bag says: steps, tip-over, inclinations (deg)."""
+
+    messages: int = 0
+    steps_climbed: int = 0
+    top_reached: bool = False
+    tipped_over: bool = False
+    max_inclination_deg: float = math.nan  # largest |β| (nose up > 0), base_link in odom
+    max_tilt_deg: float = math.nan  # largest angle of base_link's z axis from the vertical
+    error: str = ""
+
+
+def read_truth(bag: Path, expected: int) -> Truth:
+    """Ground truth of a run's bag; ``top_reached``: ``expected`` steps before any tip-over."""
+    from b2p2_core.bag.reader import BagReader, Decoder
+
+    t = Truth()
+    try:
+        reader = BagReader(bag)
+    except (FileNotFoundError, OSError, ValueError) as exc:
+        t.error = f"no bag: {exc}"
+        return t
+    topics = [n for n in reader.topics if n.lstrip("/") == GROUND_TRUTH]
+    if not topics:
+        t.error = f"no {GROUND_TRUTH} in the bag"
+        return t
+    dec = Decoder(reader)
+    incl, tilt = 0.0, 0.0
+    try:
+        for m in reader.messages(topics):
+            g = dec.decode(m)
+            q = g.pose.orientation
+            incl = max(incl, abs(math.asin(max(-1.0, min(1.0, 2.0 * (q.w * q.y - q.z * q.x))))))
+            tilt = max(tilt, math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (q.x * q.x + q.y * q.y)))))
+            t.messages += 1
+            t.steps_climbed = max(t.steps_climbed, int(g.steps_climbed))
+            if g.tipped_over:
+                t.tipped_over = True
+            elif expected and g.steps_climbed >= expected and not t.tipped_over:
+                t.top_reached = True
+    except Exception as exc:  # a torn or corrupt bag: report what was read
+        t.error = f"bag read stopped: {type(exc).__name__}: {exc}"
+    if t.messages:
+        t.max_inclination_deg, t.max_tilt_deg = math.degrees(incl), math.degrees(tilt)
+    elif not t.error:
+        t.error = f"{GROUND_TRUTH} has no message"
+    return t
+
+
+def _log_message(line: str) -> str:
+    """The text of an rclpy log line ('[LEVEL] [stamp] [node]: text')."""
+    head, sep, text = line.partition("]: ")
+    return text.strip() if sep and head.startswith("[") else line.strip()
+
+
+def _lines(path: Path) -> list[str]:
+    try:
+        return path.read_text(errors="replace").splitlines()
+    except OSError:
+        return []
+
+
+def failure_reasons(run_dir: Path) -> list[str]:
+    """Why a run failed, from its logs: mission ERROR, climber disengagements, bringup."""
+    out = []
+    errors = [ln for ln in _lines(run_dir / "logs" / "climb_mission.log") if ln.startswith("[ERROR]")]
+    if errors:
+        out.append(f"mission: {_log_message(errors[-1])}")
+    dis = [_log_message(ln) for ln in _lines(run_dir / "logs" / "stair_climber.log") if "disengaged:" in ln]
+    if dis:
+        out.append(f"climber: {dis[0]}" + (f" (+{len(dis) - 1} more)" if len(dis) > 1 else ""))
+    for ln in _lines(run_dir / "bringup.out"):
+        if any(k in ln for k in ("required process", "did not become ready", "timeout reached", "interrupted by")):
+            out.append(ln.strip())
+            _head, sep, log = ln.rpartition("; see ")
+            last = [x for x in _lines(Path(log.strip())) if x.strip()][-1:] if sep else []
+            if last:
+                out.append(f"{Path(log.strip()).name}: {last[0].strip()}")
+    return out
+
+
+# -- one run ------------------------------------------------------------------------------------
+@dataclass
+class Run:
+    index: int
+    run_dir: str
+    exit_code: int
+    wall_s: float
+    cpu_s: float  # user + system of the whole process tree (rusage of the bringup and its children)
+    peak_rss_mb: float  # sum over the tree's processes at its peak (sampled)
+    load_1min_end: float
+    expected_steps: int
+    truth: Truth
+    reasons: list[str]
+    processes: dict[str, tuple[float, float]]  # name -> (mean cores, peak RSS MB)
+    kept: bool = False
+
+    @property
+    def mean_cores(self) -> float:
+        return self.cpu_s / self.wall_s if self.wall_s > 0 else 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.truth.top_reached and not self.truth.tipped_over and self.exit_code == 0
+
+    def line(self, n: int) -> str:
+        t = self.truth
+        yn = lambda b: "yes" if b else "no"  # noqa: E731
+        s = (f"run {self.index + 1:>{len(str(n))}}/{n}: top {yn(t.top_reached):3s} "
+             f"steps {t.steps_climbed}/{self.expected_steps}  tipped {yn(t.tipped_over):3s} "
+             f"max incl {t.max_inclination_deg:5.1f} deg (tilt {t.max_tilt_deg:5.1f})  "
+             f"wall {self.wall_s:6.1f} s  CPU {self.cpu_s:6.1f} core-s = {self.mean_cores:4.2f} cores  "
+             f"peak RSS {self.peak_rss_mb:6.0f} MB  exit {self.exit_code}  load {self.load_1min_end:.2f}")
+        why = ([t.error] if t.error else []) + (self.reasons if not self.ok else [])
+        if why:
+            s += "\n    reason: " + "\n    reason: ".join(why)
+        if self.kept:
+            s += f"\n    run dir kept: {self.run_dir}"
+        return s
+
+
+def _reap(pid: int) -> tuple[int, float] | None:
+    """(exit code, CPU s of the child and its waited-for descendants) once ``pid`` has ended."""
+    done, status, ru = os.wait4(pid, os.WNOHANG)
+    if done == 0:
+        return None
+    return os.waitstatus_to_exitcode(status), ru.ru_utime + ru.ru_stime
+
+
+def run_once(index: int, cmd_base: list[str], expected: int, period: float) -> tuple[Run, Path]:
+    """One bringup in a fresh run directory, monitored until it ends."""
+    run_dir = Path(tempfile.mkdtemp(prefix=f"b2p2_bench_system_{index + 1}_"))
+    cmd = cmd_base[:1] + ["--run-dir", str(run_dir)] + cmd_base[1:]
+    usage = Usage()
+    t0 = time.monotonic()
+    parent = os.getpid()
+    with open(run_dir / "bringup.out", "w") as out:
+        top = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                               preexec_fn=lambda: die_with_parent(parent, signal.SIGTERM))
+    reaped = None
+    try:
+        while reaped is None:
+            usage.sample(top.pid)
+            reaped = _reap(top.pid)
+            if reaped is None:
+                time.sleep(period)  # sampling period of the monitor
+    except BaseException:
+        _stop(top.pid)
+        print(f"interrupted; run dir kept: {run_dir}", flush=True)
+        raise
+    wall = time.monotonic() - t0
+    code, cpu = reaped
+    top.returncode = code  # reaped by wait4 above
+    truth = read_truth(run_dir / "bag", expected)
+    run = Run(index, str(run_dir), code, wall, cpu, usage.total_rss_peak / 1e6, os.getloadavg()[0], expected,
+              truth, failure_reasons(run_dir), usage.by_name(wall))
+    return run, run_dir
+
+
+def _interrupt(_signum: int, _frame: object) -> None:
+    """SIGTERM ends the bench like Ctrl-C: the bringup is stopped, the burners killed."""
+    raise KeyboardInterrupt
+
+
+def _stop(pid: int) -> None:
+    """Stop an interrupted bringup: SIGINT (it stops its processes, the bag closes), then SIGKILL."""
+    try:
+        os.kill(pid, signal.SIGINT)
+    except ProcessLookupError:
+        return
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline:
+        if _reap(pid) is not None:
+            return
+        time.sleep(0.1)  # polling a child's exit
+    os.kill(pid, signal.SIGKILL)
+    os.waitpid(pid, 0)
+
+
+# -- configuration and report -------------------------------------------------------------------
+def expected_steps(sets: list[str]) -> tuple[int, int | None, dict[str, str]]:
+    """(steps the mission expects, steps of the world's stairs or None, the variables)."""
+    from b2p2_core.bringup.system import load_system
+    from b2p2_core.sim.world import load_world
+
+    system = load_system(Path(get_package_share_directory("b2p2_control")) / "config" / "system.yaml")
+    variables = dict(system.variables)
+    for s in sets:
+        k, sep, v = s.partition("=")
+        if not sep:
+            raise SystemExit(f"--set needs NAME=VALUE, got {s!r}")
+        variables[k] = v
+    try:
+        world = load_world(variables.get("world", ""))
+        stair_steps: int | None = sum(len(st.steps) for _x, st in world.stairs)
+    except (ValueError, OSError):
+        stair_steps = None
+    steps = int(variables.get("steps", "0") or 0)
+    return (steps or stair_steps or 0), stair_steps, variables
+
+
+def print_table(title: str, rows: dict[str, tuple[float, float]], total: tuple[float, float]) -> None:
+    print(title)
+    print(f"  {'process':24s} {'mean CPU (cores)':>17s} {'peak RSS (MB)':>14s}")
+    for name, (cores, rss) in sorted(rows.items(), key=lambda kv: -kv[1][0]):
+        print(f"  {name:24s} {cores:17.3f} {rss:14.1f}")
+    print(f"  {'total':24s} {total[0]:17.3f} {total[1]:14.1f} (CPU: rusage; RSS: sum at its peak)")
+
+
+def mean_table(runs: list[Run]) -> dict[str, tuple[float, float]]:
+    """Per process: mean over runs of its mean cores and of its peak RSS (MB)."""
+    names = sorted({k for r in runs for k in r.processes})
+    out = {}
+    for k in names:
+        vals = [r.processes.get(k, (0.0, 0.0)) for r in runs]
+        out[k] = (statistics.fmean(v[0] for v in vals), statistics.fmean(v[1] for v in vals))
+    return out
+
+
+def _percentile(xs: list[float], q: float) -> float:
+    s = sorted(xs)
+    if not s:
+        return math.nan
+    i = (len(s) - 1) * q
+    lo, hi = math.floor(i), math.ceil(i)
+    return s[lo] + (s[hi] - s[lo]) * (i - lo)
+
+
+def summary(runs: list[Run], load: str) -> dict[str, Any]:
+    if not runs:
+        print(f"\nsummary: no run completed\nload during the runs: {load}")
+        return {"runs": 0}
+    walls = [r.wall_s for r in runs]
+    out = {
+        "runs": len(runs),
+        "top_reached": sum(r.truth.top_reached for r in runs),
+        "ok": sum(r.ok for r in runs),
+        "tipped_over": sum(r.truth.tipped_over for r in runs),
+        "wall_p50_s": _percentile(walls, 0.5), "wall_max_s": max(walls, default=math.nan),
+        "mean_cores": statistics.fmean(r.mean_cores for r in runs) if runs else math.nan,
+        "peak_rss_max_mb": max((r.peak_rss_mb for r in runs), default=math.nan),
+        "max_inclination_deg": max((r.truth.max_inclination_deg for r in runs
+                                    if not math.isnan(r.truth.max_inclination_deg)), default=math.nan),
+    }
+    print(f"\nsummary: top reached {out['top_reached']}/{len(runs)} (exit 0 and top: {out['ok']}), "
+          f"tipped over {out['tipped_over']}, wall p50 {out['wall_p50_s']:.1f} s / max {out['wall_max_s']:.1f} s, "
+          f"mean {out['mean_cores']:.2f} cores, peak RSS max {out['peak_rss_max_mb']:.0f} MB, "
+          f"max inclination {out['max_inclination_deg']:.1f} deg")
+    print(f"load during the runs: {load}")
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=1, help="number of runs (default 1)")
+    ap.add_argument("--burn", type=int, default=0, metavar="K", help="background processes each spinning a core")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="bringup variable")
-    ap.add_argument("--period", type=float, default=0.5, help="sampling period, s")
+    ap.add_argument("--json", type=Path, metavar="PATH", help="write every run's figures and the summary")
+    ap.add_argument("--keep", action="store_true", help="keep every run directory (default: failed runs only)")
+    ap.add_argument("--period", type=float, default=0.5, help="/proc sampling period, s")
     args = ap.parse_args()
+    if args.runs < 1 or args.burn < 0:
+        ap.error("--runs must be >= 1 and --burn >= 0")
+    expected, stair_steps, variables = expected_steps(args.set)
     exe = Path(get_package_prefix("b2p2_control")) / "lib" / "b2p2_control" / "bringup"
-    run_dir = Path(tempfile.mkdtemp(prefix="b2p2_bench_system_"))
-    cmd = [str(exe), "--mode", "sim", "--run-dir", str(run_dir), "--joystick", "no"]
+    cmd = [str(exe), "--mode", "sim", "--joystick", "no"]
     for s in args.set:
         cmd += ["--set", s]
-    t0 = time.monotonic()
-    top = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    cpu: dict[int, float] = {}
-    first: dict[int, float] = {}
-    peak: dict[int, int] = {}
-    names: dict[int, str] = {}
-    total_rss_peak = 0
-    while top.poll() is None:
-        procs = {}
-        for d in os.listdir("/proc"):
-            if d.isdigit():
-                st = _stat(int(d))
-                if st:
-                    procs[int(d)] = st
-        members = {top.pid}
-        grew = True
-        while grew:
-            grew = False
-            for pid, (ppid, *_rest) in procs.items():
-                if ppid in members and pid not in members:
-                    members.add(pid)
-                    grew = True
-        rss_now = 0
-        for pid in members:
-            if pid not in procs:
-                continue
-            _, name, c, rss = procs[pid]
-            if pid not in names:
-                names[pid] = _cmdname(pid)
-                first[pid] = c
-            cpu[pid] = c
-            peak[pid] = max(peak.get(pid, 0), rss)
-            rss_now += rss
-        total_rss_peak = max(total_rss_peak, rss_now)
-        time.sleep(args.period)  # sampling period of the monitor
-    wall = time.monotonic() - t0
-    out = top.stdout.read() if top.stdout else ""
-    by_name: dict[str, list[float]] = {}
-    for pid, name in names.items():
-        used = cpu[pid] - first[pid]
-        if used < 0.05 and peak[pid] < 30e6:
-            continue  # short-lived helpers (shell, re-exec wrappers)
-        agg = by_name.setdefault(name, [0.0, 0.0])
-        agg[0] += used
-        agg[1] = max(agg[1], peak[pid] / 1e6)
-    print(f"run: {' '.join(cmd[1:])}\nwall {wall:.1f} s; exit {top.returncode}")
-    print(f"{'process':24s} {'mean CPU (cores)':>17s} {'peak RSS (MB)':>14s}")
-    tot = 0.0
-    for name, (used, rss) in sorted(by_name.items(), key=lambda kv: -kv[1][0]):
-        tot += used
-        print(f"{name:24s} {used / wall:17.3f} {rss:14.1f}")
-    print(f"{'total':24s} {tot / wall:17.3f} {total_rss_peak / 1e6:14.1f} (sum of RSS at its peak)")
-    print("climb:", next((line for line in out.splitlines() if line.startswith("steps climbed")), "?"))
-    print(f"logs and bag: {run_dir}")
-    return 0 if top.returncode == 0 else 1
+    print(f"system bench: {args.runs} run(s), {args.burn} burner(s), world {variables.get('world')}, "
+          f"rtf {variables.get('rtf')}, expected steps {expected} (stair: {stair_steps}), "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
+    if stair_steps is not None and expected != stair_steps:
+        print(f"warning: the mission expects {expected} steps, the world's stairs have {stair_steps}")
+    print(f"run: {' '.join(cmd[1:])} --run-dir <fresh>", flush=True)
+    runs: list[Run] = []
+    signal.signal(signal.SIGTERM, _interrupt)
+    interrupted = False
+    with Burners(args.burn) as burn:
+        for i in range(args.runs):
+            try:
+                run, run_dir = run_once(i, cmd, expected, args.period)
+            except KeyboardInterrupt:
+                interrupted = True
+                break
+            run.kept = args.keep or not run.ok
+            if not run.kept:
+                shutil.rmtree(run_dir, ignore_errors=True)
+            runs.append(run)
+            print(run.line(args.runs), flush=True)
+            if i == 0:
+                print_table("processes of run 1:", run.processes, (run.mean_cores, run.peak_rss_mb))
+            if burn.alive() != args.burn:
+                print(f"warning: only {burn.alive()} of {args.burn} burners still running", flush=True)
+    load = burn.report()
+    if len(runs) > 1:
+        print_table(f"processes, mean over {len(runs)} runs:", mean_table(runs),
+                    (statistics.fmean(r.mean_cores for r in runs), statistics.fmean(r.peak_rss_mb for r in runs)))
+    figures = summary(runs, load.summary())
+    kept = [r.run_dir for r in runs if r.kept]
+    if kept:
+        print("run directories kept: " + " ".join(kept))
+    if args.json:
+        doc = {"command": cmd, "variables": variables, "expected_steps": expected, "stair_steps": stair_steps,
+               "burn": load.as_dict(), "summary": figures,
+               "runs": [asdict(r) | {"mean_cores": r.mean_cores, "ok": r.ok} for r in runs]}
+        args.json.write_text(json.dumps(doc, indent=1))
+        print(f"figures written to {args.json}")
+    if interrupted:
+        print(f"interrupted after {len(runs)} of {args.runs} runs")
+        return 130
+    return 0 if runs and all(r.ok for r in runs) else 1
 
 
 if __name__ == "__main__":

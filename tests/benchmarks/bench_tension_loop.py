@@ -8,11 +8,14 @@ Starts the real tension_servo executable (as `ros2 run` would) and measures, ove
   * node: the loop's own statistics from /diagnostics (period error and lateness behind
     the absolute deadline).
 Scenarios: idle (the servo alone), loaded (joint_plant + a load publisher process sending
-front_part/command and cmd_vel at 100 Hz and a 1 kHz unrelated topic; --cpu-burners adds
-busy processes on top). Prints a table; no assertion (a script, not a test).
+front_part/command and cmd_vel at 100 Hz and a 1 kHz unrelated topic). --burn K runs every
+scenario with K background processes each spinning one core (tests/benchmarks/burn.py);
+--compare runs each scenario twice, without and with the K burners, and prints their
+period errors side by side. Prints a table; no assertion (a script, not a test).
 
-    ./b2p2 bench tension_loop                 # 60 s per scenario
-    ./b2p2 bench tension_loop --duration 10   # quick
+    ./b2p2 bench tension_loop                       # 60 s per scenario
+    ./b2p2 bench tension_loop --duration 10         # quick
+    ./b2p2 bench tension_loop --burn 2 --compare    # p99 without / with 2 spinning cores
 """
 
 from __future__ import annotations
@@ -29,7 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
+from burn import Burners
+
 ROOT = Path(__file__).resolve().parents[2]
+TARGET_P99_MS = 2.0  # period error target at 100 Hz, ms
 
 
 def executable(pkg: str, exe: str) -> str:
@@ -78,13 +84,6 @@ def load_publisher(domain: str, stop_after: float, stop=None) -> None:
     rclpy.shutdown()
 
 
-def burner(stop_after: float, stop=None) -> None:
-    end = time.monotonic() + stop_after
-    x = 0
-    while time.monotonic() < end and not (stop is not None and stop.is_set()):
-        x += 1
-
-
 def stats(errors: np.ndarray) -> str:
     if errors.size == 0:
         return "n/a"
@@ -92,7 +91,16 @@ def stats(errors: np.ndarray) -> str:
             f"max {errors.max() * 1e3:7.3f} ms")
 
 
-def run_scenario(name: str, args: argparse.Namespace, domain: str) -> dict:
+def run_scenario(name: str, args: argparse.Namespace, domain: str, burn: int) -> dict:
+    """One scenario with ``burn`` spinning processes started before the servo and killed after."""
+    with Burners(burn) as burners:
+        r = _measure(name, args, domain)
+    r["burn"] = burn
+    r["load"] = burners.report()
+    return r
+
+
+def _measure(name: str, args: argparse.Namespace, domain: str) -> dict:
     import rclpy
     from b2p2_msgs.msg import ActuatorCommand
     from diagnostic_msgs.msg import DiagnosticArray
@@ -115,8 +123,6 @@ def run_scenario(name: str, args: argparse.Namespace, domain: str) -> dict:
         ctx = mp.get_context("spawn")
         stop_event = ctx.Event()
         children.append(ctx.Process(target=load_publisher, args=(domain, total, stop_event), daemon=True))
-        children += [ctx.Process(target=burner, args=(total, stop_event), daemon=True)
-                     for _ in range(args.cpu_burners)]
         for c in children:
             c.start()
 
@@ -188,6 +194,56 @@ def run_scenario(name: str, args: argparse.Namespace, domain: str) -> dict:
     return {"name": name, "received": int(st.size), "expected": expected, "err": err, "node": node_stats}
 
 
+def p99_ms(err: np.ndarray) -> float:
+    """99th percentile of the observer's period error, ms (nan without data)."""
+    return float(np.percentile(err, 99) * 1e3) if err.size else math.nan
+
+
+def met(err: np.ndarray) -> bool:
+    return bool(err.size) and p99_ms(err) <= TARGET_P99_MS
+
+
+def report(r: dict) -> None:
+    """The figures of one scenario run."""
+    n = r["node"]
+    print(f"\n[{r['name']}, {r['burn']} burner(s)] actuators/command received {r['received']} / "
+          f"expected {r['expected']}")
+    print(f"  observer (header stamps) period error: {stats(r['err'])}")
+    if n:
+        def ms(key: str) -> str:
+            return f"{float(n[key]) * 1e3:.3f}" if key in n else "n/a"
+
+        print(f"  node loop period error: p50 {ms('period_error_p50')} ms  p99 {ms('period_error_p99')} ms  "
+              f"max {ms('period_error_max')} ms; lateness p99 {ms('lateness_p99')} ms, "
+              f"overruns {n.get('overruns', '?')}, ticks > 2 ms late {n.get('late_events', '?')}, longest tick body "
+              f"{ms('body_max')} ms; scheduler {n.get('scheduler', '?')}, "
+              f"executor {n.get('executor_scheduler', '?')}")
+    else:
+        print("  node loop statistics: no /diagnostics received")
+    print(f"  target p99 <= {TARGET_P99_MS:g} ms: {'MET' if met(r['err']) else 'NOT MET'}")
+    print(f"  {r['load'].summary()}")
+
+
+def side_by_side(results: list[dict]) -> None:
+    """p99 period error of each scenario, one column per burner count (observer; node in brackets)."""
+    def cell(r: dict | None) -> str:
+        if r is None:
+            return "-"
+        node = r["node"].get("period_error_p99")
+        node_s = f" ({float(node) * 1e3:.3f})" if node is not None else ""
+        return f"{p99_ms(r['err']):.3f}{node_s} {'MET' if met(r['err']) else 'NOT MET'}"
+
+    by = {(r["name"], r["burn"]): r for r in results}
+    names = list(dict.fromkeys(r["name"] for r in results))
+    burns = list(dict.fromkeys(r["burn"] for r in results))
+    head = ("scenario", *(f"{b} burner(s)" if b else "no burner" for b in burns))
+    rows = [(n, *(cell(by.get((n, b))) for b in burns)) for n in names]
+    w = [max(len(x[i]) for x in [head, *rows]) for i in range(len(head))]
+    print(f"\nperiod error p99, ms (observer; node's own in brackets); target <= {TARGET_P99_MS:g} ms:")
+    for row in [head, *rows]:
+        print("  " + "  ".join(c.ljust(w[i]) for i, c in enumerate(row)))
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--duration", type=float, default=60.0, help="seconds measured per scenario (default 60)")
@@ -197,32 +253,26 @@ def main() -> int:
     p.add_argument("--loop", choices=["thread", "timer"], default="thread", help="servo loop implementation")
     p.add_argument("--realtime-priority", type=int, default=20, help="loop thread SCHED_FIFO priority (0: none)")
     p.add_argument("--executor-priority", type=int, default=10, help="executor thread SCHED_FIFO priority (0: none)")
-    p.add_argument("--cpu-burners", type=int, default=0, help="extra busy processes in the loaded scenario")
+    p.add_argument("--burn", type=int, default=0, metavar="K",
+                   help="background processes each spinning one core, in every scenario (default 0)")
+    p.add_argument("--compare", action="store_true",
+                   help="run each scenario without and with the --burn burners; print both side by side")
     args = p.parse_args()
+    if args.burn < 0 or (args.compare and args.burn < 1):
+        p.error("--burn must be >= 0, and >= 1 with --compare")
 
     domain = str(100 + os.getpid() % 100)
+    burns = [0, args.burn] if args.compare else [args.burn]
     print(f"tension loop benchmark: {args.rate:.0f} Hz, {args.duration:.0f} s per scenario, loop={args.loop}, "
-          f"rt={args.realtime_priority}/{args.executor_priority}, cpu burners={args.cpu_burners}, "
+          f"rt={args.realtime_priority}/{args.executor_priority}, burners {' then '.join(map(str, burns))}, "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}, domain {domain}")
+    results = []
     for name in [s.strip() for s in args.scenarios.split(",") if s.strip()]:
-        r = run_scenario(name, args, domain)
-        n = r["node"]
-        print(f"\n[{name}] actuators/command received {r['received']} / expected {r['expected']}")
-        print(f"  observer (header stamps) period error: {stats(r['err'])}")
-        if n:
-            def ms(key: str) -> str:
-                return f"{float(n[key]) * 1e3:.3f}" if key in n else "n/a"
-
-            print(f"  node loop period error: p50 {ms('period_error_p50')} ms  p99 {ms('period_error_p99')} ms  "
-                  f"max {ms('period_error_max')} ms; lateness p99 {ms('lateness_p99')} ms, "
-                  f"overruns {n.get('overruns', '?')}, ticks > 2 ms late {n.get('late_events', '?')}, longest tick body "
-                  f"{ms('body_max')} ms; scheduler {n.get('scheduler', '?')}, "
-                  f"executor {n.get('executor_scheduler', '?')}")
-        else:
-            print("  node loop statistics: no /diagnostics received")
-        ok = r["err"].size and np.percentile(r["err"], 99) <= 0.002
-        print(f"  target p99 <= 2 ms: {'MET' if ok else 'NOT MET'}")
-        print(f"  load average now {os.getloadavg()[0]:.2f}")
+        for burn in burns:
+            r = run_scenario(name, args, domain, burn)
+            report(r)
+            results.append(r)
+    side_by_side(results)
     return 0
 
 
