@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import os
 import sys
 import types
 from pathlib import Path
@@ -96,7 +97,7 @@ JAZZY_LAUNCH_API = {
     "launch.actions": {"DeclareLaunchArgument", "EmitEvent", "ExecuteLocal", "ExecuteProcess", "GroupAction",
                        "IncludeLaunchDescription", "LogInfo", "OpaqueFunction", "OpaqueCoroutine",
                        "RegisterEventHandler", "SetEnvironmentVariable", "SetLaunchConfiguration", "Shutdown",
-                       "TimerAction", "UnregisterEventHandler"},
+                       "TimerAction", "UnregisterEventHandler", "UnsetEnvironmentVariable"},
     "launch.event_handlers": {"OnExecutionComplete", "OnProcessExit", "OnProcessIO", "OnProcessStart",
                               "OnShutdown", "event_named"},
     "launch.events": {"matches_action", "Shutdown", "TimerEvent", "ExecutionComplete"},
@@ -233,7 +234,41 @@ def test_launch_required_processes_end_the_launch(mode, monkeypatch):
             assert _shutdown_only(on_exit), f"required {spec.name}: on_exit must be [Shutdown()], not {on_exit!r}"
         else:
             assert on_exit is None, f"{spec.name} is not required: its exit must not end the launch"
-        assert nodes[spec.node_name].kwargs["additional_env"] == {"B2P2_RUN_DIR": "/tmp/b2p2_run"}
+        assert nodes[spec.node_name].kwargs["additional_env"]["B2P2_RUN_DIR"] == "/tmp/b2p2_run"
+
+
+@pytest.mark.parametrize("mode, hosts, expected", [
+    ("sim", "robot,operator", "LOCALHOST"), ("teleop", "both", "LOCALHOST"), ("hardware", "both", "SUBNET"),
+    ("sim", "robot", "SUBNET"), ("teleop", "operator", "SUBNET")])
+def test_launch_applies_the_bringups_dds_rule(mode, hosts, expected, monkeypatch):
+    monkeypatch.setenv("ROS_LOCALHOST_ONLY", "1")
+    actions = _run_launch_file(LAUNCH, monkeypatch, {"mode": mode, "hosts": hosts, "joystick": "true",
+                                                     "run_dir": "/tmp/b2p2_run"})
+    nodes = _named(actions, "Node")
+    assert nodes
+    for n in nodes:
+        assert n.kwargs["additional_env"] == {"B2P2_RUN_DIR": "/tmp/b2p2_run",
+                                              "ROS_DOMAIN_ID": os.environ["ROS_DOMAIN_ID"],
+                                              "ROS_AUTOMATIC_DISCOVERY_RANGE": expected}, n.kwargs["name"]
+    # ROS_LOCALHOST_ONLY (Jazzy still honours it over the range) is unset before any node starts.
+    unset = _named(actions, "UnsetEnvironmentVariable")
+    assert [u.kwargs["name"] for u in unset] == ["ROS_LOCALHOST_ONLY"]
+    assert actions.index(unset[0]) < actions.index(nodes[0])
+    said = [log.kwargs["msg"] for log in _named(actions, "LogInfo")]
+    assert any(f"DDS domain {os.environ['ROS_DOMAIN_ID']} (ROS_DOMAIN_ID of the environment), discovery {expected}"
+               in m for m in said), said
+    assert any("ROS_LOCALHOST_ONLY=1 of the environment removed" in m for m in said), said
+    assert any("DDS discovery open to the subnet" in m for m in said) == (expected == "SUBNET"), said
+
+
+def test_launch_domain_and_range_arguments_win(monkeypatch):
+    actions = _run_launch_file(LAUNCH, monkeypatch, {"mode": "sim", "hosts": "both", "domain_id": "201",
+                                                     "discovery_range": "subnet"})
+    envs = {n.kwargs["name"]: n.kwargs["additional_env"] for n in _named(actions, "Node")}
+    assert envs and all(e["ROS_DOMAIN_ID"] == "201" and e["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+                        for e in envs.values()), envs
+    with pytest.raises(ValueError, match="domain id 500 outside"):
+        _run_launch_file(LAUNCH, monkeypatch, {"mode": "sim", "hosts": "both", "domain_id": "500"})
 
 
 def _analysis_cmd() -> list[str]:
@@ -268,7 +303,8 @@ def test_launch_mission_end_stops_the_recorder_then_analyses_then_shuts_down(mon
 def test_launch_mission_end_with_the_recorder_gone_analyses_at_once(monkeypatch):
     nodes = _graph(monkeypatch, "sim")
     assert nodes["recorder"].kwargs["on_exit"](_Exited(1), object()) is None  # not required: goes on
-    actions = nodes["climb_mission"].kwargs["on_exit"](_Exited(2), object())
+    actions = nodes["climb_mission"].kwargs["on_exit"](_Exited(-11), object())
+    assert any("climb_mission finished (-11 (SIGSEGV))" in log.kwargs["msg"] for log in _named(actions, "LogInfo"))
     assert not _named(actions, "EmitEvent")
     assert [a.kwargs["cmd"] for a in _named(actions, "ExecuteProcess")] == [_analysis_cmd()]
 

@@ -18,26 +18,36 @@ both start the same processes with the same parameter files, and it ends the sam
 * Ctrl-C shuts everything down at once (launch starts no process once shutting down): the
   final steps do not run; their command lines are printed so they can be run by hand.
 
+DDS, the bringup's rule (b2p2_core.bringup.dds): every node gets ROS_DOMAIN_ID and
+ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST for sim/teleop with both hosts; SUBNET for
+hardware mode or one host alone, said in one line), ROS_LOCALHOST_ONLY is unset.
+Arguments ``domain_id`` (default: ROS_DOMAIN_ID of the environment, else derived from the
+login name) and ``discovery_range``.
+
 Unlike the bringup executable, `ros2 launch` does not exit with the mission's code; the
-``until`` process's exit code is logged.
+``until`` process's exit code is logged (with the signal's name if it died from one).
 """
 
 from __future__ import annotations
 
+import os
 from datetime import datetime, timezone
 from pathlib import Path
 
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess, LogInfo, OpaqueFunction,
-                            RegisterEventHandler, Shutdown)
+                            RegisterEventHandler, Shutdown, UnsetEnvironmentVariable)
 from launch.event_handlers import OnShutdown
 from launch.events import matches_action
 from launch.events.process import ShutdownProcess
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from b2p2_core.bringup.system import ProcessSpec, load_system, parse_hosts, resolve_package_file, substitute
+from b2p2_core.bringup.dds import DdsScope, dds_scope, login_name
+from b2p2_core.bringup.supervisor import ProcessEnd
+from b2p2_core.bringup.system import (HOSTS, ProcessSpec, SystemSpec, load_system, parse_hosts,
+                                      resolve_package_file, substitute)
 
 
 def _share(pkg: str) -> Path:
@@ -82,7 +92,9 @@ class _EndOfRun:
             if self.ending or getattr(context, "is_shutdown", False):  # Ctrl-C: on_shutdown speaks
                 return None
             self.ending = True
-            said = LogInfo(msg=f"{name} finished ({getattr(event, 'returncode', '?')}); ending the run")
+            rc = getattr(event, "returncode", None)
+            said = LogInfo(msg=f"{name} finished ({'?' if rc is None else ProcessEnd(name, rc).label()}); "
+                               "ending the run")
             if not self.finals:
                 return [said, Shutdown(reason=f"{name} finished")]
             if not self.alive:
@@ -113,6 +125,21 @@ class _EndOfRun:
                             + "; ".join(" ".join(cmd) for _n, cmd in self.finals))]
 
 
+def _dds(context, system: SystemSpec, mode: str, hosts: list[str]) -> DdsScope:
+    """The run's DDS settings, from the launch arguments and the launch's environment."""
+    domain = LaunchConfiguration("domain_id").perform(context).strip()
+    discovery = LaunchConfiguration("discovery_range").perform(context).strip()
+    environ = getattr(context, "environment", os.environ)
+    return dds_scope(mode, hosts, HOSTS, environ, login_name(), system.subnet_modes,
+                     domain_id=domain or None, discovery_range=discovery or None)
+
+
+def _dds_actions(scope: DdsScope) -> list:
+    """Unset ROS_LOCALHOST_ONLY (it would override the range) and say what the run uses."""
+    said = [scope.summary(), scope.network_line(), *scope.notes]
+    return [UnsetEnvironmentVariable(name="ROS_LOCALHOST_ONLY"), *(LogInfo(msg=m) for m in said if m)]
+
+
 def _nodes(context, *_args, **_kwargs):
     mode = LaunchConfiguration("mode").perform(context)
     hosts = parse_hosts(LaunchConfiguration("hosts").perform(context))
@@ -130,7 +157,8 @@ def _nodes(context, *_args, **_kwargs):
     if not any(_writes_bag(s) for s in selected):
         finals = []  # no bag on this host: nothing to analyse
     end = _EndOfRun({s.name for s in selected if _writes_bag(s)}, finals)
-    actions: list = []
+    scope = _dds(context, system, mode, hosts)
+    actions: list = _dds_actions(scope)
     for spec in selected:
         params = [str(resolve_package_file(substitute(ref, variables), _share)) for ref in spec.params_files]
         inline = {k: substitute(v, variables) for k, v in
@@ -148,7 +176,7 @@ def _nodes(context, *_args, **_kwargs):
             parameters=[*params, inline] if inline else params,
             arguments=[str(substitute(a, variables)) for a in spec.args],
             remappings=list(spec.remappings.items()), output="screen",
-            additional_env={"B2P2_RUN_DIR": run_dir},
+            additional_env={"B2P2_RUN_DIR": run_dir, **scope.variables()},
             on_exit=on_exit,
         )
         if spec.name in end.alive:
@@ -166,5 +194,11 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("joystick", default_value="false", description="start the joystick driver"),
         DeclareLaunchArgument("system", default_value="", description="system file (default: the installed one)"),
         DeclareLaunchArgument("run_dir", default_value="", description="bags and logs directory"),
+        DeclareLaunchArgument("domain_id", default_value="",
+                              description="ROS_DOMAIN_ID of every node (default: the environment's, "
+                                          "else derived from the login name, 1-101)"),
+        DeclareLaunchArgument("discovery_range", default_value="",
+                              description="LOCALHOST, SUBNET, OFF or SYSTEM_DEFAULT (default: LOCALHOST for "
+                                          "sim/teleop on one host, SUBNET for hardware or one host alone)"),
         OpaqueFunction(function=_nodes),
     ])

@@ -3,7 +3,9 @@
 Each process runs in its own process group with its output in ``<log_dir>/<name>.log``.
 Stopping sends SIGINT to every group (reverse start order), waits, then SIGTERM and
 SIGKILL for what is left, so a Ctrl-C at any moment leaves nothing behind and lets the
-recorder close its bag.
+recorder close its bag. How each process ended is a `ProcessEnd`: a process that ended
+from a signal (negative return code), or that the supervisor had to SIGTERM/SIGKILL
+because it did not stop on SIGINT, is a failure.
 """
 
 from __future__ import annotations
@@ -21,6 +23,51 @@ from typing import Callable, Mapping, Sequence
 from .system import ProcessSpec
 
 
+def signal_name(signum: int) -> str:
+    """``11`` -> ``SIGSEGV``; ``signal 99`` for a number with no name."""
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
+
+
+@dataclass(frozen=True)
+class ProcessEnd:
+    """How one process of the system ended."""
+
+    name: str
+    returncode: int | None  # None: still running after SIGKILL (uninterruptible)
+    forced: int = 0         # SIGTERM or SIGKILL the supervisor sent after SIGINT was ignored; 0: none
+
+    @property
+    def failed(self) -> bool:
+        """Ended from a signal, had to be forced, or would not die."""
+        return self.returncode is None or self.returncode < 0 or self.forced != 0
+
+    def label(self) -> str:
+        """The code as the summary line shows it: ``0``, ``3``, ``-11 (SIGSEGV)``, ``running``."""
+        if self.returncode is None:
+            return "running"
+        if self.returncode < 0:
+            return f"{self.returncode} ({signal_name(-self.returncode)})"
+        return str(self.returncode)
+
+    def problem(self) -> str:
+        """Why this end is a failure ('' if it is not)."""
+        if self.forced:
+            sent = signal_name(self.forced)
+            if self.returncode is None:
+                return f"{self.name} did not stop on SIGINT, still running after {sent}"
+            if self.returncode == -self.forced:
+                return f"{self.name} did not stop on SIGINT, killed ({sent})"
+            return f"{self.name} did not stop on SIGINT, killed ({sent}; exit {self.label()})"
+        if self.returncode is None:
+            return f"{self.name} still running"
+        if self.returncode < 0:
+            return f"{self.name} died from {signal_name(-self.returncode)} ({self.returncode})"
+        return ""
+
+
 @dataclass
 class Running:
     """A started process."""
@@ -29,6 +76,7 @@ class Running:
     popen: subprocess.Popen
     log_path: Path
     started: float
+    forced: int = 0  # the last signal beyond SIGINT the supervisor had to send (SIGTERM, SIGKILL)
 
     def alive(self) -> bool:
         return self.popen.poll() is None
@@ -93,13 +141,16 @@ class Supervisor:
         """Required processes that have exited."""
         return [r for r in self.running if r.spec.required and not r.alive()]
 
-    def stop_all(self, timeout: float = 10.0) -> dict[str, int | None]:
-        """SIGINT every group (reverse order), then SIGTERM/SIGKILL; returns exit codes."""
+    def stop_all(self, timeout: float = 10.0) -> dict[str, ProcessEnd]:
+        """SIGINT every group (reverse order), ``timeout`` s, then SIGTERM/SIGKILL (3 s each)
+        for what is left; returns how each process ended, in start order."""
         for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
             alive = [r for r in reversed(self.running) if r.alive()]
             if not alive:
                 break
             for r in alive:
+                if sig != signal.SIGINT:
+                    r.forced = int(sig)
                 try:
                     os.killpg(r.popen.pid, sig)
                 except ProcessLookupError:
@@ -116,4 +167,4 @@ class Supervisor:
                 os.killpg(r.popen.pid, signal.SIGKILL)
             except ProcessLookupError:
                 pass
-        return {r.spec.name: r.popen.poll() for r in self.running}
+        return {r.spec.name: ProcessEnd(r.spec.name, r.popen.poll(), r.forced) for r in self.running}

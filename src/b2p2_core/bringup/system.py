@@ -3,6 +3,8 @@
 YAML layout::
 
     modes: [sim, teleop, hardware]          # the modes this file knows
+    subnet_modes: [hardware]                 # modes whose DDS discovery is open to the subnet (default:
+                                             # hardware, if known); the others stay on this host (dds.py)
     defaults: {use_sim_time: true}           # ROS parameters given to every node (per mode below)
     mode_defaults:
       sim: {use_sim_time: true}
@@ -77,6 +79,7 @@ class SystemSpec:
     variables: Mapping[str, str] = field(default_factory=dict)
     finally_steps: tuple[ProcessSpec, ...] = ()
     source: str = ""
+    subnet_modes: tuple[str, ...] = ("hardware",)  # modes whose DDS discovery is open to the subnet
 
     def select(self, mode: str, hosts: Sequence[str] = HOSTS,
                conditions: Mapping[str, bool] | None = None) -> list[ProcessSpec]:
@@ -160,7 +163,18 @@ def system_from_mapping(data: Mapping[str, Any], source: str = "") -> SystemSpec
                                   host=str(item.get("host", "robot")), args=_tuple(item.get("args"))))
     variables = {str(k): str(v) for k, v in (data.get("variables") or {}).items()}
     return SystemSpec(modes=modes, processes=tuple(procs), mode_parameters=mode_params, variables=variables,
-                      finally_steps=tuple(finals), source=source)
+                      finally_steps=tuple(finals), source=source, subnet_modes=_subnet_modes(data, modes))
+
+
+def _subnet_modes(data: Mapping[str, Any], modes: tuple[str, ...]) -> tuple[str, ...]:
+    """The ``subnet_modes`` key; absent: ``hardware`` if the file knows that mode."""
+    if "subnet_modes" not in data:
+        return tuple(m for m in ("hardware",) if m in modes)
+    chosen = _tuple(data.get("subnet_modes"))
+    bad = set(chosen) - set(modes)
+    if bad:
+        raise ValueError(f"system file: subnet_modes names unknown modes {sorted(bad)}")
+    return chosen
 
 
 def load_system(path: str | os.PathLike[str]) -> SystemSpec:
