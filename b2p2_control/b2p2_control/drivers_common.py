@@ -25,36 +25,19 @@ def declare(node: Any, name: str, default: Any, description: str, lo: float | No
     return node.declare_parameter(name, default, d).value
 
 
-def run_node(prog: str, doc: str, factory: Callable[[], Any], argv: Sequence[str] | None = None,
-             multithreaded: bool = False) -> int:
-    """argparse --help before rclpy.init, then spin the node until Ctrl-C / shutdown."""
+def run_node(prog: str, doc: str, factory: Callable[[], Any], argv: Sequence[str] | None = None) -> int:
+    """argparse --help before rclpy.init, then :func:`b2p2_control.node_runtime.run_node`
+    (spin until SIGINT / SIGTERM, close the node, clean shutdown)."""
     from rclpy.utilities import remove_ros_args
+
+    from b2p2_control.node_runtime import run_node as run
 
     full = list(sys.argv if argv is None else [prog, *argv])
     args = remove_ros_args(full)
     argparse.ArgumentParser(prog=prog, description=doc.strip().splitlines()[0],
                             epilog="ROS arguments (--ros-args -p name:=value ...) are passed through.",
                             ).parse_args(args[1:])
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
-
-    rclpy.init(args=full)
-    node = None
-    try:
-        node = factory()
-        ex = MultiThreadedExecutor(num_threads=2) if multithreaded else SingleThreadedExecutor()
-        ex.add_node(node)
-        ex.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            close = getattr(node, "close", None)
-            if close:
-                close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run(factory, full)
 
 
 def diag_status(name: str, hardware_id: str, level: int | bytes, message: str, values: dict[str, Any]) -> Any:

@@ -46,13 +46,15 @@ class StopRequest:
 def run_node(factory: Callable[[], Any], args: Sequence[str], *, on_started: Callable[[Any], None] | None = None,
              poll_s: float = 0.05) -> int:
     """Init rclpy with ``args`` (ROS arguments included), build ``factory()``, spin it on a
-    SingleThreadedExecutor in this (main) thread until SIGINT / SIGTERM or an external
+    events executor (rclpy's C++ EventsExecutor: a fraction of the CPU a Python executor
+    spends per callback) in this (main) thread until SIGINT / SIGTERM or an external
     shutdown, then close it cleanly (see the module docstring). ``on_started(node)`` runs
     in this thread before spinning (e.g. to set this thread's scheduling policy).
     ``poll_s``: executor wait timeout, s, hence the longest delay between a signal and the
     start of the shutdown. Returns the exit code (0)."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 
     stop = StopRequest()
@@ -67,7 +69,7 @@ def run_node(factory: Callable[[], Any], args: Sequence[str], *, on_started: Cal
         if node is not None and on_started is not None and not stop.is_set():
             on_started(node)
         if node is not None and not stop.is_set():
-            executor = SingleThreadedExecutor()
+            executor = EventsExecutor()
             executor.add_node(node)
             while not stop.is_set() and rclpy.ok():
                 executor.spin_once(timeout_sec=poll_s)

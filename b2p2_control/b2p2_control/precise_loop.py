@@ -97,6 +97,7 @@ class PreciseLoop:
         self.stats = LoopStats()
         self.stats.nominal = self.period
         self.scheduler = "not started"
+        self.scheduled = threading.Event()  # set once the loop thread knows its scheduling policy
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self.errors = 0
@@ -119,6 +120,7 @@ class PreciseLoop:
 
     def _run(self) -> None:
         self.scheduler = try_realtime(self.realtime_priority)
+        self.scheduled.set()
         self.run()
 
     def run(self, max_ticks: int | None = None) -> None:

@@ -34,6 +34,7 @@ processes:
       world: ${world}
       run_dir: ${run_dir}/devices
       real_time_factor: ${rtf}
+      lockstep: true            # simulated time waits for the drivers, servo and climber (never runs ahead)
     ready_log: "serial device motor_elongation_joint"
     required: true
 

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 import os
+import select
+import struct
 import threading
 import time
 from typing import Any
@@ -29,11 +31,12 @@ from std_srvs.srv import Trigger
 
 from b2p2_core.robot import load_robot
 from b2p2_core.sim.devices import SimDevices
+from b2p2_core.sim.lockstep import LockstepGate
 from b2p2_core.sim.engine import MODE_DISABLED, MODE_HOLD, MODE_POSITION, MODE_VELOCITY, Simulation
 from b2p2_core.sim.params import load_sim_params
 from b2p2_core.sim.sensors import SensorConfig, SimSensors
 from b2p2_core.sim.world import load_world
-from b2p2_msgs.msg import ActuatorCommand, GroundTruth, TensionEvent
+from b2p2_msgs.msg import ActuatorCommand, ClimberState, GroundTruth, TensionEvent, TensionState
 
 DEFAULT_RUN_DIR = "/tmp/b2p2_sim"
 
@@ -77,6 +80,25 @@ class SimNode(Node):
         seed = p("seed", 0, "random seed of the sensor noise", 0, 2**31 - 1)
         self.max_sim_time = p("max_sim_time", 0.0, "s of simulated time after which the node exits; 0 = never", 0.0, 1e9)
         self.diag_period = p("diagnostics_period", 1.0, "s (wall clock) between /diagnostics messages", 0.1, 60.0)
+        self.clock_period = 1.0 / p("clock_rate", 100.0, "Hz (sim time) of /clock: the control stack's finest "
+                                    "period (the servo's 100 Hz); each message wakes every node on sim time",
+                                    1.0, 1000.0)
+        self.lockstep = p("lockstep", False, "hold simulated time while a participant of the control loop lags "
+                          "(see b2p2_core.sim.lockstep): the serial drivers, and the stamps of lockstep_topics")
+        lock_topics = list(p("lockstep_topics", ["actuators/command", "stair_climber/state"],
+                             "topics (header.stamp first) whose stamps report a participant's progress"))
+        # A participant on a timer of period T ticks at the first /clock past its own grid
+        # deadline: up to T + clock period + 2 physics steps behind the simulation, hence the
+        # lags below (100 Hz servo: 10 + 10 + 8.3 ms; 20 Hz climber: 50 + 10 + 8.3 ms).
+        lock_lags = [float(x) for x in p("lockstep_topic_lags", [0.04, 0.09],
+                                         "s (sim) each lockstep_topics publisher may lag: its period + clock "
+                                         "period + 2 physics steps, rounded up")]
+        self.device_lag = p("lockstep_device_lag", 0.04, "s (sim) a serial driver may lag (its 10 ms cycle, "
+                            "same rule)", 0.0, 10.0)
+        lock_timeout = p("lockstep_timeout", 5.0, "s (wall) without progress after which a participant holding "
+                         "the simulation is declared lost (killed or hung) and no longer waited for", 0.1, 3600.0)
+        if len(lock_topics) != len(lock_lags):
+            raise ValueError("lockstep_topics and lockstep_topic_lags need the same length")
 
         if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
             # pybullet's GUI would print "cannot connect to X server" and end the process.
@@ -102,6 +124,7 @@ class SimNode(Node):
             f"{params.solver_iterations} solver iterations, real_time_factor {self.rtf}, direct_io {self.direct_io}")
 
         self.lock = threading.Lock()
+        self._stop = threading.Event()
         self.pending_cmds: list[ActuatorCommand] = []
         self.rerail_requests: list[threading.Event] = []
         self.last_cmd_time = -math.inf
@@ -123,6 +146,21 @@ class SimNode(Node):
         if self.direct_io:
             self.js_pub = self.create_publisher(JointState, "joint_states", 10)
             self.create_subscription(ActuatorCommand, "actuators/command", self._on_cmd, 10)
+        self.gate = LockstepGate(lock_timeout)
+        self._wake_r, self._wake_w = os.pipe()
+        os.set_blocking(self._wake_r, False)
+        os.set_blocking(self._wake_w, False)
+        self._stamps: dict[str, float] = {}  # topic -> newest header.stamp, s (sim)
+        self.lockstep_events = 0
+        if self.lockstep:
+            for topic, lag in zip(lock_topics, lock_lags):
+                self.gate.add(topic, lag)
+                self.create_subscription(_raw_type(topic), topic, self._stamp_callback(topic), 10, raw=True)
+            if self.devices is not None:
+                for name in self.devices.boards:
+                    self.gate.add(f"motor board {name}", self.device_lag)
+                if self.devices.sensor_pty is not None:
+                    self.gate.add("sensor board", self.device_lag)
         self.create_service(Trigger, "sim/rerail", self._on_rerail)
         self.create_service(Trigger, "sim/reset", self._on_reset)
         self.reset_requests: list[threading.Event] = []
@@ -265,6 +303,10 @@ class SimNode(Node):
         elif new_rej or new_nan:
             st.level = DiagnosticStatus.WARN
             st.message = f"{new_rej} motor commands rejected, {new_nan} NaN set-points ignored in the last {d_wall:.1f} s"
+        elif any(part.lost for part in self.gate.participants.values()):
+            st.level = DiagnosticStatus.WARN
+            st.message = "lockstep: not waiting for " + ", ".join(
+                part.name for part in self.gate.participants.values() if part.lost) + " (no progress: lost)"
         elif self.rtf > 0 and rtf < 0.8 * self.rtf:
             st.level = DiagnosticStatus.WARN
             st.message = f"behind real time: achieved real-time factor {rtf:.2f} < target {self.rtf:g}"
@@ -279,30 +321,110 @@ class SimNode(Node):
             "actuator_commands": self.commands, "rejected_commands": rejected,
             "nan_setpoints_ignored": nan, "last_rejection": self.last_rejection,
             "tension_events": self.tension_events, "derailed": derailed, "tipped_over": tipped,
-            "direct_io": self.direct_io}
+            "direct_io": self.direct_io, "lockstep": self.lockstep,
+            "lockstep_held_wall_s": f"{self.gate.held_total(wall):.3f}"}
+        for part in self.gate.participants.values():
+            lag = sim.time - part.progress if part.active else math.nan
+            values[f"lockstep {part.name}"] = (
+                ("lost" if part.lost else "active" if part.active else "not seen") +
+                f", lag {lag * 1e3:.1f} ms, held {part.holds} times / {part.held_for:.2f} s, lost {part.losses} times")
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = stamp(sim.time)
         self.diag_pub.publish(arr)
 
+    def _stamp_callback(self, topic: str):
+        def on_message(data: bytes) -> None:
+            t = _header_stamp(data)
+            if t is None:
+                return
+            with self.lock:
+                if t > self._stamps.get(topic, -math.inf):
+                    self._stamps[topic] = t
+            try:
+                os.write(self._wake_w, b"x")  # wake the physics loop if it is holding
+            except BlockingIOError:
+                pass
+        return on_message
+
+    def _report_progress(self, wall: float) -> None:
+        """Feed the gate: stamps seen on the lockstep topics, serial commands, sensor reads."""
+        gate = self.gate
+        with self.lock:
+            stamps = dict(self._stamps)
+        for topic, t in stamps.items():
+            if gate.report(topic, t, wall):
+                self.get_logger().info(f"lockstep: {topic} publisher back")
+        if self.devices is not None:
+            for name, t in self.devices.last_command_time.items():
+                if gate.report(f"motor board {name}", t, wall):
+                    self.get_logger().info(f"lockstep: motor board {name} driver back")
+            if self.devices.sensor_pty is not None and self.devices.stats.sensor_frames \
+                    and self.devices.sensor_backlog() == 0:
+                if gate.report("sensor board", self.sim.time, wall):
+                    self.get_logger().info("lockstep: sensor board driver back")
+
+    def _hold_until_caught_up(self, next_time: float) -> None:
+        """Lockstep: serve the serial devices and wait while a participant lags (see the gate)."""
+        logged = None
+        while not self._stop.is_set():
+            wall = time.monotonic()
+            self._report_progress(wall)
+            holder, lost = self.gate.holder(next_time, wall)
+            for p in lost:
+                self.lockstep_events += 1
+                self.get_logger().warning(
+                    f"lockstep: {p.name} made no progress for {self.gate.timeout:.1f} s (wall): declared lost, "
+                    f"simulated time goes on without it (its consumers' watchdogs will act)")
+            if holder is None:
+                return
+            if logged is None:
+                logged = holder.name
+            if self.devices is not None:
+                for fd in self.devices.wait_for_boards(0.005, [self._wake_r]):
+                    _drain(fd)
+                self.devices.serve_boards()
+                self._apply_commands()
+            else:
+                _wait_readable(self._wake_r, 0.005)
+            now = time.monotonic()
+            if now >= self._next_diag:
+                self._next_diag = max(self._next_diag + self.diag_period, now)
+                self.publish_diagnostics(now)
+
+    def stop(self) -> None:
+        """Ask the physics loop to end (from a signal handler or another thread)."""
+        self._stop.set()
+        try:
+            os.write(self._wake_w, b"x")
+        except (BlockingIOError, OSError):
+            pass
+
     def run(self) -> None:
-        """The physics loop (main thread) until shutdown."""
+        """The physics loop (main thread) until :meth:`stop` or the context's shutdown."""
         sim = self.sim
         dt = sim.params.time_step
         next_gt = 0.0
         next_js = 0.0
+        next_clock = 0.0
         self._pace_reset = True
         wall0 = sim0 = 0.0
-        next_diag = time.monotonic()
-        while rclpy.ok(context=self.context):
+        self._next_diag = time.monotonic()
+        while not self._stop.is_set() and rclpy.ok(context=self.context):
             if self._pace_reset:
                 wall0, sim0 = time.monotonic(), sim.time
                 self._pace_reset = False
+            if self.lockstep:
+                self._hold_until_caught_up(sim.time + dt)
+                if self._stop.is_set():
+                    break
             self._apply_commands()
             sim.step(1)
             if self.devices is not None:
                 self.devices.poll()
-            self.clock_pub.publish(Clock(clock=stamp(sim.time)))
+            if sim.time + 1e-9 >= next_clock:
+                next_clock = max(next_clock + self.clock_period, sim.time)
+                self.clock_pub.publish(Clock(clock=stamp(sim.time)))
             if sim.pending_events:
                 self.publish_events()
             if sim.time + 1e-9 >= next_gt:
@@ -315,13 +437,13 @@ class SimNode(Node):
                 self.get_logger().info(f"max_sim_time {self.max_sim_time} s reached")
                 break
             now = time.monotonic()
-            if now >= next_diag:
-                next_diag = max(next_diag + self.diag_period, now)
+            if now >= self._next_diag:
+                self._next_diag = max(self._next_diag + self.diag_period, now)
                 self.publish_diagnostics(now)
             if self.rtf > 0:
                 ahead = (sim.time - sim0) / self.rtf - (now - wall0)
                 if ahead > 0:
-                    time.sleep(min(ahead, 0.1))
+                    self._stop.wait(min(ahead, 0.1))
                 else:
                     self.step_overruns += 1
                     if ahead < -0.5:  # cannot keep up: do not try to catch up forever
@@ -331,6 +453,48 @@ class SimNode(Node):
                 time.sleep(0)  # let the executor thread take the GIL
 
     def close(self) -> None:
+        """Release the devices and the physics client (after the executor has stopped)."""
         if self.devices is not None:
             self.devices.close()
         self.sim.close()
+        for fd in (self._wake_r, self._wake_w):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+
+_STAMPED_TYPES = {"actuators/command": ActuatorCommand, "stair_climber/state": ClimberState,
+                  "front_part/state": TensionState}
+
+
+def _raw_type(topic: str) -> Any:
+    """Message type of a lockstep topic (the raw subscription still needs it)."""
+    try:
+        return _STAMPED_TYPES[topic.lstrip("/")]
+    except KeyError:
+        raise ValueError(f"lockstep topic {topic!r}: known are {', '.join(_STAMPED_TYPES)}") from None
+
+
+def _header_stamp(data: bytes) -> float | None:
+    """header.stamp (s) of a serialized message whose first field is a std_msgs/Header."""
+    if len(data) < 12 or data[1] not in (0, 1):
+        return None
+    sec, nsec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
+    return sec + nsec * 1e-9
+
+
+def _drain(fd: int) -> None:
+    try:
+        while os.read(fd, 4096):
+            pass
+    except (BlockingIOError, OSError):
+        pass
+
+
+def _wait_readable(fd: int, timeout: float) -> None:
+    try:
+        if select.select([fd], [], [], timeout)[0]:
+            _drain(fd)
+    except (OSError, ValueError):
+        pass

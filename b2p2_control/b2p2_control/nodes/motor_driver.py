@@ -13,6 +13,11 @@ Position set-points beyond the joint limits of b2p2.yaml (front_joint, elongatio
 clamped (counted: clamped_commands in /diagnostics); NaN/Inf or unknown joints are rejected
 (rejected_commands). No command yet: motors disabled. Commands older than `command_timeout`: tracks at zero
 velocity, the two joints hold (the board watchdog backs this up if the driver dies).
+Timing: with use_sim_time the board cycles run once per `rate` period of simulated time and
+command_timeout / feedback_timeout are simulated seconds (the simulator holds time while the
+driver lags); on the robot they are wall-clock (monotonic) as the boards' own watchdog.
+Serial reply timeouts are always wall-clock: they measure the link. The board threads ask
+for SCHED_FIFO (`realtime_priority`) and log one line if the OS refuses.
 """
 
 from __future__ import annotations
@@ -25,7 +30,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from b2p2_control.control_clock import ControlClock, create_periodic
 from b2p2_control.drivers_common import declare, diag_status, run_node
+from b2p2_control.precise_loop import try_realtime
 from b2p2_core.protocols import motor_board as mb
 from b2p2_core.protocols.motor_link import JointCommand, MotorChannel
 from b2p2_core.robot import load_robot
@@ -60,6 +67,9 @@ class MotorDriver(Node):
         check_id = p("check_identity", True, "refuse a board whose ATI name is not its joint", read_only=True)
         lost_after = p("lost_after", 2, "cycles without a reply (after retries) before a board is declared lost",
                        1, 1000, read_only=True)
+        self.rt_priority = p("realtime_priority", 15, "SCHED_FIFO priority of the board threads, 0 = do not ask "
+                             "(falls back to the normal policy if refused)", 0, 99, read_only=True)
+        self.clock = ControlClock(self)
         if not (len(self.joint_names) == len(ports) == len(cpu)):
             raise ValueError("joint_names, ports and counts_per_unit need the same length")
         self.track_joints = {robot.left_track_joint, robot.right_track_joint}
@@ -79,17 +89,22 @@ class MotorDriver(Node):
         self.pub_status = self.create_publisher(MotorBoardStatus, "motors/status", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._stop = threading.Event()
+        self.fb_time: dict[str, float] = {}   # control-clock time of each board's newest feedback, s
+        self._triggers = {c.name: threading.Event() for c in self.channels}
+        self.schedulers: dict[str, str] = {}
         self.threads = [threading.Thread(target=self._serve, args=(c,), name=f"motor_{c.name}", daemon=True)
                         for c in self.channels]
         for t in self.threads:
             t.start()
-        self.create_timer(1.0 / self.rate, self._publish_joints)
-        self.create_timer(1.0 / self.status_rate, self._publish_status)
+        if self.clock.simulated:  # one cycle of every board per period of simulated time
+            self._cycle_timer = create_periodic(self, 1.0 / self.rate, self._trigger_cycles)
+        self._js_timer = create_periodic(self, 1.0 / self.rate, self._publish_joints)
+        self._status_timer = create_periodic(self, 1.0 / self.status_rate, self._publish_status)
         self.get_logger().info("motor boards: " + ", ".join(f"{c.name}@{c.link.port}" for c in self.channels))
 
     # -- commands --------------------------------------------------------------
     def _on_command(self, msg: ActuatorCommand) -> None:
-        now = time.monotonic()
+        now = self.clock.now()
         with self.lock:
             for m in msg.motors:
                 if m.name not in self.joint_names or m.mode > MotorCommand.MODE_HOLD or \
@@ -126,20 +141,40 @@ class MotorDriver(Node):
         self.stale_warned = False
         return cmd
 
+    def _trigger_cycles(self) -> None:
+        for ev in self._triggers.values():
+            ev.set()
+
     def _serve(self, ch: MotorChannel) -> None:
+        sched = try_realtime(self.rt_priority)
+        self.schedulers[ch.name] = sched
+        if self.rt_priority > 0 and not sched.startswith("SCHED_FIFO") and len(self.schedulers) == 1:
+            self.get_logger().warning(f"board threads: real-time scheduling refused, running {sched} "
+                                      "(grant CAP_SYS_NICE or an rtprio limit for SCHED_FIFO)")
         period = 1.0 / self.rate
         next_t = time.monotonic()
         was_connected = False
+        trigger = self._triggers[ch.name]
         while not self._stop.is_set():
-            now = time.monotonic()
-            ch.cycle(self._command_for(ch.name, now))
+            if self.clock.simulated:
+                if not trigger.wait(0.1):
+                    continue
+                trigger.clear()
+            stamp = ch.fb.stamp
+            ch.cycle(self._command_for(ch.name, self.clock.now()))
             fb = ch.fb
+            if fb.stamp != stamp:
+                self.fb_time[ch.name] = self.clock.now()
             if fb.connected != was_connected:
                 was_connected = fb.connected
                 if fb.connected:
                     self.get_logger().info(f"{ch.name}: board on {ch.link.port} answering")
                 else:
                     self.get_logger().warning(f"{ch.name}: board on {ch.link.port} lost: {fb.last_error}")
+            if self.clock.simulated:
+                if not ch.link.connected:
+                    self._stop.wait(0.02)
+                continue
             next_t += period
             delay = next_t - time.monotonic()
             if delay < -period:
@@ -151,12 +186,13 @@ class MotorDriver(Node):
 
     # -- publishing --------------------------------------------------------------
     def _publish_joints(self) -> None:
-        now = time.monotonic()
+        now = self.clock.now()
         js = JointState()
         js.header.stamp = self.get_clock().now().to_msg()
         for ch in self.channels:
             fb = ch.snapshot()
-            if not fb.connected or now - fb.stamp > self.feedback_timeout or not math.isfinite(fb.position):
+            if not fb.connected or now - self.fb_time.get(ch.name, -math.inf) > self.feedback_timeout \
+                    or not math.isfinite(fb.position):
                 continue
             k = 1.0 / self.radius if ch.name in self.track_joints else 1.0
             js.name.append(ch.name)
@@ -195,13 +231,15 @@ class MotorDriver(Node):
                 "recovered_replies": s.recovered, "overlong_lines": s.overlong,
                 "malformed_replies": ch.malformed_replies, "internal_errors": ch.internal_errors,
                 "reconnects": ch.link.reconnects, "rejected_commands": self.rejected_commands,
-                "clamped_commands": self.clamped_commands}))
+                "clamped_commands": self.clamped_commands, "clock": self.clock.describe(),
+                "scheduler": self.schedulers.get(ch.name, "not started")}))
         st.connected = all(c.fb.connected for c in self.channels)
         self.pub_status.publish(st)
         self.pub_diag.publish(arr)
 
     def close(self) -> None:
         self._stop.set()
+        self._trigger_cycles()
         for t in self.threads:
             t.join(timeout=2.0)
         for c in self.channels:

@@ -13,13 +13,15 @@ and publishes:
   sensor_board/status  b2p2_msgs/SensorBoardStatus and /diagnostics, at `status_rate`.
 Reconnects when the device vanishes and returns (also when `port` is a symlink that is
 re-pointed). Subscribes to joint_states for the elongation l (nose offset).
+Timing: frame_timeout and the frame rate are measured on the control clock (simulated time
+with use_sim_time, else monotonic); the reader thread asks for SCHED_FIFO
+(`realtime_priority`) and logs one line if the OS refuses.
 """
 
 from __future__ import annotations
 
 import math
 import threading
-import time
 from collections import deque
 from pathlib import Path
 
@@ -29,7 +31,9 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState, Range
 
+from b2p2_control.control_clock import ControlClock, create_periodic
 from b2p2_control.drivers_common import declare, diag_status, run_node
+from b2p2_control.precise_loop import try_realtime
 from b2p2_core.protocols import sensor_board as sb
 from b2p2_core.protocols.serial_link import SerialLink
 from b2p2_core.robot import load_robot
@@ -117,11 +121,15 @@ class SensorBoardDriver(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(JointState, "joint_states", self._on_joints, 10)
 
+        self.rt_priority = p("realtime_priority", 15, "SCHED_FIFO priority of the reader thread, 0 = do not ask "
+                             "(falls back to the normal policy if refused)", 0, 99, read_only=True)
+        self.clock = ControlClock(self)
+        self.scheduler = "not started"
         self.decoder = sb.FrameDecoder(self.max_buffer)
         self.link = SerialLink(self.port, self.baud, read_timeout=0.02, reconnect_period=self.reconnect_period)
         self.lock = threading.Lock()
         self.frame_times: deque[float] = deque(maxlen=1000)
-        self.last_frame = 0.0
+        self.last_frame = -math.inf
         self.last_flags = 0
         self.last_servo = math.nan
         self.warned_missing = False
@@ -129,11 +137,15 @@ class SensorBoardDriver(Node):
         self._stop = threading.Event()
         self.thread = threading.Thread(target=self._reader, name="sensor_board_reader", daemon=True)
         self.thread.start()
-        self.create_timer(1.0 / self.status_rate, self._publish_status)
+        self._status_timer = create_periodic(self, 1.0 / self.status_rate, self._publish_status)
         self.get_logger().info(f"sensor board on {self.port} at {self.baud} baud")
 
     # -- serial thread -------------------------------------------------------------
     def _reader(self) -> None:
+        self.scheduler = try_realtime(self.rt_priority)
+        if self.rt_priority > 0 and not self.scheduler.startswith("SCHED_FIFO"):
+            self.get_logger().warning(f"reader thread: real-time scheduling refused, running {self.scheduler} "
+                                      "(grant CAP_SYS_NICE or an rtprio limit for SCHED_FIFO)")
         while not self._stop.is_set():
             if not self.link.connected:
                 was = self.link.opens
@@ -206,7 +218,7 @@ class SensorBoardDriver(Node):
         return m
 
     def _publish_frame(self, f: sb.SensorFrame) -> None:
-        now = time.monotonic()
+        now = self.clock.now()
         self.frame_times.append(now)
         self.last_frame = now
         self.last_flags = f.flags
@@ -246,7 +258,7 @@ class SensorBoardDriver(Node):
             self.get_logger().warning(f"sensor board: {w}", throttle_duration_sec=5.0)
 
     def _publish_status(self) -> None:
-        now = time.monotonic()
+        now = self.clock.now()
         with self.lock:
             s = self.decoder.stats.as_dict()
         alive = self.link.connected and now - self.last_frame < self.frame_timeout
@@ -280,7 +292,8 @@ class SensorBoardDriver(Node):
                       ir_outliers=self.conv.outliers, ir_invalid=self.conv.invalid_readings,
                       nose_distance_invalid=self.conv.nose_distance_invalid,
                       publish_errors=self.publish_errors, port=self.port, baud_rate=self.baud,
-                      servo_angle=self.last_servo, flags=hex(self.last_flags))
+                      servo_angle=self.last_servo, flags=hex(self.last_flags), clock=self.clock.describe(),
+                      scheduler=self.scheduler)
         arr = DiagnosticArray()
         arr.header.stamp = m.header.stamp
         arr.status = [diag_status(f"{self.get_name()}: sensor board", self.port, level, msg, values)]

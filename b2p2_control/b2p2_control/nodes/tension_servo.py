@@ -20,7 +20,6 @@ import math
 import re
 import sys
 import threading
-import time
 from typing import Any
 
 EPILOG = ("Example: tension_servo --ros-args -p rate_hz:=100.0 -p initial_mode:=relaxed "
@@ -82,6 +81,16 @@ def _on_started(node: "TensionServoNode") -> None:
     from b2p2_control.precise_loop import try_realtime
 
     node.executor_scheduler = try_realtime(int(node.get_parameter("executor_priority").value))
+    loop = node._loop
+    if loop is not None:
+        loop.scheduled.wait(2.0)
+    policies = {"executor": node.executor_scheduler, "control loop": loop.scheduler if loop else "rclpy timer"}
+    refused = {k: v for k, v in policies.items() if "refused" in v}
+    if refused:
+        node.get_logger().warning("real-time scheduling refused: " + "; ".join(f"{k} {v}" for k, v in refused.items())
+                                  + " (grant CAP_SYS_NICE or an rtprio limit for SCHED_FIFO)")
+    else:
+        node.get_logger().info("scheduling: " + "; ".join(f"{k} {v}" for k, v in policies.items()))
     # Objects created at start-up (modules, the node) never become garbage: keep them out
     # of the cyclic collector, whose full passes would otherwise pause the loop thread.
     gc.collect()
@@ -139,22 +148,31 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         self.executor_scheduler = "not set"
         period = 1.0 / self.get_parameter("rate_hz").value
         self.loop_kind = self.get_parameter("loop").value
+        from b2p2_control.control_clock import ControlClock, create_periodic
         from b2p2_control.precise_loop import LoopStats, PreciseLoop
+
+        # In simulation the loop ticks on simulated time (an rclpy timer on the /clock-driven
+        # clock) and every watchdog age is simulated seconds: the simulator holds time while
+        # this node lags, so load slows the run down and never changes it.
+        self.clock = ControlClock(self)
+        if self.clock.simulated and self.loop_kind != "timer":
+            self.get_logger().info("use_sim_time: the control loop runs on a timer of simulated time")
+            self.loop_kind = "timer"
 
         if self.loop_kind == "timer":
             self._loop = None
             self._timer_stats = LoopStats()
             self._timer_stats.nominal = period
             self._timer_last: float | None = None
-            self._timer = self.create_timer(period, self._on_timer, callback_group=MutuallyExclusiveCallbackGroup())
+            self._timer = create_periodic(self, period, self._on_timer)
         else:
             self._loop = PreciseLoop(period, self._tick, realtime_priority=self.get_parameter("realtime_priority").value,
                                      name="tension_servo_loop")
             self._loop.start()
-        self.create_timer(self.get_parameter("diagnostics_period").value, self._publish_diagnostics,
-                          callback_group=MutuallyExclusiveCallbackGroup())
+        self._diag_timer = create_periodic(self, self.get_parameter("diagnostics_period").value,
+                                           self._publish_diagnostics)
         self.get_logger().info(
-            f"tension servo at {1.0 / period:.0f} Hz ({self.loop_kind} loop), mode "
+            f"tension servo at {1.0 / period:.0f} Hz ({self.loop_kind} loop, {self.clock.describe()}), mode "
             f"{'tensioned' if self.servo.mode == S.MODE_TENSIONED else 'relaxed'}, perimeter in "
             f"[{self.robot.track_min_length:.4f}, {self.robot.track_max_length:.4f}] m")
 
@@ -220,7 +238,7 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
             if self._loop is not None:
                 self._loop.set_period(cfg.period)
             else:
-                self._timer.timer_period_ns = int(cfg.period * 1e9)
+                self._timer.period = cfg.period
                 self._timer_stats.nominal = cfg.period
         return SetParametersResult(successful=True)
 
@@ -244,7 +262,7 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
                                elongation=float(msg.elongation), theta_rate=float(msg.theta_rate),
                                elongation_rate=float(msg.elongation_rate), source=str(msg.source))
         with self._lock:
-            ok = self.servo.command(cmd, time.monotonic())
+            ok = self.servo.command(cmd, self.clock.now())
         if not ok:
             self.get_logger().warning(f"rejected front_part/command from '{msg.source}': mode {msg.mode}, "
                                       f"type {msg.command_type}, theta {msg.theta}, l {msg.elongation}, "
@@ -253,7 +271,7 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
 
     def _on_twist(self, msg) -> None:
         with self._lock:
-            ok = self.servo.velocity(float(msg.linear.x), float(msg.angular.z), time.monotonic())
+            ok = self.servo.velocity(float(msg.linear.x), float(msg.angular.z), self.clock.now())
         if not ok:
             self.get_logger().warning("rejected cmd_vel with non-finite values", throttle_duration_sec=2.0)
 
@@ -273,7 +291,7 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
             if len(self._ages) > 1000:
                 del self._ages[:500]
         with self._lock:
-            ok = self.servo.feedback(theta, el, time.monotonic())
+            ok = self.servo.feedback(theta, el, self.clock.now())
         if not ok:
             self.get_logger().warning("rejected joint_states with non-finite front/elongation positions",
                                       throttle_duration_sec=2.0)
@@ -290,7 +308,7 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
 
     # ----------------------------------------------------------------- the loop
     def _on_timer(self) -> None:
-        now = time.monotonic()
+        now = self.clock.now()
         if self._timer_last is not None:
             self._timer_stats.record(now - self._timer_last, 0.0)
         self._timer_last = now

@@ -38,16 +38,31 @@ def main(argv: Sequence[str] | None = None) -> int:
                                    ("direct_io", ns.direct_io), ("run_dir", ns.run_dir), ("mass_model", ns.mass_model))
                  if v is not None}
 
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    import signal
     import threading
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
 
     # The options win over parameter files: they go last, as -p overrides.
     extra: list[str] = []
     for k, v in overrides.items():
         extra += ["-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}"]
-    rclpy.init(args=full + (["--ros-args", *extra] if extra else []))
+    # Our own SIGINT / SIGTERM handling: the signal only asks the physics loop to stop; the
+    # executor, the node, pybullet and the context are then closed in order by this thread
+    # (rclpy's handler would shut the context down under a running publish or spin).
+    stop = threading.Event()
     node = None
+
+    def on_signal(_signum: int, _frame: object) -> None:
+        stop.set()
+        if node is not None:
+            node.stop()
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=full + (["--ros-args", *extra] if extra else []), signal_handler_options=SignalHandlerOptions.NO)
     ex = None
     spin = None
     try:
@@ -58,24 +73,43 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (ValueError, FileNotFoundError, KeyError) as exc:  # bad world / physics file / mass model
             print(f"sim: cannot start: {exc}", file=sys.stderr)
             return 2
-        ex = SingleThreadedExecutor()
+        if stop.is_set():
+            return 0
+        ex = EventsExecutor()
         ex.add_node(node)
-        spin = threading.Thread(target=ex.spin, name="executor", daemon=True)
+        spin = threading.Thread(target=_spin, args=(ex, stop), name="executor", daemon=True)
         spin.start()
         node.run()
-    except (KeyboardInterrupt, ExternalShutdownException):
+        if stop.is_set():
+            node.get_logger().info("stop requested: shutting down")
+    except ExternalShutdownException:
         pass
     finally:
+        stop.set()
+        if ex is not None:
+            ex.wake()
+        if spin is not None:
+            spin.join(timeout=5.0)
         if ex is not None:
             ex.shutdown(timeout_sec=2.0)
-        if spin is not None:
-            spin.join(timeout=2.0)
         if node is not None:
             node.close()
             node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return 0
+
+
+def _spin(ex, stop) -> None:
+    """The executor's thread: callbacks until ``stop`` (checked every 0.1 s)."""
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        while not stop.is_set():
+            ex.spin_once(timeout_sec=0.1)
+    except ExternalShutdownException:
+        pass
 
 
 if __name__ == "__main__":

@@ -18,8 +18,10 @@ faults (FAULT_DERAILED when the tension monitor says so) are written into the bo
 from __future__ import annotations
 
 import errno
-import select
+import fcntl
 import os
+import select
+import struct
 import termios
 import tty
 from dataclasses import dataclass, field
@@ -126,6 +128,8 @@ class SimDevices:
                 self.boards[name] = (Pty(self._link(f"motor_{name}")), mb.MotorBoardEmulator(name, clock=lambda: sim.time))
         self._applied: dict[str, tuple[bool, int, int, int]] = {}
         self._masters = [pty.master for pty, _ in self.boards.values()]
+        #: simulated time (s) at which each board last received a command from a driver
+        self.last_command_time: dict[str, float] = {}
         if self.run_dir is not None:
             self.write_manifest()
 
@@ -178,6 +182,35 @@ class SimDevices:
             return pos * r.pulley_radius, vel * r.pulley_radius  # belt travel at the drive pulley, m
         return pos, vel
 
+    def sensor_backlog(self) -> int:
+        """Bytes written to the sensor board's device that no driver has read yet (0 when
+        the driver is caught up, or when there is no sensor board)."""
+        if self.sensor_pty is None:
+            return 0
+        try:
+            raw = fcntl.ioctl(self.sensor_pty.slave, termios.FIONREAD, b"\0\0\0\0")
+        except OSError:
+            return 0
+        return int(struct.unpack("i", raw)[0])
+
+    def wait_for_boards(self, timeout: float, wake_fds: list[int] | None = None) -> list[int]:
+        """Block up to ``timeout`` s (wall) until a driver writes to a board or one of
+        ``wake_fds`` is readable; returns the readable ``wake_fds``."""
+        fds = self._masters + list(wake_fds or [])
+        if not fds:
+            return []
+        try:
+            ready = select.select(fds, [], [], max(0.0, timeout))[0]
+        except (OSError, ValueError):
+            return []
+        return [fd for fd in ready if fd in (wake_fds or [])]
+
+    def serve_boards(self) -> None:
+        """Answer the drivers' pending board commands without advancing anything (used while
+        simulated time is held: the drivers' serial exchanges go on)."""
+        if self.boards:
+            self._serve_boards()
+
     def _serve_boards(self) -> None:
         sim = self.sim
         derailed = sim.tension.derailed
@@ -200,6 +233,7 @@ class SimDevices:
                     reply = board.feed(data)
                     if reply:
                         pty.write(reply)
+                        self.last_command_time[name] = sim.time
                     self.stats.motor_commands[name] = st.commands
             board.check_watchdog()
             key = (st.enabled, st.mode, st.setpoint, st.velocity_limit)
