@@ -9,7 +9,10 @@ stair_climber:
     ir_max: 0.80               # m: beyond (or +inf): nothing ahead
     distance_reference: nose   # ir/distance from the nose (sensor_board_driver default) or 'sensor'
     weights_file: ""           # empty: the shipped config/climber_weights.yaml
-    done_time: 1.5             # s level at the top before DONE
+    done_distance: 0.50        # m of odometry level with nothing ahead, after the last step was seen, before DONE
+    done_inclination_deg: 3.0  # deg: |inclination| below this is level
+    min_climb_height: 0.05     # m: height estimate (odometry x sin inclination) needed for DONE
+    top_timeout: 10.0          # s level after climbing without the top confirmed: FAULT, tracks stopped
     stall_time: 6.0            # s pitched, inclination and distance inside their bands: jammed, disengage; 0 = off
     stall_band_deg: 2.0        # deg
     stall_distance: 0.05       # m

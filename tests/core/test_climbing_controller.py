@@ -1,68 +1,232 @@
-"""The climber's runtime logic (ClimberCore, the stair_climber node's core): the stall detector."""
+"""The climber's runtime logic (ClimberCore, the stair_climber node's core): the stall detector,
+the mass-transfer count, and the top (DONE) declared only on the climber's own evidence.
+
+The false tops are the ones seen in full-system runs on the default stair (10 x 0.20 x 0.25):
+the robot pitched up and fell back at the first riser several times, then lay level at the
+bottom, and the climber said DONE. Each is driven here through ClimberCore at the node's 20 Hz.
+"""
 
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 from b2p2_core.climbing.artifact import default_weights_path, load_weights
-from b2p2_core.climbing.controller import FAULT, ClimberConfig, ClimberCore
+from b2p2_core.climbing.controller import DONE, FAULT, INTERMEDIATE, LAST_STEP, ClimberConfig, ClimberCore
+
+DT = 0.05  # s, the node's 20 Hz
+SPEED = 0.20  # m/s of belt travel while the tracks drive
+STAIR_ANGLE = math.atan2(0.20, 0.25)  # rad, 38.7 deg: the default stair's slope
+FLIGHT = math.hypot(0.20, 0.25)  # m of travel along the slope per step
 
 
-def _engaged(**cfg) -> ClimberCore:
-    w, spec, _ = load_weights(default_weights_path())
-    core = ClimberCore(w, spec, ClimberConfig(**cfg))
-    _feed(core, 0.0, 0.0)
-    ok, why = core.request(True, "test", 0.0)
-    assert ok, why
-    return core
+class Rig:
+    """A ClimberCore fed synthetic sensors at 20 Hz: chassis inclination beta (theta = 0, so
+    gamma = beta), ir/distance and the track odometry, which advances by ``rate`` m/s."""
+
+    def __init__(self, **cfg: float) -> None:
+        w, spec, _ = load_weights(default_weights_path())
+        self.core = ClimberCore(w, spec, ClimberConfig(**cfg))
+        self.t = 0.0
+        self.s = 0.0  # m, belt travel
+        self.outputs = []
+        self._feed(0.0, 0.6)
+        ok, why = self.core.request(True, "test", 0.0)
+        assert ok, why
+
+    def _feed(self, beta: float, distance: float) -> None:
+        c, t = self.core, self.t
+        c.on_distance(distance, t)
+        c.on_front(beta, t)
+        c.on_chassis(beta, t)
+        c.on_joints(0.0, 0.095, t)
+        c.on_tracks(self.s, self.s, t)
+
+    def run(self, duration: float, beta: Callable[[float], float], distance: Callable[[float], float],
+            rate: float = SPEED):
+        """``duration`` s with beta(u) and distance(u), u the time (s) since this segment began.
+        Returns the first disengaged output, or None while the climber stays engaged."""
+        t0 = self.t
+        while self.t < t0 + duration - 1e-9:
+            self.t += DT
+            self.s += rate * DT
+            self._feed(beta(self.t - t0), distance(self.t - t0))
+            out = self.core.step(self.t)
+            self.outputs.append(out)
+            if not out.engaged:
+                return out
+        return None
+
+    def states(self) -> set[int]:
+        return {o.state for o in self.outputs}
 
 
-def _feed(core: ClimberCore, beta: float, now: float, distance: float = 0.4) -> None:
-    core.on_distance(distance, now)
-    core.on_front(beta, now)  # theta = 0: beta = gamma
-    core.on_chassis(beta, now)
-    core.on_joints(0.0, 0.095, now)
+def _ramp(a: float, b: float, duration: float) -> Callable[[float], float]:
+    return lambda u: a + (b - a) * min(u / duration, 1.0)
 
 
-def _run(core: ClimberCore, beta_of_t, until: float, dt: float = 0.05, distance_of_t=lambda t: 0.4):
-    """Steps the core at 20 Hz; returns the first disengaged output and its time, or (None, until)."""
-    t = 0.0
-    while t < until:
-        t += dt
-        _feed(core, beta_of_t(t), t, distance_of_t(t))
-        out = core.step(t)
-        if not out.engaged:
-            return out, t
-    return None, until
+def _const(v: float) -> Callable[[float], float]:
+    return lambda u: v
 
+
+def _pitch_up_and_fall_back(rig: Rig, cycles: int, ahead_while_pitched: float = 0.30,
+                            rate: float = SPEED) -> None:
+    """At the first riser: drive level up to it, hook and pitch up to 40 deg (the range finders
+    see the next riser ``ahead_while_pitched`` m ahead), fall back to level. The tracks drive
+    at ``rate`` m/s the whole time. The climber must not disengage meanwhile."""
+    for _ in range(cycles):
+        assert rig.run(1.0, _const(0.0), _ramp(0.25, 0.05, 1.0), rate) is None
+        assert rig.run(2.0, _ramp(0.0, math.radians(40.0), 2.0), _const(ahead_while_pitched), rate) is None
+        assert rig.run(0.4, _ramp(math.radians(40.0), 0.0, 0.4), _const(0.05), rate) is None
+
+
+def _lie_level(rig: Rig, distance: float, rate: float = SPEED):
+    """Level after the fall-backs for up to 30 s: the climber must fail safe (FAULT, tracks
+    stopped) top_timeout (10 s) after the chassis went level, never say DONE."""
+    t_level = rig.t
+    out = rig.run(30.0, _const(0.0), _const(distance), rate)
+    assert DONE not in rig.states(), rig.outputs[-1]
+    assert out is not None and out.state == FAULT and out.reason.startswith("top not confirmed"), out
+    assert out.stop and out.speed == 0.0 and not out.publish_command
+    assert 10.0 - 0.2 <= rig.t - t_level <= 10.0 + 2 * DT  # level since the end of the last fall-back
+    return out
+
+
+# -- the false tops ----------------------------------------------------------------------
+
+def test_level_at_the_bottom_with_the_riser_too_close_is_not_the_top():
+    """(i) After 4 pitch-ups at the first riser the robot lies level at its foot, nose against the
+    riser: the driver says -inf (too close), the tracks spin. -inf is an obstacle at the nose."""
+    rig = Rig()
+    _pitch_up_and_fall_back(rig, 4)
+    fell_back = len(rig.outputs) - 1
+    out = _lie_level(rig, -math.inf)
+    assert rig.outputs[-2].distance_input < rig.core.config.ir_max  # the network sees the riser
+    # the pitch-ups with the tracks driving fool the height estimate and the transfer count alone
+    assert rig.outputs[fell_back].height >= rig.core.config.min_climb_height
+    assert rig.outputs[fell_back].steps_climbed == 4
+    assert "obstacle ahead (too close: -inf)" in out.reason
+
+
+def test_level_at_the_bottom_with_nothing_in_range_is_not_the_top():
+    """(ii) The same, then the robot lies back from the stair: nothing in range (+inf), the
+    tracks drive. The last step was never seen from the stair: the range finders saw the next
+    riser at every pitch-up."""
+    rig = Rig()
+    _pitch_up_and_fall_back(rig, 4)
+    out = _lie_level(rig, math.inf)
+    assert "the last step was not seen from the stair" in out.reason
+
+
+def test_pitching_without_net_progress_is_not_a_climb():
+    """(iii-a) Pitch-ups and fall-backs with the odometry standing still (no net progress), even
+    with nothing in range at every pitch-up, then level with nothing ahead."""
+    rig = Rig()
+    _pitch_up_and_fall_back(rig, 4, ahead_while_pitched=math.inf, rate=0.0)
+    out = _lie_level(rig, math.inf, rate=0.0)
+    assert "height estimate 0.00 m < min_climb_height" in out.reason
+
+
+def test_a_robot_that_slid_back_is_not_at_the_top():
+    """(iii-b) Pitch-ups with nothing in range, then the robot slides back down with the tracks
+    back-driven (odometry going backwards while pitched: the height estimate returns to ~0) and
+    lies level with nothing in range while the odometry keeps going back."""
+    rig = Rig()
+    _pitch_up_and_fall_back(rig, 3, ahead_while_pitched=math.inf)
+    assert rig.run(2.0, _ramp(0.0, math.radians(40.0), 2.0), _const(math.inf)) is None
+    pitched = len(rig.outputs) - 1
+    assert rig.run(2.0, _ramp(math.radians(40.0), math.radians(4.0), 2.0), _const(math.inf), rate=-SPEED) is None
+    slid = len(rig.outputs) - 1
+    out = _lie_level(rig, math.inf, rate=-0.05)
+    assert "level with nothing ahead over -" in out.reason  # net travel backwards
+    assert rig.outputs[slid].height < rig.outputs[pitched].height - 0.1
+
+
+# -- the true top -------------------------------------------------------------------------
+
+def _climb_default_stair(rig: Rig, steps: int = 10) -> None:
+    """A synthetic climb of ``steps`` x (0.20 x 0.25): the hook at the first riser, then the
+    chassis at the stair's 38.7 deg with one mass transfer per step (the pitch rises 8 deg as
+    the front reaches over the next nosing and drops back), the range to the next riser running
+    down at every step; from the last step on, nothing in range. Ends pitched 8 deg above the
+    stair angle on the last step, before its mass transfer (onto the landing)."""
+    per = FLIGHT / SPEED  # s per step
+
+    def beta(u: float) -> float:
+        k, f = divmod(min(u / per, steps - 1e-9), 1.0)
+        bump = 8.0 * f / 0.85 if f < 0.85 or k >= steps - 1 else 8.0 * (1.0 - f) / 0.15
+        return STAIR_ANGLE + math.radians(min(bump, 8.0))
+
+    def distance(u: float) -> float:
+        k, f = divmod(min(u / per, steps - 1e-9), 1.0)
+        return math.inf if k >= steps - 1 else 0.35 - 0.30 * f
+
+    assert rig.run(2.0, _const(0.0), _ramp(0.45, 0.05, 2.0)) is None
+    assert rig.run(1.5, _ramp(0.0, STAIR_ANGLE, 1.5), _const(0.30)) is None
+    assert rig.run(steps * per, beta, distance) is None
+    assert rig.outputs[-1].state == LAST_STEP
+
+
+def test_a_climb_of_the_default_stair_ends_done_at_the_top():
+    rig = Rig()
+    _climb_default_stair(rig)
+    # the last mass transfer onto the landing, then level with nothing ahead
+    assert rig.run(0.5, _ramp(STAIR_ANGLE + math.radians(8.0), 0.0, 0.5), _const(math.inf)) is None
+    s_level = rig.s
+    out = rig.run(10.0, _const(0.0), _const(math.inf))
+    assert out is not None and out.state == DONE, rig.outputs[-1]
+    assert out.stop and out.speed == 0.0 and not out.publish_command
+    assert out.reason.startswith("done: at the top")
+    cfg = rig.core.config
+    assert cfg.done_distance - 1e-9 <= out.top_travel <= cfg.done_distance + SPEED * DT + 1e-9
+    assert cfg.done_distance - 1e-9 <= rig.s - s_level <= cfg.done_distance + 2 * SPEED * DT
+    assert 1.95 <= out.height <= 2.4  # 10 x 0.20 m, and a little more from the hook and the transfers
+    assert out.steps_climbed == 10
+    assert FAULT not in rig.states()
+
+
+def test_level_on_the_landing_but_a_riser_ahead_keeps_climbing():
+    """A level landing with the next riser in range is not the top: no DONE, and no fault
+    while the robot drives towards it (within top_timeout)."""
+    rig = Rig()
+    _climb_default_stair(rig, steps=3)
+    assert rig.run(0.5, _ramp(STAIR_ANGLE + math.radians(8.0), 0.0, 0.5), _const(0.7)) is None
+    assert rig.run(3.0, _const(0.0), _ramp(0.7, 0.1, 3.0)) is None
+    assert rig.outputs[-1].state == INTERMEDIATE and DONE not in rig.states()
+
+
+def test_one_drop_of_the_pitch_is_one_mass_transfer():
+    rig = Rig()
+    assert rig.run(1.0, _ramp(0.0, math.radians(45.0), 1.0), _const(0.3)) is None
+    assert rig.run(0.5, _ramp(math.radians(45.0), 0.0, 0.5), _const(0.3)) is None
+    assert rig.core.steps == 1  # a 45 deg drop, not seven 6 deg ones
+
+
+# -- the stall detector -------------------------------------------------------------------
 
 def test_a_jammed_robot_disengages_after_stall_time():
-    core = _engaged()
-    out, t = _run(core, lambda t: math.radians(53.4 + 0.3 * math.sin(7 * t)), 30.0)
+    rig = Rig()
+    out = rig.run(30.0, lambda u: math.radians(53.4 + 0.3 * math.sin(7 * u)), _const(0.4))
     assert out is not None and out.state == FAULT and "stalled" in out.reason, out
     assert out.stop and out.speed == 0.0
-    assert 6.0 <= t <= 6.2
-    assert core.counters["stalls"] == 1
+    assert 6.0 <= rig.t <= 6.2
+    assert rig.core.counters["stalls"] == 1
 
 
 def test_climbing_pitch_swings_and_level_driving_never_stall():
     # a climb: the pitch swings by 12 deg every 2.5 s (one mass transfer per step)
-    core = _engaged()
-    out, _ = _run(core, lambda t: math.radians(30.0 + 6.0 * math.sin(2 * math.pi * t / 2.5)), 60.0)
-    assert out is None
+    rig = Rig()
+    assert rig.run(60.0, lambda u: math.radians(30.0 + 6.0 * math.sin(2 * math.pi * u / 2.5)), _const(0.4)) is None
     # a stair whose nosings the chassis spans: the pitch stays at the stair angle, the range
     # to the next riser runs down and jumps back at every step (0.25 m run at ~0.17 m/s)
-    core = _engaged()
-    out, _ = _run(core, lambda t: math.radians(33.7), 60.0, distance_of_t=lambda t: 0.45 - 0.17 * (t % 1.5))
-    assert out is None
+    rig = Rig()
+    assert rig.run(60.0, _const(math.radians(33.7)), lambda u: 0.45 - 0.17 * (u % 1.5)) is None
     # level on a long landing or the approach: no stall detection below hook_inclination
-    core = _engaged()
-    out, _ = _run(core, lambda t: math.radians(1.0), 60.0)
-    assert out is None
-    assert core.counters["stalls"] == 0
+    rig = Rig()
+    assert rig.run(60.0, _const(math.radians(1.0)), _const(0.4)) is None
+    assert rig.core.counters["stalls"] == 0
 
 
 def test_stall_time_zero_disables_the_detector():
-    core = _engaged(stall_time=0.0)
-    out, _ = _run(core, lambda t: math.radians(40.0), 30.0)
-    assert out is None
+    rig = Rig(stall_time=0.0)
+    assert rig.run(30.0, _const(math.radians(40.0)), _const(0.4)) is None

@@ -1,9 +1,12 @@
 """The real stair_climber node over DDS, fed synthetic sensor topics.
 
-Engage refused without sensors, engage, relaxed-mode theta commands at a fixed rate equal
-to the network's output, cmd_vel while engaged, and the safety disengagements: stale
-ir/distance, inclination beyond the tip-over margin, operator override; disengage by
-service.
+Engage refused without sensors (the track odometry too), engage, relaxed-mode theta
+commands at a fixed rate equal to the network's output, cmd_vel while engaged, and the
+safety disengagements: stale ir/distance, inclination beyond the tip-over margin, operator
+override; disengage by service. The track joints of joint_states become the odometry on
+/diagnostics, and the top is declared on that evidence only: a robot level with the riser
+too close (-inf) after pitching up fails safe, one that climbed and drives level with
+nothing ahead is DONE.
 """
 
 from __future__ import annotations
@@ -32,6 +35,10 @@ def test_help_exits_quickly():
         assert time.monotonic() - t0 < 20.0
 
 
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
 def _quat_for_inclination(phi: float):
     from geometry_msgs.msg import Quaternion
 
@@ -42,18 +49,24 @@ def _quat_for_inclination(phi: float):
 def test_stair_climber_over_dds(processes):
     from b2p2_msgs.msg import ClimberState, FrontPartCommand
     from b2p2_msgs.srv import EngageClimber
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Twist
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import Imu, JointState, Range
 
     from b2p2_core.climbing.artifact import default_weights_path, load_weights
-    from b2p2_core.climbing.controller import FAULT, ClimberConfig, ClimberCore
+    from b2p2_core.climbing.controller import DONE, FAULT, ClimberConfig, ClimberCore
+    from b2p2_core.robot import load_robot
 
+    robot = load_robot()
     cfg = ROOT / "b2p2_control" / "config" / "stair_climber.yaml"
-    proc = processes.start([executable("b2p2_control", "stair_climber"), "--ros-args", "--params-file", str(cfg)],
-                           name="stair_climber")
-    feed = {"distance": 0.25, "gamma": 0.0, "chassis": 0.0, "theta": 0.0, "l": 0.095, "range_on": True}
-    got = {"cmd": [], "vel": [], "state": []}
+    # top_timeout shortened from the YAML's 10 s (still above done_distance / forward_speed = 2.5 s):
+    # the fail-safe at a false top comes sooner
+    proc = processes.start([executable("b2p2_control", "stair_climber"), "--ros-args", "--params-file", str(cfg),
+                            "-p", "top_timeout:=4.0"], name="stair_climber")
+    feed = {"distance": 0.25, "gamma": 0.0, "chassis": 0.0, "theta": 0.0, "l": 0.095, "range_on": True,
+            "tracks_on": False, "track": 0.0, "track_rate": 0.0}  # track: rad of the drive pulleys
+    got = {"cmd": [], "vel": [], "state": [], "diag": []}
     with spinning_node("climber_test") as (node, spin):
         pubs = {
             "range": node.create_publisher(Range, "ir/distance", qos_profile_sensor_data),
@@ -66,6 +79,8 @@ def test_stair_climber_over_dds(processes):
                                  lambda m: got["cmd"].append(m) if m.source == "stair_climber" else None, 10)
         node.create_subscription(Twist, "cmd_vel", lambda m: got["vel"].append(m), 10)
         node.create_subscription(ClimberState, "stair_climber/state", lambda m: got["state"].append(m), 10)
+        node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: got["diag"].extend(
+            {kv.key: kv.value for kv in st.values} for st in m.status if st.name == "stair_climber: climb"), 10)
         cli = node.create_client(EngageClimber, "stair_climber/engage")
 
         def publish():
@@ -74,7 +89,12 @@ def test_stair_climber_over_dds(processes):
                 pubs["range"].publish(r)
             for key, pub in (("chassis", pubs["chassis"]), ("gamma", pubs["front"])):
                 m = Imu(); m.orientation = _quat_for_inclination(feed[key]); pub.publish(m)
-            j = JointState(); j.name = ["front_joint", "elongation_joint"]; j.position = [feed["theta"], feed["l"]]
+            names, pos = ["front_joint", "elongation_joint"], [feed["theta"], feed["l"]]
+            if feed["tracks_on"]:
+                feed["track"] += feed["track_rate"] * 0.02
+                names += [robot.left_track_joint, robot.right_track_joint]
+                pos += [feed["track"], feed["track"]]
+            j = JointState(); j.name = names; j.position = pos
             pubs["joints"].publish(j)
 
         node.create_timer(0.02, publish)
@@ -88,11 +108,13 @@ def test_stair_climber_over_dds(processes):
         def last_state():
             return got["state"][-1] if got["state"] else None
 
-        # 1. engage: the inputs flow, commands come at the fixed rate
+        # 1. engage: the inputs flow (refused until the track odometry does), commands come at the fixed rate
         wait_for(lambda: last_state() is not None and math.isfinite(last_state().distance_input)
                  and math.isfinite(last_state().inclination_input), 15, spin, "the climber sees the sensors")
         res = call(True)
-        assert res.success, res.message
+        assert not res.success and "stale joint_states track odometry" in res.message, res.message
+        feed["tracks_on"] = True
+        wait_for(lambda: call(True).success, 10, spin, "engage with the track odometry")
         got["cmd"].clear()
         wait_for(lambda: len(got["cmd"]) >= 10, 10, spin, "10 theta commands")
         c = got["cmd"][-1]
@@ -101,12 +123,12 @@ def test_stair_climber_over_dds(processes):
         w, spec, _ = load_weights(default_weights_path())
         core = ClimberCore(w, spec, ClimberConfig())
         core.on_distance(feed["distance"], 0.0); core.on_front(feed["gamma"], 0.0)
-        core.on_chassis(0.0, 0.0); core.on_joints(feed["theta"], feed["l"], 0.0)
+        core.on_chassis(0.0, 0.0); core.on_joints(feed["theta"], feed["l"], 0.0); core.on_tracks(0.0, 0.0, 0.0)
         core.request(True, "t", 0.0)
         expect = core.step(0.0)
         assert c.theta == pytest.approx(expect.theta, abs=1e-9)
         assert c.elongation == pytest.approx(expect.elongation, abs=1e-9)
-        stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in got["cmd"][-10:]]
+        stamps = [_stamp(m) for m in got["cmd"][-10:]]
         period = float(np.median(np.diff(stamps)))
         assert period == pytest.approx(0.05, abs=0.02)  # 20 Hz
         wait_for(lambda: got["vel"] and got["vel"][-1].linear.x == pytest.approx(0.20), 5, spin, "cmd_vel 0.2 m/s")
@@ -117,10 +139,13 @@ def test_stair_climber_over_dds(processes):
         wait_for(lambda: last_state().state == FAULT and "stale ir/distance" in last_state().reason, 10, spin,
                  "disengage on stale ir/distance")
         wait_for(lambda: got["vel"][-1].linear.x == 0.0, 5, spin, "a zero cmd_vel")
-        n_cmd = len(got["cmd"])
+        fault = next(m for m in got["state"] if m.state == FAULT)
         t_end = time.monotonic() + 0.5
         wait_for(lambda: time.monotonic() > t_end, 2, spin, "a quiet half second")
-        assert len(got["cmd"]) == n_cmd, "commands published after the disengagement"
+        # (topics are not ordered with each other: a command of the tick before the fault may
+        # arrive after the fault's state, so compare the stamps)
+        late = [m for m in got["cmd"] if _stamp(m) >= _stamp(fault)]
+        assert not late, "commands published after the disengagement"
         assert not call(True).success  # still stale: refused
         feed["range_on"] = True
 
@@ -143,4 +168,45 @@ def test_stair_climber_over_dds(processes):
         r = call(False)
         assert r.success and r.state == 0
         wait_for(lambda: not last_state().engaged and last_state().state == 0, 5, spin, "disengaged state")
+
+        # 6. the track joints are the odometry: 3 rad of the drive pulleys since engagement
+        # (m = rad x the robot YAML's pulley radius), on /diagnostics
+        assert call(True).success
+        got["diag"].clear()
+        wait_for(lambda: got["diag"] and got["diag"][-1]["engaged"] == "True", 5, spin, "diagnostics while engaged")
+        assert got["diag"][-1]["odometry_m"] == "0.000"
+        feed["track"] += 3.0
+        wait_for(lambda: got["diag"][-1]["odometry_m"] == f"{3.0 * robot.pulley_radius:.3f}", 5, spin,
+                 "the odometry on /diagnostics", context=lambda: str(got["diag"][-1]))
+
+        def climb(pitch_deg: float, ahead: float, seconds: float) -> None:
+            """Pitched at pitch_deg with the tracks turning at 0.2 m/s, range ``ahead``, for ``seconds``."""
+            feed.update(gamma=math.radians(pitch_deg), chassis=math.radians(pitch_deg), distance=ahead,
+                        track_rate=0.2 / robot.pulley_radius)
+            t_end = time.monotonic() + seconds
+            wait_for(lambda: time.monotonic() > t_end, seconds + 1, spin, f"{seconds} s pitched at {pitch_deg} deg")
+            assert last_state().engaged, last_state().reason
+
+        # 7. a false top: pitched up at the riser (the next riser in range), then level at its foot
+        # with the riser too close (-inf) and the tracks spinning: never DONE, a fault after top_timeout
+        got["state"].clear()
+        climb(30.0, 0.3, 1.5)
+        feed.update(gamma=0.0, chassis=0.0, distance=-math.inf)
+        wait_for(lambda: last_state().state == FAULT, 10, spin, "the fail-safe at a false top",
+                 context=lambda: last_state().reason)
+        assert last_state().reason.startswith("top not confirmed") and "too close" in last_state().reason
+        assert all(m.state != DONE for m in got["state"])
+        seen = [m for m in got["state"] if m.engaged][-1].distance_input  # the network's input at -inf
+        assert math.isfinite(seen) and seen < 0.8
+
+        # 8. the top: pitched with nothing ahead (the last step seen from the stair), then level
+        # with nothing ahead over done_distance (0.5 m at 0.2 m/s)
+        assert call(True).success
+        climb(30.0, math.inf, 1.5)
+        feed.update(gamma=0.0, chassis=0.0)
+        t_level = time.monotonic()
+        wait_for(lambda: last_state().state == DONE, 10, spin, "DONE at the top", context=lambda: last_state().reason)
+        assert time.monotonic() - t_level >= 0.5 / 0.2 - 0.3
+        assert last_state().reason.startswith("done: at the top") and not last_state().engaged
+        wait_for(lambda: got["vel"][-1].linear.x == 0.0, 5, spin, "a zero cmd_vel at the top")
         assert proc.alive()

@@ -1,15 +1,20 @@
 """`ros2 run b2p2_control stair_climber`: the autonomous stair climber (thesis chapter 5).
 
-Subscribes ir/distance (sensor_msgs/Range), imu/chassis and imu/front (sensor_msgs/Imu,
-REP 103/145 orientation; inclination = -pitch, nose up > 0), joint_states (front_joint
-theta, elongation_joint l) and front_part/command (to detect an operator override).
-While engaged it publishes, at ``rate_hz``, front_part/command (relaxed mode, theta =
-the network's output, l = the relaxed-mode elongation) and cmd_vel (forward speed).
+Subscribes ir/distance (sensor_msgs/Range, REP 117: -inf too close, +inf nothing in range,
+NaN invalid), imu/chassis and imu/front (sensor_msgs/Imu, REP 103/145 orientation;
+inclination = -pitch, nose up > 0), joint_states (front_joint theta, elongation_joint l,
+and the left/right track joints, rad of the drive pulley: their mean times the pulley
+radius of the robot YAML is the odometry) and front_part/command (to detect an operator
+override). While engaged it publishes, at ``rate_hz``, front_part/command (relaxed mode,
+theta = the network's output, l = the relaxed-mode elongation) and cmd_vel (forward speed).
 Service stair_climber/engage (b2p2_msgs/srv/EngageClimber); state on stair_climber/state
-(b2p2_msgs/ClimberState). Disengages (and sends one zero cmd_vel) on stale or invalid
-sensors, inclination beyond the tip-over margin, operator override, or at the top.
-The network weights: parameter ``weights_file`` (default: the shipped
-b2p2_control/config/climber_weights.yaml). Config: b2p2_control/config/stair_climber.yaml.
+(b2p2_msgs/ClimberState) every tick; once a second (of ticks) /diagnostics with the climb's
+evidence (height estimate, odometry, level travel with nothing ahead). Disengages (and
+sends one zero cmd_vel) on stale or invalid sensors, inclination beyond the tip-over margin,
+operator override, a stall, a top it cannot confirm within ``top_timeout``, or at the top
+(DONE, on its own evidence only: see b2p2_core.climbing.controller). The network weights:
+parameter ``weights_file`` (default: the shipped b2p2_control/config/climber_weights.yaml).
+Config: b2p2_control/config/stair_climber.yaml.
 """
 
 from __future__ import annotations
@@ -30,7 +35,14 @@ PARAMETERS = {
     "ir_max": (0.80, "m: ranges beyond (or +inf) mean nothing ahead", (0.1, 5.0)),
     "distance_reference": ("nose", "what ir/distance measures: 'nose' (the driver's default) or 'sensor'", None),
     "weights_file": ("", "weights artifact YAML; empty = the shipped climber_weights.yaml", None),
-    "done_time": (1.5, "s level with nothing ahead after climbing: DONE", (0.0, 30.0)),
+    "done_distance": (0.50, "m of net forward odometry level with nothing ahead, after the last step was seen "
+                            "from the stair (nothing ahead while pitched), before DONE", (0.05, 5.0)),
+    "done_inclination_deg": (3.0, "deg: |chassis inclination| below this is level (DONE needs it over "
+                                  "done_distance)", (0.5, 10.0)),
+    "min_climb_height": (0.05, "m: height estimate since engagement (odometry x sin inclination, summed) needed "
+                               "for DONE; half the thesis's smallest step (0.10 m)", (0.0, 2.0)),
+    "top_timeout": (10.0, "s level again after climbing without the top confirmed: FAULT, tracks stopped",
+                    (1.0, 300.0)),
     "stall_time": (6.0, "s pitched with the inclination inside +-stall_band_deg and the distance inside "
                         "+-stall_distance: jammed (tracks slipping), disengages; 0 = off", (0.0, 120.0)),
     "stall_band_deg": (2.0, "deg: inclination band of the stall detection", (0.1, 20.0)),
@@ -83,6 +95,8 @@ def _make_node():
 
             from b2p2_core.climbing.artifact import default_weights_path, load_weights
             from b2p2_core.climbing.controller import ClimberConfig, ClimberCore
+            from b2p2_core.robot import load_robot
+            from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
             super().__init__("stair_climber")
             self._declare()
@@ -93,18 +107,30 @@ def _make_node():
             ref = str(g("distance_reference"))
             if ref not in ("nose", "sensor"):
                 raise ValueError("distance_reference must be 'nose' or 'sensor'")
+            if g("forward_speed") > 0 and g("top_timeout") <= g("done_distance") / g("forward_speed"):
+                raise ValueError("top_timeout must exceed done_distance / forward_speed (the time the top's "
+                                 "confirmation takes), or every top ends in a fault")
             cfg = ClimberConfig(forward_speed=g("forward_speed"), sensor_timeout=g("sensor_timeout"),
                                 invalid_timeout=g("invalid_timeout"),
                                 max_inclination=math.radians(g("max_inclination_deg")), ir_max=g("ir_max"),
-                                distance_reference=ref, done_time=g("done_time"), stall_time=g("stall_time"),
-                                stall_band=math.radians(g("stall_band_deg")),
+                                distance_reference=ref, done_distance=g("done_distance"),
+                                done_inclination=math.radians(g("done_inclination_deg")),
+                                min_climb_height=g("min_climb_height"), top_timeout=g("top_timeout"),
+                                stall_time=g("stall_time"), stall_band=math.radians(g("stall_band_deg")),
                                 stall_distance=g("stall_distance"))
             self.core = ClimberCore(w, spec, cfg)
+            robot = load_robot()
+            self.track_joints = {robot.left_track_joint: 0, robot.right_track_joint: 1}
+            self.pulley_radius = float(robot.pulley_radius)  # m: drive-pulley rad -> belt travel
+            self.diag_every = max(1, int(round(g("rate_hz"))))  # ticks between two /diagnostics
+            self.ticks = 0
             self.heading_gain, self.max_turn_rate = float(g("heading_gain")), float(g("max_turn_rate"))
             self.roll = 0.0
             self._lock = threading.Lock()
             self.Twist, self.FrontPartCommand, self.ClimberState = Twist, FrontPartCommand, ClimberState
+            self.DiagnosticArray, self.DiagnosticStatus, self.KeyValue = DiagnosticArray, DiagnosticStatus, KeyValue
             self.pub_cmd = self.create_publisher(FrontPartCommand, "front_part/command", 10)
+            self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
             self.pub_vel = self.create_publisher(Twist, "cmd_vel", 10)
             self.pub_state = self.create_publisher(ClimberState, "stair_climber/state", 10)
             grp = MutuallyExclusiveCallbackGroup()
@@ -149,14 +175,19 @@ def _make_node():
 
         def _on_joints(self, msg) -> None:
             th = el = None
+            track: list[float | None] = [None, None]  # m of belt travel, left and right
             for i, n in enumerate(msg.name):
                 if i < len(msg.position):
                     if n == "front_joint":
                         th = float(msg.position[i])
                     elif n == "elongation_joint":
                         el = float(msg.position[i])
+                    elif n in self.track_joints:
+                        track[self.track_joints[n]] = float(msg.position[i]) * self.pulley_radius
             with self._lock:
-                self.core.on_joints(th, el, self._now())
+                now = self._now()
+                self.core.on_joints(th, el, now)
+                self.core.on_tracks(track[0], track[1], now)
 
         def _on_command(self, msg) -> None:
             if msg.source != "stair_climber":
@@ -220,6 +251,27 @@ def _make_node():
             s.steps_climbed = out.steps_climbed
             s.controller = self.controller_name
             self.pub_state.publish(s)
+            self.ticks += 1
+            if (self.ticks - 1) % self.diag_every == 0:
+                self._diagnose(out)
+
+        def _diagnose(self, out) -> None:
+            """/diagnostics: the state and the climb's evidence (ClimberState has no field for it)."""
+            D = self.DiagnosticStatus
+            with self._lock:
+                counters = dict(self.core.counters)
+            st = D(name="stair_climber: climb", hardware_id="stair_climber")
+            st.level = D.ERROR if out.state == self.ClimberState.STATE_FAULT else D.OK
+            st.message = out.reason
+            values = {"state": str(out.state), "engaged": str(out.engaged),
+                      "height_estimate_m": f"{out.height:.3f}", "odometry_m": f"{out.odometry:.3f}",
+                      "level_clear_travel_m": f"{out.top_travel:.3f}", "mass_transfers": str(out.steps_climbed),
+                      **{k: str(v) for k, v in counters.items()}}
+            st.values = [self.KeyValue(key=k, value=v) for k, v in values.items()]
+            arr = self.DiagnosticArray()
+            arr.header.stamp = self.get_clock().now().to_msg()
+            arr.status = [st]
+            self.pub_diag.publish(arr)
 
     return StairClimberNode
 

@@ -1,13 +1,23 @@
 """The stair climber's runtime logic, ROS-free (the node b2p2_control/stair_climber wraps it).
 
 Inputs arrive with their receive time (s, any monotonic or ROS clock): the distance of
-``ir/distance`` (m; NaN = invalid, +inf = nothing in range), the chassis and front
-inclinometers (nose-up inclination, rad; the node converts REP 103 pitch: inclination =
--pitch) and the joint state (theta, l). :meth:`ClimberCore.step` runs at the node's fixed
-rate and returns what to publish. Safety rules, each disengaging with a reason:
-stale input (older than ``sensor_timeout``), invalid distance for longer than
-``invalid_timeout``, |inclination| beyond ``max_inclination`` (the tip-over margin),
-operator override (a front-part command from another source while engaged).
+``ir/distance`` (m, REP 117: NaN = invalid, +inf = nothing in range, -inf = too close), the
+chassis and front inclinometers (nose-up inclination, rad; the node converts REP 103 pitch:
+inclination = -pitch), the joint state (theta, l) and the track odometry (belt travel of
+the left and right tracks, m). :meth:`ClimberCore.step` runs at the node's fixed rate and
+returns what to publish. Safety rules, each disengaging with a reason: stale input (older
+than ``sensor_timeout``), invalid distance for longer than ``invalid_timeout``,
+|inclination| beyond ``max_inclination`` (the tip-over margin), operator override (a
+front-part command from another source while engaged), a stall, and a top that cannot be
+confirmed within ``top_timeout`` of being level again after climbing.
+
+The top (DONE) is declared only on the climber's own evidence: (a) the height estimate
+since engagement (odometry times the sine of beta, summed) has reached
+``min_climb_height`` and at least one mass transfer was counted; (b) the last step was
+seen from the stair (nothing ahead, +inf or ``ir_max`` and beyond, while still pitched
+beyond ``hook_inclination``) and no obstacle (a nearer range, or -inf: at the nose) has
+been ahead since; (c) the chassis has been level (|beta| < ``done_inclination``) with
+nothing ahead over ``done_distance`` of net forward odometry.
 """
 
 from __future__ import annotations
@@ -34,9 +44,22 @@ class ClimberConfig:
     ir_max: float = 0.80
     distance_reference: str = "nose"  # what ir/distance measures: "nose" (driver default) or "sensor"
     hook_inclination: float = math.radians(5.0)  # rad: climbing has started
-    done_inclination: float = math.radians(3.0)  # rad: level again at the top
-    done_time: float = 1.5  # s level with nothing ahead after climbing -> DONE
+    done_inclination: float = math.radians(3.0)  # rad: |beta| below it is level (at the top: rule c)
+    #: m of net forward odometry level with nothing ahead, after the last step was seen from
+    #: the stair, before DONE (rule c): the whole track gets onto the landing (chassis 0.32 m)
+    done_distance: float = 0.50
+    #: m: the height estimate (sum of odometry x sin beta since engagement) needed for DONE
+    #: (rule a). Half the thesis's smallest step (0.10 m): the estimate counts travel along the
+    #: chassis, not the rise the last mass transfer gives by rotation (a single 0.10 m step
+    #: reads 0.064 m in pybullet).
+    min_climb_height: float = 0.05
+    #: s: level again after climbing (|beta| < done_inclination since the last pitch beyond
+    #: hook_inclination) without the top confirmed: the climber fails safe (FAULT, tracks stop)
+    top_timeout: float = 10.0
     transfer_drop: float = math.radians(6.0)  # rad: pitch drop counted as one mass transfer
+    #: m: an odometry change larger than this between two steps is a jump (driver restart,
+    #: encoder reset), not travel: ignored and counted in counters["odometry_jumps"]
+    odometry_jump: float = 0.25
     #: s: pitched beyond hook_inclination with the inclination inside +-stall_band and the
     #: network's distance inside +-stall_distance the whole time: the robot is jammed on the
     #: stair with the tracks slipping -> disengage (stop the tracks before the slip turns it
@@ -67,6 +90,9 @@ class Output:
     inclination_input: float
     steps_climbed: int
     stop: bool = False  # publish one zero cmd_vel (on disengage)
+    height: float = math.nan  # m, height estimate since engagement (sum of odometry x sin beta)
+    odometry: float = math.nan  # m, net belt travel since engagement (mean of the two tracks)
+    top_travel: float = 0.0  # m, net forward odometry level with nothing ahead after the last step
 
 
 @dataclass
@@ -83,20 +109,31 @@ class ClimberCore:
         self.gamma = _Input()
         self.theta = _Input()
         self.elongation = _Input(value=float(self.model.relaxed_elongation(0.0)))
+        self.tracks = _Input()  # m, mean belt travel of the left and right tracks
         self.engaged = False
         self.state = DISENGAGED
         self.reason = "not engaged yet"
         self.invalid_since: float | None = None
-        self.steps = 0
-        self._peak = 0.0
-        self._armed = False
-        self._level_since: float | None = None
-        self._climbed = False
+        self.counters = {"invalid_distance": 0, "stale_disengage": 0, "overrides": 0, "rejected_inputs": 0,
+                         "stalls": 0, "odometry_jumps": 0, "top_unconfirmed": 0}
         self._stop_pending = False
+        self._reset_climb()
+
+    def _reset_climb(self) -> None:
+        """Forget the climb's evidence (at engagement)."""
+        self.steps = 0
+        self.height = 0.0  # m, sum of odometry x sin(beta) since engagement
+        self.odometry = 0.0  # m, net belt travel since engagement
+        self.top_travel = 0.0  # m, net forward odometry level with nothing ahead after the top was seen
+        self._odo_last = self.tracks.value  # m, the odometry reading of the previous step
+        self._peak = 0.0
+        self._trough = 0.0
+        self._armed = True  # the mass-transfer counter waits for a drop (False: for the next rise)
+        self._climbed = False
+        self._top_seen = False  # nothing ahead while pitched, and no obstacle since
+        self._level_since: float | None = None
         self._stall_ref = (math.nan, math.nan)
         self._stall_since: float | None = None
-        self.counters = {"invalid_distance": 0, "stale_disengage": 0, "overrides": 0, "rejected_inputs": 0,
-                         "stalls": 0}
 
     # -- inputs -----------------------------------------------------------------------
     def on_distance(self, rng: float, now: float) -> None:
@@ -122,6 +159,16 @@ class ClimberCore:
         if elongation is not None and math.isfinite(elongation):
             self.elongation = _Input(float(elongation), now)
 
+    def on_tracks(self, left: float | None, right: float | None, now: float) -> None:
+        """Belt travel of the left and right tracks (m, forward > 0; the node gives the drive
+        pulley angle times its radius). Both are needed: the odometry is their mean."""
+        if left is None or right is None:
+            return
+        if math.isfinite(left) and math.isfinite(right):
+            self.tracks = _Input(0.5 * (float(left) + float(right)), now)
+        else:
+            self.counters["rejected_inputs"] += 1
+
     def on_foreign_command(self, source: str, now: float) -> None:
         """A front-part command from someone else: an operator override while engaged."""
         if self.engaged:
@@ -144,9 +191,8 @@ class ClimberCore:
         self.engaged = True
         self.state = APPROACH
         self.reason = f"engaged by {source or 'request'}"
-        self.steps, self._peak, self._armed, self._climbed, self._level_since = 0, 0.0, False, False, None
+        self._reset_climb()
         self.invalid_since = None
-        self._stall_since = None
         return True, self.reason
 
     def _disengage(self, state: int, reason: str) -> None:
@@ -158,7 +204,8 @@ class ClimberCore:
     # -- helpers ----------------------------------------------------------------------
     def _input_problem(self, now: float) -> str:
         t = self.config.sensor_timeout
-        for name, inp in (("ir/distance", self.distance), ("imu/front", self.gamma), ("joint_states", self.theta)):
+        for name, inp in (("ir/distance", self.distance), ("imu/front", self.gamma), ("joint_states", self.theta),
+                          ("joint_states track odometry", self.tracks)):
             if now - inp.stamp > t:
                 return f"stale {name} ({'never received' if inp.stamp == -math.inf else f'{now - inp.stamp:.2f} s old'})"
         return ""
@@ -168,10 +215,16 @@ class ClimberCore:
         return self.gamma.value - self.theta.value
 
     def network_distance(self) -> float:
-        """The network's input: the level range from the IR support, clipped to the sensor's range (m)."""
+        """The network's input: the level range from the IR support, clipped to the sensor's range (m).
+
+        -inf (too close) is an obstacle at the nose (nose reference: 0 m from the nose) or at
+        the sensor's minimum (sensor reference): ``ir_min`` or the nose offset, never "nothing
+        ahead". +inf and ranges beyond ``ir_max`` give ``ir_max``; NaN stays NaN."""
         d = self.distance.value
         if math.isnan(d):
             return math.nan
+        if d == -math.inf:
+            d = 0.0
         if self.config.distance_reference == "nose" and math.isfinite(d):
             from ..sensors.board import nose_offset  # the drivers' definition of the nose offset
 
@@ -183,11 +236,41 @@ class ClimberCore:
             return self.config.ir_max
         return max(d, self.config.ir_min)
 
+    def nothing_ahead(self) -> bool:
+        """True for +inf or a range at ``ir_max`` and beyond; False for -inf, NaN and nearer ranges."""
+        d = self.distance.value
+        if d == math.inf:
+            return True
+        return math.isfinite(d) and self.network_distance() >= self.config.ir_max - 1e-9
+
+    def obstacle_ahead(self) -> bool:
+        """True for -inf (too close) or a finite range nearer than ``ir_max``; NaN is neither."""
+        d = self.distance.value
+        return not math.isnan(d) and not self.nothing_ahead()
+
+    def _odometry_step(self) -> float:
+        """Net belt travel (m) since the previous call; 0 until known, and over a jump."""
+        s = self.tracks.value
+        last, self._odo_last = self._odo_last, s
+        if not (math.isfinite(s) and math.isfinite(last)):
+            return 0.0
+        ds = s - last
+        if abs(ds) > self.config.odometry_jump:
+            self.counters["odometry_jumps"] += 1
+            return 0.0
+        return ds
+
+    def _output(self, publish: bool, theta: float, l_cmd: float, speed: float, d_in: float, beta: float,
+                stop: bool = False) -> Output:
+        return Output(publish, theta, l_cmd, speed, self.state, self.engaged, self.reason, d_in, beta, self.steps,
+                      stop, self.height, self.odometry, self.top_travel)
+
     # -- the fixed-rate step ----------------------------------------------------------
     def step(self, now: float) -> Output:
         cfg = self.config
         beta = self.inclination() if math.isfinite(self.gamma.value) and math.isfinite(self.theta.value) else math.nan
         d_in = self.network_distance()
+        ds = self._odometry_step()
         if self.engaged:
             problem = self._input_problem(now)
             if problem:
@@ -212,16 +295,30 @@ class ClimberCore:
                                        f"(jammed, tracks slipping)")
         if not self.engaged:
             stop, self._stop_pending = self._stop_pending, False
-            return Output(False, math.nan, math.nan, 0.0, self.state, False, self.reason, d_in, beta, self.steps, stop)
+            return self._output(False, math.nan, math.nan, 0.0, d_in, beta, stop)
         d_use = cfg.ir_max if math.isnan(d_in) else d_in  # short invalid spells: nothing ahead
         theta_cmd = float(forward(self.weights, np.array([d_use]), np.array([beta]), self.spec)[0])
         theta_cmd = min(max(theta_cmd, self.model.theta_min), self.model.theta_max)
         l_cmd = float(self.model.relaxed_elongation(theta_cmd))
-        self._phase(beta, d_use, now)
+        self.odometry += ds
+        if math.isfinite(beta):
+            self.height += ds * math.sin(beta)
+        self._count_transfers(beta)
+        self._phase(beta, ds, now)
         if self.state == DONE:
-            self._disengage(DONE, f"done: {self.steps} mass transfers, level at the top")
-            return Output(False, math.nan, math.nan, 0.0, DONE, False, self.reason, d_in, beta, self.steps, True)
-        return Output(True, theta_cmd, l_cmd, cfg.forward_speed, self.state, True, self.reason, d_in, beta, self.steps)
+            self._disengage(DONE, f"done: at the top: level with nothing ahead over {self.top_travel:.2f} m "
+                                  f"after the last step was seen, height estimate {self.height:.2f} m over "
+                                  f"{self.odometry:.2f} m of odometry, {self.steps} mass transfers")
+            self._stop_pending = False
+            return self._output(False, math.nan, math.nan, 0.0, d_in, beta, True)
+        if self.state == FAULT:
+            self.counters["top_unconfirmed"] += 1
+            self._disengage(FAULT, f"top not confirmed: level for {cfg.top_timeout:.1f} s after climbing, "
+                                   f"{self._missing_evidence()}; height estimate {self.height:.2f} m over "
+                                   f"{self.odometry:.2f} m of odometry, {self.steps} mass transfers")
+            self._stop_pending = False
+            return self._output(False, math.nan, math.nan, 0.0, d_in, beta, True)
+        return self._output(True, theta_cmd, l_cmd, cfg.forward_speed, d_in, beta)
 
     def _stalled(self, beta: float, d: float, now: float) -> bool:
         """True once the pitched robot's inclination and distance have stayed in their bands for stall_time."""
@@ -236,22 +333,67 @@ class ClimberCore:
             return False
         return now - self._stall_since >= cfg.stall_time
 
-    def _phase(self, beta: float, d: float, now: float) -> None:
+    def _count_transfers(self, beta: float) -> None:
+        """Mass transfers: one per nose-down drop of ``transfer_drop`` from a pitch peak above
+        ``hook_inclination``; the counter re-arms once the pitch rises again by half that."""
         cfg = self.config
-        if beta > cfg.hook_inclination:
+        if not math.isfinite(beta):
+            return
+        if self._armed:
+            self._peak = max(self._peak, beta)
+            if self._peak > cfg.hook_inclination and beta < self._peak - cfg.transfer_drop:
+                self.steps += 1
+                self._armed, self._trough = False, beta
+        else:
+            self._trough = min(self._trough, beta)
+            if beta > self._trough + 0.5 * cfg.transfer_drop:
+                self._armed, self._peak = True, beta
+
+    def _climb_evidence(self) -> bool:
+        """Rule (a): the height estimate reached min_climb_height and a mass transfer was counted."""
+        return self.height >= self.config.min_climb_height and self.steps >= 1
+
+    def _missing_evidence(self) -> str:
+        """What is missing for DONE, in words (the reason of a top that is not confirmed)."""
+        cfg, why = self.config, []
+        if self.height < cfg.min_climb_height:
+            why.append(f"height estimate {self.height:.2f} m < min_climb_height {cfg.min_climb_height:.2f} m")
+        if self.steps < 1:
+            why.append("no mass transfer counted")
+        if self.obstacle_ahead():
+            why.append("an obstacle ahead" + (" (too close: -inf)" if self.distance.value == -math.inf else
+                                              f" at {self.distance.value:.2f} m"))
+        elif not self._top_seen:
+            why.append("the last step was not seen from the stair (nothing ahead while pitched)")
+        if self.top_travel < cfg.done_distance:
+            why.append(f"level with nothing ahead over {self.top_travel:.2f} m < done_distance "
+                       f"{cfg.done_distance:.2f} m")
+        return ", ".join(why) or "no evidence missing"
+
+    def _phase(self, beta: float, ds: float, now: float) -> None:
+        cfg = self.config
+        pitched = math.isfinite(beta) and beta > cfg.hook_inclination
+        level = math.isfinite(beta) and abs(beta) < cfg.done_inclination
+        clear, obstacle = self.nothing_ahead(), self.obstacle_ahead()
+        if pitched:
             self._climbed = True
-        # mass transfers: a nose-down drop of transfer_drop from a pitch peak
-        self._peak = max(self._peak, beta)
-        if beta < self._peak - cfg.transfer_drop and self._peak > cfg.hook_inclination:
-            self.steps += 1
-            self._peak = beta
-        self._peak = max(self._peak, beta)
-        nothing_ahead = d >= cfg.ir_max - 1e-9
+            self._level_since = None
+            if clear:
+                self._top_seen = True  # the front is over the top landing: the last step
+        if obstacle:
+            self._top_seen = False  # a riser ahead (or at the nose): not the top
+        if level and clear and self._top_seen:
+            self.top_travel += ds  # net: travel backwards counts against it
+        else:
+            self.top_travel = 0.0
         if not self._climbed:
             self.state = APPROACH
-        elif nothing_ahead and abs(beta) < cfg.done_inclination:
-            self._level_since = now if self._level_since is None else self._level_since
-            self.state = DONE if now - self._level_since >= cfg.done_time else LAST_STEP
+            return
+        if level and self._level_since is None:
+            self._level_since = now
+        if self._climb_evidence() and self.top_travel >= cfg.done_distance:
+            self.state = DONE
+        elif self._level_since is not None and now - self._level_since > cfg.top_timeout:
+            self.state = FAULT
         else:
-            self._level_since = None
-            self.state = LAST_STEP if nothing_ahead else INTERMEDIATE
+            self.state = LAST_STEP if clear and (pitched or self._top_seen) else INTERMEDIATE
