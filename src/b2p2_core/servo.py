@@ -16,23 +16,29 @@ The law, per tick of period dt:
    re-tensioning).
    Relaxed (S = 2): C_l is clamped into the feasible band for the current θ; θ and l
    move on a straight line in (θ, l), both rates scaled by one factor (coordinated).
-3. The guarantee. With the reachable box B = bounding box of the measured posture and
-   of the set-points that may still be in force at the motors (the current one and those
-   issued within ``feedback_latency``), the new set-point is accepted only if
-   box(B ∪ {new}) lies inside [θ range] × [l travel] with the perimeter within
-   [L_min + margin, L_max − margin]. The largest admissible fraction of the step is
-   found by bisection (admissibility is monotone in the fraction: the box only grows).
-   If each motor moves monotonically towards its set-point (no overshoot; any speed,
-   any lag, each joint independently), its posture stays in that box until the next set-
-   point, and the perimeter is monotone in l and in |θ| (see tension.py), so its bounds
+3. The guarantee. The reachable box B is the bounding box of the latest measured posture
+   (taken at t_m) and of every set-point that may have been in force at the motors since
+   t_m: all those issued from t_m − ``feedback_latency`` on, plus the newest older one,
+   however long ago t_m is and however many ticks have passed since (a hold adds no point:
+   a held motor stops where it is). The new set-point is accepted only if box(B ∪ {new})
+   lies inside [θ range] × [l travel] with the perimeter within [L_min + margin,
+   L_max − margin]. The largest admissible fraction of the step is found by bisection
+   (admissibility is monotone in the fraction: the box only grows); staying put is always
+   admissible, so with stale feedback the servo stops moving once the box fills the band.
+   If each motor moves monotonically towards its set-point (no overshoot; any speed, any
+   lag, each joint independently; A1) and feedback age + command transport fit in
+   ``feedback_latency`` (A2), the posture never leaves the box, whatever the time between
+   ticks, and the perimeter is monotone in l and in |θ| (see tension.py), so its bounds
    over a box are exact: the perimeter stays in [L_min, L_max] along the executed motion,
-   between samples too. Measurement noise and model error must fit in ``margin``.
-4. Watchdog: no or stale joint feedback → all four motors hold; a silent front-part
-   command stream → the two front motors hold; a silent cmd_vel → the tracks hold; the
-   emergency stop disables all four. On recovery the set-points restart from the
-   measured posture (bumpless).
+   between samples too. Measurement noise and model error must fit in ``margin`` (A3).
+4. Watchdog: no joint feedback, or a latest sample older than ``joint_timeout`` → all four
+   motors hold; a silent front-part command stream → the two front motors hold; a silent
+   cmd_vel → the tracks hold; the emergency stop disables all four. On recovery the set-
+   points restart from the measured posture (bumpless), the box still holding every set-
+   point that may have been in force since that measurement was taken.
 
-No ROS in here: times are plain floats in seconds (any monotonic clock).
+No ROS in here: times are plain floats in seconds from one monotonic clock (any: wall or
+simulated), the same for step(), the inputs and ``measured_at``.
 """
 
 from __future__ import annotations
@@ -175,25 +181,43 @@ class _Counters:
     violations: int = 0
     recoveries: int = 0
     holds: int = 0
+    out_of_order_feedback: int = 0
 
 
 @dataclass
 class _Reach:
-    """Set-points that may still be in force at the motors: (time issued, θ, l)."""
+    """Set-points that may have been in force at the motors since the latest measurement.
+
+    Entries are (tick time issued, θ, l), oldest first; a hold is (t, NaN, NaN): a held motor
+    stops where it is, which is already inside the box, so a hold adds no point to it.
+    """
 
     items: deque = field(default_factory=deque)
 
     def push(self, t: float, theta: float, el: float) -> None:
+        """Record a set-point (or a hold: NaN) issued at tick time t (s); repeats are merged."""
+        if self.items:
+            _, th0, l0 = self.items[-1]
+            if (th0 == theta and l0 == el) or (math.isnan(theta) and math.isnan(th0)):
+                return  # the same command is still in force: the older entry stands for both
         self.items.append((t, theta, el))
 
-    def prune(self, now: float, latency: float) -> None:
-        # Keep everything issued within `latency`, plus the newest one older than that.
-        while len(self.items) >= 2 and self.items[1][0] < now - latency:
+    def prune(self, measured_at: float, latency: float) -> None:
+        """Forget what cannot have been in force since a measurement taken at ``measured_at``.
+
+        With feedback age + command transport <= ``latency`` (A2), a command issued before
+        measured_at − latency reached the motors before the measurement was taken: of those
+        only the newest one can still be in force. Everything later is kept, however old
+        the measurement is and however many ticks have passed since.
+        """
+        cutoff = measured_at - latency
+        while len(self.items) >= 2 and self.items[1][0] < cutoff:
             self.items.popleft()
 
     def box(self, theta: float, el: float) -> tuple[float, float, float, float]:
-        ths = [theta] + [it[1] for it in self.items]
-        els = [el] + [it[2] for it in self.items]
+        """Bounding box (θ lo, θ hi, l lo, l hi) of the measured posture and the set-points kept."""
+        ths = [theta] + [it[1] for it in self.items if not math.isnan(it[1])]
+        els = [el] + [it[2] for it in self.items if not math.isnan(it[2])]
         return min(ths), max(ths), min(els), max(els)
 
 
@@ -214,7 +238,7 @@ class TensionServo:
         self.sp_l = math.nan
         self.meas_theta = math.nan
         self.meas_l = math.nan
-        self.t_feedback = -math.inf
+        self.t_feedback = -math.inf  # when the latest accepted joint sample was taken, s
         self.t_command = -math.inf
         self.t_twist = -math.inf
         self.twist = (0.0, 0.0)
@@ -285,13 +309,24 @@ class TensionServo:
         self.t_twist = now
         return True
 
-    def feedback(self, theta: float, elongation: float, now: float) -> bool:
-        """Accept the measured θ (rad) and l (m); False (and a counter) if not finite."""
+    def feedback(self, theta: float, elongation: float, now: float, measured_at: float = math.nan) -> bool:
+        """Accept the measured θ (rad) and l (m), received at ``now`` (s).
+
+        ``measured_at`` (s, same clock): when the sample was taken, if known (its stamp); the
+        reachable box and the watchdog then count from it, so a sample that waited in a queue
+        is treated as the old sample it is. Without it the sample counts as taken at ``now``,
+        and its age must fit in ``feedback_latency`` (A2). Returns False (and a counter) if not
+        finite, or if it was taken before the sample already held (out of order).
+        """
         if not (math.isfinite(theta) and math.isfinite(elongation)):
             self.counters.rejected_feedback += 1
             return False
+        taken = min(now, measured_at) if math.isfinite(measured_at) else now
+        if taken < self.t_feedback:
+            self.counters.out_of_order_feedback += 1
+            return False
         self.meas_theta, self.meas_l = theta, elongation
-        self.t_feedback = now
+        self.t_feedback = taken
         return True
 
     def emergency_stop(self, engaged: bool) -> None:
@@ -380,7 +415,12 @@ class TensionServo:
         return goal, bits
 
     def _restart_from_measurement(self, now: float) -> None:
-        self.sp_theta, self.sp_l = self.meas_theta, self.meas_l
+        """Bumpless restart after a hold: the set-points start at the (projected) measurement.
+
+        The measurement may be older than the hold's arrival at the motors; the set-points
+        kept in the reachable box still cover wherever they stopped in between.
+        """
+        self.sp_theta, self.sp_l = self._projected_measurement()
         if not math.isfinite(self.theta_cmd):
             self.theta_cmd = self.sp_theta
         if not math.isfinite(self.l_cmd):
@@ -420,7 +460,6 @@ class TensionServo:
         """One tick of the position law; returns (limit bits, retensioning, step fraction)."""
         cfg = self.config
         dt = cfg.period
-        self._reach.prune(now, cfg.feedback_latency)
         m_theta, m_l = self._projected_measurement()
         box = self._reach.box(m_theta, m_l)
         ok0, bits0 = self._box_ok(*box)
@@ -571,6 +610,9 @@ class TensionServo:
             reasons.insert(0, "emergency stop")
 
         bits, retension, frac = 0, False, 0.0
+        # The box counts from when the latest sample was taken, not from this tick: while
+        # feedback is late or missing, every set-point issued since stays in it.
+        self._reach.prune(self.t_feedback, cfg.feedback_latency)
         front_run = feedback_ok and commands_ok and not self.estop
         if front_run:
             if self._front_held or not math.isfinite(self.sp_theta):
@@ -581,9 +623,9 @@ class TensionServo:
             if not self._front_held:
                 c.holds += 1
             self._front_held = True
+            self._reach.push(now, math.nan, math.nan)
             if math.isfinite(self.meas_theta):
-                self.sp_theta, self.sp_l = self.meas_theta, self.meas_l
-                self._reach.push(now, self.sp_theta, self.sp_l)
+                self.sp_theta, self.sp_l = self.meas_theta, self.meas_l  # reported only
 
         tracks_run = feedback_ok and twist_ok and not self.estop
         if tracks_run:

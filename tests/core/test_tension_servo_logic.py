@@ -49,6 +49,9 @@ class Rig:
             st = self.tick(**kw)
         return st
 
+    def run_all(self, n, **kw):
+        return [self.tick(**kw) for _ in range(n)]
+
 
 def test_tensioned_reaches_goal_on_the_curve():
     rig = Rig()
@@ -267,3 +270,53 @@ def test_no_livelock_with_a_steady_state_error_at_the_band_edge():
     assert rig.el.position == pytest.approx(float(tension.elongation_for_length(
         R, 0.1, R.track_min_length + (1.0 + S.TARGET_INSET) * rig.servo.config.perimeter_margin)), abs=1e-5)
     assert st.violations == 0
+
+
+def test_a_drop_out_keeps_every_set_point_since_the_last_sample_feasible():
+    """Without feedback the motors may still be anywhere between the last sample and every set-point
+    issued since: the box of all of them must stay in the band, however long the servo runs on."""
+    lo_p, hi_p = S.TensionServo(R).perimeter_limits()
+    top = float(tension.elongation_for_length(R, 1.0, hi_p))
+    cfg = S.ServoConfig(initial_mode=S.MODE_RELAXED, joint_timeout=0.2)
+    rig = Rig(theta=1.0, el=top - 0.003, config=cfg, tau=0.08)
+    rig.run(5, cmd=S.FrontPartInput(mode=S.MODE_RELAXED))
+    sample = (rig.servo.meas_theta, rig.servo.meas_l)
+    states = rig.run_all(4, cmd=S.FrontPartInput(elongation=0.2), feedback=False)
+    states += rig.run_all(14, cmd=S.FrontPartInput(theta=0.0, elongation=0.2), feedback=False)
+    assert not any(s.holding for s in states)  # still inside joint_timeout
+    ths = [sample[0]] + [s.theta_setpoint for s in states]
+    els = [sample[1]] + [s.elongation_setpoint for s in states]
+    assert max(els) > sample[1] + 0.001  # l did go up during the drop-out: the check is not vacuous
+    pmin, pmax = tension.perimeter_box_bounds(R, min(ths), max(ths), min(els), max(els))
+    assert lo_p - 1e-12 <= pmin and pmax <= hi_p + 1e-12
+    st = rig.run(200, cmd=S.FrontPartInput(theta=0.0, elongation=0.2))  # feedback back: it gets there
+    assert st.theta_setpoint == pytest.approx(0.0, abs=1e-9) and st.violations == 0
+
+
+def test_a_late_tick_moves_the_set_points_by_one_step_only():
+    rig = Rig()
+    rig.tick(S.FrontPartInput(mode=S.MODE_TENSIONED, theta=1.0))
+    before = rig.run(3)
+    for motor in (rig.th, rig.el):  # 30 periods without a tick: the motors reach the set-points in force
+        motor.advance(0.3)
+    rig.t += 0.3
+    st = rig.tick()
+    assert not st.holding
+    assert abs(st.theta_setpoint - before.theta_setpoint) <= rig.servo.config.theta_rate_max * DT + 1e-12
+    assert abs(st.elongation_setpoint - before.elongation_setpoint) <= rig.servo.config.elongation_rate_max * DT + 1e-12
+
+
+def test_stamped_feedback_counts_from_when_it_was_taken():
+    sv = S.TensionServo(R)
+    el = float(tension.tensioned_elongation(R, 0.0))
+    sv.command(S.FrontPartInput(), 1.0)
+    sv.velocity(0.0, 0.0, 1.0)
+    assert sv.feedback(0.0, el, 1.0, measured_at=0.75)  # received now, taken 0.25 s ago
+    st = sv.step(1.0)
+    assert st.holding and "joint feedback stale (0.25 s > 0.20 s)" in st.hold_reason
+    assert sv.feedback(0.0, el, 1.01, measured_at=1.0)
+    assert not sv.step(1.01).holding
+    assert not sv.feedback(0.1, el, 1.02, measured_at=0.99)  # older than the sample held: ignored
+    assert sv.counters.out_of_order_feedback == 1 and sv.meas_theta == 0.0
+    assert sv.feedback(0.0, el, 1.03, measured_at=5.0)  # a stamp ahead of the clock counts as now
+    assert sv.t_feedback == 1.03
