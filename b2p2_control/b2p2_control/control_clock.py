@@ -9,6 +9,7 @@ wall clock, exactly as a hardware watchdog must.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any, Callable
 
@@ -45,7 +46,7 @@ class Periodic:
         self._cancelled = False
         self._timer = None
         self._jump = None
-        self._next: float | None = None
+        self._next: int | None = None  # index of the next grid deadline (simulated time)
         self._logger = node.get_logger()
         self.errors = 0
         self.simulated = uses_sim_time(node)
@@ -76,15 +77,16 @@ class Periodic:
     def _on_clock(self, _jump: Any) -> None:
         if self._cancelled:
             return
-        now = self._clock.now().nanoseconds * 1e-9
-        if self._next is None:
-            self._next = now + self._period
+        # Deadlines on the grid k·period of simulated time, like the simulator's /clock
+        # boundaries, so that a 100 Hz callback fires once per 100 Hz /clock message even
+        # though the published times are physics steps (1/240 s) just past each boundary.
+        k = math.floor(self._clock.now().nanoseconds * 1e-9 / self._period + 1e-6)
+        if self._next is None or k < self._next - 1:  # first update, or time went back (reset)
+            self._next = k + 1
             return
-        if now + 1e-9 < self._next:
+        if k < self._next:
             return
-        self._next += self._period
-        if self._next <= now:  # missed periods are skipped, never run in a burst (as rcl timers)
-            self._next = now + self._period
+        self._next = k + 1  # missed periods are skipped, never run in a burst (as rcl timers)
         try:
             self._callback()
         except Exception as exc:  # noqa: BLE001 - inside the /clock callback: never break the time source

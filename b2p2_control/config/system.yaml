@@ -89,6 +89,7 @@ processes:
     package: b2p2_planning
     executable: planner
     params_files: [b2p2_planning/config/planner.yaml]
+    parameters: {use_sim_time: false}   # a service: answers requests, keeps no time of its own
 
   - name: joy_driver
     package: b2p2_control
@@ -103,6 +104,7 @@ processes:
     executable: teleop
     params_files: ["b2p2_control/config/${gamepad}.yaml"]
     host: operator
+    parameters: {use_sim_time: false}   # the joystick's clock: its timeout is the operator's, in wall time
 
   - name: recorder
     package: b2p2_control
@@ -114,7 +116,7 @@ processes:
     package: b2p2_control
     executable: climb_mission
     modes: [sim]
-    parameters: {steps: "${steps}", timeout: "${mission_timeout}"}
+    parameters: {steps: "${steps}", timeout: "${mission_timeout}", use_sim_time: false}  # times from ground truth
     until: true
 
 finally:

@@ -5,7 +5,8 @@ truth are up, engages the climber (b2p2_msgs/srv/EngageClimber), then watches
 sim/ground_truth and stair_climber/state. The simulator's ground truth is the judge.
 Exit code: 0 when the robot reached the top (steps_climbed >= steps; with steps = 0,
 the climber's DONE), 1 if it tipped over, the climber faulted or declared the top too
-early, 2 on timeout (sim time when use_sim_time is set), 3 if the graph never came up.
+early, 2 on timeout, 3 if the graph never came up. `settle` and `timeout` are simulated
+seconds read from the ground truth's own stamps (the judge's clock: no /clock needed).
 """
 
 from __future__ import annotations
@@ -33,13 +34,13 @@ class ClimbMission(Node):
             description="number of steps of the stair (0: rely on the climber's DONE state)",
             integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)]))
         self.declare_parameter("timeout", 240.0, ParameterDescriptor(
-            description="s (ROS time) allowed from engagement to the top",
+            description="s (simulated, ground-truth stamps) allowed from engagement to the top",
             floating_point_range=[FloatingPointRange(from_value=1.0, to_value=36000.0, step=0.0)]))
         self.declare_parameter("startup_timeout", 120.0, ParameterDescriptor(
             description="s (wall time) allowed for the graph to come up",
             floating_point_range=[FloatingPointRange(from_value=1.0, to_value=3600.0, step=0.0)]))
         self.declare_parameter("settle", 2.0, ParameterDescriptor(
-            description="s (ROS time) to wait after the graph is up, before engaging",
+            description="s (simulated, ground-truth stamps) to wait after the graph is up, before engaging",
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=60.0, step=0.0)]))
         self.settle = float(self.get_parameter("settle").value)
         self.steps = int(self.get_parameter("steps").value)
@@ -51,6 +52,7 @@ class ClimbMission(Node):
         self.create_subscription(ClimberState, "stair_climber/state", self._on_state, 10)
         self.engage = self.create_client(EngageClimber, "stair_climber/engage")
         self.result: int | None = None
+        self.executor_: object | None = None
         self.truth_wall = 0.0
         self.last_steps = -1
 
@@ -58,24 +60,31 @@ class ClimbMission(Node):
         self.truth = msg
         self.truth_wall = time.monotonic()
 
+    def sim_now(self) -> float:
+        """Simulated time of the newest ground truth, s (0 before the first)."""
+        t = self.truth
+        return 0.0 if t is None else t.header.stamp.sec + t.header.stamp.nanosec * 1e-9
+
     def _on_state(self, msg: ClimberState) -> None:
         self.state = msg
 
     def run(self) -> int:
-        spin = lambda: rclpy.spin_once(self, timeout_sec=0.05)  # noqa: E731
+        from rclpy.experimental import EventsExecutor
+
+        executor = self.executor_ = EventsExecutor()
+        executor.add_node(self)
+        spin = lambda: executor.spin_once(timeout_sec=0.05)  # noqa: E731
         t0 = time.monotonic()
         while not (self.engage.service_is_ready() and self.truth is not None):
             if time.monotonic() - t0 > self.startup_timeout:
                 self.get_logger().error("the stair climber or the simulator never came up")
                 return 3
             spin()
-        # With use_sim_time a node's clock reads 0 until its first /clock message: give every
-        # node time to see the clock and fresh sensor data before engaging.
-        settle_from = self.get_clock().now()
-        while (self.get_clock().now() - settle_from).nanoseconds < int(self.settle * 1e9) \
-                or self.get_clock().now().nanoseconds == 0:
+        # Give every node time to see fresh sensor data before engaging.
+        settle_from = self.sim_now()
+        while self.sim_now() - settle_from < self.settle:
             if time.monotonic() - t0 > self.startup_timeout:
-                self.get_logger().error("the clock never advanced")
+                self.get_logger().error("simulated time never advanced")
                 return 3
             spin()
         # The climber refuses while its inputs are not yet fresh (drivers starting): ask again
@@ -98,7 +107,7 @@ class ClimbMission(Node):
                 self.get_logger().info(f"engage refused for now ({why}); asking again", throttle_duration_sec=5.0)
             spin()
         self.get_logger().info(f"climber engaged: {reply.message}")
-        start = self.get_clock().now()
+        start = self.sim_now()
         while True:
             spin()
             if time.monotonic() - self.truth_wall > 10.0:
@@ -126,7 +135,7 @@ class ClimbMission(Node):
                 got = t.steps_climbed if t is not None else 0
                 self.get_logger().error(f"the climber declared the top after {got}/{self.steps} steps")
                 return 1
-            if (self.get_clock().now() - start).nanoseconds * 1e-9 > self.timeout:
+            if self.sim_now() - start > self.timeout:
                 self.get_logger().error(f"timeout: {self.last_steps} steps in {self.timeout:.0f} s")
                 return 2
 
@@ -141,6 +150,8 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 130
     finally:
+        if node.executor_ is not None:
+            node.executor_.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -27,6 +27,7 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -188,17 +189,20 @@ class MotorDriver(Node):
     def _publish_joints(self) -> None:
         now = self.clock.now()
         js = JointState()
-        js.header.stamp = self.get_clock().now().to_msg()
+        oldest = now
         for ch in self.channels:
             fb = ch.snapshot()
-            if not fb.connected or now - self.fb_time.get(ch.name, -math.inf) > self.feedback_timeout \
-                    or not math.isfinite(fb.position):
+            taken = self.fb_time.get(ch.name, -math.inf)
+            if not fb.connected or now - taken > self.feedback_timeout or not math.isfinite(fb.position):
                 continue
+            oldest = min(oldest, taken)
             k = 1.0 / self.radius if ch.name in self.track_joints else 1.0
             js.name.append(ch.name)
             js.position.append(fb.position * k)
             js.velocity.append(fb.velocity * k)
         if js.name:
+            # stamped when the oldest of these encoder readings was taken (ROS clock)
+            js.header.stamp = (self.get_clock().now() - Duration(seconds=now - oldest)).to_msg()
             self.pub_js.publish(js)
 
     def _publish_status(self) -> None:

@@ -141,7 +141,10 @@ def _make_node():
                                      callback_group=grp)
             self.create_subscription(FrontPartCommand, "front_part/command", self._on_command, 10, callback_group=grp)
             self.create_service(EngageClimber, "stair_climber/engage", self._on_engage, callback_group=grp)
-            self.create_timer(1.0 / g("rate_hz"), self._tick, callback_group=grp)
+            from b2p2_control.control_clock import create_periodic
+
+            # simulated time: ticks from /clock updates (rclpy's events executor stalls ROS-time timers)
+            self._timer = create_periodic(self, 1.0 / g("rate_hz"), self._tick)
             self.get_logger().info(f"stair climber ready: {self.controller_name} ({wpath}), {g('rate_hz'):.0f} Hz")
 
         def _declare(self) -> None:

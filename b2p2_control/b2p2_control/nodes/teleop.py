@@ -9,6 +9,9 @@ axis_linear.x, scale_linear.x, scale_linear_turbo.x, axis_angular.yaw, ...).
 Safety: on enable release, joystick loss (joy/connected false) or no Joy for
 joy_timeout s, exactly one zero command (Twist and zero-rate front command), never a
 repetition of the last command. Logic: b2p2_core.teleop. Mappings: config/teleop_*.yaml.
+Idle costs nothing: the robot's state (front_part/state, stair_climber/state) is followed
+and the Joy timeout checked only while a joystick is in use (from its first Joy message
+until it is lost or times out); the node runs on the wall clock like the joystick.
 """
 
 from __future__ import annotations
@@ -67,9 +70,9 @@ class Teleop(Node):
         self.engage_client = self.create_client(EngageClimber, "stair_climber/engage")
         self.create_subscription(Joy, "joy", self._on_joy, 10)
         self.create_subscription(Bool, "joy/connected", self._on_connected, LATCHED)
-        self.create_subscription(TensionState, "front_part/state", self._on_tension, 10)
-        self.create_subscription(ClimberState, "stair_climber/state", self._on_climber, 10)
-        self.create_timer(1.0 / rate, self._tick)
+        self.check_period = 1.0 / rate
+        self._in_use: list = []  # the state subscriptions, which exist while a joystick is in use
+        self._check = None  # the Joy-timeout check, running while a joystick is in use
         self.zero_commands = 0
         self.get_logger().info(f"teleop: enable button {self.logic.cfg.enable_button}, "
                                f"joy timeout {self.logic.cfg.joy_timeout:.2f} s")
@@ -87,13 +90,35 @@ class Teleop(Node):
         self.logic.cfg = cfg
         return SetParametersResult(successful=True)
 
+    # -- a joystick in use ------------------------------------------------------
+    def _start_following(self) -> None:
+        """First Joy of a session: follow the robot's state and check the Joy timeout."""
+        if self._in_use:
+            return
+        self._in_use = [self.create_subscription(TensionState, "front_part/state", self._on_tension, 10),
+                        self.create_subscription(ClimberState, "stair_climber/state", self._on_climber, 10)]
+        if self._check is None:
+            self._check = self.create_timer(self.check_period, self._tick)
+        else:
+            self._check.reset()
+
+    def _stop_following(self) -> None:
+        """Joystick lost or silent: nothing to do until the next Joy."""
+        for sub in self._in_use:
+            self.destroy_subscription(sub)
+        self._in_use = []
+        if self._check is not None:
+            self._check.cancel()
+
     # -- inputs ------------------------------------------------------------------
     def _on_joy(self, msg: Joy) -> None:
+        self._start_following()
         self._apply(self.logic.on_joy(list(msg.axes), list(msg.buttons), time.monotonic()))
 
     def _on_connected(self, msg: Bool) -> None:
         if not msg.data:
             self._apply(self.logic.on_joy_lost(time.monotonic(), "joystick disconnected"))
+            self._stop_following()
 
     def _on_tension(self, msg: TensionState) -> None:
         self.logic.set_measured(int(msg.mode), float(msg.elongation_measured))
@@ -103,6 +128,8 @@ class Teleop(Node):
 
     def _tick(self) -> None:
         self._apply(self.logic.on_tick(time.monotonic()))
+        if not self.logic.active and time.monotonic() - self.logic.last_joy > self.logic.cfg.joy_timeout:
+            self._stop_following()
 
     # -- outputs -----------------------------------------------------------------
     def _apply(self, out: TeleopOutput) -> None:

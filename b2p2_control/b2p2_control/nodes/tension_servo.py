@@ -47,6 +47,8 @@ PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
     "diagnostics_period": (1.0, "period of /diagnostics, s", (0.05, 60.0)),
     "robot_description": ("", "robot YAML path ('' = b2p2_description/config/b2p2.yaml)", None),
 }
+#: s: a joint_states stamp further than this from the node's clock is on another clock
+FOREIGN_STAMP_AGE = 60.0
 RUNTIME_FIXED = {"loop", "realtime_priority", "executor_priority", "robot_description"}
 
 
@@ -128,6 +130,7 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         self.add_on_set_parameters_callback(self._on_parameters)
         self.unknown_joint_messages = 0
         self.callback_errors = 0
+        self.foreign_stamps = 0  # joint_states stamped on another clock (ignored stamps)
         self._ages: list[float] = []  # joint_states age at reception (stamp vs this clock), s
 
         self._msgs = (ActuatorCommand, TensionState, DiagnosticArray)
@@ -285,16 +288,28 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
             self.unknown_joint_messages += 1
             return
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        now = self.clock.now()
+        measured_at = math.nan  # when the encoders were read (the driver's stamp), on the control clock
         if stamp > 0.0:
-            now = self.get_clock().now().nanoseconds * 1e-9
-            self._ages.append(now - stamp)
-            if len(self._ages) > 1000:
-                del self._ages[:500]
+            age = self.get_clock().now().nanoseconds * 1e-9 - stamp
+            if abs(age) <= FOREIGN_STAMP_AGE:
+                self._ages.append(age)
+                if len(self._ages) > 1000:
+                    del self._ages[:500]
+                measured_at = now - max(0.0, age)
+            elif not self.foreign_stamps:
+                self.foreign_stamps += 1
+                self.get_logger().warning(f"joint_states stamped {age:.0f} s away from this node's clock: another "
+                                          "clock (use_sim_time differs?); their stamps are ignored")
+            else:
+                self.foreign_stamps += 1
         with self._lock:
-            ok = self.servo.feedback(theta, el, self.clock.now())
+            finite = math.isfinite(theta) and math.isfinite(el)
+            ok = self.servo.feedback(theta, el, now, measured_at)
         if not ok:
-            self.get_logger().warning("rejected joint_states with non-finite front/elongation positions",
-                                      throttle_duration_sec=2.0)
+            self.get_logger().warning("rejected joint_states: " + (
+                "older than the sample already held (out of order)" if finite else
+                "non-finite front/elongation positions"), throttle_duration_sec=2.0)
 
     def _on_estop(self, msg) -> None:
         with self._lock:
@@ -392,7 +407,7 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
             "ticks": c.ticks, "rejected_commands": c.rejected_commands, "rejected_feedback": c.rejected_feedback,
             "rejected_twists": c.rejected_twists, "unknown_joint_messages": self.unknown_joint_messages,
             "violations": c.violations, "recoveries": c.recoveries, "holds": c.holds,
-            "callback_errors": self.callback_errors,
+            "callback_errors": self.callback_errors, "foreign_joint_stamps": self.foreign_stamps,
             "last_command_source": self.servo.last_command_source}
         if st is not None:
             values.update(mode="tensioned" if st.mode == self.S.MODE_TENSIONED else "relaxed",

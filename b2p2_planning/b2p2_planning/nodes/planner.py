@@ -65,11 +65,15 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
 
     rclpy.init(args=raw)
     node = _node_factory()
+    executor = EventsExecutor()  # rclpy's C++ executor: idle costs next to nothing
     try:
-        rclpy.spin(node)
+        executor.add_node(node)
+        while rclpy.ok():  # spin_once: this build's EventsExecutor.spin() busy-waits
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
@@ -80,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
             raise
         node.get_logger().info("stopped (context shut down during a take)")
     finally:
+        executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
@@ -184,7 +189,8 @@ def _make_node_class():
             if not res.ok:
                 return self._fail(resp, res.code, res.message)
             traj = JointTrajectory()
-            traj.header.stamp = self.get_clock().now().to_msg()
+            # stamp zero: execute on receipt (JointTrajectory's convention); the caller, not the
+            # planner, knows when the motion starts, and on which clock
             traj.joint_names = list(cfg.names)
             joints = cfg.to_joint(res.points)
             for q, t in zip(joints, trajectory_times(cfg, joints)):
