@@ -14,9 +14,9 @@ modes: [sim, teleop, hardware]
 variables:
   world: thesis_real          # stair or world of the simulator (a name, a YAML path, 10x0.20x0.25)
   steps: "10"                 # steps the mission expects (thesis_real: 10)
-  rtf: "0.5"                  # simulator real-time factor: 0.5 leaves every node twice the CPU headroom
-                              # on a 2-core machine (at 1.0 under load, inputs go stale and the climber
-                              # disengages, as it must); 1 = real time; 0 = as fast as possible
+  rtf: "1.0"                  # simulator real-time factor, an upper bound: 1 = never faster than real
+                              # time; 0 = as fast as the stack allows. Lockstep (below) holds simulated
+                              # time while a node lags, so a loaded machine runs slower, not differently
   mission_timeout: "240.0"    # s of simulated time for the autonomous climb
   gamepad: teleop_xbox        # teleop mapping: teleop_xbox or teleop_ps4
 

@@ -19,3 +19,9 @@
     seed: 0
     max_sim_time: 0.0             # s; 0 = run until stopped
     diagnostics_period: 1.0       # s (wall clock) between /diagnostics messages
+    clock_rate: 100.0             # Hz (simulated) of /clock: the finest control period of the stack
+    lockstep: false               # true: hold simulated time while a participant lags (system.yaml sets it)
+    lockstep_topics: ["actuators/command", "stair_climber/state"]   # header stamps = progress
+    lockstep_topic_lags: [0.04, 0.09]   # s (simulated) each may lag: period + clock period + 2 steps
+    lockstep_device_lag: 0.04     # s (simulated) a serial driver may lag (its 10 ms cycle)
+    lockstep_timeout: 5.0         # s (wall) without progress: the participant is lost (killed, hung)

@@ -96,6 +96,28 @@ class Usage:
     cpu: dict[int, float] = field(default_factory=dict)
     peak: dict[int, int] = field(default_factory=dict)
     total_rss_peak: int = 0
+    #: the climb: (monotonic time, CPU by pid) when the mission engaged and when it ended
+    climb_start: tuple[float, dict[int, float]] | None = None
+    climb_end: tuple[float, dict[int, float]] | None = None
+
+    def mark(self, run_dir: Path) -> None:
+        """Snapshot the CPU when the climber is engaged and when the mission ends (from the logs)."""
+        if self.climb_start is None:
+            if "climber engaged" in _text(run_dir / "logs" / "climb_mission.log"):
+                self.climb_start = (time.monotonic(), dict(self.cpu))
+        elif self.climb_end is None and " finished (" in _text(run_dir / "bringup.out"):
+            self.climb_end = (time.monotonic(), dict(self.cpu))
+
+    def climb_by_name(self) -> dict[str, float]:
+        """name -> mean CPU in cores from engagement to the end of the mission (start-up excluded)."""
+        if self.climb_start is None or self.climb_end is None:
+            return {}
+        (t0, c0), (t1, c1) = self.climb_start, self.climb_end
+        out: dict[str, float] = {}
+        for pid, used in c1.items():
+            name = self.names.get(pid, "?")
+            out[name] = out.get(name, 0.0) + (used - c0.get(pid, used)) / max(t1 - t0, 1e-9)
+        return out
 
     def sample(self, root: int) -> None:
         rss_now = 0
@@ -177,6 +199,13 @@ def _log_message(line: str) -> str:
     return text.strip() if sep and head.startswith("[") else line.strip()
 
 
+def _text(path: Path) -> str:
+    try:
+        return path.read_text(errors="replace")
+    except OSError:
+        return ""
+
+
 def _lines(path: Path) -> list[str]:
     try:
         return path.read_text(errors="replace").splitlines()
@@ -217,6 +246,7 @@ class Run:
     truth: Truth
     reasons: list[str]
     processes: dict[str, tuple[float, float]]  # name -> (mean cores, peak RSS MB)
+    climb: dict[str, float] = field(default_factory=dict)  # name -> mean cores while climbing
     kept: bool = False
 
     @property
@@ -265,6 +295,7 @@ def run_once(index: int, cmd_base: list[str], expected: int, period: float) -> t
     try:
         while reaped is None:
             usage.sample(top.pid)
+            usage.mark(run_dir)
             reaped = _reap(top.pid)
             if reaped is None:
                 time.sleep(period)  # sampling period of the monitor
@@ -277,7 +308,7 @@ def run_once(index: int, cmd_base: list[str], expected: int, period: float) -> t
     top.returncode = code  # reaped by wait4 above
     truth = read_truth(run_dir / "bag", expected)
     run = Run(index, str(run_dir), code, wall, cpu, usage.total_rss_peak / 1e6, os.getloadavg()[0], expected,
-              truth, failure_reasons(run_dir), usage.by_name(wall))
+              truth, failure_reasons(run_dir), usage.by_name(wall), climb=usage.climb_by_name())
     return run, run_dir
 
 
@@ -323,12 +354,17 @@ def expected_steps(sets: list[str]) -> tuple[int, int | None, dict[str, str]]:
     return (steps or stair_steps or 0), stair_steps, variables
 
 
-def print_table(title: str, rows: dict[str, tuple[float, float]], total: tuple[float, float]) -> None:
+def print_table(title: str, rows: dict[str, tuple[float, float]], total: tuple[float, float],
+                climb: dict[str, float] | None = None) -> None:
+    """Per process: mean cores over the run, over the climb alone (engaged -> end), peak RSS."""
+    climb = climb or {}
     print(title)
-    print(f"  {'process':24s} {'mean CPU (cores)':>17s} {'peak RSS (MB)':>14s}")
+    print(f"  {'process':24s} {'mean CPU (cores)':>17s} {'while climbing':>15s} {'peak RSS (MB)':>14s}")
     for name, (cores, rss) in sorted(rows.items(), key=lambda kv: -kv[1][0]):
-        print(f"  {name:24s} {cores:17.3f} {rss:14.1f}")
-    print(f"  {'total':24s} {total[0]:17.3f} {total[1]:14.1f} (CPU: rusage; RSS: sum at its peak)")
+        c = climb.get(name, math.nan)
+        print(f"  {name:24s} {cores:17.3f} {c:15.3f} {rss:14.1f}")
+    print(f"  {'total':24s} {total[0]:17.3f} {sum(climb.values()) if climb else math.nan:15.3f} "
+          f"{total[1]:14.1f} (CPU: rusage; RSS: sum at its peak)")
 
 
 def mean_table(runs: list[Run]) -> dict[str, tuple[float, float]]:
@@ -412,13 +448,16 @@ def main() -> int:
             runs.append(run)
             print(run.line(args.runs), flush=True)
             if i == 0:
-                print_table("processes of run 1:", run.processes, (run.mean_cores, run.peak_rss_mb))
+                print_table("processes of run 1:", run.processes, (run.mean_cores, run.peak_rss_mb), run.climb)
             if burn.alive() != args.burn:
                 print(f"warning: only {burn.alive()} of {args.burn} burners still running", flush=True)
     load = burn.report()
     if len(runs) > 1:
+        climbs = [r.climb for r in runs if r.climb]
+        climb_mean = {k: statistics.fmean(c.get(k, 0.0) for c in climbs) for k in {k for c in climbs for k in c}}
         print_table(f"processes, mean over {len(runs)} runs:", mean_table(runs),
-                    (statistics.fmean(r.mean_cores for r in runs), statistics.fmean(r.peak_rss_mb for r in runs)))
+                    (statistics.fmean(r.mean_cores for r in runs), statistics.fmean(r.peak_rss_mb for r in runs)),
+                    climb_mean)
     figures = summary(runs, load.summary())
     kept = [r.run_dir for r in runs if r.kept]
     if kept:

@@ -56,8 +56,8 @@ def _bringup(run_dir: Path, *extra: str) -> list[str]:
 
 def test_full_graph_climbs_a_short_stair(tmp_path):
     run_dir = tmp_path / "run"
-    # rtf 0.5: half real time gives every node twice the CPU headroom on a 2-core CI machine.
-    proc = Process(_bringup(run_dir, "--set", "world=3x0.20x0.25", "--set", "steps=3", "--set", "rtf=0.5",
+    # The shipped real-time factor: lockstep makes the outcome independent of the machine's load.
+    proc = Process(_bringup(run_dir, "--set", "world=3x0.20x0.25", "--set", "steps=3",
                             "--set", "mission_timeout=120.0", "--timeout", "400"),
                    log=tmp_path / "bringup.log")
     try:
@@ -103,8 +103,12 @@ def test_full_graph_climbs_a_short_stair(tmp_path):
     codes = dict(item.split("=", 1) for item in stopped.group(1).split(", "))
     assert set(codes) == set(STARTUP_LINES), codes
     assert codes["climb_mission"] == "0", codes
-    for name in ("planner", "teleop", "recorder"):
-        assert codes[name] == "0", f"{name} did not end cleanly when the bringup stopped it: {codes}"
+    # every process ended cleanly: no signal death (a segfault at shutdown), no traceback
+    unclean = {k: v for k, v in codes.items() if v != "0"}
+    assert not unclean, f"processes that did not end cleanly when the bringup stopped them: {unclean}"
+    tracebacks = [p.name for p in (run_dir / "logs").glob("*.log") if "Traceback (most recent call last)"
+                  in p.read_text(errors="replace")]
+    assert not tracebacks, f"tracebacks in {tracebacks}\n{logs}"
 
     # The final analysis: its report, its plots, its summary on the bringup's output.
     analysis = run_dir / "analysis"
