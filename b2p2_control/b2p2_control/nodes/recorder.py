@@ -33,6 +33,9 @@ from typing import Any
 EPILOG = "Example: recorder -o /tmp/climb -e '/(imu|ir)/.*' -x '.*/status' --max-bag-duration 60"
 
 
+#: messages taken from one topic per executor wake-up, at most (bounds the time one topic holds the thread)
+DRAIN_MAX = 64
+
 def parse_args(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="recorder", description=__doc__.split("\n\n")[0], epilog=EPILOG,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -193,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     def make_callback(ts: TopicState):
         tracker, put = ts.tracker, work.put
 
-        def cb(data: bytes, info: dict[str, Any]) -> None:
+        def record(data: bytes, info: dict[str, Any]) -> None:
             # the executor thread's only work per message: count, check the sequence, queue
             ts.received += 1
             seq = info.get("publication_sequence_number")
@@ -202,6 +205,23 @@ def main(argv: list[str] | None = None) -> int:
                 return
             log_time = clock.now().nanoseconds if sim_time else (info.get("received_timestamp") or time.time_ns())
             put(("m", ts, data, log_time, info.get("source_timestamp") or log_time, seq or 0))
+
+        def cb(data: bytes, info: dict[str, Any]) -> None:
+            record(data, info)
+            # Take what else this topic has queued now: one executor wake-up (the costly part of
+            # rclpy's Python executor) per burst instead of one per message.
+            sub = ts.subscription
+            if sub is None:
+                return
+            try:
+                with sub.handle:
+                    for _ in range(DRAIN_MAX):
+                        taken = sub.handle.take_message(sub.msg_type, True)
+                        if taken is None:
+                            break
+                        record(*taken)
+            except Exception:  # noqa: BLE001 - destroyed meanwhile (re-subscription): the executor goes on
+                pass
         return cb
 
     def subscribe(ts: TopicState) -> None:

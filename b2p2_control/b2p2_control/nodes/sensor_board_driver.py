@@ -9,7 +9,8 @@ and publishes:
   imu/chassis, imu/front   sensor_msgs/Imu, orientation only (REP 145: angular velocity and
       linear acceleration covariance[0] = -1, yaw variance `yaw_variance`), every frame
   sensor_board/joint_states  sensor_msgs/JointState `ir_support_joint`: the stabilised IR
-      support servo's angle (rad), every frame (none while the board reports it unknown)
+      support servo's angle (rad), with each fresh IR sample (none while the board reports it
+      unknown)
   sensor_board/status  b2p2_msgs/SensorBoardStatus and /diagnostics, at `status_rate`.
 Reconnects when the device vanishes and returns (also when `port` is a symlink that is
 re-pointed). Subscribes to joint_states for the elongation l (nose offset).
@@ -247,7 +248,8 @@ class SensorBoardDriver(Node):
                                          r.chassis_variance, r.chassis_valid))
         self.pub_imu_f.publish(self._imu(self.frames["front_imu"], stamp, r.front_roll, r.front_pitch,
                                          r.front_variance, r.front_valid and r.chassis_valid))
-        if math.isfinite(r.servo_angle):
+        # the support's angle with each IR sample: the pose the ranges were measured from
+        if math.isfinite(r.servo_angle) and not f.flags & sb.FLAG_IR_STALE:
             js = JointState()
             js.header.stamp = stamp
             js.name = [self.servo_joint]
