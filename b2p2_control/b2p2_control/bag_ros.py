@@ -104,3 +104,91 @@ def spin_until_stopped(node: Any, stop: threading.Event, finish: Callable[[], No
             executor.shutdown()
             node.destroy_node()
             rclpy.try_shutdown()
+
+
+class TakeLoop:
+    """Takes every message of a changing set of raw subscriptions, on its own thread.
+
+    rclpy's Python executor rebuilds its wait set for every callback it runs (about a third
+    of a core for the ~850 messages a second of the main job); this loop waits once for all
+    the subscriptions and then drains each ready one. The subscriptions must belong to a node
+    that no executor spins (they would wake it for nothing). ``add(sub, record)``: from then on
+    ``record(data, info)`` gets each message of ``sub`` (raw bytes, the rmw message info dict),
+    on this loop's thread.
+    """
+
+    def __init__(self, context: Any, drain_max: int = 64, wait_s: float = 0.1) -> None:
+        from rclpy.guard_condition import GuardCondition
+
+        self._context = context
+        self._drain_max = drain_max
+        self._wait_ns = int(wait_s * 1e9)
+        self._subs: dict[Any, Callable[[bytes, dict], None]] = {}
+        self._lock = threading.Lock()
+        self._changed = GuardCondition(None, None, context=context)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="take-loop", daemon=True)
+        self.errors = 0
+        self.last_error = ""
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def add(self, sub: Any, record: Callable[[bytes, dict], None]) -> None:
+        with self._lock:
+            self._subs[sub] = record
+        self._changed.trigger()
+
+    def remove(self, sub: Any) -> None:
+        with self._lock:
+            self._subs.pop(sub, None)
+        self._changed.trigger()
+
+    def stop(self, timeout: float = 2.0) -> None:
+        self._stop.set()
+        self._changed.trigger()
+        if self._thread.is_alive():
+            self._thread.join(timeout)
+
+    def _run(self) -> None:
+        import contextlib
+
+        from rclpy.exceptions import InvalidHandle
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        while not self._stop.is_set():
+            with self._lock:
+                items = list(self._subs.items())
+            try:
+                with contextlib.ExitStack() as held:
+                    live = []
+                    for sub, record in items:
+                        try:
+                            held.enter_context(sub.handle)  # not destroyed while we use it
+                            live.append((sub, record))
+                        except InvalidHandle:
+                            continue
+                    held.enter_context(self._changed.handle)
+                    held.enter_context(self._context.handle)
+                    ws = _rclpy.WaitSet(len(live), 1, 0, 0, 0, 0, self._context.handle)
+                    ws.clear_entities()
+                    for sub, _ in live:
+                        ws.add_subscription(sub.handle)
+                    ws.add_guard_condition(self._changed.handle)
+                    ws.wait(self._wait_ns)
+                    if not self._context.ok():
+                        return
+                    ready = ws.get_ready_entities("subscription")
+                    for sub, record in live:
+                        if sub.handle.pointer not in ready:
+                            continue
+                        for _ in range(self._drain_max):
+                            taken = sub.handle.take_message(sub.msg_type, True)
+                            if taken is None:
+                                break
+                            record(*taken)
+            except Exception as exc:  # noqa: BLE001 - keep taking the other topics
+                self.errors += 1
+                self.last_error = f"{type(exc).__name__}: {exc}"
+                if not self._context.ok():
+                    return

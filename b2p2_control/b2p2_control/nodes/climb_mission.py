@@ -25,6 +25,9 @@ from b2p2_msgs.msg import ClimberState, GroundTruth
 from b2p2_msgs.srv import EngageClimber
 
 
+POLL_PERIOD = 0.2  # s (wall) between two looks at the climb once engaged
+
+
 class ClimbMission(Node):
     """Engage, then watch until the top, a tip-over, a fault or the timeout."""
 
@@ -48,8 +51,8 @@ class ClimbMission(Node):
         self.startup_timeout = float(self.get_parameter("startup_timeout").value)
         self.truth: GroundTruth | None = None
         self.state: ClimberState | None = None
-        self.create_subscription(GroundTruth, "sim/ground_truth", self._on_truth, 10)
-        self.create_subscription(ClimberState, "stair_climber/state", self._on_state, 10)
+        self._truth_sub = self.create_subscription(GroundTruth, "sim/ground_truth", self._on_truth, 1)
+        self._state_sub = self.create_subscription(ClimberState, "stair_climber/state", self._on_state, 1)
         self.engage = self.create_client(EngageClimber, "stair_climber/engage")
         self.result: int | None = None
         self.executor_: object | None = None
@@ -67,6 +70,20 @@ class ClimbMission(Node):
 
     def _on_state(self, msg: ClimberState) -> None:
         self.state = msg
+
+    def _poll(self) -> None:
+        """Watching the climb: every POLL_PERIOD s (wall) take the newest ground truth and
+        climber state. The executor is no longer spun, so the 50 Hz ground truth wakes
+        nothing in between (the subscriptions keep the last sample only); the tip-over is
+        latched in the ground truth and DONE / FAULT persist, so nothing is missed."""
+        time.sleep(POLL_PERIOD)  # the judge's period
+        for sub, on_msg in ((self._truth_sub, self._on_truth), (self._state_sub, self._on_state)):
+            newest = None
+            with sub.handle:
+                while (taken := sub.handle.take_message(sub.msg_type, False)) is not None:
+                    newest = taken[0]
+            if newest is not None:
+                on_msg(newest)
 
     def run(self) -> int:
         from rclpy.experimental import EventsExecutor
@@ -109,7 +126,7 @@ class ClimbMission(Node):
         self.get_logger().info(f"climber engaged: {reply.message}")
         start = self.sim_now()
         while True:
-            spin()
+            self._poll()
             if time.monotonic() - self.truth_wall > 10.0:
                 # The judge is gone (simulator killed or hung): sim time no longer advances.
                 self.get_logger().error("no sim/ground_truth for 10 s (wall): the simulator is gone")

@@ -97,9 +97,9 @@ class MotorDriver(Node):
                         for c in self.channels]
         for t in self.threads:
             t.start()
-        if self.clock.simulated:  # one cycle of every board per period of simulated time
-            self._cycle_timer = create_periodic(self, 1.0 / self.rate, self._trigger_cycles)
-        self._js_timer = create_periodic(self, 1.0 / self.rate, self._publish_joints)
+        # one period: joint_states from the boards' latest feedback, then (simulated time) one
+        # cycle of every board
+        self._period_timer = create_periodic(self, 1.0 / self.rate, self._on_period)
         self._status_timer = create_periodic(self, 1.0 / self.status_rate, self._publish_status)
         self.get_logger().info("motor boards: " + ", ".join(f"{c.name}@{c.link.port}" for c in self.channels))
 
@@ -141,6 +141,11 @@ class MotorDriver(Node):
             return JointCommand(mb.MODE_VELOCITY, 0.0) if name in self.track_joints else JointCommand(mb.MODE_HOLD)
         self.stale_warned = False
         return cmd
+
+    def _on_period(self) -> None:
+        self._publish_joints()
+        if self.clock.simulated:
+            self._trigger_cycles()
 
     def _trigger_cycles(self) -> None:
         for ev in self._triggers.values():

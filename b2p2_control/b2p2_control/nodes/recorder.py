@@ -6,8 +6,9 @@ publisher on), and each subscription takes the QoS its publishers offer: reliabl
 all of them are, transient_local only if all of them are (latched topics come with their
 stored samples). When a new publisher needs a weaker QoS, the subscription is re-created.
 Lost messages per topic come from the publisher-side sequence numbers of the rmw message
-info (see b2p2_core.bag.sequence). Writing runs on its own thread behind a queue so that
-the executor only takes messages.
+info (see b2p2_core.bag.sequence). A take loop (b2p2_control.bag_ros.TakeLoop) waits on
+all the subscriptions at once and drains each ready one; writing runs on its own thread
+behind a queue, so the taking thread only takes.
 
 Topics / services (relative names): recorder/status (b2p2_msgs/RecorderStatus),
 recorder/pause, recorder/resume, recorder/split (std_srvs/Trigger).
@@ -33,8 +34,12 @@ from typing import Any
 EPILOG = "Example: recorder -o /tmp/climb -e '/(imu|ir)/.*' -x '.*/status' --max-bag-duration 60"
 
 
-#: messages taken from one topic per executor wake-up, at most (bounds the time one topic holds the thread)
+#: messages taken from one topic per wake-up of the take loop, at most (bounds how long one topic holds it)
 DRAIN_MAX = 64
+
+
+def _never_called(_data: bytes) -> None:
+    """Callback of the recording subscriptions: their node is not spun, the take loop takes."""
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="recorder", description=__doc__.split("\n\n")[0], epilog=EPILOG,
@@ -92,8 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from std_srvs.srv import Trigger
 
-    from b2p2_control.bag_ros import (message_class, profile_from_rclpy, rclpy_from_profile, spin_until_stopped,
-                                      stop_on_signals)
+    from b2p2_control.bag_ros import (TakeLoop, message_class, profile_from_rclpy, rclpy_from_profile,
+                                      spin_until_stopped, stop_on_signals)
     from b2p2_core.bag import qos as qos_mod
     from b2p2_core.bag.selection import TopicSelection
     from b2p2_core.bag.sequence import SequenceTracker
@@ -137,6 +142,11 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     sim_time = node.get_parameter("use_sim_time").value
     clock = node.get_clock()
+    # The recording subscriptions live on a hidden node that no executor spins: the take loop
+    # waits on all of them at once and drains each (see TakeLoop); the executor keeps the
+    # services, the timers and the clock of the recorder node.
+    sink = Node(f"_{node.get_name()}_topics", start_parameter_services=False, enable_rosout=False)
+    takes = TakeLoop(node.context, drain_max=DRAIN_MAX)
 
     # -- writer thread -------------------------------------------------------------------------
     errors = {"count": 0, "reported": 0}  # write errors (a full disk fails every message)
@@ -206,23 +216,7 @@ def main(argv: list[str] | None = None) -> int:
             log_time = clock.now().nanoseconds if sim_time else (info.get("received_timestamp") or time.time_ns())
             put(("m", ts, data, log_time, info.get("source_timestamp") or log_time, seq or 0))
 
-        def cb(data: bytes, info: dict[str, Any]) -> None:
-            record(data, info)
-            # Take what else this topic has queued now: one executor wake-up (the costly part of
-            # rclpy's Python executor) per burst instead of one per message.
-            sub = ts.subscription
-            if sub is None:
-                return
-            try:
-                with sub.handle:
-                    for _ in range(DRAIN_MAX):
-                        taken = sub.handle.take_message(sub.msg_type, True)
-                        if taken is None:
-                            break
-                        record(*taken)
-            except Exception:  # noqa: BLE001 - destroyed meanwhile (re-subscription): the executor goes on
-                pass
-        return cb
+        return record
 
     def subscribe(ts: TopicState) -> None:
         try:
@@ -234,9 +228,11 @@ def main(argv: list[str] | None = None) -> int:
             return
         adapted = qos_mod.adapted_profile(ts.profiles, depth=args.depth)
         if ts.subscription is not None:
-            node.destroy_subscription(ts.subscription)
-        ts.subscription = node.create_subscription(cls, ts.name, make_callback(ts), rclpy_from_profile(adapted),
+            takes.remove(ts.subscription)
+            sink.destroy_subscription(ts.subscription)
+        ts.subscription = sink.create_subscription(cls, ts.name, _never_called, rclpy_from_profile(adapted),
                                                    raw=True)
+        takes.add(ts.subscription, make_callback(ts))
         ts.sub_reliability, ts.sub_durability = adapted["reliability"], adapted["durability"]
         log.info(f"recording {ts.name} [{ts.type}] reliability={ts.sub_reliability} durability={ts.sub_durability}")
 
@@ -347,6 +343,8 @@ def main(argv: list[str] | None = None) -> int:
 
     def finish() -> None:
         """Close the bag: drain the queue, statistics into custom_data, summary, metadata.yaml."""
+        takes.stop()
+        sink.destroy_node()
         work.put(None)
         wthread.join(timeout=60.0)
         stats = {ts.name: {"type": ts.type, "received": ts.received, "written": ts.written, "lost": ts.tracker.lost,
@@ -372,6 +370,7 @@ def main(argv: list[str] | None = None) -> int:
 
     stop_on_signals(stop)
     log.info(f"bag {writer.path} ({'paused' if state['paused'] else 'recording'})")
+    takes.start()
     discover()
     spin_until_stopped(node, stop, finish, period=0.1)
     return 1 if errors["count"] else 0
