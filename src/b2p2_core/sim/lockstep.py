@@ -65,10 +65,11 @@ class LockstepGate:
         """Progress of ``name`` up to ``sim_time`` (s), seen at ``wall`` (s). True when this
         report brings a lost participant back."""
         p = self.participants[name]
+        if p.active and sim_time <= p.progress:
+            return False  # no progress: the same report again
         back = p.lost
-        if sim_time > p.progress or not p.active or p.lost:
-            p.progress = max(p.progress, float(sim_time))
-            p.last_report = wall
+        p.progress = max(p.progress, float(sim_time))
+        p.last_report = wall
         p.active, p.lost = True, False
         return back
 
