@@ -16,8 +16,9 @@ velocity, the two joints hold (the board watchdog backs this up if the driver di
 Timing: with use_sim_time the board cycles run once per `rate` period of simulated time and
 command_timeout / feedback_timeout are simulated seconds (the simulator holds time while the
 driver lags); on the robot they are wall-clock (monotonic) as the boards' own watchdog.
-Serial reply timeouts are always wall-clock: they measure the link. The board threads ask
-for SCHED_FIFO (`realtime_priority`) and log one line if the OS refuses.
+Serial reply timeouts are always wall-clock: they measure the link. On the robot the board
+threads ask for SCHED_FIFO (`realtime_priority`) and log one line if the OS refuses; in
+simulation they do not (simulated time waits for them).
 """
 
 from __future__ import annotations
@@ -152,9 +153,13 @@ class MotorDriver(Node):
             ev.set()
 
     def _serve(self, ch: MotorChannel) -> None:
-        sched = try_realtime(self.rt_priority)
+        # Simulated time waits for this driver (lockstep), so real-time scheduling would buy
+        # nothing there, and SCHED_FIFO threads preempting the GIL holder cost CPU (measured:
+        # 0.30-0.36 -> 0.23 core for this node over a climb).
+        sched = try_realtime(0 if self.clock.simulated else self.rt_priority)
         self.schedulers[ch.name] = sched
-        if self.rt_priority > 0 and not sched.startswith("SCHED_FIFO") and len(self.schedulers) == 1:
+        if self.rt_priority > 0 and not self.clock.simulated and not sched.startswith("SCHED_FIFO") \
+                and len(self.schedulers) == 1:
             self.get_logger().warning(f"board threads: real-time scheduling refused, running {sched} "
                                       "(grant CAP_SYS_NICE or an rtprio limit for SCHED_FIFO)")
         period = 1.0 / self.rate

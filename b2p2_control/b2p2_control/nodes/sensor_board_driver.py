@@ -15,8 +15,8 @@ and publishes:
 Reconnects when the device vanishes and returns (also when `port` is a symlink that is
 re-pointed). Subscribes to joint_states for the elongation l (nose offset).
 Timing: frame_timeout and the frame rate are measured on the control clock (simulated time
-with use_sim_time, else monotonic); the reader thread asks for SCHED_FIFO
-(`realtime_priority`) and logs one line if the OS refuses.
+with use_sim_time, else monotonic); on the robot the reader thread asks for SCHED_FIFO
+(`realtime_priority`) and logs one line if the OS refuses (in simulation it does not).
 """
 
 from __future__ import annotations
@@ -143,8 +143,9 @@ class SensorBoardDriver(Node):
 
     # -- serial thread -------------------------------------------------------------
     def _reader(self) -> None:
-        self.scheduler = try_realtime(self.rt_priority)
-        if self.rt_priority > 0 and not self.scheduler.startswith("SCHED_FIFO"):
+        # in simulation, time waits for this driver: no real-time scheduling (see motor_driver)
+        self.scheduler = try_realtime(0 if self.clock.simulated else self.rt_priority)
+        if self.rt_priority > 0 and not self.clock.simulated and not self.scheduler.startswith("SCHED_FIFO"):
             self.get_logger().warning(f"reader thread: real-time scheduling refused, running {self.scheduler} "
                                       "(grant CAP_SYS_NICE or an rtprio limit for SCHED_FIFO)")
         while not self._stop.is_set():

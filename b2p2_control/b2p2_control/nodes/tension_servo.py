@@ -82,7 +82,9 @@ def _on_started(node: "TensionServoNode") -> None:
     # After the node exists, so the DDS threads created so far keep their normal policy.
     from b2p2_control.precise_loop import try_realtime
 
-    node.executor_scheduler = try_realtime(int(node.get_parameter("executor_priority").value))
+    # in simulation, time waits for the servo (lockstep): no real-time scheduling there
+    priority = 0 if node.clock.simulated else int(node.get_parameter("executor_priority").value)
+    node.executor_scheduler = try_realtime(priority)
     loop = node._loop
     if loop is not None:
         loop.scheduled.wait(2.0)
