@@ -82,16 +82,18 @@ def stop_on_signals(stop: threading.Event, on_stop: Callable[[], None] | None = 
 
 
 def spin_until_stopped(node: Any, stop: threading.Event, finish: Callable[[], None], period: float = 0.1) -> None:
-    """Spin ``node`` on a single-threaded executor until ``stop`` is set or rclpy shuts down.
+    """Spin ``node`` on an events executor (rclpy's C++ EventsExecutor, as the other nodes:
+    with use_sim_time a Python executor would rebuild its wait set for each /clock message)
+    until ``stop`` is set or rclpy shuts down.
 
     Then set ``stop``, run ``finish()`` (join threads, close files, last status...) and,
     even if ``finish`` raises, shut down the executor, destroy the node and shut rclpy down.
     ``period`` (s) bounds how long a stop request waits.
     """
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
 
-    executor = SingleThreadedExecutor()
+    executor = EventsExecutor()
     executor.add_node(node)
     try:
         while not stop.is_set() and rclpy.ok():
@@ -101,7 +103,7 @@ def spin_until_stopped(node: Any, stop: threading.Event, finish: Callable[[], No
         try:
             finish()
         finally:
-            executor.shutdown()
+            executor.shutdown(timeout_sec=1.0)
             node.destroy_node()
             rclpy.try_shutdown()
 
@@ -124,6 +126,7 @@ class TakeLoop:
         self._drain_max = drain_max
         self._wait_ns = int(wait_s * 1e9)
         self._subs: dict[Any, Callable[[bytes, dict], None]] = {}
+        self._generation = 0  # bumped whenever _subs changes
         self._lock = threading.Lock()
         self._changed = GuardCondition(None, None, context=context)
         self._stop = threading.Event()
@@ -137,11 +140,13 @@ class TakeLoop:
     def add(self, sub: Any, record: Callable[[bytes, dict], None]) -> None:
         with self._lock:
             self._subs[sub] = record
+            self._generation += 1
         self._changed.trigger()
 
     def remove(self, sub: Any) -> None:
         with self._lock:
             self._subs.pop(sub, None)
+            self._generation += 1
         self._changed.trigger()
 
     def stop(self, timeout: float = 2.0) -> None:
@@ -159,34 +164,41 @@ class TakeLoop:
         while not self._stop.is_set():
             with self._lock:
                 items = list(self._subs.items())
+                generation = self._generation
             try:
+                # The handles are held (not destroyed while we use them) and the wait set kept
+                # until the set of subscriptions changes: add/remove bump the generation and
+                # trigger the guard condition, which ends the inner loop.
                 with contextlib.ExitStack() as held:
                     live = []
                     for sub, record in items:
                         try:
-                            held.enter_context(sub.handle)  # not destroyed while we use it
-                            live.append((sub, record))
+                            held.enter_context(sub.handle)
+                            live.append((sub.handle, sub.handle.pointer, sub.msg_type, record))
                         except InvalidHandle:
                             continue
                     held.enter_context(self._changed.handle)
                     held.enter_context(self._context.handle)
                     ws = _rclpy.WaitSet(len(live), 1, 0, 0, 0, 0, self._context.handle)
-                    ws.clear_entities()
-                    for sub, _ in live:
-                        ws.add_subscription(sub.handle)
-                    ws.add_guard_condition(self._changed.handle)
-                    ws.wait(self._wait_ns)
-                    if not self._context.ok():
-                        return
-                    ready = ws.get_ready_entities("subscription")
-                    for sub, record in live:
-                        if sub.handle.pointer not in ready:
+                    while not self._stop.is_set() and generation == self._generation:
+                        ws.clear_entities()
+                        for handle, _, _, _ in live:
+                            ws.add_subscription(handle)
+                        ws.add_guard_condition(self._changed.handle)
+                        ws.wait(self._wait_ns)
+                        if not self._context.ok():
+                            return
+                        ready = ws.get_ready_entities("subscription")
+                        if not ready:
                             continue
-                        for _ in range(self._drain_max):
-                            taken = sub.handle.take_message(sub.msg_type, True)
-                            if taken is None:
-                                break
-                            record(*taken)
+                        for handle, pointer, msg_type, record in live:
+                            if pointer not in ready:
+                                continue
+                            for _ in range(self._drain_max):
+                                taken = handle.take_message(msg_type, True)
+                                if taken is None:
+                                    break
+                                record(*taken)
             except Exception as exc:  # noqa: BLE001 - keep taking the other topics
                 self.errors += 1
                 self.last_error = f"{type(exc).__name__}: {exc}"

@@ -36,6 +36,7 @@ EPILOG = "Example: recorder -o /tmp/climb -e '/(imu|ir)/.*' -x '.*/status' --max
 
 #: messages taken from one topic per wake-up of the take loop, at most (bounds how long one topic holds it)
 DRAIN_MAX = 64
+FULL_DISCOVERY_EVERY = 8     # discovery passes between two looks at every known topic's publishers
 
 
 def _never_called(_data: bytes) -> None:
@@ -236,11 +237,24 @@ def main(argv: list[str] | None = None) -> int:
         ts.sub_reliability, ts.sub_durability = adapted["reliability"], adapted["durability"]
         log.info(f"recording {ts.name} [{ts.type}] reliability={ts.sub_reliability} durability={ts.sub_durability}")
 
+    publisher_counts: dict[str, int] = {}
+    passes = {"n": 0}
+
     def discover() -> None:
+        # A known topic's publishers (their QoS) are looked at again when their number
+        # changes, and on every FULL_DISCOVERY_EVERY-th pass: building the endpoint infos
+        # of every topic at each pass was a sixth of the recorder's CPU.
+        passes["n"] += 1
+        full = passes["n"] % FULL_DISCOVERY_EVERY == 0
         for name, types in node.get_topic_names_and_types():
             if not selection.wants(name) or name in skipped:
                 continue
+            if name in topics and not full:
+                count = node.count_publishers(name)
+                if count == publisher_counts.get(name):
+                    continue
             infos = node.get_publishers_info_by_topic(name)
+            publisher_counts[name] = len(infos)
             if not infos:
                 continue  # only subscribe once publishers exist: their QoS decides ours
             profiles = [profile_from_rclpy(i.qos_profile) for i in infos]

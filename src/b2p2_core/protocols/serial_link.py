@@ -3,7 +3,9 @@
 ``SerialLink(port)`` opens ``port`` (a device path or a symlink to one, e.g. a udev
 name or the simulator's pty link) on demand. Any I/O error closes it; the next call to
 ``ensure_open()`` after ``reconnect_period`` tries again. If ``port`` is a symlink
-whose target changes (a replugged device that got a new node), the link is re-opened.
+whose target changes (a replugged device that got a new node), the link is re-opened
+(the target is looked at once per ``reconnect_period`` at most: resolving the path costs a
+system call per path component, and a driver asks at every cycle).
 Thread safety: one reader thread and writers serialised by the caller.
 """
 
@@ -29,6 +31,7 @@ class SerialLink:
         self._ser: serial.Serial | None = None
         self._target = ""
         self._next_try = 0.0
+        self._next_target_check = 0.0
         self._lock = threading.Lock()
         self.opens = 0            # successful opens
         self.losses = 0           # times an open device was lost
@@ -66,7 +69,12 @@ class SerialLink:
         return True
 
     def target_changed(self) -> bool:
-        """The symlink now points elsewhere (or vanished): the open device is stale."""
+        """The symlink now points elsewhere (or vanished): the open device is stale.
+        Looked at once per ``reconnect_period`` at most (False in between)."""
+        now = self.clock()
+        if now < self._next_target_check:
+            return False
+        self._next_target_check = now + self.reconnect_period
         try:
             return os.path.realpath(self.port) != self._target or not os.path.exists(self.port)
         except OSError:
