@@ -113,25 +113,28 @@ def zmp_trajectory(robot: Robot, times: ArrayLike, qs: ArrayLike, ground_height:
 
 
 def convex_hull_2d(points: ArrayLike) -> FloatArray:
-    """Convex hull of 2-D points, counter-clockwise, no repeated or collinear vertices (K, 2)."""
-    pts = np.unique(np.asarray(points, dtype=float).reshape(-1, 2), axis=0)
+    """Convex hull of 2-D points, counter-clockwise, no repeated or collinear vertices (K, 2).
+
+    Andrew's monotone chain on Python floats: for the few tens of contact points of a
+    support polygon this is several times faster than numpy per point (or qhull's set-up)."""
+    pts = sorted({(float(x), float(y)) for x, y in np.asarray(points, dtype=float).reshape(-1, 2)})
     if len(pts) <= 2:
-        return pts
+        return np.array(pts, dtype=float).reshape(-1, 2)
 
-    def cross(o: FloatArray, a: FloatArray, b: FloatArray) -> float:
-        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+    def cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
-    lower: list[FloatArray] = []
+    lower: list[tuple[float, float]] = []
     for p in pts:
         while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 1e-12:
             lower.pop()
         lower.append(p)
-    upper: list[FloatArray] = []
-    for p in pts[::-1]:
+    upper: list[tuple[float, float]] = []
+    for p in reversed(pts):
         while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 1e-12:
             upper.pop()
         upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
+    return np.array(lower[:-1] + upper[:-1], dtype=float)
 
 
 def support_polygon(contacts: ArrayLike) -> FloatArray:

@@ -18,6 +18,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..stability import stability_margin, support_polygon
+
 if TYPE_CHECKING:
     from .engine import Simulation
 
@@ -48,61 +50,6 @@ class GroundTruth:
     def inclination(self) -> float:
         """Chassis inclination β, nose up > 0 (= -pitch)."""
         return -self.pitch
-
-
-def _hull(points: np.ndarray) -> np.ndarray:
-    """Convex hull (counter-clockwise) of 2-D points (qhull, monotone chain if degenerate)."""
-    pts = np.unique(np.round(points, 6), axis=0)
-    if len(pts) < 3:
-        return pts
-    try:
-        from scipy.spatial import ConvexHull, QhullError
-
-        try:
-            return pts[ConvexHull(pts).vertices]  # counter-clockwise in 2-D
-        except QhullError:
-            pass  # collinear: fall through
-    except ImportError:  # pragma: no cover - scipy is a project dependency
-        pass
-    pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
-
-    def cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
-
-    lower: list[np.ndarray] = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    upper: list[np.ndarray] = []
-    for p in pts[::-1]:
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def _seg_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    ab = b - a
-    t = 0.0 if not ab.any() else float(np.clip(np.dot(p - a, ab) / np.dot(ab, ab), 0.0, 1.0))
-    return float(np.linalg.norm(p - (a + t * ab)))
-
-
-def stability_margin(cog_xy: np.ndarray, contacts_xy: np.ndarray) -> float:
-    """Signed distance (m) of a point to the convex hull of contacts: > 0 inside, -inf if none."""
-    if len(contacts_xy) == 0:
-        return -math.inf
-    hull = _hull(contacts_xy)
-    if len(hull) == 1:
-        return -float(np.linalg.norm(cog_xy - hull[0]))
-    if len(hull) == 2:
-        return -_seg_dist(cog_xy, hull[0], hull[1])
-    a, b = hull, np.roll(hull, -1, axis=0)
-    ab = b - a
-    t = np.clip(np.einsum("ij,ij->i", cog_xy - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18), 0.0, 1.0)
-    d = float(np.min(np.linalg.norm(cog_xy - (a + t[:, None] * ab), axis=1)))
-    inside = bool(np.all(ab[:, 0] * (cog_xy[1] - a[:, 1]) - ab[:, 1] * (cog_xy[0] - a[:, 0]) >= 0))
-    return d if inside else -d
 
 
 class GroundTruthEstimator:
@@ -182,7 +129,8 @@ class GroundTruthEstimator:
                 if den > 1e-3:
                     zmp[0] = cog[0] - (cog[2] - z_s) * acc[0] / den
                     zmp[1] = cog[1] - (cog[2] - z_s) * acc[1] / den
-        margin = stability_margin(cog[:2], cts[:, :2]) if len(cts) else -math.inf
+        # contacts a micrometre apart are one (pybullet reports a contact per manifold point)
+        margin = stability_margin(cog[:2], support_polygon(np.round(cts, 6))) if len(cts) else -math.inf
         return GroundTruth(
             time=sim.time,
             position=tuple(float(v) for v in pos),  # type: ignore[arg-type]
