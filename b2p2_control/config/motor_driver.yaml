@@ -10,7 +10,8 @@ motor_driver:
     retries: 2
     board_watchdog_ms: 250
     command_timeout: 0.3
-    status_rate: 10.0
+    status_rate: 10.0             # Hz of motors/status
+    diagnostics_period: 1.0       # s between two /diagnostics
     feedback_timeout: 0.2
     reconnect_period: 0.5
     check_identity: true

@@ -8,7 +8,8 @@ vanishes and returns, and re-initialises the board (ATI identity check, AT+WDT
 watchdog, AT+CLR). Publishes:
   joint_states  sensor_msgs/JointState at `rate`: left/right_track_joint (rad, rad/s of the
       drive pulley), front_joint (rad), elongation_joint (m); only joints with fresh feedback
-  motors/status  b2p2_msgs/MotorBoardStatus at `status_rate` (+ /diagnostics)
+  motors/status  b2p2_msgs/MotorBoardStatus at `status_rate`
+  /diagnostics  one status per board every `diagnostics_period` (1 s, as diagnostic_updater)
 Position set-points beyond the joint limits of b2p2.yaml (front_joint, elongation_joint) are
 clamped (counted: clamped_commands in /diagnostics); NaN/Inf or unknown joints are rejected
 (rejected_commands). No command yet: motors disabled. Commands older than `command_timeout`: tracks at zero
@@ -60,8 +61,8 @@ class MotorDriver(Node):
         wdt = p("board_watchdog_ms", 250, "board command watchdog (AT+WDT), 0 = off", 0, 60000, read_only=True)
         self.command_timeout = p("command_timeout", 0.3, "s: older commands -> zero velocity / hold", 0.01, 60.0,
                                  read_only=True)
-        self.status_rate = p("status_rate", 10.0, "Hz of motors/status and /diagnostics", 0.1, 100.0,
-                             read_only=True)
+        self.status_rate = p("status_rate", 10.0, "Hz of motors/status", 0.1, 100.0, read_only=True)
+        diagnostics_period = p("diagnostics_period", 1.0, "period of /diagnostics, s", 0.01, 60.0, read_only=True)
         self.feedback_timeout = p("feedback_timeout", 0.2, "s: older feedback is left out of joint_states",
                                   0.01, 10.0, read_only=True)
         reconnect = p("reconnect_period", 0.5, "s between attempts to open a missing port", 0.05, 60.0,
@@ -102,6 +103,7 @@ class MotorDriver(Node):
         # cycle of every board
         self._period_timer = create_periodic(self, 1.0 / self.rate, self._on_period)
         self._status_timer = create_periodic(self, 1.0 / self.status_rate, self._publish_status)
+        self._diag_timer = create_periodic(self, diagnostics_period, self._publish_diagnostics)
         self.get_logger().info("motor boards: " + ", ".join(f"{c.name}@{c.link.port}" for c in self.channels))
 
     # -- commands --------------------------------------------------------------
@@ -219,16 +221,23 @@ class MotorDriver(Node):
         st = MotorBoardStatus()
         st.header.stamp = self.get_clock().now().to_msg()
         st.port = ",".join(c.link.port for c in self.channels)
-        arr = DiagnosticArray()
-        arr.header.stamp = st.header.stamp
         for ch in self.channels:
             fb = ch.snapshot()
             s = ch.client.stats
-            m = MotorStatus(name=ch.name, enabled=fb.enabled, mode=fb.mode, faults=fb.faults,
-                            position=float(fb.position), velocity=float(fb.velocity), current=float(fb.current),
-                            temperature=float(fb.temperature), timeouts=s.timeouts, retries=s.retries,
-                            errors=s.errors + ch.board_errors + ch.malformed_replies)
-            st.motors.append(m)
+            st.motors.append(MotorStatus(name=ch.name, enabled=fb.enabled, mode=fb.mode, faults=fb.faults,
+                                         position=float(fb.position), velocity=float(fb.velocity),
+                                         current=float(fb.current), temperature=float(fb.temperature),
+                                         timeouts=s.timeouts, retries=s.retries,
+                                         errors=s.errors + ch.board_errors + ch.malformed_replies))
+        st.connected = all(c.fb.connected for c in self.channels)
+        self.pub_status.publish(st)
+
+    def _publish_diagnostics(self) -> None:
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        for ch in self.channels:
+            fb = ch.snapshot()
+            s = ch.client.stats
             faults = [n for b, n in mb.FAULT_NAMES.items() if fb.faults & b]
             if not fb.connected:
                 level, msg = DiagnosticStatus.ERROR, f"not answering: {fb.last_error or ch.link.last_error}"
@@ -247,8 +256,6 @@ class MotorDriver(Node):
                 "reconnects": ch.link.reconnects, "rejected_commands": self.rejected_commands,
                 "clamped_commands": self.clamped_commands, "clock": self.clock.describe(),
                 "scheduler": self.schedulers.get(ch.name, "not started")}))
-        st.connected = all(c.fb.connected for c in self.channels)
-        self.pub_status.publish(st)
         self.pub_diag.publish(arr)
 
     def close(self) -> None:

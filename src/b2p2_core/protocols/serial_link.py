@@ -12,6 +12,7 @@ Thread safety: one reader thread and writers serialised by the caller.
 from __future__ import annotations
 
 import os
+import select
 import threading
 import time
 from typing import Callable
@@ -94,16 +95,28 @@ class SerialLink:
             self._next_try = self.clock()  # retry at once; the period applies to failed opens
 
     def read(self, size: int = 4096) -> bytes:
-        """Up to ``size`` bytes (b"" on timeout or when closed). Errors close the port."""
+        """Up to ``size`` bytes, waiting ``read_timeout`` s at most for the first ones (b"" on
+        timeout or when closed). Errors close the port.
+
+        One ``select`` and one ``read`` on the port's descriptor (pyserial opened and
+        configured it): pyserial's own read polls the input count and loops on a timeout
+        object, three times the work for the short replies of a board at 100 Hz."""
         ser = self._ser
         if ser is None:
             return b""
         try:
-            n = ser.in_waiting
-            return ser.read(max(1, min(size, n)) if n else 1)
-        except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
+            fd = ser.fileno()
+            if not select.select([fd], [], [], self.read_timeout)[0]:
+                return b""
+            data = os.read(fd, size)
+        except BlockingIOError:
+            return b""
+        except (serial.SerialException, OSError, TypeError, AttributeError, ValueError) as exc:
             self.close(f"read failed: {exc}")
             return b""
+        if not data:  # readable yet empty: the device is gone (a pty whose other side closed)
+            self.close("read failed: device reports readiness to read but returned no data")
+        return data
 
     def write(self, data: bytes) -> bool:
         ser = self._ser
