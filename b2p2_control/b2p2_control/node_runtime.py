@@ -11,17 +11,25 @@ still alive:
 3. the executor and the node are destroyed, rclpy is shut down, the previous signal
    handlers are restored.
 
+If the process still runs ``STUCK_STOP_S`` seconds after the stop began (in these steps or in
+the interpreter's own teardown), the Python stack of every thread is written to stderr (the
+node's log under the bringup; faulthandler's watchdog needs no GIL): a stop that hangs says
+where, before the bringup's stop timeout (10 s) kills the process.
+
 The exit code is 0 after a signal (a clean stop). An exception while building the node or
 in a callback propagates (non-zero exit, traceback), after the same clean-up.
 """
 
 from __future__ import annotations
 
+import faulthandler
 import signal
+import sys
 import threading
 from typing import Any, Callable, Sequence
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+STUCK_STOP_S = 8.0  # s: a stop longer than this dumps every thread's stack to stderr
 
 
 class StopRequest:
@@ -76,6 +84,7 @@ def run_node(factory: Callable[[], Any], args: Sequence[str], *, on_started: Cal
     except ExternalShutdownException:
         pass
     finally:
+        faulthandler.dump_traceback_later(STUCK_STOP_S, exit=False, file=sys.stderr)
         try:
             if node is not None:
                 if stop.is_set():

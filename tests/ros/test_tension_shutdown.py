@@ -94,3 +94,42 @@ def test_signal_sends_a_final_hold_then_exits_cleanly(processes):
     out = plant.output()
     assert "SIGINT received: stopping" in out and "joint plant stopped: commands" in out, out[-2000:]
     assert "Traceback" not in out, out[-2000:]
+
+
+HANGING_NODE = """
+import sys, threading
+from rclpy.node import Node
+from b2p2_control import node_runtime
+
+node_runtime.STUCK_STOP_S = 0.5
+release = threading.Event()
+
+
+class Hanging(Node):
+    def __init__(self):
+        super().__init__("hanging_close")
+        self.get_logger().info("hanging node up")
+
+    def close(self):
+        release.wait(30.0)  # a close that never ends (until the test kills the process)
+
+
+sys.exit(node_runtime.run_node(Hanging, sys.argv))
+"""
+
+
+def test_a_stop_that_hangs_dumps_every_threads_stack(processes, tmp_path):
+    """A node whose stop never ends (here its close) writes every thread's Python stack to its
+    log STUCK_STOP_S after the stop began, so the hang says where before it is killed."""
+    import sys
+
+    script = tmp_path / "hanging_node.py"
+    script.write_text(HANGING_NODE)
+    node = processes.start([sys.executable, str(script)], name="hanging")
+    wait_for(lambda: "hanging node up" in node.output(), 30.0, what="hanging node up")
+    node.send_signal(signal.SIGINT)
+    wait_for(lambda: "in close" in node.output(), 15.0, what="stack dump naming close()")
+    assert node.alive(), "the node was meant to hang in close()"
+    out = node.output()
+    assert "SIGINT received: stopping" in out, out[-2000:]
+    assert "run_node" in out and "hanging_node.py" in out, out[-2000:]
