@@ -2,9 +2,11 @@
 
 Used by the tension servo (100 Hz actuator commands). rclpy timers run inside the
 executor, behind every other callback of the node; this loop instead sleeps on the
-monotonic clock until each absolute deadline k·T (coarse sleep, then a short spin for
-the last ``spin_s``), so one late tick does not shift the following ones. When it falls
-more than one period behind it skips the missed deadlines (no burst) and counts them.
+monotonic clock until each absolute deadline k·T (optionally a coarse sleep, then a
+busy-wait for the last ``spin_s``; none by default: a real-time thread wakes within tens
+of microseconds, and the busy-wait holds the GIL and a core), so one late tick does not
+shift the following ones. When it falls more than one period behind it skips the missed
+deadlines (no burst) and counts them.
 
 Guarantees (tested with a fake clock in tests/core/test_tension_precise_loop.py):
   * every tick starts at or after its deadline, and deadlines are the grid t0 + k·T;
@@ -83,7 +85,7 @@ def try_realtime(priority: int) -> str:
 class PreciseLoop:
     """Call ``body(tick_time)`` every ``period`` s on a daemon thread until :meth:`stop`."""
 
-    def __init__(self, period: float, body: Callable[[float], None], spin_s: float = 0.0003,
+    def __init__(self, period: float, body: Callable[[float], None], spin_s: float = 0.0,
                  realtime_priority: int = 0, name: str = "precise_loop",
                  clock: Callable[[], float] = time.monotonic,
                  sleep: Callable[[float], None] = time.sleep) -> None:

@@ -14,6 +14,15 @@ then a summary with the load average seen during the runs.
     ./b2p2 bench system --runs 20 --burn 2 --set rtf=1.0 --json /tmp/sys.json
     ./b2p2 bench system --runs 2 --set world=3x0.20x0.25 --set steps=3 --burn 1
 
+--hardware-timing runs the robot side as it runs on the robot: wall-clock time in every node
+(use_sim_time false), no lockstep, the simulator's own topics (/clock, sim/*) not recorded;
+the simulator is then only the boards behind the serial devices, free-running at rtf. The
+"robot side" line sums what the robot's computer runs (the drivers, the servo, the climber,
+the recorder): its hardware-mode CPU. The outcome then comes from climb_mission's log (it
+judges from the simulator's ground truth as always).
+
+    ./b2p2 bench system --runs 5 --hardware-timing
+
 Run directories are temporary and deleted after a run that reached the top (--keep keeps
 them all); the paths of the kept ones are printed. Exit code 0 when every run reached the
 top.
@@ -36,6 +45,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import yaml
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 
 from burn import Burners, die_with_parent
@@ -43,6 +53,9 @@ from burn import Burners, die_with_parent
 TICK = os.sysconf("SC_CLK_TCK")
 PAGE = os.sysconf("SC_PAGE_SIZE")
 GROUND_TRUTH = "sim/ground_truth"
+#: what the robot's own computer runs in hardware mode (the operator's station and the
+#: simulator excluded; the planner is listed apart, it only answers requests)
+ROBOT_SIDE = ("motor_driver", "sensor_board_driver", "tension_servo", "stair_climber", "recorder")
 
 
 # -- /proc sampling ------------------------------------------------------------------------------
@@ -193,6 +206,24 @@ def read_truth(bag: Path, expected: int) -> Truth:
     return t
 
 
+def truth_from_mission_log(run_dir: Path, expected: int) -> Truth:
+    """The outcome as climb_mission judged it live from the ground truth (its log), for runs
+    whose bag does not hold the simulator's topics."""
+    t = Truth()
+    for line in _lines(run_dir / "logs" / "climb_mission.log"):
+        text = _log_message(line)
+        if text.startswith("steps climbed: "):
+            t.steps_climbed = max(t.steps_climbed, int(text.split()[2].split("/")[0]))
+            t.messages += 1
+        elif text.startswith("the robot reached the top"):
+            t.top_reached = not t.tipped_over and t.steps_climbed >= expected
+        elif text == "the robot tipped over":
+            t.tipped_over = True
+    if not t.messages:
+        t.error = "climb_mission logged no progress"
+    return t
+
+
 def _log_message(line: str) -> str:
     """The text of an rclpy log line ('[LEVEL] [stamp] [node]: text')."""
     head, sep, text = line.partition("]: ")
@@ -281,7 +312,8 @@ def _reap(pid: int) -> tuple[int, float] | None:
     return os.waitstatus_to_exitcode(status), ru.ru_utime + ru.ru_stime
 
 
-def run_once(index: int, cmd_base: list[str], expected: int, period: float) -> tuple[Run, Path]:
+def run_once(index: int, cmd_base: list[str], expected: int, period: float,
+             hardware_timing: bool = False) -> tuple[Run, Path]:
     """One bringup in a fresh run directory, monitored until it ends."""
     run_dir = Path(tempfile.mkdtemp(prefix=f"b2p2_bench_system_{index + 1}_"))
     cmd = cmd_base[:1] + ["--run-dir", str(run_dir)] + cmd_base[1:]
@@ -306,7 +338,7 @@ def run_once(index: int, cmd_base: list[str], expected: int, period: float) -> t
     wall = time.monotonic() - t0
     code, cpu = reaped
     top.returncode = code  # reaped by wait4 above
-    truth = read_truth(run_dir / "bag", expected)
+    truth = truth_from_mission_log(run_dir, expected) if hardware_timing else read_truth(run_dir / "bag", expected)
     run = Run(index, str(run_dir), code, wall, cpu, usage.total_rss_peak / 1e6, os.getloadavg()[0], expected,
               truth, failure_reasons(run_dir), usage.by_name(wall), climb=usage.climb_by_name())
     return run, run_dir
@@ -333,12 +365,29 @@ def _stop(pid: int) -> None:
 
 
 # -- configuration and report -------------------------------------------------------------------
+def system_file() -> Path:
+    return Path(get_package_share_directory("b2p2_control")) / "config" / "system.yaml"
+
+
+def hardware_timing_system(out_dir: Path) -> Path:
+    """The shipped system file with the robot side timed as on hardware (see --hardware-timing):
+    wall-clock nodes, the simulator free-running without lockstep, /clock and sim/* not recorded."""
+    doc = yaml.safe_load(system_file().read_text())
+    doc["mode_defaults"]["sim"] = {**doc["mode_defaults"].get("sim", {}), "use_sim_time": False}
+    procs = {p["name"]: p for p in doc["processes"]}
+    procs["b2p2_sim"]["parameters"]["lockstep"] = False
+    procs["recorder"]["args"] = [*procs["recorder"]["args"], "--exclude-regex", "^/(clock|sim/.*)$"]
+    path = out_dir / "system_hardware_timing.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
 def expected_steps(sets: list[str]) -> tuple[int, int | None, dict[str, str]]:
     """(steps the mission expects, steps of the world's stairs or None, the variables)."""
     from b2p2_core.bringup.system import load_system
     from b2p2_core.sim.world import load_world
 
-    system = load_system(Path(get_package_share_directory("b2p2_control")) / "config" / "system.yaml")
+    system = load_system(system_file())
     variables = dict(system.variables)
     for s in sets:
         k, sep, v = s.partition("=")
@@ -365,6 +414,10 @@ def print_table(title: str, rows: dict[str, tuple[float, float]], total: tuple[f
         print(f"  {name:24s} {cores:17.3f} {c:15.3f} {rss:14.1f}")
     print(f"  {'total':24s} {total[0]:17.3f} {sum(climb.values()) if climb else math.nan:15.3f} "
           f"{total[1]:14.1f} (CPU: rusage; RSS: sum at its peak)")
+    robot = [n for n in ROBOT_SIDE if n in rows]
+    print(f"  {'robot side':24s} {sum(rows[n][0] for n in robot):17.3f} "
+          f"{sum(climb.get(n, 0.0) for n in robot) if climb else math.nan:15.3f} "
+          f"{sum(rows[n][1] for n in robot):14.1f} ({', '.join(robot)})")
 
 
 def mean_table(runs: list[Run]) -> dict[str, tuple[float, float]]:
@@ -418,15 +471,21 @@ def main() -> int:
     ap.add_argument("--json", type=Path, metavar="PATH", help="write every run's figures and the summary")
     ap.add_argument("--keep", action="store_true", help="keep every run directory (default: failed runs only)")
     ap.add_argument("--period", type=float, default=0.5, help="/proc sampling period, s")
+    ap.add_argument("--hardware-timing", action="store_true",
+                    help="the robot side timed as on hardware: wall clock, no lockstep, simulator topics not recorded")
     args = ap.parse_args()
     if args.runs < 1 or args.burn < 0:
         ap.error("--runs must be >= 1 and --burn >= 0")
     expected, stair_steps, variables = expected_steps(args.set)
     exe = Path(get_package_prefix("b2p2_control")) / "lib" / "b2p2_control" / "bringup"
     cmd = [str(exe), "--mode", "sim", "--joystick", "no"]
+    scratch = tempfile.TemporaryDirectory(prefix="b2p2_bench_system_")
+    if args.hardware_timing:
+        cmd += ["--system", str(hardware_timing_system(Path(scratch.name)))]
     for s in args.set:
         cmd += ["--set", s]
     print(f"system bench: {args.runs} run(s), {args.burn} burner(s), world {variables.get('world')}, "
+          f"{'hardware timing (wall clock, no lockstep)' if args.hardware_timing else 'sim timing (lockstep)'}, "
           f"rtf {variables.get('rtf')}, expected steps {expected} (stair: {stair_steps}), "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
     if stair_steps is not None and expected != stair_steps:
@@ -438,7 +497,7 @@ def main() -> int:
     with Burners(args.burn) as burn:
         for i in range(args.runs):
             try:
-                run, run_dir = run_once(i, cmd, expected, args.period)
+                run, run_dir = run_once(i, cmd, expected, args.period, args.hardware_timing)
             except KeyboardInterrupt:
                 interrupted = True
                 break

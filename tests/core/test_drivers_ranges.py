@@ -16,6 +16,7 @@ from b2p2_core.sensors.range_filter import RangeFilter, SensorReading, fuse
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros"))  # the shared fakes (ROS-free)
 from drivers_fakes import MotorBoardSim, PtyDevice  # noqa: E402
+from ros_harness import wait_for  # noqa: E402
 
 
 def test_median_rejects_spikes_and_follows_steps():
@@ -102,6 +103,37 @@ def test_motor_channel_si_conversion_and_identity_check(tmp_path):
         assert not wrong.fb.connected and "front_joint" in wrong.fb.last_error
         assert b.board.state.mode != mb.MODE_VELOCITY
         wrong.close()
+    finally:
+        b.stop()
+        b.dev.close()
+
+
+def test_motor_channel_clears_a_watchdog_fault_once_commands_flow_again(tmp_path):
+    """The board's command watchdog fires while the host is silent (the board holds, latches
+    FAULT_COMMUNICATION and refuses +VEL): the next cycle that reaches the board clears it
+    and the motor follows commands again. A latched fault of another kind is never cleared."""
+    b = MotorBoardSim(PtyDevice(tmp_path / "motor"), "left_track_joint")
+    b.start()
+    s = b.board.state
+    try:
+        ch = MotorChannel("left_track_joint", b.path, reply_timeout=0.1, board_watchdog_ms=30)
+        go = JointCommand(mb.MODE_VELOCITY, 0.1)
+        ch.cycle(go)
+        assert s.mode == mb.MODE_VELOCITY and s.faults == mb.FAULT_NONE and s.watchdog_ms == 30
+        wait_for(lambda: s.faults & mb.FAULT_COMMUNICATION, 5.0, what="the board's watchdog (host silent)")
+        assert s.mode == mb.MODE_HOLD and ch.watchdog_recoveries == 0
+        ch.cycle(go)       # +VEL refused (fault latched): the fault is read back and cleared
+        assert s.faults == mb.FAULT_NONE and ch.watchdog_recoveries == 1
+        ch.cycle(go)
+        assert s.mode == mb.MODE_VELOCITY and s.setpoint == round(0.1 * ch.k) and ch.fb.faults == mb.FAULT_NONE
+
+        s.faults |= mb.FAULT_OVERTEMPERATURE
+        wait_for(lambda: s.faults & mb.FAULT_COMMUNICATION, 5.0, what="the board's watchdog again")
+        for _ in range(3):
+            ch.cycle(go)
+        assert s.faults == mb.FAULT_OVERTEMPERATURE | mb.FAULT_COMMUNICATION and s.mode == mb.MODE_HOLD
+        assert ch.watchdog_recoveries == 1 and ch.fb.faults == s.faults
+        ch.close()
     finally:
         b.stop()
         b.dev.close()

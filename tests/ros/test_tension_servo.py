@@ -244,3 +244,43 @@ def test_servo_with_plant_over_dds(processes):
         assert not set_param("perimeter_margin", 0.01)
 
     assert servo.stop() == 0
+
+
+def test_a_reading_published_again_is_not_out_of_order(processes):
+    """The motor driver publishes its newest readings every period, stamped when the oldest
+    of them was taken: until a board answers again, the same reading comes with the same
+    stamp. On the wall clock the servo converts stamps with two clock reads whose offset
+    jitters by microseconds; a repeated stamp must map to the same measurement time, never
+    to an earlier one (counted as out of order, warned about, and the sample dropped)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+
+    cfg = str(Path(__file__).resolve().parents[2] / "b2p2_control" / "config" / "tension_servo.yaml")
+    processes.start([executable("b2p2_control", "tension_servo"), "--ros-args", "--params-file", cfg,
+                     "-p", "diagnostics_period:=0.2"], name="tension_servo")
+    with spinning_node("tension_servo_repeats") as (node, spin):
+        diags: list = []
+        node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
+        pub = node.create_publisher(JointState, "joint_states", 10)
+        wait_for(lambda: pub.get_subscription_count() > 0, 20.0, spin, "the servo subscribed to joint_states")
+
+        def counters() -> dict[str, str]:
+            for arr in reversed(diags):
+                for st in arr.status:
+                    if st.name.endswith("track tension"):
+                        return {kv.key: kv.value for kv in st.values}
+            return {}
+
+        sent = 0
+        for reading in range(20):          # 20 readings, each published 10 times with its stamp
+            js = JointState(name=["front_joint", "elongation_joint"], position=[0.3, 0.1], velocity=[0.0, 0.0])
+            js.header.stamp = node.get_clock().now().to_msg()
+            for _ in range(10):
+                pub.publish(js)
+                sent += 1
+                spin(0.005)
+        first = len(diags)
+        wait_for(lambda: len(diags) > first + 1 and counters(), 10.0, spin, "diagnostics after the last reading")
+        c = counters()
+        assert int(c["out_of_order_feedback"]) == 0, f"{c['out_of_order_feedback']} of {sent} flagged out of order"
+        assert int(c["rejected_feedback"]) == 0 and int(c["unknown_joint_messages"]) == 0

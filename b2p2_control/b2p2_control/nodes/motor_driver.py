@@ -93,6 +93,7 @@ class MotorDriver(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._stop = threading.Event()
         self.fb_time: dict[str, float] = {}   # control-clock time of each board's newest feedback, s
+        self._stamp_of: tuple[float, object] | None = None  # (oldest reading, its stamp) last published
         self._triggers = {c.name: threading.Event() for c in self.channels}
         self.schedulers: dict[str, str] = {}
         self.threads = [threading.Thread(target=self._serve, args=(c,), name=f"motor_{c.name}", daemon=True)
@@ -167,6 +168,7 @@ class MotorDriver(Node):
         period = 1.0 / self.rate
         next_t = time.monotonic()
         was_connected = False
+        recoveries = 0
         trigger = self._triggers[ch.name]
         while not self._stop.is_set():
             if self.clock.simulated:
@@ -184,6 +186,12 @@ class MotorDriver(Node):
                     self.get_logger().info(f"{ch.name}: board on {ch.link.port} answering")
                 else:
                     self.get_logger().warning(f"{ch.name}: board on {ch.link.port} lost: {fb.last_error}")
+            if ch.watchdog_recoveries != recoveries:
+                recoveries = ch.watchdog_recoveries
+                self.get_logger().warning(
+                    f"{ch.name}: the board's command watchdog had fired (no command for over "
+                    f"{ch.board_watchdog_ms} ms: it held the motor); fault cleared, commands resumed "
+                    f"({recoveries} so far)")
             if self.clock.simulated:
                 if not ch.link.connected:
                     self._stop.wait(0.02)
@@ -200,6 +208,7 @@ class MotorDriver(Node):
     # -- publishing --------------------------------------------------------------
     def _publish_joints(self) -> None:
         now = self.clock.now()
+        ros_now = self.get_clock().now()  # read with ``now``: the two clocks' offset, before any lock
         js = JointState()
         oldest = now
         for ch in self.channels:
@@ -213,8 +222,12 @@ class MotorDriver(Node):
             js.position.append(fb.position * k)
             js.velocity.append(fb.velocity * k)
         if js.name:
-            # stamped when the oldest of these encoder readings was taken (ROS clock)
-            js.header.stamp = (self.get_clock().now() - Duration(seconds=now - oldest)).to_msg()
+            # Stamped when the oldest of these encoder readings was taken (ROS clock). A reading
+            # published again (no board answered since) keeps its stamp: converted anew, the
+            # jitter of the clocks' offset could stamp it earlier than the last message.
+            if self._stamp_of is None or self._stamp_of[0] != oldest:
+                self._stamp_of = (oldest, (ros_now - Duration(seconds=now - oldest)).to_msg())
+            js.header.stamp = self._stamp_of[1]
             self.pub_js.publish(js)
 
     def _publish_status(self) -> None:
@@ -253,6 +266,7 @@ class MotorDriver(Node):
                 "retries": s.retries, "errors": s.errors, "stale_replies": s.stale, "board_errors": ch.board_errors,
                 "recovered_replies": s.recovered, "overlong_lines": s.overlong,
                 "malformed_replies": ch.malformed_replies, "internal_errors": ch.internal_errors,
+                "watchdog_recoveries": ch.watchdog_recoveries,
                 "reconnects": ch.link.reconnects, "rejected_commands": self.rejected_commands,
                 "clamped_commands": self.clamped_commands, "clock": self.clock.describe(),
                 "scheduler": self.schedulers.get(ch.name, "not started")}))

@@ -134,6 +134,7 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         self.callback_errors = 0
         self.foreign_stamps = 0  # joint_states stamped on another clock (ignored stamps)
         self._ages: list[float] = []  # joint_states age at reception (stamp vs this clock), s
+        self._held_stamp = (math.nan, math.nan)  # (stamp, measured_at) of the newest joint_states, s
 
         self._msgs = (ActuatorCommand, TensionState, DiagnosticArray)
         self.pub_cmd = self.create_publisher(ActuatorCommand, "actuators/command", 10)
@@ -291,9 +292,14 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
             return
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         now = self.clock.now()
+        ros_now = self.get_clock().now().nanoseconds * 1e-9
         measured_at = math.nan  # when the encoders were read (the driver's stamp), on the control clock
-        if stamp > 0.0:
-            age = self.get_clock().now().nanoseconds * 1e-9 - stamp
+        if stamp == self._held_stamp[0]:
+            # the same reading again (the driver republishes until a board answers): the same
+            # time, not a new conversion whose clock-offset jitter would put it out of order
+            measured_at = self._held_stamp[1]
+        elif stamp > 0.0:
+            age = ros_now - stamp
             if abs(age) <= FOREIGN_STAMP_AGE:
                 self._ages.append(age)
                 if len(self._ages) > 1000:
@@ -308,6 +314,8 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         with self._lock:
             finite = math.isfinite(theta) and math.isfinite(el)
             ok = self.servo.feedback(theta, el, now, measured_at)
+        if ok:
+            self._held_stamp = (stamp, measured_at)
         if not ok:
             self.get_logger().warning("rejected joint_states: " + (
                 "older than the sample already held (out of order)" if finite else
@@ -407,7 +415,7 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
             tens.level, tens.message = DiagnosticStatus.OK, "running"
         values: dict[str, Any] = {
             "ticks": c.ticks, "rejected_commands": c.rejected_commands, "rejected_feedback": c.rejected_feedback,
-            "rejected_twists": c.rejected_twists, "unknown_joint_messages": self.unknown_joint_messages,
+            "out_of_order_feedback": c.out_of_order_feedback, "rejected_twists": c.rejected_twists, "unknown_joint_messages": self.unknown_joint_messages,
             "violations": c.violations, "recoveries": c.recoveries, "holds": c.holds,
             "callback_errors": self.callback_errors, "foreign_joint_stamps": self.foreign_stamps,
             "last_command_source": self.servo.last_command_source}

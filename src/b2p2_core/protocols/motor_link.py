@@ -68,6 +68,7 @@ class MotorChannel:
         self.board_errors = 0          # +ERR replies and identity mismatches
         self.malformed_replies = 0     # sealed replies whose fields do not parse
         self.internal_errors = 0       # unexpected exceptions caught by cycle()
+        self.watchdog_recoveries = 0   # board command-watchdog faults cleared once commands flowed again
 
     # -- conversions --------------------------------------------------------------
     def to_counts(self, x: float) -> int:
@@ -125,6 +126,7 @@ class MotorChannel:
             if not self._initialised:
                 self._initialise()
             self._send(cmd)
+            self._recover_from_watchdog()
             now = self.clock()
             if now >= self._next_status:
                 self._next_status = now + self.status_period
@@ -155,6 +157,11 @@ class MotorChannel:
             if exc.code == mb.ERR_FAULT:
                 self._sent = None
             self._read_status_quietly()
+            if exc.code == mb.ERR_FAULT:
+                try:
+                    self._recover_from_watchdog()
+                except (mb.BoardTimeout, mb.BoardError, mb.ProtocolError):
+                    pass  # still latched: the next cycle tries again
         except mb.ProtocolError as exc:
             # a well-sealed reply with bad contents (firmware bug, or a corruption the 8-bit
             # checksum missed): rejected and counted, the board stays in service; the next
@@ -166,6 +173,25 @@ class MotorChannel:
         except RuntimeError as exc:       # wrong board on this port
             self.board_errors += 1
             self._mark_lost(str(exc))
+
+    def _recover_from_watchdog(self) -> None:
+        """Clear a latched communication fault when it is the only fault and this cycle has
+        reached the board: the board's command watchdog fired while the host was silent
+        (it then holds, velocity 0), and the host is talking again, with a command that
+        is itself fresh or a stop (see the driver's command timeout). Any other fault
+        stays latched for the operator. Raises what the board's client raises."""
+        with self.lock:
+            if self.fb.faults != mb.FAULT_COMMUNICATION or not self.fb.connected:
+                return
+        left = self.client.command("+CLR")
+        try:
+            faults = int(left.fields[0], 16) if left.fields else mb.FAULT_NONE
+        except ValueError as exc:
+            raise mb.ProtocolError("+CLR: need a hexadecimal fault word") from exc
+        with self.lock:
+            self.fb.faults = faults
+        self.watchdog_recoveries += 1
+        self._sent = None
 
     def _read_status_quietly(self) -> None:
         try:
