@@ -8,7 +8,9 @@ time, total CPU of the run's process tree (core-seconds, mean cores), peak total
 code; for a failed run the reason (last ERROR of climb_mission.log, disengaged lines of
 stair_climber.log, the bringup's complaints). The per-process table (mean CPU, peak RSS,
 sampled from /proc) is printed for the first run and as a mean over the runs at the end,
-then a summary with the load average seen during the runs.
+then a summary with the load average seen during the runs and the machine's speed (the
+CPU time of a fixed loop before each run: on a shared virtual machine the same work costs
+up to 1.7 times more CPU from one minute to the next).
 
     ./b2p2 bench system                                        # one run of the default stair
     ./b2p2 bench system --runs 20 --burn 2 --set rtf=1.0 --json /tmp/sys.json
@@ -263,6 +265,21 @@ def failure_reasons(run_dir: Path) -> list[str]:
     return out
 
 
+# -- machine speed -------------------------------------------------------------------------------
+def reference_loop_ms() -> float:
+    """CPU time (ms, best of 3) of a fixed pure-Python loop: how fast this machine's cores are
+    right now. On a shared virtual machine the same work costs up to 1.7 times more CPU from
+    one minute to the next; per-run CPU figures are comparable only next to this one."""
+    best = math.inf
+    for _ in range(3):
+        t0 = time.process_time()
+        acc = 0
+        for i in range(1_000_000):
+            acc += i
+        best = min(best, time.process_time() - t0)
+    return best * 1e3
+
+
 # -- one run ------------------------------------------------------------------------------------
 @dataclass
 class Run:
@@ -279,6 +296,7 @@ class Run:
     processes: dict[str, tuple[float, float]]  # name -> (mean cores, peak RSS MB)
     climb: dict[str, float] = field(default_factory=dict)  # name -> mean cores while climbing
     kept: bool = False
+    reference_ms: float = math.nan  # reference_loop_ms() just before the run
 
     @property
     def mean_cores(self) -> float:
@@ -295,7 +313,8 @@ class Run:
              f"steps {t.steps_climbed}/{self.expected_steps}  tipped {yn(t.tipped_over):3s} "
              f"max incl {t.max_inclination_deg:5.1f} deg (tilt {t.max_tilt_deg:5.1f})  "
              f"wall {self.wall_s:6.1f} s  CPU {self.cpu_s:6.1f} core-s = {self.mean_cores:4.2f} cores  "
-             f"peak RSS {self.peak_rss_mb:6.0f} MB  exit {self.exit_code}  load {self.load_1min_end:.2f}")
+             f"peak RSS {self.peak_rss_mb:6.0f} MB  exit {self.exit_code}  load {self.load_1min_end:.2f}  "
+             f"ref {self.reference_ms:.0f} ms")
         why = ([t.error] if t.error else []) + (self.reasons if not self.ok else [])
         if why:
             s += "\n    reason: " + "\n    reason: ".join(why)
@@ -318,6 +337,7 @@ def run_once(index: int, cmd_base: list[str], expected: int, period: float,
     run_dir = Path(tempfile.mkdtemp(prefix=f"b2p2_bench_system_{index + 1}_"))
     cmd = cmd_base[:1] + ["--run-dir", str(run_dir)] + cmd_base[1:]
     usage = Usage()
+    reference = reference_loop_ms()
     t0 = time.monotonic()
     parent = os.getpid()
     with open(run_dir / "bringup.out", "w") as out:
@@ -340,7 +360,7 @@ def run_once(index: int, cmd_base: list[str], expected: int, period: float,
     top.returncode = code  # reaped by wait4 above
     truth = truth_from_mission_log(run_dir, expected) if hardware_timing else read_truth(run_dir / "bag", expected)
     run = Run(index, str(run_dir), code, wall, cpu, usage.total_rss_peak / 1e6, os.getloadavg()[0], expected,
-              truth, failure_reasons(run_dir), usage.by_name(wall), climb=usage.climb_by_name())
+              truth, failure_reasons(run_dir), usage.by_name(wall), climb=usage.climb_by_name(), reference_ms=reference)
     return run, run_dir
 
 
@@ -459,7 +479,11 @@ def summary(runs: list[Run], load: str) -> dict[str, Any]:
           f"tipped over {out['tipped_over']}, wall p50 {out['wall_p50_s']:.1f} s / max {out['wall_max_s']:.1f} s, "
           f"mean {out['mean_cores']:.2f} cores, peak RSS max {out['peak_rss_max_mb']:.0f} MB, "
           f"max inclination {out['max_inclination_deg']:.1f} deg")
+    refs = [r.reference_ms for r in runs]
+    out["reference_ms_p50"] = _percentile(refs, 0.5)
     print(f"load during the runs: {load}")
+    print(f"machine speed: reference loop {out['reference_ms_p50']:.0f} ms of CPU (p50; {min(refs):.0f}-{max(refs):.0f}, "
+          "lower is faster): CPU figures scale with it")
     return out
 
 
