@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from collections import deque
 from pathlib import Path
 
@@ -34,6 +35,7 @@ from sensor_msgs.msg import Imu, JointState, Range
 
 from b2p2_control.control_clock import ControlClock, create_periodic
 from b2p2_control.drivers_common import declare, diag_status, run_node
+from b2p2_control.latest_message import LatestMessage
 from b2p2_control.precise_loop import try_realtime
 from b2p2_core.protocols import sensor_board as sb
 from b2p2_core.protocols.serial_link import SerialLink
@@ -120,7 +122,8 @@ class SensorBoardDriver(Node):
         self.pub_servo = self.create_publisher(JointState, "sensor_board/joint_states", 10)
         self.pub_status = self.create_publisher(SensorBoardStatus, "sensor_board/status", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, "joint_states", self._on_joints, 10)
+        # read at each frame (the elongation places the nose): the newest, decoded when needed
+        self.joint_states = LatestMessage(self, JointState, "joint_states", 10, time.monotonic)
 
         self.rt_priority = p("realtime_priority", 15, "SCHED_FIFO priority of the reader thread, 0 = do not ask "
                              "(falls back to the normal policy if refused)", 0, 99, read_only=True)
@@ -183,7 +186,11 @@ class SensorBoardDriver(Node):
                     self.get_logger().error(f"sensor board: frame {f.seq} not published: {exc}",
                                             throttle_duration_sec=5.0)
 
-    def _on_joints(self, msg: JointState) -> None:
+    def _update_elongation(self) -> None:
+        got = self.joint_states.take()
+        if got is None:
+            return
+        msg = got[0]
         try:
             i = list(msg.name).index(self.elongation_joint)
             v = float(msg.position[i])
@@ -224,6 +231,7 @@ class SensorBoardDriver(Node):
         self.frame_times.append(now)
         self.last_frame = now
         self.last_flags = f.flags
+        self._update_elongation()
         r: BoardReadings = self.conv.convert(f, self.elongation, self.geometry if self.distance_reference == "nose"
                                              else None)
         stamp = self.get_clock().now().to_msg()

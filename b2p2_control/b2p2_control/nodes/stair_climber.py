@@ -96,6 +96,7 @@ def _make_node():
             from b2p2_core.climbing.artifact import default_weights_path, load_weights
             from b2p2_core.climbing.controller import ClimberConfig, ClimberCore
             from b2p2_core.robot import load_robot
+            from b2p2_control.latest_message import LatestMessage
             from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
             super().__init__("stair_climber")
@@ -134,11 +135,13 @@ def _make_node():
             self.pub_vel = self.create_publisher(Twist, "cmd_vel", 10)
             self.pub_state = self.create_publisher(ClimberState, "stair_climber/state", 10)
             grp = MutuallyExclusiveCallbackGroup()
-            self.create_subscription(Range, "ir/distance", self._on_range, qos_profile_sensor_data, callback_group=grp)
-            self.create_subscription(Imu, "imu/chassis", self._on_chassis, qos_profile_sensor_data, callback_group=grp)
-            self.create_subscription(Imu, "imu/front", self._on_front, qos_profile_sensor_data, callback_group=grp)
-            self.create_subscription(JointState, "joint_states", self._on_joints, qos_profile_sensor_data,
-                                     callback_group=grp)
+            # Sensors come at up to 100 Hz, the controller reads them at rate_hz: each topic keeps
+            # its newest message (and when it came), decoded at the tick that reads it.
+            self.inputs = [(LatestMessage(self, t, topic, qos_profile_sensor_data, self._now, grp), handler)
+                           for t, topic, handler in ((Range, "ir/distance", self._on_range),
+                                                     (Imu, "imu/chassis", self._on_chassis),
+                                                     (Imu, "imu/front", self._on_front),
+                                                     (JointState, "joint_states", self._on_joints))]
             self.create_subscription(FrontPartCommand, "front_part/command", self._on_command, 10, callback_group=grp)
             self.create_service(EngageClimber, "stair_climber/engage", self._on_engage, callback_group=grp)
             from b2p2_control.control_clock import create_periodic
@@ -162,21 +165,25 @@ def _make_node():
         def _now(self) -> float:
             return self.get_clock().now().nanoseconds * 1e-9
 
-        def _on_range(self, msg) -> None:
-            with self._lock:
-                self.core.on_distance(float(msg.range), self._now())
+        def _take_inputs(self) -> None:
+            """Feed the core the newest sample of each sensor topic that came since the last tick."""
+            for latest, handler in self.inputs:
+                got = latest.take()
+                if got is not None:
+                    handler(*got)
 
-        def _on_chassis(self, msg) -> None:
-            with self._lock:
-                self.core.on_chassis(-_pitch(msg.orientation), self._now())
-                r = _roll(msg.orientation)
-                self.roll = r if math.isfinite(r) else 0.0
+        def _on_range(self, msg, now: float) -> None:
+            self.core.on_distance(float(msg.range), now)
 
-        def _on_front(self, msg) -> None:
-            with self._lock:
-                self.core.on_front(-_pitch(msg.orientation), self._now())
+        def _on_chassis(self, msg, now: float) -> None:
+            self.core.on_chassis(-_pitch(msg.orientation), now)
+            r = _roll(msg.orientation)
+            self.roll = r if math.isfinite(r) else 0.0
 
-        def _on_joints(self, msg) -> None:
+        def _on_front(self, msg, now: float) -> None:
+            self.core.on_front(-_pitch(msg.orientation), now)
+
+        def _on_joints(self, msg, now: float) -> None:
             th = el = None
             track: list[float | None] = [None, None]  # m of belt travel, left and right
             for i, n in enumerate(msg.name):
@@ -187,10 +194,8 @@ def _make_node():
                         el = float(msg.position[i])
                     elif n in self.track_joints:
                         track[self.track_joints[n]] = float(msg.position[i]) * self.pulley_radius
-            with self._lock:
-                now = self._now()
-                self.core.on_joints(th, el, now)
-                self.core.on_tracks(track[0], track[1], now)
+            self.core.on_joints(th, el, now)
+            self.core.on_tracks(track[0], track[1], now)
 
         def _on_command(self, msg) -> None:
             if msg.source != "stair_climber":
@@ -203,6 +208,7 @@ def _make_node():
 
         def _on_engage(self, req, resp):
             with self._lock:
+                self._take_inputs()  # decide on the newest samples, not those of the last tick
                 ok, why = self.core.request(bool(req.engage), str(req.source), self._now())
                 resp.success, resp.message, resp.state = ok, why, self.core.state
             text = f"engage={req.engage} from '{req.source}': {why}"
@@ -219,6 +225,7 @@ def _make_node():
 
         def _tick(self) -> None:
             with self._lock:
+                self._take_inputs()
                 was = self.core.engaged
                 out = self.core.step(self._now())
             if was and not out.engaged:
