@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import signal
+from dataclasses import replace
 
 import pytest
 
-from b2p2_core.bringup.dds import DERIVED_DOMAINS, dds_scope, derived_domain_id, parse_domain_id
+from b2p2_core.bringup.dds import (DERIVED_DOMAINS, DomainBusy, claim_domain, dds_scope, derived_domain_id,
+                                   parse_domain_id)
 from b2p2_core.bringup.supervisor import ProcessEnd, signal_name
 from b2p2_core.bringup.system import HOSTS, system_from_mapping
 
@@ -56,6 +58,35 @@ def test_domain_precedence_option_then_environment_then_login():
     chosen = _scope("sim", environ={"ROS_DOMAIN_ID": "17"}, domain_id=0)
     assert chosen.domain_id == 0 and chosen.domain_from == "--domain-id"
     assert _scope("sim", domain_id="230").domain_id == 230
+
+
+def test_a_domain_running_our_nodes_is_never_joined():
+    """A second system of the same user (or a leftover of a killed run) holds the derived
+    domain: the run moves to the next derived domain free of our nodes and says so; other
+    nodes (the operator's teleop on another host, a user's own tools) do not count; an
+    explicit domain that is busy is refused, never shared."""
+    ours = {"b2p2_sim", "motor_driver", "tension_servo"}
+    lo, hi = DERIVED_DOMAINS
+    seen = {hi: {"motor_driver", "rviz"}, lo: {"b2p2_sim"}, lo + 1: {"teleop", "joy_driver"}}
+    asked: list[int] = []
+
+    def nodes_in(domain: int) -> set[str]:
+        asked.append(domain)
+        return seen.get(domain, set())
+
+    derived = _scope("sim")
+    busy = replace(derived, domain_id=hi)
+    scope, said = claim_domain(busy, ours, nodes_in)
+    assert asked == [hi, lo, lo + 1] and scope.domain_id == lo + 1   # wraps, skips the busy one
+    assert "101 already runs motor_driver" in said and "uses domain 2" in said and "rviz" not in said
+    assert "busy" in scope.domain_from and scope.discovery_range == busy.discovery_range
+
+    assert claim_domain(derived, ours, lambda d: {"teleop"}) == (derived, "")   # not ours: joined
+    explicit = _scope("sim", domain_id=42)
+    with pytest.raises(DomainBusy, match="domain 42 already runs motor_driver.*another --domain-id"):
+        claim_domain(explicit, ours, lambda d: {"motor_driver"})
+    with pytest.raises(DomainBusy, match="next 3 derived domains are busy"):
+        claim_domain(derived, ours, lambda d: {"tension_servo"}, tries=3)
 
 
 @pytest.mark.parametrize("bad", ["x", "-1", "233", "1.5"])

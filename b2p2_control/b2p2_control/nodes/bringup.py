@@ -9,12 +9,14 @@ its processes get SIGTERM from the kernel (PR_SET_PDEATHSIG).
 DDS (b2p2_core.bringup.dds): sim and teleop on one host keep discovery on this machine
 (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST); hardware mode and one host alone (--hosts robot
 or --hosts operator) open it to the subnet and say so. Domain: --domain-id, else
-ROS_DOMAIN_ID of the environment, else one derived from the login name (1-101).
+ROS_DOMAIN_ID of the environment, else one derived from the login name (1-101). A domain
+where a node of this system already runs is not joined: a derived one moves to the next
+free derived domain (said on start), an explicit one ends the bringup with code 2.
 
 Exit code. The run's own failure first:
   the `until` process's code when not 0 (1 if it died from a signal),
   1  a required process died or did not become ready,
-  2  --timeout reached, or a bad command line, system file or domain id;
+  2  --timeout reached, or a bad command line, system file or domain id (busy included);
 then, for a run that did not fail by itself:
   4  a process died from a signal or did not stop on SIGINT and had to be killed,
   128 + N  interrupted by signal N (Ctrl-C: 130),
@@ -32,7 +34,8 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-from b2p2_core.bringup.dds import DISCOVERY_RANGES, DdsScope, dds_scope, login_name
+from b2p2_control.dds_probe import nodes_in_domain
+from b2p2_core.bringup.dds import DISCOVERY_RANGES, DdsScope, DomainBusy, claim_domain, dds_scope, login_name
 from b2p2_core.bringup.supervisor import ProcessEnd, Supervisor, signal_name
 from b2p2_core.bringup.system import (HOSTS, ProcessSpec, SystemSpec, load_system, parse_hosts, ros_arguments,
                                       substitute)
@@ -208,10 +211,6 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{spec.name}: {' '.join(cmd)}")
         return 0
 
-    run_dir.mkdir(parents=True, exist_ok=True)
-    # B2P2_RUN_DIR tells every process (and tools watching them) which run it belongs to.
-    sup = Supervisor(run_dir / "logs", env=scope.environment({**os.environ, "B2P2_RUN_DIR": str(run_dir)}),
-                     say=lambda s: print(f"bringup: {s}", flush=True))
     stop = {"signal": 0}
 
     def on_signal(signum, _frame):
@@ -219,6 +218,23 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    ours = frozenset(spec.node_name for spec, _cmd in plan)
+    discovery = scope.discovery_range
+    try:
+        scope, moved = claim_domain(scope, ours, lambda d: nodes_in_domain(d, discovery, looking_for=ours))
+    except DomainBusy as exc:
+        print(f"bringup: {exc}", file=sys.stderr)
+        return EXIT_TIMEOUT
+    if moved:
+        print(f"bringup: {moved}", flush=True)
+    if stop["signal"]:
+        print(f"bringup: interrupted by signal {stop['signal']} ({signal_name(stop['signal'])}) before the start",
+              flush=True)
+        return 128 + int(stop["signal"])
+    run_dir.mkdir(parents=True, exist_ok=True)
+    # B2P2_RUN_DIR tells every process (and tools watching them) which run it belongs to.
+    sup = Supervisor(run_dir / "logs", env=scope.environment({**os.environ, "B2P2_RUN_DIR": str(run_dir)}),
+                     say=lambda s: print(f"bringup: {s}", flush=True))
     print(f"bringup: mode {args.mode}, {len(plan)} processes, run dir {run_dir}, {scope.summary()}"
           f"{'' if joystick else ' (no joystick found: teleop without joy driver)'}", flush=True)
     _say_dds(scope)

@@ -15,14 +15,16 @@ The rule, shared by the bringup executable and the launch file:
   range 1-101 that is safe on every platform and never 0, the domain everyone shares by
   default. The same user gets the same domain on every host; two users share one by
   accident with a probability of 1/101 per pair.
+* A domain where a node of this system already runs (a second ``./b2p2 sim`` of the same
+  user, a leftover of a killed run) is never joined: see :func:`claim_domain`.
 """
 
 from __future__ import annotations
 
 import os
 import zlib
-from dataclasses import dataclass
-from typing import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import Callable, Iterable, Mapping, Sequence
 
 DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
 DOMAIN_ID_MAX = 232          # the largest domain whose DDS ports fit (RTPS port mapping)
@@ -153,3 +155,34 @@ def dds_scope(mode: str, hosts: Sequence[str], all_hosts: Sequence[str], environ
     chosen, reason = _range(mode, hosts, all_hosts, subnet_modes, discovery_range)
     return DdsScope(domain_id=domain, domain_from=domain_from, discovery_range=chosen, range_reason=reason,
                     static_peers=environ.get("ROS_STATIC_PEERS", "").strip(), notes=_notes(environ, chosen))
+
+
+class DomainBusy(ValueError):
+    """The chosen domain already runs nodes of the names this system starts."""
+
+
+def claim_domain(scope: DdsScope, ours: Iterable[str], nodes_in: Callable[[int], set[str]],
+                 tries: int = 8) -> tuple[DdsScope, str]:
+    """The scope to run with, and what to say about it ('' if nothing).
+
+    ``nodes_in(domain)`` lists the nodes seen in a domain (the bringup asks DDS). Two systems
+    in one domain talk to each other's nodes (two motor drivers on one joint_states, two
+    simulators on one /clock), so a domain where a node of ours already runs is not used: an
+    explicit domain (--domain-id, ROS_DOMAIN_ID) raises DomainBusy, a derived one moves on to
+    the next derived domain that has none of them (up to ``tries``).
+    """
+    ours = set(ours)
+    taken = sorted(ours & nodes_in(scope.domain_id))
+    if not taken:
+        return scope, ""
+    what = f"DDS domain {scope.domain_id} already runs {', '.join(taken)} (another B2P2 system)"
+    if not scope.domain_from.startswith("derived"):
+        raise DomainBusy(f"{what}: stop it, or give this one another --domain-id")
+    lo, hi = DERIVED_DOMAINS
+    domain = scope.domain_id
+    for _ in range(tries):
+        domain = lo + (domain - lo + 1) % (hi - lo + 1)
+        if not ours & nodes_in(domain):
+            moved = replace(scope, domain_id=domain, domain_from=f"{scope.domain_from}, {scope.domain_id} busy")
+            return moved, f"{what}: this one uses domain {domain} (--domain-id {domain} reaches it)"
+    raise DomainBusy(f"{what}, and the next {tries} derived domains are busy too: give a free --domain-id")
