@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from . import tension
 from .drive import TrackSpeeds, limit_acceleration, twist_to_tracks
@@ -690,11 +690,6 @@ class TensionServo:
     @property
     def last_state(self) -> ServoState | None:
         return self._last_state
-
-
-def with_overrides(config: ServoConfig, **kw: float) -> ServoConfig:
-    """A copy of ``config`` with some fields replaced (helper for parameter updates)."""
-    return replace(config, **kw)
 
 
 # --------------------------------------------------------------------------- plant model

@@ -29,7 +29,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Mapping
 
 import numpy as np
 import yaml
@@ -200,7 +200,3 @@ def parse_stair_spec(spec: str) -> Stair:
     return Stair(steps=tuple(steps), name=spec)
 
 
-def concat(stairs: Iterable[Stair]) -> Stair:
-    """Steps of several stairs one after the other (approach/top of the first/last)."""
-    ss = list(stairs)
-    return Stair(steps=tuple(s for st in ss for s in st.steps), approach=ss[0].approach, top=ss[-1].top)

@@ -34,7 +34,7 @@ is unless that pose is statically unstable (then it is a tip-over).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Protocol
 
 import numpy as np
@@ -568,13 +568,3 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
                      blocked_fraction=blocked_n / np.maximum(steps, 1), trace=trace)
 
 
-@dataclass
-class FunctionPolicy:
-    """Wrap a function f(distance, beta, theta) -> theta command as a batch policy."""
-
-    fn: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
-    name: str = "function"
-    extra: dict = field(default_factory=dict)
-
-    def __call__(self, distance: np.ndarray, beta: np.ndarray, theta: np.ndarray) -> np.ndarray:
-        return self.fn(distance, beta, theta)

@@ -179,12 +179,3 @@ def compile_model(n_wheels: int, forbid_crossing: bool = False,
                          tuple(crossings), forbid_crossing)
 
 
-def point_hull_envelope(model: CompiledModel, wheels: np.ndarray) -> int | None:
-    """Index of the envelope equal to the strict convex hull of the given wheel points (or None)."""
-    from .model import convex_hull_order
-
-    order = tuple(convex_hull_order(wheels))
-    for i, e in enumerate(model.envelopes):
-        if e.order == order:
-            return i
-    return None

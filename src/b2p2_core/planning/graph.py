@@ -93,8 +93,7 @@ class BoxGraph:
         if not self.periodic.any():
             return np.zeros((len(a), self.lo.shape[1]))
         lo, hi = self.paving.config.lo, self.paving.config.hi
-        up = self.periodic & (self.hi[a] == hi) & (self.lo[b] == lo) & ~(self.lo[a] < self.hi[b]) \
-            if False else self.periodic & (self.hi[a] == hi) & (self.lo[b] == lo) & (self.lo[a] >= self.hi[b])
+        up = self.periodic & (self.hi[a] == hi) & (self.lo[b] == lo) & (self.lo[a] >= self.hi[b])
         down = self.periodic & (self.lo[a] == lo) & (self.hi[b] == hi) & (self.lo[b] >= self.hi[a])
         return np.where(up, self.period, 0.0) - np.where(down, self.period, 0.0)
 

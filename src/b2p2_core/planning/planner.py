@@ -18,7 +18,7 @@ from .envelopes import compile_model
 from .graph import BoxGraph
 from .inclusion import Evaluator, classify
 from .model import TWO_PI, VgstvConfig, convex_hull_order, wheel_positions
-from .paving import Paving, cached_pave
+from .paving import Paving
 
 
 class PlanError(enum.IntEnum):
@@ -58,10 +58,6 @@ class Planner:
         self.graph = BoxGraph(paving, cluster_size)
         self.model = compile_model(self.config.n_wheels, bool(paving.stats.get("forbid_crossing", False)))
         self.evaluator = Evaluator(self.model, self.config.base_length)
-
-    @classmethod
-    def for_config(cls, config: VgstvConfig, epsilon: float, **kw) -> "Planner":
-        return cls(cached_pave(config, epsilon, **kw))
 
     # -- helpers
     def reduce(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
