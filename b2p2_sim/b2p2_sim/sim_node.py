@@ -30,6 +30,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from b2p2_core.robot import load_robot
+from b2p2_core.rostime import split_seconds
 from b2p2_core.sim.devices import SimDevices
 from b2p2_core.sim.lockstep import LockstepGate
 from b2p2_core.sim.engine import MODE_DISABLED, MODE_HOLD, MODE_POSITION, MODE_VELOCITY, Simulation
@@ -42,8 +43,8 @@ DEFAULT_RUN_DIR = "/tmp/b2p2_sim"
 
 
 def stamp(t: float) -> TimeMsg:
-    sec = int(math.floor(t))
-    return TimeMsg(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1000000000)
+    sec, nanosec = split_seconds(t)
+    return TimeMsg(sec=sec, nanosec=nanosec)
 
 
 class SimNode(Node):

@@ -75,6 +75,12 @@ def test_plan_path_codes_and_recovery(planner) -> None:
     assert len(ok.waypoint_envelopes) == len(pts) and ok.waypoint_envelopes[0] == "H132"
     times = [p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in ok.trajectory.points]
     assert all(b > a for a, b in zip(times, times[1:]))
+    # a point due at 1.999999999999999 s once went out as (1 s, 0 ns), a second early
+    edge = call(robot={"name": "b2p2"}, start=[-1.5, 0.17714797072011057],
+                goal=[1.3778472106345143, 0.15046269347435803])
+    assert edge.success, edge.message
+    times = [p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in edge.trajectory.points]
+    assert all(b > a for a, b in zip(times, times[1:])), times
     assert ok.paving_boxes > 100
     # the trajectory (as sent over DDS, in joint units) is verified by the exact checker
     cfg = load_robot_configs()["b2p2"][0]

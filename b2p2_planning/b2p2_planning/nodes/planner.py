@@ -101,6 +101,7 @@ def _make_node_class():
     from b2p2_msgs.srv import PlanPath
 
     from b2p2_core.planning.planner import PlanError, trajectory_times
+    from b2p2_core.rostime import split_seconds
     from b2p2_planning.service import PlannerPool, RequestError, TooLarge, joint_vector
 
     class PlannerNode(Node):
@@ -195,7 +196,8 @@ def _make_node_class():
             joints = cfg.to_joint(res.points)
             for q, t in zip(joints, trajectory_times(cfg, joints)):
                 pt = JointTrajectoryPoint(positions=[float(v) for v in q])
-                pt.time_from_start = Duration(sec=int(t), nanosec=int(round((t - int(t)) * 1e9)) % 1_000_000_000)
+                sec, nanosec = split_seconds(float(t))
+                pt.time_from_start = Duration(sec=sec, nanosec=nanosec)
                 traj.points.append(pt)
             resp.trajectory = traj
             resp.waypoint_envelopes = list(res.envelopes)
