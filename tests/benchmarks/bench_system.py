@@ -10,7 +10,7 @@ stair_climber.log, the bringup's complaints). The per-process table (mean CPU, p
 sampled from /proc) is printed for the first run and as a mean over the runs at the end,
 then a summary with the load average seen during the runs and the machine's speed (the
 CPU time of a fixed loop before each run: on a shared virtual machine the same work costs
-up to 1.7 times more CPU from one minute to the next).
+up to about twice as much CPU from one minute to the next).
 
     ./b2p2 bench system                                        # one run of the default stair
     ./b2p2 bench system --runs 20 --burn 2 --set rtf=1.0 --json /tmp/sys.json
@@ -268,8 +268,8 @@ def failure_reasons(run_dir: Path) -> list[str]:
 # -- machine speed -------------------------------------------------------------------------------
 def reference_loop_ms() -> float:
     """CPU time (ms, best of 3) of a fixed pure-Python loop: how fast this machine's cores are
-    right now. On a shared virtual machine the same work costs up to 1.7 times more CPU from
-    one minute to the next; per-run CPU figures are comparable only next to this one."""
+    right now. On a shared virtual machine the same work costs up to about twice as much CPU
+    from one minute to the next; per-run CPU figures are comparable only next to this one."""
     best = math.inf
     for _ in range(3):
         t0 = time.process_time()

@@ -28,6 +28,7 @@ import math
 import threading
 import time
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -93,7 +94,7 @@ class MotorDriver(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._stop = threading.Event()
         self.fb_time: dict[str, float] = {}   # control-clock time of each board's newest feedback, s
-        self._stamp_of: tuple[float, object] | None = None  # (oldest reading, its stamp) last published
+        self._stamp_of: tuple[float, Time] | None = None  # (oldest reading, its stamp) last published
         self._triggers = {c.name: threading.Event() for c in self.channels}
         self.schedulers: dict[str, str] = {}
         self.threads = [threading.Thread(target=self._serve, args=(c,), name=f"motor_{c.name}", daemon=True)

@@ -292,14 +292,13 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
             return
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         now = self.clock.now()
-        ros_now = self.get_clock().now().nanoseconds * 1e-9
         measured_at = math.nan  # when the encoders were read (the driver's stamp), on the control clock
         if stamp == self._held_stamp[0]:
             # the same reading again (the driver republishes until a board answers): the same
             # time, not a new conversion whose clock-offset jitter would put it out of order
             measured_at = self._held_stamp[1]
         elif stamp > 0.0:
-            age = ros_now - stamp
+            age = self.get_clock().now().nanoseconds * 1e-9 - stamp
             if abs(age) <= FOREIGN_STAMP_AGE:
                 self._ages.append(age)
                 if len(self._ages) > 1000:
