@@ -4,8 +4,10 @@ spin-until-stopped main loop)."""
 from __future__ import annotations
 
 import importlib
+import math
 import signal
 import threading
+import time
 from typing import Any, Callable, Mapping
 
 from rclpy.duration import Duration
@@ -116,15 +118,24 @@ class TakeLoop:
     the subscriptions and then drains each ready one. The subscriptions must belong to a node
     that no executor spins (they would wake it for nothing). ``add(sub, record)``: from then on
     ``record(data, info)`` gets each message of ``sub`` (raw bytes, the rmw message info dict),
-    on this loop's thread.
+    on this loop's thread; ``on_batch()`` runs after each wake-up's messages.
+
+    ``batch_period_s`` > 0: the loop wakes at most once per that period and takes what came
+    meanwhile. Every wake-up of a thread costs CPU (about 50-150 µs each on a small VM), and
+    the messages wait in their DDS history (the subscriptions' depth must hold a period of
+    them), so batching trades that latency for one wake-up per period instead of one per
+    message.
     """
 
-    def __init__(self, context: Any, drain_max: int = 64, wait_s: float = 0.1) -> None:
+    def __init__(self, context: Any, drain_max: int = 64, wait_s: float = 0.1, batch_period_s: float = 0.0,
+                 on_batch: Callable[[], None] | None = None) -> None:
         from rclpy.guard_condition import GuardCondition
 
         self._context = context
         self._drain_max = drain_max
         self._wait_ns = int(wait_s * 1e9)
+        self._batch_period_s = max(0.0, float(batch_period_s))
+        self._on_batch = on_batch
         self._subs: dict[Any, Callable[[bytes, dict], None]] = {}
         self._generation = 0  # bumped whenever _subs changes
         self._lock = threading.Lock()
@@ -155,6 +166,19 @@ class TakeLoop:
         if self._thread.is_alive():
             self._thread.join(timeout)
 
+    def _drain(self, entries: list[tuple[Any, Any, Any, Callable[[bytes, dict], None]]], most: int | None) -> None:
+        """Take up to ``most`` (None: all) messages of each (handle, pointer, type, record)."""
+        for handle, _, msg_type, record in entries:
+            n = 0
+            while most is None or n < most:
+                taken = handle.take_message(msg_type, True)
+                if taken is None:
+                    break
+                record(*taken)
+                n += 1
+        if self._on_batch is not None:
+            self._on_batch()
+
     def _run(self) -> None:
         import contextlib
 
@@ -180,7 +204,11 @@ class TakeLoop:
                     held.enter_context(self._changed.handle)
                     held.enter_context(self._context.handle)
                     ws = _rclpy.WaitSet(len(live), 1, 0, 0, 0, 0, self._context.handle)
+                    woke = -math.inf
                     while not self._stop.is_set() and generation == self._generation:
+                        rest = woke + self._batch_period_s - time.monotonic()
+                        if rest > 0 and self._stop.wait(rest):
+                            break
                         ws.clear_entities()
                         for handle, _, _, _ in live:
                             ws.add_subscription(handle)
@@ -191,14 +219,11 @@ class TakeLoop:
                         ready = ws.get_ready_entities("subscription")
                         if not ready:
                             continue
-                        for handle, pointer, msg_type, record in live:
-                            if pointer not in ready:
-                                continue
-                            for _ in range(self._drain_max):
-                                taken = handle.take_message(msg_type, True)
-                                if taken is None:
-                                    break
-                                record(*taken)
+                        woke = time.monotonic()
+                        self._drain([entry for entry in live if entry[1] in ready], self._drain_max)
+                    if self._stop.is_set() and self._context.ok():
+                        # what came during the last batch period is recorded too
+                        self._drain(live, None)
             except Exception as exc:  # noqa: BLE001 - keep taking the other topics
                 self.errors += 1
                 self.last_error = f"{type(exc).__name__}: {exc}"

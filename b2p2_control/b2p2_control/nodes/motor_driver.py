@@ -36,6 +36,7 @@ from sensor_msgs.msg import JointState
 
 from b2p2_control.control_clock import ControlClock, create_periodic
 from b2p2_control.drivers_common import declare, diag_status, run_node
+from b2p2_control.polled_inputs import PolledInputs
 from b2p2_control.precise_loop import try_realtime
 from b2p2_core.protocols import motor_board as mb
 from b2p2_core.protocols.motor_link import JointCommand, MotorChannel
@@ -88,7 +89,9 @@ class MotorDriver(Node):
         self.stale_warned = False
         self.rejected_commands = 0
         self.clamped_commands = 0
-        self.create_subscription(ActuatorCommand, "actuators/command", self._on_command, 10)
+        # taken by the board threads at each cycle (b2p2_control.polled_inputs), not by callbacks
+        self.polled = PolledInputs(self)
+        self.sub_command = self.polled.topic(ActuatorCommand, "actuators/command", 10, self.clock.now)
         self.pub_js = self.create_publisher(JointState, "joint_states", 10)
         self.pub_status = self.create_publisher(MotorBoardStatus, "motors/status", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -109,9 +112,9 @@ class MotorDriver(Node):
         self.get_logger().info("motor boards: " + ", ".join(f"{c.name}@{c.link.port}" for c in self.channels))
 
     # -- commands --------------------------------------------------------------
-    def _on_command(self, msg: ActuatorCommand) -> None:
-        now = self.clock.now()
-        with self.lock:
+    def _take_commands(self) -> None:
+        """Apply every actuators/command that came since the last take (call with the lock)."""
+        for msg, now in self.sub_command.take_all():
             for m in msg.motors:
                 if m.name not in self.joint_names or m.mode > MotorCommand.MODE_HOLD or \
                         not math.isfinite(m.setpoint) or not math.isfinite(m.velocity_limit):
@@ -132,6 +135,7 @@ class MotorDriver(Node):
 
     def _command_for(self, name: str, now: float) -> JointCommand:
         with self.lock:
+            self._take_commands()
             entry = self.commands.get(name)
         if entry is None:
             return JointCommand(mb.MODE_DISABLED)
@@ -280,6 +284,10 @@ class MotorDriver(Node):
             t.join(timeout=2.0)
         for c in self.channels:
             c.close()
+
+    def destroy_node(self) -> None:
+        self.polled.destroy()
+        super().destroy_node()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -7,8 +7,10 @@ all of them are, transient_local only if all of them are (latched topics come wi
 stored samples). When a new publisher needs a weaker QoS, the subscription is re-created.
 Lost messages per topic come from the publisher-side sequence numbers of the rmw message
 info (see b2p2_core.bag.sequence). A take loop (b2p2_control.bag_ros.TakeLoop) waits on
-all the subscriptions at once and drains each ready one; writing runs on its own thread
-behind a queue, so the taking thread only takes.
+all the subscriptions at once, at most once per BATCH_PERIOD_S, and drains each ready one;
+writing runs on its own thread behind a queue (one item per wake-up), so the taking thread
+only takes. With use_sim_time a message's log time is the ROS clock when it was taken (at
+most one batch period after its reception); on wall time, its reception time from the rmw.
 
 Topics / services (relative names): recorder/status (b2p2_msgs/RecorderStatus),
 recorder/pause, recorder/resume, recorder/split (std_srvs/Trigger).
@@ -36,6 +38,9 @@ EPILOG = "Example: recorder -o /tmp/climb -e '/(imu|ir)/.*' -x '.*/status' --max
 
 #: messages taken from one topic per wake-up of the take loop, at most (bounds how long one topic holds it)
 DRAIN_MAX = 64
+#: s, the take loop wakes at most once per period (the recording depth holds far more than a period
+#: of messages): one wake-up for all the messages of a period instead of one each
+BATCH_PERIOD_S = 0.02
 FULL_DISCOVERY_EVERY = 8     # discovery passes between two looks at every known topic's publishers
 
 
@@ -147,7 +152,15 @@ def main(argv: list[str] | None = None) -> int:
     # waits on all of them at once and drains each (see TakeLoop); the executor keeps the
     # services, the timers and the clock of the recorder node.
     sink = Node(f"_{node.get_name()}_topics", start_parameter_services=False, enable_rosout=False)
-    takes = TakeLoop(node.context, drain_max=DRAIN_MAX)
+    batch: list[tuple] = []  # messages of the take loop's current wake-up, queued as one item
+
+    def queue_batch() -> None:
+        nonlocal batch
+        if batch:
+            work.put(("m", batch))
+            batch = []
+
+    takes = TakeLoop(node.context, drain_max=DRAIN_MAX, batch_period_s=BATCH_PERIOD_S, on_batch=queue_batch)
 
     # -- writer thread -------------------------------------------------------------------------
     errors = {"count": 0, "reported": 0}  # write errors (a full disk fails every message)
@@ -162,9 +175,12 @@ def main(argv: list[str] | None = None) -> int:
         kind = item[0]
         try:
             if kind == "m":
-                _, ts, data, log_time, pub_time, seq = item
-                writer.write(ts.name, data, log_time, pub_time, seq)
-                ts.written += 1
+                for ts, data, log_time, pub_time, seq in item[1]:
+                    try:
+                        writer.write(ts.name, data, log_time, pub_time, seq)
+                        ts.written += 1
+                    except Exception as exc:  # noqa: BLE001 - the other messages of the batch go on
+                        write_failed("write", exc)
             elif kind == "topic":
                 writer.add_topic(item[1])
                 writer.write_metadata()
@@ -205,17 +221,17 @@ def main(argv: list[str] | None = None) -> int:
 
     # -- subscriptions -------------------------------------------------------------------------
     def make_callback(ts: TopicState):
-        tracker, put = ts.tracker, work.put
+        tracker = ts.tracker
 
         def record(data: bytes, info: dict[str, Any]) -> None:
-            # the executor thread's only work per message: count, check the sequence, queue
+            # the take loop's only work per message: count, check the sequence, add to the batch
             ts.received += 1
             seq = info.get("publication_sequence_number")
             tracker.add(seq)
             if state["paused"]:
                 return
             log_time = clock.now().nanoseconds if sim_time else (info.get("received_timestamp") or time.time_ns())
-            put(("m", ts, data, log_time, info.get("source_timestamp") or log_time, seq or 0))
+            batch.append((ts, data, log_time, info.get("source_timestamp") or log_time, seq or 0))
 
         return record
 

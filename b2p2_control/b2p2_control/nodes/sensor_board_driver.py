@@ -35,7 +35,7 @@ from sensor_msgs.msg import Imu, JointState, Range
 
 from b2p2_control.control_clock import ControlClock, create_periodic
 from b2p2_control.drivers_common import declare, diag_status, run_node
-from b2p2_control.latest_message import LatestMessage
+from b2p2_control.polled_inputs import PolledInputs
 from b2p2_control.precise_loop import try_realtime
 from b2p2_core.protocols import sensor_board as sb
 from b2p2_core.protocols.serial_link import SerialLink
@@ -123,7 +123,8 @@ class SensorBoardDriver(Node):
         self.pub_status = self.create_publisher(SensorBoardStatus, "sensor_board/status", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         # read at each frame (the elongation places the nose): the newest, decoded when needed
-        self.joint_states = LatestMessage(self, JointState, "joint_states", 10, time.monotonic)
+        self.polled = PolledInputs(self)
+        self.joint_states = self.polled.topic(JointState, "joint_states", 10, time.monotonic)
 
         self.rt_priority = p("realtime_priority", 15, "SCHED_FIFO priority of the reader thread, 0 = do not ask "
                              "(falls back to the normal policy if refused)", 0, 99, read_only=True)
@@ -187,7 +188,7 @@ class SensorBoardDriver(Node):
                                             throttle_duration_sec=5.0)
 
     def _update_elongation(self) -> None:
-        got = self.joint_states.take()
+        got = self.joint_states.take_newest()
         if got is None:
             return
         msg = got[0]
@@ -314,6 +315,10 @@ class SensorBoardDriver(Node):
         self._stop.set()
         self.thread.join(timeout=2.0)
         self.link.close()
+
+    def destroy_node(self) -> None:
+        self.polled.destroy()
+        super().destroy_node()
 
 
 def main(argv: list[str] | None = None) -> int:

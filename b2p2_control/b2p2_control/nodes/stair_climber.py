@@ -96,7 +96,7 @@ def _make_node():
             from b2p2_core.climbing.artifact import default_weights_path, load_weights
             from b2p2_core.climbing.controller import ClimberConfig, ClimberCore
             from b2p2_core.robot import load_robot
-            from b2p2_control.latest_message import LatestMessage
+            from b2p2_control.polled_inputs import PolledInputs
             from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
             super().__init__("stair_climber")
@@ -135,9 +135,10 @@ def _make_node():
             self.pub_vel = self.create_publisher(Twist, "cmd_vel", 10)
             self.pub_state = self.create_publisher(ClimberState, "stair_climber/state", 10)
             grp = MutuallyExclusiveCallbackGroup()
-            # Sensors come at up to 100 Hz, the controller reads them at rate_hz: each topic keeps
-            # its newest message (and when it came), decoded at the tick that reads it.
-            self.inputs = [(LatestMessage(self, t, topic, qos_profile_sensor_data, self._now, grp), handler)
+            # Sensors come at up to 100 Hz, the controller reads them at rate_hz: each tick takes
+            # the newest message of each topic (b2p2_control.polled_inputs), not one callback each.
+            self.polled = PolledInputs(self)
+            self.inputs = [(self.polled.topic(t, topic, qos_profile_sensor_data, self._now), handler)
                            for t, topic, handler in ((Range, "ir/distance", self._on_range),
                                                      (Imu, "imu/chassis", self._on_chassis),
                                                      (Imu, "imu/front", self._on_front),
@@ -167,10 +168,14 @@ def _make_node():
 
         def _take_inputs(self) -> None:
             """Feed the core the newest sample of each sensor topic that came since the last tick."""
-            for latest, handler in self.inputs:
-                got = latest.take()
+            for polled, handler in self.inputs:
+                got = polled.take_newest()
                 if got is not None:
                     handler(*got)
+
+        def destroy_node(self) -> None:
+            self.polled.destroy()
+            super().destroy_node()
 
         def _on_range(self, msg, now: float) -> None:
             self.core.on_distance(float(msg.range), now)
