@@ -1,13 +1,15 @@
 """`ros2 run b2p2_control motor_driver`: actuators/command -> AT commands -> joint_states.
 
-One RS232 port per motor power board (protocol: doc/serial_protocols.md), each served by
-its own thread at `rate` Hz (b2p2_core.protocols.motor_link): it turns the latest
-b2p2_msgs/ActuatorCommand set-point of its joint into AT+VEL / AT+POS / AT+HOLD / AT+EN,
+One RS232 port per motor power board (protocol: doc/serial_protocols.md), all served by one
+thread at `rate` Hz, every board's cycle at the same time (b2p2_core.protocols.motor_bus;
+a slow board delays only its own cycle). A board's cycle (b2p2_core.protocols.motor_link)
+turns the latest b2p2_msgs/ActuatorCommand set-point of its joint into AT+VEL / AT+POS / AT+HOLD / AT+EN,
 reads the encoder from the reply, retries on timeouts, reconnects when the port
 vanishes and returns, and re-initialises the board (ATI identity check, AT+WDT
 watchdog, AT+CLR). Publishes:
-  joint_states  sensor_msgs/JointState at `rate`: left/right_track_joint (rad, rad/s of the
-      drive pulley), front_joint (rad), elongation_joint (m); only joints with fresh feedback
+  joint_states  sensor_msgs/JointState at `rate` (on the robot, as soon as the period's
+      replies are in): left/right_track_joint (rad, rad/s of the drive pulley), front_joint
+      (rad), elongation_joint (m); only joints with fresh feedback
   motors/status  b2p2_msgs/MotorBoardStatus at `status_rate`
   /diagnostics  one status per board every `diagnostics_period` (1 s, as diagnostic_updater)
 Position set-points beyond the joint limits of b2p2.yaml (front_joint, elongation_joint) are
@@ -18,8 +20,8 @@ Timing: with use_sim_time the board cycles run once per `rate` period of simulat
 command_timeout / feedback_timeout are simulated seconds (the simulator holds time while the
 driver lags); on the robot they are wall-clock (monotonic) as the boards' own watchdog.
 Serial reply timeouts are always wall-clock: they measure the link. On the robot the board
-threads ask for SCHED_FIFO (`realtime_priority`) and log one line if the OS refuses; in
-simulation they do not (simulated time waits for them).
+thread asks for SCHED_FIFO (`realtime_priority`) and logs one line if the OS refuses; in
+simulation it does not (simulated time waits for it).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from b2p2_control.drivers_common import declare, diag_status, run_node
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_control.precise_loop import try_realtime
 from b2p2_core.protocols import motor_board as mb
+from b2p2_core.protocols.motor_bus import MotorBus
 from b2p2_core.protocols.motor_link import JointCommand, MotorChannel
 from b2p2_core.robot import load_robot
 from b2p2_msgs.msg import ActuatorCommand, MotorBoardStatus, MotorCommand, MotorStatus
@@ -96,17 +99,21 @@ class MotorDriver(Node):
         self.pub_status = self.create_publisher(MotorBoardStatus, "motors/status", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._stop = threading.Event()
+        self._triggered = threading.Event()   # simulated time: a period began
         self.fb_time: dict[str, float] = {}   # control-clock time of each board's newest feedback, s
+        self._fb_stamp = {c.name: 0.0 for c in self.channels}  # the board's feedback stamp last seen
+        self._connected = {c.name: False for c in self.channels}
+        self._recoveries = {c.name: 0 for c in self.channels}
         self._stamp_of: tuple[float, Time] | None = None  # (oldest reading, its stamp) last published
-        self._triggers = {c.name: threading.Event() for c in self.channels}
-        self.schedulers: dict[str, str] = {}
-        self.threads = [threading.Thread(target=self._serve, args=(c,), name=f"motor_{c.name}", daemon=True)
-                        for c in self.channels]
-        for t in self.threads:
-            t.start()
-        # one period: joint_states from the boards' latest feedback, then (simulated time) one
-        # cycle of every board
-        self._period_timer = create_periodic(self, 1.0 / self.rate, self._on_period)
+        self.scheduler = "not started"
+        self.bus = MotorBus(self.channels, time.monotonic, self._on_cycle_end)
+        self.thread = threading.Thread(target=self._serve, name="motor_boards", daemon=True)
+        self.thread.start()
+        # On the robot the boards' thread publishes joint_states after each period's cycles;
+        # in simulated time one period is: joint_states from the boards' latest feedback,
+        # then one cycle of every board (the simulator's lockstep waits for both)
+        self._period_timer = create_periodic(self, 1.0 / self.rate, self._on_period) if self.clock.simulated \
+            else None
         self._status_timer = create_periodic(self, 1.0 / self.status_rate, self._publish_status)
         self._diag_timer = create_periodic(self, diagnostics_period, self._publish_diagnostics)
         self.get_logger().info("motor boards: " + ", ".join(f"{c.name}@{c.link.port}" for c in self.channels))
@@ -153,62 +160,60 @@ class MotorDriver(Node):
 
     def _on_period(self) -> None:
         self._publish_joints()
-        if self.clock.simulated:
-            self._trigger_cycles()
+        self._triggered.set()
+        self.bus.wake()
 
-    def _trigger_cycles(self) -> None:
-        for ev in self._triggers.values():
-            ev.set()
+    def _start_cycles(self) -> list[int]:
+        """Start a cycle of every board whose previous one has ended; their indexes."""
+        now = self.clock.now()
+        started = [i for i in range(len(self.channels)) if self.bus.idle(i)]
+        for i in started:
+            self.bus.start(i, self._command_for(self.channels[i].name, now))
+        return started
 
-    def _serve(self, ch: MotorChannel) -> None:
+    def _on_cycle_end(self, i: int) -> None:
+        ch = self.channels[i]
+        fb = ch.fb
+        if fb.stamp != self._fb_stamp[ch.name]:
+            self._fb_stamp[ch.name] = fb.stamp
+            self.fb_time[ch.name] = self.clock.now()
+        if fb.connected != self._connected[ch.name]:
+            self._connected[ch.name] = fb.connected
+            if fb.connected:
+                self.get_logger().info(f"{ch.name}: board on {ch.link.port} answering")
+            else:
+                self.get_logger().warning(f"{ch.name}: board on {ch.link.port} lost: {fb.last_error}")
+        if ch.watchdog_recoveries != self._recoveries[ch.name]:
+            self._recoveries[ch.name] = n = ch.watchdog_recoveries
+            self.get_logger().warning(
+                f"{ch.name}: the board's command watchdog had fired (no command for over "
+                f"{ch.board_watchdog_ms} ms: it held the motor); fault cleared, commands resumed ({n} so far)")
+
+    def _serve(self) -> None:
+        """The boards' thread (b2p2_core.protocols.motor_bus: every board's cycle at once)."""
         # Simulated time waits for this driver (lockstep), so real-time scheduling would buy
-        # nothing there, and SCHED_FIFO threads preempting the GIL holder cost CPU (measured:
-        # 0.30-0.36 -> 0.23 core for this node over a climb).
-        sched = try_realtime(0 if self.clock.simulated else self.rt_priority)
-        self.schedulers[ch.name] = sched
-        if self.rt_priority > 0 and not self.clock.simulated and not sched.startswith("SCHED_FIFO") \
-                and len(self.schedulers) == 1:
-            self.get_logger().warning(f"board threads: real-time scheduling refused, running {sched} "
+        # nothing there, and SCHED_FIFO threads preempting the GIL holder cost CPU.
+        self.scheduler = try_realtime(0 if self.clock.simulated else self.rt_priority)
+        if self.rt_priority > 0 and not self.clock.simulated and not self.scheduler.startswith("SCHED_FIFO"):
+            self.get_logger().warning(f"board thread: real-time scheduling refused, running {self.scheduler} "
                                       "(grant CAP_SYS_NICE or an rtprio limit for SCHED_FIFO)")
         period = 1.0 / self.rate
         next_t = time.monotonic()
-        was_connected = False
-        recoveries = 0
-        trigger = self._triggers[ch.name]
         while not self._stop.is_set():
             if self.clock.simulated:
-                if not trigger.wait(0.1):
-                    continue
-                trigger.clear()
-            stamp = ch.fb.stamp
-            ch.cycle(self._command_for(ch.name, self.clock.now()))
-            fb = ch.fb
-            if fb.stamp != stamp:
-                self.fb_time[ch.name] = self.clock.now()
-            if fb.connected != was_connected:
-                was_connected = fb.connected
-                if fb.connected:
-                    self.get_logger().info(f"{ch.name}: board on {ch.link.port} answering")
-                else:
-                    self.get_logger().warning(f"{ch.name}: board on {ch.link.port} lost: {fb.last_error}")
-            if ch.watchdog_recoveries != recoveries:
-                recoveries = ch.watchdog_recoveries
-                self.get_logger().warning(
-                    f"{ch.name}: the board's command watchdog had fired (no command for over "
-                    f"{ch.board_watchdog_ms} ms: it held the motor); fault cleared, commands resumed "
-                    f"({recoveries} so far)")
-            if self.clock.simulated:
-                if not ch.link.connected:
-                    self._stop.wait(0.02)
+                # one cycle per period of simulated time; a cycle still running skips a period
+                if self._triggered.is_set():
+                    self._triggered.clear()
+                    self._start_cycles()
+                self.bus.serve(time.monotonic() + 0.1)
                 continue
+            started = self._start_cycles()
+            self.bus.serve(next_t + period, done=started)
+            self._publish_joints()
             next_t += period
-            delay = next_t - time.monotonic()
-            if delay < -period:
+            if next_t < time.monotonic() - period:  # overran by a period: resynchronise, no burst
                 next_t = time.monotonic()
-                delay = 0.0
-            if not ch.link.connected:
-                delay = max(delay, 0.02)
-            self._stop.wait(max(0.0, delay))
+            self.bus.serve(next_t)  # a slow board's cycle goes on; otherwise waits
 
     # -- publishing --------------------------------------------------------------
     def _publish_joints(self) -> None:
@@ -274,14 +279,15 @@ class MotorDriver(Node):
                 "watchdog_recoveries": ch.watchdog_recoveries,
                 "reconnects": ch.link.reconnects, "rejected_commands": self.rejected_commands,
                 "clamped_commands": self.clamped_commands, "clock": self.clock.describe(),
-                "scheduler": self.schedulers.get(ch.name, "not started")}))
+                "scheduler": self.scheduler}))
         self.pub_diag.publish(arr)
 
     def close(self) -> None:
         self._stop.set()
-        self._trigger_cycles()
-        for t in self.threads:
-            t.join(timeout=2.0)
+        self.bus.wake()
+        self.thread.join(timeout=2.0)
+        if not self.thread.is_alive():
+            self.bus.close()
         for c in self.channels:
             c.close()
 

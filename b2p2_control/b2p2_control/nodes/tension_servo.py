@@ -9,7 +9,10 @@ and, once a second, /diagnostics (diagnostic_msgs/DiagnosticArray).
 The law, the guarantee (the hull perimeter stays within [L_min, L_max] along the executed
 motion) and the watchdog live in b2p2_core.servo; this node is the ROS shell around it.
 The control loop runs on its own thread with absolute deadlines (b2p2_control.precise_loop)
-or, with loop:=timer, on an rclpy timer; subscriptions run on a single-threaded executor. Documentation: b2p2_control/doc/tension_servo.md.
+or, with loop:=timer, on an rclpy timer; each tick first takes the joint_states that came
+since the last one (b2p2_control.polled_inputs: no callback per message; their stamps date
+the samples), the other subscriptions run on the executor. Documentation:
+b2p2_control/doc/tension_servo.md.
 """
 
 from __future__ import annotations
@@ -119,6 +122,7 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Bool
 
+        from b2p2_control.polled_inputs import PolledInputs
         from b2p2_core import servo as S
         from b2p2_core.robot import load_robot
 
@@ -143,8 +147,11 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         inputs = MutuallyExclusiveCallbackGroup()
         self.create_subscription(FrontPartCommand, "front_part/command", self._guard(self._on_command), 10, callback_group=inputs)
         self.create_subscription(Twist, "cmd_vel", self._guard(self._on_twist), 10, callback_group=inputs)
-        self.create_subscription(JointState, "joint_states", self._guard(self._on_joints), qos_profile_sensor_data,
-                                 callback_group=inputs)
+        # joint_states come at the loop's rate: each tick takes them (b2p2_control.polled_inputs)
+        # instead of a callback waking the executor for each; their stamps date them
+        self.polled = PolledInputs(self)
+        self.sub_joints = self.polled.topic(JointState, "joint_states", qos_profile_sensor_data, lambda: 0.0)
+        self._on_joints_guarded = self._guard(self._on_joints)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(Bool, "emergency_stop", self._guard(self._on_estop), latched, callback_group=inputs)
@@ -342,6 +349,8 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         ActuatorCommand, TensionState, _ = self._msgs
         from b2p2_msgs.msg import MotorCommand
 
+        for msg, _ in self.sub_joints.take_all():
+            self._on_joints_guarded(msg)
         stamp = self.get_clock().now().to_msg()
         with self._lock:
             st = self.servo.step(now)
@@ -449,6 +458,10 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
                      self.robot.elongation.name):
             cmd.motors.append(MotorCommand(name=name, mode=mode, setpoint=0.0, velocity_limit=0.0))
         return cmd
+
+    def destroy_node(self) -> None:
+        self.polled.destroy()
+        super().destroy_node()
 
     def close(self, ack_timeout: float = 1.0) -> None:
         """Stop the loop, then publish the final command (see final_command) and wait up to

@@ -36,7 +36,9 @@ import math
 import re
 import time
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Callable, Generator, Protocol, TypeVar
+
+T = TypeVar("T")
 
 BAUD_RATE = 115200
 PROTOCOL_VERSION = 1
@@ -491,6 +493,23 @@ class MotorBoardEmulator:
 
 # ----------------------------------------------------------------------------- host side
 
+#: A board exchange as a generator: it yields the time (s, its client's clock) until which it
+#: waits for bytes and is sent what came by then (b"" if nothing: it then looks at its own
+#: deadline); it returns its result. :func:`run_steps` runs one blocking; the motor driver
+#: runs all its boards' in one thread (b2p2_core.protocols.motor_bus).
+Steps = Generator[float, bytes, T]
+
+
+def run_steps(steps: Steps[T], read: Callable[[], bytes]) -> T:
+    """Run ``steps`` to its end, each wait served by ``read()`` (which waits a short timeout)."""
+    try:
+        next(steps)
+        while True:
+            steps.send(read())
+    except StopIteration as done:
+        return done.value
+
+
 class Transport(Protocol):
     """What the client needs of a serial port (pyserial's Serial fits)."""
 
@@ -554,6 +573,10 @@ class MotorBoardClient:
 
     def command(self, name: str, *args: int) -> Reply:
         """Send ``AT<name>[=args]``; returns the matching Reply. Raises BoardTimeout, BoardError."""
+        return run_steps(self.command_steps(name, *args), lambda: self.transport.read(256))
+
+    def command_steps(self, name: str, *args: int) -> Steps[Reply]:
+        """:meth:`command` as steps (see :data:`Steps`): a driver can run several boards' at once."""
         want = self._keyword(name)
         line = format_command(name, *args)
         self.stats.commands += 1
@@ -570,7 +593,7 @@ class MotorBoardClient:
             self.transport.write(line)
             deadline = self.clock() + self.timeout
             while self.clock() < deadline:
-                data = self.transport.read(256)
+                data = yield deadline
                 if not data:
                     continue
                 lines = self._lines.feed(data)

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from b2p2_core.protocols import motor_board as mb
+from b2p2_core.protocols.motor_board import Steps, run_steps
 from b2p2_core.protocols.serial_link import SerialLink
 
 
@@ -86,14 +87,14 @@ class MotorChannel:
             self.fb.last_error = why
             self.fb.faults |= mb.FAULT_COMMUNICATION
 
-    def _initialise(self) -> None:
+    def _initialise(self) -> Steps[None]:
         if self.check_identity:
-            r = self.client.command("I")
+            r = yield from self.client.command_steps("I")
             if not r.fields or r.fields[0] != self.name:
                 raise RuntimeError(
                     f"board on {self.link.port} says it drives {r.fields[0] if r.fields else '?'!r}, not {self.name!r}")
-        self.client.command("+WDT", self.board_watchdog_ms)
-        self.client.command("+CLR")
+        yield from self.client.command_steps("+WDT", self.board_watchdog_ms)
+        yield from self.client.command_steps("+CLR")
         self._initialised = True
         self._sent = None
 
@@ -106,15 +107,20 @@ class MotorChannel:
             self.fb.connected = True
 
     def cycle(self, cmd: JointCommand) -> None:
-        """Connect if needed, send ``cmd``, read feedback. Never raises (a bug in here is
-        counted in ``internal_errors``, the board re-initialised and the cycle ends)."""
+        """Connect if needed, send ``cmd``, read feedback, waiting for the board's replies.
+        Never raises (a bug in here is counted in ``internal_errors``, the board
+        re-initialised and the cycle ends)."""
+        run_steps(self.cycle_steps(cmd), lambda: self.link.read(256))
+
+    def cycle_steps(self, cmd: JointCommand) -> Steps[None]:
+        """:meth:`cycle` as steps (motor_board.Steps), to run several boards' in one thread."""
         try:
-            self._cycle(cmd)
+            yield from self._cycle(cmd)
         except Exception as exc:  # noqa: BLE001 - the board's thread must survive anything
             self.internal_errors += 1
             self._mark_lost(f"internal error: {exc!r}")
 
-    def _cycle(self, cmd: JointCommand) -> None:
+    def _cycle(self, cmd: JointCommand) -> Steps[None]:
         if not self.link.ensure_open():
             self._mark_lost(self.link.last_error or "port closed")
             return
@@ -124,13 +130,13 @@ class MotorChannel:
             return
         try:
             if not self._initialised:
-                self._initialise()
-            self._send(cmd)
-            self._recover_from_watchdog()
+                yield from self._initialise()
+            yield from self._send(cmd)
+            yield from self._recover_from_watchdog()
             now = self.clock()
             if now >= self._next_status:
                 self._next_status = now + self.status_period
-                st = mb.FullStatus.from_reply(self.client.command("+STA?"))
+                st = mb.FullStatus.from_reply((yield from self.client.command_steps("+STA?")))
                 with self.lock:
                     self.fb.enabled, self.fb.mode = st.enabled, st.mode
                     self.fb.current = math.nan if st.current_ma is None else st.current_ma / 1000.0
@@ -156,10 +162,10 @@ class MotorChannel:
                 self.fb.last_error = str(exc)
             if exc.code == mb.ERR_FAULT:
                 self._sent = None
-            self._read_status_quietly()
+            yield from self._read_status_quietly()
             if exc.code == mb.ERR_FAULT:
                 try:
-                    self._recover_from_watchdog()
+                    yield from self._recover_from_watchdog()
                 except (mb.BoardTimeout, mb.BoardError, mb.ProtocolError):
                     pass  # still latched: the next cycle tries again
         except mb.ProtocolError as exc:
@@ -174,7 +180,7 @@ class MotorChannel:
             self.board_errors += 1
             self._mark_lost(str(exc))
 
-    def _recover_from_watchdog(self) -> None:
+    def _recover_from_watchdog(self) -> Steps[None]:
         """Clear a latched communication fault when it is the only fault and this cycle has
         reached the board: the board's command watchdog fired while the host was silent
         (it then holds, velocity 0), and the host is talking again, with a command that
@@ -183,7 +189,7 @@ class MotorChannel:
         with self.lock:
             if self.fb.faults != mb.FAULT_COMMUNICATION or not self.fb.connected:
                 return
-        left = self.client.command("+CLR")
+        left = yield from self.client.command_steps("+CLR")
         try:
             faults = int(left.fields[0], 16) if left.fields else mb.FAULT_NONE
         except ValueError as exc:
@@ -193,29 +199,29 @@ class MotorChannel:
         self.watchdog_recoveries += 1
         self._sent = None
 
-    def _read_status_quietly(self) -> None:
+    def _read_status_quietly(self) -> Steps[None]:
         try:
-            st = mb.FullStatus.from_reply(self.client.command("+STA?"))
+            st = mb.FullStatus.from_reply((yield from self.client.command_steps("+STA?")))
             with self.lock:
                 self.fb.enabled, self.fb.mode, self.fb.faults = st.enabled, st.mode, st.faults
         except (mb.BoardTimeout, mb.BoardError, mb.ProtocolError):
             pass
 
-    def _send(self, cmd: JointCommand) -> None:
+    def _send(self, cmd: JointCommand) -> Steps[None]:
         mode = cmd.mode
         if mode not in (mb.MODE_DISABLED, mb.MODE_VELOCITY, mb.MODE_POSITION, mb.MODE_HOLD) or \
                 not math.isfinite(cmd.setpoint) or not math.isfinite(cmd.velocity_limit):
             mode = mb.MODE_HOLD
         want_enabled = mode != mb.MODE_DISABLED
         if self.fb.enabled != want_enabled or not self.fb.connected:
-            st = mb.ShortStatus.from_reply(self.client.command("+EN", int(want_enabled)))
+            st = mb.ShortStatus.from_reply((yield from self.client.command_steps("+EN", int(want_enabled))))
             self._apply_short(st)
             with self.lock:
                 self.fb.enabled = want_enabled
                 if not want_enabled:
                     self.fb.mode = mb.MODE_DISABLED
         if mode == mb.MODE_DISABLED:
-            r = self.client.command("+ENC?")
+            r = yield from self.client.command_steps("+ENC?")
             try:
                 pos, vel = (int(f) for f in r.fields)
             except ValueError as exc:       # also a wrong field count
@@ -223,12 +229,12 @@ class MotorChannel:
             self._apply_short(mb.ShortStatus(pos, vel, self.fb.faults))
             return
         if mode == mb.MODE_VELOCITY:
-            r = self.client.command("+VEL", self.to_counts(cmd.setpoint))
+            r = yield from self.client.command_steps("+VEL", self.to_counts(cmd.setpoint))
         elif mode == mb.MODE_POSITION:
             vmax = self.to_counts(abs(cmd.velocity_limit)) if cmd.velocity_limit > 0 else 0
-            r = self.client.command("+POS", self.to_counts(cmd.setpoint), *([vmax] if vmax else []))
+            r = yield from self.client.command_steps("+POS", self.to_counts(cmd.setpoint), *([vmax] if vmax else []))
         else:
-            r = self.client.command("+HOLD")
+            r = yield from self.client.command_steps("+HOLD")
         self._apply_short(mb.ShortStatus.from_reply(r))
         with self.lock:
             self.fb.mode = mode

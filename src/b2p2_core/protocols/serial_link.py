@@ -94,6 +94,16 @@ class SerialLink:
                 pass
             self._next_try = self.clock()  # retry at once; the period applies to failed opens
 
+    def fileno(self) -> int | None:
+        """The open port's descriptor (to wait on it with others), None when closed."""
+        ser = self._ser
+        if ser is None:
+            return None
+        try:
+            return ser.fileno()
+        except (serial.SerialException, OSError, AttributeError, ValueError):
+            return None
+
     def read(self, size: int = 4096) -> bytes:
         """Up to ``size`` bytes, waiting ``read_timeout`` s at most for the first ones (b"" on
         timeout or when closed). Errors close the port.
@@ -101,12 +111,19 @@ class SerialLink:
         One ``select`` and one ``read`` on the port's descriptor (pyserial opened and
         configured it): pyserial's own read polls the input count and loops on a timeout
         object, three times the work for the short replies of a board at 100 Hz."""
+        return self._read(size, self.read_timeout)
+
+    def read_ready(self, size: int = 4096) -> bytes:
+        """:meth:`read` without waiting, for a port a ``select`` found readable."""
+        return self._read(size, None)
+
+    def _read(self, size: int, timeout: float | None) -> bytes:
         ser = self._ser
         if ser is None:
             return b""
         try:
             fd = ser.fileno()
-            if not select.select([fd], [], [], self.read_timeout)[0]:
+            if timeout is not None and not select.select([fd], [], [], timeout)[0]:
                 return b""
             data = os.read(fd, size)
         except BlockingIOError:
@@ -119,13 +136,29 @@ class SerialLink:
         return data
 
     def write(self, data: bytes) -> bool:
+        """Write all of ``data`` (waiting for room at most max(0.1 s, read_timeout)); False when
+        closed or failed (errors close the port). On the descriptor, as :meth:`read`:
+        pyserial's write waits on a second ``select`` after every write."""
         ser = self._ser
         if ser is None:
             return False
         try:
-            ser.write(data)
+            fd = ser.fileno()
+            rest = memoryview(data)
+            deadline = None
+            while rest:
+                try:
+                    rest = rest[os.write(fd, rest):]
+                except BlockingIOError:
+                    pass
+                if rest:
+                    if deadline is None:
+                        deadline = time.monotonic() + max(0.1, self.read_timeout)
+                    left = deadline - time.monotonic()
+                    if left <= 0 or not select.select([], [fd], [], left)[1]:
+                        raise OSError(f"write timed out with {len(rest)} of {len(data)} bytes left")
             return True
-        except (serial.SerialException, OSError, TypeError, AttributeError) as exc:
+        except (serial.SerialException, OSError, TypeError, AttributeError, ValueError) as exc:
             self.close(f"write failed: {exc}")
             return False
 
