@@ -43,6 +43,14 @@ ready()
 signal.signal(signal.SIGINT, signal.SIG_IGN)
 ready()
 """,
+    # Ignores SIGINT and SIGTERM while its main thread sleeps in a function of its own.
+    "stuck_stop": """
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+signal.signal(signal.SIGTERM, signal.SIG_IGN)
+def hangs_in_its_stop():
+    ready()
+hangs_in_its_stop()
+""",
     # Dies from SIGSEGV right after it said it was ready.
     "segv_now": """
 print("ready", flush=True)
@@ -161,6 +169,17 @@ def test_a_process_ignoring_sigint_is_killed_and_reported(processes, fake_prefix
     assert run.stopped() == {"clean": "0", "stubborn": "-15 (SIGTERM)", "mission": "0"}
     assert "stubborn did not stop on SIGINT, killed (SIGTERM)" in run.out
     assert "clean" not in run.out.split("unclean stop:")[1]  # the clean one stopped on SIGINT
+
+
+def test_a_stuck_stop_writes_every_threads_stack_to_the_log_before_the_kill(processes, fake_prefix, tmp_path):
+    system = _system(tmp_path, [_proc("stuck", "stuck_stop", ready_log="ready"),
+                                _proc("mission", "mission", args=["0"], until=True)])
+    run = _bringup(processes, fake_prefix, tmp_path, system, "--stop-timeout", "1")
+    assert run.code == 4, run.out
+    assert run.stopped() == {"stuck": "-6 (SIGABRT)", "mission": "0"}
+    assert "stuck did not stop on SIGINT, killed (SIGABRT)" in run.out
+    log = (run.run_dir / "logs" / "stuck.log").read_text()
+    assert "Fatal Python error: Aborted" in log and "in hangs_in_its_stop" in log, log
 
 
 def test_the_missions_failure_code_wins_and_the_crash_is_still_reported(processes, fake_prefix, tmp_path):

@@ -1,9 +1,12 @@
 """Start the processes of a system as separate OS processes and stop them cleanly.
 
 Each process runs in its own process group with its output in ``<log_dir>/<name>.log``.
-Stopping sends SIGINT to every group (reverse start order), waits, then SIGTERM and
-SIGKILL for what is left, so a Ctrl-C at any moment leaves nothing behind and lets the
-recorder close its bag. How each process ended is a `ProcessEnd`: a process that ended
+Stopping sends SIGINT to every group (reverse start order), waits, then SIGTERM, SIGABRT
+and SIGKILL for what is left, so a Ctrl-C at any moment leaves nothing behind and lets the
+recorder close its bag. The processes run with ``PYTHONFAULTHANDLER=1``: a Python process
+that crashes (SIGSEGV...) or that is still stuck at SIGABRT writes the stack of every thread
+to its log first (written from the C signal handler: it needs no GIL nor a free main
+thread, which a process that ignores SIGINT and SIGTERM may not have). How each process ended is a `ProcessEnd`: a process that ended
 from a signal (negative return code), or that the supervisor had to SIGTERM/SIGKILL
 because it did not stop on SIGINT, is a failure.
 """
@@ -108,6 +111,7 @@ class Supervisor:
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.env = dict(env if env is not None else os.environ)
+        self.env.setdefault("PYTHONFAULTHANDLER", "1")  # stacks in the log on a crash or the SIGABRT of a stuck stop
         self.running: list[Running] = []
         self.say = say
 
@@ -142,9 +146,11 @@ class Supervisor:
         return [r for r in self.running if r.spec.required and not r.alive()]
 
     def stop_all(self, timeout: float = 10.0) -> dict[str, ProcessEnd]:
-        """SIGINT every group (reverse order), ``timeout`` s, then SIGTERM/SIGKILL (3 s each)
-        for what is left; returns how each process ended, in start order."""
-        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+        """SIGINT every group (reverse order), ``timeout`` s, then SIGTERM (3 s), SIGABRT (1 s:
+        the stacks of a stuck Python process) and SIGKILL (3 s) for what is left; returns how
+        each process ended, in start order."""
+        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGABRT, 1.0),
+                          (signal.SIGKILL, 3.0)):
             alive = [r for r in reversed(self.running) if r.alive()]
             if not alive:
                 break
