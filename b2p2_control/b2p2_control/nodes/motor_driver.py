@@ -163,11 +163,13 @@ class MotorDriver(Node):
         self._triggered.set()
         self.bus.wake()
 
-    def _start_cycles(self) -> list[int]:
-        """Start a cycle of every board whose previous one has ended; their indexes."""
+    def _start_cycles(self, due: set[int]) -> list[int]:
+        """Start a cycle of every board of ``due`` whose previous one has ended (removed from
+        ``due``); their indexes."""
         now = self.clock.now()
-        started = [i for i in range(len(self.channels)) if self.bus.idle(i)]
+        started = [i for i in sorted(due) if self.bus.idle(i)]
         for i in started:
+            due.discard(i)
             self.bus.start(i, self._command_for(self.channels[i].name, now))
         return started
 
@@ -199,15 +201,20 @@ class MotorDriver(Node):
                                       "(grant CAP_SYS_NICE or an rtprio limit for SCHED_FIFO)")
         period = 1.0 / self.rate
         next_t = time.monotonic()
+        every = set(range(len(self.channels)))
+        due: set[int] = set()
         while not self._stop.is_set():
             if self.clock.simulated:
-                # one cycle per period of simulated time; a cycle still running skips a period
+                # one cycle per period of simulated time: a board still in its previous cycle
+                # when the period begins starts the new one as soon as that one ends (the
+                # simulator's lockstep waits for every board's exchange of the period)
                 if self._triggered.is_set():
                     self._triggered.clear()
-                    self._start_cycles()
-                self.bus.serve(time.monotonic() + 0.1)
+                    due |= every
+                self._start_cycles(due)
+                self.bus.serve(time.monotonic() + 0.1, done=sorted(due))
                 continue
-            started = self._start_cycles()
+            started = self._start_cycles(set(every))
             self.bus.serve(next_t + period, done=started)
             self._publish_joints()
             next_t += period
