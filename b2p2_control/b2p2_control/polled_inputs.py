@@ -27,8 +27,8 @@ from rclpy.serialization import deserialize_message
 MsgT = TypeVar("MsgT")
 
 
-def _never_called(_msg: Any) -> None:
-    """Callback of the polled subscriptions: their node is not spun."""
+def never_called(_msg: Any) -> None:
+    """Callback of a subscription whose node no executor spins (its messages are taken)."""
 
 
 class PolledTopic(Generic[MsgT]):
@@ -38,7 +38,7 @@ class PolledTopic(Generic[MsgT]):
         self._type = msg_type
         self._clock = clock
         self.received = 0  # messages taken so far
-        self.subscription = node.create_subscription(msg_type, topic, _never_called, qos, raw=True)
+        self.subscription = node.create_subscription(msg_type, topic, never_called, qos, raw=True)
 
     def _take_raw(self) -> list[bytes]:
         handle, out = self.subscription.handle, []

@@ -86,13 +86,12 @@ class MotorDriver(Node):
         self.channels = [MotorChannel(n, port, float(k), baud, timeout, retries, wdt, 1.0 / self.status_rate,
                                       reconnect, check_id, lost_after=lost_after)
                          for n, port, k in zip(self.joint_names, ports, cpu)]
-        self.lock = threading.Lock()
         self.commands: dict[str, tuple[JointCommand, float]] = {}
         self.ever_commanded = False
         self.stale_warned = False
         self.rejected_commands = 0
         self.clamped_commands = 0
-        # taken by the board threads at each cycle (b2p2_control.polled_inputs), not by callbacks
+        # taken by the boards' thread when cycles start (b2p2_control.polled_inputs), not by callbacks
         self.polled = PolledInputs(self)
         self.sub_command = self.polled.topic(ActuatorCommand, "actuators/command", 10, self.clock.now)
         self.pub_js = self.create_publisher(JointState, "joint_states", 10)
@@ -120,7 +119,7 @@ class MotorDriver(Node):
 
     # -- commands --------------------------------------------------------------
     def _take_commands(self) -> None:
-        """Apply every actuators/command that came since the last take (call with the lock)."""
+        """Apply every actuators/command that came since the last take (the boards' thread)."""
         for msg, now in self.sub_command.take_all():
             for m in msg.motors:
                 if m.name not in self.joint_names or m.mode > MotorCommand.MODE_HOLD or \
@@ -141,9 +140,7 @@ class MotorDriver(Node):
                 self.ever_commanded = True
 
     def _command_for(self, name: str, now: float) -> JointCommand:
-        with self.lock:
-            self._take_commands()
-            entry = self.commands.get(name)
+        entry = self.commands.get(name)
         if entry is None:
             return JointCommand(mb.MODE_DISABLED)
         cmd, t = entry
@@ -166,6 +163,7 @@ class MotorDriver(Node):
     def _start_cycles(self, due: set[int]) -> list[int]:
         """Start a cycle of every board of ``due`` whose previous one has ended (removed from
         ``due``); their indexes."""
+        self._take_commands()
         now = self.clock.now()
         started = [i for i in sorted(due) if self.bus.idle(i)]
         for i in started:

@@ -44,8 +44,6 @@ BATCH_PERIOD_S = 0.02
 FULL_DISCOVERY_EVERY = 8     # discovery passes between two looks at every known topic's publishers
 
 
-def _never_called(_data: bytes) -> None:
-    """Callback of the recording subscriptions: their node is not spun, the take loop takes."""
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="recorder", description=__doc__.split("\n\n")[0], epilog=EPILOG,
@@ -105,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from b2p2_control.bag_ros import (TakeLoop, message_class, profile_from_rclpy, rclpy_from_profile,
                                       spin_until_stopped, stop_on_signals)
+    from b2p2_control.polled_inputs import never_called
     from b2p2_core.bag import qos as qos_mod
     from b2p2_core.bag.selection import TopicSelection
     from b2p2_core.bag.sequence import SequenceTracker
@@ -247,7 +246,7 @@ def main(argv: list[str] | None = None) -> int:
         if ts.subscription is not None:
             takes.remove(ts.subscription)
             sink.destroy_subscription(ts.subscription)
-        ts.subscription = sink.create_subscription(cls, ts.name, _never_called, rclpy_from_profile(adapted),
+        ts.subscription = sink.create_subscription(cls, ts.name, never_called, rclpy_from_profile(adapted),
                                                    raw=True)
         takes.add(ts.subscription, make_callback(ts))
         ts.sub_reliability, ts.sub_durability = adapted["reliability"], adapted["durability"]
