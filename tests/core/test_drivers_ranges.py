@@ -51,6 +51,25 @@ def test_fusion_weights_gates_and_foldback():
     assert math.isnan(fuse([_r(math.nan), _r(math.nan)]).distance)
 
 
+def test_a_stale_ir_frame_repeats_the_last_fresh_readings_and_feeds_no_filter():
+    c = SensorBoardConverter.from_config({"filter_window": 3})
+    g = {"axle_2_3_min": 0.23, "pulley_radius": 0.06, "axle_1_2": 0.32, "support_x": 0.32}
+    mvs = tuple(round(1000 * cv.distance_to_voltage(0.6)) for cv in c.front_curves)
+    first = sb.SensorFrame(ir_front_mv=mvs, ir_lateral_mv=(800, 800), front_raw=1024)  # type: ignore
+    stale = sb.SensorFrame(ir_front_mv=(400, 400, 400, 400), ir_lateral_mv=(400, 400), front_raw=1200,  # type: ignore
+                           flags=sb.FLAG_IR_STALE)
+    before = c.convert(stale, 0.1, g)                      # nothing fresh yet: the filters' start
+    assert all(math.isnan(x.distance) for x in before.front + before.lateral)
+    fresh = c.convert(first, 0.1, g)
+    again = c.convert(stale, 0.2, g)                       # other mV: ignored, they are repeats
+    assert [x.distance for x in again.front + again.lateral] == [x.distance for x in fresh.front + fresh.lateral]
+    assert again.fused.distance == fresh.fused.distance
+    assert again.gamma != fresh.gamma                      # the inclinometers are read anew
+    assert again.distance_from_nose != fresh.distance_from_nose  # the nose moved with gamma and l
+    c.reset_filters()
+    assert all(math.isnan(x.distance) for x in c.convert(stale, 0.1, g).front)
+
+
 def test_converter_flags_and_nose_distance():
     c = SensorBoardConverter.from_config({"filter_window": 1})
     mvs = tuple(round(1000 * cv.distance_to_voltage(0.4)) for cv in c.front_curves)

@@ -122,6 +122,7 @@ class SensorBoardDriver(Node):
         self.pub_servo = self.create_publisher(JointState, "sensor_board/joint_states", 10)
         self.pub_status = self.create_publisher(SensorBoardStatus, "sensor_board/status", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._build_messages()
         # read at each frame (the elongation places the nose): the newest, decoded when needed
         self.polled = PolledInputs(self)
         self.joint_states = self.polled.topic(JointState, "joint_states", 10, time.monotonic)
@@ -201,30 +202,45 @@ class SensorBoardDriver(Node):
             pass
 
     # -- publishing ----------------------------------------------------------------
-    def _range(self, frame_id: str, stamp, reading, fov: float) -> Range:
-        m = Range()
+    def _build_messages(self) -> None:
+        """The messages of a frame, built once: each frame updates their changing fields
+        (``publish`` serialises at once, so a message can be published again)."""
+        def rng(frame_id: str, fov: float, lo: float, hi: float) -> Range:
+            m = Range(radiation_type=Range.INFRARED, field_of_view=float(fov), min_range=float(lo), max_range=float(hi))
+            m.header.frame_id = frame_id
+            return m
+
+        self.msg_front = [rng(self.frames["front"], c.field_of_view, c.min_range, c.max_range)
+                          for c in self.conv.front_curves]
+        self.msg_lat = [rng(self.frames[k], c.field_of_view, c.min_range, c.max_range)
+                        for k, c in zip(("lateral_left", "lateral_right"), self.conv.lateral_curves)]
+        # nose reference: the offset varies with gamma and l, so the lower bound is 0
+        # (a target behind the nose plane reads -Inf); sensor reference: the sensors' own
+        self.msg_dist = rng(self.frames["front"], max(c.field_of_view for c in self.conv.front_curves),
+                            0.0 if self.distance_reference == "nose" else min(c.min_range for c in self.conv.front_curves),
+                            max(c.max_range for c in self.conv.front_curves))
+        self.msg_imu_c, self.msg_imu_f = Imu(), Imu()
+        for m, key in ((self.msg_imu_c, "chassis"), (self.msg_imu_f, "front_imu")):
+            m.header.frame_id = self.frames[key]
+            m.angular_velocity_covariance[0] = m.linear_acceleration_covariance[0] = -1.0
+        self.msg_servo = JointState(name=[self.servo_joint], position=[0.0])
+
+    @staticmethod
+    def _set_range(m: Range, stamp, distance: float, variance: float) -> Range:
         m.header.stamp = stamp
-        m.header.frame_id = frame_id
-        m.radiation_type = Range.INFRARED
-        m.field_of_view = float(fov)
-        m.min_range = float(reading.min_range)
-        m.max_range = float(reading.max_range)
-        m.range = float(reading.distance)
-        m.variance = float(reading.variance)
+        m.range = float(distance)
+        m.variance = float(variance)
         return m
 
-    def _imu(self, frame_id: str, stamp, roll: float, pitch: float, var: tuple[float, float], valid: bool) -> Imu:
-        m = Imu()
+    def _set_imu(self, m: Imu, stamp, roll: float, pitch: float, var: tuple[float, float], valid: bool) -> Imu:
         m.header.stamp = stamp
-        m.header.frame_id = frame_id
-        x, y, z, w = quaternion_from_rpy(roll, pitch, 0.0)
-        m.orientation.x, m.orientation.y, m.orientation.z, m.orientation.w = x, y, z, w
+        q = m.orientation
+        q.x, q.y, q.z, q.w = quaternion_from_rpy(roll, pitch, 0.0)
+        c = m.orientation_covariance
         if valid:
-            m.orientation_covariance = [var[0], 0.0, 0.0, 0.0, var[1], 0.0, 0.0, 0.0, float(self.yaw_variance)]
-        else:
-            m.orientation_covariance = [-1.0] + [0.0] * 8
-        m.angular_velocity_covariance = [-1.0] + [0.0] * 8
-        m.linear_acceleration_covariance = [-1.0] + [0.0] * 8
+            c[0], c[4], c[8] = var[0], var[1], self.yaw_variance
+        else:  # REP 145: orientation not provided
+            c[0], c[4], c[8] = -1.0, 0.0, 0.0
         return m
 
     def _publish_frame(self, f: sb.SensorFrame) -> None:
@@ -237,34 +253,20 @@ class SensorBoardDriver(Node):
                                              else None)
         stamp = self.get_clock().now().to_msg()
         if not f.flags & sb.FLAG_IR_STALE:
-            for k, pub in enumerate(self.pub_front):
-                pub.publish(self._range(self.frames["front"], stamp, r.front[k], self.conv.front_curves[k].field_of_view))
-            for k, (pub, key) in enumerate(zip(self.pub_lat, ("lateral_left", "lateral_right"))):
-                pub.publish(self._range(self.frames[key], stamp, r.lateral[k], self.conv.lateral_curves[k].field_of_view))
-            d = Range()
-            d.header.stamp = stamp
-            d.header.frame_id = self.frames["front"]
-            d.radiation_type = Range.INFRARED
-            d.field_of_view = float(max(c.field_of_view for c in self.conv.front_curves))
-            # nose reference: the offset varies with gamma and l, so the lower bound is 0
-            # (a target behind the nose plane reads -Inf); sensor reference: the sensors' own
-            d.min_range = 0.0 if self.distance_reference == "nose" else \
-                float(min(c.min_range for c in self.conv.front_curves))
-            d.max_range = float(max(c.max_range for c in self.conv.front_curves))
-            d.range = float(r.distance_from_nose)
-            d.variance = float(r.fused.variance)
-            self.pub_dist.publish(d)
-        self.pub_imu_c.publish(self._imu(self.frames["chassis"], stamp, r.chassis_roll, r.chassis_pitch,
-                                         r.chassis_variance, r.chassis_valid))
-        self.pub_imu_f.publish(self._imu(self.frames["front_imu"], stamp, r.front_roll, r.front_pitch,
-                                         r.front_variance, r.front_valid and r.chassis_valid))
+            for pub, m, reading in zip(self.pub_front, self.msg_front, r.front):
+                pub.publish(self._set_range(m, stamp, reading.distance, reading.variance))
+            for pub, m, reading in zip(self.pub_lat, self.msg_lat, r.lateral):
+                pub.publish(self._set_range(m, stamp, reading.distance, reading.variance))
+            self.pub_dist.publish(self._set_range(self.msg_dist, stamp, r.distance_from_nose, r.fused.variance))
+        self.pub_imu_c.publish(self._set_imu(self.msg_imu_c, stamp, r.chassis_roll, r.chassis_pitch,
+                                             r.chassis_variance, r.chassis_valid))
+        self.pub_imu_f.publish(self._set_imu(self.msg_imu_f, stamp, r.front_roll, r.front_pitch,
+                                             r.front_variance, r.front_valid and r.chassis_valid))
         # the support's angle with each IR sample: the pose the ranges were measured from
         if math.isfinite(r.servo_angle) and not f.flags & sb.FLAG_IR_STALE:
-            js = JointState()
-            js.header.stamp = stamp
-            js.name = [self.servo_joint]
-            js.position = [float(r.servo_angle)]
-            self.pub_servo.publish(js)
+            self.msg_servo.header.stamp = stamp
+            self.msg_servo.position[0] = float(r.servo_angle)
+            self.pub_servo.publish(self.msg_servo)
         self.last_servo = r.servo_angle
         for w in r.warnings:
             self.get_logger().warning(f"sensor board: {w}", throttle_duration_sec=5.0)

@@ -65,6 +65,7 @@ class SensorBoardConverter:
         self.filters = [RangeFilter(filter_window, outlier_threshold) for _ in range(6)]
         self.invalid_readings = 0
         self.nose_distance_invalid = 0   # frames whose nose-referenced distance was unavailable (front fault)
+        self._ir: tuple[list[SensorReading], list[SensorReading], FusedRange] | None = None  # last IR readings
 
     @staticmethod
     def from_config(cfg: Mapping[str, Any]) -> "SensorBoardConverter":
@@ -90,6 +91,7 @@ class SensorBoardConverter:
     def reset_filters(self) -> None:
         for f in self.filters:
             f.reset()
+        self._ir = None
 
     @property
     def outliers(self) -> int:
@@ -99,7 +101,10 @@ class SensorBoardConverter:
         raw = math.nan if (mv == sb.INVALID_MV or not usable) else curve.voltage_to_distance(mv / 1000.0)
         if math.isnan(raw):
             self.invalid_readings += 1
-        d = self.filters[k].update(raw)
+        return self._held(curve, self.filters[k].update(raw))
+
+    @staticmethod
+    def _held(curve: SharpCurve, d: float) -> SensorReading:
         return SensorReading(d, curve.variance(d) if math.isfinite(d) else 0.0, curve.min_range, curve.max_range)
 
     def convert(self, frame: sb.SensorFrame, elongation: float = 0.1, geometry: Mapping[str, float] | None = None,
@@ -109,21 +114,21 @@ class SensorBoardConverter:
         ir_ok = not (fl & (sb.FLAG_IR_WARMUP | sb.FLAG_SUPPLY_LOW))
         if not ir_ok:
             warn.append("IR readings unusable (warm-up or low supply)")
-        if fl & sb.FLAG_IR_STALE:
-            # repeated reading: do not feed it to the filters twice
-            front = [SensorReading(self.filters[k].value, self.front_curves[k].variance(self.filters[k].value)
-                                   if math.isfinite(self.filters[k].value) else 0.0,
-                                   self.front_curves[k].min_range, self.front_curves[k].max_range) for k in range(4)]
-            lateral = [SensorReading(self.filters[4 + k].value,
-                                     self.lateral_curves[k].variance(self.filters[4 + k].value)
-                                     if math.isfinite(self.filters[4 + k].value) else 0.0,
-                                     self.lateral_curves[k].min_range, self.lateral_curves[k].max_range)
-                       for k in range(2)]
+        if fl & sb.FLAG_IR_STALE and self._ir is not None:
+            # repeated reading (4 frames in 5: the SHARPs refresh at 25 Hz): the filters are
+            # not fed twice, so the readings and their fusion are those of the last fresh one
+            front, lateral, fused = self._ir
         else:
-            front = [self._range(k, c, mv, ir_ok) for k, (c, mv) in enumerate(zip(self.front_curves, frame.ir_front_mv))]
-            lateral = [self._range(4 + k, c, mv, ir_ok)
-                       for k, (c, mv) in enumerate(zip(self.lateral_curves, frame.ir_lateral_mv))]
-        fused = fuse(front)
+            if fl & sb.FLAG_IR_STALE:  # no fresh reading yet: the filters' (initial) values
+                front = [self._held(self.front_curves[k], self.filters[k].value) for k in range(4)]
+                lateral = [self._held(self.lateral_curves[k], self.filters[4 + k].value) for k in range(2)]
+            else:
+                front = [self._range(k, c, mv, ir_ok)
+                         for k, (c, mv) in enumerate(zip(self.front_curves, frame.ir_front_mv))]
+                lateral = [self._range(4 + k, c, mv, ir_ok)
+                           for k, (c, mv) in enumerate(zip(self.lateral_curves, frame.ir_lateral_mv))]
+            fused = fuse(front)
+            self._ir = (front, lateral, fused)
 
         c_ok = not fl & sb.FLAG_CHASSIS_INCLINOMETER_FAULT
         roll, pitch, clipped = self.chassis.raw_to_angles(*frame.chassis_raw)
