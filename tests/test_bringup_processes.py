@@ -67,6 +67,16 @@ signal.signal(signal.SIGINT, lambda *_: sys.exit(0))
 Path(sys.argv[1]).write_text(json.dumps(dict(os.environ)))
 ready()
 """,
+    # Writes the CPUs it and a thread it starts may run on to the file it is given, then runs like "clean".
+    "affinity_dump": """
+import threading
+signal.signal(signal.SIGINT, lambda *_: sys.exit(0))
+seen = {}
+t = threading.Thread(target=lambda: seen.update(thread=sorted(os.sched_getaffinity(0))))
+t.start(); t.join()
+Path(sys.argv[1]).write_text(json.dumps({"process": sorted(os.sched_getaffinity(0)), **seen}))
+ready()
+""",
 }
 PRELUDE = """\
 import json, os, resource, signal, sys
@@ -253,6 +263,26 @@ def test_processes_get_the_modes_discovery_range_and_the_tests_domain(processes,
                            f"{domain} (--domain-id {domain} or ROS_DOMAIN_ID={domain})"], run.out
     else:
         assert not network, run.out
+
+
+def test_a_process_of_a_cpu_set_and_its_threads_run_on_its_cpus_only(processes, fake_prefix, tmp_path):
+    available = sorted(os.sched_getaffinity(0))
+    path = tmp_path / "system.yaml"
+    path.write_text(yaml.safe_dump({
+        "modes": ["sim", "hardware"], "cpu_sets": {"control": {"hardware": [-1]}},
+        "processes": [_proc(name, "affinity_dump", args=[str(tmp_path / f"cpus_{name}.json")], ready_log="ready",
+                            **extra)
+                      for name, extra in (("pinned", {"cpu_set": "control"}), ("free", {}))]
+        + [_proc("mission", "mission", args=["0"], until=True)]}))
+    run = _bringup(processes, fake_prefix, tmp_path, path, "--mode", "hardware", "--discovery-range", "LOCALHOST")
+    assert run.code == 0, run.out
+    pinned = json.loads((tmp_path / "cpus_pinned.json").read_text())
+    assert pinned == {"process": [available[-1]], "thread": [available[-1]]}
+    assert json.loads((tmp_path / "cpus_free.json").read_text())["process"] == available
+    assert re.search(rf"started pinned \(pid \d+, CPU {available[-1]}\)", run.out), run.out
+    dry = _bringup(processes, fake_prefix, tmp_path, path, "--mode", "hardware", "--dry-run", tag="dry")
+    assert re.search(rf"^pinned: taskset -c {available[-1]} \S+/affinity_dump", dry.out, re.M), dry.out
+    assert re.search(r"^free: \S+/affinity_dump", dry.out, re.M), dry.out
 
 
 def test_domain_id_option_beats_the_environment(processes, fake_prefix, tmp_path):

@@ -61,6 +61,35 @@ def test_system_file_errors_are_clear():
         system_from_mapping({"modes": ["sim"], "processes": [{"name": "a"}]})
 
 
+def test_cpu_sets_resolve_against_the_available_cpus_and_bad_ones_are_refused():
+    system = system_from_mapping({"modes": ["sim", "hardware"], "cpu_sets": {"control": {"hardware": [-1]},
+                                                                             "pair": {"sim": [0, 1]}},
+                                  "processes": [{"name": "a", "package": "p", "cpu_set": "control"},
+                                                {"name": "b", "package": "p"}]})
+    a, b = system.processes
+    assert system.cpus(a, "hardware", {0, 1, 2, 3}) == (3,)
+    assert system.cpus(a, "hardware", {5, 2}) == (5,)          # indexes into the CPUs available
+    assert system.cpus(a, "sim", {0, 1}) == system.cpus(b, "hardware", {0, 1}) == ()  # any CPU
+    pair = system_from_mapping({"modes": ["sim"], "cpu_sets": {"pair": {"sim": [0, 1]}},
+                                "processes": [{"name": "c", "package": "p", "cpu_set": "pair"}]})
+    with pytest.raises(ValueError, match="CPU index 1, but 1 CPU.s. are available"):
+        pair.cpus(pair.processes[0], "sim", {0})
+    with pytest.raises(ValueError, match="cpu_set 'none' is not in cpu_sets"):
+        system_from_mapping({"modes": ["sim"], "processes": [{"name": "a", "package": "p", "cpu_set": "none"}]})
+    with pytest.raises(ValueError, match="unknown modes"):
+        system_from_mapping({"modes": ["sim"], "cpu_sets": {"c": {"hw": [0]}}, "processes": []})
+    with pytest.raises(ValueError, match="must be CPU indexes"):
+        system_from_mapping({"modes": ["sim"], "cpu_sets": {"c": {"sim": ["last"]}}, "processes": []})
+
+
+def test_shipped_hardware_mode_runs_the_robot_side_on_one_cpu():
+    system = load_system(SYSTEM)
+    pinned = {p.name for p in system.select("hardware") if system.cpus(p, "hardware", {0, 1})}
+    assert pinned == {"motor_driver_hw", "sensor_board_driver_hw", "tension_servo", "stair_climber", "recorder"}
+    assert {system.cpus(p, "hardware", {0, 1}) for p in system.select("hardware") if p.name in pinned} == {(1,)}
+    assert not any(system.cpus(p, "sim", {0, 1}) for p in system.select("sim"))
+
+
 def test_hosts_parse_and_bad_hosts_are_refused():
     assert parse_hosts("both") == parse_hosts("robot,operator") == ["robot", "operator"]
     assert parse_hosts(" operator ") == ["operator"]
@@ -259,6 +288,18 @@ def test_launch_applies_the_bringups_dds_rule(mode, hosts, expected, monkeypatch
                in m for m in said), said
     assert any("ROS_LOCALHOST_ONLY=1 of the environment removed" in m for m in said), said
     assert any("DDS discovery open to the subnet" in m for m in said) == (expected == "SUBNET"), said
+
+
+@pytest.mark.parametrize("mode", ["sim", "hardware"])
+def test_launch_runs_the_cpu_sets_processes_under_taskset(mode, monkeypatch):
+    actions = _run_launch_file(LAUNCH, monkeypatch, {"mode": mode, "hosts": "both", "run_dir": "/tmp/b2p2_run"})
+    system = load_system(SYSTEM)
+    available = os.sched_getaffinity(0)
+    for n in _named(actions, "Node"):
+        spec = next(p for p in system.select(mode) if p.node_name == n.kwargs["name"])
+        cpus = system.cpus(spec, mode, available)
+        assert n.kwargs.get("prefix") == (f"taskset -c {','.join(map(str, cpus))}" if cpus else None), spec.name
+    assert any("prefix" in n.kwargs for n in _named(actions, "Node")) == (mode == "hardware")
 
 
 def test_launch_domain_and_range_arguments_win(monkeypatch):

@@ -25,6 +25,14 @@ mode_defaults:
   teleop: {use_sim_time: true}
   hardware: {use_sim_time: false}
 
+# CPUs a process runs on (cpu_set below), by set and mode: indexes into the CPUs the bringup
+# may use, negative from the last; a mode not listed runs anywhere. On the robot the control
+# processes wake one another about a thousand times a second: on one CPU each wake-up is a
+# context switch, across CPUs an interrupt to the other one (on a virtual machine, an exit to
+# the hypervisor). The launch file does the same with `taskset -c`.
+cpu_sets:
+  control: {hardware: [-1]}   # the drivers, the servo, the climber and the recorder
+
 processes:
   - name: b2p2_sim
     package: b2p2_sim
@@ -39,6 +47,7 @@ processes:
     required: true
 
   - name: motor_driver
+    cpu_set: control
     package: b2p2_control
     executable: motor_driver
     params_files: [b2p2_control/config/motor_driver.yaml]
@@ -50,6 +59,7 @@ processes:
     required: true
 
   - name: motor_driver_hw
+    cpu_set: control
     node: motor_driver
     package: b2p2_control
     executable: motor_driver
@@ -58,6 +68,7 @@ processes:
     required: true
 
   - name: sensor_board_driver
+    cpu_set: control
     package: b2p2_control
     executable: sensor_board_driver
     params_files: [b2p2_control/config/sensor_board_driver.yaml]
@@ -66,6 +77,7 @@ processes:
     required: true
 
   - name: sensor_board_driver_hw
+    cpu_set: control
     node: sensor_board_driver
     package: b2p2_control
     executable: sensor_board_driver
@@ -74,12 +86,14 @@ processes:
     required: true
 
   - name: tension_servo
+    cpu_set: control
     package: b2p2_control
     executable: tension_servo
     params_files: [b2p2_control/config/tension_servo.yaml]
     required: true
 
   - name: stair_climber
+    cpu_set: control
     package: b2p2_control
     executable: stair_climber
     params_files: [b2p2_control/config/stair_climber.yaml]
@@ -107,6 +121,7 @@ processes:
     parameters: {use_sim_time: false}   # the joystick's clock: its timeout is the operator's, in wall time
 
   - name: recorder
+    cpu_set: control
     package: b2p2_control
     executable: recorder
     params_files: [b2p2_control/config/recorder.yaml]

@@ -159,7 +159,9 @@ def _nodes(context, *_args, **_kwargs):
     end = _EndOfRun({s.name for s in selected if _writes_bag(s)}, finals)
     scope = _dds(context, system, mode, hosts)
     actions: list = _dds_actions(scope)
+    available = os.sched_getaffinity(0)
     for spec in selected:
+        cpus = system.cpus(spec, mode, available)
         params = [str(resolve_package_file(substitute(ref, variables), _share)) for ref in spec.params_files]
         inline = {k: substitute(v, variables) for k, v in
                   {**system.mode_parameters.get(mode, {}), **spec.parameters}.items()}
@@ -178,6 +180,8 @@ def _nodes(context, *_args, **_kwargs):
             remappings=list(spec.remappings.items()), output="screen",
             additional_env={"B2P2_RUN_DIR": run_dir, **scope.variables()},
             on_exit=on_exit,
+            # the system file's CPU set, as the bringup's sched_setaffinity (util-linux taskset)
+            **({"prefix": f"taskset -c {','.join(map(str, cpus))}"} if cpus else {}),
         )
         if spec.name in end.alive:
             end.writers[spec.name] = node

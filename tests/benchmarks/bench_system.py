@@ -21,9 +21,11 @@ up to about twice as much CPU from one minute to the next).
 the simulator is then only the boards behind the serial devices, free-running at rtf. The
 "robot side" line sums what the robot's computer runs (the drivers, the servo, the climber,
 the recorder): its hardware-mode CPU. The outcome then comes from climb_mission's log (it
-judges from the simulator's ground truth as always).
+judges from the simulator's ground truth as always). The processes run on the CPUs the
+system file gives them in hardware mode (cpu_sets); --no-cpu-sets lets them run anywhere, to
+measure what that saves.
 
-    ./b2p2 bench system --runs 5 --hardware-timing
+    ./b2p2 bench system --runs 5 --hardware-timing [--no-cpu-sets]
 
 Run directories are temporary and deleted after a run that reached the top (--keep keeps
 them all); the paths of the kept ones are printed. Exit code 0 when every run reached the
@@ -389,11 +391,16 @@ def system_file() -> Path:
     return Path(get_package_share_directory("b2p2_control")) / "config" / "system.yaml"
 
 
-def hardware_timing_system(out_dir: Path) -> Path:
+def hardware_timing_system(out_dir: Path, cpu_sets: bool = True) -> Path:
     """The shipped system file with the robot side timed as on hardware (see --hardware-timing):
-    wall-clock nodes, the simulator free-running without lockstep, /clock and sim/* not recorded."""
+    wall-clock nodes, the simulator free-running without lockstep, /clock and sim/* not recorded,
+    the hardware mode's CPU sets (``cpu_sets``) or none."""
     doc = yaml.safe_load(system_file().read_text())
     doc["mode_defaults"]["sim"] = {**doc["mode_defaults"].get("sim", {}), "use_sim_time": False}
+    for by_mode in (doc.get("cpu_sets") or {}).values():
+        by_mode.pop("sim", None)
+        if cpu_sets and "hardware" in by_mode:
+            by_mode["sim"] = by_mode["hardware"]
     procs = {p["name"]: p for p in doc["processes"]}
     procs["b2p2_sim"]["parameters"]["lockstep"] = False
     procs["recorder"]["args"] = [*procs["recorder"]["args"], "--exclude-regex", "^/(clock|sim/.*)$"]
@@ -497,6 +504,8 @@ def main() -> int:
     ap.add_argument("--period", type=float, default=0.5, help="/proc sampling period, s")
     ap.add_argument("--hardware-timing", action="store_true",
                     help="the robot side timed as on hardware: wall clock, no lockstep, simulator topics not recorded")
+    ap.add_argument("--no-cpu-sets", action="store_true",
+                    help="with --hardware-timing: the processes run on any CPU (not the hardware mode's cpu_sets)")
     args = ap.parse_args()
     if args.runs < 1 or args.burn < 0:
         ap.error("--runs must be >= 1 and --burn >= 0")
@@ -505,11 +514,11 @@ def main() -> int:
     cmd = [str(exe), "--mode", "sim", "--joystick", "no"]
     scratch = tempfile.TemporaryDirectory(prefix="b2p2_bench_system_")
     if args.hardware_timing:
-        cmd += ["--system", str(hardware_timing_system(Path(scratch.name)))]
+        cmd += ["--system", str(hardware_timing_system(Path(scratch.name), cpu_sets=not args.no_cpu_sets))]
     for s in args.set:
         cmd += ["--set", s]
     print(f"system bench: {args.runs} run(s), {args.burn} burner(s), world {variables.get('world')}, "
-          f"{'hardware timing (wall clock, no lockstep)' if args.hardware_timing else 'sim timing (lockstep)'}, "
+          f"{'hardware timing (wall clock, no lockstep' + (', any CPU)' if args.no_cpu_sets else ', hardware CPU sets)') if args.hardware_timing else 'sim timing (lockstep)'}, "
           f"rtf {variables.get('rtf')}, expected steps {expected} (stair: {stair_steps}), "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
     if stair_steps is not None and expected != stair_steps:

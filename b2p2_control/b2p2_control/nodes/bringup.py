@@ -33,6 +33,7 @@ import sys
 import time
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import NamedTuple
 
 from b2p2_control.dds_probe import nodes_in_domain
 from b2p2_core.bringup.dds import DISCOVERY_RANGES, DdsScope, DomainBusy, claim_domain, dds_scope, login_name
@@ -72,14 +73,24 @@ def default_system() -> Path:
     return _share("b2p2_control") / "config" / "system.yaml"
 
 
+class Planned(NamedTuple):
+    """A process to start: its spec, its command line (argv[0] the installed executable) and
+    the CPUs it runs on (() = any)."""
+
+    spec: ProcessSpec
+    argv: list[str]
+    cpus: tuple[int, ...]
+
+
 def command_lines(system: SystemSpec, mode: str, hosts: list[str], variables: dict[str, str],
-                  conditions: dict[str, bool]) -> list[tuple[ProcessSpec, list[str]]]:
-    """(spec, argv) of every process to start, argv[0] the installed executable."""
+                  conditions: dict[str, bool]) -> list[Planned]:
+    """Every process to start; CPU sets resolved against the CPUs this process may use."""
+    available = os.sched_getaffinity(0)
     out = []
     for spec in system.select(mode, hosts, conditions):
         argv = [str(_executable(spec.package, spec.executable))]
         argv += ros_arguments(spec, system.mode_parameters.get(mode, {}), _share, variables=variables)
-        out.append((spec, argv))
+        out.append(Planned(spec, argv, system.cpus(spec, mode, available)))
     return out
 
 
@@ -111,11 +122,10 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _supervise(sup: Supervisor, plan: list[tuple[ProcessSpec, list[str]]], stop: dict[str, int],
-               deadline: float) -> int:
+def _supervise(sup: Supervisor, plan: list[Planned], stop: dict[str, int], deadline: float) -> int:
     """Start the plan, then watch it until the run ends; returns the run's own code (0: no failure)."""
-    for spec, cmd in plan:
-        run = sup.start(spec, cmd)
+    for spec, cmd, cpus in plan:
+        run = sup.start(spec, cmd, cpus)
         if spec.ready_log and not sup.wait_ready(run, timeout=60.0, interrupted=lambda: bool(stop["signal"])):
             if stop["signal"]:
                 return 0
@@ -207,8 +217,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_TIMEOUT
     if args.dry_run:
         print(f"bringup: {scope.summary()}", file=sys.stderr)
-        for spec, cmd in plan:
-            print(f"{spec.name}: {' '.join(cmd)}")
+        for spec, cmd, cpus in plan:
+            pin = f"taskset -c {','.join(map(str, cpus))} " if cpus else ""
+            print(f"{spec.name}: {pin}{' '.join(cmd)}")
         return 0
 
     stop = {"signal": 0}
@@ -218,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    ours = frozenset(spec.node_name for spec, _cmd in plan)
+    ours = frozenset(p.spec.node_name for p in plan)
     discovery = scope.discovery_range
     try:
         scope, moved = claim_domain(scope, ours, lambda d: nodes_in_domain(d, discovery, looking_for=ours))

@@ -21,7 +21,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Collection, Mapping, Sequence
 
 from .system import ProcessSpec
 
@@ -103,6 +103,15 @@ def _die_with_parent() -> None:
             pass
 
 
+def _child_setup(cpus: Collection[int]) -> Callable[[], None]:
+    """What the child does before exec: die with the supervisor, run on ``cpus`` (if any)."""
+    def setup() -> None:
+        _die_with_parent()
+        if cpus:
+            os.sched_setaffinity(0, cpus)
+    return setup
+
+
 class Supervisor:
     """Owns the system's processes."""
 
@@ -115,16 +124,18 @@ class Supervisor:
         self.running: list[Running] = []
         self.say = say
 
-    def start(self, spec: ProcessSpec, argv: Sequence[str]) -> Running:
-        """Start ``argv`` (executable path first) for ``spec``."""
+    def start(self, spec: ProcessSpec, argv: Sequence[str], cpus: Collection[int] = ()) -> Running:
+        """Start ``argv`` (executable path first) for ``spec``, on ``cpus`` if given (its
+        threads inherit them)."""
         log_path = self.log_dir / f"{spec.name}.log"
         with open(log_path, "wb") as out:
             popen = subprocess.Popen(list(argv), env=self.env, stdout=out, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, start_new_session=True,
-                                     preexec_fn=_die_with_parent)
+                                     preexec_fn=_child_setup(tuple(cpus)))
         run = Running(spec, popen, log_path, time.monotonic())
         self.running.append(run)
-        self.say(f"started {spec.name} (pid {popen.pid}): {' '.join(argv[:1])}")
+        on = f", CPU {','.join(map(str, sorted(cpus)))}" if cpus else ""
+        self.say(f"started {spec.name} (pid {popen.pid}{on}): {' '.join(argv[:1])}")
         return run
 
     def wait_ready(self, run: Running, timeout: float, interrupted: Callable[[], bool] = lambda: False) -> bool:

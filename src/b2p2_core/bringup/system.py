@@ -24,6 +24,9 @@ YAML layout::
         ready_log: "ready"                   # optional: a line in its output that means ready
         node: tension_servo                  # optional ROS node name (default: name)
         until: false                         # true: the system ends when this process exits
+        cpu_set: control                     # optional: runs on the CPUs of cpu_sets.control (per mode)
+    cpu_sets:                                # CPUs by set and mode: indexes into the CPUs the bringup
+      control: {hardware: [-1]}              # may use, negative from the last; a mode not listed: any CPU
     variables: {world: thesis_real}          # ${name} in args/parameters; the caller adds run_dir, bag_dir
     finally:                                 # commands run after everything stopped (e.g. analysis)
       - {package: b2p2_control, executable: bag, args: [analyze, "${bag_dir}"]}
@@ -38,7 +41,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Collection, Mapping, Sequence
 
 import yaml
 
@@ -63,6 +66,7 @@ class ProcessSpec:
     ready_log: str = ""
     until: bool = False  # the system ends when this process exits (its code is the system's)
     node: str = ""  # ROS node name (default: the process name); keys its parameter-file section
+    cpu_set: str = ""  # a key of the system's cpu_sets: the CPUs it runs on, per mode ("": any)
 
     @property
     def node_name(self) -> str:
@@ -80,6 +84,19 @@ class SystemSpec:
     finally_steps: tuple[ProcessSpec, ...] = ()
     source: str = ""
     subnet_modes: tuple[str, ...] = ("hardware",)  # modes whose DDS discovery is open to the subnet
+    cpu_sets: Mapping[str, Mapping[str, tuple[int, ...]]] = field(default_factory=dict)  # set -> mode -> indexes
+
+    def cpus(self, spec: ProcessSpec, mode: str, available: Collection[int]) -> tuple[int, ...]:
+        """The CPUs ``spec`` runs on in ``mode``: its cpu set's indexes into ``available`` (the
+        CPUs the caller may use; negative indexes count from the last); () = any CPU.
+        ValueError when an index is beyond the CPUs available."""
+        indexes = self.cpu_sets.get(spec.cpu_set, {}).get(mode, ()) if spec.cpu_set else ()
+        cpus = sorted(available)
+        for k in indexes:
+            if not -len(cpus) <= k < len(cpus):
+                raise ValueError(f"cpu set {spec.cpu_set!r} of {spec.name} in {mode} mode names CPU index {k}, "
+                                 f"but {len(cpus)} CPU(s) are available ({','.join(map(str, cpus))})")
+        return tuple(sorted({cpus[k] for k in indexes}))
 
     def select(self, mode: str, hosts: Sequence[str] = HOSTS,
                conditions: Mapping[str, bool] | None = None) -> list[ProcessSpec]:
@@ -141,6 +158,7 @@ def system_from_mapping(data: Mapping[str, Any], source: str = "") -> SystemSpec
                 ready_log=str(item.get("ready_log", "")),
                 until=bool(item.get("until", False)),
                 node=str(item.get("node", "")),
+                cpu_set=str(item.get("cpu_set", "")),
             )
         except (KeyError, TypeError) as exc:
             raise ValueError(f"system file: process #{i}: missing or bad field {exc}") from exc
@@ -151,6 +169,8 @@ def system_from_mapping(data: Mapping[str, Any], source: str = "") -> SystemSpec
             raise ValueError(f"system file: process {name!r} names unknown modes {sorted(bad)}")
         if spec.host not in HOSTS:
             raise ValueError(f"system file: process {name!r}: host must be one of {HOSTS}")
+        if spec.cpu_set and spec.cpu_set not in (data.get("cpu_sets") or {}):
+            raise ValueError(f"system file: process {name!r}: cpu_set {spec.cpu_set!r} is not in cpu_sets")
         seen.add(name)
         procs.append(spec)
     mode_params = {m: dict((data.get("mode_defaults") or {}).get(m) or {}) for m in modes}
@@ -163,7 +183,27 @@ def system_from_mapping(data: Mapping[str, Any], source: str = "") -> SystemSpec
                                   host=str(item.get("host", "robot")), args=_tuple(item.get("args"))))
     variables = {str(k): str(v) for k, v in (data.get("variables") or {}).items()}
     return SystemSpec(modes=modes, processes=tuple(procs), mode_parameters=mode_params, variables=variables,
-                      finally_steps=tuple(finals), source=source, subnet_modes=_subnet_modes(data, modes))
+                      finally_steps=tuple(finals), source=source, subnet_modes=_subnet_modes(data, modes),
+                      cpu_sets=_cpu_sets(data, modes))
+
+
+def _cpu_sets(data: Mapping[str, Any], modes: tuple[str, ...]) -> dict[str, dict[str, tuple[int, ...]]]:
+    """The ``cpu_sets`` key: {set: {mode: CPU indexes}}; an index may be given alone."""
+    out: dict[str, dict[str, tuple[int, ...]]] = {}
+    for name, by_mode in (data.get("cpu_sets") or {}).items():
+        if not isinstance(by_mode, Mapping):
+            raise ValueError(f"system file: cpu_sets.{name} must map modes to CPU indexes")
+        bad = set(by_mode) - set(modes)
+        if bad:
+            raise ValueError(f"system file: cpu_sets.{name} names unknown modes {sorted(bad)}")
+        out[str(name)] = {}
+        for mode, indexes in by_mode.items():
+            items = indexes if isinstance(indexes, (list, tuple)) else [indexes]
+            if not items or not all(isinstance(k, int) and not isinstance(k, bool) for k in items):
+                raise ValueError(f"system file: cpu_sets.{name}.{mode} must be CPU indexes (integers), "
+                                 f"got {indexes!r}")
+            out[str(name)][str(mode)] = tuple(items)
+    return out
 
 
 def _subnet_modes(data: Mapping[str, Any], modes: tuple[str, ...]) -> tuple[str, ...]:
