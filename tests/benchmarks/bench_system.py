@@ -139,7 +139,9 @@ class Usage:
     def sample(self, root: int) -> None:
         rss_now = 0
         for pid, (_ppid, _name, c, rss) in _tree(root).items():
-            if pid not in self.names:
+            # a child sampled between its fork and its exec still shows the bringup's command
+            # line: named again at the next sample, not counted as the bringup for good
+            if pid not in self.names or (pid != root and self.names[pid] in ("?", self.names.get(root))):
                 self.names[pid] = _cmdname(pid)
             self.cpu[pid] = c
             self.peak[pid] = max(self.peak.get(pid, 0), rss)

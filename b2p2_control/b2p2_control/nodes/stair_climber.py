@@ -134,6 +134,11 @@ def _make_node():
             self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
             self.pub_vel = self.create_publisher(Twist, "cmd_vel", 10)
             self.pub_state = self.create_publisher(ClimberState, "stair_climber/state", 10)
+            self._out_cmd = FrontPartCommand(mode=FrontPartCommand.MODE_RELAXED,
+                                             command_type=FrontPartCommand.COMMAND_POSITION,
+                                             theta_rate=0.0, elongation_rate=0.0, source="stair_climber")
+            self._out_vel = Twist()
+            self._out_state = ClimberState(controller=self.controller_name)
             grp = MutuallyExclusiveCallbackGroup()
             # Sensors come at up to 100 Hz, the controller reads them at rate_hz: each tick takes
             # the newest message of each topic (b2p2_control.polled_inputs), not one callback each.
@@ -237,16 +242,13 @@ def _make_node():
                 self.get_logger().warning(f"disengaged: {out.reason}")
             if out.stop:
                 self._stop()
+            # a tick's messages are built once and refilled (publish serialises at once)
             if out.publish_command:
-                c = self.FrontPartCommand()
+                c = self._out_cmd
                 c.header.stamp = self.get_clock().now().to_msg()
-                c.mode = self.FrontPartCommand.MODE_RELAXED
-                c.command_type = self.FrontPartCommand.COMMAND_POSITION
                 c.theta, c.elongation = out.theta, out.elongation
-                c.theta_rate = c.elongation_rate = 0.0
-                c.source = "stair_climber"
                 self.pub_cmd.publish(c)
-                v = self.Twist()
+                v = self._out_vel
                 v.linear.x = out.speed
                 # heading keeping (the thesis uses its lateral IR sensors, §5.7): a robot skewed on
                 # the nosings rolls (yaw to the left -> right side up -> negative roll), so turning
@@ -256,7 +258,7 @@ def _make_node():
                 lim = self.max_turn_rate
                 v.angular.z = max(-lim, min(lim, self.heading_gain * roll)) if out.speed != 0.0 else 0.0
                 self.pub_vel.publish(v)
-            s = self.ClimberState()
+            s = self._out_state
             s.header.stamp = self.get_clock().now().to_msg()
             s.state, s.engaged, s.reason = out.state, out.engaged, out.reason
             s.distance_input = out.distance_input
@@ -264,7 +266,6 @@ def _make_node():
             s.theta_command = out.theta
             s.forward_speed = out.speed
             s.steps_climbed = out.steps_climbed
-            s.controller = self.controller_name
             self.pub_state.publish(s)
             self.ticks += 1
             if (self.ticks - 1) % self.diag_every == 0:

@@ -114,7 +114,7 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
     """ROS shell of b2p2_core.servo.TensionServo."""
 
     def __init__(self) -> None:
-        from b2p2_msgs.msg import ActuatorCommand, FrontPartCommand, TensionState
+        from b2p2_msgs.msg import ActuatorCommand, FrontPartCommand, MotorCommand, TensionState
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import Twist
         from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -141,6 +141,12 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         self._held_stamp = (math.nan, math.nan)  # (stamp, measured_at) of the newest joint_states, s
 
         self._msgs = (ActuatorCommand, TensionState, DiagnosticArray)
+        self._MotorCommand = MotorCommand
+        self._out_cmd = ActuatorCommand()
+        self._out_cmd.header.frame_id = "base_link"
+        self._out_state = TensionState()
+        self._out_state.header.frame_id = "base_link"
+        self._hold_reason: str | None = None   # the last tick's, raw
         self.pub_cmd = self.create_publisher(ActuatorCommand, "actuators/command", 10)
         self.pub_state = self.create_publisher(TensionState, "front_part/state", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -345,44 +351,43 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         self._timer_last = now
         self._tick(now)
 
-    def _tick(self, now: float) -> None:
-        ActuatorCommand, TensionState, _ = self._msgs
-        from b2p2_msgs.msg import MotorCommand
+    _STATE_FIELDS = ("theta_command", "elongation_command", "theta_setpoint", "elongation_setpoint",
+                     "theta_measured", "elongation_measured", "perimeter", "perimeter_setpoint", "perimeter_min",
+                     "perimeter_max", "slack", "elongation_band_low", "elongation_band_high")
 
+    def _tick(self, now: float) -> None:
         for msg, _ in self.sub_joints.take_all():
             self._on_joints_guarded(msg)
         stamp = self.get_clock().now().to_msg()
         with self._lock:
             st = self.servo.step(now)
-        cmd = ActuatorCommand()
+        # the two messages of a tick are built once and refilled (publish serialises at once)
+        cmd, state = self._out_cmd, self._out_state
+        if [m.name for m in cmd.motors] != [m.name for m in st.motors]:
+            cmd.motors = [self._MotorCommand(name=m.name) for m in st.motors]
         cmd.header.stamp = stamp
-        cmd.header.frame_id = "base_link"
-        for m in st.motors:
-            mc = MotorCommand()
-            mc.name, mc.mode, mc.setpoint, mc.velocity_limit = m.name, m.mode, float(m.setpoint), float(m.velocity_limit)
-            cmd.motors.append(mc)
+        for mc, m in zip(cmd.motors, st.motors):
+            mc.mode, mc.setpoint, mc.velocity_limit = m.mode, float(m.setpoint), float(m.velocity_limit)
         self.pub_cmd.publish(cmd)
-        s = TensionState()
-        s.header.stamp = stamp
-        s.header.frame_id = "base_link"
-        s.mode = st.mode
-        for field in ("theta_command", "elongation_command", "theta_setpoint", "elongation_setpoint",
-                      "theta_measured", "elongation_measured", "perimeter", "perimeter_setpoint", "perimeter_min",
-                      "perimeter_max", "slack", "elongation_band_low", "elongation_band_high"):
-            setattr(s, field, float(getattr(st, field)))
-        s.active_limits = int(st.active_limits)
-        s.holding = bool(st.holding)
-        s.hold_reason = st.hold_reason
-        s.violations = int(min(st.violations, 2**32 - 1))
-        self.pub_state.publish(s)
+        state.header.stamp = stamp
+        state.mode = st.mode
+        for field in self._STATE_FIELDS:
+            setattr(state, field, float(getattr(st, field)))
+        state.active_limits = int(st.active_limits)
+        state.holding = bool(st.holding)
+        state.hold_reason = st.hold_reason
+        state.violations = int(min(st.violations, 2**32 - 1))
+        self.pub_state.publish(state)
         self._last_state = st
-        kinds = re.sub(r"\s*\([^)]*\)", "", st.hold_reason)  # the reasons without their changing ages
-        if kinds != self._hold_logged:
-            self._hold_logged = kinds
-            if st.hold_reason:
-                self._log_hold(st.hold_reason)
-            else:
-                self._log_running()
+        if st.hold_reason != self._hold_reason:
+            self._hold_reason = st.hold_reason
+            kinds = re.sub(r"\s*\([^)]*\)", "", st.hold_reason)  # the reasons without their changing ages
+            if kinds != self._hold_logged:
+                self._hold_logged = kinds
+                if st.hold_reason:
+                    self._log_hold(st.hold_reason)
+                else:
+                    self._log_running()
 
     def _log_hold(self, reason: str) -> None:
         # One call site per severity: rclpy refuses to change a call site's severity.
