@@ -31,6 +31,7 @@ from std_srvs.srv import Trigger
 
 from b2p2_core.robot import load_robot
 from b2p2_core.rostime import split_seconds
+from b2p2_core.signal_flag import SignalFlag
 from b2p2_core.sim.devices import SimDevices
 from b2p2_core.sim.lockstep import LockstepGate
 from b2p2_core.sim.engine import MODE_DISABLED, MODE_HOLD, MODE_POSITION, MODE_VELOCITY, Simulation
@@ -125,7 +126,7 @@ class SimNode(Node):
             f"{params.solver_iterations} solver iterations, real_time_factor {self.rtf}, direct_io {self.direct_io}")
 
         self.lock = threading.Lock()
-        self._stop = threading.Event()
+        self._stop = SignalFlag()  # set by a signal handler: no lock (b2p2_core.signal_flag)
         self.pending_cmds: list[ActuatorCommand] = []
         self.rerail_requests: list[threading.Event] = []
         self.last_cmd_time = -math.inf
@@ -458,7 +459,9 @@ class SimNode(Node):
         if self.devices is not None:
             self.devices.close()
         self.sim.close()
-        for fd in (self._wake_r, self._wake_w):
+        self._stop.close()
+        fds, self._wake_r, self._wake_w = (self._wake_r, self._wake_w), -1, -1  # a late stop() writes nowhere
+        for fd in fds:
             try:
                 os.close(fd)
             except OSError:

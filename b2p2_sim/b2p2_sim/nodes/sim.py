@@ -53,7 +53,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     # Our own SIGINT / SIGTERM handling: the signal only asks the physics loop to stop; the
     # executor, the node, pybullet and the context are then closed in order by this thread
     # (rclpy's handler would shut the context down under a running publish or spin).
-    stop = threading.Event()
+    from b2p2_core.signal_flag import SignalFlag
+
+    stop = SignalFlag()  # set by the handler: no lock (threading.Event.set could deadlock it)
     node = None
 
     def on_signal(_signum: int, _frame: object) -> None:
