@@ -15,6 +15,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSPro
                        ReliabilityPolicy)
 
 from b2p2_core.bag import qos as qos_mod
+from b2p2_core.signal_flag import SignalFlag
 
 _INFINITE_NS = qos_mod.INFINITE["sec"] * 1_000_000_000 + qos_mod.INFINITE["nsec"]
 
@@ -68,8 +69,10 @@ def rclpy_from_profile(p: Mapping[str, Any], depth: int | None = None) -> QoSPro
     return q
 
 
-def stop_on_signals(stop: threading.Event, on_stop: Callable[[], None] | None = None) -> None:
+def stop_on_signals(stop: SignalFlag, on_stop: Callable[[], None] | None = None) -> None:
     """SIGINT and SIGTERM set ``stop`` (then call ``on_stop``, e.g. to wake a waiting thread).
+    A ``SignalFlag``, not a ``threading.Event``: the handler runs in the main thread, which
+    may hold an event's lock at that moment (its own ``set`` or ``wait``).
 
     Use with ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``, so that the node
     can finish its work (close a bag...) before rclpy shuts down.
@@ -83,7 +86,7 @@ def stop_on_signals(stop: threading.Event, on_stop: Callable[[], None] | None = 
     signal.signal(signal.SIGTERM, handler)
 
 
-def spin_until_stopped(node: Any, stop: threading.Event, finish: Callable[[], None], period: float = 0.1) -> None:
+def spin_until_stopped(node: Any, stop: SignalFlag, finish: Callable[[], None], period: float = 0.1) -> None:
     """Spin ``node`` on an events executor (rclpy's C++ EventsExecutor, as the other nodes:
     with use_sim_time a Python executor would rebuild its wait set for each /clock message)
     until ``stop`` is set or rclpy shuts down.

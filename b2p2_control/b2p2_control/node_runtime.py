@@ -28,24 +28,27 @@ import sys
 import threading
 from typing import Any, Callable, Sequence
 
+from b2p2_core.signal_flag import SignalFlag
+
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 STUCK_STOP_S = 8.0  # s: a stop longer than this dumps every thread's stack to stderr
 
 
 class StopRequest:
-    """Set by the signal handlers; remembers which signal asked first."""
+    """Set by the signal handlers (lock-free: b2p2_core.signal_flag); remembers which signal
+    asked first."""
 
     def __init__(self) -> None:
-        self.event = threading.Event()
+        self.flag = SignalFlag()
         self.signum: int | None = None
 
     def __call__(self, signum: int, _frame: Any = None) -> None:
         if self.signum is None:
             self.signum = signum
-        self.event.set()
+        self.flag.set()
 
     def is_set(self) -> bool:
-        return self.event.is_set()
+        return self.flag.is_set()
 
     def name(self) -> str:
         return signal.Signals(self.signum).name if self.signum is not None else "shutdown"

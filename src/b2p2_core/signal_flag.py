@@ -16,7 +16,8 @@ import select
 
 class SignalFlag:
     """Set once (from a signal handler or any thread); polled with :meth:`is_set`, waited on
-    with :meth:`wait` (s)."""
+    with :meth:`wait` (s) by any number of threads: what ``threading.Event`` offers, without
+    its lock."""
 
     def __init__(self) -> None:
         self._set = False
@@ -34,9 +35,9 @@ class SignalFlag:
     def is_set(self) -> bool:
         return self._set
 
-    def wait(self, timeout: float) -> bool:
-        """Until set or ``timeout`` s; True when set."""
-        if not self._set and timeout > 0:
+    def wait(self, timeout: float | None = None) -> bool:
+        """Until set or ``timeout`` s (None: no limit); True when set."""
+        if not self._set and (timeout is None or timeout > 0):
             try:
                 select.select([self._r], [], [], timeout)
             except (OSError, ValueError):  # closed

@@ -20,6 +20,8 @@ import threading
 import time
 from typing import Any
 
+from b2p2_core.signal_flag import SignalFlag
+
 EPILOG = "Example: player bags/stair_climb --rate 2 --topics /imu/chassis /joint_states --clock 100"
 
 
@@ -88,7 +90,7 @@ class Timeline:
             self.cond.notify_all()
             return changed
 
-    def wait_until(self, bag_time: int, stop: threading.Event) -> bool:
+    def wait_until(self, bag_time: int, stop: SignalFlag) -> bool:
         """Block until the timeline reaches ``bag_time``; False if stopped."""
         with self.cond:
             while not stop.is_set():
@@ -161,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
 
     clock_pub = node.create_publisher(Clock, "/clock", 10) if args.clock else None
     status_pub = node.create_publisher(String, "player/status", 10)
-    stop = threading.Event()
+    stop = SignalFlag()  # set by the signal handlers: no lock
     timeline = Timeline(args.rate, args.start_paused)
     counters: dict[str, Any] = {"published": 0, "loops": 0, "done": False, "error": ""}
 

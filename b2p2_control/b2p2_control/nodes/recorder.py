@@ -33,6 +33,8 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from b2p2_core.signal_flag import SignalFlag
+
 EPILOG = "Example: recorder -o /tmp/climb -e '/(imu|ir)/.*' -x '.*/status' --max-bag-duration 60"
 
 
@@ -144,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     qos_changes: dict[str, list[list[dict[str, Any]]]] = {}
     work: queue.SimpleQueue = queue.SimpleQueue()
     state = {"paused": bool(args.start_paused), "error": ""}
-    stop = threading.Event()
+    stop = SignalFlag()  # set by the signal handlers: no lock
     sim_time = node.get_parameter("use_sim_time").value
     clock = node.get_clock()
     # The recording subscriptions live on a hidden node that no executor spins: the take loop
