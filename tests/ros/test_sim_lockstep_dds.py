@@ -44,6 +44,7 @@ def test_simulated_time_waits_for_a_lagging_participant(processes, tmp_path: Pat
         def servo_tick() -> None:
             if state["servo"] and clock["t"] >= 0 and clock["t"] > state["stamp"]:
                 state["stamp"] = clock["t"]
+                state.setdefault("first", clock["t"])
                 msg = ActuatorCommand()
                 sec = int(clock["t"])
                 msg.header.stamp.sec, msg.header.stamp.nanosec = sec, int(round((clock["t"] - sec) * 1e9))
@@ -53,8 +54,11 @@ def test_simulated_time_waits_for_a_lagging_participant(processes, tmp_path: Pat
             spin(dt)
             servo_tick()
 
-        # As fast as possible (rtf 0) while the participant keeps up: time advances.
-        wait_for(lambda: clock["t"] > 2.0, 60.0, spin_servo, "simulated time advancing with the servo")
+        # As fast as possible (rtf 0) while the participant keeps up: time advances. (Until the
+        # simulator has the servo's first stamp it runs free: the stack is not up yet, and that
+        # first stamp can be older than simulated time by more than the lag.)
+        wait_for(lambda: "first" in state and clock["t"] > state["first"] + 2.0, 60.0, spin_servo,
+                 "simulated time advancing with the servo")
         # The servo stops: simulated time stops within its lag.
         state["servo"] = False
         last = state["stamp"]
