@@ -25,7 +25,6 @@ from __future__ import annotations
 import faulthandler
 import signal
 import sys
-import threading
 from typing import Any, Callable, Sequence
 
 from b2p2_core.signal_flag import SignalFlag

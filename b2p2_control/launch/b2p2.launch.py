@@ -47,7 +47,7 @@ from launch_ros.actions import Node
 from b2p2_core.bringup.dds import DdsScope, dds_scope, login_name
 from b2p2_core.bringup.supervisor import ProcessEnd
 from b2p2_core.bringup.system import (HOSTS, ProcessSpec, SystemSpec, load_system, parse_hosts,
-                                      resolve_package_file, substitute)
+                                      resolve_package_file, substitute, taskset_prefix)
 
 
 def _share(pkg: str) -> Path:
@@ -181,7 +181,7 @@ def _nodes(context, *_args, **_kwargs):
             additional_env={"B2P2_RUN_DIR": run_dir, **scope.variables()},
             on_exit=on_exit,
             # the system file's CPU set, as the bringup's sched_setaffinity (util-linux taskset)
-            **({"prefix": f"taskset -c {','.join(map(str, cpus))}"} if cpus else {}),
+            **({"prefix": taskset_prefix(cpus)} if cpus else {}),
         )
         if spec.name in end.alive:
             end.writers[spec.name] = node

@@ -39,7 +39,7 @@ from b2p2_control.dds_probe import nodes_in_domain
 from b2p2_core.bringup.dds import DISCOVERY_RANGES, DdsScope, DomainBusy, claim_domain, dds_scope, login_name
 from b2p2_core.bringup.supervisor import ProcessEnd, Supervisor, signal_name
 from b2p2_core.bringup.system import (HOSTS, ProcessSpec, SystemSpec, load_system, parse_hosts, ros_arguments,
-                                      substitute)
+                                      substitute, taskset_prefix)
 
 EXIT_FAILED = 1          # a required process died / not ready; the until process died from a signal
 EXIT_TIMEOUT = 2         # --timeout, or bad input
@@ -218,7 +218,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.dry_run:
         print(f"bringup: {scope.summary()}", file=sys.stderr)
         for spec, cmd, cpus in plan:
-            pin = f"taskset -c {','.join(map(str, cpus))} " if cpus else ""
+            pin = f"{taskset_prefix(cpus)} " if cpus else ""
             print(f"{spec.name}: {pin}{' '.join(cmd)}")
         return 0
 

@@ -46,7 +46,6 @@ BATCH_PERIOD_S = 0.02
 FULL_DISCOVERY_EVERY = 8     # discovery passes between two looks at every known topic's publishers
 
 
-
 def parse_args(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="recorder", description=__doc__.split("\n\n")[0], epilog=EPILOG,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -138,6 +138,7 @@ def system_from_mapping(data: Mapping[str, Any], source: str = "") -> SystemSpec
     modes = _tuple(data.get("modes"))
     if not modes:
         raise ValueError("system file: 'modes' must list at least one mode")
+    cpu_sets = _cpu_sets(data, modes)
     procs = []
     seen: set[str] = set()
     for i, item in enumerate(data.get("processes") or []):
@@ -169,7 +170,7 @@ def system_from_mapping(data: Mapping[str, Any], source: str = "") -> SystemSpec
             raise ValueError(f"system file: process {name!r} names unknown modes {sorted(bad)}")
         if spec.host not in HOSTS:
             raise ValueError(f"system file: process {name!r}: host must be one of {HOSTS}")
-        if spec.cpu_set and spec.cpu_set not in (data.get("cpu_sets") or {}):
+        if spec.cpu_set and spec.cpu_set not in cpu_sets:
             raise ValueError(f"system file: process {name!r}: cpu_set {spec.cpu_set!r} is not in cpu_sets")
         seen.add(name)
         procs.append(spec)
@@ -184,7 +185,12 @@ def system_from_mapping(data: Mapping[str, Any], source: str = "") -> SystemSpec
     variables = {str(k): str(v) for k, v in (data.get("variables") or {}).items()}
     return SystemSpec(modes=modes, processes=tuple(procs), mode_parameters=mode_params, variables=variables,
                       finally_steps=tuple(finals), source=source, subnet_modes=_subnet_modes(data, modes),
-                      cpu_sets=_cpu_sets(data, modes))
+                      cpu_sets=cpu_sets)
+
+
+def taskset_prefix(cpus: Collection[int]) -> str:
+    """``taskset -c 1,2`` (util-linux): the command prefix that runs a process on ``cpus``."""
+    return "taskset -c " + ",".join(map(str, sorted(cpus)))
 
 
 def _cpu_sets(data: Mapping[str, Any], modes: tuple[str, ...]) -> dict[str, dict[str, tuple[int, ...]]]:
