@@ -6,6 +6,7 @@ sensor_board_driver:
     reconnect_period: 0.5
     frame_timeout: 0.5
     status_rate: 1.0
+    imu_rate: 25.0                    # Hz of imu/chassis, imu/front: the newest frame's (0 = every frame)
     front_models: [GP2D150A, GP2D120, GP2D12, GP2Y0A21YK0F]   # front_0..front_3, short to long range
     lateral_models: [GP2Y0A21YK0F, GP2Y0A21YK0F]
     calibration_file: ""              # YAML of per-sensor overrides, see doc/drivers.md

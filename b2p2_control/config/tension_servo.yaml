@@ -4,6 +4,7 @@
 tension_servo:
   ros__parameters:
     rate_hz: 100.0                 # control loop and actuators/command, Hz
+    state_rate: 20.0               # front_part/state, Hz (and at once when mode, hold, limits or violations change)
     theta_rate_max: 1.0            # rad/s, the front motor's limit in b2p2.yaml
     elongation_rate_max: 0.05      # m/s, the lead screw's limit in b2p2.yaml
     perimeter_margin: 0.0005       # m kept inside [L_min, L_max]: encoder noise + model error

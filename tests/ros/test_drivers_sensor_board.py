@@ -126,6 +126,11 @@ def test_valid_stream_decodes_exactly(rig):
                  10, spin, "status at the board's rate")
         st = L.last("sensor_board/status")
         assert st.connected and st.frames_rejected == 0 and st.protocol_version == 1
+        # the inclinometers at imu_rate (25 Hz), the fresh IR samples with every frame (100 Hz)
+        n_ir, n_imu, sent = len(L.msgs["ir/front_3"]), len(L.msgs["imu/chassis"]), streamer.sent
+        wait_for(lambda: len(L.msgs["ir/front_3"]) >= n_ir + 200, 20, spin, "200 more frames")
+        ratio = (len(L.msgs["imu/chassis"]) - n_imu) / (len(L.msgs["ir/front_3"]) - n_ir)
+        assert 0.15 < ratio < 0.35, f"imu/chassis per frame {ratio:.2f} (streamed {streamer.sent - sent})"
         assert proc.alive()
 
 

@@ -131,6 +131,9 @@ def test_servo_with_plant_over_dds(processes):
         wait_for(lambda: len(got["cmd"]) >= n0 + 100, 20.0, spin, "100 more actuator commands")
         stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in got["cmd"][n0:]]
         assert all(b > a for a, b in zip(stamps, stamps[1:])), "actuators/command stamps not strictly increasing"
+        # front_part/state at state_rate (20 Hz: one tick in five) while nothing changes
+        states = [m for m in got["state"] if stamps[0] <= m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec <= stamps[-1]]
+        assert 0.1 <= len(states) / len(stamps) <= 0.35, f"{len(states)} states for {len(stamps)} ticks"
 
         # 2. cmd_vel → belt speeds.
         command["twist"] = (0.5, 1.0)

@@ -7,7 +7,8 @@ and publishes:
       close, +Inf nothing in range, NaN invalid; `variance` m^2), on each fresh IR sample
   ir/distance      sensor_msgs/Range: fused distance nose -> step (NaN when invalid)
   imu/chassis, imu/front   sensor_msgs/Imu, orientation only (REP 145: angular velocity and
-      linear acceleration covariance[0] = -1, yaw variance `yaw_variance`), every frame
+      linear acceleration covariance[0] = -1, yaw variance `yaw_variance`), the newest frame's
+      at `imu_rate` (25 Hz by default, the SHARPs' refresh; 0 = every frame)
   sensor_board/joint_states  sensor_msgs/JointState `ir_support_joint`: the stabilised IR
       support servo's angle (rad), with each fresh IR sample (none while the board reports it
       unknown)
@@ -79,6 +80,8 @@ class SensorBoardDriver(Node):
                               read_only=True)
         self.distance_reference = p("distance_reference", "nose", "ir/distance from the 'nose' or the 'sensor'",
                                     read_only=True)
+        self.imu_rate = p("imu_rate", 25.0, "Hz of imu/chassis and imu/front (the newest frame's inclinations; "
+                          "0 = every frame)", 0.0, 1000.0, read_only=True)
         self.default_elongation = p("default_elongation", 0.10, "m, l used until joint_states gives it", 0.0, 1.0,
                                     read_only=True)
         self.frames = {
@@ -138,6 +141,9 @@ class SensorBoardDriver(Node):
         self.last_frame = -math.inf
         self.last_flags = 0
         self.last_servo = math.nan
+        # a frame at most this much early still publishes the inclinometers (board clock jitter)
+        self._imu_spacing = 0.9 / self.imu_rate if self.imu_rate > 0 else 0.0
+        self._imu_due = -math.inf  # control-clock time of the next inclinometer publication
         self.warned_missing = False
         self.publish_errors = 0
         self._stop = threading.Event()
@@ -248,22 +254,26 @@ class SensorBoardDriver(Node):
         self.frame_times.append(now)
         self.last_frame = now
         self.last_flags = f.flags
-        self._update_elongation()
+        fresh_ir = not f.flags & sb.FLAG_IR_STALE
+        if fresh_ir:  # l places the nose for ir/distance, published with the fresh IR samples only
+            self._update_elongation()
         r: BoardReadings = self.conv.convert(f, self.elongation, self.geometry if self.distance_reference == "nose"
                                              else None)
         stamp = self.get_clock().now().to_msg()
-        if not f.flags & sb.FLAG_IR_STALE:
+        if fresh_ir:
             for pub, m, reading in zip(self.pub_front, self.msg_front, r.front):
                 pub.publish(self._set_range(m, stamp, reading.distance, reading.variance))
             for pub, m, reading in zip(self.pub_lat, self.msg_lat, r.lateral):
                 pub.publish(self._set_range(m, stamp, reading.distance, reading.variance))
             self.pub_dist.publish(self._set_range(self.msg_dist, stamp, r.distance_from_nose, r.fused.variance))
-        self.pub_imu_c.publish(self._set_imu(self.msg_imu_c, stamp, r.chassis_roll, r.chassis_pitch,
-                                             r.chassis_variance, r.chassis_valid))
-        self.pub_imu_f.publish(self._set_imu(self.msg_imu_f, stamp, r.front_roll, r.front_pitch,
-                                             r.front_variance, r.front_valid and r.chassis_valid))
+        if now >= self._imu_due or now < self._imu_due - 1.0:  # due, or the clock went back (reset)
+            self._imu_due = now + self._imu_spacing
+            self.pub_imu_c.publish(self._set_imu(self.msg_imu_c, stamp, r.chassis_roll, r.chassis_pitch,
+                                                 r.chassis_variance, r.chassis_valid))
+            self.pub_imu_f.publish(self._set_imu(self.msg_imu_f, stamp, r.front_roll, r.front_pitch,
+                                                 r.front_variance, r.front_valid and r.chassis_valid))
         # the support's angle with each IR sample: the pose the ranges were measured from
-        if math.isfinite(r.servo_angle) and not f.flags & sb.FLAG_IR_STALE:
+        if math.isfinite(r.servo_angle) and fresh_ir:
             self.msg_servo.header.stamp = stamp
             self.msg_servo.position[0] = float(r.servo_angle)
             self.pub_servo.publish(self.msg_servo)

@@ -2,9 +2,11 @@
 
 Subscribes front_part/command (b2p2_msgs/FrontPartCommand), cmd_vel (geometry_msgs/Twist),
 joint_states (sensor_msgs/JointState) and emergency_stop (std_msgs/Bool, reliable +
-transient_local). Publishes, at a fixed rate (100 Hz by default), actuators/command
-(b2p2_msgs/ActuatorCommand, all four motors), front_part/state (b2p2_msgs/TensionState)
-and, once a second, /diagnostics (diagnostic_msgs/DiagnosticArray).
+transient_local). Publishes, at the loop's rate (100 Hz by default), actuators/command
+(b2p2_msgs/ActuatorCommand, all four motors); at ``state_rate`` (20 Hz by default, like
+ros2_control's state_publish_rate) front_part/state (b2p2_msgs/TensionState), and at once
+when the mode, the hold, the active limits or the violation count change; once a second
+/diagnostics (diagnostic_msgs/DiagnosticArray).
 
 The law, the guarantee (the hull perimeter stays within [L_min, L_max] along the executed
 motion) and the watchdog live in b2p2_core.servo; this node is the ROS shell around it.
@@ -31,6 +33,8 @@ EPILOG = ("Example: tension_servo --ros-args -p rate_hz:=100.0 -p initial_mode:=
 # name: (default, description, (min, max) or None for strings/choices, type)
 PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
     "rate_hz": (100.0, "control-loop and actuators/command rate, Hz", (1.0, 1000.0)),
+    "state_rate": (20.0, "front_part/state rate, Hz (at most rate_hz); a tick whose mode, holding, active "
+                   "limits or violation count changed is published at once", (0.1, 1000.0)),
     "theta_rate_max": (1.0, "front-part rate limit, rad/s (also the motor's velocity_limit)", (0.01, 5.0)),
     "elongation_rate_max": (0.05, "lead-screw rate limit, m/s", (0.001, 0.5)),
     "perimeter_margin": (0.0005, "margin kept inside [L_min, L_max], m (noise + model error)", (0.0, 0.004)),
@@ -147,6 +151,9 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         self._out_state = TensionState()
         self._out_state.header.frame_id = "base_link"
         self._hold_reason: str | None = None   # the last tick's, raw
+        self._state_every = self._ticks_per_state({})  # ticks between two front_part/state
+        self._state_ticks = 0  # ticks since the last front_part/state
+        self._state_key: tuple | None = None  # (mode, holding, limits, violations) last published
         self.pub_cmd = self.create_publisher(ActuatorCommand, "actuators/command", 10)
         self.pub_state = self.create_publisher(TensionState, "front_part/state", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -243,6 +250,12 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
             initial_mode=S.MODE_TENSIONED if mode == "tensioned" else S.MODE_RELAXED,
         ).validated(self.robot)
 
+    def _ticks_per_state(self, overrides: dict[str, Any]) -> int:
+        """Loop ticks between two front_part/state messages (1: every tick)."""
+        def value(name: str) -> float:
+            return float(overrides[name] if name in overrides else self.get_parameter(name).value)
+        return max(1, round(value("rate_hz") / min(value("state_rate"), value("rate_hz"))))
+
     def _on_parameters(self, params):
         from rcl_interfaces.msg import SetParametersResult
 
@@ -253,6 +266,8 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
             return SetParametersResult(successful=False, reason=str(exc))
         with self._lock:
             self.servo.reconfigure(cfg)
+        if "rate_hz" in overrides or "state_rate" in overrides:
+            self._state_every = self._ticks_per_state(overrides)
         if "rate_hz" in overrides:
             if self._loop is not None:
                 self._loop.set_period(cfg.period)
@@ -369,15 +384,19 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         for mc, m in zip(cmd.motors, st.motors):
             mc.mode, mc.setpoint, mc.velocity_limit = m.mode, float(m.setpoint), float(m.velocity_limit)
         self.pub_cmd.publish(cmd)
-        state.header.stamp = stamp
-        state.mode = st.mode
-        for field in self._STATE_FIELDS:
-            setattr(state, field, float(getattr(st, field)))
-        state.active_limits = int(st.active_limits)
-        state.holding = bool(st.holding)
-        state.hold_reason = st.hold_reason
-        state.violations = int(min(st.violations, 2**32 - 1))
-        self.pub_state.publish(state)
+        self._state_ticks += 1
+        key = (st.mode, bool(st.holding), int(st.active_limits), int(st.violations))
+        if self._state_ticks >= self._state_every or key != self._state_key:
+            self._state_ticks, self._state_key = 0, key
+            state.header.stamp = stamp
+            state.mode = st.mode
+            for field in self._STATE_FIELDS:
+                setattr(state, field, float(getattr(st, field)))
+            state.active_limits = int(st.active_limits)
+            state.holding = bool(st.holding)
+            state.hold_reason = st.hold_reason
+            state.violations = int(min(st.violations, 2**32 - 1))
+            self.pub_state.publish(state)
         self._last_state = st
         if st.hold_reason != self._hold_reason:
             self._hold_reason = st.hold_reason
