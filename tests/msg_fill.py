@@ -72,8 +72,9 @@ def fill(cls: type, rng: random.Random | int) -> Any:
 
 def interface_classes(package: str) -> tuple[list[type], list[type]]:
     """(message classes, service classes) of an installed interface package."""
-    from ament_index_python.packages import get_package_share_directory
     from pathlib import Path
+
+    from ament_index_python.packages import get_package_share_directory
 
     share = Path(get_package_share_directory(package))
     msgs = importlib.import_module(f"{package}.msg")

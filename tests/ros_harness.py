@@ -4,8 +4,9 @@ Isolation: the session's conftest gives every pytest process its own ROS_DOMAIN_
 localhost-only discovery before rclpy is imported. Every child process is started in
 its own process group and killed at teardown, and carries a token in its environment
 (inherited by everything it starts) so that `processes_with_token` can check afterwards
-that nothing it started is left, wherever it went (another group, session or namespace). No sleeps as synchronisation: `wait_for` spins an executor until a condition
-holds or a deadline passes.
+that nothing it started is left, wherever it went (another group, session or namespace). No
+sleeps as synchronisation: `wait_for` spins an executor until a condition holds or a deadline
+passes.
 """
 
 from __future__ import annotations
@@ -15,9 +16,9 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable, Iterator, Sequence
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -136,7 +137,7 @@ def python_node(module_or_script: str, *args: str) -> list[str]:
 
 
 @contextmanager
-def spinning_node(name: str) -> Iterator[tuple["object", Callable[[float], None]]]:
+def spinning_node(name: str) -> Iterator[tuple[object, Callable[[float], None]]]:
     """An rclpy node in its own context; yields (node, spin(timeout_s))."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor

@@ -143,7 +143,7 @@ class _Recorded:
     """Test double for launch / launch_ros classes (not installable here): records the
     arguments the launch file gives them."""
 
-    made: list["_Recorded"] = []
+    made: list[_Recorded] = []
 
     def __init__(self, *args, **kwargs):
         self.args, self.kwargs = args, kwargs

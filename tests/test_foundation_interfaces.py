@@ -8,9 +8,8 @@ from pathlib import Path
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-
 from msg_fill import fill, interface_classes, seed_of  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from ros_harness import spinning_node, wait_for  # noqa: E402
 
 HERE = Path(__file__).resolve().parent

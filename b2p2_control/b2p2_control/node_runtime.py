@@ -25,7 +25,8 @@ from __future__ import annotations
 import faulthandler
 import signal
 import sys
-from typing import Any, Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from b2p2_core.signal_flag import SignalFlag
 

@@ -19,7 +19,8 @@ the subscription's depth (``keep_last``): a node that needs every message takes 
 
 from __future__ import annotations
 
-from typing import Any, Callable, Generic, TypeVar
+from collections.abc import Callable
+from typing import Any, Generic, TypeVar
 
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message

@@ -31,13 +31,21 @@ Unlike the bringup executable, `ros2 launch` does not exit with the mission's co
 from __future__ import annotations
 
 import os
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess, LogInfo, OpaqueFunction,
-                            RegisterEventHandler, Shutdown, UnsetEnvironmentVariable)
+from launch.actions import (
+    DeclareLaunchArgument,
+    EmitEvent,
+    ExecuteProcess,
+    LogInfo,
+    OpaqueFunction,
+    RegisterEventHandler,
+    Shutdown,
+    UnsetEnvironmentVariable,
+)
 from launch.event_handlers import OnShutdown
 from launch.events import matches_action
 from launch.events.process import ShutdownProcess
@@ -46,8 +54,16 @@ from launch_ros.actions import Node
 
 from b2p2_core.bringup.dds import DdsScope, dds_scope, login_name
 from b2p2_core.bringup.supervisor import ProcessEnd
-from b2p2_core.bringup.system import (HOSTS, ProcessSpec, SystemSpec, load_system, parse_hosts,
-                                      resolve_package_file, substitute, taskset_prefix)
+from b2p2_core.bringup.system import (
+    HOSTS,
+    ProcessSpec,
+    SystemSpec,
+    load_system,
+    parse_hosts,
+    resolve_package_file,
+    substitute,
+    taskset_prefix,
+)
 
 
 def _share(pkg: str) -> Path:
@@ -147,7 +163,7 @@ def _nodes(context, *_args, **_kwargs):
     system_file = LaunchConfiguration("system").perform(context) or str(_share("b2p2_control") / "config" / "system.yaml")
     system = load_system(system_file)
     run_dir = str(Path(LaunchConfiguration("run_dir").perform(context) or
-                       Path("bags") / datetime.now(timezone.utc).strftime("run_%Y%m%dT%H%M%SZ")).absolute())
+                       Path("bags") / datetime.now(UTC).strftime("run_%Y%m%dT%H%M%SZ")).absolute())
     variables = {**system.variables, "run_dir": run_dir, "bag_dir": f"{run_dir}/bag",
                  "log_dir": f"{run_dir}/logs", "mode": mode}
     selected = system.select(mode, hosts, {"joystick": joystick})

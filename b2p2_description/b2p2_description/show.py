@@ -23,7 +23,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"urdf: {urdf_path()}\nyaml: {r.source}")
     print(f"total mass: {r.total_mass:.6f} kg; L1 = {r.axle_1_2} m, L2 = {r.axle_2_3_min} m, r = {r.pulley_radius} m")
     print(f"track: K = {r.track_nominal_length:.4f} m, band [{r.track_min_length:.4f}, {r.track_max_length:.4f}] m")
-    print(f"tensioned law: f(0) = {float(tensioned_elongation(r, 0.0)):.4f} m, |theta| <= {math.degrees(tensioned_theta_limit(r)):.2f} deg")
+    print(f"tensioned law: f(0) = {float(tensioned_elongation(r, 0.0)):.4f} m, "
+          f"|theta| <= {math.degrees(tensioned_theta_limit(r)):.2f} deg")
     return 0
 
 

@@ -33,8 +33,8 @@ from b2p2_core.robot import load_robot
 from b2p2_core.rostime import split_seconds
 from b2p2_core.signal_flag import SignalFlag
 from b2p2_core.sim.devices import SimDevices
-from b2p2_core.sim.lockstep import LockstepGate
 from b2p2_core.sim.engine import MODE_DISABLED, MODE_HOLD, MODE_POSITION, MODE_VELOCITY, Simulation
+from b2p2_core.sim.lockstep import LockstepGate
 from b2p2_core.sim.params import load_sim_params
 from b2p2_core.sim.sensors import SensorConfig, SimSensors
 from b2p2_core.sim.world import load_world
@@ -281,7 +281,8 @@ class SimNode(Node):
             m.theta, m.elongation = e.theta, e.elongation
             self.ev_pub.publish(m)
             self.get_logger().warn(f"track tension event {e.kind.name}: perimeter {e.perimeter:.4f} m "
-                                   f"(band [{e.perimeter_min:.4f}, {e.perimeter_max:.4f}]) at θ={e.theta:.3f} l={e.elongation:.3f}")
+                                   f"(band [{e.perimeter_min:.4f}, {e.perimeter_max:.4f}]) "
+                                   f"at θ={e.theta:.3f} l={e.elongation:.3f}")
 
     def publish_diagnostics(self, wall: float) -> None:
         """One DiagnosticStatus "b2p2_sim: simulation" (hardware_id "b2p2").

@@ -39,7 +39,8 @@ def _inertial_xml(mass: float, cog: tuple[float, float, float], inertia: tuple[f
 def _cylinder(name: str, xyz: tuple[float, float, float], radius: float, length: float, collision: bool) -> str:
     geom = f'<cylinder radius="{_f(radius)}" length="{_f(length)}"/>'
     origin = f'<origin xyz="{_vec(xyz)}" rpy="{_f(math.pi / 2)} 0 0"/>'
-    out = f'    <visual name="{name}">\n      {origin}\n      <geometry>{geom}</geometry>\n      <material name="rubber"/>\n    </visual>\n'
+    out = (f'    <visual name="{name}">\n      {origin}\n      <geometry>{geom}</geometry>\n'
+           '      <material name="rubber"/>\n    </visual>\n')
     if collision:
         out += f'    <collision name="{name}">\n      {origin}\n      <geometry>{geom}</geometry>\n    </collision>\n'
     return out
@@ -119,7 +120,8 @@ def urdf(robot: Robot | None = None) -> str:
     add(
         f'  <joint name="{fr.name}" type="revolute">\n    <parent link="base_link"/>\n    <child link="front_link"/>\n'
         f'    <origin xyz="{_f(l1)} 0 0" rpy="0 0 0"/>\n    <axis xyz="0 -1 0"/>\n'
-        f'    <limit lower="{_f(fr.lower)}" upper="{_f(fr.upper)}" effort="{_f(fr.effort)}" velocity="{_f(fr.velocity)}"/>\n  </joint>\n'
+        f'    <limit lower="{_f(fr.lower)}" upper="{_f(fr.upper)}" effort="{_f(fr.effort)}" '
+        f'velocity="{_f(fr.velocity)}"/>\n  </joint>\n'
     )
     # Solid S3 on the lead screw; its pulley (axle 3) at x = L2 in its frame.
     el = r.elongation
@@ -132,10 +134,11 @@ def urdf(robot: Robot | None = None) -> str:
     add(
         f'  <joint name="{el.name}" type="prismatic">\n    <parent link="front_link"/>\n    <child link="extension_link"/>\n'
         f'    <origin xyz="0 0 0" rpy="0 0 0"/>\n    <axis xyz="1 0 0"/>\n'
-        f'    <limit lower="{_f(el.lower)}" upper="{_f(el.upper)}" effort="{_f(el.effort)}" velocity="{_f(el.velocity)}"/>\n  </joint>\n'
+        f'    <limit lower="{_f(el.lower)}" upper="{_f(el.upper)}" effort="{_f(el.effort)}" '
+        f'velocity="{_f(el.velocity)}"/>\n  </joint>\n'
     )
     # Sensor frames (massless): fixed, except the servo-stabilised infrared support.
-    for key, spec in sorted(r.sensors.items()):
+    for _, spec in sorted(r.sensors.items()):
         frame = str(spec["frame"])
         parent = str(spec.get("parent", "base_link"))
         xyz, rpy = spec["xyz"], spec.get("rpy", (0.0, 0.0, 0.0))

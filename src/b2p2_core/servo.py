@@ -101,7 +101,7 @@ class ServoConfig:
     def period(self) -> float:
         return 1.0 / self.rate_hz
 
-    def validated(self, robot: Robot) -> "ServoConfig":
+    def validated(self, robot: Robot) -> ServoConfig:
         """Raise ValueError on an inconsistent configuration; returns self."""
         if not self.rate_hz > 0.0:
             raise ValueError("rate_hz must be > 0")

@@ -22,8 +22,9 @@ when the loss was reported, with the button held, cannot restart the robot).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 MODE_KEEP, MODE_TENSIONED, MODE_RELAXED = 0, 1, 2
 COMMAND_POSITION, COMMAND_RATE = 0, 1
@@ -64,7 +65,7 @@ class TeleopConfig:
     estop_on_joy_loss: bool = False
 
     @staticmethod
-    def from_dict(d: Mapping[str, Any]) -> "TeleopConfig":
+    def from_dict(d: Mapping[str, Any]) -> TeleopConfig:
         names = {f.name: f for f in fields(TeleopConfig)}
         kw: dict[str, Any] = {}
         for k, v in d.items():

@@ -45,8 +45,9 @@ MIX = [  # topic, rate Hz, kind
 
 
 def _messages():
-    from b2p2_msgs.msg import ActuatorCommand, MotorCommand
     from sensor_msgs.msg import Image, Imu, JointState, Range
+
+    from b2p2_msgs.msg import ActuatorCommand, MotorCommand
 
     js = JointState(name=["left_track_joint", "right_track_joint", "front_joint", "elongation_joint"],
                     position=[0.0, 0.0, 0.1, 0.1], velocity=[2.0, 2.0, 0.0, 0.0], effort=[])

@@ -4,8 +4,9 @@
     ./b2p2 bench climbing --seeds 1 --methods ga
     ./b2p2 bench climbing --speed-only          # training speed only: 40x100 GA and CMA-ES (~1-2 min)
 
-Figures printed (targets of issue 6):
-- wall time of 40 generations x 100 individuals on the default training stairs (the thesis training stair and the 0.25 m curb; target <= 120 s),
+Figures printed (and their targets):
+- wall time of 40 generations x 100 individuals on the default training stairs (the thesis training
+  stair and the 0.25 m curb; target <= 120 s),
   its CPU time (training process + evaluation workers, and the OS's count of reaped child
   processes), the number of processes (``--workers``, default: idle usable cores, 1 to 2), the
   machine load; and the speed-up against an in-process (workers=1) run of the first
@@ -33,7 +34,13 @@ from b2p2_core.climbing.artifact import default_weights_path, load_weights
 from b2p2_core.climbing.evaluation import evaluate
 from b2p2_core.climbing.network import NetworkPolicy, hand_policy
 from b2p2_core.climbing.stairsets import random_stairs, thesis_grid
-from b2p2_core.climbing.training import DEFAULT_TRAINING_STAIRS, Evaluator, default_validation_stairs, default_workers, train
+from b2p2_core.climbing.training import (
+    DEFAULT_TRAINING_STAIRS,
+    Evaluator,
+    default_validation_stairs,
+    default_workers,
+    train,
+)
 from b2p2_core.stairs import NAMED_STAIRS
 
 
@@ -77,7 +84,8 @@ def speedup_line(meth: str, r, args) -> dict | None:
         print(f"  {meth:>5} speed-up: x1.00, this run was in-process (workers=1: no idle core at its start, "
               f"load {os.getloadavg()[0]:.1f}; --workers 2 forces two processes)", flush=True)
         return {"generations": g, "ratio": 1.0, "identical": True, "inprocess": True}
-    b, t = timed_train(meth, Evaluator(fresh_random=args.fresh_random, validation=default_validation_stairs(args.validation)), 0, args, generations=g, workers=1)
+    evaluator = Evaluator(fresh_random=args.fresh_random, validation=default_validation_stairs(args.validation))
+    b, t = timed_train(meth, evaluator, 0, args, generations=g, workers=1)
     same = [h[:6] for h in b.history.rows] == [h[:6] for h in r.history.rows[:g]]
     par = r.history.rows[g - 1][6]  # wall s of the parallel run after g generations
     ratio = b.wall_time / par if par > 0 else float("nan")
@@ -90,12 +98,14 @@ def speedup_line(meth: str, r, args) -> dict | None:
 
 def speed(args) -> int:
     """--speed-only: 40 x 100 on the default training stairs, seed 0, each method, with the in-process baseline."""
-    print(f"training speed: {args.generations} generations x {args.population} individuals, training stairs " + "+".join(DEFAULT_TRAINING_STAIRS) + ", "
+    print(f"training speed: {args.generations} generations x {args.population} individuals, training stairs "
+          + "+".join(DEFAULT_TRAINING_STAIRS) + ", "
           f"seed 0, workers {args.workers if args.workers is not None else default_workers()} "
           f"(cores usable {len(os.sched_getaffinity(0))}), load {os.getloadavg()[0]:.2f}", flush=True)
     out = {}
     for meth in [m for m in args.methods.split(",") if m]:
-        r, t = timed_train(meth, Evaluator(fresh_random=args.fresh_random, validation=default_validation_stairs(args.validation)), 0, args)
+        evaluator = Evaluator(fresh_random=args.fresh_random, validation=default_validation_stairs(args.validation))
+        r, t = timed_train(meth, evaluator, 0, args)
         print(f"{meth:>5}: {args.generations}x{args.population} in {r.wall_time:.1f} s wall (target <= 120 s), "
               f"{r.cpu_time:.1f} s CPU over {r.workers} process(es) (reaped children: {t['children_cpu_s']:.1f} s), "
               f"load {t['load'][0]:.2f}->{t['load'][1]:.2f}, best f {r.best_fitness:.2f}", flush=True)
@@ -130,7 +140,8 @@ def main() -> int:
     if args.speed_only:
         return speed(args)
     grid = thesis_grid()
-    rnd = random_stairs(args.random, seed=424242)  # unseen: training uses the thesis training stair and curb_025 (+ --fresh-random stairs of seeds 9e6+)
+    # unseen: training uses the thesis training stair and curb_025 (+ --fresh-random stairs of seeds 9e6+)
+    rnd = random_stairs(args.random, seed=424242)
     out: dict = {"runs": []}
     print(f"grid: {len(grid)} stairs (runs 15-30 cm x rises 10-25 cm); random: {len(rnd)} stairs")
     t0 = time.perf_counter()
@@ -171,7 +182,8 @@ def main() -> int:
                     json.dump(out, fh, indent=1)
             print(f"seed {seed} {meth:>5}: {args.generations}x{args.population} in {r.wall_time:6.1f} s wall "
                   f"({r.cpu_time:.1f} s CPU over {r.workers} process(es), load {t['load'][0]:.1f}->{t['load'][1]:.1f}), "
-                  f"best f {r.best_fitness:7.2f} (returned {r.fitness:7.2f}, validation {100 * (r.validation_success or 0):.0f} %), grid {s['grid']:2d}/16 (tips {s['grid_tips']}), "
+                  f"best f {r.best_fitness:7.2f} (returned {r.fitness:7.2f}, "
+                  f"validation {100 * (r.validation_success or 0):.0f} %), grid {s['grid']:2d}/16 (tips {s['grid_tips']}), "
                   f"random {100 * s['random']:5.1f} % (tips {s['random_tips']}), real/training {s['real_training']}",
                   flush=True)
         if ga_final is not None:

@@ -15,7 +15,8 @@ YAML (``model_calibration.chassis_cog_offset``); a rigid belly (the quasi-static
 today) and a slack belly whose span a nosing presses in (thesis §3.1.2.1: in relaxed mode "the
 chassis hugs the obstacle ... and lowers the CoG"): the belt T1-N-T2 takes up the slack, so
 the nosing sits inside the chord by the simulator's ``hug_depth`` (the ellipse of the slack,
-capped, tapered toward the pulleys); 1 cm of slack is what the climber keeps. The thesis's robot climbs 10 x 0.20 x 0.25 and clears a 0.35 m step.
+capped, tapered toward the pulleys); 1 cm of slack is what the climber keeps. The thesis's robot
+climbs 10 x 0.20 x 0.25 and clears a 0.35 m step.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the constrained joint-space planner (issue 7 targets). Prints figures.
+"""Benchmark of the constrained joint-space planner, against its targets. Prints figures.
 
 2-stage robot of thesis §4.5: q = [-π, π] x [5, 20] x [-π, π] x [5, 20], L in [59, 62], and
 B = 12.5 (the thesis does not give B; chosen so that H123 -> H1234 (Fig. 4.23) exists and the set is rich: see
@@ -154,7 +154,8 @@ def main() -> int:
           f"{args.workers} process(es), mirror symmetry {p.stats['mirror']}")
     print(f"  evaluated {st['evaluated']:,} boxes, inner {p.size:,}, boundary {st['boundary']:,}, "
           f"{st['generations']} generations")
-    print(f"  time {t_pave:.2f} s wall, {c_pave:.2f} s CPU of all processes (evaluation {st['seconds_eval']:.2f} s, adjacency {st['seconds_graph']:.2f} s)"
+    print(f"  time {t_pave:.2f} s wall, {c_pave:.2f} s CPU of all processes "
+          f"(evaluation {st['seconds_eval']:.2f} s, adjacency {st['seconds_graph']:.2f} s)"
           f"  [target <= 10 s]")
     print(f"  main component {main_comp:,} boxes of {g.n_components:,} components  [target >= 200 000]")
     print(f"graph: {st['edges']:,} edges; adjacency {st['seconds_graph']:.2f} s + CSR/components/clusters "

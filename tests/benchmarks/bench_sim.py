@@ -82,7 +82,8 @@ def climb(world_name: str, iterations: int | None, sub_steps: int | None, mass_m
             break
     wall = time.perf_counter() - wall0
     cpu = time.process_time() - cpu0
-    out = {"sim_time": sim.time, "wall": wall, "cpu": cpu, "rtf_cpu": sim.time / cpu, "rtf_loop": sim.time / wall, "rtf_physics": sim.time / sim.physics_wall,
+    out = {"sim_time": sim.time, "wall": wall, "cpu": cpu, "rtf_cpu": sim.time / cpu, "rtf_loop": sim.time / wall,
+           "rtf_physics": sim.time / sim.physics_wall,
            "steps_per_s": sim.steps / sim.physics_wall, "steps_climbed": g.steps_climbed, "tipped": g.tipped_over,
            "max_incl_deg": math.degrees(max_incl), "done": g.position[0] > x_end}
     sim.close()

@@ -51,7 +51,6 @@ from typing import Any
 
 import yaml
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
-
 from burn import Burners, die_with_parent
 
 TICK = os.sysconf("SC_CLK_TCK")
@@ -519,8 +518,9 @@ def main() -> int:
         cmd += ["--system", str(hardware_timing_system(Path(scratch.name), cpu_sets=not args.no_cpu_sets))]
     for s in args.set:
         cmd += ["--set", s]
-    print(f"system bench: {args.runs} run(s), {args.burn} burner(s), world {variables.get('world')}, "
-          f"{'hardware timing (wall clock, no lockstep' + (', any CPU)' if args.no_cpu_sets else ', hardware CPU sets)') if args.hardware_timing else 'sim timing (lockstep)'}, "
+    cpus = ", any CPU)" if args.no_cpu_sets else ", hardware CPU sets)"
+    timing = "hardware timing (wall clock, no lockstep" + cpus if args.hardware_timing else "sim timing (lockstep)"
+    print(f"system bench: {args.runs} run(s), {args.burn} burner(s), world {variables.get('world')}, {timing}, "
           f"rtf {variables.get('rtf')}, expected steps {expected} (stair: {stair_steps}), "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
     if stair_steps is not None and expected != stair_steps:

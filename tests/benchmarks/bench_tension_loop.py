@@ -31,7 +31,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from burn import Burners
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -48,9 +47,10 @@ def load_publisher(domain: str, stop_after: float, stop=None) -> None:
     """Child process: front_part/command + cmd_vel at 100 Hz, a 1 kHz noise topic."""
     os.environ["ROS_DOMAIN_ID"] = domain
     import rclpy
-    from b2p2_msgs.msg import FrontPartCommand
     from geometry_msgs.msg import Twist
     from sensor_msgs.msg import JointState
+
+    from b2p2_msgs.msg import FrontPartCommand
 
     rclpy.init()
     node = rclpy.create_node("bench_load")
@@ -102,8 +102,9 @@ def run_scenario(name: str, args: argparse.Namespace, domain: str, burn: int) ->
 
 def _measure(name: str, args: argparse.Namespace, domain: str) -> dict:
     import rclpy
-    from b2p2_msgs.msg import ActuatorCommand
     from diagnostic_msgs.msg import DiagnosticArray
+
+    from b2p2_msgs.msg import ActuatorCommand
 
     env = {**os.environ, "ROS_DOMAIN_ID": domain, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     procs: list[subprocess.Popen] = []

@@ -92,7 +92,6 @@ def test_cog_zmp_trajectories_agree_with_the_stability_model(climb):
 def test_zmp_matches_stability_zmp_pointwise():
     """The vectorised planar ZMP of the analysis equals b2p2_core.stability.zmp."""
     from b2p2_core.bag.analysis import Series, cog_zmp
-    from b2p2_core.kinematics import q_from_planar
     from b2p2_core.stability import zmp
 
     robot = load_robot()

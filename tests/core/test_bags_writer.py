@@ -77,7 +77,7 @@ def test_rosbags_and_mcap_ros2_read_everything(tmp_path: Path, ts):
         assert conns["/imu/chassis"].msgcount == 300 and conns["/stair_climber/state"].msgcount == 30
         assert conns["/imu/chassis"].digest == message_definition("sensor_msgs/msg/Imu").type_hash
         seen = 0
-        for c, t, raw in r.messages():
+        for c, _t, raw in r.messages():
             msg = r.deserialize(raw, c.msgtype)
             if c.topic == "/stair_climber/state":
                 assert msg.reason == "engaged by test" and msg.controller == "net v1"

@@ -7,8 +7,14 @@ from dataclasses import replace
 
 import pytest
 
-from b2p2_core.bringup.dds import (DERIVED_DOMAINS, DomainBusy, claim_domain, dds_scope, derived_domain_id,
-                                   parse_domain_id)
+from b2p2_core.bringup.dds import (
+    DERIVED_DOMAINS,
+    DomainBusy,
+    claim_domain,
+    dds_scope,
+    derived_domain_id,
+    parse_domain_id,
+)
 from b2p2_core.bringup.supervisor import ProcessEnd, signal_name
 from b2p2_core.bringup.system import HOSTS, system_from_mapping
 

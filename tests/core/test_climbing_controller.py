@@ -9,7 +9,7 @@ bottom, and the climber said DONE. Each is driven here through ClimberCore at th
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 from b2p2_core.climbing.artifact import default_weights_path, load_weights
 from b2p2_core.climbing.controller import DONE, FAULT, INTERMEDIATE, LAST_STEP, ClimberConfig, ClimberCore

@@ -8,8 +8,15 @@ import threading
 import pytest
 
 from b2p2_core.joystick.device import JoystickDevice, resolve
-from b2p2_core.joystick.events import (INPUT_EVENT, JS_EVENT_AXIS, JS_EVENT_BUTTON, JS_EVENT_INIT, EventParser,
-                                       InputEvent, JsEvent)
+from b2p2_core.joystick.events import (
+    INPUT_EVENT,
+    JS_EVENT_AXIS,
+    JS_EVENT_BUTTON,
+    JS_EVENT_INIT,
+    EventParser,
+    InputEvent,
+    JsEvent,
+)
 from b2p2_core.joystick.state import JoyState, scale_axis
 
 
@@ -95,8 +102,16 @@ def test_fifo_stand_in_read_and_loss(tmp_path):
 
 
 def test_evdev_mapping_matches_joydev_order_and_trigger_rest():
-    from b2p2_core.joystick.evdev_map import (ABS_RZ, ABS_Y, BTN_A, BTN_TL, XPAD_AXES, XPAD_BUTTONS, EvdevMapper,
-                                              joydev_button_order)
+    from b2p2_core.joystick.evdev_map import (
+        ABS_RZ,
+        ABS_Y,
+        BTN_A,
+        BTN_TL,
+        XPAD_AXES,
+        XPAD_BUTTONS,
+        EvdevMapper,
+        joydev_button_order,
+    )
     from b2p2_core.joystick.events import EV_ABS, EV_KEY
 
     m = EvdevMapper(XPAD_AXES, XPAD_BUTTONS)

@@ -263,7 +263,7 @@ def test_channel_fuzz_cycles_never_raise_and_track_the_board():
     # the damage stops: every cycle clean and current
     state["mode"] = "clean"
     rng_clean = random.Random(3)
-    for i in range(50):
+    for _ in range(50):
         board.state.position = rng_clean.randrange(-10**6, 10**6)
         e0 = (s.errors, s.timeouts, ch.malformed_replies)
         line.answer = lambda data: board.feed(data)

@@ -6,8 +6,17 @@ import math
 
 import pytest
 
-from b2p2_core.teleop import (COMMAND_POSITION, COMMAND_RATE, MODE_KEEP, MODE_RELAXED, MODE_TENSIONED, ZERO_FRONT,
-                              ZERO_TWIST, TeleopConfig, TeleopLogic)
+from b2p2_core.teleop import (
+    COMMAND_POSITION,
+    COMMAND_RATE,
+    MODE_KEEP,
+    MODE_RELAXED,
+    MODE_TENSIONED,
+    ZERO_FRONT,
+    ZERO_TWIST,
+    TeleopConfig,
+    TeleopLogic,
+)
 
 CFG = dict(enable_button=4, enable_turbo_button=5, axis_linear_x=1, scale_linear_x=0.5, scale_linear_turbo_x=1.5,
            axis_angular_yaw=0, scale_angular_yaw=1.0, scale_angular_turbo_yaw=2.5, axis_front=4, scale_front=0.8,

@@ -14,11 +14,16 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from b2p2_core.planning.contractors import (EnvelopeContractor, back_cos, back_sin, box_difference,
-                                            pave_envelope_contractors)
+from b2p2_core.planning.contractors import (
+    EnvelopeContractor,
+    back_cos,
+    back_sin,
+    box_difference,
+    pave_envelope_contractors,
+)
 from b2p2_core.planning.envelopes import compile_model
-from b2p2_core.planning.model import VgstvConfig
 from b2p2_core.planning.graph import BoxGraph
+from b2p2_core.planning.model import VgstvConfig
 from b2p2_core.planning.paving import box_adjacency, pave, pave_envelope
 
 HALF_PI = math.pi / 2
@@ -102,7 +107,7 @@ def test_outer_never_removes_a_point_of_the_set_and_inner_removes_only_points_of
     assert oe.sum() + shrunk.sum() >= 50
     assert removed_inner.sum() >= 10
     removed = 0
-    for i in np.flatnonzero((oe | shrunk | removed_inner))[:400]:
+    for i in np.flatnonzero(oe | shrunk | removed_inner)[:400]:
         pts = sample_in(lo[i], hi[i], 12, rng)
         for p in pts:
             in_outer = (not oe[i]) and bool(np.all(p >= olo[i]) and np.all(p <= ohi[i]))

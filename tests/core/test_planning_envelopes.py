@@ -7,8 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from b2p2_core.planning.envelopes import (compile_model, enumerate_envelopes, envelope_count, envelope_name,
-                                          thesis_table_4_2)
+from b2p2_core.planning.envelopes import (
+    compile_model,
+    enumerate_envelopes,
+    envelope_count,
+    envelope_name,
+    thesis_table_4_2,
+)
 from b2p2_core.planning.inclusion import Evaluator
 from b2p2_core.planning.model import VgstvConfig, convex_hull_order, hull_perimeter, wheel_positions
 

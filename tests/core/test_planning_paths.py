@@ -47,7 +47,8 @@ def test_random_queries_are_verified_exactly(planners, name: str, queries: int) 
         algorithm = ("astar", "dijkstra")[i % 2]
         res = pl.plan(s, g, algorithm, smooth=bool(i % 3 == 0))
         assert res.ok, res.message
-        assert np.allclose(res.points[0], s) and np.allclose(res.points[-1] - g, np.round((res.points[-1] - g) / (2 * math.pi)) * 2 * math.pi)
+        turns = np.round((res.points[-1] - g) / (2 * math.pi))  # the goal, up to whole turns of a joint
+        assert np.allclose(res.points[0], s) and np.allclose(res.points[-1] - g, turns * 2 * math.pi)
         rep = chk.check_path(res.points, res.segment_masks, res.envelopes)
         assert rep.ok, rep.failures[:3]
         assert not chk.sample_hulls(res.points, per_segment=2)

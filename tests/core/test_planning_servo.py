@@ -1,4 +1,4 @@
-"""Planned B2P2 (θ, l) paths are executable by the tension servo (issue 7 review, gap 2).
+"""Planned B2P2 (θ, l) paths are executable by the tension servo.
 
 The b2p2 configuration's band is the belt band shrunk by the servo's margin (configs.py). Random
 start/goal queries are planned, and each trajectory's waypoints are sent one after the other as

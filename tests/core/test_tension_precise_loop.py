@@ -10,7 +10,6 @@ from __future__ import annotations
 import random
 
 import pytest
-
 from ros_harness import wait_for
 
 pl = pytest.importorskip("b2p2_control.precise_loop")

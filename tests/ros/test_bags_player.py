@@ -9,7 +9,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from ros_harness import python_node, spinning_node, wait_for
 
 rclpy = pytest.importorskip("rclpy")

@@ -8,7 +8,6 @@ import signal
 from pathlib import Path
 
 import pytest
-
 from ros_harness import python_node, spinning_node, wait_for
 
 rclpy = pytest.importorskip("rclpy")
@@ -269,8 +268,9 @@ def test_recorder_excludes_topics_and_splits_by_duration_and_size(processes, tmp
     import re
 
     import yaml
-    from b2p2_msgs.msg import RecorderStatus
     from std_msgs.msg import String
+
+    from b2p2_msgs.msg import RecorderStatus
 
     excluded = ["/test/skip_regex_a", "/test/skip_regex_b", "/test/skip_exact", "/diagnostics", "/recorder/status"]
     exclusions = ("-a", "-x", "/test/skip_regex_.*|/diagnostics", "--exclude-topics", "/test/skip_exact",

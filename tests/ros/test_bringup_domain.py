@@ -6,7 +6,6 @@ import os
 import subprocess
 
 import pytest
-
 from ros_harness import installed_executable, spinning_node
 
 pytest.importorskip("rclpy")

@@ -16,7 +16,6 @@ import subprocess
 from pathlib import Path
 
 import pytest
-
 from ros_harness import Process, installed_executable
 
 pytest.importorskip("pybullet")

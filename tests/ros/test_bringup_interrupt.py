@@ -7,7 +7,6 @@ import signal
 from pathlib import Path
 
 import pytest
-
 from ros_harness import Process, installed_executable, wait_for
 
 pytest.importorskip("pybullet")

@@ -7,13 +7,11 @@ joystick is the joy_driver reading real js_event structs from a FIFO stand-in.
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from pathlib import Path
 
 import pytest
-
 from netns import netns_available, two_hosts
 from ros_harness import ROOT, wait_for
 

@@ -14,11 +14,9 @@ from __future__ import annotations
 import math
 import subprocess
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
-
 from ros_harness import ROOT, spinning_node, wait_for
 
 pytest.importorskip("rclpy")
@@ -47,8 +45,6 @@ def _quat_for_inclination(phi: float):
 
 
 def test_stair_climber_over_dds(processes):
-    from b2p2_msgs.msg import ClimberState, FrontPartCommand
-    from b2p2_msgs.srv import EngageClimber
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Twist
     from rclpy.qos import qos_profile_sensor_data
@@ -57,6 +53,8 @@ def test_stair_climber_over_dds(processes):
     from b2p2_core.climbing.artifact import default_weights_path, load_weights
     from b2p2_core.climbing.controller import DONE, FAULT, ClimberConfig, ClimberCore
     from b2p2_core.robot import load_robot
+    from b2p2_msgs.msg import ClimberState, FrontPartCommand
+    from b2p2_msgs.srv import EngageClimber
 
     robot = load_robot()
     cfg = ROOT / "b2p2_control" / "config" / "stair_climber.yaml"

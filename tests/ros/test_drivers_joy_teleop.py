@@ -17,9 +17,8 @@ import threading
 import time
 
 import pytest
-from ros_harness import ROOT, python_node, spinning_node, wait_for
-
 from drivers_fakes import FifoJoystick
+from ros_harness import ROOT, python_node, spinning_node, wait_for
 
 CONFIG = ROOT / "b2p2_control" / "config"
 MAPPINGS = {  # name: (file, enable, turbo, estop, release, toggle, engage, n_buttons)
@@ -30,12 +29,13 @@ MAPPINGS = {  # name: (file, enable, turbo, estop, release, toggle, engage, n_bu
 
 class Graph:
     def __init__(self, node) -> None:
-        from b2p2_msgs.msg import FrontPartCommand
-        from b2p2_msgs.srv import EngageClimber
         from geometry_msgs.msg import Twist
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import Joy
         from std_msgs.msg import Bool
+
+        from b2p2_msgs.msg import FrontPartCommand
+        from b2p2_msgs.srv import EngageClimber
 
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.twist: list = []
@@ -255,11 +255,12 @@ def test_stamped_twist_and_runtime_parameters(processes):
                                        "-p", "front_offset:=0.1"),
                            name="teleop")
     with spinning_node("stamped_test") as (node, spin):
-        from b2p2_msgs.msg import FrontPartCommand
         from geometry_msgs.msg import TwistStamped
         from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
         from rcl_interfaces.srv import SetParameters
         from sensor_msgs.msg import Joy
+
+        from b2p2_msgs.msg import FrontPartCommand
 
         got: list = []
         front: list = []

@@ -7,11 +7,10 @@ import random
 import time
 
 import pytest
+from drivers_fakes import MotorBoardSim, PtyDevice
 from ros_harness import python_node, spinning_node, wait_for
 
 from b2p2_core.protocols import motor_board as mb
-
-from drivers_fakes import MotorBoardSim, PtyDevice
 
 JOINTS = ["left_track_joint", "right_track_joint", "front_joint", "elongation_joint"]
 R = 0.06
@@ -45,10 +44,10 @@ def rig(tmp_path, processes):
 
 class Rig:
     def __init__(self, node) -> None:
-        from b2p2_msgs.msg import ActuatorCommand, MotorBoardStatus
+        from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import JointState
 
-        from diagnostic_msgs.msg import DiagnosticArray
+        from b2p2_msgs.msg import ActuatorCommand, MotorBoardStatus
 
         self.js: list = []
         self.status: list = []

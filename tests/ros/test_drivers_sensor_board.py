@@ -7,13 +7,12 @@ import random
 import threading
 
 import pytest
+from drivers_fakes import PtyDevice, SensorBoardStreamer, sensor_garbage
 from ros_harness import python_node, spinning_node, wait_for
 
 from b2p2_core.protocols import sensor_board as sb
 from b2p2_core.sensors.inclinometer import DualAxisInclinometer, SingleAxisInclinometer
 from b2p2_core.sensors.sharp import DEFAULT_FRONT_MODELS, DEFAULT_LATERAL_MODEL, SharpCurve
-
-from drivers_fakes import PtyDevice, SensorBoardStreamer, sensor_garbage
 
 CURVES = [SharpCurve.from_datasheet(m) for m in DEFAULT_FRONT_MODELS]
 LAT = SharpCurve.from_datasheet(DEFAULT_LATERAL_MODEL)
@@ -45,10 +44,11 @@ class Scene:
 
 class Listener:
     def __init__(self, node) -> None:
-        from b2p2_msgs.msg import SensorBoardStatus
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.qos import qos_profile_sensor_data
         from sensor_msgs.msg import Imu, JointState, Range
+
+        from b2p2_msgs.msg import SensorBoardStatus
 
         self.msgs: dict[str, list] = {}
         for topic, typ, qos in [("ir/front_0", Range, qos_profile_sensor_data),
@@ -249,7 +249,7 @@ def test_node_fuzz_thousands_of_streams_every_following_frame_recovered(rig):
         other = sb.SensorFrameEncoder(first_seq=30000)
         n = 3000
         blob = bytearray()
-        for k in range(n):
+        for _ in range(n):
             blob += sensor_garbage(rng, rng.randrange(4), other, scene.frame(), max_junk=60)
             blob += enc.encode(scene.frame())
         off = 0

@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from ros_harness import spinning_node, wait_for
 
 pytest.importorskip("rclpy")
@@ -57,12 +56,11 @@ def planner(processes, tmp_path):
 
 def test_plan_path_codes_and_recovery(planner) -> None:
     call, proc, node, spin = planner
-    from b2p2_msgs.srv import PlanPath
-
     from b2p2_core.planning.checker import ExactChecker
     from b2p2_core.planning.configs import load_robot_configs
     from b2p2_core.robot import load_robot
     from b2p2_core.tension import tensioned_elongation
+    from b2p2_msgs.srv import PlanPath
 
     r = load_robot()
     s = [-1.2, float(tensioned_elongation(r, -1.2))]
@@ -161,10 +159,9 @@ def test_paving_method_contractors_over_dds(processes, tmp_path) -> None:
     contractor pavings) and verified by the exact checker; Fig. 4.21 a still two components."""
     processes.start([executable("b2p2_planning", "planner"), "--ros-args", "-p", f"cache_dir:={tmp_path}",
                      "-p", "paving_method:=contractors"], name="planner_contractors")
-    from b2p2_msgs.srv import PlanPath
-
     from b2p2_core.planning.checker import ExactChecker
     from b2p2_core.planning.model import VgstvConfig
+    from b2p2_msgs.srv import PlanPath
 
     half = math.pi / 2
     with spinning_node("planning_test_client_c") as (node, spin):

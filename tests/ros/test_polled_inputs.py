@@ -5,7 +5,6 @@ from __future__ import annotations
 import time
 
 import pytest
-
 from ros_harness import spinning_node, wait_for
 
 pytest.importorskip("rclpy")

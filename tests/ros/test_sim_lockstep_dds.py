@@ -22,9 +22,10 @@ STEP = 1.0 / 240
 
 
 def test_simulated_time_waits_for_a_lagging_participant(processes, tmp_path: Path):
-    from b2p2_msgs.msg import ActuatorCommand
     from diagnostic_msgs.msg import DiagnosticArray
     from rosgraph_msgs.msg import Clock
+
+    from b2p2_msgs.msg import ActuatorCommand
 
     processes.start(python_node(
         "b2p2_sim.nodes.sim", "--run-dir", str(tmp_path / "run"), "--ros-args",

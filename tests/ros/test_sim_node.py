@@ -24,10 +24,11 @@ def _sim(processes, tmp_path: Path, *params: str, name: str = "sim"):
 
 class Listener:
     def __init__(self, node) -> None:
-        from b2p2_msgs.msg import ActuatorCommand, GroundTruth, TensionEvent
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import Imu, JointState
+
+        from b2p2_msgs.msg import ActuatorCommand, GroundTruth, TensionEvent
 
         self.clock: list = []
         self.gt: list = []
@@ -159,8 +160,9 @@ def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
 
 
 def test_tension_events_and_rerail_service(processes, tmp_path) -> None:
-    from b2p2_msgs.msg import MotorCommand, TensionEvent
     from std_srvs.srv import Trigger
+
+    from b2p2_msgs.msg import MotorCommand, TensionEvent
 
     proc = _sim(processes, tmp_path, "world:=flat", "direct_io:=true", "real_time_factor:=4.0",
                 "serial_devices:=false", "command_timeout:=0.0")

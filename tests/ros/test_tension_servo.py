@@ -8,13 +8,11 @@ the emergency stop) and recovered; bad input counted, parameters range-checked.
 from __future__ import annotations
 
 import math
-import os
 import signal
 import subprocess
 from pathlib import Path
 
 import pytest
-
 from ros_harness import spinning_node
 from ros_harness import wait_for as _wait_for
 
@@ -50,8 +48,6 @@ def test_help_exits_quickly():
 
 
 def test_servo_with_plant_over_dds(processes):
-    import rclpy
-    from b2p2_msgs.msg import ActuatorCommand, FrontPartCommand, MotorCommand, TensionState
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Twist
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -62,6 +58,7 @@ def test_servo_with_plant_over_dds(processes):
 
     from b2p2_core import tension
     from b2p2_core.robot import load_robot
+    from b2p2_msgs.msg import ActuatorCommand, FrontPartCommand, MotorCommand, TensionState
 
     robot = load_robot()
     plant = processes.start([executable("b2p2_control", "joint_plant"), "--ros-args", "-p", "initial_theta:=0.0",
@@ -275,7 +272,7 @@ def test_a_reading_published_again_is_not_out_of_order(processes):
             return {}
 
         sent = 0
-        for reading in range(20):          # 20 readings, each published 10 times with its stamp
+        for _ in range(20):          # 20 readings, each published 10 times with its stamp
             js = JointState(name=["front_joint", "elongation_joint"], position=[0.3, 0.1], velocity=[0.0, 0.0])
             js.header.stamp = node.get_clock().now().to_msg()
             for _ in range(10):

@@ -9,10 +9,8 @@ over-stretched nor a derailed track, and the servo no violation.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import pytest
-
 from ros_harness import python_node, spinning_node
 from ros_harness import wait_for as _wait_for
 
@@ -31,10 +29,10 @@ from ros_harness import installed_executable as executable  # noqa: E402
 
 
 def test_servo_drives_the_simulator_without_tension_events(processes, tmp_path):
-    from b2p2_msgs.msg import FrontPartCommand, GroundTruth, TensionEvent, TensionState
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
     from b2p2_core.robot import load_robot
+    from b2p2_msgs.msg import FrontPartCommand, GroundTruth, TensionEvent, TensionState
 
     robot = load_robot()
     processes.start(python_node("b2p2_sim.nodes.sim", "--run-dir", str(tmp_path / "run"), "--ros-args",

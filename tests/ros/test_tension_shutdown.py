@@ -12,7 +12,6 @@ import signal
 from pathlib import Path
 
 import pytest
-
 from ros_harness import spinning_node, wait_for
 
 pytest.importorskip("rclpy")
@@ -24,10 +23,11 @@ from ros_harness import installed_executable as executable  # noqa: E402
 
 
 def test_signal_sends_a_final_hold_then_exits_cleanly(processes):
-    from b2p2_msgs.msg import ActuatorCommand, FrontPartCommand, MotorCommand
     from geometry_msgs.msg import Twist
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import Bool
+
+    from b2p2_msgs.msg import ActuatorCommand, FrontPartCommand, MotorCommand
 
     plant = processes.start([executable("b2p2_control", "joint_plant")], name="joint_plant")
     cfg = str(ROOT / "b2p2_control" / "config" / "tension_servo.yaml")

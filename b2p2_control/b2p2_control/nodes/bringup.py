@@ -31,15 +31,23 @@ import signal
 import subprocess
 import sys
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import NamedTuple
 
 from b2p2_control.dds_probe import nodes_in_domain
 from b2p2_core.bringup.dds import DISCOVERY_RANGES, DdsScope, DomainBusy, claim_domain, dds_scope, login_name
 from b2p2_core.bringup.supervisor import ProcessEnd, Supervisor, signal_name
-from b2p2_core.bringup.system import (HOSTS, ProcessSpec, SystemSpec, load_system, parse_hosts, ros_arguments,
-                                      substitute, taskset_prefix)
+from b2p2_core.bringup.system import (
+    HOSTS,
+    ProcessSpec,
+    SystemSpec,
+    load_system,
+    parse_hosts,
+    ros_arguments,
+    substitute,
+    taskset_prefix,
+)
 
 EXIT_FAILED = 1          # a required process died / not ready; the until process died from a signal
 EXIT_TIMEOUT = 2         # --timeout, or bad input
@@ -194,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(args_in)
 
     system = load_system(args.system or default_system())
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     run_dir = (args.run_dir or Path(os.environ.get("B2P2_BAGS", "bags")) / f"run_{stamp}").resolve()
     variables = {**system.variables, "run_dir": str(run_dir), "bag_dir": str(run_dir / "bag"),
                  "log_dir": str(run_dir / "logs"), "mode": args.mode}

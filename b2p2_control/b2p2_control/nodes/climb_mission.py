@@ -16,14 +16,13 @@ import sys
 import time
 
 import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 from b2p2_msgs.msg import ClimberState, GroundTruth
 from b2p2_msgs.srv import EngageClimber
-
 
 POLL_PERIOD = 0.2  # s (wall) between two looks at the climb once engaged
 

@@ -65,7 +65,6 @@ def _node_base():
 
 class JointPlantNode(_node_base()):  # type: ignore[misc]
     def __init__(self) -> None:
-        from b2p2_msgs.msg import ActuatorCommand
         from diagnostic_msgs.msg import DiagnosticArray
         from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
         from sensor_msgs.msg import JointState
@@ -73,6 +72,7 @@ class JointPlantNode(_node_base()):  # type: ignore[misc]
         from b2p2_core import servo as S
         from b2p2_core import tension
         from b2p2_core.robot import load_robot
+        from b2p2_msgs.msg import ActuatorCommand
 
         super().__init__("joint_plant")
         for name, (default, desc, rng) in PARAMETERS.items():

@@ -112,7 +112,8 @@ def main(argv: list[str] | None = None) -> int:
     raw_argv = list(sys.argv if argv is None else ["player", *argv])
     args = parse_args(remove_ros_args(raw_argv)[1:])
 
-    from rclpy.clock import Clock as RosClock, ClockType
+    from rclpy.clock import Clock as RosClock
+    from rclpy.clock import ClockType
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions

@@ -94,16 +94,22 @@ def main(argv: list[str] | None = None) -> int:
     raw_argv = list(sys.argv if argv is None else ["recorder", *argv])
     args = parse_args(remove_ros_args(raw_argv)[1:])
 
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
     from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from std_srvs.srv import Trigger
 
-    from b2p2_control.bag_ros import (TakeLoop, message_class, profile_from_rclpy, rclpy_from_profile,
-                                      spin_until_stopped, stop_on_signals)
+    from b2p2_control.bag_ros import (
+        TakeLoop,
+        message_class,
+        profile_from_rclpy,
+        rclpy_from_profile,
+        spin_until_stopped,
+        stop_on_signals,
+    )
     from b2p2_control.polled_inputs import never_called
     from b2p2_core.bag import qos as qos_mod
     from b2p2_core.bag.selection import TopicSelection

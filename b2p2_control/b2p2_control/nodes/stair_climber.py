@@ -23,7 +23,7 @@ import argparse
 import math
 import sys
 import threading
-from typing import Sequence
+from collections.abc import Sequence
 
 PARAMETERS = {
     # name: (default, description, range or None)
@@ -86,18 +86,18 @@ def _make_node():
 
     class StairClimberNode(Node):
         def __init__(self) -> None:
-            from b2p2_msgs.msg import ClimberState, FrontPartCommand
-            from b2p2_msgs.srv import EngageClimber
+            from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
             from geometry_msgs.msg import Twist
             from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
             from rclpy.qos import qos_profile_sensor_data
             from sensor_msgs.msg import Imu, JointState, Range
 
+            from b2p2_control.polled_inputs import PolledInputs
             from b2p2_core.climbing.artifact import default_weights_path, load_weights
             from b2p2_core.climbing.controller import ClimberConfig, ClimberCore
             from b2p2_core.robot import load_robot
-            from b2p2_control.polled_inputs import PolledInputs
-            from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+            from b2p2_msgs.msg import ClimberState, FrontPartCommand
+            from b2p2_msgs.srv import EngageClimber
 
             super().__init__("stair_climber")
             self._declare()

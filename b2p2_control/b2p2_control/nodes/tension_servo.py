@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     return run_node(TensionServoNode, raw, on_started=_on_started)
 
 
-def _on_started(node: "TensionServoNode") -> None:
+def _on_started(node: TensionServoNode) -> None:
     # After the node exists, so the DDS threads created so far keep their normal policy.
     from b2p2_control.precise_loop import try_realtime
 
@@ -118,17 +118,17 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
     """ROS shell of b2p2_core.servo.TensionServo."""
 
     def __init__(self) -> None:
-        from b2p2_msgs.msg import ActuatorCommand, FrontPartCommand, MotorCommand, TensionState
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import Twist
         from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-        from rclpy.qos import (DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data)
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Bool
 
         from b2p2_control.polled_inputs import PolledInputs
         from b2p2_core import servo as S
         from b2p2_core.robot import load_robot
+        from b2p2_msgs.msg import ActuatorCommand, FrontPartCommand, MotorCommand, TensionState
 
         super().__init__("tension_servo")
         self.S = S
@@ -447,7 +447,8 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
             tens.level, tens.message = DiagnosticStatus.OK, "running"
         values: dict[str, Any] = {
             "ticks": c.ticks, "rejected_commands": c.rejected_commands, "rejected_feedback": c.rejected_feedback,
-            "out_of_order_feedback": c.out_of_order_feedback, "rejected_twists": c.rejected_twists, "unknown_joint_messages": self.unknown_joint_messages,
+            "out_of_order_feedback": c.out_of_order_feedback, "rejected_twists": c.rejected_twists,
+            "unknown_joint_messages": self.unknown_joint_messages,
             "violations": c.violations, "recoveries": c.recoveries, "holds": c.holds,
             "callback_errors": self.callback_errors, "foreign_joint_stamps": self.foreign_stamps,
             "last_command_source": self.servo.last_command_source}

@@ -11,7 +11,7 @@ import argparse
 import json
 import signal
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -103,7 +103,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         target = results["ga"].best_fitness
         for meth, r in results.items():
             e = r.history.evals_to_reach(target)
-            print(f"{meth}: evaluations to reach the GA's final best fitness {target:.2f}: {e if e is not None else 'not reached'}")
+            reached = e if e is not None else "not reached"
+            print(f"{meth}: evaluations to reach the GA's final best fitness {target:.2f}: {reached}")
     if args.plot:
         from b2p2_core.climbing.plots import learning_curves
 

@@ -98,10 +98,9 @@ def _make_node_class():
     from rclpy.node import Node
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-    from b2p2_msgs.srv import PlanPath
-
     from b2p2_core.planning.planner import PlanError, trajectory_times
     from b2p2_core.rostime import split_seconds
+    from b2p2_msgs.srv import PlanPath
     from b2p2_planning.service import PlannerPool, RequestError, TooLarge, joint_vector
 
     class PlannerNode(Node):

@@ -12,7 +12,7 @@ from .reader import BagReader
 
 
 def _stamp(ns: int) -> str:
-    t = _dt.datetime.fromtimestamp(ns / 1e9, tz=_dt.timezone.utc)
+    t = _dt.datetime.fromtimestamp(ns / 1e9, tz=_dt.UTC)
     return f"{t.strftime('%b %d %Y %H:%M:%S')}.{int(ns % 1_000_000_000) // 1_000_000:03d} ({ns / 1e9:.9f})"
 
 

@@ -7,9 +7,10 @@ The same document is stored in each MCAP file as the metadata record ``rosbag2``
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import yaml
 

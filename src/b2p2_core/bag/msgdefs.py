@@ -14,7 +14,7 @@ import json
 import os
 import re
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 SEPARATOR = "=" * 80
@@ -52,7 +52,7 @@ def _prefixes() -> list[Path]:
     return [Path(p) for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
 
 
-@lru_cache(maxsize=None)
+@cache
 def _find_file(pkg: str, name: str, ext: str, prefixes: tuple[str, ...]) -> Path | None:
     for prefix in prefixes:
         candidate = Path(prefix) / "share" / pkg / "msg" / f"{name}.{ext}"
@@ -111,7 +111,7 @@ def type_hash(pkg: str, name: str) -> str:
     return ""
 
 
-@lru_cache(maxsize=None)
+@cache
 def message_definition(type_name: str) -> MessageDefinition:
     """The ros2msg schema text of ``type_name`` with all its dependencies, and its hash."""
     pkg, name = normalise_type(type_name)

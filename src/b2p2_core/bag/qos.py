@@ -10,7 +10,8 @@ Older bags with integer enumerations are read too.
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Mapping
+from collections.abc import Iterable, Mapping
+from typing import Any
 
 import yaml
 

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import heapq
 import struct
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator, NamedTuple
+from typing import Any, NamedTuple
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
@@ -176,7 +177,8 @@ class BagReader:
                 times: list[int] = []
                 counts2: dict[int, int] = {}
 
-                def on_msg(ch: Channel, _s: Schema | None, m: Message) -> None:
+                def on_msg(ch: Channel, _s: Schema | None, m: Message,
+                           times: list[int] = times, counts2: dict[int, int] = counts2) -> None:
                     times.append(m.log_time)
                     counts2[ch.id] = counts2.get(ch.id, 0) + 1
 

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Iterable
 
 # Always-skipped topics of the ROS graph itself (rosbag2 skips them unless asked by name).
 GRAPH_TOPICS = frozenset({"/parameter_events", "/rosout"})

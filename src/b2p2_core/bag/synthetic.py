@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
+from . import qos as qos_mod
 from .msgdefs import message_definition
 from .writer import BagWriter, TopicSpec
-from . import qos as qos_mod
 
 
 @dataclass

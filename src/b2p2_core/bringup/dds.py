@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import os
 import zlib
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
-from typing import Callable, Iterable, Mapping, Sequence
 
 DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
 DOMAIN_ID_MAX = 232          # the largest domain whose DDS ports fit (RTPS port mapping)

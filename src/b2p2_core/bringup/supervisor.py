@@ -6,7 +6,8 @@ and SIGKILL for what is left, so a Ctrl-C at any moment leaves nothing behind an
 recorder close its bag. The processes run with ``PYTHONFAULTHANDLER=1``: a Python process
 that crashes (SIGSEGV...) or that is still stuck at SIGABRT writes the stack of every thread
 to its log first (written from the C signal handler: it needs no GIL nor a free main
-thread, which a process that ignores SIGINT and SIGTERM may not have). How each process ended is a `ProcessEnd`: a process that ended
+thread, which a process that ignores SIGINT and SIGTERM may not have). How each process
+ended is a `ProcessEnd`: a process that ended
 from a signal (negative return code), or that the supervisor had to SIGTERM/SIGKILL
 because it did not stop on SIGINT, is a failure.
 """
@@ -19,9 +20,9 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Collection, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Collection, Mapping, Sequence
 
 from .system import ProcessSpec
 

@@ -6,8 +6,9 @@ import datetime as _dt
 import os
 import platform
 import subprocess
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import yaml
@@ -35,10 +36,11 @@ def save_weights(path: str | os.PathLike[str], weights: np.ndarray, spec: Networ
         "name": name,
         "version": version,
         "network": {"inputs": ["ir_distance_m", "chassis_inclination_rad"], "hidden": 5,
-                    "activation": "tanh(k_hidden x)", "output": "clip(k_out x, max(-out_limit, out_min), out_limit) = theta command (rad)",
+                    "activation": "tanh(k_hidden x)",
+                    "output": "clip(k_out x, max(-out_limit, out_min), out_limit) = theta command (rad)",
                     **spec.to_mapping()},
         "weights": w,
-        "provenance": {"created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "provenance": {"created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
                        "git": _git_rev(), "python": platform.python_version(), **dict(provenance)},
     }
     p = Path(path)

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
 from ..stairs import Stair
 from .model import PlanarRobot
-from .network import NetworkPolicy, NetworkSpec
+from .network import NetworkPolicy
 from .simulator import SimConfig, SimResult, simulate
 from .stairsets import GRID_RISES, GRID_RUNS, StairBatch
 

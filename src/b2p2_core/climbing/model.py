@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..robot import Robot, load_robot
 from .. import tension
+from ..robot import Robot, load_robot
 
 FloatArray = NDArray[np.float64]
 
@@ -91,7 +91,7 @@ class PlanarRobot:
         return self.m_chassis + self.m_front + self.m_ext
 
     @classmethod
-    def from_robot(cls, robot: Robot | None = None, calibration: Calibration | None = None) -> "PlanarRobot":
+    def from_robot(cls, robot: Robot | None = None, calibration: Calibration | None = None) -> PlanarRobot:
         robot = robot or load_robot()
         cal = calibration or Calibration()
         cc = robot.chassis.cog

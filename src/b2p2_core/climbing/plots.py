@@ -5,8 +5,8 @@ matplotlib with the non-interactive Agg backend; imported lazily by the CLIs.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 

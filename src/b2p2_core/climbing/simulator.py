@@ -34,13 +34,26 @@ is unless that pose is statically unstable (then it is a tip-over).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Protocol
 
 import numpy as np
 
-from .model import (PlanarRobot, _clip, _edge_terms, axles, axles_and_cog, envelope_pieces, envelope_slope,
-                    hug_depth, ir_sensor_position, mask_to, track_slack, winning_piece)
+from .model import (
+    PlanarRobot,
+    _clip,
+    _edge_terms,
+    axles,
+    axles_and_cog,
+    envelope_pieces,
+    envelope_slope,
+    hug_depth,
+    ir_sensor_position,
+    mask_to,
+    track_slack,
+    winning_piece,
+)
 from .stairsets import StairBatch
 
 EPS_COL = 1e-6

@@ -8,8 +8,8 @@ to infinity). Padding columns sit at x = +1e9 and never touch the robot.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -35,7 +35,7 @@ class StairBatch:
         return int(self.a.shape[0])
 
     @classmethod
-    def from_stairs(cls, stairs: Sequence[Stair]) -> "StairBatch":
+    def from_stairs(cls, stairs: Sequence[Stair]) -> StairBatch:
         stairs = tuple(stairs)
         if not stairs:
             raise ValueError("need at least one stair")
@@ -66,11 +66,11 @@ class StairBatch:
             n[k] = len(s.steps)
         return cls(a=a, b=b, h=h, first_riser=first, last_nosing=last, n_steps=n, stairs=stairs)
 
-    def repeat(self, count: int) -> "StairBatch":
+    def repeat(self, count: int) -> StairBatch:
         """Each stair ``count`` times in a row (for population x stair products)."""
         return StairBatch.from_stairs([s for s in self.stairs for _ in range(count)])
 
-    def tile(self, count: int) -> "StairBatch":
+    def tile(self, count: int) -> StairBatch:
         """The whole list ``count`` times."""
         return StairBatch.from_stairs(list(self.stairs) * count)
 

@@ -19,9 +19,10 @@ import os
 import signal
 import threading
 import time
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass, field, fields
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -206,7 +207,7 @@ class Evaluator:
     _workers: _Workers | None = field(default=None, init=False, repr=False, compare=False)
 
     @contextlib.contextmanager
-    def parallel(self, workers: int | None = None, rows: int | None = None) -> Iterator["Evaluator"]:
+    def parallel(self, workers: int | None = None, rows: int | None = None) -> Iterator[Evaluator]:
         """Evaluate in ``workers`` processes inside the ``with`` block (None: :func:`default_workers`,
         in-process if the batch has fewer than MIN_ROWS_FOR_WORKERS ``rows``). The workers
         start once here and are stopped on leaving the block, at once on an exception

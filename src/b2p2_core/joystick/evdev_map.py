@@ -11,11 +11,19 @@ without ioctls takes each axis's rest at the centre, or at ``min`` for one-sided
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Iterable, Sequence
 
-from b2p2_core.joystick.events import EV_ABS, EV_KEY, JS_AXIS_MAX, JS_EVENT_AXIS, JS_EVENT_BUTTON, JS_EVENT_INIT, \
-    InputEvent, JsEvent
+from b2p2_core.joystick.events import (
+    EV_ABS,
+    EV_KEY,
+    JS_AXIS_MAX,
+    JS_EVENT_AXIS,
+    JS_EVENT_BUTTON,
+    JS_EVENT_INIT,
+    InputEvent,
+    JsEvent,
+)
 
 ABS_X, ABS_Y, ABS_Z, ABS_RX, ABS_RY, ABS_RZ, ABS_HAT0X, ABS_HAT0Y = 0x00, 0x01, 0x02, 0x03, 0x04, 0x05, 0x10, 0x11
 BTN_MISC, BTN_JOYSTICK = 0x100, 0x120

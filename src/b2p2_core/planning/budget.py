@@ -55,7 +55,7 @@ class PavingBudget:
             raise PavingTooLarge(f"{n_wheels} wheels have {n_envelopes} envelopes, more than "
                                  f"max_envelopes={self.max_envelopes}")
 
-    def start(self) -> "BudgetClock":
+    def start(self) -> BudgetClock:
         return BudgetClock(self, time.perf_counter())
 
 

@@ -34,9 +34,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import interval as ia
+from .boxes import halve
 from .budget import BudgetClock, PavingBudget
 from .envelopes import CompiledModel
-from .paving import halve
 
 Arr = NDArray[np.float64]
 IB = tuple[Arr, Arr]

@@ -37,8 +37,6 @@ import math
 from dataclasses import dataclass
 from functools import lru_cache
 
-import numpy as np
-
 
 def envelope_name(order: tuple[int, ...]) -> str:
     """'H1243' for the 0-based order (0, 1, 3, 2) (wheels are numbered from 1)."""

@@ -31,7 +31,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import connected_components, dijkstra
 
-from .paving import Paving, grid_indices
+from .paving import Paving
 
 
 @dataclass

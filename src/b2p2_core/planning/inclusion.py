@@ -176,7 +176,7 @@ class Evaluator:
         if centred is None:
             centred = self.centred
         crosses, dists = self.crosses(lo, hi)
-        n, nh = lo.shape[0], len(self.model.envelopes)
+        n = lo.shape[0]
         # exclusion: one matrix product (envelopes x constraints) @ (constraints x boxes)
         neg = np.stack([c[1] < 0.0 for c in crosses]).astype(np.float32)
         excluded = (self._excl_matrix @ neg).T > 0.5

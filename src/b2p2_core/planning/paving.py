@@ -31,7 +31,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import interval as ia
-from .budget import DEFAULT_MAX_BYTES, DEFAULT_MAX_ENVELOPES, BudgetClock, PavingBudget, PavingTooLarge
+from .boxes import halve
+from .budget import DEFAULT_MAX_BYTES, DEFAULT_MAX_ENVELOPES, BudgetClock, PavingBudget
+from .contractors import pave_envelope_contractors
 from .envelopes import CompiledModel, compile_model, envelope_count
 from .inclusion import Evaluator, classify
 from .model import VgstvConfig
@@ -69,7 +71,7 @@ class Paving:
             stats=np.array(repr(self.stats)))
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str], config: VgstvConfig, epsilon: float | None = None) -> "Paving":
+    def load(cls, path: str | os.PathLike[str], config: VgstvConfig, epsilon: float | None = None) -> Paving:
         """Read a saved paving; ValueError if its format version, its configuration key or (when
         given) its precision differ from the expected ones (exact float comparison)."""
         with np.load(path, allow_pickle=False) as z:
@@ -220,20 +222,6 @@ def _sivia(config: VgstvConfig, f_lo, f_hi, f_cuts, min_cut: int, bias, forbid_c
             bar.update(m)
             bar.set_postfix(gen=out["generations"], inner=n_inner, frontier=int(f_lo.shape[0]))
     return out
-
-
-def halve(lo, hi, k):
-    """Cut box ``i`` of (lo, hi) (rows) in two at the middle of dimension ``k[i]``.
-
-    Returns (lo, hi_first, lo_second, hi): the first halves are (lo, hi_first), the second
-    halves (lo_second, hi); the inputs are not modified.
-    """
-    rows = np.arange(lo.shape[0])
-    mid = 0.5 * (lo[rows, k] + hi[rows, k])
-    h1, l2 = hi.copy(), lo.copy()
-    h1[rows, k] = mid
-    l2[rows, k] = mid
-    return lo, h1, l2, hi
 
 
 def _bisect(plo, phi, pc, bias):
@@ -410,7 +398,6 @@ def pave_envelope(config: VgstvConfig, envelope: str, epsilon: float, *, chunk: 
     model = compile_model(config.n_wheels)
     h = model.index(envelope)
     if method == "contractors":
-        from .contractors import pave_envelope_contractors
 
         lo, hi, blo, _bhi, n = pave_envelope_contractors(model, config.base_length, h, config.lo, config.hi,
                                                          config.track_min, config.track_max, epsilon)
@@ -500,7 +487,6 @@ def pave_contractors(config: VgstvConfig, epsilon: float, *, mirror: bool | None
     edges from :func:`box_adjacency` (boxes are not dyadic cells; overlapping boxes are joined).
     ``mirror``: envelopes whose mirror image was paved are mirrored (symmetric angle domains).
     ``budget`` (default: ``max_boxes`` only) bounds the boxes processed over all envelopes and the time."""
-    from .contractors import pave_envelope_contractors
 
     ia.assert_round_to_nearest()
     t0 = time.perf_counter()
@@ -536,7 +522,7 @@ def pave_contractors(config: VgstvConfig, epsilon: float, *, mirror: bool | None
     bd_lo = np.concatenate([r[2] for r in res.values()])
     bd_hi = np.concatenate([r[3] for r in res.values()])
     ev = Evaluator(model, config.base_length)
-    poss_parts, prom_lo, prom_hi = [], [], []
+    poss_parts = []
     chunk = 1 << 13
     for s in range(0, in_lo.shape[0], chunk):
         e = ev.evaluate(in_lo[s:s + chunk], in_hi[s:s + chunk])

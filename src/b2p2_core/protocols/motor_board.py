@@ -35,8 +35,9 @@ from __future__ import annotations
 import math
 import re
 import time
+from collections.abc import Callable, Generator
 from dataclasses import dataclass
-from typing import Callable, Generator, Protocol, TypeVar
+from typing import Protocol, TypeVar
 
 T = TypeVar("T")
 
@@ -184,7 +185,7 @@ class ShortStatus:
     faults: int
 
     @staticmethod
-    def from_reply(r: Reply) -> "ShortStatus":
+    def from_reply(r: Reply) -> ShortStatus:
         if len(r.fields) != 3:
             raise ProtocolError(f"+{r.keyword}: need 3 fields")
         try:
@@ -206,7 +207,7 @@ class FullStatus:
     faults: int
 
     @staticmethod
-    def from_reply(r: Reply) -> "FullStatus":
+    def from_reply(r: Reply) -> FullStatus:
         if r.keyword != "STA" or len(r.fields) != 7:
             raise ProtocolError("+STA: need 7 fields")
         f = r.fields

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import os
 import select
-from typing import Callable, Collection, Sequence
+from collections.abc import Callable, Collection, Sequence
 
 from b2p2_core.protocols.motor_board import Steps
 from b2p2_core.protocols.motor_link import JointCommand, MotorChannel

@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from b2p2_core.protocols import motor_board as mb
 from b2p2_core.protocols.motor_board import Steps, run_steps

@@ -87,7 +87,7 @@ class SensorFrame:
     flags: int = 0
     version: int = PROTOCOL_VERSION
 
-    def with_(self, **changes: object) -> "SensorFrame":
+    def with_(self, **changes: object) -> SensorFrame:
         """A copy with some fields changed (``dataclasses.replace``)."""
         return replace(self, **changes)  # type: ignore[arg-type]
 

@@ -9,8 +9,9 @@ the front part; gamma nose-up positive (thesis chapter 5).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from b2p2_core.protocols import sensor_board as sb
 from b2p2_core.sensors.inclinometer import DualAxisInclinometer, SingleAxisInclinometer, front_roll
@@ -68,7 +69,7 @@ class SensorBoardConverter:
         self._ir: tuple[list[SensorReading], list[SensorReading], FusedRange] | None = None  # last IR readings
 
     @staticmethod
-    def from_config(cfg: Mapping[str, Any]) -> "SensorBoardConverter":
+    def from_config(cfg: Mapping[str, Any]) -> SensorBoardConverter:
         """``cfg``: front_models[4], lateral_models[2], calibration {front_0: {...}, ...,
         chassis_inclinometer: {...}, front_inclinometer: {...}}, filter_window, outlier_threshold."""
         cal = dict(cfg.get("calibration") or {})

@@ -23,8 +23,9 @@ Readings beyond |s| > 1 (noise near +-90 deg) are clipped and flagged.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 DEFAULT_OFFSET = 1024.0
 DEFAULT_SENSITIVITY = 819.0   # counts per g
@@ -64,7 +65,7 @@ class DualAxisInclinometer:
             raise ValueError("inclinometer: singular cross-axis matrix")
 
     @staticmethod
-    def from_dict(cfg: Mapping[str, Any]) -> "DualAxisInclinometer":
+    def from_dict(cfg: Mapping[str, Any]) -> DualAxisInclinometer:
         cfg = dict(cfg)
         off = cfg.pop("offset", [DEFAULT_OFFSET, DEFAULT_OFFSET])
         sen = cfg.pop("sensitivity", [DEFAULT_SENSITIVITY, DEFAULT_SENSITIVITY])
@@ -119,7 +120,7 @@ class SingleAxisInclinometer:
     noise_counts: float = 1.5
 
     @staticmethod
-    def from_dict(cfg: Mapping[str, Any]) -> "SingleAxisInclinometer":
+    def from_dict(cfg: Mapping[str, Any]) -> SingleAxisInclinometer:
         cfg = dict(cfg)
         ax = AxisCalibration(float(cfg.pop("offset", DEFAULT_OFFSET)), float(cfg.pop("sensitivity", DEFAULT_SENSITIVITY)))
         noise = float(cfg.pop("noise_counts", 1.5))

@@ -21,8 +21,9 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 # (distance cm, voltage V); first point = peak of the curve. chosen: approximate readings
 # of the datasheet typical curves (white reflector).
@@ -76,7 +77,7 @@ class SharpCurve:
 
     # -- construction ---------------------------------------------------------------
     @staticmethod
-    def from_datasheet(model: str, **overrides: Any) -> "SharpCurve":
+    def from_datasheet(model: str, **overrides: Any) -> SharpCurve:
         if model not in _DATASHEET_POINTS:
             raise KeyError(f"unknown SHARP model {model!r}; known: {sorted(_DATASHEET_POINTS)}")
         pts = _DATASHEET_POINTS[model]
@@ -87,7 +88,7 @@ class SharpCurve:
         return SharpCurve(**kw)
 
     @staticmethod
-    def from_dict(cfg: Mapping[str, Any]) -> "SharpCurve":
+    def from_dict(cfg: Mapping[str, Any]) -> SharpCurve:
         """From YAML: ``{model: GP2D12}`` (datasheet curve) plus any field override;
         ``points: [[d_m, v], ...]`` replaces the curve (then min/max_range default to its ends)."""
         cfg = dict(cfg)

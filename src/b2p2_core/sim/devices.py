@@ -24,9 +24,10 @@ import select
 import struct
 import termios
 import tty
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Mapping
+from typing import TYPE_CHECKING
 
 import yaml
 
@@ -110,7 +111,7 @@ class DeviceStats:
 class SimDevices:
     """Sensor board + motor boards of one simulation (call :meth:`poll` every sim step)."""
 
-    def __init__(self, sim: "Simulation", sensors: "SimSensors", run_dir: str | os.PathLike[str] | None = None,
+    def __init__(self, sim: Simulation, sensors: SimSensors, run_dir: str | os.PathLike[str] | None = None,
                  motor_boards: bool = True, sensor_board: bool = True, frame_period: float = 1.0 / sb.FRAME_RATE_HZ,
                  counts_per_unit: Mapping[str, float] | None = None) -> None:
         self.sim = sim

@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-
 import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
@@ -107,7 +106,8 @@ class Simulation:
             self.link_index[info[12].decode()] = j
         self.elements = list(self.model.elements)
         self._frames = self.model.frames()
-        self._pulleys = {s: [self.joint_index[e.joint] for e in self.elements if e.side == s and e.kind == "pulley"] for s in SIDES}
+        self._pulleys = {s: [self.joint_index[e.joint] for e in self.elements if e.side == s and e.kind == "pulley"]
+                         for s in SIDES}
         self._slabs = {s: [self.joint_index[e.joint] for e in self.elements if e.side == s and e.kind == "slab"] for s in SIDES}
         self._all_slabs = self._slabs["left"] + self._slabs["right"]
         self.j_front = self.joint_index[r.front.name]
@@ -291,7 +291,8 @@ class Simulation:
         # Skid steering: box friction resists the lateral sliding of a turn too much, so the
         # lateral friction drops while a turn is asked (belt speeds differ) and is high otherwise.
         dv = abs(self.belt_speed["left"] - self.belt_speed["right"])
-        scale = p.track_lateral_scale + (p.track_lateral_scale_straight - p.track_lateral_scale) * math.exp(-dv / p.track_lateral_blend)
+        straight = math.exp(-dv / p.track_lateral_blend)
+        scale = p.track_lateral_scale + (p.track_lateral_scale_straight - p.track_lateral_scale) * straight
         if abs(scale - self._lateral_scale) > 0.01 or (scale != self._lateral_scale and dv == 0.0):
             self._lateral_scale = scale
             for j in self._element_links:
@@ -377,7 +378,8 @@ class Simulation:
             if joint is None:
                 raise KeyError(f"unknown link {link!r}")
             pos, orn = self.link_pose(joint.parent)
-            pos, orn = c.multiplyTransforms(pos.tolist(), orn.tolist(), list(joint.xyz), c.getQuaternionFromEuler(list(joint.rpy)))
+            pos, orn = c.multiplyTransforms(pos.tolist(), orn.tolist(), list(joint.xyz),
+                                            c.getQuaternionFromEuler(list(joint.rpy)))
             return np.array(pos), np.array(orn)
         j = self.link_index[link]
         if j == -1:
@@ -400,7 +402,7 @@ class Simulation:
         except Exception:  # noqa: BLE001 - already gone
             pass
 
-    def __enter__(self) -> "Simulation":
+    def __enter__(self) -> Simulation:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -55,7 +55,7 @@ class GroundTruth:
 class GroundTruthEstimator:
     """Keeps the history ground truth needs (CoG acceleration, latches, path length)."""
 
-    def __init__(self, sim: "Simulation") -> None:
+    def __init__(self, sim: Simulation) -> None:
         self.sim = sim
         c = sim.client
         self.links = [-1] + list(range(c.getNumJoints(sim.body)))
@@ -121,7 +121,7 @@ class GroundTruthEstimator:
         zmp = np.array([cog[0], cog[1], z_s])
         h = self._cog_hist
         if len(h) >= 3:
-            (t0, a), (t1, b_), (t2, cc) = h[-3], h[-2], h[-1]
+            (t0, a), (_, b_), (t2, cc) = h[-3], h[-2], h[-1]
             dt = 0.5 * (t2 - t0)
             if dt > 0:
                 acc = (cc - 2 * b_ + a) / (dt * dt)

@@ -166,7 +166,8 @@ def sim_model(robot: Robot, params: SimParams, description: UrdfModel | None = N
     base, front, ext = (d.link(n) for n in SOLIDS)
     fj, ej = d.joint(robot.front.name), d.joint(robot.elongation.name)
     if (fj.parent, fj.child, ej.parent, ej.child) != ("base_link", "front_link", "front_link", "extension_link"):
-        raise ValueError("description URDF: front_joint must join base_link -> front_link, elongation_joint front_link -> extension_link")
+        raise ValueError("description URDF: front_joint must join base_link -> front_link, "
+                         "elongation_joint front_link -> extension_link")
     l1 = fj.xyz[0]
     els: list[Element] = []
     moved: dict[str, set[str]] = {n: set() for n in SOLIDS}
@@ -201,7 +202,8 @@ def sim_model(robot: Robot, params: SimParams, description: UrdfModel | None = N
             new_joints[link] = Joint(f"{side}_pulley_{n}_joint", "continuous", parent, link, g.xyz, (0.0, 0.0, 0.0),
                                      (0.0, 1.0, 0.0), pulley_limit)
             mine[f"pulley_{n}"] = Element(f"{side}_pulley_{n}_joint", link, parent, "pulley", side, g.xyz, m_e)
-        for parent, name, length in (("base_link", "chassis", l1), ("front_link", "front", l2), ("extension_link", "extension", l2)):
+        for parent, name, length in (("base_link", "chassis", l1), ("front_link", "front", l2),
+                                     ("extension_link", "extension", l2)):
             link = f"{side}_belt_{name}_link"
             size = (length, tw, 2 * rad)
             box = Geometry(f"{side}_belt_{name}", "box", (length / 2, 0.0, 0.0), size=size, material="rubber")

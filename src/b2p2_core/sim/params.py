@@ -13,10 +13,11 @@ the calibration has one home, shared with the quasi-static stair simulator) or a
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-import math
-from typing import TYPE_CHECKING, Any, Mapping
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
@@ -39,7 +40,7 @@ class MassModel:
     note: str = ""
     from_robot: bool = False
 
-    def offset(self, robot: "Robot") -> tuple[float, float, float]:
+    def offset(self, robot: Robot) -> tuple[float, float, float]:
         """The S1 CoG offset this model applies to ``robot`` (m, base_link axes)."""
         return tuple(robot.chassis_cog_calibration) if self.from_robot else self.chassis_cog_offset  # type: ignore[return-value]
 
@@ -67,7 +68,7 @@ class SimParams:
     mass_model: MassModel = field(default_factory=MassModel)
     mass_models: Mapping[str, MassModel] = field(default_factory=dict)
 
-    def with_mass_model(self, name: str) -> "SimParams":
+    def with_mass_model(self, name: str) -> SimParams:
         """The same parameters with another named mass model."""
         if name not in self.mass_models:
             raise ValueError(f"unknown mass model {name!r}; known: {sorted(self.mass_models)}")

@@ -99,7 +99,7 @@ class ScriptedClimber:
         return ClimbCommand(self.speed - dv, self.speed + dv, theta, l_cmd, self.phase)
 
 
-def run_climb(sim: "object", speed: float = 0.2, timeout: float = 200.0, control_period: float = 0.05,
+def run_climb(sim: object, speed: float = 0.2, timeout: float = 200.0, control_period: float = 0.05,
               beyond_last_nosing: float = 0.5, **kw: float) -> dict[str, float]:
     """Drive a :class:`~b2p2_core.sim.engine.Simulation` over its world with the script.
 

@@ -18,8 +18,9 @@ from __future__ import annotations
 
 import math
 import random
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Sequence
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -66,7 +67,7 @@ class SensorSnapshot:
 class SimSensors:
     """Samples the sensors of a :class:`~b2p2_core.sim.engine.Simulation`."""
 
-    def __init__(self, sim: "Simulation", config: SensorConfig | None = None) -> None:
+    def __init__(self, sim: Simulation, config: SensorConfig | None = None) -> None:
         self.sim = sim
         self.cfg = config or SensorConfig()
         self.front_curves = [SharpCurve.from_datasheet(m) for m in self.cfg.front_models]

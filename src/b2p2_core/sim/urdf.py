@@ -100,7 +100,7 @@ class UrdfModel:
                 return j
         raise KeyError(f"no joint {name!r} in URDF {self.name!r}")
 
-    def with_link(self, link: Link) -> "UrdfModel":
+    def with_link(self, link: Link) -> UrdfModel:
         """The same model with ``link`` replacing the link of that name."""
         self.link(link.name)
         return replace(self, links=tuple(link if lk.name == link.name else lk for lk in self.links))
@@ -246,7 +246,8 @@ def to_urdf(model: UrdfModel) -> str:
             i = lk.inertial
             ixx, ixy, ixz, iyy, iyz, izz = i.inertia
             parts.append(f'<inertial><origin xyz="{_v(i.cog)}"/><mass value="{_f(i.mass)}"/>'
-                         f'<inertia ixx="{_f(ixx)}" ixy="{_f(ixy)}" ixz="{_f(ixz)}" iyy="{_f(iyy)}" iyz="{_f(iyz)}" izz="{_f(izz)}"/></inertial>')
+                         f'<inertia ixx="{_f(ixx)}" ixy="{_f(ixy)}" ixz="{_f(ixz)}" '
+                         f'iyy="{_f(iyy)}" iyz="{_f(iyz)}" izz="{_f(izz)}"/></inertial>')
         parts += [_geom_xml("visual", g) for g in lk.visuals]
         parts += [_geom_xml("collision", g) for g in lk.collisions]
         parts.append("</link>\n")

@@ -21,9 +21,10 @@ radius, 0.15 m, is chosen (a sheet-metal half cylinder a little higher than the 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import yaml

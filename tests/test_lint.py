@@ -1,0 +1,74 @@
+"""The lint gate: ruff (configured in ruff.toml) finds nothing, and the core library has no import cycle."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CORE = ROOT / "src" / "b2p2_core"
+
+
+def test_ruff_finds_nothing() -> None:
+    run = subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", "--output-format", "concise", "."],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, f"ruff check (fix with ./b2p2 lint --fix or by hand):\n{run.stdout}{run.stderr}"
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(CORE.parent).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _runtime_nodes(tree: ast.AST):
+    """Every node of ``tree`` but those under ``if TYPE_CHECKING:`` (never imported at run time)."""
+    for child in ast.iter_child_nodes(tree):
+        if isinstance(child, ast.If) and isinstance(child.test, ast.Name) and child.test.id == "TYPE_CHECKING":
+            yield from (n for other in child.orelse for n in [other, *_runtime_nodes(other)])
+            continue
+        yield child
+        yield from _runtime_nodes(child)
+
+
+def _imports(path: Path, name: str, modules: set[str]) -> set[str]:
+    """b2p2_core modules that ``path`` imports at run time, at module level or in a function."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found: set[str] = set()
+    for node in _runtime_nodes(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                up = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(up + ([base] if base else []))
+            for a in node.names:  # `from pkg import mod` depends on pkg.mod, `from mod import f` on mod
+                found.add(f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base)
+    # a module's own packages are initialised before it anyway: not a dependency of its own
+    return {m for m in found if m in modules and m != name and not name.startswith(m + ".")}
+
+
+def test_core_library_has_no_import_cycle() -> None:
+    files = {_module_name(p): p for p in CORE.rglob("*.py")}
+    modules = set(files)
+    graph = {name: _imports(path, name, modules) for name, path in files.items()}
+    state: dict[str, int] = {}  # 1 on the current path, 2 done
+    path: list[str] = []
+
+    def visit(m: str) -> list[str] | None:
+        state[m] = 1
+        path.append(m)
+        for n in sorted(graph[m]):
+            if state.get(n) == 1:
+                return path[path.index(n):] + [n]
+            if n not in state and (cycle := visit(n)):
+                return cycle
+        path.pop()
+        state[m] = 2
+        return None
+
+    for m in sorted(graph):
+        if m not in state and (cycle := visit(m)):
+            raise AssertionError("import cycle: " + " -> ".join(cycle))
