@@ -26,10 +26,12 @@ def _runtime_nodes(tree: ast.AST):
     """Every node of ``tree`` but those under ``if TYPE_CHECKING:`` (never imported at run time)."""
     for child in ast.iter_child_nodes(tree):
         if isinstance(child, ast.If) and isinstance(child.test, ast.Name) and child.test.id == "TYPE_CHECKING":
-            yield from (n for other in child.orelse for n in [other, *_runtime_nodes(other)])
-            continue
-        yield child
-        yield from _runtime_nodes(child)
+            branches = child.orelse
+        else:
+            branches = [child]
+        for node in branches:
+            yield node
+            yield from _runtime_nodes(node)
 
 
 def _imports(path: Path, name: str, modules: set[str]) -> set[str]:
@@ -41,9 +43,9 @@ def _imports(path: Path, name: str, modules: set[str]) -> set[str]:
             found.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
-            if node.level:
-                up = package.split(".")[: len(package.split(".")) - node.level + 1]
-                base = ".".join(up + ([base] if base else []))
+            if node.level:  # relative: from the package, one level up per dot after the first
+                parent = package.rsplit(".", node.level - 1)[0]
+                base = f"{parent}.{base}" if base else parent
             for a in node.names:  # `from pkg import mod` depends on pkg.mod, `from mod import f` on mod
                 found.add(f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base)
     # a module's own packages are initialised before it anyway: not a dependency of its own
