@@ -59,3 +59,17 @@ def test_every_executable_is_where_ros2_run_looks_and_answers_help():
         else:
             assert os.access(path, os.X_OK)
     assert not failures, "\n\n".join(failures)
+
+
+@pytest.mark.parametrize("pkg", ["b2p2_control", "b2p2_sim", "b2p2_planning"])
+def test_a_node_process_loads_numpy_with_one_blas_thread(pkg):
+    """OpenBLAS starts one spinning thread per core unless told otherwise; a node's package
+    tells it (before rclpy's messages load numpy), and a value the user set is kept."""
+    probe = (f"import os, {pkg}, numpy; numpy.ones((8, 8)) @ numpy.ones((8, 8)); "
+             "print(os.environ['OPENBLAS_NUM_THREADS'], len(os.listdir('/proc/self/task')))")
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    out = subprocess.run(["python3", "-c", probe], capture_output=True, text=True, env=env, timeout=60, check=True)
+    assert out.stdout.split() == ["1", "1"], out.stdout + out.stderr
+    kept = subprocess.run(["python3", "-c", probe], capture_output=True, text=True, timeout=60, check=True,
+                          env={**env, "OPENBLAS_NUM_THREADS": "2"})
+    assert kept.stdout.split()[0] == "2", kept.stdout + kept.stderr
