@@ -85,3 +85,52 @@ def test_take_all_gives_every_message_in_order_and_the_owner_remaps():
             owner.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)
+
+
+def test_polled_sim_clock_sets_the_node_clock_from_taken_clock_messages_only():
+    """With use_sim_time the node's clock follows /clock as taken by update(), and the
+    executor no longer gets a callback per /clock message; without it nothing changes."""
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rclpy.time_source import TimeSource
+    from rosgraph_msgs.msg import Clock
+
+    from b2p2_control.polled_clock import PolledSimClock
+    from b2p2_control.polled_inputs import PolledInputs
+
+    def time_source_subs(n) -> int:
+        return sum(isinstance(getattr(s.callback, "__self__", None), TimeSource) for s in n.subscriptions)
+
+    with spinning_node("polled_clock_test") as (node, spin):
+        sim = rclpy.create_node("polled_clock_sim", context=node.context,
+                                parameter_overrides=[Parameter("use_sim_time", value=True)])
+        inputs = PolledInputs(sim)
+        try:
+            assert time_source_subs(sim) == 1                  # rclpy's own /clock subscription
+            clock = PolledSimClock(sim, inputs)
+            assert clock.active and time_source_subs(sim) == 0
+            assert sim.get_clock().ros_time_is_active
+            pub = node.create_publisher(Clock, "/clock", 10)
+            wait_for(lambda: pub.get_subscription_count() > 0, 10.0, spin, "the polled /clock matched")
+            for sec in (5, 7):
+                msg = Clock()
+                msg.clock.sec = sec
+                pub.publish(msg)
+                spin(0.0)
+                assert sim.get_clock().now().nanoseconds < sec * 10**9  # not before it is taken
+                wait_for(clock.update, 10.0, spin, f"/clock {sec} taken")
+                assert sim.get_clock().now().nanoseconds == sec * 10**9
+            assert clock.updates == 2 and not clock.update()  # each message applied once
+
+            wall = rclpy.create_node("polled_clock_wall", context=node.context)
+            wall_inputs = PolledInputs(wall)
+            try:
+                idle = PolledSimClock(wall, wall_inputs)
+                assert not idle.active and not idle.update()
+                assert not wall.get_clock().ros_time_is_active
+            finally:
+                wall_inputs.destroy()
+                wall.destroy_node()
+        finally:
+            inputs.destroy()
+            sim.destroy_node()
