@@ -10,8 +10,7 @@ info (see b2p2_core.bag.sequence). A take loop (b2p2_control.bag_ros.TakeLoop) w
 all the subscriptions at once, at most once per BATCH_PERIOD_S, and drains each ready one;
 writing runs on its own thread behind a queue (one item per wake-up), so the taking thread
 only takes. With use_sim_time a message's log time is the ROS clock when it was taken (at
-most one batch period after its reception), a clock the take loop sets from /clock at each
-wake-up (b2p2_control.polled_clock); on wall time, its reception time from the rmw.
+most one batch period after its reception); on wall time, its reception time from the rmw.
 
 Topics / services (relative names): recorder/status (b2p2_msgs/RecorderStatus),
 recorder/pause, recorder/resume, recorder/split (std_srvs/Trigger).
@@ -97,14 +96,10 @@ def main(argv: list[str] | None = None) -> int:
 
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-    from rclpy.clock import Clock as RosClock
-    from rclpy.clock import ClockType
+    from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
     from rclpy.parameter import Parameter
-    from rclpy.serialization import deserialize_message
     from rclpy.signals import SignalHandlerOptions
-    from rclpy.time_source import CLOCK_TOPIC
-    from rosgraph_msgs.msg import Clock
     from std_srvs.srv import Trigger
 
     from b2p2_control.bag_ros import (
@@ -115,7 +110,6 @@ def main(argv: list[str] | None = None) -> int:
         spin_until_stopped,
         stop_on_signals,
     )
-    from b2p2_control.polled_clock import CLOCK_QOS, PolledSimClock
     from b2p2_control.polled_inputs import never_called
     from b2p2_core.bag import qos as qos_mod
     from b2p2_core.bag.selection import TopicSelection
@@ -173,13 +167,6 @@ def main(argv: list[str] | None = None) -> int:
             batch = []
 
     takes = TakeLoop(node.context, drain_max=DRAIN_MAX, batch_period_s=BATCH_PERIOD_S, on_batch=queue_batch)
-    if sim_time:
-        # the take loop takes /clock first at each wake-up and sets the node's clock from it
-        # (b2p2_control.polled_clock): log times without an executor wake-up per /clock message
-        sim_clock = PolledSimClock(node)
-        clock_sub = sink.create_subscription(Clock, node.resolve_topic_name(CLOCK_TOPIC), never_called, CLOCK_QOS,
-                                             raw=True)
-        takes.add(clock_sub, lambda data, _info: sim_clock.set(deserialize_message(data, Clock)))
 
     # -- writer thread -------------------------------------------------------------------------
     errors = {"count": 0, "reported": 0}  # write errors (a full disk fails every message)
@@ -386,7 +373,7 @@ def main(argv: list[str] | None = None) -> int:
     node.create_service(Trigger, "recorder/resume", on_resume)
     node.create_service(Trigger, "recorder/split", on_split)
     # steady clock: with use_sim_time, discovery and status must not wait for /clock
-    steady = RosClock(clock_type=ClockType.STEADY_TIME)
+    steady = Clock(clock_type=ClockType.STEADY_TIME)
     node.create_timer(float(discovery_interval), discover, clock=steady)
     node.create_timer(1.0 / float(status_rate), publish_status, clock=steady)
 

@@ -36,7 +36,6 @@ from sensor_msgs.msg import Imu, JointState, Range
 
 from b2p2_control.control_clock import ControlClock, create_periodic
 from b2p2_control.drivers_common import declare, diag_status, run_node
-from b2p2_control.polled_clock import PolledSimClock
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_control.precise_loop import try_realtime
 from b2p2_core.protocols import sensor_board as sb
@@ -130,9 +129,6 @@ class SensorBoardDriver(Node):
         # read at each frame (the elongation places the nose): the newest, decoded when needed
         self.polled = PolledInputs(self)
         self.joint_states = self.polled.topic(JointState, "joint_states", 10, time.monotonic)
-        # simulated time: /clock taken by the reader thread at each frame (else at each read
-        # timeout), no executor wake-up per /clock message (b2p2_control.polled_clock)
-        self.sim_clock = PolledSimClock(self, self.polled)
 
         self.rt_priority = p("realtime_priority", 15, "SCHED_FIFO priority of the reader thread, 0 = do not ask "
                              "(falls back to the normal policy if refused)", 0, 99, read_only=True)
@@ -172,7 +168,6 @@ class SensorBoardDriver(Node):
                                                   f"retrying every {self.reconnect_period:.2f} s")
                         self.warned_missing = True
                     self._stop.wait(min(0.05, self.reconnect_period))
-                    self.sim_clock.update()  # simulated time goes on without the board
                     continue
                 with self.lock:
                     self.decoder.reset()
@@ -188,7 +183,6 @@ class SensorBoardDriver(Node):
                 self.get_logger().warning(f"sensor board: lost {self.port}: {self.link.last_error}")
                 continue
             if not data:
-                self.sim_clock.update()
                 continue
             with self.lock:
                 frames = self.decoder.feed(data)
@@ -256,7 +250,6 @@ class SensorBoardDriver(Node):
         return m
 
     def _publish_frame(self, f: sb.SensorFrame) -> None:
-        self.sim_clock.update()  # the newest /clock: the simulator sends it with the frame
         now = self.clock.now()
         self.frame_times.append(now)
         self.last_frame = now
