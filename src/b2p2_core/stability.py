@@ -23,6 +23,8 @@ Everything is expressed in the REP 103 world frame W of :mod:`b2p2_core.kinemati
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -145,11 +147,13 @@ def support_polygon(contacts: ArrayLike) -> FloatArray:
     return convex_hull_2d(c.reshape(-1, c.shape[-1])[:, :2])
 
 
-def _segment_distance(p: FloatArray, a: FloatArray, b: FloatArray) -> float:
-    ab = b - a
-    den = float(ab @ ab)
-    t = 0.0 if den == 0.0 else float(np.clip((p - a) @ ab / den, 0.0, 1.0))
-    return float(np.linalg.norm(p - (a + t * ab)))
+def _segment_distance(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
+    """Distance of (px, py) to the segment a-b, m (plain floats: called per hull edge at 50 Hz)."""
+    ex, ey = bx - ax, by - ay
+    den = ex * ex + ey * ey
+    t = 0.0 if den == 0.0 else min(max(((px - ax) * ex + (py - ay) * ey) / den, 0.0), 1.0)
+    dx, dy = px - (ax + t * ex), py - (ay + t * ey)
+    return math.sqrt(dx * dx + dy * dy)
 
 
 def stability_margin(point: ArrayLike, polygon: ArrayLike) -> float:
@@ -158,23 +162,20 @@ def stability_margin(point: ArrayLike, polygon: ArrayLike) -> float:
     A degenerate polygon (a point or a segment) has no inside: the result is minus the
     distance to it (0 on it). An empty polygon gives −inf.
     """
-    p = np.asarray(point, dtype=float)[:2]
-    poly = np.asarray(polygon, dtype=float).reshape(-1, 2)
-    if len(poly) == 0:
+    px, py = (float(v) for v in np.asarray(point, dtype=float)[:2])
+    poly = [(float(x), float(y)) for x, y in np.asarray(polygon, dtype=float).reshape(-1, 2)]
+    if not poly:
         return float("-inf")
     if len(poly) == 1:
-        return -float(np.linalg.norm(p - poly[0]))
+        return -math.hypot(px - poly[0][0], py - poly[0][1])
     if len(poly) == 2:
-        return -_segment_distance(p, poly[0], poly[1])
-    dists = []
+        return -_segment_distance(px, py, *poly[0], *poly[1])
+    d = math.inf
     inside = True
-    for i in range(len(poly)):
-        a, b = poly[i], poly[(i + 1) % len(poly)]
-        e = b - a
-        if e[0] * (p[1] - a[1]) - e[1] * (p[0] - a[0]) < 0.0:
+    for (ax, ay), (bx, by) in zip(poly, poly[1:] + poly[:1]):
+        if (bx - ax) * (py - ay) - (by - ay) * (px - ax) < 0.0:
             inside = False
-        dists.append(_segment_distance(p, a, b))
-    d = min(dists)
+        d = min(d, _segment_distance(px, py, ax, ay, bx, by))
     return d if inside else -d
 
 
