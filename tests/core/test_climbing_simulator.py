@@ -48,7 +48,7 @@ def test_pressing_the_front_part_down_on_a_high_step_tips_the_robot_over():
     assert safe.aborted[0] and not safe.tipped[0] and not safe.success[0]
 
 
-# Two networks trained on 2026-12-14 that the simulator declared tipped over before the rock-back:
+# Two trained networks that the simulator declared tipped over before it modelled the rock-back:
 # balanced on one nosing, the CoG 0.3-2.3 cm behind it, the rear pulley 3-13 mm above the stair
 # behind, at 41.7 and 62 deg of pitch (the settling's small rotations stalled short of that contact).
 _TIPPED_AT_45 = [0.9810369074847564, 0.8688840315829862, -0.11710354384345234, 0.3855580254474457,

@@ -67,7 +67,7 @@ def test_numpy_sin_cos_error_is_far_below_the_margin() -> None:
 
 
 def test_codac_breaks_round_to_nearest_in_its_process() -> None:
-    """Why the benchmark runs codac in a subprocess (field notes)."""
+    """Why the benchmark runs codac in a subprocess."""
     import importlib.util
 
     if importlib.util.find_spec("codac") is None:  # never import it here: it would switch this process

@@ -57,7 +57,7 @@ class Calibration:
     relaxed_slack: float = 0.01
     #: Deepest a nosing may press into the slack belly span (axles 1-2), m (thesis §3.1.2.1:
     #: in relaxed mode "the chassis hugs the obstacle ... and lowers the CoG"); 0: a rigid
-    #: belly (the model before 2026-12-14). See :func:`hug_depth`.
+    #: belly (the earlier model of this project). See :func:`hug_depth`.
     hug_max_depth: float = 0.04
     #: Length over which that depth tapers to 0 toward each pulley of the span, m.
     hug_taper: float = 0.10

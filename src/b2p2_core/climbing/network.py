@@ -36,14 +36,14 @@ class NetworkSpec:
     d_scale: float = 0.40  # m
     beta_scale: float = 0.5  # rad
     out_limit: float = float(np.pi / 2)
-    #: rad, the output's lower saturation (deviation, since 2026-12-14; the thesis: -out_limit).
+    #: rad, the output's lower saturation (a deviation from the thesis, whose floor is -out_limit).
     #: 0 = the front part is never commanded below the chassis line: bent under it, it levers
-    #: the chassis up about the rear pulley and moves the CoG back (a flip; field notes, and
-    #: the hand policy's max(., 0)). The bias-free network can then hold theta = 0 exactly
+    #: the chassis up about the rear pulley and moves the CoG back (a flip; so does the hand
+    #: policy, max(., 0)). The bias-free network can then hold theta = 0 exactly
     #: over a whole region of inputs (any negative sum), which lowering the front part
     #: flat for the mass transfer over a 0.25 m nosing needs.
     out_min: float = 0.0
-    #: rad, the beta input's floor (deviation, since 2026-12-14; the thesis: none). Nose-down
+    #: rad, the beta input's floor (a deviation from the thesis, which has none). Nose-down
     #: pitch happens only past the last nosing (the top landing) or going down, which the
     #: training never shows the network; it is fed as level. Without it the shipped network
     #: answered the nose-down dip of pybullet's last step by raising the front part (+5 deg
@@ -88,7 +88,7 @@ class NetworkPolicy:
 
 
 def hand_policy(distance: np.ndarray, beta: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """The hand-written sanity policy (cf. the field notes' scripted climb).
+    """The hand-written sanity policy (the scripted climb of b2p2_core.sim.scripts, as a policy).
 
     Raise the front to 40 deg when a step is within 0.70 m and the chassis is level;
     once the chassis pitches nose-up beyond 5 deg (the front hooked the nosing), bring

@@ -24,7 +24,7 @@ W turns left of U):
   applies K from 5 wheels on and keeps the crossing envelopes (H1423, ...) for 4 wheels, so
   the default is off.
 
-Rotation invariance (field notes): every wheel-to-wheel vector is a signed sum of links,
+Rotation invariance: every wheel-to-wheel vector is a signed sum of links,
 V_ij = sum_k c_k ℓ_k u(Φ_k), so cross(V, W) = sum_{a<b} (c_a d_b - c_b d_a) ℓ_a ℓ_b sin(Φ_b - Φ_a)
 and |V|^2 = sum c_a^2 ℓ_a^2 + 2 sum_{a<b} c_a c_b ℓ_a ℓ_b cos(Φ_b - Φ_a), where
 Φ_b - Φ_a = q_{2a+1} + ... + q_{2b-1} only involves the joints between the two links.

@@ -7,7 +7,7 @@ cell of the root domain and ``epsilon`` is a relative width: boxes whose largest
 width is <= epsilon are not cut again (undetermined ones become *boundary* boxes).
 
 Adjacency. Two closed boxes are adjacent when they share a (2n-1)-dimensional face patch:
-positive overlap in all dimensions but one, contact in that one (field notes: inner boxes
+positive overlap in all dimensions but one, contact in that one (inner boxes
 fragment, so face contact must count). Angle dimensions that span a full turn wrap around.
 Measured here, maintaining neighbour lists during bisection cost 3-5x the evaluation itself
 (the frontier of undetermined boxes carries most of the edges), so the graph is built once

@@ -1,6 +1,6 @@
 """Scripted command sequences for the simulator's sanity gates (no ROS, no learning).
 
-:class:`ScriptedClimber` is the hand-written stair/curb policy of the field notes adapted
+:class:`ScriptedClimber` is a hand-written stair/curb policy adapted
 to the track-tension constraint (l follows the tensioned law f(θ) of 3.2, so at θ = 0
 l = 0.10 m, not 0.20 m):
 
