@@ -2,11 +2,12 @@
 
 Findings behind the grid / random-stair figures (see b2p2_control/doc/stair_climbing.md,
 "Limits"): with a rigid belly (``hug_max_depth = 0``) and the default CoG calibration (the
-robot YAML's model_calibration, chassis CoG +0.10 / -0.03 m), no theta(d, beta) posture
-policy of a broad family gets over a 0.22 m riser from a flat (it rears up with the rear
-pulley driving along the floor until the safety margin, the CoG staying just behind the nosing), while 0.215 m is crossed; moving the
-chassis CoG further forward raises the limit. The slack belly of relaxed mode (the nosing
-pressed into the belly span, thesis §3.1.2.1) is what gets the same family over 0.25 m.
+robot YAML's model_calibration, chassis CoG +0.10 / -0.03 m), no theta(d, beta) posture policy
+of a broad family gets over a 0.22 m riser from a flat (it rears up with the rear pulley
+driving along the floor until the safety margin, the CoG staying just behind the nosing), while
+0.215 m is crossed; moving the chassis CoG further forward raises the limit. The slack belly of
+relaxed mode (the nosing pressed into the belly span, thesis §3.1.2.1) is what gets the same
+family over 0.25 m.
 """
 
 from __future__ import annotations
