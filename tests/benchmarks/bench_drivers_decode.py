@@ -11,6 +11,7 @@ import time
 
 from b2p2_core.protocols import motor_board as mb
 from b2p2_core.protocols import sensor_board as sb
+from b2p2_core.protocols.motor_board_emulator import MotorBoardEmulator
 from b2p2_core.sensors.board import SensorBoardConverter
 
 
@@ -41,7 +42,7 @@ def main() -> int:
     for f in out:
         conv.convert(f, 0.1, {"axle_2_3_min": 0.23, "pulley_radius": 0.06, "axle_1_2": 0.32, "support_x": 0.32})
     print(f"convert frame -> SI readings        {rate(len(out), time.perf_counter() - t)}")
-    board = mb.MotorBoardEmulator("left_track_joint")
+    board = MotorBoardEmulator("left_track_joint")
     board.feed(mb.format_command("+EN", 1))
     lines = [mb.format_command("+VEL", rng.randint(-10**5, 10**5)) for _ in range(20000)]
     t = time.perf_counter()

@@ -18,6 +18,8 @@ from pathlib import Path
 import pytest
 
 from b2p2_core.protocols import motor_board as mb
+from b2p2_core.protocols.motor_board_client import BoardTimeout, ClientStats, MotorBoardClient
+from b2p2_core.protocols.motor_board_emulator import MotorBoardEmulator
 from b2p2_core.protocols.motor_link import JointCommand, MotorChannel
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros"))  # the shared fakes (ROS-free)
@@ -99,8 +101,8 @@ def test_client_fuzz_thousands_of_damaged_reply_streams():
     damaged line is counted; the line buffer stays within MAX_LINE; stale replies skipped."""
     rng = random.Random(20261213)
     line = ScriptedLine(rng)
-    c = mb.MotorBoardClient(line, timeout=TIMEOUT, retries=2, clock=line.clock)
-    board = mb.MotorBoardEmulator("left_track_joint")
+    c = MotorBoardClient(line, timeout=TIMEOUT, retries=2, clock=line.clock)
+    board = MotorBoardEmulator("left_track_joint")
     board.feed(mb.format_command("+EN", 1))
     kinds_seen: dict[str, int] = {k: 0 for k in MOTOR_GARBAGE_KINDS}
     timeouts_expected = 0
@@ -108,7 +110,7 @@ def test_client_fuzz_thousands_of_damaged_reply_streams():
     prev_lost = False
     for trial in range(4000):
         cmd = COMMANDS[trial % len(COMMANDS)]
-        want = mb.MotorBoardClient._keyword(cmd[0])
+        want = MotorBoardClient._keyword(cmd[0])
         nonce = 1_000_000 + trial * 37
         board.state.position = nonce
         board.state.faults = 0
@@ -131,10 +133,10 @@ def test_client_fuzz_thousands_of_damaged_reply_streams():
         line.answer = answer
         for k in kinds:
             kinds_seen[k] += 1
-        before = mb.ClientStats(**c.stats.__dict__)
+        before = ClientStats(**c.stats.__dict__)
         if lost:
             timeouts_expected += 1
-            with pytest.raises(mb.BoardTimeout):
+            with pytest.raises(BoardTimeout):
                 c.command(*cmd)
             assert c.stats.timeouts - before.timeouts == c.retries + 1
             line.queue.clear()
@@ -194,7 +196,7 @@ def test_find_replies_and_tail_keeping_splitter():
 def test_wrong_baud_replies_never_decode():
     """Replies sent at another baud rate and read at 115200 are noise: nothing accepted, all counted."""
     rng = random.Random(5)
-    board = mb.MotorBoardEmulator("front_joint")
+    board = MotorBoardEmulator("front_joint")
     replies = b"".join(board.feed(mb.format_command(*c)) for c in COMMANDS * 3)
     assert uart_resample(replies, mb.BAUD_RATE, mb.BAUD_RATE) == replies     # the model is exact at the right rate
     for tx in (1200, 2400, 9600, 19200, 38400, 57600, 230400, 460800, 921600):
@@ -217,8 +219,8 @@ def test_channel_fuzz_cycles_never_raise_and_track_the_board():
     k = mb.DEFAULT_COUNTS_PER_UNIT["front_joint"]
     ch = MotorChannel("front_joint", "/dev/fuzz", clock=line.clock, reply_timeout=TIMEOUT, retries=2, lost_after=3)
     ch.link = line                                  # the scripted line instead of a pyserial port
-    ch.client = mb.MotorBoardClient(line, timeout=TIMEOUT, retries=2, clock=line.clock)
-    board = mb.MotorBoardEmulator("front_joint", clock=line.clock)
+    ch.client = MotorBoardClient(line, timeout=TIMEOUT, retries=2, clock=line.clock)
+    board = MotorBoardEmulator("front_joint", clock=line.clock)
     state = {"mode": "damage"}
 
     def answer(data: bytes) -> bytes:

@@ -13,6 +13,8 @@ import serial
 from b2p2_core.protocols import motor_board as mb
 from b2p2_core.protocols import sensor_board as sb
 from b2p2_core.protocols.crc import crc16_ccitt
+from b2p2_core.protocols.motor_board_client import BoardError, BoardTimeout, MotorBoardClient
+from b2p2_core.protocols.motor_board_emulator import MotorBoardEmulator
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "ros"))  # the shared fakes (ROS-free)
 from drivers_fakes import MotorBoardSim, PtyDevice  # noqa: E402
@@ -183,7 +185,7 @@ def test_at_format_and_parse():
 
 
 def test_emulator_commands():
-    b = mb.MotorBoardEmulator("front_joint")
+    b = MotorBoardEmulator("front_joint")
     send = lambda *a: mb.parse_reply(b.feed(mb.format_command(*a)))  # noqa: E731
     assert send("").keyword == "OK"
     assert send("I").fields == ("front_joint", mb.FIRMWARE_VERSION)
@@ -208,7 +210,7 @@ def test_emulator_commands():
 
 def test_emulator_fuzz_never_raises():
     rng = random.Random(3)
-    b = mb.MotorBoardEmulator("left_track_joint")
+    b = MotorBoardEmulator("left_track_joint")
     for _ in range(3000):
         junk = bytes(rng.randrange(256) for _ in range(rng.randint(0, 40)))
         if rng.random() < 0.5:
@@ -224,18 +226,18 @@ def test_client_over_real_pty_with_retry(tmp_path):
     t.start()
     try:
         port = serial.Serial(t.path, mb.BAUD_RATE, timeout=0.01)
-        c = mb.MotorBoardClient(port, timeout=0.1, retries=2)
+        c = MotorBoardClient(port, timeout=0.1, retries=2)
         r = c.command("I")
         assert r.fields[0] == "right_track_joint"
         assert c.stats.retries == 1 and c.stats.timeouts == 1
         c.command("+EN", 1)
         st = mb.ShortStatus.from_reply(c.command("+VEL", 1234))
         assert st.faults == 0 and t.board.state.setpoint == 1234
-        with pytest.raises(mb.BoardError) as e:
+        with pytest.raises(BoardError) as e:
             c.command("+WDT", 99999)
         assert e.value.code == mb.ERR_OUT_OF_RANGE
         t.drop_first = 10
-        with pytest.raises(mb.BoardTimeout):
+        with pytest.raises(BoardTimeout):
             c.command("+STA?")
         assert c.stats.timeouts == 1 + 3
         port.close()

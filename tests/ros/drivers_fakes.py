@@ -27,6 +27,7 @@ from pathlib import Path
 from b2p2_core.joystick.events import JS_EVENT_AXIS, JS_EVENT_BUTTON, JS_EVENT_INIT, JsEvent
 from b2p2_core.protocols import motor_board as mb
 from b2p2_core.protocols import sensor_board as sb
+from b2p2_core.protocols.motor_board_emulator import MotorBoardEmulator
 
 
 class PtyDevice:
@@ -279,7 +280,7 @@ class MotorBoardSim(threading.Thread):
     def __init__(self, dev: PtyDevice, name: str, drop_first: int = 0) -> None:
         super().__init__(daemon=True)
         self.dev = dev
-        self.board = mb.MotorBoardEmulator(name)
+        self.board = MotorBoardEmulator(name)
         self.stop_event = threading.Event()
         self.mute = threading.Event()       # set: the board stops answering
         self.garble = threading.Event()     # set: replies corrupted

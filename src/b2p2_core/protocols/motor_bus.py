@@ -19,7 +19,7 @@ import os
 import select
 from collections.abc import Callable, Collection, Sequence
 
-from b2p2_core.protocols.motor_board import Steps
+from b2p2_core.protocols.motor_board_client import Steps
 from b2p2_core.protocols.motor_link import JointCommand, MotorChannel
 
 

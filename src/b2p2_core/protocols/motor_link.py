@@ -16,7 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from b2p2_core.protocols import motor_board as mb
-from b2p2_core.protocols.motor_board import Steps, run_steps
+from b2p2_core.protocols.motor_board_client import BoardError, BoardTimeout, MotorBoardClient, Steps, run_steps
 from b2p2_core.protocols.serial_link import SerialLink
 
 
@@ -54,7 +54,7 @@ class MotorChannel:
         if not (math.isfinite(self.k) and self.k > 0):
             raise ValueError(f"{name}: counts_per_unit must be > 0")
         self.link = SerialLink(port, baud_rate, read_timeout=0.005, reconnect_period=reconnect_period, clock=clock)
-        self.client = mb.MotorBoardClient(self.link, timeout=reply_timeout, retries=retries, clock=clock)
+        self.client = MotorBoardClient(self.link, timeout=reply_timeout, retries=retries, clock=clock)
         self.board_watchdog_ms = board_watchdog_ms
         self.status_period = status_period
         self.check_identity = check_identity
@@ -113,7 +113,7 @@ class MotorChannel:
         run_steps(self.cycle_steps(cmd), lambda: self.link.read(256))
 
     def cycle_steps(self, cmd: JointCommand) -> Steps[None]:
-        """:meth:`cycle` as steps (motor_board.Steps), to run several boards' in one thread."""
+        """:meth:`cycle` as steps (motor_board_client.Steps), to run several boards' in one thread."""
         try:
             yield from self._cycle(cmd)
         except Exception as exc:  # noqa: BLE001 - the board's thread must survive anything
@@ -145,7 +145,7 @@ class MotorChannel:
             self.consecutive_failures = 0
             with self.lock:
                 self.fb.last_error = ""
-        except mb.BoardTimeout as exc:
+        except BoardTimeout as exc:
             # one missed cycle (after the retries) is counted and reported in last_error;
             # the board is declared lost from `lost_after` missed cycles in a row, and
             # its port re-opened one cycle later
@@ -156,7 +156,7 @@ class MotorChannel:
                 self._mark_lost(str(exc))
             if self.consecutive_failures >= self.lost_after + 1:
                 self.link.close("no reply")
-        except mb.BoardError as exc:
+        except BoardError as exc:
             self.board_errors += 1
             with self.lock:
                 self.fb.last_error = str(exc)
@@ -166,7 +166,7 @@ class MotorChannel:
             if exc.code == mb.ERR_FAULT:
                 try:
                     yield from self._recover_from_watchdog()
-                except (mb.BoardTimeout, mb.BoardError, mb.ProtocolError):
+                except (BoardTimeout, BoardError, mb.ProtocolError):
                     pass  # still latched: the next cycle tries again
         except mb.ProtocolError as exc:
             # a well-sealed reply with bad contents (firmware bug, or a corruption the 8-bit
@@ -204,7 +204,7 @@ class MotorChannel:
             st = mb.FullStatus.from_reply((yield from self.client.command_steps("+STA?")))
             with self.lock:
                 self.fb.enabled, self.fb.mode, self.fb.faults = st.enabled, st.mode, st.faults
-        except (mb.BoardTimeout, mb.BoardError, mb.ProtocolError):
+        except (BoardTimeout, BoardError, mb.ProtocolError):
             pass
 
     def _send(self, cmd: JointCommand) -> Steps[None]:
@@ -249,6 +249,6 @@ class MotorChannel:
             try:
                 self.client.retries = 0
                 self.client.command("+EN", 0)
-            except (mb.BoardTimeout, mb.BoardError, mb.ProtocolError):
+            except (BoardTimeout, BoardError, mb.ProtocolError):
                 pass
         self.link.close()

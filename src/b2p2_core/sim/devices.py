@@ -8,7 +8,7 @@ names: symlinks in ``run_dir`` (``sensor_board``, ``motor_left_track_joint``, ..
 open by the simulator too, so a driver may close and reopen the device at will.
 
 Wire protocols: :mod:`b2p2_core.protocols.sensor_board` (one frame every 10 ms of
-simulated time) and :mod:`b2p2_core.protocols.motor_board` (the board emulator, fed with
+simulated time) and :mod:`b2p2_core.protocols.motor_board_emulator` (the board emulator, fed with
 what the driver writes, its replies written back). Set-points read from the emulated
 boards are applied to the simulation's motors in SI units through
 ``DEFAULT_COUNTS_PER_UNIT``; encoders (drive-pulley belt travel for the tracks, θ, l) and
@@ -33,6 +33,7 @@ import yaml
 
 from ..protocols import motor_board as mb
 from ..protocols import sensor_board as sb
+from ..protocols.motor_board_emulator import BoardState, MotorBoardEmulator
 
 if TYPE_CHECKING:
     from .engine import Simulation
@@ -123,10 +124,10 @@ class SimDevices:
         self._next_frame = 0.0
         self.stats = DeviceStats()
         self.sensor_pty = Pty(self._link("sensor_board")) if sensor_board else None
-        self.boards: dict[str, tuple[Pty, mb.MotorBoardEmulator]] = {}
+        self.boards: dict[str, tuple[Pty, MotorBoardEmulator]] = {}
         if motor_boards:
             for name in sim.motors:
-                self.boards[name] = (Pty(self._link(f"motor_{name}")), mb.MotorBoardEmulator(name, clock=lambda: sim.time))
+                self.boards[name] = (Pty(self._link(f"motor_{name}")), MotorBoardEmulator(name, clock=lambda: sim.time))
         self._applied: dict[str, tuple[bool, int, int, int]] = {}
         self._masters = [pty.master for pty, _ in self.boards.values()]
         #: simulated time (s) at which each board last received a command from a driver
@@ -246,7 +247,7 @@ class SimDevices:
         """Apply every board's current command again at the next poll (after a robot reset)."""
         self._applied.clear()
 
-    def _apply(self, name: str, st: mb.BoardState) -> None:
+    def _apply(self, name: str, st: BoardState) -> None:
         sim = self.sim
         k = self.k[name]
         if not st.enabled or st.mode == mb.MODE_DISABLED:

@@ -28,9 +28,10 @@ The law, per tick of period dt:
    If each motor moves monotonically towards its set-point (no overshoot; any speed, any
    lag, each joint independently; A1) and feedback age + command transport fit in
    ``feedback_latency`` (A2), the posture never leaves the box, whatever the time between
-   ticks, and the perimeter is monotone in l and in |θ| (see tension.py), so its bounds
+   ticks, and the perimeter is monotone in l and in |θ| (see b2p2_core.tension), so its bounds
    over a box are exact: the perimeter stays in [L_min, L_max] along the executed motion,
    between samples too. Measurement noise and model error must fit in ``margin`` (A3).
+   The box and the admissibility test are in :mod:`.guarantee`.
 4. Watchdog: no joint feedback, or a latest sample older than ``joint_timeout`` → all four
    motors hold; a silent front-part command stream → the two front motors hold; a silent
    cmd_vel → the tracks hold; the emergency stop disables all four. On recovery the set-
@@ -44,132 +45,36 @@ simulated), the same for step(), the inputs and ``measured_at``.
 from __future__ import annotations
 
 import math
-from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-from . import tension
-from .drive import TrackSpeeds, limit_acceleration, twist_to_tracks
-from .robot import Robot
-
-MODE_KEEP = 0
-MODE_TENSIONED = 1
-MODE_RELAXED = 2
-COMMAND_POSITION = 0
-COMMAND_RATE = 1
-
-# Bits of ServoState.active_limits (identical to b2p2_msgs/TensionState LIMIT_*).
-LIMIT_NONE = 0
-LIMIT_THETA_LOWER = 1
-LIMIT_THETA_UPPER = 2
-LIMIT_THETA_RATE = 4
-LIMIT_ELONGATION_LOWER = 8
-LIMIT_ELONGATION_UPPER = 16
-LIMIT_ELONGATION_RATE = 32
-LIMIT_TRACK_MIN = 64
-LIMIT_TRACK_MAX = 128
-
-# Relaxed-mode targets sit this fraction of perimeter_margin inside the band edges.
-TARGET_INSET = 0.25
-
-# Motor modes (identical to b2p2_msgs/MotorCommand MODE_*).
-MOTOR_DISABLED = 0
-MOTOR_VELOCITY = 1
-MOTOR_POSITION = 2
-MOTOR_HOLD = 3
-
-
-@dataclass(frozen=True)
-class ServoConfig:
-    """Tuning of the servo. Rates in rad/s and m/s, times in s, lengths in m."""
-
-    rate_hz: float = 100.0
-    theta_rate_max: float = 1.0
-    elongation_rate_max: float = 0.05
-    perimeter_margin: float = 0.0005
-    feedback_latency: float = 0.03
-    joint_timeout: float = 0.2
-    command_timeout: float = 0.5
-    cmd_vel_timeout: float = 0.5
-    tensioned_theta_margin: float = 0.01
-    sync_tolerance: float = 1e-4
-    max_track_speed: float = 1.5
-    max_track_acceleration: float = 3.0
-    initial_mode: int = MODE_TENSIONED
-    bisection_steps: int = 14
-
-    @property
-    def period(self) -> float:
-        return 1.0 / self.rate_hz
-
-    def validated(self, robot: Robot) -> ServoConfig:
-        """Raise ValueError on an inconsistent configuration; returns self."""
-        if not self.rate_hz > 0.0:
-            raise ValueError("rate_hz must be > 0")
-        for name in ("theta_rate_max", "elongation_rate_max", "max_track_speed"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"{name} must be > 0")
-        for name in ("perimeter_margin", "feedback_latency", "joint_timeout", "command_timeout",
-                     "cmd_vel_timeout", "tensioned_theta_margin", "sync_tolerance", "max_track_acceleration"):
-            if not getattr(self, name) >= 0.0:
-                raise ValueError(f"{name} must be >= 0")
-        lo = robot.track_min_length + self.perimeter_margin
-        hi = robot.track_max_length - self.perimeter_margin
-        if not lo < robot.track_nominal_length < hi:
-            raise ValueError("perimeter_margin leaves no room around the nominal track length")
-        if self.initial_mode not in (MODE_TENSIONED, MODE_RELAXED):
-            raise ValueError("initial_mode must be MODE_TENSIONED or MODE_RELAXED")
-        return self
-
-
-@dataclass(frozen=True)
-class FrontPartInput:
-    """One FrontPartCommand: mode switch S, command type, C_θ, C_l (NaN = keep), rates."""
-
-    mode: int = MODE_KEEP
-    command_type: int = COMMAND_POSITION
-    theta: float = math.nan
-    elongation: float = math.nan
-    theta_rate: float = 0.0
-    elongation_rate: float = 0.0
-    source: str = ""
-
-
-@dataclass(frozen=True)
-class MotorOutput:
-    """Command of one motor: MOTOR_* mode, set-point (SI), velocity limit (SI, 0 = own limit)."""
-
-    name: str
-    mode: int
-    setpoint: float
-    velocity_limit: float = 0.0
-
-
-@dataclass(frozen=True)
-class ServoState:
-    """Everything the servo knows after a tick (mirrors b2p2_msgs/TensionState)."""
-
-    mode: int
-    theta_command: float
-    elongation_command: float
-    theta_setpoint: float
-    elongation_setpoint: float
-    theta_measured: float
-    elongation_measured: float
-    perimeter: float
-    perimeter_setpoint: float
-    perimeter_min: float
-    perimeter_max: float
-    slack: float
-    elongation_band_low: float
-    elongation_band_high: float
-    active_limits: int
-    holding: bool
-    hold_reason: str
-    violations: int
-    motors: tuple[MotorOutput, ...]
-    tracks: TrackSpeeds
-    retensioning: bool
-    step_fraction: float
+from .. import tension
+from ..drive import TrackSpeeds, limit_acceleration, twist_to_tracks
+from ..robot import Robot
+from .config import (
+    COMMAND_POSITION,
+    COMMAND_RATE,
+    LIMIT_ELONGATION_LOWER,
+    LIMIT_ELONGATION_RATE,
+    LIMIT_ELONGATION_UPPER,
+    LIMIT_THETA_LOWER,
+    LIMIT_THETA_RATE,
+    LIMIT_THETA_UPPER,
+    LIMIT_TRACK_MAX,
+    LIMIT_TRACK_MIN,
+    MODE_KEEP,
+    MODE_RELAXED,
+    MODE_TENSIONED,
+    MOTOR_DISABLED,
+    MOTOR_HOLD,
+    MOTOR_POSITION,
+    MOTOR_VELOCITY,
+    TARGET_INSET,
+    FrontPartInput,
+    MotorOutput,
+    ServoConfig,
+    ServoState,
+)
+from .guarantee import Guarantee, Reach
 
 
 @dataclass
@@ -184,44 +89,7 @@ class _Counters:
     out_of_order_feedback: int = 0
 
 
-@dataclass
-class _Reach:
-    """Set-points that may have been in force at the motors since the latest measurement.
-
-    Entries are (tick time issued, θ, l), oldest first; a hold is (t, NaN, NaN): a held motor
-    stops where it is, which is already inside the box, so a hold adds no point to it.
-    """
-
-    items: deque = field(default_factory=deque)
-
-    def push(self, t: float, theta: float, el: float) -> None:
-        """Record a set-point (or a hold: NaN) issued at tick time t (s); repeats are merged."""
-        if self.items:
-            _, th0, l0 = self.items[-1]
-            if (th0 == theta and l0 == el) or (math.isnan(theta) and math.isnan(th0)):
-                return  # the same command is still in force: the older entry stands for both
-        self.items.append((t, theta, el))
-
-    def prune(self, measured_at: float, latency: float) -> None:
-        """Forget what cannot have been in force since a measurement taken at ``measured_at``.
-
-        With feedback age + command transport <= ``latency`` (A2), a command issued before
-        measured_at − latency reached the motors before the measurement was taken: of those
-        only the newest one can still be in force. Everything later is kept, however old
-        the measurement is and however many ticks have passed since.
-        """
-        cutoff = measured_at - latency
-        while len(self.items) >= 2 and self.items[1][0] < cutoff:
-            self.items.popleft()
-
-    def box(self, theta: float, el: float) -> tuple[float, float, float, float]:
-        """Bounding box (θ lo, θ hi, l lo, l hi) of the measured posture and the set-points kept."""
-        ths = [theta] + [it[1] for it in self.items if not math.isnan(it[1])]
-        els = [el] + [it[2] for it in self.items if not math.isnan(it[2])]
-        return min(ths), max(ths), min(els), max(els)
-
-
-class TensionServo:
+class TensionServo(Guarantee):
     """Fig. 3.5 as a steppable object: feed inputs, call :meth:`step` once per period."""
 
     def __init__(self, robot: Robot, config: ServoConfig | None = None) -> None:
@@ -244,7 +112,7 @@ class TensionServo:
         self.twist = (0.0, 0.0)
         self.estop = False
         self.tracks = TrackSpeeds(0.0, 0.0)
-        self._reach = _Reach()
+        self._reach = Reach()
         self._front_held = True
         self._last_state: ServoState | None = None
         self.last_command_source = ""
@@ -254,22 +122,9 @@ class TensionServo:
         """Replace the tuning (validated first); the set-points carry on bumplessly."""
         self.config = config.validated(self.robot)
 
-    @property
-    def l_lim(self) -> tuple[float, float]:
-        return self.robot.elongation.lower, self.robot.elongation.upper
-
-    @property
-    def theta_lim(self) -> tuple[float, float]:
-        return self.robot.front.lower, self.robot.front.upper
-
     def tensioned_theta_bound(self) -> float:
         """|θ| allowed in tensioned mode: f(θ) inside the travel, minus the margin, rad."""
         return max(0.0, tension.tensioned_theta_limit(self.robot) - self.config.tensioned_theta_margin)
-
-    def perimeter_limits(self) -> tuple[float, float]:
-        """[L_min + margin, L_max − margin]: the band the servo keeps the reachable box in, m."""
-        m = self.config.perimeter_margin
-        return self.robot.track_min_length + m, self.robot.track_max_length - m
 
     # ------------------------------------------------------------------ inputs
     def command(self, cmd: FrontPartInput, now: float) -> bool:
@@ -334,52 +189,6 @@ class TensionServo:
         self.estop = bool(engaged)
 
     # ------------------------------------------------------------------ the law
-    def _box_ok(self, th_lo: float, th_hi: float, l_lo: float, l_hi: float) -> tuple[bool, int]:
-        """Is the box inside the feasible set? Returns (ok, LIMIT_* bits of what fails)."""
-        bits = 0
-        tl, tu = self.theta_lim
-        ll, lu = self.l_lim
-        if th_lo < tl - 1e-12:
-            bits |= LIMIT_THETA_LOWER
-        if th_hi > tu + 1e-12:
-            bits |= LIMIT_THETA_UPPER
-        if l_lo < ll - 1e-12:
-            bits |= LIMIT_ELONGATION_LOWER
-        if l_hi > lu + 1e-12:
-            bits |= LIMIT_ELONGATION_UPPER
-        pmin, pmax = tension.perimeter_box_bounds(self.robot, th_lo, th_hi, l_lo, l_hi)
-        lo, hi = self.perimeter_limits()
-        if pmin < lo - 1e-12:  # 1 pm: floating-point slack of the band edges
-            bits |= LIMIT_TRACK_MIN
-        if pmax > hi + 1e-12:
-            bits |= LIMIT_TRACK_MAX
-        return bits == 0, bits
-
-    def _candidate(self, s: float, d_theta: float, l_target_at, box: tuple[float, float, float, float],
-                   dt: float) -> tuple[bool, float, float, int, float]:
-        """Posture after a fraction s of the θ step: (admissible, θn, ln, limit bits, l wanted)."""
-        th_n = self.sp_theta + s * d_theta
-        l_want = l_target_at(th_n, s)
-        bits = 0
-        th_lo, th_hi = min(box[0], th_n), max(box[1], th_n)
-        lo_p, hi_p = self.perimeter_limits()
-        a_lo, a_hi = tension.box_elongation_band(self.robot, th_lo, th_hi, lo_p, hi_p)
-        ln = l_want
-        vl = self.config.elongation_rate_max * dt
-        if ln > self.sp_l + vl:
-            ln, bits = self.sp_l + vl, bits | LIMIT_ELONGATION_RATE
-        elif ln < self.sp_l - vl:
-            ln, bits = self.sp_l - vl, bits | LIMIT_ELONGATION_RATE
-        if ln > a_hi:
-            ln, bits = a_hi, bits | (LIMIT_TRACK_MAX if a_hi < self.robot.elongation.upper else LIMIT_ELONGATION_UPPER)
-        if ln < a_lo:
-            ln, bits = a_lo, bits | (LIMIT_TRACK_MIN if a_lo > self.robot.elongation.lower else LIMIT_ELONGATION_LOWER)
-        ok = (a_lo <= box[2] + 1e-15 and box[3] <= a_hi + 1e-15 and a_lo <= ln <= a_hi
-              and self.theta_lim[0] <= th_lo and th_hi <= self.theta_lim[1])
-        if ok and self.mode == MODE_TENSIONED and abs(ln - l_want) > self.config.sync_tolerance:
-            ok = False
-        return ok, th_n, ln, bits, l_want
-
     def _goals(self, dt: float) -> tuple[float, int]:
         """Saturated θ goal and its limit bits."""
         bits = 0
@@ -426,35 +235,6 @@ class TensionServo:
         if not math.isfinite(self.l_cmd):
             self.l_cmd = self.sp_l
         self._reach.push(now, self.sp_theta, self.sp_l)
-
-    def _projected_measurement(self) -> tuple[float, float]:
-        """The measured posture, projected into the feasible set when it is just outside.
-
-        A position loop holds its joint a hair off the set-point (steady-state error, noise):
-        at a band edge or a joint limit that alone would make every box infeasible and lock
-        the servo in recovery. Within half the perimeter margin (and 1 mrad / 0.1 mm of the
-        joint limits) the measurement is projected onto the edge; the margin then covers
-        noise + that projection (assumption A3). Farther out, recovery takes over.
-        """
-        th, el = self.meas_theta, self.meas_l
-        tl, tu = self.theta_lim
-        if tl - 1e-3 <= th < tl:
-            th = tl
-        elif tu < th <= tu + 1e-3:
-            th = tu
-        ll, lu = self.l_lim
-        if ll - 1e-4 <= el < ll:
-            el = ll
-        elif lu < el <= lu + 1e-4:
-            el = lu
-        lo_p, hi_p = self.perimeter_limits()
-        half = 0.5 * self.config.perimeter_margin
-        p = tension.perimeter_scalar(self.robot, th, el)
-        if lo_p - half <= p < lo_p:
-            el = max(el, tension.elongation_for_length_scalar(self.robot, th, lo_p))
-        elif hi_p < p <= hi_p + half:
-            el = min(el, tension.elongation_for_length_scalar(self.robot, th, hi_p))
-        return th, el
 
     def _move(self, now: float) -> tuple[int, bool, float]:
         """One tick of the position law; returns (limit bits, retensioning, step fraction)."""
@@ -556,27 +336,6 @@ class TensionServo:
         self.sp_theta, self.sp_l = th_n, ln
         self._reach.push(now, th_n, ln)
         return bits | b, False, s
-
-    def _search(self, d_theta: float, l_target_at, box: tuple[float, float, float, float], dt: float):
-        """Largest admissible fraction s of the θ step (bisection; admissibility is monotone).
-
-        Returns (s, candidate at s, candidate just past s or None when s = 1).
-        """
-        cand = self._candidate(1.0, d_theta, l_target_at, box, dt)
-        if cand[0]:
-            return 1.0, cand, None
-        lo_s, hi_s = 0.0, 1.0
-        best = self._candidate(0.0, d_theta, l_target_at, box, dt)
-        if best[0]:
-            for _ in range(self.config.bisection_steps):
-                mid = 0.5 * (lo_s + hi_s)
-                c = self._candidate(mid, d_theta, l_target_at, box, dt)
-                if c[0]:
-                    lo_s, best = mid, c
-                else:
-                    hi_s = mid
-        over = self._candidate(hi_s, d_theta, l_target_at, box, dt)
-        return lo_s, best, over
 
     # ------------------------------------------------------------------ a tick
     def step(self, now: float) -> ServoState:
@@ -690,64 +449,3 @@ class TensionServo:
     @property
     def last_state(self) -> ServoState | None:
         return self._last_state
-
-
-# --------------------------------------------------------------------------- plant model
-@dataclass
-class MotorModel:
-    """A simple motor + its own position/velocity loop, for tests and the joint_plant node.
-
-    Position mode: first-order approach to the set-point with time constant ``tau`` (s),
-    the speed clipped to min(max_velocity, command velocity limit); it never overshoots
-    (each joint moves monotonically towards its set-point, the servo's plant assumption).
-    ``tau = 0`` gives a pure rate-limited motor. Velocity mode: first-order velocity with
-    time constant ``tau``. Hold: stops where it is. Disabled: free, the velocity decays
-    with ``tau``. Units: rad or m, /s.
-    """
-
-    position: float = 0.0
-    velocity: float = 0.0
-    tau: float = 0.02
-    max_velocity: float = 1.0
-    lower: float = -math.inf
-    upper: float = math.inf
-    mode: int = MOTOR_HOLD
-    setpoint: float = 0.0
-    velocity_limit: float = 0.0
-
-    def command(self, mode: int, setpoint: float, velocity_limit: float = 0.0) -> None:
-        if mode == MOTOR_HOLD and self.mode != MOTOR_HOLD:
-            self.setpoint = self.position
-        elif mode != MOTOR_HOLD:
-            self.setpoint = setpoint
-        self.mode, self.velocity_limit = mode, velocity_limit
-
-    def advance(self, h: float) -> None:
-        """Integrate over h seconds (exact for the first-order part, clipped speed)."""
-        if h <= 0.0:
-            return
-        vmax = self.max_velocity
-        if self.velocity_limit > 0.0:
-            vmax = min(vmax, self.velocity_limit)
-        if self.mode == MOTOR_POSITION:
-            err = self.setpoint - self.position
-            step = err if self.tau <= 0.0 else err * (1.0 - math.exp(-h / self.tau))
-            step = max(-vmax * h, min(vmax * h, step))
-            self.position += step
-            self.velocity = step / h
-        elif self.mode == MOTOR_VELOCITY:
-            target = max(-vmax, min(vmax, self.setpoint))
-            k = 1.0 if self.tau <= 0.0 else 1.0 - math.exp(-h / self.tau)
-            v0 = self.velocity
-            self.velocity = v0 + (target - v0) * k
-            self.position += 0.5 * (v0 + self.velocity) * h
-        elif self.mode == MOTOR_HOLD:
-            self.velocity = 0.0
-        else:  # disabled: coasts to rest
-            k = 1.0 if self.tau <= 0.0 else math.exp(-h / self.tau)
-            v0 = self.velocity
-            self.velocity = v0 * k
-            self.position += 0.5 * (v0 + self.velocity) * h
-        if self.position < self.lower or self.position > self.upper:
-            self.position = min(max(self.position, self.lower), self.upper)
-            self.velocity = 0.0
