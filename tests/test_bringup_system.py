@@ -1,4 +1,10 @@
-"""The system file and the launch files name only executables and files that exist."""
+"""The system file and the launch files name only executables and files that exist.
+
+The launch files' tests (``test_launch_file_structure_*``) check each file's structure against
+the Jazzy launch API: ros2/launch and launch_ros are not installable here, so the file runs
+against test doubles of exactly the API's names that record the actions, substitutions and
+event handlers it builds. They do not run launch itself.
+"""
 
 from __future__ import annotations
 
@@ -221,7 +227,7 @@ def test_launch_files_use_only_the_jazzy_launch_api(launch_file):
 
 @pytest.mark.parametrize("launch_file", sorted(LAUNCH_DIR.glob("*.launch.py")), ids=lambda p: p.name)
 @pytest.mark.parametrize("mode", ["sim", "teleop", "hardware"])
-def test_launch_files_name_only_existing_executables_and_files(launch_file, mode, monkeypatch):
+def test_launch_file_structure_names_only_existing_executables_and_files(launch_file, mode, monkeypatch):
     ast.parse(launch_file.read_text())  # valid Python for a real install
     _run_launch_file(launch_file, monkeypatch, {"mode": mode, "hosts": "robot,operator", "joystick": "true"})
     nodes = [r.kwargs for r in _named(_Recorded.made, "Node")]
@@ -252,7 +258,7 @@ def _shutdown_only(on_exit) -> bool:
 
 
 @pytest.mark.parametrize("mode", ["sim", "teleop", "hardware"])
-def test_launch_required_processes_end_the_launch(mode, monkeypatch):
+def test_launch_file_structure_required_processes_end_the_launch(mode, monkeypatch):
     nodes = _graph(monkeypatch, mode)
     system = load_system(SYSTEM)
     for spec in system.select(mode, conditions={"joystick": True}):
@@ -269,7 +275,7 @@ def test_launch_required_processes_end_the_launch(mode, monkeypatch):
 @pytest.mark.parametrize("mode, hosts, expected", [
     ("sim", "robot,operator", "LOCALHOST"), ("teleop", "both", "LOCALHOST"), ("hardware", "both", "SUBNET"),
     ("sim", "robot", "SUBNET"), ("teleop", "operator", "SUBNET")])
-def test_launch_applies_the_bringups_dds_rule(mode, hosts, expected, monkeypatch):
+def test_launch_file_structure_applies_the_bringups_dds_rule(mode, hosts, expected, monkeypatch):
     monkeypatch.setenv("ROS_LOCALHOST_ONLY", "1")
     actions = _run_launch_file(LAUNCH, monkeypatch, {"mode": mode, "hosts": hosts, "joystick": "true",
                                                      "run_dir": "/tmp/b2p2_run"})
@@ -291,7 +297,7 @@ def test_launch_applies_the_bringups_dds_rule(mode, hosts, expected, monkeypatch
 
 
 @pytest.mark.parametrize("mode", ["sim", "hardware"])
-def test_launch_runs_the_cpu_sets_processes_under_taskset(mode, monkeypatch):
+def test_launch_file_structure_runs_the_cpu_sets_processes_under_taskset(mode, monkeypatch):
     actions = _run_launch_file(LAUNCH, monkeypatch, {"mode": mode, "hosts": "both", "run_dir": "/tmp/b2p2_run"})
     system = load_system(SYSTEM)
     available = os.sched_getaffinity(0)
@@ -302,7 +308,7 @@ def test_launch_runs_the_cpu_sets_processes_under_taskset(mode, monkeypatch):
     assert any("prefix" in n.kwargs for n in _named(actions, "Node")) == (mode == "hardware")
 
 
-def test_launch_domain_and_range_arguments_win(monkeypatch):
+def test_launch_file_structure_domain_and_range_arguments_win(monkeypatch):
     actions = _run_launch_file(LAUNCH, monkeypatch, {"mode": "sim", "hosts": "both", "domain_id": "201",
                                                      "discovery_range": "subnet"})
     envs = {n.kwargs["name"]: n.kwargs["additional_env"] for n in _named(actions, "Node")}
@@ -318,7 +324,7 @@ def _analysis_cmd() -> list[str]:
     return [str(exe), "analyze", "/tmp/b2p2_run/bag", "-o", "/tmp/b2p2_run/analysis"]
 
 
-def test_launch_mission_end_stops_the_recorder_then_analyses_then_shuts_down(monkeypatch):
+def test_launch_file_structure_mission_end_stops_the_recorder_then_analyses_then_shuts_down(monkeypatch):
     nodes = _graph(monkeypatch, "sim")
     mission, recorder = nodes["climb_mission"], nodes["recorder"]
     # The recorder dying mid-run (not required) ends nothing.
@@ -341,7 +347,7 @@ def test_launch_mission_end_stops_the_recorder_then_analyses_then_shuts_down(mon
     assert nodes["<on shutdown>"].kwargs["on_shutdown"](object(), object()) is None
 
 
-def test_launch_mission_end_with_the_recorder_gone_analyses_at_once(monkeypatch):
+def test_launch_file_structure_mission_end_with_the_recorder_gone_analyses_at_once(monkeypatch):
     nodes = _graph(monkeypatch, "sim")
     assert nodes["recorder"].kwargs["on_exit"](_Exited(1), object()) is None  # not required: goes on
     actions = nodes["climb_mission"].kwargs["on_exit"](_Exited(-11), object())
@@ -356,7 +362,7 @@ class _ShuttingDown:
     is_shutdown = True
 
 
-def test_launch_interrupted_run_tells_how_to_analyse(monkeypatch):
+def test_launch_file_structure_interrupted_run_tells_how_to_analyse(monkeypatch):
     nodes = _graph(monkeypatch, "teleop")  # no until process: the run ends by Ctrl-C
     assert "climb_mission" not in nodes
     said = nodes["<on shutdown>"].kwargs["on_shutdown"](object(), _ShuttingDown())
@@ -364,7 +370,7 @@ def test_launch_interrupted_run_tells_how_to_analyse(monkeypatch):
     assert nodes["recorder"].kwargs["on_exit"](_Exited(0), _ShuttingDown()) is None
 
 
-def test_launch_ctrl_c_during_a_mission_starts_nothing(monkeypatch):
+def test_launch_file_structure_ctrl_c_during_a_mission_starts_nothing(monkeypatch):
     nodes = _graph(monkeypatch, "sim")
     # Ctrl-C: every process exits at once; launch starts no process any more, so nothing is tried
     assert nodes["climb_mission"].kwargs["on_exit"](_Exited(-2), _ShuttingDown()) is None
@@ -373,7 +379,7 @@ def test_launch_ctrl_c_during_a_mission_starts_nothing(monkeypatch):
     assert len(said) == 1 and "final steps not run" in said[0].kwargs["msg"]
 
 
-def test_launch_without_the_recorder_shuts_down_at_the_mission_end(monkeypatch, tmp_path):
+def test_launch_file_structure_without_the_recorder_shuts_down_at_the_mission_end(monkeypatch, tmp_path):
     system = tmp_path / "system.yaml"
     system.write_text(yaml.safe_dump({
         "modes": ["sim"],
