@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
-import sys
-from collections.abc import Callable, Sequence
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -24,21 +21,6 @@ def declare(node: Any, name: str, default: Any, description: str, lo: float | No
     if isinstance(default, list) and not default:
         raise ValueError("empty list defaults need a type; give a non-empty default")
     return node.declare_parameter(name, default, d).value
-
-
-def run_node(prog: str, doc: str, factory: Callable[[], Any], argv: Sequence[str] | None = None) -> int:
-    """argparse --help before rclpy.init, then :func:`b2p2_control.node_runtime.run_node`
-    (spin until SIGINT / SIGTERM, close the node, clean shutdown)."""
-    from rclpy.utilities import remove_ros_args
-
-    from b2p2_control.node_runtime import run_node as run
-
-    full = list(sys.argv if argv is None else [prog, *argv])
-    args = remove_ros_args(full)
-    argparse.ArgumentParser(prog=prog, description=doc.strip().splitlines()[0],
-                            epilog="ROS arguments (--ros-args -p name:=value ...) are passed through.",
-                            ).parse_args(args[1:])
-    return run(factory, full)
 
 
 def diag_status(name: str, hardware_id: str, level: int | bytes, message: str, values: dict[str, Any]) -> Any:

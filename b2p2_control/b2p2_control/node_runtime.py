@@ -1,4 +1,9 @@
-"""Run one rclpy node until SIGINT / SIGTERM, then shut it down cleanly (tension_servo, joint_plant).
+"""The one way our long-running nodes start, spin and stop (:func:`node_arguments`, :func:`run_node`).
+
+``main()`` of a node is ``args, full = node_arguments(prog, __doc__, argv)`` (its own
+command line, ``--help`` without starting ROS), then ``run_node(Factory, full)``.
+
+:func:`run_node` runs one rclpy node until SIGINT / SIGTERM, then shuts it down cleanly.
 
 rclpy's default signal handlers shut the context down as soon as the signal arrives, so a
 node can no longer publish anything on the way out (the tension servo's final HOLD command
@@ -22,11 +27,14 @@ in a callback propagates (non-zero exit, traceback), after the same clean-up.
 
 from __future__ import annotations
 
+import argparse
 import faulthandler
 import signal
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
+
+from rclpy.utilities import remove_ros_args
 
 from b2p2_core.signal_flag import SignalFlag
 
@@ -52,6 +60,21 @@ class StopRequest:
 
     def name(self) -> str:
         return signal.Signals(self.signum).name if self.signum is not None else "shutdown"
+
+
+def node_arguments(prog: str, doc: str, argv: Sequence[str] | None = None,
+                   parser: argparse.ArgumentParser | None = None) -> tuple[argparse.Namespace, list[str]]:
+    """Parse the command line of node ``prog`` (``argv`` without the program name, default
+    ``sys.argv[1:]``): ``--help`` prints the first paragraph of ``doc`` and exits before any
+    ROS start-up. ``parser``: the node's own options (default: none). Returns (the parsed
+    options, the full command line with its ROS arguments, for :func:`run_node`)."""
+    full = list(sys.argv if argv is None else [prog, *argv])
+    if parser is None:
+        parser = argparse.ArgumentParser(prog=prog, description=doc.strip().split("\n\n")[0],
+                                         formatter_class=argparse.RawDescriptionHelpFormatter)
+    if parser.epilog is None:
+        parser.epilog = "ROS arguments (--ros-args -p name:=value ...) are passed through."
+    return parser.parse_args(remove_ros_args(full)[1:]), full
 
 
 def run_node(factory: Callable[[], Any], args: Sequence[str], *, on_started: Callable[[Any], None] | None = None,

@@ -39,22 +39,14 @@ PARAMETERS = {
 }
 
 
-def parse_args(argv: list[str]) -> argparse.Namespace:
-    p = argparse.ArgumentParser(prog="joint_plant", description=__doc__.split("\n\n")[0], epilog=EPILOG,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    return p.parse_args(argv)
-
-
 def main(argv: list[str] | None = None) -> int:
-    from rclpy.utilities import remove_ros_args
+    from b2p2_control.node_runtime import node_arguments, run_node
 
-    raw = list(sys.argv if argv is None else ["joint_plant", *argv])
-    parse_args(remove_ros_args(raw)[1:])
-
-    from b2p2_control.node_runtime import run_node
-
+    parser = argparse.ArgumentParser(prog="joint_plant", description=__doc__.split("\n\n")[0], epilog=EPILOG,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    _, full = node_arguments("joint_plant", __doc__, argv, parser)
     # SIGINT / SIGTERM: stop spinning, log the counters (close()), then shut down.
-    return run_node(JointPlantNode, raw)
+    return run_node(JointPlantNode, full)
 
 
 def _node_base():

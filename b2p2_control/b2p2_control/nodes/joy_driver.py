@@ -25,7 +25,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Bool
 
-from b2p2_control.drivers_common import declare, diag_status, run_node
+from b2p2_control.drivers_common import declare, diag_status
+from b2p2_control.node_runtime import node_arguments, run_node
 from b2p2_core.joystick.device import JoystickDevice, list_evdev_joysticks, list_joysticks, resolve, resolve_evdev
 from b2p2_core.joystick.evdev_map import XPAD_AXES, XPAD_BUTTONS, AxisInfo, EvdevMapper, mapper_from_device
 from b2p2_core.joystick.events import EventParser, InputEvent
@@ -213,7 +214,8 @@ class JoyDriver(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node("joy_driver", __doc__, JoyDriver, argv)
+    _, full = node_arguments("joy_driver", __doc__, argv)
+    return run_node(JoyDriver, full)
 
 
 if __name__ == "__main__":

@@ -37,7 +37,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from b2p2_control.control_clock import ControlClock, create_periodic
-from b2p2_control.drivers_common import declare, diag_status, run_node
+from b2p2_control.drivers_common import declare, diag_status
+from b2p2_control.node_runtime import node_arguments, run_node
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_control.precise_loop import try_realtime
 from b2p2_core.protocols import motor_board as mb
@@ -302,7 +303,8 @@ class MotorDriver(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node("motor_driver", __doc__, MotorDriver, argv)
+    _, full = node_arguments("motor_driver", __doc__, argv)
+    return run_node(MotorDriver, full)
 
 
 if __name__ == "__main__":

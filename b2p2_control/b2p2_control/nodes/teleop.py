@@ -26,7 +26,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Bool
 
-from b2p2_control.drivers_common import declare, run_node
+from b2p2_control.drivers_common import declare
+from b2p2_control.node_runtime import node_arguments, run_node
 from b2p2_core.teleop import TeleopConfig, TeleopLogic, TeleopOutput
 from b2p2_msgs.msg import ClimberState, FrontPartCommand, TensionState
 from b2p2_msgs.srv import EngageClimber
@@ -185,7 +186,8 @@ class Teleop(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_node("teleop", __doc__, Teleop, argv)
+    _, full = node_arguments("teleop", __doc__, argv)
+    return run_node(Teleop, full)
 
 
 if __name__ == "__main__":
