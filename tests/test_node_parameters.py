@@ -1,0 +1,88 @@
+"""Each node's parameter table is the one source of its defaults: the shipped YAML and the
+core dataclass agree with it (the nodes that declare from a table: PARAMETERS, name ->
+(default, description, range or None))."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytest.importorskip("rclpy")
+
+from b2p2_core.climbing.controller import ClimberConfig  # noqa: E402
+from b2p2_core.servo import MODE_RELAXED, MODE_TENSIONED, ServoConfig  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+TABLES = {  # node: (module with PARAMETERS, shipped YAML, core dataclass or None)
+    "tension_servo": ("b2p2_control.nodes.tension_servo", ROOT / "b2p2_control/config/tension_servo.yaml", ServoConfig),
+    "stair_climber": ("b2p2_control.nodes.stair_climber", ROOT / "b2p2_control/config/stair_climber.yaml",
+                      ClimberConfig),
+    "joint_plant": ("b2p2_control.nodes.joint_plant", ROOT / "b2p2_control/config/joint_plant.yaml", None),
+    "planner": ("b2p2_planning.nodes.planner", ROOT / "b2p2_planning/config/planner.yaml", None),
+}
+#: parameters rclpy declares itself
+BUILTIN = {"use_sim_time"}
+#: how a node parameter maps onto its core dataclass field, where the two differ
+TO_CORE = {"initial_mode": ("initial_mode", {"tensioned": MODE_TENSIONED, "relaxed": MODE_RELAXED}.__getitem__)}
+
+
+def _table(node: str) -> dict:
+    return importlib.import_module(TABLES[node][0]).PARAMETERS
+
+
+def _core_name(name: str):
+    """(field name, conversion) of node parameter ``name`` in the core dataclass."""
+    if name in TO_CORE:
+        return TO_CORE[name]
+    if name.endswith("_deg"):
+        return name[: -len("_deg")], math.radians
+    return name, lambda v: v
+
+
+@pytest.mark.parametrize("node", sorted(TABLES))
+def test_the_shipped_yaml_sets_only_declared_parameters_of_their_type_in_range(node):
+    table = _table(node)
+    doc = yaml.safe_load(TABLES[node][1].read_text())
+    values = doc[node]["ros__parameters"]
+    assert values, f"{TABLES[node][1]} sets nothing"
+    for name, value in values.items():
+        if name in BUILTIN:
+            continue
+        assert name in table, f"{TABLES[node][1].name}: {name!r} is not a parameter of {node}"
+        default, description, rng = table[name]
+        assert description.strip(), f"{node}.{name} has no description"
+        kind = float if isinstance(default, float) else type(default)
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) if kind is float else isinstance(value, kind)
+        assert ok, f"{node}.{name}: {value!r} is not a {kind.__name__} like its default {default!r}"
+        if rng is not None:
+            assert rng[0] <= value <= rng[1], f"{node}.{name} = {value} outside {rng}"
+
+
+@pytest.mark.parametrize("node", sorted(TABLES))
+def test_every_default_of_the_table_lies_in_its_range(node):
+    for name, (default, description, rng) in _table(node).items():
+        assert description.strip(), f"{node}.{name} has no description"
+        if rng is not None:
+            assert rng[0] <= default <= rng[1], f"{node}.{name}: default {default} outside {rng}"
+
+
+@pytest.mark.parametrize("node", [n for n, (_, _, core) in TABLES.items() if core is not None])
+def test_the_core_dataclass_defaults_are_the_tables(node):
+    """Where a node parameter sets a field of the core's configuration, both defaults agree
+    (names ending in _deg are degrees of a field in rad)."""
+    core = TABLES[node][2]
+    fields = {f.name: f.default for f in dataclasses.fields(core) if f.default is not dataclasses.MISSING}
+    shared = 0
+    for name, (default, _, _) in _table(node).items():
+        field, convert = _core_name(name)
+        if field in fields:
+            shared += 1
+            got, want = convert(default), fields[field]
+            same = got == pytest.approx(want, rel=1e-12, abs=0.0) if isinstance(want, float) else got == want
+            assert same, f"{node}.{name} = {default!r} but {core.__name__}.{field} = {want!r}"
+    assert shared >= 8, f"{node}: only {shared} parameters map onto {core.__name__}"
