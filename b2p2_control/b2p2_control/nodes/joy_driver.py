@@ -25,8 +25,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Bool
 
-from b2p2_control.drivers_common import declare, diag_status
+from b2p2_control.drivers_common import diag_status
 from b2p2_control.node_runtime import node_arguments, run_node
+from b2p2_control.parameters import declare
 from b2p2_core.joystick.device import JoystickDevice, list_evdev_joysticks, list_joysticks, resolve, resolve_evdev
 from b2p2_core.joystick.evdev_map import XPAD_AXES, XPAD_BUTTONS, AxisInfo, EvdevMapper, mapper_from_device
 from b2p2_core.joystick.events import EventParser, InputEvent

@@ -35,8 +35,9 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState, Range
 
 from b2p2_control.control_clock import ControlClock, create_periodic
-from b2p2_control.drivers_common import declare, diag_status
+from b2p2_control.drivers_common import diag_status
 from b2p2_control.node_runtime import node_arguments, run_node
+from b2p2_control.parameters import declare
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_control.precise_loop import try_realtime
 from b2p2_core.protocols import sensor_board as sb

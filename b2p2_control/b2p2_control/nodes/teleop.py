@@ -26,8 +26,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Bool
 
-from b2p2_control.drivers_common import declare
 from b2p2_control.node_runtime import node_arguments, run_node
+from b2p2_control.parameters import declare
 from b2p2_core.teleop import TeleopConfig, TeleopLogic, TeleopOutput
 from b2p2_msgs.msg import ClimberState, FrontPartCommand, TensionState
 from b2p2_msgs.srv import EngageClimber
