@@ -23,6 +23,18 @@ import math
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from b2p2_control.drivers_common import diag_status
+from b2p2_control.node_runtime import node_arguments, run_node
+from b2p2_core import servo as S
+from b2p2_core import tension
+from b2p2_core.robot import load_robot
+from b2p2_msgs.msg import ActuatorCommand
+
 EPILOG = "Example: joint_plant --ros-args -p initial_theta:=0.3 -p tau_front:=0.03"
 
 PARAMETERS = {
@@ -40,8 +52,6 @@ PARAMETERS = {
 
 
 def main(argv: list[str] | None = None) -> int:
-    from b2p2_control.node_runtime import node_arguments, run_node
-
     parser = argparse.ArgumentParser(prog="joint_plant", description=__doc__.split("\n\n")[0], epilog=EPILOG,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     _, full = node_arguments("joint_plant", __doc__, argv, parser)
@@ -49,23 +59,10 @@ def main(argv: list[str] | None = None) -> int:
     return run_node(JointPlantNode, full)
 
 
-def _node_base():
-    from rclpy.node import Node
+class JointPlantNode(Node):
+    """Four b2p2_core.servo.MotorModel driven by actuators/command, published as joint_states."""
 
-    return Node
-
-
-class JointPlantNode(_node_base()):  # type: ignore[misc]
     def __init__(self) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-        from sensor_msgs.msg import JointState
-
-        from b2p2_core import servo as S
-        from b2p2_core import tension
-        from b2p2_core.robot import load_robot
-        from b2p2_msgs.msg import ActuatorCommand
-
         super().__init__("joint_plant")
         for name, (default, desc, rng) in PARAMETERS.items():
             self.declare_parameter(name, default, ParameterDescriptor(
@@ -73,7 +70,6 @@ class JointPlantNode(_node_base()):  # type: ignore[misc]
                 floating_point_range=[FloatingPointRange(from_value=rng[0], to_value=rng[1])]))
         p = {n: self.get_parameter(n).value for n in PARAMETERS}
         self.robot = r = load_robot()
-        self.S = S
         th0 = min(max(p["initial_theta"], r.front.lower), r.front.upper)
         el0 = p["initial_elongation"]
         if el0 < 0.0:
@@ -95,7 +91,6 @@ class JointPlantNode(_node_base()):  # type: ignore[misc]
         self.last_rejection = ""
         self._rejected_reported = 0
         self._timed_out = False
-        self._JointState = JointState
         self.pub = self.create_publisher(JointState, "joint_states", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(ActuatorCommand, "actuators/command", self._on_command, 10)
@@ -106,7 +101,6 @@ class JointPlantNode(_node_base()):  # type: ignore[misc]
         self.get_logger().info(f"joint plant: θ0 = {th0:.3f} rad, l0 = {el0:.4f} m")
 
     def _on_command(self, msg) -> None:
-        S = self.S
         self.commands += 1
         for m in msg.motors:
             motor = self.motors.get(m.name)
@@ -136,14 +130,14 @@ class JointPlantNode(_node_base()):  # type: ignore[misc]
         self._timed_out = timed_out
         if timed_out:
             for motor in self.motors.values():
-                if motor.mode != self.S.MOTOR_HOLD:
-                    motor.command(self.S.MOTOR_HOLD, 0.0)
+                if motor.mode != S.MOTOR_HOLD:
+                    motor.command(S.MOTOR_HOLD, 0.0)
         for motor in self.motors.values():
             motor.advance(h)
 
     def _publish(self) -> None:
         r = self.robot
-        msg = self._JointState()
+        msg = JointState()
         msg.header.stamp = self.get_clock().now().to_msg()
         names = [r.left_track_joint, r.right_track_joint, r.front.name, r.elongation.name]
         msg.name = names
@@ -162,10 +156,6 @@ class JointPlantNode(_node_base()):  # type: ignore[misc]
                 "holding_on_timeout": self._timed_out}
 
     def _publish_diagnostics(self) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-
-        from b2p2_control.drivers_common import diag_status
-
         new = self.rejected - self._rejected_reported
         self._rejected_reported = self.rejected
         if new:

@@ -19,11 +19,26 @@ Config: b2p2_control/config/stair_climber.yaml.
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 import threading
 from collections.abc import Sequence
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Imu, JointState, Range
+
+from b2p2_control.control_clock import create_periodic
+from b2p2_control.node_runtime import node_arguments, run_node
+from b2p2_control.polled_inputs import PolledInputs
+from b2p2_core.climbing.artifact import default_weights_path, load_weights
+from b2p2_core.climbing.controller import ClimberConfig, ClimberCore
+from b2p2_core.robot import load_robot
+from b2p2_msgs.msg import ClimberState, FrontPartCommand
+from b2p2_msgs.srv import EngageClimber
 
 PARAMETERS = {
     # name: (default, description, range or None)
@@ -81,229 +96,200 @@ def _pitch(q) -> float:
     return math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
 
 
-def _make_node():
-    from rclpy.node import Node
+class StairClimberNode(Node):
+    """The climber's ROS shell: sensors in, b2p2_core.climbing.controller.ClimberCore, commands out."""
 
-    class StairClimberNode(Node):
-        def __init__(self) -> None:
-            from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-            from geometry_msgs.msg import Twist
-            from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-            from rclpy.qos import qos_profile_sensor_data
-            from sensor_msgs.msg import Imu, JointState, Range
+    def __init__(self) -> None:
+        super().__init__("stair_climber")
+        self._declare()
+        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        wpath = g("weights_file") or str(default_weights_path())
+        w, spec, doc = load_weights(wpath)
+        self.controller_name = f"{doc.get('name', '?')} {doc.get('version', '?')}"
+        ref = str(g("distance_reference"))
+        if ref not in ("nose", "sensor"):
+            raise ValueError("distance_reference must be 'nose' or 'sensor'")
+        if g("forward_speed") > 0 and g("top_timeout") <= g("done_distance") / g("forward_speed"):
+            raise ValueError("top_timeout must exceed done_distance / forward_speed (the time the top's "
+                             "confirmation takes), or every top ends in a fault")
+        cfg = ClimberConfig(forward_speed=g("forward_speed"), sensor_timeout=g("sensor_timeout"),
+                            invalid_timeout=g("invalid_timeout"),
+                            max_inclination=math.radians(g("max_inclination_deg")), ir_max=g("ir_max"),
+                            distance_reference=ref, done_distance=g("done_distance"),
+                            done_inclination=math.radians(g("done_inclination_deg")),
+                            min_climb_height=g("min_climb_height"), top_timeout=g("top_timeout"),
+                            stall_time=g("stall_time"), stall_band=math.radians(g("stall_band_deg")),
+                            stall_distance=g("stall_distance"))
+        self.core = ClimberCore(w, spec, cfg)
+        robot = load_robot()
+        self.track_joints = {robot.left_track_joint: 0, robot.right_track_joint: 1}
+        self.pulley_radius = float(robot.pulley_radius)  # m: drive-pulley rad -> belt travel
+        self.diag_every = max(1, int(round(g("rate_hz"))))  # ticks between two /diagnostics
+        self.ticks = 0
+        self.heading_gain, self.max_turn_rate = float(g("heading_gain")), float(g("max_turn_rate"))
+        self.roll = 0.0
+        self._lock = threading.Lock()
+        self.pub_cmd = self.create_publisher(FrontPartCommand, "front_part/command", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_vel = self.create_publisher(Twist, "cmd_vel", 10)
+        self.pub_state = self.create_publisher(ClimberState, "stair_climber/state", 10)
+        self._out_cmd = FrontPartCommand(mode=FrontPartCommand.MODE_RELAXED,
+                                         command_type=FrontPartCommand.COMMAND_POSITION,
+                                         theta_rate=0.0, elongation_rate=0.0, source="stair_climber")
+        self._out_vel = Twist()
+        self._out_state = ClimberState(controller=self.controller_name)
+        grp = MutuallyExclusiveCallbackGroup()
+        # Sensors come at up to 100 Hz, the controller reads them at rate_hz: each tick takes
+        # the newest message of each topic (b2p2_control.polled_inputs), not one callback each.
+        self.polled = PolledInputs(self)
+        self.inputs = [(self.polled.topic(t, topic, qos_profile_sensor_data, self._now), handler)
+                       for t, topic, handler in ((Range, "ir/distance", self._on_range),
+                                                 (Imu, "imu/chassis", self._on_chassis),
+                                                 (Imu, "imu/front", self._on_front),
+                                                 (JointState, "joint_states", self._on_joints))]
+        self.create_subscription(FrontPartCommand, "front_part/command", self._on_command, 10, callback_group=grp)
+        self.create_service(EngageClimber, "stair_climber/engage", self._on_engage, callback_group=grp)
+        # simulated time: ticks from /clock updates (rclpy's events executor stalls ROS-time timers)
+        self._timer = create_periodic(self, 1.0 / g("rate_hz"), self._tick)
+        self.get_logger().info(f"stair climber ready: {self.controller_name} ({wpath}), {g('rate_hz'):.0f} Hz")
 
-            from b2p2_control.polled_inputs import PolledInputs
-            from b2p2_core.climbing.artifact import default_weights_path, load_weights
-            from b2p2_core.climbing.controller import ClimberConfig, ClimberCore
-            from b2p2_core.robot import load_robot
-            from b2p2_msgs.msg import ClimberState, FrontPartCommand
-            from b2p2_msgs.srv import EngageClimber
-
-            super().__init__("stair_climber")
-            self._declare()
-            g = lambda n: self.get_parameter(n).value  # noqa: E731
-            wpath = g("weights_file") or str(default_weights_path())
-            w, spec, doc = load_weights(wpath)
-            self.controller_name = f"{doc.get('name', '?')} {doc.get('version', '?')}"
-            ref = str(g("distance_reference"))
-            if ref not in ("nose", "sensor"):
-                raise ValueError("distance_reference must be 'nose' or 'sensor'")
-            if g("forward_speed") > 0 and g("top_timeout") <= g("done_distance") / g("forward_speed"):
-                raise ValueError("top_timeout must exceed done_distance / forward_speed (the time the top's "
-                                 "confirmation takes), or every top ends in a fault")
-            cfg = ClimberConfig(forward_speed=g("forward_speed"), sensor_timeout=g("sensor_timeout"),
-                                invalid_timeout=g("invalid_timeout"),
-                                max_inclination=math.radians(g("max_inclination_deg")), ir_max=g("ir_max"),
-                                distance_reference=ref, done_distance=g("done_distance"),
-                                done_inclination=math.radians(g("done_inclination_deg")),
-                                min_climb_height=g("min_climb_height"), top_timeout=g("top_timeout"),
-                                stall_time=g("stall_time"), stall_band=math.radians(g("stall_band_deg")),
-                                stall_distance=g("stall_distance"))
-            self.core = ClimberCore(w, spec, cfg)
-            robot = load_robot()
-            self.track_joints = {robot.left_track_joint: 0, robot.right_track_joint: 1}
-            self.pulley_radius = float(robot.pulley_radius)  # m: drive-pulley rad -> belt travel
-            self.diag_every = max(1, int(round(g("rate_hz"))))  # ticks between two /diagnostics
-            self.ticks = 0
-            self.heading_gain, self.max_turn_rate = float(g("heading_gain")), float(g("max_turn_rate"))
-            self.roll = 0.0
-            self._lock = threading.Lock()
-            self.Twist, self.FrontPartCommand, self.ClimberState = Twist, FrontPartCommand, ClimberState
-            self.DiagnosticArray, self.DiagnosticStatus, self.KeyValue = DiagnosticArray, DiagnosticStatus, KeyValue
-            self.pub_cmd = self.create_publisher(FrontPartCommand, "front_part/command", 10)
-            self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-            self.pub_vel = self.create_publisher(Twist, "cmd_vel", 10)
-            self.pub_state = self.create_publisher(ClimberState, "stair_climber/state", 10)
-            self._out_cmd = FrontPartCommand(mode=FrontPartCommand.MODE_RELAXED,
-                                             command_type=FrontPartCommand.COMMAND_POSITION,
-                                             theta_rate=0.0, elongation_rate=0.0, source="stair_climber")
-            self._out_vel = Twist()
-            self._out_state = ClimberState(controller=self.controller_name)
-            grp = MutuallyExclusiveCallbackGroup()
-            # Sensors come at up to 100 Hz, the controller reads them at rate_hz: each tick takes
-            # the newest message of each topic (b2p2_control.polled_inputs), not one callback each.
-            self.polled = PolledInputs(self)
-            self.inputs = [(self.polled.topic(t, topic, qos_profile_sensor_data, self._now), handler)
-                           for t, topic, handler in ((Range, "ir/distance", self._on_range),
-                                                     (Imu, "imu/chassis", self._on_chassis),
-                                                     (Imu, "imu/front", self._on_front),
-                                                     (JointState, "joint_states", self._on_joints))]
-            self.create_subscription(FrontPartCommand, "front_part/command", self._on_command, 10, callback_group=grp)
-            self.create_service(EngageClimber, "stair_climber/engage", self._on_engage, callback_group=grp)
-            from b2p2_control.control_clock import create_periodic
-
-            # simulated time: ticks from /clock updates (rclpy's events executor stalls ROS-time timers)
-            self._timer = create_periodic(self, 1.0 / g("rate_hz"), self._tick)
-            self.get_logger().info(f"stair climber ready: {self.controller_name} ({wpath}), {g('rate_hz'):.0f} Hz")
-
-        def _declare(self) -> None:
-            from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
-
-            for name, (default, desc, rng) in PARAMETERS.items():
-                d = ParameterDescriptor(name=name, description=desc, read_only=True)
-                if isinstance(default, float):
-                    d.type = ParameterType.PARAMETER_DOUBLE
-                    d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]))]
-                else:
-                    d.type = ParameterType.PARAMETER_STRING
-                self.declare_parameter(name, default, d)
-
-        def _now(self) -> float:
-            return self.get_clock().now().nanoseconds * 1e-9
-
-        def _take_inputs(self) -> None:
-            """Feed the core the newest sample of each sensor topic that came since the last tick."""
-            for polled, handler in self.inputs:
-                got = polled.take_newest()
-                if got is not None:
-                    handler(*got)
-
-        def destroy_node(self) -> None:
-            self.polled.destroy()
-            super().destroy_node()
-
-        def _on_range(self, msg, now: float) -> None:
-            self.core.on_distance(float(msg.range), now)
-
-        def _on_chassis(self, msg, now: float) -> None:
-            self.core.on_chassis(-_pitch(msg.orientation), now)
-            r = _roll(msg.orientation)
-            self.roll = r if math.isfinite(r) else 0.0
-
-        def _on_front(self, msg, now: float) -> None:
-            self.core.on_front(-_pitch(msg.orientation), now)
-
-        def _on_joints(self, msg, now: float) -> None:
-            th = el = None
-            track: list[float | None] = [None, None]  # m of belt travel, left and right
-            for i, n in enumerate(msg.name):
-                if i < len(msg.position):
-                    if n == "front_joint":
-                        th = float(msg.position[i])
-                    elif n == "elongation_joint":
-                        el = float(msg.position[i])
-                    elif n in self.track_joints:
-                        track[self.track_joints[n]] = float(msg.position[i]) * self.pulley_radius
-            self.core.on_joints(th, el, now)
-            self.core.on_tracks(track[0], track[1], now)
-
-        def _on_command(self, msg) -> None:
-            if msg.source != "stair_climber":
-                with self._lock:
-                    was = self.core.engaged
-                    self.core.on_foreign_command(msg.source, self._now())
-                if was and not self.core.engaged:
-                    self.get_logger().warning(self.core.reason)
-                    self._stop()
-
-        def _on_engage(self, req, resp):
-            with self._lock:
-                self._take_inputs()  # decide on the newest samples, not those of the last tick
-                ok, why = self.core.request(bool(req.engage), str(req.source), self._now())
-                resp.success, resp.message, resp.state = ok, why, self.core.state
-            text = f"engage={req.engage} from '{req.source}': {why}"
-            if ok:
-                self.get_logger().info(text)
+    def _declare(self) -> None:
+        for name, (default, desc, rng) in PARAMETERS.items():
+            d = ParameterDescriptor(name=name, description=desc, read_only=True)
+            if isinstance(default, float):
+                d.type = ParameterType.PARAMETER_DOUBLE
+                d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]))]
             else:
-                self.get_logger().warning(text)
-            if ok and not req.engage:
-                self._stop()
-            return resp
+                d.type = ParameterType.PARAMETER_STRING
+            self.declare_parameter(name, default, d)
 
-        def _stop(self) -> None:
-            self.pub_vel.publish(self.Twist())
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
 
-        def _tick(self) -> None:
+    def _take_inputs(self) -> None:
+        """Feed the core the newest sample of each sensor topic that came since the last tick."""
+        for polled, handler in self.inputs:
+            got = polled.take_newest()
+            if got is not None:
+                handler(*got)
+
+    def destroy_node(self) -> None:
+        self.polled.destroy()
+        super().destroy_node()
+
+    def _on_range(self, msg, now: float) -> None:
+        self.core.on_distance(float(msg.range), now)
+
+    def _on_chassis(self, msg, now: float) -> None:
+        self.core.on_chassis(-_pitch(msg.orientation), now)
+        r = _roll(msg.orientation)
+        self.roll = r if math.isfinite(r) else 0.0
+
+    def _on_front(self, msg, now: float) -> None:
+        self.core.on_front(-_pitch(msg.orientation), now)
+
+    def _on_joints(self, msg, now: float) -> None:
+        th = el = None
+        track: list[float | None] = [None, None]  # m of belt travel, left and right
+        for i, n in enumerate(msg.name):
+            if i < len(msg.position):
+                if n == "front_joint":
+                    th = float(msg.position[i])
+                elif n == "elongation_joint":
+                    el = float(msg.position[i])
+                elif n in self.track_joints:
+                    track[self.track_joints[n]] = float(msg.position[i]) * self.pulley_radius
+        self.core.on_joints(th, el, now)
+        self.core.on_tracks(track[0], track[1], now)
+
+    def _on_command(self, msg) -> None:
+        if msg.source != "stair_climber":
             with self._lock:
-                self._take_inputs()
                 was = self.core.engaged
-                out = self.core.step(self._now())
-            if was and not out.engaged:
-                self.get_logger().warning(f"disengaged: {out.reason}")
-            if out.stop:
+                self.core.on_foreign_command(msg.source, self._now())
+            if was and not self.core.engaged:
+                self.get_logger().warning(self.core.reason)
                 self._stop()
-            # a tick's messages are built once and refilled (publish serialises at once)
-            if out.publish_command:
-                c = self._out_cmd
-                c.header.stamp = self.get_clock().now().to_msg()
-                c.theta, c.elongation = out.theta, out.elongation
-                self.pub_cmd.publish(c)
-                v = self._out_vel
-                v.linear.x = out.speed
-                # heading keeping (the thesis uses its lateral IR sensors, §5.7): a robot skewed on
-                # the nosings rolls (yaw to the left -> right side up -> negative roll), so turning
-                # with the roll squares it up again
-                with self._lock:
-                    roll = self.roll
-                lim = self.max_turn_rate
-                v.angular.z = max(-lim, min(lim, self.heading_gain * roll)) if out.speed != 0.0 else 0.0
-                self.pub_vel.publish(v)
-            s = self._out_state
-            s.header.stamp = self.get_clock().now().to_msg()
-            s.state, s.engaged, s.reason = out.state, out.engaged, out.reason
-            s.distance_input = out.distance_input
-            s.inclination_input = out.inclination_input
-            s.theta_command = out.theta
-            s.forward_speed = out.speed
-            s.steps_climbed = out.steps_climbed
-            self.pub_state.publish(s)
-            self.ticks += 1
-            if (self.ticks - 1) % self.diag_every == 0:
-                self._diagnose(out)
 
-        def _diagnose(self, out) -> None:
-            """/diagnostics: the state and the climb's evidence (ClimberState has no field for it)."""
-            D = self.DiagnosticStatus
+    def _on_engage(self, req, resp):
+        with self._lock:
+            self._take_inputs()  # decide on the newest samples, not those of the last tick
+            ok, why = self.core.request(bool(req.engage), str(req.source), self._now())
+            resp.success, resp.message, resp.state = ok, why, self.core.state
+        text = f"engage={req.engage} from '{req.source}': {why}"
+        if ok:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
+        if ok and not req.engage:
+            self._stop()
+        return resp
+
+    def _stop(self) -> None:
+        self.pub_vel.publish(Twist())
+
+    def _tick(self) -> None:
+        with self._lock:
+            self._take_inputs()
+            was = self.core.engaged
+            out = self.core.step(self._now())
+        if was and not out.engaged:
+            self.get_logger().warning(f"disengaged: {out.reason}")
+        if out.stop:
+            self._stop()
+        # a tick's messages are built once and refilled (publish serialises at once)
+        if out.publish_command:
+            c = self._out_cmd
+            c.header.stamp = self.get_clock().now().to_msg()
+            c.theta, c.elongation = out.theta, out.elongation
+            self.pub_cmd.publish(c)
+            v = self._out_vel
+            v.linear.x = out.speed
+            # heading keeping (the thesis uses its lateral IR sensors, §5.7): a robot skewed on
+            # the nosings rolls (yaw to the left -> right side up -> negative roll), so turning
+            # with the roll squares it up again
             with self._lock:
-                counters = dict(self.core.counters)
-            st = D(name="stair_climber: climb", hardware_id="stair_climber")
-            st.level = D.ERROR if out.state == self.ClimberState.STATE_FAULT else D.OK
-            st.message = out.reason
-            values = {"state": str(out.state), "engaged": str(out.engaged),
-                      "height_estimate_m": f"{out.height:.3f}", "odometry_m": f"{out.odometry:.3f}",
-                      "level_clear_travel_m": f"{out.top_travel:.3f}", "mass_transfers": str(out.steps_climbed),
-                      **{k: str(v) for k, v in counters.items()}}
-            st.values = [self.KeyValue(key=k, value=v) for k, v in values.items()]
-            arr = self.DiagnosticArray()
-            arr.header.stamp = self.get_clock().now().to_msg()
-            arr.status = [st]
-            self.pub_diag.publish(arr)
+                roll = self.roll
+            lim = self.max_turn_rate
+            v.angular.z = max(-lim, min(lim, self.heading_gain * roll)) if out.speed != 0.0 else 0.0
+            self.pub_vel.publish(v)
+        s = self._out_state
+        s.header.stamp = self.get_clock().now().to_msg()
+        s.state, s.engaged, s.reason = out.state, out.engaged, out.reason
+        s.distance_input = out.distance_input
+        s.inclination_input = out.inclination_input
+        s.theta_command = out.theta
+        s.forward_speed = out.speed
+        s.steps_climbed = out.steps_climbed
+        self.pub_state.publish(s)
+        self.ticks += 1
+        if (self.ticks - 1) % self.diag_every == 0:
+            self._diagnose(out)
 
-    return StairClimberNode
+    def _diagnose(self, out) -> None:
+        """/diagnostics: the state and the climb's evidence (ClimberState has no field for it)."""
+        D = DiagnosticStatus
+        with self._lock:
+            counters = dict(self.core.counters)
+        st = D(name="stair_climber: climb", hardware_id="stair_climber")
+        st.level = D.ERROR if out.state == ClimberState.STATE_FAULT else D.OK
+        st.message = out.reason
+        values = {"state": str(out.state), "engaged": str(out.engaged),
+                  "height_estimate_m": f"{out.height:.3f}", "odometry_m": f"{out.odometry:.3f}",
+                  "level_clear_travel_m": f"{out.top_travel:.3f}", "mass_transfers": str(out.steps_climbed),
+                  **{k: str(v) for k, v in counters.items()}}
+        st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [st]
+        self.pub_diag.publish(arr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    raw = list(sys.argv if argv is None else ["stair_climber", *argv])
-    from rclpy.utilities import remove_ros_args
-
-    parser = argparse.ArgumentParser(prog="stair_climber", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.parse_known_args(remove_ros_args(raw)[1:])
-    from b2p2_control.node_runtime import run_node
-
+    _, full = node_arguments("stair_climber", __doc__, argv)
     # our own SIGINT / SIGTERM handling: rclpy's default handler shuts the context down under
     # a running take, which can end the process with a RuntimeError (exit 1) instead of a stop
-    return run_node(_make_node(), raw)
+    return run_node(StairClimberNode, full)
 
 
 if __name__ == "__main__":

@@ -27,6 +27,24 @@ import sys
 import threading
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+
+from b2p2_control.control_clock import ControlClock, create_periodic
+from b2p2_control.node_runtime import node_arguments, run_node
+from b2p2_control.polled_inputs import PolledInputs
+from b2p2_control.precise_loop import LoopStats, PreciseLoop, try_realtime
+from b2p2_core import servo as S
+from b2p2_core.robot import load_robot
+from b2p2_msgs.msg import ActuatorCommand, FrontPartCommand, MotorCommand, TensionState
+
 EPILOG = ("Example: tension_servo --ros-args -p rate_hz:=100.0 -p initial_mode:=relaxed "
           "--params-file b2p2_control/config/tension_servo.yaml")
 
@@ -59,37 +77,31 @@ FOREIGN_STAMP_AGE = 60.0
 RUNTIME_FIXED = {"loop", "realtime_priority", "executor_priority", "robot_description"}
 
 
-def parse_args(argv: list[str]) -> argparse.Namespace:
+def _parser() -> argparse.ArgumentParser:
+    """The node's own options (--list-parameters)."""
     p = argparse.ArgumentParser(prog="tension_servo", description=__doc__.split("\n\n")[0], epilog=EPILOG,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--list-parameters", action="store_true", help="print the parameters and exit")
-    return p.parse_args(argv)
+    return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    from rclpy.utilities import remove_ros_args
-
-    raw = list(sys.argv if argv is None else ["tension_servo", *argv])
-    args = parse_args(remove_ros_args(raw)[1:])
+    args, full = node_arguments("tension_servo", __doc__, argv, _parser())
     if args.list_parameters:
         for name, (default, desc, rng) in PARAMETERS.items():
             print(f"{name} = {default!r}  # {desc}" + (f" [{rng[0]}, {rng[1]}]" if rng else ""))
         return 0
 
-    from b2p2_control.node_runtime import run_node
-
     # One executor thread (this one) for the subscriptions; the control loop has its own
     # thread. (Measured here: a MultiThreadedExecutor's Python thread pool contends for the
     # GIL and made the 100 Hz loop miss deadlines by 10-160 ms under load.) On SIGINT /
     # SIGTERM the loop stops and a last command holds all four motors (close()).
-    return run_node(TensionServoNode, raw, on_started=_on_started)
+    return run_node(TensionServoNode, full, on_started=_on_started)
 
 
 def _on_started(node: TensionServoNode) -> None:
-    # After the node exists, so the DDS threads created so far keep their normal policy.
-    from b2p2_control.precise_loop import try_realtime
-
-    # in simulation, time waits for the servo (lockstep): no real-time scheduling there
+    # After the node exists, so the DDS threads created so far keep their normal policy;
+    # in simulation, time waits for the servo (lockstep): no real-time scheduling there.
     priority = 0 if node.clock.simulated else int(node.get_parameter("executor_priority").value)
     node.executor_scheduler = try_realtime(priority)
     loop = node._loop
@@ -108,30 +120,11 @@ def _on_started(node: TensionServoNode) -> None:
     gc.freeze()
 
 
-def _node_base():
-    from rclpy.node import Node
-
-    return Node
-
-
-class TensionServoNode(_node_base()):  # type: ignore[misc]
+class TensionServoNode(Node):
     """ROS shell of b2p2_core.servo.TensionServo."""
 
     def __init__(self) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import Twist
-        from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import Bool
-
-        from b2p2_control.polled_inputs import PolledInputs
-        from b2p2_core import servo as S
-        from b2p2_core.robot import load_robot
-        from b2p2_msgs.msg import ActuatorCommand, FrontPartCommand, MotorCommand, TensionState
-
         super().__init__("tension_servo")
-        self.S = S
         self._declare_parameters()
         path = self.get_parameter("robot_description").value
         self.robot = load_robot(path or None)
@@ -144,8 +137,6 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         self._ages: list[float] = []  # joint_states age at reception (stamp vs this clock), s
         self._held_stamp = (math.nan, math.nan)  # (stamp, measured_at) of the newest joint_states, s
 
-        self._msgs = (ActuatorCommand, TensionState, DiagnosticArray)
-        self._MotorCommand = MotorCommand
         self._out_cmd = ActuatorCommand()
         self._out_cmd.header.frame_id = "base_link"
         self._out_state = TensionState()
@@ -174,9 +165,6 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         self.executor_scheduler = "not set"
         period = 1.0 / self.get_parameter("rate_hz").value
         self.loop_kind = self.get_parameter("loop").value
-        from b2p2_control.control_clock import ControlClock, create_periodic
-        from b2p2_control.precise_loop import LoopStats, PreciseLoop
-
         # In simulation the loop ticks on simulated time (an rclpy timer on the /clock-driven
         # clock) and every watchdog age is simulated seconds: the simulator holds time while
         # this node lags, so load slows the run down and never changes it.
@@ -204,8 +192,6 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
 
     # ----------------------------------------------------------------- parameters
     def _declare_parameters(self) -> None:
-        from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
-
         for name, (default, desc, rng) in PARAMETERS.items():
             d = ParameterDescriptor(name=name, description=desc, read_only=name in RUNTIME_FIXED)
             if isinstance(default, float):
@@ -223,8 +209,6 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
             self.declare_parameter(name, default, d)
 
     def _config_from_parameters(self, overrides: dict[str, Any]):
-        S = self.S
-
         def value(name: str) -> Any:
             return overrides[name] if name in overrides else self.get_parameter(name).value
 
@@ -257,8 +241,6 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         return max(1, round(value("rate_hz") / min(value("state_rate"), value("rate_hz"))))
 
     def _on_parameters(self, params):
-        from rcl_interfaces.msg import SetParametersResult
-
         overrides = {p.name: p.value for p in params}
         try:
             cfg = self._config_from_parameters(overrides)
@@ -291,7 +273,6 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         self.get_logger().error(text, throttle_duration_sec=2.0)
 
     def _on_command(self, msg) -> None:
-        S = self.S
         cmd = S.FrontPartInput(mode=int(msg.mode), command_type=int(msg.command_type), theta=float(msg.theta),
                                elongation=float(msg.elongation), theta_rate=float(msg.theta_rate),
                                elongation_rate=float(msg.elongation_rate), source=str(msg.source))
@@ -379,7 +360,7 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         # the two messages of a tick are built once and refilled (publish serialises at once)
         cmd, state = self._out_cmd, self._out_state
         if [m.name for m in cmd.motors] != [m.name for m in st.motors]:
-            cmd.motors = [self._MotorCommand(name=m.name) for m in st.motors]
+            cmd.motors = [MotorCommand(name=m.name) for m in st.motors]
         cmd.header.stamp = stamp
         for mc, m in zip(cmd.motors, st.motors):
             mc.mode, mc.setpoint, mc.velocity_limit = m.mode, float(m.setpoint), float(m.velocity_limit)
@@ -419,8 +400,6 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         return self._loop.stats.summary() if self._loop is not None else self._timer_stats.summary()
 
     def _publish_diagnostics(self) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-
         st = self._last_state
         c = self.servo.counters
         arr = DiagnosticArray()
@@ -453,7 +432,7 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
             "callback_errors": self.callback_errors, "foreign_joint_stamps": self.foreign_stamps,
             "last_command_source": self.servo.last_command_source}
         if st is not None:
-            values.update(mode="tensioned" if st.mode == self.S.MODE_TENSIONED else "relaxed",
+            values.update(mode="tensioned" if st.mode == S.MODE_TENSIONED else "relaxed",
                           perimeter=st.perimeter, slack=st.slack, theta=st.theta_measured,
                           elongation=st.elongation_measured, active_limits=st.active_limits,
                           hold_reason=st.hold_reason)
@@ -472,9 +451,6 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
     def final_command(self):
         """The last actuators/command: all four motors MODE_HOLD, or MODE_DISABLED while the
         emergency stop is engaged (shutting down must not re-energise disabled motors)."""
-        ActuatorCommand, _, _ = self._msgs
-        from b2p2_msgs.msg import MotorCommand
-
         mode = MotorCommand.MODE_DISABLED if self.servo.estop else MotorCommand.MODE_HOLD
         cmd = ActuatorCommand()
         cmd.header.stamp = self.get_clock().now().to_msg()
@@ -492,8 +468,6 @@ class TensionServoNode(_node_base()):  # type: ignore[misc]
         """Stop the loop, then publish the final command (see final_command) and wait up to
         ``ack_timeout`` s for reliable subscribers to acknowledge it. Called by node_runtime
         on SIGINT / SIGTERM while the context is still alive."""
-        from rclpy.duration import Duration
-
         if self._loop is not None:
             self._loop.stop()
             if self._loop._thread.is_alive():

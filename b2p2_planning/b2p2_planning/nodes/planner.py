@@ -21,6 +21,21 @@ import sys
 import time
 from typing import Any
 
+import rclpy
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.utilities import remove_ros_args
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from b2p2_core.planning.planner import PlanError, trajectory_times
+from b2p2_core.rostime import split_seconds
+from b2p2_msgs.srv import PlanPath
+from b2p2_planning.service import PlannerPool, RequestError, TooLarge, joint_vector
+
 EPILOG = ("Example: planner --ros-args -p precompute:=b2p2 -p cache_dir:=/tmp/b2p2_cache\n"
           "         planner --ros-args --params-file b2p2_planning/config/planner.yaml")
 
@@ -55,20 +70,14 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from rclpy.utilities import remove_ros_args
-
     raw = list(sys.argv if argv is None else ["planner", *argv])
     args = parse_args(remove_ros_args(raw)[1:])
     if args.list_parameters:
         for name, (default, desc, rng) in PARAMETERS.items():
             print(f"{name} = {default!r}  # {desc}" + (f" [{rng[0]}, {rng[1]}]" if rng else ""))
         return 0
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.experimental import EventsExecutor
-
     rclpy.init(args=raw)
-    node = _node_factory()
+    node = PlannerNode()
     executor = EventsExecutor()  # rclpy's C++ executor: idle costs next to nothing
     try:
         executor.add_node(node)
@@ -91,126 +100,110 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _make_node_class():
-    from builtin_interfaces.msg import Duration
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-    from rclpy.node import Node
-    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+class PlannerNode(Node):
+    """The plan_path service over a b2p2_planning.service.PlannerPool, with /diagnostics."""
 
-    from b2p2_core.planning.planner import PlanError, trajectory_times
-    from b2p2_core.rostime import split_seconds
-    from b2p2_msgs.srv import PlanPath
-    from b2p2_planning.service import PlannerPool, RequestError, TooLarge, joint_vector
-
-    class PlannerNode(Node):
-        def __init__(self) -> None:
-            super().__init__("planner")
-            for name, (default, desc, rng) in PARAMETERS.items():
-                d = ParameterDescriptor(description=desc, read_only=True)
-                if rng is not None and isinstance(default, float):
-                    d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]))]
-                elif rng is not None and isinstance(default, int):
-                    d.integer_range = [IntegerRange(from_value=int(rng[0]), to_value=int(rng[1]), step=1)]
-                self.declare_parameter(name, default, d)
-            p = {n: self.get_parameter(n).value for n in PARAMETERS}
-            method = str(p["paving_method"])
-            if method not in ("sivia", "contractors"):
-                self.get_logger().error(f"paving_method {method!r} is not 'sivia' or 'contractors': using 'sivia'")
-                method = "sivia"
-            self.pool = PlannerPool(p["robots_file"], p["cache_dir"], p["default_epsilon"], p["min_epsilon"],
-                                    p["max_planners"], p["cluster_size"], p["max_paving_boxes"], method,
-                                    max_stages=p["max_stages"], max_paving_seconds=p["max_paving_seconds"],
-                                    max_paving_memory=p["max_paving_memory_mb"] * 2.0**20)
-            # too_large: the MALFORMED_REQUEST replies that were over a limit (counted in both)
-            self.counters = {"requests": 0, **{c.name.lower(): 0 for c in PlanError}, "too_large": 0}
-            self.last_error = ""
-            for name in filter(None, (s.strip() for s in str(p["precompute"]).split(","))):
-                try:
-                    cfg, eps = self.pool.named[name]
-                    t0 = time.perf_counter()
-                    pl, _ = self.pool.planner(cfg, eps)
-                    self.get_logger().info(f"paving {name!r} ready: {pl.paving.size} inner boxes, "
-                                           f"{pl.graph.n_components} components ({time.perf_counter() - t0:.2f} s)")
-                except Exception as exc:  # noqa: BLE001 - keep serving the others
-                    self.get_logger().error(f"cannot precompute {name!r}: {exc}")
-            self.srv = self.create_service(PlanPath, "plan_path", self._on_request)
-            self.diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-            self.create_timer(float(p["diagnostics_period"]), self._publish_diagnostics)
-            self.get_logger().info(f"plan_path ready; named configurations: {', '.join(sorted(self.pool.named))}")
-
-        def _publish_diagnostics(self) -> None:
-            st = DiagnosticStatus(name="planner: plan_path", hardware_id="b2p2_planning")
-            errors = sum(v for k, v in self.counters.items() if k not in ("requests", "ok", "too_large"))
-            st.level = DiagnosticStatus.OK if not self.last_error else DiagnosticStatus.WARN
-            st.message = f"{self.counters['requests']} requests, {errors} errors" + (
-                f"; last: {self.last_error}" if self.last_error else "")
-            st.values = [KeyValue(key=k, value=str(v)) for k, v in self.counters.items()]
-            msg = DiagnosticArray(status=[st])
-            msg.header.stamp = self.get_clock().now().to_msg()
-            self.diag.publish(msg)
-
-        def _fail(self, resp, code: PlanError, message: str):
-            resp.success = False
-            resp.error_code = int(code)
-            resp.message = message
-            self.counters[code.name.lower()] += 1
-            self.last_error = f"{code.name}: {message}"
-            self.get_logger().warning(f"plan_path: {code.name}: {message}")
-            return resp
-
-        def _on_request(self, req, resp):
-            t0 = time.perf_counter()
-            self.counters["requests"] += 1
+    def __init__(self) -> None:
+        super().__init__("planner")
+        for name, (default, desc, rng) in PARAMETERS.items():
+            d = ParameterDescriptor(description=desc, read_only=True)
+            if rng is not None and isinstance(default, float):
+                d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]))]
+            elif rng is not None and isinstance(default, int):
+                d.integer_range = [IntegerRange(from_value=int(rng[0]), to_value=int(rng[1]), step=1)]
+            self.declare_parameter(name, default, d)
+        p = {n: self.get_parameter(n).value for n in PARAMETERS}
+        method = str(p["paving_method"])
+        if method not in ("sivia", "contractors"):
+            self.get_logger().error(f"paving_method {method!r} is not 'sivia' or 'contractors': using 'sivia'")
+            method = "sivia"
+        self.pool = PlannerPool(p["robots_file"], p["cache_dir"], p["default_epsilon"], p["min_epsilon"],
+                                p["max_planners"], p["cluster_size"], p["max_paving_boxes"], method,
+                                max_stages=p["max_stages"], max_paving_seconds=p["max_paving_seconds"],
+                                max_paving_memory=p["max_paving_memory_mb"] * 2.0**20)
+        # too_large: the MALFORMED_REQUEST replies that were over a limit (counted in both)
+        self.counters = {"requests": 0, **{c.name.lower(): 0 for c in PlanError}, "too_large": 0}
+        self.last_error = ""
+        for name in filter(None, (s.strip() for s in str(p["precompute"]).split(","))):
             try:
-                cfg, eps = self.pool.resolve(req.robot, float(req.epsilon))
-                if req.algorithm not in (PlanPath.Request.ALGORITHM_ASTAR, PlanPath.Request.ALGORITHM_DIJKSTRA):
-                    raise RequestError(f"unknown algorithm {req.algorithm}")
-                start = joint_vector(req.start, cfg, "start")
-                goal = joint_vector(req.goal, cfg, "goal")
-                pl, built = self.pool.planner(cfg, eps)
-                if built:
-                    self.get_logger().info(f"paved {cfg.name or 'inline robot'} eps={eps:g}: {pl.paving.size} "
-                                           f"inner boxes ({pl.paving.stats.get('seconds', 0.0):.2f} s, "
-                                           f"cached={pl.paving.stats.get('cached')})")
-                alg = "astar" if req.algorithm == PlanPath.Request.ALGORITHM_ASTAR else "dijkstra"
-                res = pl.plan(start, goal, alg, smooth=bool(req.smooth))
-            except TooLarge as exc:
-                self.counters["too_large"] += 1
-                return self._fail(resp, PlanError.MALFORMED_REQUEST, str(exc))
-            except RequestError as exc:
-                return self._fail(resp, PlanError.MALFORMED_REQUEST, str(exc))
-            except MemoryError as exc:
-                return self._fail(resp, PlanError.INTERNAL_ERROR, f"out of memory: {exc}")
-            except Exception as exc:  # noqa: BLE001 - the service stays up
-                return self._fail(resp, PlanError.INTERNAL_ERROR, f"{type(exc).__name__}: {exc}")
-            resp.paving_boxes = int(pl.paving.size)
-            resp.planning_time = time.perf_counter() - t0
-            if not res.ok:
-                return self._fail(resp, res.code, res.message)
-            traj = JointTrajectory()
-            # stamp zero: execute on receipt (JointTrajectory's convention); the caller, not the
-            # planner, knows when the motion starts, and on which clock
-            traj.joint_names = list(cfg.names)
-            joints = cfg.to_joint(res.points)
-            for q, t in zip(joints, trajectory_times(cfg, joints)):
-                pt = JointTrajectoryPoint(positions=[float(v) for v in q])
-                sec, nanosec = split_seconds(float(t))
-                pt.time_from_start = Duration(sec=sec, nanosec=nanosec)
-                traj.points.append(pt)
-            resp.trajectory = traj
-            resp.waypoint_envelopes = list(res.envelopes)
-            resp.success = True
-            resp.error_code = int(PlanError.OK)
-            resp.message = res.message
-            self.counters["ok"] += 1
-            return resp
+                cfg, eps = self.pool.named[name]
+                t0 = time.perf_counter()
+                pl, _ = self.pool.planner(cfg, eps)
+                self.get_logger().info(f"paving {name!r} ready: {pl.paving.size} inner boxes, "
+                                       f"{pl.graph.n_components} components ({time.perf_counter() - t0:.2f} s)")
+            except Exception as exc:  # noqa: BLE001 - keep serving the others
+                self.get_logger().error(f"cannot precompute {name!r}: {exc}")
+        self.srv = self.create_service(PlanPath, "plan_path", self._on_request)
+        self.diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_timer(float(p["diagnostics_period"]), self._publish_diagnostics)
+        self.get_logger().info(f"plan_path ready; named configurations: {', '.join(sorted(self.pool.named))}")
 
-    return PlannerNode
+    def _publish_diagnostics(self) -> None:
+        st = DiagnosticStatus(name="planner: plan_path", hardware_id="b2p2_planning")
+        errors = sum(v for k, v in self.counters.items() if k not in ("requests", "ok", "too_large"))
+        st.level = DiagnosticStatus.OK if not self.last_error else DiagnosticStatus.WARN
+        st.message = f"{self.counters['requests']} requests, {errors} errors" + (
+            f"; last: {self.last_error}" if self.last_error else "")
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in self.counters.items()]
+        msg = DiagnosticArray(status=[st])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.diag.publish(msg)
 
+    def _fail(self, resp, code: PlanError, message: str):
+        resp.success = False
+        resp.error_code = int(code)
+        resp.message = message
+        self.counters[code.name.lower()] += 1
+        self.last_error = f"{code.name}: {message}"
+        self.get_logger().warning(f"plan_path: {code.name}: {message}")
+        return resp
 
-def _node_factory():
-    return _make_node_class()()
+    def _on_request(self, req, resp):
+        t0 = time.perf_counter()
+        self.counters["requests"] += 1
+        try:
+            cfg, eps = self.pool.resolve(req.robot, float(req.epsilon))
+            if req.algorithm not in (PlanPath.Request.ALGORITHM_ASTAR, PlanPath.Request.ALGORITHM_DIJKSTRA):
+                raise RequestError(f"unknown algorithm {req.algorithm}")
+            start = joint_vector(req.start, cfg, "start")
+            goal = joint_vector(req.goal, cfg, "goal")
+            pl, built = self.pool.planner(cfg, eps)
+            if built:
+                self.get_logger().info(f"paved {cfg.name or 'inline robot'} eps={eps:g}: {pl.paving.size} "
+                                       f"inner boxes ({pl.paving.stats.get('seconds', 0.0):.2f} s, "
+                                       f"cached={pl.paving.stats.get('cached')})")
+            alg = "astar" if req.algorithm == PlanPath.Request.ALGORITHM_ASTAR else "dijkstra"
+            res = pl.plan(start, goal, alg, smooth=bool(req.smooth))
+        except TooLarge as exc:
+            self.counters["too_large"] += 1
+            return self._fail(resp, PlanError.MALFORMED_REQUEST, str(exc))
+        except RequestError as exc:
+            return self._fail(resp, PlanError.MALFORMED_REQUEST, str(exc))
+        except MemoryError as exc:
+            return self._fail(resp, PlanError.INTERNAL_ERROR, f"out of memory: {exc}")
+        except Exception as exc:  # noqa: BLE001 - the service stays up
+            return self._fail(resp, PlanError.INTERNAL_ERROR, f"{type(exc).__name__}: {exc}")
+        resp.paving_boxes = int(pl.paving.size)
+        resp.planning_time = time.perf_counter() - t0
+        if not res.ok:
+            return self._fail(resp, res.code, res.message)
+        traj = JointTrajectory()
+        # stamp zero: execute on receipt (JointTrajectory's convention); the caller, not the
+        # planner, knows when the motion starts, and on which clock
+        traj.joint_names = list(cfg.names)
+        joints = cfg.to_joint(res.points)
+        for q, t in zip(joints, trajectory_times(cfg, joints)):
+            pt = JointTrajectoryPoint(positions=[float(v) for v in q])
+            sec, nanosec = split_seconds(float(t))
+            pt.time_from_start = Duration(sec=sec, nanosec=nanosec)
+            traj.points.append(pt)
+        resp.trajectory = traj
+        resp.waypoint_envelopes = list(res.envelopes)
+        resp.success = True
+        resp.error_code = int(PlanError.OK)
+        resp.message = res.message
+        self.counters["ok"] += 1
+        return resp
 
 
 if __name__ == "__main__":
