@@ -24,12 +24,12 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from b2p2_control.drivers_common import diag_status
 from b2p2_control.node_runtime import node_arguments, run_node
+from b2p2_control.parameters import declare_table
 from b2p2_core import servo as S
 from b2p2_core import tension
 from b2p2_core.robot import load_robot
@@ -64,11 +64,7 @@ class JointPlantNode(Node):
 
     def __init__(self) -> None:
         super().__init__("joint_plant")
-        for name, (default, desc, rng) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=desc, read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=rng[0], to_value=rng[1])]))
-        p = {n: self.get_parameter(n).value for n in PARAMETERS}
+        p = declare_table(self, PARAMETERS)
         self.robot = r = load_robot()
         th0 = min(max(p["initial_theta"], r.front.lower), r.front.upper)
         el0 = p["initial_elongation"]

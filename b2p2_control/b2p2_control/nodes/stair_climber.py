@@ -25,7 +25,6 @@ from collections.abc import Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
@@ -33,6 +32,7 @@ from sensor_msgs.msg import Imu, JointState, Range
 
 from b2p2_control.control_clock import create_periodic
 from b2p2_control.node_runtime import node_arguments, run_node
+from b2p2_control.parameters import declare_table
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_core.climbing.artifact import default_weights_path, load_weights
 from b2p2_core.climbing.controller import ClimberConfig, ClimberCore
@@ -101,7 +101,7 @@ class StairClimberNode(Node):
 
     def __init__(self) -> None:
         super().__init__("stair_climber")
-        self._declare()
+        declare_table(self, PARAMETERS)
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         wpath = g("weights_file") or str(default_weights_path())
         w, spec, doc = load_weights(wpath)
@@ -152,16 +152,6 @@ class StairClimberNode(Node):
         # simulated time: ticks from /clock updates (rclpy's events executor stalls ROS-time timers)
         self._timer = create_periodic(self, 1.0 / g("rate_hz"), self._tick)
         self.get_logger().info(f"stair climber ready: {self.controller_name} ({wpath}), {g('rate_hz'):.0f} Hz")
-
-    def _declare(self) -> None:
-        for name, (default, desc, rng) in PARAMETERS.items():
-            d = ParameterDescriptor(name=name, description=desc, read_only=True)
-            if isinstance(default, float):
-                d.type = ParameterType.PARAMETER_DOUBLE
-                d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]))]
-            else:
-                d.type = ParameterType.PARAMETER_STRING
-            self.declare_parameter(name, default, d)
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9

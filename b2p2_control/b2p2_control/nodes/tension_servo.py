@@ -29,7 +29,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -39,6 +39,7 @@ from std_msgs.msg import Bool
 
 from b2p2_control.control_clock import ControlClock, create_periodic
 from b2p2_control.node_runtime import node_arguments, run_node
+from b2p2_control.parameters import declare_table, format_table
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_control.precise_loop import LoopStats, PreciseLoop, try_realtime
 from b2p2_core import servo as S
@@ -88,8 +89,7 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args, full = node_arguments("tension_servo", __doc__, argv, _parser())
     if args.list_parameters:
-        for name, (default, desc, rng) in PARAMETERS.items():
-            print(f"{name} = {default!r}  # {desc}" + (f" [{rng[0]}, {rng[1]}]" if rng else ""))
+        print(format_table(PARAMETERS))
         return 0
 
     # One executor thread (this one) for the subscriptions; the control loop has its own
@@ -125,7 +125,8 @@ class TensionServoNode(Node):
 
     def __init__(self) -> None:
         super().__init__("tension_servo")
-        self._declare_parameters()
+        declare_table(self, PARAMETERS, read_only=RUNTIME_FIXED,
+                      constraints={"initial_mode": "tensioned | relaxed", "loop": "thread | timer"})
         path = self.get_parameter("robot_description").value
         self.robot = load_robot(path or None)
         self._lock = threading.Lock()
@@ -191,23 +192,6 @@ class TensionServoNode(Node):
             f"[{self.robot.track_min_length:.4f}, {self.robot.track_max_length:.4f}] m")
 
     # ----------------------------------------------------------------- parameters
-    def _declare_parameters(self) -> None:
-        for name, (default, desc, rng) in PARAMETERS.items():
-            d = ParameterDescriptor(name=name, description=desc, read_only=name in RUNTIME_FIXED)
-            if isinstance(default, float):
-                d.type = ParameterType.PARAMETER_DOUBLE
-                d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]))]
-            elif isinstance(default, int):
-                d.type = ParameterType.PARAMETER_INTEGER
-                d.integer_range = [IntegerRange(from_value=int(rng[0]), to_value=int(rng[1]), step=1)]
-            else:
-                d.type = ParameterType.PARAMETER_STRING
-                if name == "initial_mode":
-                    d.additional_constraints = "tensioned | relaxed"
-                if name == "loop":
-                    d.additional_constraints = "thread | timer"
-            self.declare_parameter(name, default, d)
-
     def _config_from_parameters(self, overrides: dict[str, Any]):
         def value(name: str) -> Any:
             return overrides[name] if name in overrides else self.get_parameter(name).value
