@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -32,3 +34,19 @@ def test_figures_and_plan(tmp_path: Path, capsys) -> None:
     rc = plan_cli.main(["--cache-dir", str(tmp_path / "cache"), "plan", "--robot", "thesis_1stage",
                         "--start=0.9,16.2", "--goal=-0.9,16.2"])
     assert rc == 1 and "DIFFERENT_COMPONENTS" in capsys.readouterr().out
+
+
+def test_a_paving_over_its_budget_and_bad_postures_end_with_a_message_not_a_traceback(tmp_path: Path) -> None:
+    def run(*argv: str) -> subprocess.CompletedProcess:
+        code = "import sys; from b2p2_planning.nodes import plan_cli; sys.exit(plan_cli.main(sys.argv[1:]))"
+        return subprocess.run([sys.executable, "-c", code, "--cache-dir", str(tmp_path), *argv],
+                              capture_output=True, text=True, timeout=120)
+
+    over = run("--max-boxes", "5000", "pave", "--robot", "thesis_2stage", "--epsilon", "0.000001")
+    assert over.returncode == 2, over.stderr
+    assert "plan_cli: the paving would evaluate more than 5000 boxes" in over.stderr
+    assert "Traceback" not in over.stderr
+    bad = run("plan", "--robot", "b2p2", "--start=0,x", "--goal=0,0")
+    assert bad.returncode == 1 and "plan_cli: --start / --goal" in bad.stderr and "Traceback" not in bad.stderr
+    assert not list(tmp_path.glob("*b2p2*")), "the posture is refused before any paving"
+    assert plan_cli.parse_args(["pave", "--robot", "b2p2"]).max_seconds == float("inf")

@@ -12,8 +12,11 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
+
+from b2p2_core.planning.budget import PavingTooLarge
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -21,6 +24,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                                 epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--robots-file", default="", help="robots YAML ('' = b2p2_planning/config/robots.yaml)")
     p.add_argument("--cache-dir", default="", help="paving cache ('' = ~/.cache/b2p2/planning)")
+    p.add_argument("--max-boxes", type=int, default=20_000_000,
+                   help="budget of a paving computed here: boxes it may evaluate (the planner's max_paving_boxes)")
+    p.add_argument("--max-seconds", type=float, default=math.inf,
+                   help="budget of a paving computed here: s (the planner's max_paving_seconds; default none)")
     sub = p.add_subparsers(dest="cmd", required=True)
     f = sub.add_parser("figures", help="draw the thesis examples")
     f.add_argument("--out", default="planning_figures", help="output directory")
@@ -59,7 +66,8 @@ def _planner(args, cfg, eps, progress=True):
     from b2p2_core.planning.planner import Planner
 
     pl = Planner(cached_pave(cfg, eps, directory=args.cache_dir or None, progress=progress,
-                             method=getattr(args, "method", "sivia")))
+                             method=getattr(args, "method", "sivia"), max_boxes=args.max_boxes,
+                             max_seconds=args.max_seconds))
     pl.config = cfg
     return pl
 
@@ -76,9 +84,12 @@ def cmd_pave(args) -> int:
 
 def cmd_plan(args) -> int:
     cfg, eps = _named(args, args.robot)
+    try:
+        s = cfg.from_joint([float(v) for v in args.start.split(",")])
+        g = cfg.from_joint([float(v) for v in args.goal.split(",")])
+    except ValueError as exc:
+        raise SystemExit(f"plan_cli: --start / --goal: {exc}") from None
     pl = _planner(args, cfg, args.epsilon or eps)
-    s = cfg.from_joint([float(v) for v in args.start.split(",")])
-    g = cfg.from_joint([float(v) for v in args.goal.split(",")])
     res = pl.plan(s, g, args.algorithm, smooth=args.smooth)
     print(f"{res.code.name}: {res.message}")
     if not res.ok:
@@ -217,7 +228,14 @@ def main(argv: list[str] | None = None) -> int:
     except ImportError:
         pass
     args = parse_args(raw)
-    return {"figures": cmd_figures, "pave": cmd_pave, "plan": cmd_plan}[args.cmd](args)
+    try:
+        return {"figures": cmd_figures, "pave": cmd_pave, "plan": cmd_plan}[args.cmd](args)
+    except PavingTooLarge as exc:
+        print(f"plan_cli: {exc} (or raise --max-boxes / --max-seconds)", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("plan_cli: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":
