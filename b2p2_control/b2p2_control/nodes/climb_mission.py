@@ -11,20 +11,27 @@ seconds read from the ground truth's own stamps (the judge's clock: no /clock ne
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.utilities import remove_ros_args
 
+from b2p2_control.node_runtime import node_arguments
+from b2p2_control.parameters import ParameterTable, declare_table
 from b2p2_msgs.msg import ClimberState, GroundTruth
 from b2p2_msgs.srv import EngageClimber
 
 POLL_PERIOD = 0.2  # s (wall) between two looks at the climb once engaged
+
+PARAMETERS: ParameterTable = {
+    "steps": (10, "number of steps of the stair (0: rely on the climber's DONE state)", (0, 1000)),
+    "timeout": (240.0, "s (simulated, ground-truth stamps) allowed from engagement to the top", (1.0, 36000.0)),
+    "startup_timeout": (120.0, "s (wall time) allowed for the graph to come up", (1.0, 3600.0)),
+    "settle": (2.0, "s (simulated, ground-truth stamps) to wait after the graph is up, before engaging",
+               (0.0, 60.0)),
+}
 
 
 class ClimbMission(Node):
@@ -32,22 +39,11 @@ class ClimbMission(Node):
 
     def __init__(self) -> None:
         super().__init__("climb_mission")
-        self.declare_parameter("steps", 10, ParameterDescriptor(
-            description="number of steps of the stair (0: rely on the climber's DONE state)",
-            integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)]))
-        self.declare_parameter("timeout", 240.0, ParameterDescriptor(
-            description="s (simulated, ground-truth stamps) allowed from engagement to the top",
-            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=36000.0, step=0.0)]))
-        self.declare_parameter("startup_timeout", 120.0, ParameterDescriptor(
-            description="s (wall time) allowed for the graph to come up",
-            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=3600.0, step=0.0)]))
-        self.declare_parameter("settle", 2.0, ParameterDescriptor(
-            description="s (simulated, ground-truth stamps) to wait after the graph is up, before engaging",
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=60.0, step=0.0)]))
-        self.settle = float(self.get_parameter("settle").value)
-        self.steps = int(self.get_parameter("steps").value)
-        self.timeout = float(self.get_parameter("timeout").value)
-        self.startup_timeout = float(self.get_parameter("startup_timeout").value)
+        p = declare_table(self, PARAMETERS, read_only=False)
+        self.settle = float(p["settle"])
+        self.steps = int(p["steps"])
+        self.timeout = float(p["timeout"])
+        self.startup_timeout = float(p["startup_timeout"])
         self.truth: GroundTruth | None = None
         self.state: ClimberState | None = None
         self._truth_sub = self.create_subscription(GroundTruth, "sim/ground_truth", self._on_truth, 1)
@@ -157,9 +153,8 @@ class ClimbMission(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = remove_ros_args(sys.argv if argv is None else ["climb_mission", *argv])
-    argparse.ArgumentParser(prog="climb_mission", description=__doc__.splitlines()[0]).parse_args(args[1:])
-    rclpy.init(args=sys.argv if argv is None else ["climb_mission", *argv])
+    _, full = node_arguments("climb_mission", __doc__, argv)
+    rclpy.init(args=full)
     node = ClimbMission()
     try:
         code = node.run()

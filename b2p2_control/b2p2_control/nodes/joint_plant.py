@@ -29,7 +29,7 @@ from sensor_msgs.msg import JointState
 
 from b2p2_control.drivers_common import diag_status
 from b2p2_control.node_runtime import node_arguments, run_node
-from b2p2_control.parameters import declare_table
+from b2p2_control.parameters import ParameterTable, declare_table
 from b2p2_core import servo as S
 from b2p2_core import tension
 from b2p2_core.robot import load_robot
@@ -37,7 +37,7 @@ from b2p2_msgs.msg import ActuatorCommand
 
 EPILOG = "Example: joint_plant --ros-args -p initial_theta:=0.3 -p tau_front:=0.03"
 
-PARAMETERS = {
+PARAMETERS: ParameterTable = {
     "rate_hz": (200.0, "integration rate, Hz", (1.0, 2000.0)),
     "publish_rate_hz": (100.0, "joint_states rate, Hz", (1.0, 1000.0)),
     "tau_tracks": (0.05, "track motors' velocity time constant, s", (0.0, 5.0)),

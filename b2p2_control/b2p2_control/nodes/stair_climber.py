@@ -32,7 +32,7 @@ from sensor_msgs.msg import Imu, JointState, Range
 
 from b2p2_control.control_clock import create_periodic
 from b2p2_control.node_runtime import node_arguments, run_node
-from b2p2_control.parameters import declare_table
+from b2p2_control.parameters import ParameterTable, declare_table
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_core.climbing.artifact import default_weights_path, load_weights
 from b2p2_core.climbing.controller import ClimberConfig, ClimberCore
@@ -40,7 +40,7 @@ from b2p2_core.robot import load_robot
 from b2p2_msgs.msg import ClimberState, FrontPartCommand
 from b2p2_msgs.srv import EngageClimber
 
-PARAMETERS = {
+PARAMETERS: ParameterTable = {
     # name: (default, description, range or None)
     "rate_hz": (20.0, "fixed command rate, Hz (the simulator trained at 20 Hz: 1 cm steps at 0.2 m/s)", (1.0, 200.0)),
     "forward_speed": (0.20, "m/s forward while engaged (training speed)", (0.0, 1.5)),

@@ -39,7 +39,7 @@ from std_msgs.msg import Bool
 
 from b2p2_control.control_clock import ControlClock, create_periodic
 from b2p2_control.node_runtime import node_arguments, run_node
-from b2p2_control.parameters import declare_table, format_table
+from b2p2_control.parameters import ParameterTable, declare_table, format_table
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_control.precise_loop import LoopStats, PreciseLoop, try_realtime
 from b2p2_core import servo as S
@@ -49,8 +49,7 @@ from b2p2_msgs.msg import ActuatorCommand, FrontPartCommand, MotorCommand, Tensi
 EPILOG = ("Example: tension_servo --ros-args -p rate_hz:=100.0 -p initial_mode:=relaxed "
           "--params-file b2p2_control/config/tension_servo.yaml")
 
-# name: (default, description, (min, max) or None for strings/choices, type)
-PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
+PARAMETERS: ParameterTable = {
     "rate_hz": (100.0, "control-loop and actuators/command rate, Hz", (1.0, 1000.0)),
     "state_rate": (20.0, "front_part/state rate, Hz (at most rate_hz); a tick whose mode, holding, active "
                    "limits or violation count changed is published at once", (0.1, 1000.0)),

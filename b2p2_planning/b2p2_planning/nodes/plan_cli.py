@@ -16,7 +16,7 @@ import math
 import sys
 from pathlib import Path
 
-from b2p2_core.planning.budget import PavingTooLarge
+from b2p2_core.planning.budget import DEFAULT_MAX_BOXES, PavingTooLarge
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -24,7 +24,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
                                 epilog=__doc__.split("\n\n", 1)[1], formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--robots-file", default="", help="robots YAML ('' = b2p2_planning/config/robots.yaml)")
     p.add_argument("--cache-dir", default="", help="paving cache ('' = ~/.cache/b2p2/planning)")
-    p.add_argument("--max-boxes", type=int, default=20_000_000,
+    p.add_argument("--max-boxes", type=int, default=DEFAULT_MAX_BOXES,
                    help="budget of a paving computed here: boxes it may evaluate (the planner's max_paving_boxes)")
     p.add_argument("--max-seconds", type=float, default=math.inf,
                    help="budget of a paving computed here: s (the planner's max_paving_seconds; default none)")
