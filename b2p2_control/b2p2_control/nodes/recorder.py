@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from functools import partial
 from typing import Any
 
-# Importing these starts nothing: --help (which needs remove_ros_args anyway) runs without a ROS
+# Importing these starts nothing: --help (node_arguments) runs without a ROS
 # context; rclpy.init and the nodes come in main.
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -43,7 +43,6 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 from std_srvs.srv import Trigger
 
 from b2p2_control.bag_ros import (
@@ -54,6 +53,7 @@ from b2p2_control.bag_ros import (
     spin_until_stopped,
     stop_on_signals,
 )
+from b2p2_control.node_runtime import node_arguments
 from b2p2_control.polled_inputs import never_called
 from b2p2_core.bag import qos as qos_mod
 from b2p2_core.bag.msgdefs import message_definition
@@ -74,7 +74,8 @@ BATCH_PERIOD_S = 0.02
 FULL_DISCOVERY_EVERY = 8     # discovery passes between two looks at every known topic's publishers
 
 
-def parse_args(argv: list[str]) -> argparse.Namespace:
+def _parser() -> argparse.ArgumentParser:
+    """The recorder's command line (as `ros2 bag record`)."""
     p = argparse.ArgumentParser(prog="recorder", description=__doc__.split("\n\n")[0], epilog=EPILOG,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("topics", nargs="*", help="topics to record (default: all, see -a)")
@@ -97,7 +98,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--use-sim-time", action="store_true", help="log times from /clock (parameter use_sim_time)")
     p.add_argument("--discovery-interval", type=float, default=None, help="graph discovery period, s (default 0.25)")
     p.add_argument("--status-rate", type=float, default=None, help="recorder/status rate, Hz (default 1)")
-    return p.parse_args(argv)
+    return p
 
 
 @dataclass
@@ -435,8 +436,7 @@ class Recorder:
 
 
 def main(argv: list[str] | None = None) -> int:
-    raw_argv = list(sys.argv if argv is None else ["recorder", *argv])
-    args = parse_args(remove_ros_args(raw_argv)[1:])
+    args, raw_argv = node_arguments("recorder", __doc__, argv, _parser())
     # the topic selection and the bag directory are checked before rclpy starts
     selection = TopicSelection(args.topics, args.regex, args.exclude_topics, args.exclude_regex,
                                True if args.all else None, args.include_hidden_topics)
