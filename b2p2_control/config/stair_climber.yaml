@@ -16,5 +16,7 @@ stair_climber:
     stall_time: 6.0            # s pitched, inclination and distance inside their bands: jammed, disengage; 0 = off
     stall_band_deg: 2.0        # deg
     stall_distance: 0.05       # m
-    heading_gain: 2.0          # (rad/s)/rad: angular.z = gain x chassis roll (heading keeping); 0 = off
+    heading_psi_gain: 0.5      # (rad/s)/rad of yaw to the walls (lateral range finders + odometry)
+    heading_offset_gain: 0.5   # (rad/s)/m of lateral offset from the middle of the walls
+    heading_roll_gain: 2.0     # (rad/s)/rad of chassis roll (skewed on the nosings the robot rolls)
     max_turn_rate: 0.4         # rad/s: limit of the heading correction

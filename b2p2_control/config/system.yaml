@@ -131,7 +131,8 @@ processes:
     package: b2p2_control
     executable: climb_mission
     modes: [sim]
-    parameters: {steps: "${steps}", timeout: "${mission_timeout}", use_sim_time: false}  # times from ground truth
+    parameters: {steps: "${steps}", timeout: "${mission_timeout}", use_sim_time: false,   # times from ground truth
+                 result_file: "${run_dir}/mission.json"}
     until: true
 
 finally:

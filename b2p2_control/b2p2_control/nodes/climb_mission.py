@@ -5,14 +5,21 @@ truth are up, engages the climber (b2p2_msgs/srv/EngageClimber), then watches
 sim/ground_truth and stair_climber/state. The simulator's ground truth is the judge.
 Exit code: 0 when the robot reached the top (steps_climbed >= steps; with steps = 0,
 the climber's DONE), 1 if it tipped over, the climber faulted or declared the top too
-early, 2 on timeout, 3 if the graph never came up. `settle` and `timeout` are simulated
-seconds read from the ground truth's own stamps (the judge's clock: no /clock needed).
+early, 2 on timeout, 3 if the graph never came up. After a fault the robot is watched for
+``fault_watch`` more seconds: a failed climb must end stopped and upright, and one that
+falls after the fault is reported as tipped over. `settle`, `timeout` and `fault_watch`
+are simulated seconds read from the ground truth's own stamps (the judge's clock: no
+/clock needed). With ``result_file`` set, the verdict is also written there as JSON
+(outcome, steps, time, reason): what ``evaluate_climber --simulator graph`` reads.
 """
 
 from __future__ import annotations
 
+import json
+import math
 import sys
 import time
+from pathlib import Path
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -31,7 +38,12 @@ PARAMETERS: ParameterTable = {
     "startup_timeout": (120.0, "s (wall time) allowed for the graph to come up", (1.0, 3600.0)),
     "settle": (2.0, "s (simulated, ground-truth stamps) to wait after the graph is up, before engaging",
                (0.0, 60.0)),
+    "fault_watch": (3.0, "s (simulated) the robot is watched after a climber fault: does it stay up?", (0.0, 60.0)),
+    "result_file": ("", "JSON file the verdict is written to (empty: none)", None),
 }
+
+#: outcomes of a mission (the ``outcome`` of the result file) and their exit codes
+OUTCOMES = {"top": 0, "tipped": 1, "fault": 1, "early_done": 1, "timeout": 2, "no_graph": 3}
 
 
 class ClimbMission(Node):
@@ -41,6 +53,8 @@ class ClimbMission(Node):
         super().__init__("climb_mission")
         p = declare_table(self, PARAMETERS, read_only=False)
         self.settle = float(p["settle"])
+        self.fault_watch = float(p["fault_watch"])
+        self.result_file = str(p["result_file"])
         self.steps = int(p["steps"])
         self.timeout = float(p["timeout"])
         self.startup_timeout = float(p["startup_timeout"])
@@ -53,6 +67,8 @@ class ClimbMission(Node):
         self.executor_: object | None = None
         self.truth_wall = 0.0
         self.last_steps = -1
+        self.engaged_at = float("nan")  # s, simulated time of the engagement
+        self.max_pitch = 0.0  # rad, largest nose-up chassis inclination seen while watching (0.2 s samples)
 
     def _on_truth(self, msg: GroundTruth) -> None:
         self.truth = msg
@@ -81,6 +97,31 @@ class ClimbMission(Node):
                 on_msg(newest)
 
     def run(self) -> int:
+        """Engage and watch; the exit code of the outcome (the result file written first)."""
+        outcome, message = self._mission()
+        log = self.get_logger().info if outcome == "top" else self.get_logger().error
+        log(message)
+        if self.result_file:
+            self._write_result(outcome, message)
+        return OUTCOMES[outcome]
+
+    def _write_result(self, outcome: str, message: str) -> None:
+        t = self.truth
+        result = {"outcome": outcome, "message": message, "steps": self.steps,
+                  "steps_climbed": int(t.steps_climbed) if t is not None else 0,
+                  "tipped_over": bool(t.tipped_over) if t is not None else False,
+                  "time": None if math.isnan(self.engaged_at) else self.sim_now() - self.engaged_at,
+                  "max_pitch_deg": round(math.degrees(self.max_pitch), 2),
+                  "climber_state": int(self.state.state) if self.state is not None else None,
+                  "climber_reason": self.state.reason if self.state is not None else ""}
+        try:
+            path = Path(self.result_file)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+        except OSError as exc:
+            self.get_logger().error(f"cannot write the result file {self.result_file}: {exc}")
+
+    def _mission(self) -> tuple[str, str]:
         from rclpy.experimental import EventsExecutor
 
         executor = self.executor_ = EventsExecutor()
@@ -89,15 +130,13 @@ class ClimbMission(Node):
         t0 = time.monotonic()
         while not (self.engage.service_is_ready() and self.truth is not None):
             if time.monotonic() - t0 > self.startup_timeout:
-                self.get_logger().error("the stair climber or the simulator never came up")
-                return 3
+                return "no_graph", "the stair climber or the simulator never came up"
             spin()
         # Give every node time to see fresh sensor data before engaging.
         settle_from = self.sim_now()
         while self.sim_now() - settle_from < self.settle:
             if time.monotonic() - t0 > self.startup_timeout:
-                self.get_logger().error("simulated time never advanced")
-                return 3
+                return "no_graph", "simulated time never advanced"
             spin()
         # The climber refuses while its inputs are not yet fresh (drivers starting): ask again
         # once a second until it accepts or the start-up time is over.
@@ -114,42 +153,54 @@ class ClimbMission(Node):
                     break
                 why = reply.message if reply else "no reply"
                 if time.monotonic() - t0 > self.startup_timeout:
-                    self.get_logger().error(f"engage refused: {why}")
-                    return 3
+                    return "no_graph", f"engage refused: {why}"
                 self.get_logger().info(f"engage refused for now ({why}); asking again", throttle_duration_sec=5.0)
             spin()
         self.get_logger().info(f"climber engaged: {reply.message}")
-        start = self.sim_now()
+        start = self.engaged_at = self.sim_now()
         while True:
             self._poll()
             if time.monotonic() - self.truth_wall > 10.0:
                 # The judge is gone (simulator killed or hung): sim time no longer advances.
-                self.get_logger().error("no sim/ground_truth for 10 s (wall): the simulator is gone")
-                return 3
+                return "no_graph", "no sim/ground_truth for 10 s (wall): the simulator is gone"
             t = self.truth
+            if t is not None:
+                self.max_pitch = max(self.max_pitch, -_pitch(t.pose.orientation))
             if t is not None and t.steps_climbed != self.last_steps:
                 self.last_steps = t.steps_climbed
                 self.get_logger().info(f"steps climbed: {t.steps_climbed}/{self.steps or '?'}")
             if t is not None and t.tipped_over:
-                self.get_logger().error("the robot tipped over")
-                return 1
+                return "tipped", f"the robot tipped over after {t.steps_climbed}/{self.steps or '?'} steps"
             if self.state is not None and self.state.state == ClimberState.STATE_FAULT:
-                self.get_logger().error(f"climber fault: {self.state.reason}")
-                return 1
+                return self._after_fault(f"climber fault: {self.state.reason}")
             if self.steps and t is not None and t.steps_climbed >= self.steps:
-                self.get_logger().info(f"the robot reached the top ({t.steps_climbed} steps)")
-                return 0
+                return "top", f"the robot reached the top ({t.steps_climbed} steps)"
             if self.state is not None and self.state.state == ClimberState.STATE_DONE:
                 if not self.steps:
-                    self.get_logger().info("the climber reports the top")
-                    return 0
+                    return "top", "the climber reports the top"
                 # The ground truth is the judge: a climber that stops early has failed.
                 got = t.steps_climbed if t is not None else 0
-                self.get_logger().error(f"the climber declared the top after {got}/{self.steps} steps")
-                return 1
+                return "early_done", f"the climber declared the top after {got}/{self.steps} steps"
             if self.sim_now() - start > self.timeout:
-                self.get_logger().error(f"timeout: {self.last_steps} steps in {self.timeout:.0f} s")
-                return 2
+                return "timeout", f"timeout: {self.last_steps} steps in {self.timeout:.0f} s"
+
+    def _after_fault(self, why: str) -> tuple[str, str]:
+        """The climber has stopped the robot: watch it for ``fault_watch`` s. Does it stay up?"""
+        until = self.sim_now() + self.fault_watch
+        while self.sim_now() < until:
+            self._poll()
+            if time.monotonic() - self.truth_wall > 10.0:
+                break
+            t = self.truth
+            if t is not None and t.tipped_over:
+                return "tipped", f"{why}; then the robot tipped over"
+        return "fault", f"{why}; stopped upright"
+
+
+def _pitch(q) -> float:
+    """REP 103 pitch (rad) of a geometry_msgs/Quaternion (nose down > 0)."""
+    n = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w) or 1.0
+    return math.asin(max(-1.0, min(1.0, 2.0 * (q.w * q.y - q.z * q.x) / (n * n))))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -3,10 +3,13 @@
 Subscribes ir/distance (sensor_msgs/Range, REP 117: -inf too close, +inf nothing in range,
 NaN invalid), imu/chassis and imu/front (sensor_msgs/Imu, REP 103/145 orientation;
 inclination = -pitch, nose up > 0), joint_states (front_joint theta, elongation_joint l,
-and the left/right track joints, rad of the drive pulley: their mean times the pulley
-radius of the robot YAML is the odometry) and front_part/command (to detect an operator
-override). While engaged it publishes, at ``rate_hz``, front_part/command (relaxed mode,
-theta = the network's output, l = the relaxed-mode elongation) and cmd_vel (forward speed).
+and the left/right track joints, rad of the drive pulley: times the pulley radius of the
+robot YAML, the belt travel of each track), ir/lateral_left and ir/lateral_right
+(sensor_msgs/Range: the walls of the stairwell, thesis 5.7) and front_part/command (to
+detect an operator override). While engaged it publishes, at ``rate_hz``,
+front_part/command (relaxed mode, theta = the network's output, l = the relaxed-mode
+elongation) and cmd_vel (forward speed; angular.z keeps the heading square to the stair:
+b2p2_core.climbing.heading).
 Service stair_climber/engage (b2p2_msgs/srv/EngageClimber); state on stair_climber/state
 (b2p2_msgs/ClimberState) every tick; once a second (of ticks) /diagnostics with the climb's
 evidence (height estimate, odometry, level travel with nothing ahead). Disengages (and
@@ -36,6 +39,7 @@ from b2p2_control.parameters import ParameterTable, declare_table
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_core.climbing.artifact import default_weights_path, load_weights
 from b2p2_core.climbing.controller import ClimberConfig, ClimberCore
+from b2p2_core.climbing.heading import HeadingConfig
 from b2p2_core.robot import load_robot
 from b2p2_msgs.msg import ClimberState, FrontPartCommand
 from b2p2_msgs.srv import EngageClimber
@@ -62,10 +66,14 @@ PARAMETERS: ParameterTable = {
                         "+-stall_distance: jammed (tracks slipping), disengages; 0 = off", (0.0, 120.0)),
     "stall_band_deg": (2.0, "deg: inclination band of the stall detection", (0.1, 20.0)),
     "stall_distance": (0.05, "m: distance band of the stall detection", (0.005, 1.0)),
-    "heading_gain": (2.0, "(rad/s)/rad: cmd_vel angular.z = gain x chassis roll, which keeps the heading square to "
-                          "the stair (skewed on nosings the robot rolls, about -0.6 rad of roll per rad of yaw); "
-                          "0 = off", (0.0, 10.0)),
-    "max_turn_rate": (0.4, "rad/s: limit of that heading correction", (0.0, 2.0)),
+    "heading_psi_gain": (0.5, "(rad/s)/rad: cmd_vel angular.z per rad of yaw to the stairwell's walls, estimated "
+                              "from the lateral range finders and the track odometry (thesis 5.7); 0 = off",
+                         (0.0, 10.0)),
+    "heading_offset_gain": (0.5, "(rad/s)/m: angular.z per m of lateral offset from the middle of the walls (from "
+                                 "where the climb started while only one wall is seen); 0 = off", (0.0, 10.0)),
+    "heading_roll_gain": (2.0, "(rad/s)/rad: angular.z per rad of chassis roll (skewed on nosings the robot rolls, "
+                               "about -0.6 rad of roll per rad of yaw); 0 = off", (0.0, 10.0)),
+    "max_turn_rate": (0.4, "rad/s: limit of the heading correction", (0.0, 2.0)),
 }
 
 
@@ -112,6 +120,10 @@ class StairClimberNode(Node):
         if g("forward_speed") > 0 and g("top_timeout") <= g("done_distance") / g("forward_speed"):
             raise ValueError("top_timeout must exceed done_distance / forward_speed (the time the top's "
                              "confirmation takes), or every top ends in a fault")
+        robot = load_robot()
+        heading = HeadingConfig.for_robot(robot, psi_gain=g("heading_psi_gain"),
+                                          offset_gain=g("heading_offset_gain"), roll_gain=g("heading_roll_gain"),
+                                          max_turn_rate=g("max_turn_rate"))
         cfg = ClimberConfig(forward_speed=g("forward_speed"), sensor_timeout=g("sensor_timeout"),
                             invalid_timeout=g("invalid_timeout"),
                             max_inclination=math.radians(g("max_inclination_deg")), ir_max=g("ir_max"),
@@ -119,15 +131,12 @@ class StairClimberNode(Node):
                             done_inclination=math.radians(g("done_inclination_deg")),
                             min_climb_height=g("min_climb_height"), top_timeout=g("top_timeout"),
                             stall_time=g("stall_time"), stall_band=math.radians(g("stall_band_deg")),
-                            stall_distance=g("stall_distance"))
+                            stall_distance=g("stall_distance"), heading=heading)
         self.core = ClimberCore(w, spec, cfg)
-        robot = load_robot()
         self.track_joints = {robot.left_track_joint: 0, robot.right_track_joint: 1}
         self.pulley_radius = float(robot.pulley_radius)  # m: drive-pulley rad -> belt travel
         self.diag_every = max(1, int(round(g("rate_hz"))))  # ticks between two /diagnostics
         self.ticks = 0
-        self.heading_gain, self.max_turn_rate = float(g("heading_gain")), float(g("max_turn_rate"))
-        self.roll = 0.0
         self._lock = threading.Lock()
         self.pub_cmd = self.create_publisher(FrontPartCommand, "front_part/command", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -146,7 +155,10 @@ class StairClimberNode(Node):
                        for t, topic, handler in ((Range, "ir/distance", self._on_range),
                                                  (Imu, "imu/chassis", self._on_chassis),
                                                  (Imu, "imu/front", self._on_front),
-                                                 (JointState, "joint_states", self._on_joints))]
+                                                 (JointState, "joint_states", self._on_joints),
+                                                 (Range, "ir/lateral_left", self._on_lateral_left),
+                                                 (Range, "ir/lateral_right", self._on_lateral_right))]
+        self._lateral = [math.nan, math.nan]  # m, newest left and right lateral ranges
         self.create_subscription(FrontPartCommand, "front_part/command", self._on_command, 10, callback_group=grp)
         self.create_service(EngageClimber, "stair_climber/engage", self._on_engage, callback_group=grp)
         # simulated time: ticks from /clock updates (rclpy's events executor stalls ROS-time timers)
@@ -171,9 +183,15 @@ class StairClimberNode(Node):
         self.core.on_distance(float(msg.range), now)
 
     def _on_chassis(self, msg, now: float) -> None:
-        self.core.on_chassis(-_pitch(msg.orientation), now)
-        r = _roll(msg.orientation)
-        self.roll = r if math.isfinite(r) else 0.0
+        self.core.on_chassis(-_pitch(msg.orientation), now, _roll(msg.orientation))
+
+    def _on_lateral_left(self, msg, now: float) -> None:
+        self._lateral[0] = float(msg.range)
+        self.core.on_lateral(self._lateral[0], self._lateral[1], now)
+
+    def _on_lateral_right(self, msg, now: float) -> None:
+        self._lateral[1] = float(msg.range)
+        self.core.on_lateral(self._lateral[0], self._lateral[1], now)
 
     def _on_front(self, msg, now: float) -> None:
         self.core.on_front(-_pitch(msg.orientation), now)
@@ -234,14 +252,7 @@ class StairClimberNode(Node):
             c.theta, c.elongation = out.theta, out.elongation
             self.pub_cmd.publish(c)
             v = self._out_vel
-            v.linear.x = out.speed
-            # heading keeping (the thesis uses its lateral IR sensors, §5.7): a robot skewed on
-            # the nosings rolls (yaw to the left -> right side up -> negative roll), so turning
-            # with the roll squares it up again
-            with self._lock:
-                roll = self.roll
-            lim = self.max_turn_rate
-            v.angular.z = max(-lim, min(lim, self.heading_gain * roll)) if out.speed != 0.0 else 0.0
+            v.linear.x, v.angular.z = out.speed, out.turn_rate
             self.pub_vel.publish(v)
         s = self._out_state
         s.header.stamp = self.get_clock().now().to_msg()
@@ -267,6 +278,9 @@ class StairClimberNode(Node):
         values = {"state": str(out.state), "engaged": str(out.engaged),
                   "height_estimate_m": f"{out.height:.3f}", "odometry_m": f"{out.odometry:.3f}",
                   "level_clear_travel_m": f"{out.top_travel:.3f}", "mass_transfers": str(out.steps_climbed),
+                  "heading_rad": f"{out.heading:.4f}", "lateral_offset_m": f"{out.lateral_offset:.3f}",
+                  "walls_seen": str(self.core.heading.estimator.walls),
+                  **{k: str(v) for k, v in self.core.heading.estimator.counters.items()},
                   **{k: str(v) for k, v in counters.items()}}
         st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         arr = DiagnosticArray()

@@ -3,10 +3,13 @@
 Inputs arrive with their receive time (s, any monotonic or ROS clock): the distance of
 ``ir/distance`` (m, REP 117: NaN = invalid, +inf = nothing in range, -inf = too close), the
 chassis and front inclinometers (nose-up inclination, rad; the node converts REP 103 pitch:
-inclination = -pitch), the joint state (theta, l) and the track odometry (belt travel of
-the left and right tracks, m). :meth:`ClimberCore.step` runs at the node's fixed rate and
-returns what to publish. Safety rules, each disengaging with a reason: stale input (older
-than ``sensor_timeout``), invalid distance for longer than ``invalid_timeout``,
+inclination = -pitch; the chassis roll too), the joint state (theta, l), the track odometry
+(belt travel of the left and right tracks, m) and the two lateral ranges (m, REP 117).
+:meth:`ClimberCore.step` runs at the node's fixed rate and returns what to publish: the
+front part's posture from the network, the forward speed and the turn rate that keeps the
+heading square to the stair (:mod:`b2p2_core.climbing.heading`, thesis §5.7). Safety
+rules, each disengaging with a reason: stale input (older than ``sensor_timeout``),
+invalid distance for longer than ``invalid_timeout``,
 |inclination| beyond ``max_inclination`` (the tip-over margin), operator override (a
 front-part command from another source while engaged), a stall, and a top that cannot be
 confirmed within ``top_timeout`` of being level again after climbing.
@@ -27,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .heading import HeadingConfig, HeadingKeeper
 from .model import PlanarRobot
 from .network import NetworkSpec, forward
 
@@ -69,6 +73,8 @@ class ClimberConfig:
     stall_time: float = 6.0
     stall_band: float = math.radians(2.0)  # rad
     stall_distance: float = 0.05  # m
+    #: heading keeping from the lateral range finders and the track odometry
+    heading: HeadingConfig = field(default_factory=HeadingConfig)
 
 
 @dataclass
@@ -93,6 +99,9 @@ class Output:
     height: float = math.nan  # m, height estimate since engagement (sum of odometry x sin beta)
     odometry: float = math.nan  # m, net belt travel since engagement (mean of the two tracks)
     top_travel: float = 0.0  # m, net forward odometry level with nothing ahead after the last step
+    turn_rate: float = 0.0  # rad/s, cmd_vel angular.z (heading keeping; 0 when not driving)
+    heading: float = math.nan  # rad, estimated yaw relative to the stairwell's walls (CCW > 0)
+    lateral_offset: float = math.nan  # m, estimated lateral position relative to the reference (left > 0)
 
 
 @dataclass
@@ -110,6 +119,10 @@ class ClimberCore:
         self.theta = _Input()
         self.elongation = _Input(value=float(self.model.relaxed_elongation(0.0)))
         self.tracks = _Input()  # m, mean belt travel of the left and right tracks
+        self.track_pair = (math.nan, math.nan)  # m, belt travel of the left and right tracks
+        self.lateral = (_Input(), _Input())  # m, ranges of the left and right lateral sensors
+        self.roll = _Input(value=0.0)  # rad, REP 103 chassis roll
+        self.heading = HeadingKeeper(self.config.heading)
         self.engaged = False
         self.state = DISENGAGED
         self.reason = "not engaged yet"
@@ -126,6 +139,8 @@ class ClimberCore:
         self.odometry = 0.0  # m, net belt travel since engagement
         self.top_travel = 0.0  # m, net forward odometry level with nothing ahead after the top was seen
         self._odo_last = self.tracks.value  # m, the odometry reading of the previous step
+        self._pair_last = self.track_pair  # m, left and right belt travel at the previous step
+        self.heading.reset()
         self._peak = 0.0
         self._trough = 0.0
         self._armed = True  # the mass-transfer counter waits for a drop (False: for the next rise)
@@ -141,11 +156,18 @@ class ClimberCore:
             self.counters["invalid_distance"] += 1
         self.distance = _Input(float(rng), now)
 
-    def on_chassis(self, inclination: float, now: float) -> None:
+    def on_chassis(self, inclination: float, now: float, roll: float = math.nan) -> None:
+        """Chassis inclination (nose-up, rad) and, when known, its REP 103 roll (rad)."""
         if math.isfinite(inclination):
             self.chassis = _Input(float(inclination), now)
         else:
             self.counters["rejected_inputs"] += 1
+        if math.isfinite(roll):
+            self.roll = _Input(float(roll), now)
+
+    def on_lateral(self, left: float, right: float, now: float) -> None:
+        """Ranges of the left and right lateral sensors (m, REP 117; NaN / +-inf: no wall)."""
+        self.lateral = (_Input(float(left), now), _Input(float(right), now))
 
     def on_front(self, gamma: float, now: float) -> None:
         if math.isfinite(gamma):
@@ -166,6 +188,7 @@ class ClimberCore:
             return
         if math.isfinite(left) and math.isfinite(right):
             self.tracks = _Input(0.5 * (float(left) + float(right)), now)
+            self.track_pair = (float(left), float(right))
         else:
             self.counters["rejected_inputs"] += 1
 
@@ -260,10 +283,35 @@ class ClimberCore:
             return 0.0
         return ds
 
+    def _track_steps(self) -> tuple[float, float]:
+        """Belt travel of the left and right tracks (m) since the previous call; 0 over a jump."""
+        (l0, r0), (l1, r1) = self._pair_last, self.track_pair
+        self._pair_last = self.track_pair
+        if not all(math.isfinite(v) for v in (l0, r0, l1, r1)):
+            return 0.0, 0.0
+        dl, dr = l1 - l0, r1 - r0
+        if max(abs(dl), abs(dr)) > self.config.odometry_jump:
+            return 0.0, 0.0
+        return dl, dr
+
+    def _lateral_ranges(self, now: float) -> tuple[float, float]:
+        """The lateral ranges (m), NaN where stale."""
+        t = self.config.sensor_timeout
+        return tuple(i.value if now - i.stamp <= t else math.nan for i in self.lateral)  # type: ignore[return-value]
+
+    def _turn_rate(self, ds: float, now: float) -> float:
+        """Heading keeping: the estimator fed with this step's odometry and lateral ranges."""
+        dl, dr = self._track_steps()
+        left, right = self._lateral_ranges(now)
+        roll = self.roll.value if now - self.roll.stamp <= self.config.sensor_timeout else math.nan
+        return self.heading.step(ds, dl, dr, left, right, roll)
+
     def _output(self, publish: bool, theta: float, l_cmd: float, speed: float, d_in: float, beta: float,
-                stop: bool = False) -> Output:
+                stop: bool = False, turn: float = 0.0) -> Output:
+        est = self.heading.estimator
         return Output(publish, theta, l_cmd, speed, self.state, self.engaged, self.reason, d_in, beta, self.steps,
-                      stop, self.height, self.odometry, self.top_travel)
+                      stop, self.height, self.odometry, self.top_travel, turn, est.psi,
+                      est.offset())
 
     # -- the fixed-rate step ----------------------------------------------------------
     def step(self, now: float) -> Output:
@@ -294,8 +342,10 @@ class ClimberCore:
                                        f"+-{cfg.stall_distance:.2f} m for {cfg.stall_time:.1f} s "
                                        f"(jammed, tracks slipping)")
         if not self.engaged:
+            self._track_steps()
             stop, self._stop_pending = self._stop_pending, False
             return self._output(False, math.nan, math.nan, 0.0, d_in, beta, stop)
+        turn = self._turn_rate(ds, now)
         d_use = cfg.ir_max if math.isnan(d_in) else d_in  # short invalid spells: nothing ahead
         theta_cmd = float(forward(self.weights, np.array([d_use]), np.array([beta]), self.spec)[0])
         theta_cmd = min(max(theta_cmd, self.model.theta_min), self.model.theta_max)
@@ -318,7 +368,8 @@ class ClimberCore:
                                    f"{self.odometry:.2f} m of odometry, {self.steps} mass transfers")
             self._stop_pending = False
             return self._output(False, math.nan, math.nan, 0.0, d_in, beta, True)
-        return self._output(True, theta_cmd, l_cmd, cfg.forward_speed, d_in, beta)
+        return self._output(True, theta_cmd, l_cmd, cfg.forward_speed, d_in, beta,
+                            turn=turn if cfg.forward_speed != 0.0 else 0.0)
 
     def _stalled(self, beta: float, d: float, now: float) -> bool:
         """True once the pitched robot's inclination and distance have stayed in their bands for stall_time."""

@@ -10,6 +10,7 @@ A world is the ground plus a list of obstacles::
     obstacles:
       - {type: stair, stair: thesis_real, x: 0.0}       # a named stair, a spec "10x0.2x0.25",
                                                         # or an inline stair mapping (stairs.py)
+      - {type: stair, stair: 10x0.2x0.25, walls: true}  # a stairwell: a wall on each side
       - {type: curb, height: 0.20, x: 1.0, depth: 2.0}  # one step of height m, depth m
       - {type: bumper, radius: 0.15, x: 2.0}            # half cylinder across the path (§3.1.2.1)
       - {type: box, center: [x, y, z], size: [sx, sy, sz]}
@@ -17,6 +18,10 @@ A world is the ground plus a list of obstacles::
 A stair's x is where its profile starts (its first riser stands at x + approach, the
 format of b2p2_core.stairs). The thesis does not give the bumper's size: the default
 radius, 0.15 m, is chosen (a sheet-metal half cylinder a little higher than the chassis).
+``walls: true`` puts the stair in a stairwell, as the indoor stair of the thesis's test
+(§5.7): a wall ``WALL_THICKNESS`` thick on each side, against the treads' edges (``width``
+apart), from ``WALL_BEHIND`` m behind the stair's x to the end of its top landing and
+``WALL_ABOVE`` m higher than the top. The lateral range finders see them.
 """
 
 from __future__ import annotations
@@ -32,6 +37,9 @@ import yaml
 from ..stairs import NAMED_STAIRS, Stair, Step, parse_stair_spec, stair_from_mapping
 
 DEFAULT_BUMPER_RADIUS = 0.15
+WALL_THICKNESS = 0.05  # m
+WALL_BEHIND = 1.0      # m of wall behind a stair's x (beside a robot starting there)
+WALL_ABOVE = 1.0       # m of wall above a stair's top
 
 
 @dataclass(frozen=True)
@@ -92,6 +100,14 @@ def _stair_boxes(x0: float, stair: Stair) -> list[Box]:
     return out
 
 
+def _wall_boxes(x0: float, stair: Stair) -> list[Box]:
+    """The two walls of a stairwell (see the module docstring)."""
+    x_from, x_to = x0 - WALL_BEHIND, x0 + stair.length
+    h = stair.height + WALL_ABOVE
+    y = 0.5 * stair.width + 0.5 * WALL_THICKNESS
+    return [Box((0.5 * (x_from + x_to), side * y, 0.5 * h), (x_to - x_from, WALL_THICKNESS, h)) for side in (1, -1)]
+
+
 def _stair_of(spec: Any) -> Stair:
     if isinstance(spec, Mapping):
         return stair_from_mapping(spec)
@@ -114,6 +130,11 @@ def world_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Wo
             x0 = float(ob.get("x", 0.0))
             stairs.append((x0, st))
             boxes += _stair_boxes(x0, st)
+            walls = ob.get("walls", False)
+            if not isinstance(walls, bool):
+                raise ValueError(f"stair walls must be true or false, got {walls!r}")
+            if walls:
+                boxes += _wall_boxes(x0, st)
         elif kind == "curb":
             h, depth = float(ob.get("height", 0.20)), float(ob.get("depth", 2.0))
             st = Stair(steps=(Step(h, depth),), approach=0.0, top=0.0, width=float(ob.get("width", 1.2)), name="curb")
