@@ -18,6 +18,7 @@ variables:
                               # time; 0 = as fast as the stack allows. Lockstep (below) holds simulated
                               # time while a node lags, so a loaded machine runs slower, not differently
   mission_timeout: "240.0"    # s of simulated time for the autonomous climb
+  sim_seed: "0"               # seed of the simulated sensors' noise
   gamepad: teleop_xbox        # teleop mapping: teleop_xbox or teleop_ps4
 
 mode_defaults:
@@ -42,6 +43,7 @@ processes:
       world: ${world}
       run_dir: ${run_dir}/devices
       real_time_factor: ${rtf}
+      seed: ${sim_seed}
       lockstep: true            # simulated time waits for the drivers, servo and climber (never runs ahead)
     ready_log: "serial device motor_elongation_joint"
     required: true

@@ -4,12 +4,16 @@
     ./b2p2 run b2p2_control evaluate_climber --grid
     ./b2p2 run b2p2_control evaluate_climber --random 200 --seed 7
     ./b2p2 run b2p2_control evaluate_climber --policy hand --stair 10x0.20x0.25
+    ./b2p2 run b2p2_control evaluate_climber --simulator graph --grid --jobs 2
 
 The grid uses the PHYSICAL reading of Fig. 5.21: runs 15-30 cm x rises 10-25 cm (the
 thesis's header reads the other way, which would put 10 cm treads under the robot).
---simulator pybullet runs the same stairs in the pybullet simulator of b2p2_core.sim
-(in process, the node's ClimberCore at 20 Hz; about real time per stair, so use it on a
-few stairs or the grid); quasi-static is the default.
+--simulator graph runs every stair through the real node graph: one whole sim-mode
+system per stair (simulator, drivers, tension servo, stair climber, recorder, mission
+judge; b2p2_control.graph_evaluation), --jobs of them side by side, each in its own DDS
+domain; bags and verdicts under --runs-dir. This is the evaluation the climbing figures
+come from. --simulator pybullet runs the node's ClimberCore in process on the same
+simulated sensors (a development harness); quasi-static is the default (fastest).
 """
 
 from __future__ import annotations
@@ -32,8 +36,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--random", type=int, default=0, help="N random stairs (rise 0.10-0.22, run 0.22-0.32, 5-12 steps, jitter)")
     p.add_argument("--seed", type=int, default=12345, help="seed of the random stairs and of the sensor noise")
     p.add_argument("--no-noise", action="store_true", help="perfect sensors")
-    p.add_argument("--simulator", choices=("quasi-static", "pybullet"), default="quasi-static")
-    p.add_argument("--timeout", type=float, default=150.0, help="pybullet: simulated seconds per stair")
+    p.add_argument("--simulator", choices=("quasi-static", "pybullet", "graph"), default="quasi-static")
+    p.add_argument("--timeout", type=float, default=150.0, help="pybullet, graph: simulated seconds per stair")
+    p.add_argument("--jobs", type=int, default=1, help="graph: systems side by side (default 1)")
+    p.add_argument("--rtf", type=float, default=0.0,
+                   help="graph: the simulator's real-time factor bound (default 0: as fast as the lockstep "
+                        "with the control stack allows)")
+    p.add_argument("--runs-dir", default=None,
+                   help="graph: where each stair's run goes (default: bags/evaluate_<UTC stamp>)")
+    p.add_argument("--domain", type=int, default=None,
+                   help="graph: DDS domain of the first job (the next jobs take the next ones; default: "
+                        "ROS_DOMAIN_ID + 1, else 60)")
+    p.add_argument("--open", action="store_true", help="pybullet, graph: stairs without the stairwell's walls")
     p.add_argument("--picture", default=None, help="PNG of the climb on the first stair")
     p.add_argument("--max-inclination-deg", type=float, default=65.0,
                    help="the climber's tip-over margin (the stair_climber node's max_inclination_deg, default 65): "
@@ -77,6 +91,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         sets.append(("random", random_stairs(args.random, args.seed)))
     if not sets:
         sets.append(("stairs", [parse_stair_spec("thesis_real")]))
+    if args.simulator == "graph":
+        if args.policy != "network" or args.weights:
+            print("evaluate_climber: --simulator graph runs the stair_climber node with its shipped weights",
+                  file=sys.stderr)
+            return 2
+        return _graph(args, sets, label)
     if args.simulator == "pybullet":
         if args.policy != "network":
             print("evaluate_climber: --simulator pybullet runs the network (the node's logic)", file=sys.stderr)
@@ -88,7 +108,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"\n== {kind} (pybullet) ==")
             ok = tips = 0
             for st in stairs:
-                o = run_stair(w, spec, st, timeout=args.timeout, seed=args.seed,
+                o = run_stair(w, spec, st, timeout=args.timeout, seed=args.seed, walls=not args.open,
                               max_inclination=math.radians(args.max_inclination_deg or 180.0))
                 ok += o.success
                 tips += o.tipped
@@ -113,6 +133,54 @@ def main(argv: Sequence[str] | None = None) -> int:
             draw_climb(stairs[0], ev.result.trace, 0, args.picture, title=f"{stairs[0].name}: {label}")
             print(f"picture: {args.picture}")
         first = False
+    return 0
+
+
+def _graph(args: argparse.Namespace, sets: list, label: str) -> int:
+    """--simulator graph: every stair through a whole system (b2p2_control.graph_evaluation)."""
+    import os
+    import time
+    from datetime import UTC, datetime
+    from pathlib import Path
+
+    from ament_index_python.packages import get_package_prefix
+
+    from b2p2_control.graph_evaluation import evaluate_graph, header, row, summary
+
+    bringup = [str(Path(get_package_prefix("b2p2_control")) / "lib" / "b2p2_control" / "bringup")]
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    out = Path(args.runs_dir or Path(os.environ.get("B2P2_BAGS", "bags")) / f"evaluate_{stamp}").resolve()
+    env_domain = os.environ.get("ROS_DOMAIN_ID", "")
+    first = args.domain if args.domain is not None else (int(env_domain) + 1 if env_domain.isdigit() else 60)
+    if not 0 <= first or first + args.jobs - 1 > 101:
+        print("evaluate_climber: --domain and --jobs must keep the domains within 0-101", file=sys.stderr)
+        return 2
+    print(f"controller: stair_climber node ({label}); simulator: graph (the node graph of ./b2p2 sim, "
+          f"rtf {args.rtf:g}, {args.jobs} job(s), domains {first}-{first + args.jobs - 1}, "
+          f"{'open stairs' if args.open else 'stairwells'}); runs in {out}")
+    t_all = time.monotonic()
+    for kind, stairs in sets:
+        print(f"\n== {kind} (graph) ==\n{header()}", flush=True)
+        t0 = time.monotonic()
+        done = [0]
+
+        def on_done(i: int, run, n: int = len(stairs)) -> None:
+            done[0] += 1
+            print(f"{row(run)}   [{done[0]}/{n}]", flush=True)
+
+        try:
+            runs = evaluate_graph(bringup, stairs, out / kind, jobs=args.jobs, rtf=args.rtf, timeout=args.timeout,
+                                  seed=args.seed, walls=not args.open, first_domain=first, on_done=on_done)
+        except KeyboardInterrupt:
+            print("evaluate_climber: interrupted; the running systems were stopped", file=sys.stderr)
+            return 130
+        print(summary(runs, time.monotonic() - t0))
+        if kind == "grid":
+            from b2p2_core.climbing.evaluation import grid_layout
+
+            print("\nFig. 5.21 layout (physical reading: runs 15-30 cm x rises 10-25 cm)\n"
+                  + grid_layout({(r.stair.steps[0].run, r.stair.steps[0].rise): r.success for r in runs}))
+    print(f"\nwall time {time.monotonic() - t_all:.0f} s")
     return 0
 
 

@@ -57,8 +57,13 @@ def evaluate(policy, stairs: Sequence[Stair], model: PlanarRobot | None = None, 
 
 def grid_table(ev: Evaluation) -> str:
     """Fig. 5.21 layout (physical reading): rows = rise, columns = run."""
+    return grid_layout({(s.steps[0].run, s.steps[0].rise): bool(ev.result.success[i]) for i, s in enumerate(ev.stairs)})
+
+
+def grid_layout(success: dict[tuple[float, float], bool]) -> str:
+    """Fig. 5.21 layout of ``{(run, rise): success}`` (m): rows = rise, columns = run."""
     runs, rises = GRID_RUNS, GRID_RISES
-    ok = {(round(s.steps[0].run, 3), round(s.steps[0].rise, 3)): bool(ev.result.success[i]) for i, s in enumerate(ev.stairs)}
+    ok = {(round(run, 3), round(rise, 3)): v for (run, rise), v in success.items()}
     lines = ["rise \\ run " + "".join(f"{int(r * 100):>6} cm" for r in runs)]
     for rise in rises:
         lines.append(f"{int(rise * 100):>6} cm  " + "".join(f"{('OK' if ok.get((run, rise)) else 'NOK'):>9}" for run in runs))
