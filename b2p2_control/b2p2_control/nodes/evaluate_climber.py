@@ -136,6 +136,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
+class _Progress:
+    """Prints each run's row as it ends (in any order with --jobs > 1) with the count so far."""
+
+    def __init__(self, total: int, row) -> None:
+        self.total, self.done, self.row = total, 0, row
+
+    def __call__(self, index: int, run) -> None:
+        self.done += 1
+        print(f"{self.row(run)}   [{self.done}/{self.total}]", flush=True)
+
+
 def _graph(args: argparse.Namespace, sets: list, label: str) -> int:
     """--simulator graph: every stair through a whole system (b2p2_control.graph_evaluation)."""
     import os
@@ -162,12 +173,7 @@ def _graph(args: argparse.Namespace, sets: list, label: str) -> int:
     for kind, stairs in sets:
         print(f"\n== {kind} (graph) ==\n{header()}", flush=True)
         t0 = time.monotonic()
-        done = [0]
-
-        def on_done(i: int, run, n: int = len(stairs)) -> None:
-            done[0] += 1
-            print(f"{row(run)}   [{done[0]}/{n}]", flush=True)
-
+        on_done = _Progress(len(stairs), row)
         try:
             runs = evaluate_graph(bringup, stairs, out / kind, jobs=args.jobs, rtf=args.rtf, timeout=args.timeout,
                                   seed=args.seed, walls=not args.open, first_domain=first, on_done=on_done)
