@@ -1,0 +1,53 @@
+"""evaluate_climber --simulator graph: stairs through whole sim-mode systems, judged by climb_mission.
+
+Two stairs, one after the other, each through the bringup's real processes: a low stair the
+climber takes, and a 0.25 m curb it cannot, where the climber must stop the robot at its
+tip-over margin and the robot stay upright. The table, the verdict files and each run's bag
+and analysis are checked.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+
+import pytest
+from ros_harness import Process, installed_executable
+
+pytest.importorskip("pybullet")
+
+
+def test_graph_evaluation_of_a_climb_and_a_safe_abort(tmp_path):
+    exe = installed_executable("b2p2_control", "evaluate_climber")
+    runs = tmp_path / "runs"
+    proc = Process([exe, "--simulator", "graph", "--stair", "2x0.10x0.30", "--stair", "1x0.25x1.0",
+                    "--runs-dir", str(runs), "--domain", os.environ["ROS_DOMAIN_ID"], "--timeout", "60"],
+                   log=tmp_path / "evaluate.log")
+    try:
+        code = proc.proc.wait(timeout=400)
+    except subprocess.TimeoutExpired:
+        proc.stop(timeout=40)
+        pytest.fail("evaluate_climber did not finish\n" + proc.output()[-3000:])
+    finally:
+        proc.stop(timeout=40)
+    out = proc.output()
+    assert code == 0, out[-3000:]
+    rows = {m.group(1): m for m in re.finditer(r"^(\S+)\s+(\d+)\s+(\d+)\s+(\S+)\s+([\d.]+)°.*\[(\d)/2\]$", out, re.M)}
+    assert set(rows) == {"2x0.10x0.30", "1x0.25x1.0"}, out
+    assert rows["2x0.10x0.30"].group(4) == "OK" and rows["2x0.10x0.30"].group(3) == "2", out
+    assert rows["1x0.25x1.0"].group(4) == "ABORTED", out
+    assert "success 1/2 (50.0 %), tip-overs 0, aborted by the safety layer (stopped upright) 1" in out
+    assert re.search(r"^wall time \d+ s$", out, re.M)
+
+    climbed, aborted = sorted(runs.glob("stairs/*"))
+    verdict = json.loads((climbed / "mission.json").read_text())
+    assert verdict["outcome"] == "top" and verdict["steps_climbed"] == 2 and not verdict["tipped_over"]
+    verdict = json.loads((aborted / "mission.json").read_text())
+    assert verdict["outcome"] == "fault" and not verdict["tipped_over"], verdict
+    assert "stopped upright" in verdict["message"] and "tip-over margin" in verdict["message"]
+    for run in (climbed, aborted):
+        assert (run / "world.yaml").is_file() and any((run / "bag").glob("*.mcap"))
+        report = json.loads((run / "analysis" / "report.json").read_text())
+        assert report["inclination"]["max"] > 5.0
