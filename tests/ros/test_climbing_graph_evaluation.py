@@ -38,7 +38,8 @@ def test_graph_evaluation_of_a_climb_and_a_safe_abort(tmp_path):
     assert set(rows) == {"2x0.10x0.30", "1x0.25x1.0"}, out
     assert rows["2x0.10x0.30"].group(4) == "OK" and rows["2x0.10x0.30"].group(3) == "2", out
     assert rows["1x0.25x1.0"].group(4) == "ABORTED", out
-    assert "success 1/2 (50.0 %), tip-overs 0, aborted by the safety layer (stopped upright) 1" in out
+    assert "success 1/2 (50.0 %), tip-overs 0, aborted by the safety layer (stopped upright) 1, wall" in out
+    assert re.search(r"heading: max \|yaw\| median [\d.]+° \(worst [\d.]+°\), lateral drift median", out), out
     assert re.search(r"^wall time \d+ s$", out, re.M)
 
     climbed, aborted = sorted(runs.glob("stairs/*"))

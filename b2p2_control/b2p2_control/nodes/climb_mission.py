@@ -69,6 +69,9 @@ class ClimbMission(Node):
         self.last_steps = -1
         self.engaged_at = float("nan")  # s, simulated time of the engagement
         self.max_pitch = 0.0  # rad, largest nose-up chassis inclination seen while watching (0.2 s samples)
+        self.max_yaw = 0.0  # rad, largest |yaw| off the stair's axis (odom x) while watching
+        self.start_y = float("nan")  # m, lateral position at the engagement
+        self.max_offset = 0.0  # m, largest |lateral drift| from there while watching
 
     def _on_truth(self, msg: GroundTruth) -> None:
         self.truth = msg
@@ -112,6 +115,7 @@ class ClimbMission(Node):
                   "tipped_over": bool(t.tipped_over) if t is not None else False,
                   "time": None if math.isnan(self.engaged_at) else self.sim_now() - self.engaged_at,
                   "max_pitch_deg": round(math.degrees(self.max_pitch), 2),
+                  "max_yaw_deg": round(math.degrees(self.max_yaw), 2), "max_offset": round(self.max_offset, 4),
                   "climber_state": int(self.state.state) if self.state is not None else None,
                   "climber_reason": self.state.reason if self.state is not None else ""}
         try:
@@ -165,7 +169,7 @@ class ClimbMission(Node):
                 return "no_graph", "no sim/ground_truth for 10 s (wall): the simulator is gone"
             t = self.truth
             if t is not None:
-                self.max_pitch = max(self.max_pitch, -_pitch(t.pose.orientation))
+                self._track_pose(t)
             if t is not None and t.steps_climbed != self.last_steps:
                 self.last_steps = t.steps_climbed
                 self.get_logger().info(f"steps climbed: {t.steps_climbed}/{self.steps or '?'}")
@@ -183,6 +187,15 @@ class ClimbMission(Node):
                 return "early_done", f"the climber declared the top after {got}/{self.steps} steps"
             if self.sim_now() - start > self.timeout:
                 return "timeout", f"timeout: {self.last_steps} steps in {self.timeout:.0f} s"
+
+    def _track_pose(self, t: GroundTruth) -> None:
+        """Peak pitch, |yaw| and lateral drift of the robot since the engagement."""
+        q = t.pose.orientation
+        self.max_pitch = max(self.max_pitch, -_pitch(q))
+        self.max_yaw = max(self.max_yaw, abs(math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))))
+        if math.isnan(self.start_y):
+            self.start_y = t.pose.position.y
+        self.max_offset = max(self.max_offset, abs(t.pose.position.y - self.start_y))
 
     def _after_fault(self, why: str) -> tuple[str, str]:
         """The climber has stopped the robot: watch it for ``fault_watch`` s. Does it stay up?"""

@@ -34,6 +34,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grid", action="store_true", help="the 4 x 4 grid of Fig. 5.21 (physical reading)")
     p.add_argument("--grid-steps", type=int, default=6, help="steps per grid stair (default 6)")
     p.add_argument("--random", type=int, default=0, help="N random stairs (rise 0.10-0.22, run 0.22-0.32, 5-12 steps, jitter)")
+    p.add_argument("--domain-random", type=int, default=0, metavar="N",
+                   help="N random stairs of the grid's domain and beyond (rise 0.10-0.25, run 0.15-0.32, 4-10 "
+                        "jittered steps, a landing on 30 %% of them)")
     p.add_argument("--seed", type=int, default=12345, help="seed of the random stairs and of the sensor noise")
     p.add_argument("--no-noise", action="store_true", help="perfect sensors")
     p.add_argument("--simulator", choices=("quasi-static", "pybullet", "graph"), default="quasi-static")
@@ -48,6 +51,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="graph: DDS domain of the first job (the next jobs take the next ones; default: "
                         "ROS_DOMAIN_ID + 1, else 60)")
     p.add_argument("--open", action="store_true", help="pybullet, graph: stairs without the stairwell's walls")
+    p.add_argument("--start-yaw-deg", type=float, default=0.0,
+                   help="pybullet, graph: the robot starts turned by this much off the stair's axis")
+    p.add_argument("--start-y", type=float, default=0.0, help="pybullet, graph: the robot starts this far (m) "
+                                                              "to the left of the stair's axis")
+    p.add_argument("--climber-param", action="append", default=[], metavar="NAME=VALUE",
+                   help="graph: a stair_climber parameter for these runs (e.g. heading_roll_gain=0.0; repeatable)")
     p.add_argument("--picture", default=None, help="PNG of the climb on the first stair")
     p.add_argument("--max-inclination-deg", type=float, default=65.0,
                    help="the climber's tip-over margin (the stair_climber node's max_inclination_deg, default 65): "
@@ -69,7 +78,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from b2p2_core.climbing.evaluation import evaluate, grid_table
     from b2p2_core.climbing.network import NetworkPolicy, hand_policy
     from b2p2_core.climbing.simulator import SimConfig
-    from b2p2_core.climbing.stairsets import random_stairs, thesis_grid
+    from b2p2_core.climbing.stairsets import domain_stairs, random_stairs, thesis_grid
     from b2p2_core.stairs import parse_stair_spec
 
     if args.policy == "hand":
@@ -89,6 +98,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         sets.append(("grid", thesis_grid(args.grid_steps)))
     if args.random:
         sets.append(("random", random_stairs(args.random, args.seed)))
+    if args.domain_random:
+        sets.append(("domain", domain_stairs(args.domain_random, args.seed)))
     if not sets:
         sets.append(("stairs", [parse_stair_spec("thesis_real")]))
     if args.simulator == "graph":
@@ -109,6 +120,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             ok = tips = 0
             for st in stairs:
                 o = run_stair(w, spec, st, timeout=args.timeout, seed=args.seed, walls=not args.open,
+                              start_y=args.start_y, start_yaw=math.radians(args.start_yaw_deg),
                               max_inclination=math.radians(args.max_inclination_deg or 180.0))
                 ok += o.success
                 tips += o.tipped
@@ -156,9 +168,14 @@ def _graph(args: argparse.Namespace, sets: list, label: str) -> int:
 
     from ament_index_python.packages import get_package_prefix
 
-    from b2p2_control.graph_evaluation import evaluate_graph, header, row, summary
+    from b2p2_control.graph_evaluation import evaluate_graph, header, parse_parameters, row, summary
 
     bringup = [str(Path(get_package_prefix("b2p2_control")) / "lib" / "b2p2_control" / "bringup")]
+    try:
+        climber = parse_parameters(args.climber_param)
+    except ValueError as exc:
+        print(f"evaluate_climber: {exc}", file=sys.stderr)
+        return 2
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     out = Path(args.runs_dir or Path(os.environ.get("B2P2_BAGS", "bags")) / f"evaluate_{stamp}").resolve()
     env_domain = os.environ.get("ROS_DOMAIN_ID", "")
@@ -168,7 +185,8 @@ def _graph(args: argparse.Namespace, sets: list, label: str) -> int:
         return 2
     print(f"controller: stair_climber node ({label}); simulator: graph (the node graph of ./b2p2 sim, "
           f"rtf {args.rtf:g}, {args.jobs} job(s), domains {first}-{first + args.jobs - 1}, "
-          f"{'open stairs' if args.open else 'stairwells'}); runs in {out}")
+          f"{'open stairs' if args.open else 'stairwells'}"
+          f"{'; stair_climber ' + str(climber) if climber else ''}); runs in {out}")
     t_all = time.monotonic()
     for kind, stairs in sets:
         print(f"\n== {kind} (graph) ==\n{header()}", flush=True)
@@ -176,7 +194,8 @@ def _graph(args: argparse.Namespace, sets: list, label: str) -> int:
         on_done = _Progress(len(stairs), row)
         try:
             runs = evaluate_graph(bringup, stairs, out / kind, jobs=args.jobs, rtf=args.rtf, timeout=args.timeout,
-                                  seed=args.seed, walls=not args.open, first_domain=first, on_done=on_done)
+                                  seed=args.seed, walls=not args.open, first_domain=first, on_done=on_done,
+                                  start=(args.start_y, math.radians(args.start_yaw_deg)), climber=climber)
         except KeyboardInterrupt:
             print("evaluate_climber: interrupted; the running systems were stopped", file=sys.stderr)
             return 130

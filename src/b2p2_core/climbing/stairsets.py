@@ -115,3 +115,25 @@ def random_stairs(count: int, seed: int, rise: tuple[float, float] = (0.10, 0.22
         out.append(Stair(steps=tuple(Step(float(a), float(b)) for a, b in zip(rs, ts)),
                          approach=1.0, top=1.5, name=f"random_{seed}_{k}"))
     return out
+
+
+#: the acceptance domain of the climber: the grid's rises and runs and beyond
+DOMAIN_RISE = (0.10, 0.25)
+DOMAIN_RUN = (0.15, 0.32)
+
+
+def domain_stairs(count: int, seed: int, landing_share: float = 0.3, landing: tuple[float, float] = (0.4, 1.0),
+                  steps: tuple[int, int] = (4, 10)) -> list[Stair]:
+    """Random stairs of the grid's domain and beyond (rises 0.10-0.25 m, runs 0.15-0.32 m):
+    :func:`random_stairs` over :data:`DOMAIN_RISE` x :data:`DOMAIN_RUN`, and on a share of
+    them one intermediate landing (``landing`` m) after a random step. Deterministic for a seed."""
+    base = random_stairs(count, seed, rise=DOMAIN_RISE, run=DOMAIN_RUN, steps=steps)
+    rng = np.random.default_rng(seed + 7919)
+    out = []
+    for k, st in enumerate(base):
+        s = list(st.steps)
+        if len(s) > 2 and rng.uniform() < landing_share:
+            i = int(rng.integers(1, len(s) - 1))
+            s[i] = Step(s[i].rise, s[i].run, float(rng.uniform(*landing)))
+        out.append(Stair(steps=tuple(s), approach=st.approach, top=st.top, name=f"domain_{seed}_{k}"))
+    return out
