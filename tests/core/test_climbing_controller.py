@@ -227,6 +227,32 @@ def test_climbing_pitch_swings_and_level_driving_never_stall():
     assert rig.core.counters["stalls"] == 0
 
 
+def _steep_climb(ahead: Callable[[float], float], duration: float = 30.0):
+    """A 45 deg stair the chassis spans: ir/distance (from the nose) reads -inf all along,
+    the front sensors (from the IR support) read ``ahead(t)``. First disengaged output or None."""
+    rig = Rig()
+    beta = math.radians(45.0)
+    t0 = rig.t
+    while rig.t < t0 + duration:
+        rig.t += DT
+        rig.s += SPEED * DT
+        rig._feed(beta, -math.inf)
+        rig.core.on_front_ranges([math.inf, ahead(rig.t - t0), ahead(rig.t - t0) + 0.01, math.nan], rig.t)
+        out = rig.core.step(rig.t)
+        if not out.engaged:
+            return out
+    return None
+
+
+def test_the_stall_detector_watches_the_support_range_not_the_nose_distance():
+    # moving: the support's range saws by one run (0.15 m) per step, although the nose
+    # distance never changes (-inf)
+    assert _steep_climb(lambda u: 0.33 - 0.14 * ((u % 1.06) / 1.06)) is None
+    # jammed: nothing the range finders see changes
+    out = _steep_climb(lambda u: 0.30)
+    assert out is not None and "stalled" in out.reason, out
+
+
 def test_stall_time_zero_disables_the_detector():
     rig = Rig(stall_time=0.0)
     assert rig.run(30.0, _const(math.radians(40.0)), _const(0.4)) is None

@@ -5,7 +5,9 @@ NaN invalid), imu/chassis and imu/front (sensor_msgs/Imu, REP 103/145 orientatio
 inclination = -pitch, nose up > 0), joint_states (front_joint theta, elongation_joint l,
 and the left/right track joints, rad of the drive pulley: times the pulley radius of the
 robot YAML, the belt travel of each track), ir/lateral_left and ir/lateral_right
-(sensor_msgs/Range: the walls of the stairwell, thesis 5.7) and front_part/command (to
+(sensor_msgs/Range: the walls of the stairwell, thesis 5.7), ir/front_0..3 (the stall
+detector watches the nearest: on a steep stair ir/distance, from the nose, reads -inf
+for most of the climb) and front_part/command (to
 detect an operator override). While engaged it publishes, at ``rate_hz``,
 front_part/command (relaxed mode, theta = the network's output, l = the relaxed-mode
 elongation) and cmd_vel (forward speed; angular.z keeps the heading square to the stair:
@@ -157,8 +159,10 @@ class StairClimberNode(Node):
                                                  (Imu, "imu/front", self._on_front),
                                                  (JointState, "joint_states", self._on_joints),
                                                  (Range, "ir/lateral_left", self._on_lateral_left),
-                                                 (Range, "ir/lateral_right", self._on_lateral_right))]
+                                                 (Range, "ir/lateral_right", self._on_lateral_right),
+                                                 *((Range, f"ir/front_{k}", self._front_handler(k)) for k in range(4)))]
         self._lateral = [math.nan, math.nan]  # m, newest left and right lateral ranges
+        self._front = [math.nan] * 4  # m, newest ranges of the four front sensors (IR support)
         self.create_subscription(FrontPartCommand, "front_part/command", self._on_command, 10, callback_group=grp)
         self.create_service(EngageClimber, "stair_climber/engage", self._on_engage, callback_group=grp)
         # simulated time: ticks from /clock updates (rclpy's events executor stalls ROS-time timers)
@@ -184,6 +188,12 @@ class StairClimberNode(Node):
 
     def _on_chassis(self, msg, now: float) -> None:
         self.core.on_chassis(-_pitch(msg.orientation), now, _roll(msg.orientation))
+
+    def _front_handler(self, k: int):
+        def on_front_range(msg, now: float) -> None:
+            self._front[k] = float(msg.range)
+            self.core.on_front_ranges(self._front, now)
+        return on_front_range
 
     def _on_lateral_left(self, msg, now: float) -> None:
         self._lateral[0] = float(msg.range)

@@ -65,7 +65,7 @@ class ClimberConfig:
     #: encoder reset), not travel: ignored and counted in counters["odometry_jumps"]
     odometry_jump: float = 0.25
     #: s: pitched beyond hook_inclination with the inclination inside +-stall_band and the
-    #: network's distance inside +-stall_distance the whole time: the robot is jammed on the
+    #: range ahead inside +-stall_distance the whole time: the robot is jammed on the
     #: stair with the tracks slipping -> disengage (stop the tracks before the slip turns it
     #: sideways); 0 disables. A climb moves the distance to the next riser (or the pitch, on
     #: the last step) by more than that within a step. The pitch alone is not enough: on a
@@ -121,6 +121,7 @@ class ClimberCore:
         self.tracks = _Input()  # m, mean belt travel of the left and right tracks
         self.track_pair = (math.nan, math.nan)  # m, belt travel of the left and right tracks
         self.lateral = (_Input(), _Input())  # m, ranges of the left and right lateral sensors
+        self.ahead = _Input()  # m, nearest range of the four front sensors, from the IR support
         self.roll = _Input(value=0.0)  # rad, REP 103 chassis roll
         self.heading = HeadingKeeper(self.config.heading)
         self.engaged = False
@@ -164,6 +165,14 @@ class ClimberCore:
             self.counters["rejected_inputs"] += 1
         if math.isfinite(roll):
             self.roll = _Input(float(roll), now)
+
+    def on_front_ranges(self, ranges: list[float], now: float) -> None:
+        """The four front range finders (m from the IR support, REP 117): the nearest finite one
+        (+inf if none) is what the stall detector watches. ``ir/distance`` is referenced to the
+        nose, which on a steep stair is past the riser the level beams see (-inf for most of
+        the climb): the support's own range still changes as the robot moves."""
+        finite = [float(r) for r in ranges if math.isfinite(r)]
+        self.ahead = _Input(min(finite) if finite else math.inf, now)
 
     def on_lateral(self, left: float, right: float, now: float) -> None:
         """Ranges of the left and right lateral sensors (m, REP 117; NaN / +-inf: no wall)."""
@@ -335,7 +344,7 @@ class ClimberCore:
             if self.engaged and worst > cfg.max_inclination:
                 self._disengage(FAULT, f"inclination {math.degrees(worst):.1f} deg beyond the tip-over margin "
                                        f"{math.degrees(cfg.max_inclination):.1f} deg")
-            if self.engaged and self._stalled(beta, d_in, now):
+            if self.engaged and self._stalled(beta, self._stall_distance(d_in, now), now):
                 self.counters["stalls"] += 1
                 self._disengage(FAULT, f"stalled: inclination {math.degrees(beta):.1f} deg and distance "
                                        f"within +-{math.degrees(cfg.stall_band):.1f} deg / "
@@ -370,6 +379,14 @@ class ClimberCore:
             return self._output(False, math.nan, math.nan, 0.0, d_in, beta, True)
         return self._output(True, theta_cmd, l_cmd, cfg.forward_speed, d_in, beta,
                             turn=turn if cfg.forward_speed != 0.0 else 0.0)
+
+    def _stall_distance(self, d_in: float, now: float) -> float:
+        """The range the stall detector watches: the front sensors' nearest one while fresh,
+        else the network's distance."""
+        a = self.ahead
+        if now - a.stamp <= self.config.sensor_timeout:
+            return min(a.value, self.config.ir_max)
+        return d_in
 
     def _stalled(self, beta: float, d: float, now: float) -> bool:
         """True once the pitched robot's inclination and distance have stayed in their bands for stall_time."""

@@ -100,6 +100,7 @@ def run_stair(weights: np.ndarray, spec: NetworkSpec, stair: Stair, timeout: flo
             core.on_front(b.gamma, now)
             core.on_chassis(-b.chassis_pitch, now, b.chassis_roll)
             core.on_lateral(b.lateral[0].distance, b.lateral[1].distance, now)
+            core.on_front_ranges([f.distance for f in b.front], now)
             core.on_joints(js.position[2], js.position[3], now)
             core.on_tracks(js.position[0] * rad, js.position[1] * rad, now)
             if now + 1e-9 >= next_tick:
