@@ -113,7 +113,7 @@ class ClimbMission(Node):
         result = {"outcome": outcome, "message": message, "steps": self.steps,
                   "steps_climbed": int(t.steps_climbed) if t is not None else 0,
                   "tipped_over": bool(t.tipped_over) if t is not None else False,
-                  "time": None if math.isnan(self.engaged_at) else self.sim_now() - self.engaged_at,
+                  "time": None if math.isnan(self.engaged_at) else round(self.sim_now() - self.engaged_at, 3),
                   "max_pitch_deg": round(math.degrees(self.max_pitch), 2),
                   "max_yaw_deg": round(math.degrees(self.max_yaw), 2), "max_offset": round(self.max_offset, 4),
                   "climber_state": int(self.state.state) if self.state is not None else None,
