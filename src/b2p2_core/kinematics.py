@@ -30,6 +30,7 @@ YAML header. All lengths in m, angles in rad.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -153,6 +154,47 @@ def solid_cogs(robot: Robot, q: ArrayLike) -> FloatArray:
                                         (lf.extension_link, robot.extension))):
         out[i] = frame[:3, :3] @ np.asarray(inert.cog) + frame[:3, 3]
     return out
+
+
+class PlanarPose(NamedTuple):
+    """A planar posture's trigonometry, axle 2 and the three solids' CoGs in W (x, z), m."""
+
+    cb: FloatArray  # cos, sin of the chassis inclination beta (nose-up)
+    sb: FloatArray
+    cf: FloatArray  # cos, sin of the front part's inclination beta + theta
+    sf: FloatArray
+    x2: FloatArray  # axle 2
+    z2: FloatArray
+    chassis: tuple[FloatArray, FloatArray]    # S1 CoG
+    front: tuple[FloatArray, FloatArray]      # S2 CoG
+    extension: tuple[FloatArray, FloatArray]  # S3 CoG
+
+
+def planar_pose(x1: ArrayLike, z1: ArrayLike, beta: ArrayLike, theta: ArrayLike, l: ArrayLike, l1: float,
+                cog_chassis: tuple[float, float], cog_front: tuple[float, float],
+                cog_ext: tuple[float, float]) -> PlanarPose:
+    """:func:`solid_cogs` restricted to planar postures (no yaw, roll or lateral offset), vectorised.
+
+    Axle 1 at (x1, z1), the chassis pitched nose-up by beta, axle 2 ``l1`` ahead along it,
+    the front part turned by beta + theta, the extension ``l`` further along it (m, rad, any
+    broadcastable shapes). The CoGs are (x, z) in each solid's frame: base_link at axle 1,
+    front_link at axle 2, extension_link at axle 2 + l. The one implementation of the planar
+    CoG: the quasi-static stair simulator and the bag analysis both use it.
+    """
+    beta = np.asarray(beta, dtype=float)
+    cb, sb = np.cos(beta), np.sin(beta)
+    a = beta + theta
+    cf, sf = np.cos(a), np.sin(a)
+    x2 = x1 + l1 * cb
+    z2 = z1 + l1 * sb
+    cx, cz = cog_chassis
+    fx, fz = cog_front
+    ex, ez = cog_ext
+    ex = ex + np.asarray(l, dtype=float)
+    return PlanarPose(cb, sb, cf, sf, x2, z2,
+                      (x1 + cx * cb - cz * sb, z1 + cx * sb + cz * cb),
+                      (x2 + fx * cf - fz * sf, z2 + fx * sf + fz * cf),
+                      (x2 + ex * cf - ez * sf, z2 + ex * sf + ez * cf))
 
 
 def solid_rotations(robot: Robot, q: ArrayLike) -> FloatArray:

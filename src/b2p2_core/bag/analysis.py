@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import kinematics as kin
 from . import cdr
 from .reader import BagReader, Decoder
 
@@ -483,24 +484,14 @@ def _sensor_board(s: Series) -> dict[str, Any]:
 
 def planar_solid_cogs(robot: Any, x: np.ndarray, z: np.ndarray, beta: np.ndarray, theta: np.ndarray,
                       elongation: np.ndarray) -> np.ndarray:
-    """Solid CoGs (N, 3 solids, xyz) in W for planar postures, vectorised.
-
-    The same geometry as b2p2_core.kinematics.solid_cogs (DH model, Table 3.2) restricted
-    to zero yaw, roll and lateral offset — equal to it to rounding (tested) and about a
-    thousand times faster on long trajectories: base_link at axle 1 pitched nose-up by β,
-    front_link at axle 2 (L1 ahead) turned by β + θ, extension_link l further along it.
-    """
+    """Solid CoGs (N, 3 solids, xyz) in W for planar postures: b2p2_core.kinematics.planar_pose
+    with the robot YAML's CoGs (equal to kinematics.solid_cogs to rounding, tested, and about a
+    thousand times faster on long trajectories)."""
+    cogs = (robot.chassis.cog, robot.front_solid.cog, robot.extension.cog)
+    p = kin.planar_pose(x, z, beta, theta, elongation, robot.axle_1_2, *((c[0], c[2]) for c in cogs))
     out = np.empty((len(x), 3, 3))
-
-    def place(ox: np.ndarray, oz: np.ndarray, ang: np.ndarray, c: tuple[float, float, float]) -> np.ndarray:
-        ca, sa = np.cos(ang), np.sin(ang)
-        return np.stack([ox + c[0] * ca - c[2] * sa, np.full_like(ox, c[1]), oz + c[0] * sa + c[2] * ca], axis=1)
-
-    out[:, 0] = place(x, z, beta, robot.chassis.cog)
-    ax2x, ax2z = x + robot.axle_1_2 * np.cos(beta), z + robot.axle_1_2 * np.sin(beta)
-    a = beta + theta
-    out[:, 1] = place(ax2x, ax2z, a, robot.front_solid.cog)
-    out[:, 2] = place(ax2x + elongation * np.cos(a), ax2z + elongation * np.sin(a), a, robot.extension.cog)
+    for i, ((cx, cz), c) in enumerate(zip((p.chassis, p.front, p.extension), cogs)):
+        out[:, i, 0], out[:, i, 1], out[:, i, 2] = cx, c[1], cz
     return out
 
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import tension
+from .. import kinematics, tension
 from ..robot import Robot, load_robot
 
 FloatArray = NDArray[np.float64]
@@ -159,29 +159,18 @@ def axles_and_cog(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArr
     """:func:`axles` and :func:`centre_of_gravity` of the same poses, sharing the trigonometry.
 
     Same float operations as the two functions (bit-identical results): (xs, zs, gx, gz).
+    The CoGs are :func:`b2p2_core.kinematics.planar_pose`'s, with the model's (calibrated) ones.
     """
-    cb, sb = np.cos(beta), np.sin(beta)
-    cf, sf = np.cos(beta + theta), np.sin(beta + theta)
+    p = kinematics.planar_pose(x1, z1, beta, theta, l, m.l1, m.cog_chassis, m.cog_front, m.cog_ext)
     a = m.l2 + l
-    x2 = x1 + m.l1 * cb
-    z2 = z1 + m.l1 * sb
-    x3 = x2 + a * cf
-    z3 = z2 + a * sf
+    x3 = p.x2 + a * p.cf
+    z3 = p.z2 + a * p.sf
     shape = x3.shape if x3.shape == z3.shape else np.broadcast_shapes(x3.shape, z3.shape)
     xs = np.empty(shape + (3,))
     zs = np.empty(shape + (3,))
-    xs[..., 0], xs[..., 1], xs[..., 2] = x1, x2, x3
-    zs[..., 0], zs[..., 1], zs[..., 2] = z1, z2, z3
-    cx, cz = m.cog_chassis
-    x_c = x1 + cx * cb - cz * sb
-    z_c = z1 + cx * sb + cz * cb
-    fx, fz = m.cog_front
-    x_f = x2 + fx * cf - fz * sf
-    z_f = z2 + fx * sf + fz * cf
-    ex, ez = m.cog_ext
-    ex = ex + l
-    x_e = x2 + ex * cf - ez * sf
-    z_e = z2 + ex * sf + ez * cf
+    xs[..., 0], xs[..., 1], xs[..., 2] = x1, p.x2, x3
+    zs[..., 0], zs[..., 1], zs[..., 2] = z1, p.z2, z3
+    (x_c, z_c), (x_f, z_f), (x_e, z_e) = p.chassis, p.front, p.extension
     mt = m.mass
     return (xs, zs, (m.m_chassis * x_c + m.m_front * x_f + m.m_ext * x_e) / mt,
             (m.m_chassis * z_c + m.m_front * z_f + m.m_ext * z_e) / mt)
