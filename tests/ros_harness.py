@@ -105,6 +105,18 @@ class Process:
         if self.alive():
             os.killpg(self.proc.pid, sig)
 
+    def finish(self, timeout: float, stop_timeout: float = 25.0) -> int:
+        """Wait up to ``timeout`` s for the process to end by itself and return its exit code;
+        on timeout stop it and fail with the end of its output. Always leaves nothing running."""
+        try:
+            return self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.stop(timeout=stop_timeout)
+            raise AssertionError(f"{Path(self.argv[0]).name} did not finish in {timeout:.0f} s\n"
+                                 + self.output()[-3000:]) from None
+        finally:
+            self.stop(timeout=stop_timeout)
+
     def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
         """Send ``sig`` to the group, wait, then SIGKILL what is left; returns the exit code."""
         if self.alive():

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
 from pathlib import Path
 
 import pytest
@@ -59,13 +58,7 @@ def test_full_graph_climbs_a_short_stair(tmp_path):
     proc = Process(_bringup(run_dir, "--set", "world=3x0.20x0.25", "--set", "steps=3",
                             "--set", "mission_timeout=120.0", "--timeout", "400"),
                    log=tmp_path / "bringup.log")
-    try:
-        code = proc.proc.wait(timeout=480)
-    except subprocess.TimeoutExpired:
-        proc.stop(timeout=25)
-        pytest.fail("bringup did not finish\n" + proc.output()[-3000:])
-    finally:
-        proc.stop(timeout=25)  # the bringup's own shutdown may take up to 16 s
+    code = proc.finish(timeout=480, stop_timeout=25)  # the bringup's own shutdown may take up to 16 s
     logs = "\n".join(f"--- {p.name}\n{p.read_text(errors='replace')[-1500:]}"
                      for p in sorted((run_dir / "logs").glob("*.log")))
     assert code == 0, f"the mission failed (exit {code})\n{proc.output()[-3000:]}\n{logs}"

@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import subprocess
 
 import pytest
 from ros_harness import Process, installed_executable
@@ -25,13 +24,7 @@ def test_graph_evaluation_of_a_climb_and_a_safe_abort(tmp_path):
     proc = Process([exe, "--simulator", "graph", "--stair", "2x0.10x0.30", "--stair", "1x0.25x1.0",
                     "--runs-dir", str(runs), "--domain", os.environ["ROS_DOMAIN_ID"], "--timeout", "60"],
                    log=tmp_path / "evaluate.log")
-    try:
-        code = proc.proc.wait(timeout=400)
-    except subprocess.TimeoutExpired:
-        proc.stop(timeout=40)
-        pytest.fail("evaluate_climber did not finish\n" + proc.output()[-3000:])
-    finally:
-        proc.stop(timeout=40)
+    code = proc.finish(timeout=400, stop_timeout=40)
     out = proc.output()
     assert code == 0, out[-3000:]
     rows = {m.group(1): m for m in re.finditer(r"^(\S+)\s+(\d+)\s+(\d+)\s+(\S+)\s+([\d.]+)°.*\[(\d)/2\]$", out, re.M)}
