@@ -15,6 +15,7 @@ import yaml
 pytest.importorskip("rclpy")
 
 from b2p2_core.climbing.controller import ClimberConfig  # noqa: E402
+from b2p2_core.climbing.heading import HeadingConfig  # noqa: E402
 from b2p2_core.servo import MODE_RELAXED, MODE_TENSIONED, ServoConfig  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,6 +25,7 @@ TABLES = {  # node: (module with PARAMETERS, shipped YAML, core dataclass or Non
                       ClimberConfig),
     "joint_plant": ("b2p2_control.nodes.joint_plant", ROOT / "b2p2_control/config/joint_plant.yaml", None),
     "planner": ("b2p2_planning.nodes.planner", ROOT / "b2p2_planning/config/planner.yaml", None),
+    "joy_driver": ("b2p2_control.nodes.joy_driver", ROOT / "b2p2_control/config/joy_driver.yaml", None),
 }
 #: parameters rclpy declares itself
 BUILTIN = {"use_sim_time"}
@@ -86,3 +88,12 @@ def test_the_core_dataclass_defaults_are_the_tables(node):
             same = got == pytest.approx(want, rel=1e-12, abs=0.0) if isinstance(want, float) else got == want
             assert same, f"{node}.{name} = {default!r} but {core.__name__}.{field} = {want!r}"
     assert shared >= 8, f"{node}: only {shared} parameters map onto {core.__name__}"
+
+
+def test_the_climbers_heading_parameters_are_the_heading_configs_defaults():
+    table = _table("stair_climber")
+    core = HeadingConfig()
+    pairs = {"heading_psi_gain": core.psi_gain, "heading_offset_gain": core.offset_gain,
+             "heading_roll_gain": core.roll_gain, "max_turn_rate": core.max_turn_rate}
+    for name, value in pairs.items():
+        assert table[name][0] == value, f"stair_climber.{name} = {table[name][0]}, HeadingConfig: {value}"
