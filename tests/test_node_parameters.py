@@ -26,7 +26,10 @@ TABLES = {  # node: (module with PARAMETERS, shipped YAML, core dataclass or Non
     "joint_plant": ("b2p2_control.nodes.joint_plant", ROOT / "b2p2_control/config/joint_plant.yaml", None),
     "planner": ("b2p2_planning.nodes.planner", ROOT / "b2p2_planning/config/planner.yaml", None),
     "joy_driver": ("b2p2_control.nodes.joy_driver", ROOT / "b2p2_control/config/joy_driver.yaml", None),
+    "motor_driver": ("b2p2_control.nodes.motor_driver", ROOT / "b2p2_control/config/motor_driver.yaml", None),
 }
+#: parameters declared alone (their defaults come from the robot description), not in the table
+COMPUTED = {"motor_driver": {"joint_names", "ports", "counts_per_unit"}}
 #: parameters rclpy declares itself
 BUILTIN = {"use_sim_time"}
 #: how a node parameter maps onto its core dataclass field, where the two differ
@@ -53,7 +56,7 @@ def test_the_shipped_yaml_sets_only_declared_parameters_of_their_type_in_range(n
     values = doc[node]["ros__parameters"]
     assert values, f"{TABLES[node][1]} sets nothing"
     for name, value in values.items():
-        if name in BUILTIN:
+        if name in BUILTIN or name in COMPUTED.get(node, ()):
             continue
         assert name in table, f"{TABLES[node][1].name}: {name!r} is not a parameter of {node}"
         default, description, rng = table[name]

@@ -39,7 +39,7 @@ from sensor_msgs.msg import JointState
 from b2p2_control.control_clock import ControlClock, create_periodic
 from b2p2_control.drivers_common import diag_status
 from b2p2_control.node_runtime import node_arguments, run_node
-from b2p2_control.parameters import declare
+from b2p2_control.parameters import ParameterTable, declare, declare_table
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_control.precise_loop import try_realtime
 from b2p2_core.protocols import motor_board as mb
@@ -48,6 +48,24 @@ from b2p2_core.protocols.motor_link import JointCommand, MotorChannel
 from b2p2_core.robot import load_robot
 from b2p2_msgs.msg import ActuatorCommand, MotorBoardStatus, MotorCommand, MotorStatus
 
+PARAMETERS: ParameterTable = {
+    # name: (default, description, range or None); all read-only
+    "baud_rate": (mb.BAUD_RATE, "baud rate", (1200, 4000000)),
+    "rate": (100.0, "Hz, command/feedback cycle of each board", (1.0, 500.0)),
+    "reply_timeout": (0.05, "s to wait for a board's reply", (0.001, 5.0)),
+    "retries": (2, "re-sends after a timeout", (0, 10)),
+    "board_watchdog_ms": (250, "board command watchdog (AT+WDT), 0 = off", (0, 60000)),
+    "command_timeout": (0.3, "s: older commands -> zero velocity / hold", (0.01, 60.0)),
+    "status_rate": (10.0, "Hz of motors/status", (0.1, 100.0)),
+    "diagnostics_period": (1.0, "period of /diagnostics, s", (0.01, 60.0)),
+    "feedback_timeout": (0.2, "s: older feedback is left out of joint_states", (0.01, 10.0)),
+    "reconnect_period": (0.5, "s between attempts to open a missing port", (0.05, 60.0)),
+    "check_identity": (True, "refuse a board whose ATI name is not its joint", None),
+    "lost_after": (2, "cycles without a reply (after retries) before a board is declared lost", (1, 1000)),
+    "realtime_priority": (15, "SCHED_FIFO priority of the board threads, 0 = do not ask (falls back to the normal "
+                              "policy if refused)", (0, 99)),
+}
+
 
 class MotorDriver(Node):
     def __init__(self) -> None:
@@ -55,30 +73,20 @@ class MotorDriver(Node):
         robot = load_robot()
         self.radius = robot.pulley_radius
         names = [robot.left_track_joint, robot.right_track_joint, robot.front.name, robot.elongation.name]
+        # from the robot description: declared alone; the fixed ones from PARAMETERS
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
         self.joint_names = list(p("joint_names", names, "joints, in the order of `ports`", read_only=True))
         ports = list(p("ports", [f"/dev/b2p2_motor_{n}" for n in ("left", "right", "front", "elongation")],
                        "serial device (or symlink) of each board, in the order of joint_names", read_only=True))
         cpu = list(p("counts_per_unit", [mb.DEFAULT_COUNTS_PER_UNIT.get(n, 1000.0) for n in self.joint_names],
                      "encoder counts per SI unit (m of belt, rad, m) of each joint", read_only=True))
-        baud = p("baud_rate", mb.BAUD_RATE, "baud rate", 1200, 4000000, read_only=True)
-        self.rate = p("rate", 100.0, "Hz, command/feedback cycle of each board", 1.0, 500.0, read_only=True)
-        timeout = p("reply_timeout", 0.05, "s to wait for a board's reply", 0.001, 5.0, read_only=True)
-        retries = p("retries", 2, "re-sends after a timeout", 0, 10, read_only=True)
-        wdt = p("board_watchdog_ms", 250, "board command watchdog (AT+WDT), 0 = off", 0, 60000, read_only=True)
-        self.command_timeout = p("command_timeout", 0.3, "s: older commands -> zero velocity / hold", 0.01, 60.0,
-                                 read_only=True)
-        self.status_rate = p("status_rate", 10.0, "Hz of motors/status", 0.1, 100.0, read_only=True)
-        diagnostics_period = p("diagnostics_period", 1.0, "period of /diagnostics, s", 0.01, 60.0, read_only=True)
-        self.feedback_timeout = p("feedback_timeout", 0.2, "s: older feedback is left out of joint_states",
-                                  0.01, 10.0, read_only=True)
-        reconnect = p("reconnect_period", 0.5, "s between attempts to open a missing port", 0.05, 60.0,
-                      read_only=True)
-        check_id = p("check_identity", True, "refuse a board whose ATI name is not its joint", read_only=True)
-        lost_after = p("lost_after", 2, "cycles without a reply (after retries) before a board is declared lost",
-                       1, 1000, read_only=True)
-        self.rt_priority = p("realtime_priority", 15, "SCHED_FIFO priority of the board threads, 0 = do not ask "
-                             "(falls back to the normal policy if refused)", 0, 99, read_only=True)
+        v = declare_table(self, PARAMETERS)
+        baud, self.rate, timeout, retries, wdt = (v["baud_rate"], v["rate"], v["reply_timeout"], v["retries"],
+                                                  v["board_watchdog_ms"])
+        self.command_timeout, self.status_rate, diagnostics_period = (v["command_timeout"], v["status_rate"],
+                                                                      v["diagnostics_period"])
+        self.feedback_timeout, reconnect, check_id = v["feedback_timeout"], v["reconnect_period"], v["check_identity"]
+        lost_after, self.rt_priority = v["lost_after"], v["realtime_priority"]
         self.clock = ControlClock(self)
         if not (len(self.joint_names) == len(ports) == len(cpu)):
             raise ValueError("joint_names, ports and counts_per_unit need the same length")
