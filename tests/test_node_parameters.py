@@ -27,6 +27,8 @@ TABLES = {  # node: (module with PARAMETERS, shipped YAML, core dataclass or Non
     "planner": ("b2p2_planning.nodes.planner", ROOT / "b2p2_planning/config/planner.yaml", None),
     "joy_driver": ("b2p2_control.nodes.joy_driver", ROOT / "b2p2_control/config/joy_driver.yaml", None),
     "motor_driver": ("b2p2_control.nodes.motor_driver", ROOT / "b2p2_control/config/motor_driver.yaml", None),
+    "sensor_board_driver": ("b2p2_control.nodes.sensor_board_driver",
+                            ROOT / "b2p2_control/config/sensor_board_driver.yaml", None),
 }
 #: parameters declared alone (their defaults come from the robot description), not in the table
 COMPUTED = {"motor_driver": {"joint_names", "ports", "counts_per_unit"}}

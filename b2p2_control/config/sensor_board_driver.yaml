@@ -18,6 +18,6 @@ sensor_board_driver:
     front_offset: 1024.0
     front_sensitivity: 819.0
     inclinometer_noise_counts: 1.5
-    yaw_variance: 1.0e6
+    yaw_variance: 1.0e+6
     distance_reference: nose
     default_elongation: 0.10

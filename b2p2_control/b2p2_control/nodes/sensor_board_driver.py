@@ -37,7 +37,7 @@ from sensor_msgs.msg import Imu, JointState, Range
 from b2p2_control.control_clock import ControlClock, create_periodic
 from b2p2_control.drivers_common import diag_status
 from b2p2_control.node_runtime import node_arguments, run_node
-from b2p2_control.parameters import declare
+from b2p2_control.parameters import ParameterTable, declare_table
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_control.precise_loop import try_realtime
 from b2p2_core.protocols import sensor_board as sb
@@ -48,55 +48,55 @@ from b2p2_core.sensors.inclinometer import quaternion_from_rpy
 from b2p2_core.sensors.sharp import DEFAULT_FRONT_MODELS, DEFAULT_LATERAL_MODEL
 from b2p2_msgs.msg import SensorBoardStatus
 
+PARAMETERS: ParameterTable = {
+    # name: (default, description, range or None); all read-only
+    "port": ("/dev/b2p2_sensor_board", "serial device (or symlink) of the sensor board", None),
+    "baud_rate": (sb.BAUD_RATE, "baud rate", (1200, 4000000)),
+    "reconnect_period": (0.5, "s between attempts to open a missing device", (0.05, 60.0)),
+    "frame_timeout": (0.5, "s without a valid frame before the link is reported down", (0.02, 60.0)),
+    "max_buffer": (4096, "decoder buffer bound, bytes", (128, 1 << 20)),
+    "status_rate": (1.0, "Hz of sensor_board/status and /diagnostics", (0.1, 50.0)),
+    "front_models": (list(DEFAULT_FRONT_MODELS), "SHARP model of front_0..front_3", None),
+    "lateral_models": ([DEFAULT_LATERAL_MODEL] * 2, "SHARP model of lateral left, right", None),
+    "calibration_file": ("", "YAML with per-sensor calibration overrides (doc/drivers.md)", None),
+    "filter_window": (5, "median window of each IR sensor (1 = no filtering)", (1, 31)),
+    "outlier_threshold": (0.05, "m, jump from the median counted as an outlier", (0.001, 10.0)),
+    "chassis_offset": ([1024.0, 1024.0], "chassis inclinometer offsets x, y (counts)", None),
+    "chassis_sensitivity": ([819.0, 819.0], "chassis inclinometer counts per g, x, y", None),
+    "chassis_cross_axis": ([1.0, 0.0, 0.0, 1.0], "chassis cross-axis matrix, row-major", None),
+    "front_offset": (1024.0, "front inclinometer offset (counts)", (-1e6, 1e6)),
+    "front_sensitivity": (819.0, "front inclinometer counts per g", (-1e6, 1e6)),
+    "inclinometer_noise_counts": (1.5, "1-sigma inclinometer noise (counts)", (0.0, 1000.0)),
+    "yaw_variance": (1.0e6, "rad^2 reported for the unobservable yaw", (0.0, 1e12)),
+    "distance_reference": ("nose", "ir/distance from the 'nose' or the 'sensor'", None),
+    "imu_rate": (25.0, "Hz of imu/chassis and imu/front (the newest frame's inclinations; 0 = every frame)",
+                 (0.0, 1000.0)),
+    "default_elongation": (0.10, "m, l used until joint_states gives it", (0.0, 1.0)),
+    "front_frame": ("ir_support_link", "frame of the four front IR sensors", None),
+    "lateral_left_frame": ("ir_lateral_left_link", "frame of the left lateral IR", None),
+    "lateral_right_frame": ("ir_lateral_right_link", "frame of the right lateral IR", None),
+    "chassis_imu_frame": ("chassis_imu_link", "frame of the chassis inclinometer", None),
+    "front_imu_frame": ("front_imu_link", "frame of the front inclinometer", None),
+    "servo_joint": ("ir_support_joint", "joint name of the IR support servo angle", None),
+    "realtime_priority": (15, "SCHED_FIFO priority of the reader thread, 0 = do not ask (falls back to the normal "
+                              "policy if refused)", (0, 99)),
+}
 
 class SensorBoardDriver(Node):
     def __init__(self) -> None:
         super().__init__("sensor_board_driver")
-        p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        self.port = p("port", "/dev/b2p2_sensor_board", "serial device (or symlink) of the sensor board", read_only=True)
-        self.baud = p("baud_rate", sb.BAUD_RATE, "baud rate", 1200, 4000000, read_only=True)
-        self.reconnect_period = p("reconnect_period", 0.5, "s between attempts to open a missing device", 0.05, 60.0,
-                                  read_only=True)
-        self.frame_timeout = p("frame_timeout", 0.5, "s without a valid frame before the link is reported down",
-                               0.02, 60.0, read_only=True)
-        self.max_buffer = p("max_buffer", 4096, "decoder buffer bound, bytes", 128, 1 << 20, read_only=True)
-        self.status_rate = p("status_rate", 1.0, "Hz of sensor_board/status and /diagnostics", 0.1, 50.0,
-                             read_only=True)
-        front_models = p("front_models", list(DEFAULT_FRONT_MODELS), "SHARP model of front_0..front_3", read_only=True)
-        lateral_models = p("lateral_models", [DEFAULT_LATERAL_MODEL] * 2, "SHARP model of lateral left, right",
-                           read_only=True)
-        cal_file = p("calibration_file", "", "YAML with per-sensor calibration overrides (doc/drivers.md)",
-                     read_only=True)
-        window = p("filter_window", 5, "median window of each IR sensor (1 = no filtering)", 1, 31, read_only=True)
-        outlier = p("outlier_threshold", 0.05, "m, jump from the median counted as an outlier", 0.001, 10.0,
-                    read_only=True)
-        c_off = p("chassis_offset", [1024.0, 1024.0], "chassis inclinometer offsets x, y (counts)", read_only=True)
-        c_sen = p("chassis_sensitivity", [819.0, 819.0], "chassis inclinometer counts per g, x, y", read_only=True)
-        c_cross = p("chassis_cross_axis", [1.0, 0.0, 0.0, 1.0], "chassis cross-axis matrix, row-major",
-                    read_only=True)
-        f_off = p("front_offset", 1024.0, "front inclinometer offset (counts)", -1e6, 1e6, read_only=True)
-        f_sen = p("front_sensitivity", 819.0, "front inclinometer counts per g", -1e6, 1e6, read_only=True)
-        noise = p("inclinometer_noise_counts", 1.5, "1-sigma inclinometer noise (counts)", 0.0, 1000.0,
-                  read_only=True)
-        self.yaw_variance = p("yaw_variance", 1.0e6, "rad^2 reported for the unobservable yaw", 0.0, 1e12,
-                              read_only=True)
-        self.distance_reference = p("distance_reference", "nose", "ir/distance from the 'nose' or the 'sensor'",
-                                    read_only=True)
-        self.imu_rate = p("imu_rate", 25.0, "Hz of imu/chassis and imu/front (the newest frame's inclinations; "
-                          "0 = every frame)", 0.0, 1000.0, read_only=True)
-        self.default_elongation = p("default_elongation", 0.10, "m, l used until joint_states gives it", 0.0, 1.0,
-                                    read_only=True)
-        self.frames = {
-            "front": p("front_frame", "ir_support_link", "frame of the four front IR sensors", read_only=True),
-            "lateral_left": p("lateral_left_frame", "ir_lateral_left_link", "frame of the left lateral IR",
-                              read_only=True),
-            "lateral_right": p("lateral_right_frame", "ir_lateral_right_link", "frame of the right lateral IR",
-                               read_only=True),
-            "chassis": p("chassis_imu_frame", "chassis_imu_link", "frame of the chassis inclinometer",
-                         read_only=True),
-            "front_imu": p("front_imu_frame", "front_imu_link", "frame of the front inclinometer",
-                           read_only=True),
-        }
+        v = declare_table(self, PARAMETERS)
+        self.port, self.baud, self.reconnect_period = v["port"], v["baud_rate"], v["reconnect_period"]
+        self.frame_timeout, self.max_buffer, self.status_rate = v["frame_timeout"], v["max_buffer"], v["status_rate"]
+        front_models, lateral_models, cal_file = v["front_models"], v["lateral_models"], v["calibration_file"]
+        window, outlier = v["filter_window"], v["outlier_threshold"]
+        c_off, c_sen, c_cross = v["chassis_offset"], v["chassis_sensitivity"], v["chassis_cross_axis"]
+        f_off, f_sen, noise = v["front_offset"], v["front_sensitivity"], v["inclinometer_noise_counts"]
+        self.yaw_variance, self.distance_reference = v["yaw_variance"], v["distance_reference"]
+        self.imu_rate, self.default_elongation = v["imu_rate"], v["default_elongation"]
+        self.frames = {"front": v["front_frame"], "lateral_left": v["lateral_left_frame"],
+                       "lateral_right": v["lateral_right_frame"], "chassis": v["chassis_imu_frame"],
+                       "front_imu": v["front_imu_frame"]}
         if self.distance_reference not in ("nose", "sensor"):
             raise ValueError("distance_reference must be 'nose' or 'sensor'")
 
@@ -122,8 +122,7 @@ class SensorBoardDriver(Node):
         self.pub_dist = self.create_publisher(Range, "ir/distance", qos)
         self.pub_imu_c = self.create_publisher(Imu, "imu/chassis", qos)
         self.pub_imu_f = self.create_publisher(Imu, "imu/front", qos)
-        self.servo_joint = p("servo_joint", "ir_support_joint", "joint name of the IR support servo angle",
-                             read_only=True)
+        self.servo_joint = v["servo_joint"]
         self.pub_servo = self.create_publisher(JointState, "sensor_board/joint_states", 10)
         self.pub_status = self.create_publisher(SensorBoardStatus, "sensor_board/status", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -132,8 +131,7 @@ class SensorBoardDriver(Node):
         self.polled = PolledInputs(self)
         self.joint_states = self.polled.topic(JointState, "joint_states", 10, time.monotonic)
 
-        self.rt_priority = p("realtime_priority", 15, "SCHED_FIFO priority of the reader thread, 0 = do not ask "
-                             "(falls back to the normal policy if refused)", 0, 99, read_only=True)
+        self.rt_priority = v["realtime_priority"]
         self.clock = ControlClock(self)
         self.scheduler = "not started"
         self.decoder = sb.FrameDecoder(self.max_buffer)
