@@ -19,18 +19,14 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from typing import Any
 
-import rclpy
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.utilities import remove_ros_args
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from b2p2_control.node_runtime import node_arguments, run_node
+from b2p2_control.parameters import ParameterTable, declare_table, format_table
 from b2p2_core.planning.planner import PlanError, trajectory_times
 from b2p2_core.rostime import split_seconds
 from b2p2_msgs.srv import PlanPath
@@ -39,7 +35,7 @@ from b2p2_planning.service import PlannerPool, RequestError, TooLarge, joint_vec
 EPILOG = ("Example: planner --ros-args -p precompute:=b2p2 -p cache_dir:=/tmp/b2p2_cache\n"
           "         planner --ros-args --params-file b2p2_planning/config/planner.yaml")
 
-PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
+PARAMETERS: ParameterTable = {
     "robots_file": ("", "named configurations YAML ('' = share/b2p2_planning/config/robots.yaml)", None),
     "cache_dir": ("", "paving cache directory ('' = $B2P2_CACHE_DIR/planning or ~/.cache/b2p2/planning)", None),
     "precompute": ("", "comma-separated named configurations to pave at start-up", None),
@@ -62,42 +58,19 @@ PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None]] = {
 }
 
 
-def parse_args(argv: list[str]) -> argparse.Namespace:
+def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="planner", description=__doc__.split("\n\n")[0], epilog=EPILOG,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--list-parameters", action="store_true", help="print the parameters and exit")
-    return p.parse_args(argv)
+    return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    raw = list(sys.argv if argv is None else ["planner", *argv])
-    args = parse_args(remove_ros_args(raw)[1:])
+    args, full = node_arguments("planner", __doc__, argv, _parser())
     if args.list_parameters:
-        for name, (default, desc, rng) in PARAMETERS.items():
-            print(f"{name} = {default!r}  # {desc}" + (f" [{rng[0]}, {rng[1]}]" if rng else ""))
+        print(format_table(PARAMETERS))
         return 0
-    rclpy.init(args=raw)
-    node = PlannerNode()
-    executor = EventsExecutor()  # rclpy's C++ executor: idle costs next to nothing
-    try:
-        executor.add_node(node)
-        while rclpy.ok():  # spin_once: this build's EventsExecutor.spin() busy-waits
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # rclpy's SIGINT handler shuts the context down at once; a subscription take still
-        # running then fails ("Unable to convert call argument ...", seen once in CI when the
-        # bringup stopped the planner). That is the stop we were asked for, not an error.
-        if rclpy.ok():
-            raise
-        node.get_logger().info("stopped (context shut down during a take)")
-    finally:
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node(PlannerNode, full)
 
 
 class PlannerNode(Node):
@@ -105,14 +78,7 @@ class PlannerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("planner")
-        for name, (default, desc, rng) in PARAMETERS.items():
-            d = ParameterDescriptor(description=desc, read_only=True)
-            if rng is not None and isinstance(default, float):
-                d.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]))]
-            elif rng is not None and isinstance(default, int):
-                d.integer_range = [IntegerRange(from_value=int(rng[0]), to_value=int(rng[1]), step=1)]
-            self.declare_parameter(name, default, d)
-        p = {n: self.get_parameter(n).value for n in PARAMETERS}
+        p = declare_table(self, PARAMETERS)
         method = str(p["paving_method"])
         if method not in ("sivia", "contractors"):
             self.get_logger().error(f"paving_method {method!r} is not 'sivia' or 'contractors': using 'sivia'")
