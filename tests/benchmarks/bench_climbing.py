@@ -29,6 +29,7 @@ import statistics
 import time
 
 import numpy as np
+from burn import Burners
 
 from b2p2_core.climbing.artifact import default_weights_path, load_weights
 from b2p2_core.climbing.evaluation import evaluate
@@ -136,9 +137,18 @@ def main() -> int:
                     help="in-process (workers=1) baseline of the first N generations, seed 0, for the speed-up (0: none)")
     ap.add_argument("--speed-only", action="store_true",
                     help="only the training speed figures (one seed, no scoring on the grid / random stairs)")
+    ap.add_argument("--burn", type=int, default=0, metavar="K", help="background processes each spinning a core")
     args = ap.parse_args()
-    if args.speed_only:
-        return speed(args)
+    if args.burn < 0:
+        ap.error("--burn must be >= 0")
+    with Burners(args.burn) as burn:
+        code = speed(args) if args.speed_only else full(args)
+    print(f"load during the bench: {burn.report().summary()}")
+    return code
+
+
+def full(args: argparse.Namespace) -> int:
+    """The whole bench: the hand policy and the shipped weights, then every seed of every method."""
     grid = thesis_grid()
     # unseen: training uses the thesis training stair and curb_025 (+ --fresh-random stairs of seeds 9e6+)
     rnd = random_stairs(args.random, seed=424242)
