@@ -9,6 +9,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>b2p2_msgs</exec_depend>
   <exec_depend>b2p2_core</exec_depend>
+  <exec_depend>b2p2_control</exec_depend>
   <exec_depend>b2p2_description</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

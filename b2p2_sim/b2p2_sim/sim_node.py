@@ -22,13 +22,13 @@ import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from b2p2_control.parameters import descriptor
 from b2p2_core.robot import load_robot
 from b2p2_core.rostime import split_seconds
 from b2p2_core.signal_flag import SignalFlag
@@ -57,13 +57,9 @@ class SimNode(Node):
 
         def p(name: str, default: Any, desc: str, lo: float | None = None, hi: float | None = None,
               read_only: bool = True) -> Any:
-            d = ParameterDescriptor(description=desc, read_only=read_only)
-            if lo is not None and not isinstance(default, bool):
-                if isinstance(default, int):
-                    d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
-                else:
-                    d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
-            return self.declare_parameter(name, ov.get(name, default), d).value
+            # the nodes' one descriptor (b2p2_control.parameters); ``overrides`` replace the value
+            return self.declare_parameter(name, ov.get(name, default),
+                                          descriptor(name, default, desc, lo, hi, read_only=read_only)).value
 
         self.world_name = p("world", "thesis_real", "world: name in b2p2_sim/config/worlds, a YAML path or a stair spec")
         physics = p("physics_config", "", "physics YAML (default b2p2_sim/config/physics.yaml)")
@@ -116,8 +112,7 @@ class SimNode(Node):
             self.devices = SimDevices(self.sim, self.sensors, run_dir=run_dir, motor_boards=not self.direct_io)
             for name, path in self.devices.paths().items():
                 link = self.devices.links().get(name, "")
-                self.declare_parameter(f"devices.{name}", link or path,
-                                       ParameterDescriptor(description=f"path of the simulated {name}", read_only=True))
+                p(f"devices.{name}", link or path, f"path of the simulated {name}")
                 self.get_logger().info(f"serial device {name}: {link} -> {path}")
         self.get_logger().info(
             f"world {self.world.name!r}, mass model {params.mass_model.name!r} (chassis CoG offset "
