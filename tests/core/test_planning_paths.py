@@ -160,3 +160,37 @@ def test_b2p2_path_follows_joint_names_and_limits(planners) -> None:
     joints = cfg.to_joint(res.points)
     assert np.all(joints[:, 1] >= r.elongation.lower) and np.all(joints[:, 1] <= r.elongation.upper)
     assert res.envelopes[0] == "H132" and res.envelopes[-1] == "H123"  # front down / front up
+
+
+@pytest.mark.parametrize("name,queries", [("b2p2", 200), ("two", 40)])
+def test_trajectory_stamps_increase_and_joint_speeds_stay_within_the_limits(planners, name: str, queries: int):
+    """Over many random paths: the time stamps the planner node sends (trajectory_times through
+    split_seconds, as integer nanoseconds) never go back and advance on every segment that
+    moves, and no joint goes faster than its velocity limit (the robot YAML's for b2p2)."""
+    from b2p2_core.planning.planner import trajectory_times
+    from b2p2_core.rostime import split_seconds
+
+    pl = planners[name]
+    limits = np.asarray(pl.config.joint_velocities or (1.0,) * pl.config.dim, dtype=float)
+    if name == "b2p2":
+        b2p2 = load_robot_configs()["b2p2"][0]
+        assert tuple(limits) == tuple(b2p2.joint_velocities) and len(limits) == 2
+    rng = np.random.default_rng(20261224)
+    starts, goals = random_inner_points(pl, rng, queries), random_inner_points(pl, rng, queries)
+    segments = 0
+    for s, g in zip(starts, goals):
+        res = pl.plan(s, g, smooth=bool(rng.integers(2)))
+        assert res.ok, res.message
+        t = trajectory_times(pl.config, res.points)
+        stamps = [split_seconds(float(v)) for v in t]
+        assert all(0 <= nsec < 10**9 for _, nsec in stamps), stamps
+        ns = np.array([sec * 10**9 + nsec for sec, nsec in stamps], dtype=np.int64)
+        step = np.abs(np.diff(res.points, axis=0))
+        moving = step.max(axis=1) > 0
+        assert np.all(np.diff(ns) >= 0), (t, ns)
+        assert np.all(np.diff(ns)[moving] > 0), (t, ns)
+        dt = np.diff(ns)[moving] * 1e-9
+        speed = step[moving] / dt[:, None]
+        assert np.all(speed <= limits * (1 + 1e-6) + 1e-9), (speed.max(axis=0), limits)
+        segments += int(moving.sum())
+    assert segments > queries  # the paths had several segments each
