@@ -1,9 +1,23 @@
-"""ROS-independent helpers of the planner node: request -> configuration, result -> response."""
+"""ROS-independent helpers of the planner node: request -> configuration, result -> response.
+
+:class:`PlannerPool` keeps the planners of the configurations served. With ``background``
+(the node), a configuration not in memory is paved in a worker process: the caller waits up
+to ``wait`` s for it, then gets :class:`PavingInProgress` ("retry in N s") while the paving
+goes on, so cached configurations are answered meanwhile; the budgets (boxes, seconds,
+memory) are applied in the worker, and a paving beyond them is :class:`TooLarge` for every
+later request of that configuration. Without ``background`` (command-line tools) it paves
+in the caller.
+"""
 
 from __future__ import annotations
 
 import math
+import multiprocessing
+import signal
+import threading
+import time
 from collections import OrderedDict
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -28,13 +42,39 @@ class TooLarge(RequestError):
         super().__init__(f"too large: {message}")
 
 
+class PavingInProgress(Exception):
+    """The configuration is being paved in the background: retry (maps to PAVING_IN_PROGRESS)."""
+
+    def __init__(self, what: str, elapsed: float, retry: float) -> None:
+        super().__init__(f"paving {what}: {elapsed:.1f} s so far; retry in {retry:.0f} s")
+        self.retry = retry
+
+
+def _ignore_sigint() -> None:
+    """The worker's initializer: Ctrl-C reaches the whole process group, and the node stops the
+    worker itself (terminate), so the worker ignores SIGINT instead of dying with a traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _raise(error: BaseException):
+    raise error
+
+
+def _pave(cfg: VgstvConfig, eps: float, cache_dir: str | None, max_boxes: int, method: str, max_seconds: float,
+          max_bytes: float):
+    """The worker process's job: the paving (from the disk cache when there)."""
+    return cached_pave(cfg, eps, directory=cache_dir, progress=False, max_boxes=max_boxes, method=method,
+                       max_seconds=max_seconds, max_bytes=max_bytes)
+
+
 class PlannerPool:
     """Named configurations + an LRU of planners keyed by configuration and precision."""
 
     def __init__(self, robots_file: str = "", cache_dir: str = "", default_epsilon: float = 1 / 64,
                  min_epsilon: float = 1 / 512, max_planners: int = 8, cluster_size: int = 16,
                  max_paving_boxes: int = 20_000_000, paving_method: str = "sivia", max_stages: int = 3,
-                 max_paving_seconds: float = 60.0, max_paving_memory: float = 4 << 30) -> None:
+                 max_paving_seconds: float = 60.0, max_paving_memory: float = 4 << 30, background: bool = False,
+                 on_ready: Callable[[str, float, Planner | None, Exception | None], None] | None = None) -> None:
         if paving_method not in ("sivia", "contractors"):
             raise ValueError(f"paving_method must be 'sivia' or 'contractors', got {paving_method!r}")
         self.paving_method = paving_method
@@ -49,6 +89,15 @@ class PlannerPool:
         self.max_paving_seconds = max_paving_seconds
         self.max_paving_memory = max_paving_memory
         self._planners: OrderedDict[tuple[str, float], Planner] = OrderedDict()
+        self.background = background
+        self.on_ready = on_ready  # (name, eps, planner or None, error or None) when a background paving ends
+        self._lock = threading.Lock()
+        self._jobs: dict[tuple[str, float], tuple[Any, float, VgstvConfig]] = {}  # AsyncResult, start, config
+        self._failed: dict[tuple[str, float], Exception] = {}
+        self._workers = None
+        if background:  # one worker process, started now (its imports take a second)
+            self._workers = multiprocessing.get_context("spawn").Pool(1, initializer=_ignore_sigint)
+            self._workers.apply_async(int)
 
     def resolve(self, robot: Any, epsilon: float) -> tuple[VgstvConfig, float]:
         """Configuration and precision of a request (b2p2_msgs/RobotConfiguration + epsilon)."""
@@ -86,24 +135,98 @@ class PlannerPool:
             raise RequestError(f"epsilon {eps} outside [{self.min_epsilon}, 0.5]")
         return cfg, eps
 
-    def planner(self, cfg: VgstvConfig, eps: float) -> tuple[Planner, bool]:
-        """(planner, built_now); :class:`TooLarge` when the paving exceeds its budget."""
+    def planner(self, cfg: VgstvConfig, eps: float, wait: float = 0.0) -> tuple[Planner, bool]:
+        """(planner, built_now); :class:`TooLarge` when the paving exceeds its budget. In the
+        background, :class:`PavingInProgress` if the paving takes longer than ``wait`` s."""
         key = (cfg.key(), eps)
-        if key in self._planners:
-            self._planners.move_to_end(key)
-            return self._planners[key], False
+        with self._lock:
+            if key in self._planners:
+                self._planners.move_to_end(key)
+                return self._planners[key], False
+            if key in self._failed:
+                raise self._failed[key]
+        if not self.background:
+            return self._install(key, cfg, self._paving(cfg, eps)), True
+        job = self.prepare(cfg, eps)
+        job.wait(max(0.0, wait))
+        if job.ready():  # its callback has run: the planner is installed or the failure kept
+            with self._lock:
+                if key in self._planners:
+                    return self._planners[key], True
+                raise self._failed[key]
+        _, started, _ = self._jobs.get(key, (None, time.monotonic(), cfg))
+        raise PavingInProgress(cfg.name or "the inline robot", time.monotonic() - started, 1.0)
+
+    def prepare(self, cfg: VgstvConfig, eps: float):
+        """Start paving ``cfg`` in the background unless it is paved or being paved; returns the job."""
+        key = (cfg.key(), eps)
+        with self._lock:
+            if key in self._jobs:
+                return self._jobs[key][0]
+            args = (cfg, eps, self.cache_dir, self.max_paving_boxes, self.paving_method, self.max_paving_seconds,
+                    self.max_paving_memory)
+            job = self._workers.apply_async(_pave, args, callback=lambda paving: self._collect(key, paving),
+                                            error_callback=lambda exc: self._collect(key, error=exc))
+            self._jobs[key] = (job, time.monotonic(), cfg)
+            return job
+
+    def pending(self) -> int:
+        """Pavings running or queued in the background."""
+        with self._lock:
+            return len(self._jobs)
+
+    def _collect(self, key: tuple[str, float], paving: Any = None, error: BaseException | None = None) -> None:
+        """A background job ended (the worker pool's callback, before the job reads as ready):
+        install its planner, or remember its failure for the requests of that configuration."""
+        with self._lock:
+            entry = self._jobs.get(key)
+        if entry is None:
+            return
+        cfg = entry[2]
+        planner: Planner | None = None
+        failure: Exception | None = None
         try:
-            paving = cached_pave(cfg, eps, directory=self.cache_dir, progress=False, max_boxes=self.max_paving_boxes,
-                                 method=self.paving_method, max_seconds=self.max_paving_seconds,
-                                 max_bytes=self.max_paving_memory)
+            if error is not None:
+                self._checked(lambda: _raise(error))
+            planner = self._install(key, cfg, paving)
+        except Exception as exc:  # noqa: BLE001 - kept for the requests of that configuration
+            failure = exc
+            with self._lock:
+                self._failed[key] = exc
+        with self._lock:
+            del self._jobs[key]
+        if self.on_ready is not None:
+            try:
+                self.on_ready(cfg.name or "inline robot", key[1], planner, failure)
+            except Exception:  # noqa: BLE001 - a failing report must not stop the worker pool's thread
+                pass
+
+    @staticmethod
+    def _checked(get: Callable[[], Any]):
+        try:
+            return get()
         except PavingTooLarge as exc:
             raise TooLarge(f"{exc} (limits: max_paving_boxes, max_paving_seconds, max_paving_memory_mb)") from None
+
+    def _paving(self, cfg: VgstvConfig, eps: float):
+        return self._checked(lambda: _pave(cfg, eps, self.cache_dir, self.max_paving_boxes, self.paving_method,
+                                           self.max_paving_seconds, self.max_paving_memory))
+
+    def _install(self, key: tuple[str, float], cfg: VgstvConfig, paving) -> Planner:
         pl = Planner(paving, self.cluster_size)
         pl.config = cfg  # keep names / offsets of this configuration
-        self._planners[key] = pl
-        while len(self._planners) > self.max_planners:
-            self._planners.popitem(last=False)
-        return pl, True
+        with self._lock:
+            self._planners[key] = pl
+            while len(self._planners) > self.max_planners:
+                self._planners.popitem(last=False)
+        return pl
+
+    def close(self) -> None:
+        """Stop the background worker at once (a paving in progress is abandoned)."""
+        if self._workers is not None:
+            self._workers.terminate()
+            self._workers.join()
+            self._workers = None
 
 
 def joint_vector(values: Any, cfg: VgstvConfig, what: str) -> np.ndarray:

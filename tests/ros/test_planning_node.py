@@ -47,9 +47,15 @@ def planner(processes, tmp_path):
                         setattr(req.robot, rk, rv)
                 else:
                     setattr(req, k, v)
-            fut = cli.call_async(req)
-            wait_for(fut.done, 60.0, spin, "plan_path response")
-            return fut.result()
+            deadline = time.monotonic() + 60.0
+            while True:  # as a client should: a configuration being paved is asked again
+                fut = cli.call_async(req)
+                wait_for(fut.done, 60.0, spin, "plan_path response")
+                res = fut.result()
+                if res.error_code != PlanPath.Response.PAVING_IN_PROGRESS or time.monotonic() > deadline:
+                    return res
+                assert "retry in" in res.message, res.message
+                spin(0.2)
 
         yield call, proc, node, spin
 
@@ -174,9 +180,15 @@ def test_paving_method_contractors_over_dds(processes, tmp_path) -> None:
             req.robot.lower, req.robot.upper = [-half, q2_low], [half, 20.0]
             req.robot.track_min, req.robot.track_max = 49.0, 50.0
             req.start, req.goal, req.epsilon = [0.9, 16.2], [-0.9, 16.2], 1 / 256
-            fut = cli.call_async(req)
-            wait_for(fut.done, 60.0, spin, "plan_path response")
-            return fut.result()
+            deadline = time.monotonic() + 60.0
+            while True:  # as a client should: a configuration being paved is asked again
+                fut = cli.call_async(req)
+                wait_for(fut.done, 60.0, spin, "plan_path response")
+                res = fut.result()
+                if res.error_code != PlanPath.Response.PAVING_IN_PROGRESS or time.monotonic() > deadline:
+                    return res
+                assert "retry in" in res.message, res.message
+                spin(0.2)
 
         ok = call(15.0)
         assert ok.success, ok.message
@@ -186,3 +198,52 @@ def test_paving_method_contractors_over_dds(processes, tmp_path) -> None:
         assert chk.check_path(pts, [np.ones(len(chk.names), bool)] * (len(pts) - 1),
                               list(ok.waypoint_envelopes)).ok
         assert call(16.0).error_code == PlanPath.Response.DIFFERENT_COMPONENTS
+
+
+def test_a_long_paving_does_not_block_the_service_and_a_stop_ends_it(processes, tmp_path) -> None:
+    """thesis_2stage (about 10 s of paving) asked with paving_wait 0.2 s: PAVING_IN_PROGRESS at
+    once, b2p2 (precomputed) answered meanwhile, then the 2-stage answer; a second paving
+    interrupted by SIGINT ends the node at once, cleanly."""
+    from b2p2_core.robot import load_robot
+    from b2p2_core.tension import tensioned_elongation
+    from b2p2_msgs.srv import PlanPath
+
+    proc = processes.start([executable("b2p2_planning", "planner"), "--ros-args", "-p", "precompute:=b2p2",
+                            "-p", f"cache_dir:={tmp_path}", "-p", "paving_wait:=0.2"], name="planner")
+    r = load_robot()
+    s = [-1.2, float(tensioned_elongation(r, -1.2))]
+    g = [1.2, float(tensioned_elongation(r, 1.2))]
+    with spinning_node("planning_paving_client") as (node, spin):
+        cli = node.create_client(PlanPath, "plan_path")
+        wait_for(cli.service_is_ready, 60.0, spin, "plan_path service")
+
+        def ask(name: str, start, goal):
+            req = PlanPath.Request()
+            req.robot.name, req.start, req.goal = name, list(start), list(goal)
+            t0 = time.monotonic()
+            fut = cli.call_async(req)
+            wait_for(fut.done, 60.0, spin, "plan_path response")
+            return fut.result(), time.monotonic() - t0
+
+        wait_for(lambda: ask("b2p2", s, g)[0].success, 30.0, spin, "b2p2 paved in the background")
+        two = ([0.0, 10.0, 0.0, 10.0], [0.5, 10.0, 0.0, 10.0])
+        first, took = ask("thesis_2stage", *two)
+        assert first.error_code == PlanPath.Response.PAVING_IN_PROGRESS and "retry in" in first.message, first.message
+        assert took < 2.0, took
+        during = [ask("b2p2", s, g) for _ in range(3)]
+        assert all(res.success and t < 1.0 for res, t in during), [(res.message, t) for res, t in during]
+        answers = []
+        wait_for(lambda: answers.append(ask("thesis_2stage", *two)[0]) or
+                 answers[-1].error_code != PlanPath.Response.PAVING_IN_PROGRESS, 60.0, spin, "the 2-stage paving")
+        assert answers[-1].error_code != PlanPath.Response.INTERNAL_ERROR, answers[-1].message
+        assert answers[-1].paving_boxes > 10000
+        # a new paving (a finer precision), interrupted
+        req = PlanPath.Request()
+        req.robot.name, req.start, req.goal, req.epsilon = "thesis_2stage", two[0], two[1], 1 / 128
+        res = cli.call_async(req)
+        wait_for(res.done, 10.0, spin, "the finer request's first answer")
+        assert res.result().error_code == PlanPath.Response.PAVING_IN_PROGRESS
+    t0 = time.monotonic()
+    code = proc.stop(timeout=10)
+    assert code == 0 and time.monotonic() - t0 < 5.0, (code, time.monotonic() - t0)
+    assert "Traceback" not in proc.output()

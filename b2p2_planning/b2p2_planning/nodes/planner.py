@@ -7,10 +7,12 @@ front_joint / elongation_joint for b2p2, q1..q2n otherwise; one point per waypoi
 the joints' velocity limits) with the envelope of each waypoint, or an error code:
 MALFORMED_REQUEST (also "too large: ..." beyond max_stages or the paving budget
 max_paving_boxes / max_paving_seconds / max_paving_memory_mb), START_OUTSIDE, GOAL_OUTSIDE,
-DIFFERENT_COMPONENTS, INTERNAL_ERROR. Along the
+DIFFERENT_COMPONENTS, INTERNAL_ERROR, PAVING_IN_PROGRESS (a configuration not paved yet is paved
+in a worker process; a request waits up to paving_wait for it, then gets this and retries;
+requests of paved configurations are answered meanwhile). Along the
 whole polyline (linear interpolation between waypoints) the hull perimeter is guaranteed inside
 [L_min, L_max]. Angles of full-turn joints are unwrapped (continuous, may leave [-π, π]).
-Pavings are computed on first use and cached on disk (cache_dir). Publishes /diagnostics
+Pavings are computed on first use (or at start-up: precompute) and cached on disk (cache_dir). Publishes /diagnostics
 (request and error counters) once per diagnostics_period. Documentation: b2p2_planning/doc/planner.md.
 """
 
@@ -30,7 +32,7 @@ from b2p2_control.parameters import ParameterTable, declare_table, format_table
 from b2p2_core.planning.planner import PlanError, trajectory_times
 from b2p2_core.rostime import split_seconds
 from b2p2_msgs.srv import PlanPath
-from b2p2_planning.service import PlannerPool, RequestError, TooLarge, joint_vector
+from b2p2_planning.service import PavingInProgress, PlannerPool, RequestError, TooLarge, joint_vector
 
 EPILOG = ("Example: planner --ros-args -p precompute:=b2p2 -p cache_dir:=/tmp/b2p2_cache\n"
           "         planner --ros-args --params-file b2p2_planning/config/planner.yaml")
@@ -53,6 +55,9 @@ PARAMETERS: ParameterTable = {
     "max_paving_memory_mb": (4096.0, "memory one paving may use, MiB (lowers max_paving_boxes by the estimated "
                              "bytes per box)", (16.0, 262144.0)),
     "diagnostics_period": (1.0, "period of /diagnostics, s", (0.1, 60.0)),
+    "paving_wait": (1.0, "s a request waits for the paving of its configuration (done in a worker process); "
+                         "beyond: PAVING_IN_PROGRESS, retry. Requests of paved configurations are answered "
+                         "meanwhile", (0.0, 60.0)),
     "paving_method": ("sivia", "'sivia' (union SIVIA, Algorithm 2) or 'contractors' (per-envelope Algorithm 3 "
                       "with forward-backward contractors, merged; slower); anything else: error, sivia", None),
 }
@@ -86,23 +91,36 @@ class PlannerNode(Node):
         self.pool = PlannerPool(p["robots_file"], p["cache_dir"], p["default_epsilon"], p["min_epsilon"],
                                 p["max_planners"], p["cluster_size"], p["max_paving_boxes"], method,
                                 max_stages=p["max_stages"], max_paving_seconds=p["max_paving_seconds"],
-                                max_paving_memory=p["max_paving_memory_mb"] * 2.0**20)
+                                max_paving_memory=p["max_paving_memory_mb"] * 2.0**20, background=True,
+                                on_ready=self._paving_ended)
+        self.paving_wait = float(p["paving_wait"])
         # too_large: the MALFORMED_REQUEST replies that were over a limit (counted in both)
         self.counters = {"requests": 0, **{c.name.lower(): 0 for c in PlanError}, "too_large": 0}
         self.last_error = ""
+        # precompute: paved in the background from the start; requests are answered meanwhile
         for name in filter(None, (s.strip() for s in str(p["precompute"]).split(","))):
-            try:
-                cfg, eps = self.pool.named[name]
-                t0 = time.perf_counter()
-                pl, _ = self.pool.planner(cfg, eps)
-                self.get_logger().info(f"paving {name!r} ready: {pl.paving.size} inner boxes, "
-                                       f"{pl.graph.n_components} components ({time.perf_counter() - t0:.2f} s)")
-            except Exception as exc:  # noqa: BLE001 - keep serving the others
-                self.get_logger().error(f"cannot precompute {name!r}: {exc}")
+            if name not in self.pool.named:
+                self.get_logger().error(f"cannot precompute {name!r}: not a named configuration")
+                continue
+            self.pool.prepare(*self.pool.named[name])
         self.srv = self.create_service(PlanPath, "plan_path", self._on_request)
         self.diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_timer(float(p["diagnostics_period"]), self._publish_diagnostics)
         self.get_logger().info(f"plan_path ready; named configurations: {', '.join(sorted(self.pool.named))}")
+
+    def _paving_ended(self, name: str, eps: float, planner, error) -> None:
+        """The worker pool's report of a background paving (its thread: the logger is thread-safe)."""
+        if planner is not None:
+            st = planner.paving.stats
+            self.get_logger().info(f"paving {name!r} eps={eps:g} ready: {planner.paving.size} inner boxes, "
+                                   f"{planner.graph.n_components} components ({st.get('seconds', 0.0):.2f} s, "
+                                   f"cached={st.get('cached')})")
+        else:
+            self.get_logger().error(f"paving {name!r} eps={eps:g} failed: {error}")
+
+    def close(self) -> None:
+        """Stop the paving worker at once (run_node calls it on the way out)."""
+        self.pool.close()
 
     def _publish_diagnostics(self) -> None:
         st = DiagnosticStatus(name="planner: plan_path", hardware_id="b2p2_planning")
@@ -110,7 +128,8 @@ class PlannerNode(Node):
         st.level = DiagnosticStatus.OK if not self.last_error else DiagnosticStatus.WARN
         st.message = f"{self.counters['requests']} requests, {errors} errors" + (
             f"; last: {self.last_error}" if self.last_error else "")
-        st.values = [KeyValue(key=k, value=str(v)) for k, v in self.counters.items()]
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in
+                     {**self.counters, "pavings_in_progress": self.pool.pending()}.items()]
         msg = DiagnosticArray(status=[st])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.diag.publish(msg)
@@ -133,13 +152,11 @@ class PlannerNode(Node):
                 raise RequestError(f"unknown algorithm {req.algorithm}")
             start = joint_vector(req.start, cfg, "start")
             goal = joint_vector(req.goal, cfg, "goal")
-            pl, built = self.pool.planner(cfg, eps)
-            if built:
-                self.get_logger().info(f"paved {cfg.name or 'inline robot'} eps={eps:g}: {pl.paving.size} "
-                                       f"inner boxes ({pl.paving.stats.get('seconds', 0.0):.2f} s, "
-                                       f"cached={pl.paving.stats.get('cached')})")
+            pl, _ = self.pool.planner(cfg, eps, wait=self.paving_wait)
             alg = "astar" if req.algorithm == PlanPath.Request.ALGORITHM_ASTAR else "dijkstra"
             res = pl.plan(start, goal, alg, smooth=bool(req.smooth))
+        except PavingInProgress as exc:
+            return self._fail(resp, PlanError.PAVING_IN_PROGRESS, str(exc))
         except TooLarge as exc:
             self.counters["too_large"] += 1
             return self._fail(resp, PlanError.MALFORMED_REQUEST, str(exc))

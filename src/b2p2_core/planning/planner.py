@@ -30,6 +30,7 @@ class PlanError(enum.IntEnum):
     GOAL_OUTSIDE = 3
     DIFFERENT_COMPONENTS = 4
     INTERNAL_ERROR = 5
+    PAVING_IN_PROGRESS = 6
 
 
 @dataclass
