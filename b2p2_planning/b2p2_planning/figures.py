@@ -18,10 +18,18 @@ def _plt():
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.collections import PatchCollection
-    from matplotlib.patches import Rectangle
 
-    return plt, PatchCollection, Rectangle
+    return plt
+
+
+def _rectangles(lo: np.ndarray, hi: np.ndarray, i: int, j: int, **style):
+    """One PolyCollection of the boxes' projections on joints (i, j): their corners built by
+    numpy (a matplotlib Rectangle per box costs about 0.2 ms; a 2-stage paving has 10^5)."""
+    from matplotlib.collections import PolyCollection
+
+    x0, x1, y0, y1 = lo[:, i], hi[:, i], lo[:, j], hi[:, j]
+    verts = np.stack([np.stack([x0, y0], 1), np.stack([x1, y0], 1), np.stack([x1, y1], 1), np.stack([x0, y1], 1)], 1)
+    return PolyCollection(verts, **style)
 
 
 def _component_colours(g: BoxGraph, top: int = 8):
@@ -38,13 +46,11 @@ def _component_colours(g: BoxGraph, top: int = 8):
 def draw_projection(ax, paving: Paving, dims: tuple[int, int], graph: BoxGraph | None = None,
                     boundary: bool = True, title: str = "") -> None:
     """Boxes projected on two joints; inner boxes coloured by component, boundary boxes yellow."""
-    _plt_, PatchCollection, Rectangle = _plt()
     i, j = dims
     if boundary and paving.boundary_lo.shape[0]:
-        bl, bh = paving.boundary_lo, paving.boundary_hi
-        ax.add_collection(PatchCollection([Rectangle((bl[k, i], bl[k, j]), bh[k, i] - bl[k, i], bh[k, j] - bl[k, j])
-                                           for k in range(min(len(bl), 60000))],
-                                          facecolor="#f3d250", edgecolor="none", alpha=0.5))
+        n = min(len(paving.boundary_lo), 60000)
+        ax.add_collection(_rectangles(paving.boundary_lo[:n], paving.boundary_hi[:n], i, j,
+                                      facecolor="#f3d250", edgecolor="none", alpha=0.5))
     lo, hi = paving.lo, paving.hi
     order = np.arange(len(lo))
     cols = "k"
@@ -53,8 +59,7 @@ def draw_projection(ax, paving: Paving, dims: tuple[int, int], graph: BoxGraph |
         size = graph.component_sizes[graph.component]
         order = np.argsort(size, kind="stable")  # small components first, the main one on top
         cols = cols[order]
-    ax.add_collection(PatchCollection([Rectangle((lo[k, i], lo[k, j]), hi[k, i] - lo[k, i], hi[k, j] - lo[k, j])
-                                       for k in order], facecolor=cols, edgecolor="none"))
+    ax.add_collection(_rectangles(lo[order], hi[order], i, j, facecolor=cols, edgecolor="none"))
     cfg = paving.config
     ax.set_xlim(cfg.lower[i], cfg.upper[i])
     ax.set_ylim(cfg.lower[j], cfg.upper[j])
@@ -65,6 +70,8 @@ def draw_projection(ax, paving: Paving, dims: tuple[int, int], graph: BoxGraph |
 
 def draw_robot(ax, cfg: VgstvConfig, q: np.ndarray, radius: float, label: str = "") -> None:
     """The wheels, the links and the track (convex hull of the wheel circles) at posture q."""
+    from matplotlib.patches import Circle
+
     w = wheel_positions(cfg, q)
     order = convex_hull_order(w)
     ang = np.linspace(0, 2 * np.pi, 48)
@@ -75,8 +82,7 @@ def draw_robot(ax, cfg: VgstvConfig, q: np.ndarray, radius: float, label: str = 
     ax.plot(*np.vstack([hull, hull[:1]]).T, color="#444444", lw=1.0)
     ax.plot(w[:, 0], w[:, 1], "-", color="#1f4e9c", lw=2.5, zorder=2)
     for k, p in enumerate(w):
-        ax.add_patch(__import__("matplotlib.patches", fromlist=["Circle"]).Circle(p, radius, fill=False, lw=1.0,
-                                                                                   zorder=3))
+        ax.add_patch(Circle(p, radius, fill=False, lw=1.0, zorder=3))
         ax.text(p[0], p[1], str(k + 1), ha="center", va="center", fontsize=7, zorder=4)
     ax.set_aspect("equal")
     ax.set_title(label, fontsize=8)
@@ -114,7 +120,7 @@ def deformation_frames(path: Path, cfg: VgstvConfig, res: PlanResult, title: str
     """Frames of the robot along a planned path (like Fig. 4.23-4.24), see :func:`frame_positions`;
     each labelled with its number, the envelope of its posture (strict convex hull of the wheel
     centres) and its perimeter. Returns the envelope names of the frames."""
-    plt, _pc, _r = _plt()
+    plt = _plt()
     qs = frame_positions(res, frames)
     cols = min(len(qs), 4)
     rows = math.ceil(len(qs) / cols)

@@ -145,7 +145,7 @@ def cmd_figures(args) -> int:
 
     from b2p2_planning.figures import _plt, deformation_frames, draw_projection
 
-    plt, _pc, _r = _plt()
+    plt = _plt()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     # Fig. 4.21
