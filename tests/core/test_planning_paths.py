@@ -175,7 +175,7 @@ def test_trajectory_stamps_increase_and_joint_speeds_stay_within_the_limits(plan
     if name == "b2p2":
         b2p2 = load_robot_configs()["b2p2"][0]
         assert tuple(limits) == tuple(b2p2.joint_velocities) and len(limits) == 2
-    rng = np.random.default_rng(20261224)
+    rng = np.random.default_rng(4242)
     starts, goals = random_inner_points(pl, rng, queries), random_inner_points(pl, rng, queries)
     segments = 0
     for s, g in zip(starts, goals):
