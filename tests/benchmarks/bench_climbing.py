@@ -16,7 +16,10 @@ Figures printed (and their targets):
   on >= 200 unseen random stairs (rise 0.10-0.22, run 0.22-0.32, 5-12 steps, jitter, sensor
   noise; target >= 90 % median over 5 seeds), tip-overs (target 0);
 - GA vs CMA-ES: evaluations to reach the GA's final best fitness, wall time, success rates;
-- the hand-written policy and the shipped weights artifact on the same sets, for reference.
+- the hand-written policy and the shipped weights artifact on the same sets, for reference;
+- with ``--graph N``: the grid and N random stairs of the grid's domain through whole node graphs
+  (the acceptance evaluation, ``evaluate_climber --simulator graph``) for the shipped weights and
+  every network trained in the run, with the wall time of each.
 """
 
 from __future__ import annotations
@@ -138,6 +141,10 @@ def main() -> int:
     ap.add_argument("--speed-only", action="store_true",
                     help="only the training speed figures (one seed, no scoring on the grid / random stairs)")
     ap.add_argument("--burn", type=int, default=0, metavar="K", help="background processes each spinning a core")
+    ap.add_argument("--graph", type=int, default=0, metavar="N",
+                    help="also run the grid and N random stairs of the grid's domain through the node graph "
+                         "(evaluate_climber --simulator graph) for the shipped weights and each trained network")
+    ap.add_argument("--graph-jobs", type=int, default=2, help="systems side by side for --graph (default 2)")
     args = ap.parse_args()
     if args.burn < 0:
         ap.error("--burn must be >= 0")
@@ -217,10 +224,50 @@ def full(args: argparse.Namespace) -> int:
         if args.json:
             with open(args.json, "w", encoding="utf-8") as fh:
                 json.dump(out, fh, indent=1)
+    if args.graph:
+        graph_figures(args, out)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(out, fh, indent=1)
     return 0
+
+
+def graph_figures(args: argparse.Namespace, out: dict) -> None:
+    """--graph N: the grid and N domain stairs through whole node graphs, for the shipped weights
+    and every trained network (its weights written to an artifact the stair_climber loads)."""
+    import tempfile
+    from pathlib import Path
+
+    from ament_index_python.packages import get_package_prefix
+
+    from b2p2_control.graph_evaluation import evaluate_graph, summary
+    from b2p2_core.climbing.artifact import save_weights
+    from b2p2_core.climbing.network import NetworkSpec
+    from b2p2_core.climbing.stairsets import domain_stairs
+
+    bringup = [str(Path(get_package_prefix("b2p2_control")) / "lib" / "b2p2_control" / "bringup")]
+    stairs = thesis_grid() + domain_stairs(args.graph, seed=1)
+    root = Path(tempfile.mkdtemp(prefix="b2p2_bench_graph_"))
+    first = int(os.environ.get("ROS_DOMAIN_ID", "59")) + 1
+    candidates = [("shipped", None)] + [(f"{r['method']} seed {r['seed']}", r["weights"]) for r in out["runs"]]
+    print(f"\nthrough the node graph: grid + {args.graph} domain stairs per network, {args.graph_jobs} jobs, "
+          f"runs in {root}", flush=True)
+    for label, weights in candidates:
+        climber = {}
+        if weights is not None:
+            path = save_weights(root / f"{label.replace(' ', '_')}.yaml", np.asarray(weights), NetworkSpec(), label,
+                                "bench", {"bench": "bench_climbing --graph"})
+            climber = {"weights_file": str(path)}
+        t0 = time.perf_counter()
+        runs = evaluate_graph(bringup, stairs, root / label.replace(" ", "_"), jobs=args.graph_jobs,
+                              first_domain=first, climber=climber)
+        grid = sum(r.success for r in runs[:16])
+        dom = [r for r in runs[16:]]
+        print(f"graph {label:>14}: grid {grid}/16, domain {sum(r.success for r in dom)}/{len(dom)}; "
+              + summary(runs, time.perf_counter() - t0), flush=True)
+        out.setdefault("graph", []).append({"network": label, "grid": grid, "domain": sum(r.success for r in dom),
+                                            "domain_n": len(dom), "tipped": sum(r.tipped for r in runs),
+                                            "wall_s": time.perf_counter() - t0})
 
 
 if __name__ == "__main__":
