@@ -96,8 +96,10 @@ def _lie_level(rig: Rig, distance: float, rate: float = SPEED):
 
 def test_level_at_the_bottom_with_the_riser_too_close_is_not_the_top():
     """(i) After 4 pitch-ups at the first riser the robot lies level at its foot, nose against the
-    riser: the driver says -inf (too close), the tracks spin. -inf is an obstacle at the nose."""
-    rig = Rig()
+    riser: the driver says -inf (too close), the tracks spin. -inf is an obstacle at the nose.
+    (The stall detector, which stops a robot pushing a riser after stall_time, is off here: this
+    is the top's confirmation failing, tested alone.)"""
+    rig = Rig(stall_time=0.0)
     _pitch_up_and_fall_back(rig, 4)
     fell_back = len(rig.outputs) - 1
     out = _lie_level(rig, -math.inf)
@@ -251,6 +253,21 @@ def test_the_stall_detector_watches_the_support_range_not_the_nose_distance():
     # jammed: nothing the range finders see changes
     out = _steep_climb(lambda u: 0.30)
     assert out is not None and "stalled" in out.reason, out
+
+
+def test_a_robot_pushing_a_riser_level_is_stopped_as_stalled():
+    # level against a riser it cannot hook (the nose at it: -inf, the support's range still):
+    # stopped after stall_time instead of pushing for ever
+    rig = Rig()
+    out = rig.run(30.0, _const(math.radians(0.5)), _const(-math.inf))
+    assert out is not None and out.state == FAULT and "stalled" in out.reason, out
+    assert 6.0 <= rig.t <= 6.2
+    # level and approaching a riser (the range shrinks), or level with the riser 0.3 m ahead:
+    # no stall
+    rig = Rig()
+    assert rig.run(3.0, _const(0.0), lambda u: 0.5 - 0.15 * u) is None
+    rig = Rig()
+    assert rig.run(30.0, _const(0.0), _const(0.3)) is None
 
 
 def test_stall_time_zero_disables_the_detector():

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..sensors.board import nose_offset
 from .heading import HeadingConfig, HeadingKeeper
 from .model import PlanarRobot
 from .network import NetworkSpec, forward
@@ -70,6 +71,8 @@ class ClimberConfig:
     #: sideways); 0 disables. A climb moves the distance to the next riser (or the pitch, on
     #: the last step) by more than that within a step. The pitch alone is not enough: on a
     #: stair whose nosings the chassis spans, it stays at the stair angle all the way up.
+    #: Level, the detector runs only against a riser (the nose within stall_distance of it):
+    #: a robot that cannot hook the nosing stops instead of pushing the riser for ever.
     stall_time: float = 6.0
     stall_band: float = math.radians(2.0)  # rad
     stall_distance: float = 0.05  # m
@@ -258,15 +261,24 @@ class ClimberCore:
         if d == -math.inf:
             d = 0.0
         if self.config.distance_reference == "nose" and math.isfinite(d):
-            from ..sensors.board import nose_offset  # the drivers' definition of the nose offset
-
-            r = self.model.robot
-            mount = r.sensors.get("ir_support", {}).get("xyz", [r.axle_1_2, 0, 0.08])
-            d = d + nose_offset(self.gamma.value, self.elongation.value, r.axle_2_3_min, r.pulley_radius,
-                                float(mount[0]), r.axle_1_2)
+            d = d + self._nose_offset()
         if not math.isfinite(d) or d > self.config.ir_max:
             return self.config.ir_max
         return max(d, self.config.ir_min)
+
+    def _nose_offset(self) -> float:
+        """m from the level IR support to the nose (the drivers' definition, b2p2_core.sensors.board)."""
+        r = self.model.robot
+        mount = r.sensors.get("ir_support", {}).get("xyz", [r.axle_1_2, 0, 0.08])
+        return nose_offset(self.gamma.value, self.elongation.value, r.axle_2_3_min, r.pulley_radius,
+                           float(mount[0]), r.axle_1_2)
+
+    def _nose_distance(self) -> float:
+        """m from the nose to what the IR support sees ahead: -inf when too close, NaN unknown."""
+        d = self.distance.value
+        if self.config.distance_reference == "nose" or not math.isfinite(d):
+            return d
+        return d - self._nose_offset()
 
     def nothing_ahead(self) -> bool:
         """True for +inf or a range at ``ir_max`` and beyond; False for -inf, NaN and nearer ranges."""
@@ -389,9 +401,13 @@ class ClimberCore:
         return d_in
 
     def _stalled(self, beta: float, d: float, now: float) -> bool:
-        """True once the pitched robot's inclination and distance have stayed in their bands for stall_time."""
+        """True once the robot, pitched or level against a riser, has kept its inclination and the
+        range ahead in their bands for stall_time."""
         cfg = self.config
-        if cfg.stall_time <= 0 or not math.isfinite(beta) or abs(beta) <= cfg.hook_inclination:
+        pitched = math.isfinite(beta) and abs(beta) > cfg.hook_inclination
+        # level against a riser (the nose within stall_distance of it, or too close: -inf)
+        at_riser = math.isfinite(beta) and self._nose_distance() <= cfg.stall_distance
+        if cfg.stall_time <= 0 or not (pitched or at_riser):
             self._stall_since = None
             return False
         d = cfg.ir_max if math.isnan(d) else d
