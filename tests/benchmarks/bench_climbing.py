@@ -148,8 +148,12 @@ def main() -> int:
     args = ap.parse_args()
     if args.burn < 0:
         ap.error("--burn must be >= 0")
-    with Burners(args.burn) as burn:
-        code = speed(args) if args.speed_only else full(args)
+    try:
+        with Burners(args.burn) as burn:
+            code = speed(args) if args.speed_only else full(args)
+    except KeyboardInterrupt:  # the burners and any running node graphs are stopped on the way out
+        print("bench climbing: interrupted", flush=True)
+        return 130
     print(f"load during the bench: {burn.report().summary()}")
     return code
 
