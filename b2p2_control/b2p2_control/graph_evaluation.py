@@ -26,6 +26,7 @@ from pathlib import Path
 
 import yaml
 
+from b2p2_core.sim.world import stair_world_mapping
 from b2p2_core.stairs import Stair
 
 #: climb_mission's outcomes as the table's result column
@@ -67,13 +68,6 @@ def _slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)[:48] or "stair"
 
 
-def stair_world(stair: Stair, walls: bool = True, start: tuple[float, float] = (0.0, 0.0)) -> dict:
-    """The world mapping of one stair (b2p2_core.sim.world); the robot at x = 0, ``start`` =
-    (lateral offset m, yaw rad) off the stair's axis."""
-    return {"name": stair.name or "stair", "robot_start": {"x": 0.0, "y": float(start[0]), "yaw": float(start[1])},
-            "obstacles": [{"type": "stair", "stair": stair.to_mapping(), "walls": walls}]}
-
-
 def parse_parameters(items: Sequence[str]) -> dict[str, object]:
     """``NAME=VALUE`` items to a parameter mapping (VALUE read as YAML: 0.5, true, text)."""
     out: dict[str, object] = {}
@@ -111,7 +105,7 @@ def run_one(bringup: Sequence[str], stair: Stair, run_dir: Path, domain_id: int,
     ``system``: its system file, default the shipped one)."""
     run_dir.mkdir(parents=True, exist_ok=True)
     world = run_dir / "world.yaml"
-    world.write_text(yaml.safe_dump(stair_world(stair, walls, start), sort_keys=False), encoding="utf-8")
+    world.write_text(yaml.safe_dump(stair_world_mapping(stair, walls, *start), sort_keys=False), encoding="utf-8")
     cmd = [*bringup, *(["--system", str(system)] if system else []), "--mode", "sim", "--joystick", "no",
            "--run-dir", str(run_dir), "--domain-id", str(domain_id),
            "--set", f"world={world}", "--set", f"steps={len(stair.steps)}", "--set", f"rtf={float(rtf)!r}",

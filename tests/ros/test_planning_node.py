@@ -29,6 +29,21 @@ def test_help_exits_quickly() -> None:
     assert out.returncode == 0 and "usage" in out.stdout and time.monotonic() - t0 < 10
 
 
+def ask_until_paved(cli, spin, req, timeout: float = 60.0):
+    """Call plan_path as a client should: a configuration being paved is asked again."""
+    from b2p2_msgs.srv import PlanPath
+
+    deadline = time.monotonic() + timeout
+    while True:
+        fut = cli.call_async(req)
+        wait_for(fut.done, 60.0, spin, "plan_path response")
+        res = fut.result()
+        if res.error_code != PlanPath.Response.PAVING_IN_PROGRESS or time.monotonic() > deadline:
+            return res
+        assert "retry in" in res.message, res.message
+        spin(0.2)
+
+
 @pytest.fixture
 def planner(processes, tmp_path):
     proc = processes.start([executable("b2p2_planning", "planner"), "--ros-args", "-p", "precompute:=b2p2",
@@ -47,15 +62,7 @@ def planner(processes, tmp_path):
                         setattr(req.robot, rk, rv)
                 else:
                     setattr(req, k, v)
-            deadline = time.monotonic() + 60.0
-            while True:  # as a client should: a configuration being paved is asked again
-                fut = cli.call_async(req)
-                wait_for(fut.done, 60.0, spin, "plan_path response")
-                res = fut.result()
-                if res.error_code != PlanPath.Response.PAVING_IN_PROGRESS or time.monotonic() > deadline:
-                    return res
-                assert "retry in" in res.message, res.message
-                spin(0.2)
+            return ask_until_paved(cli, spin, req)
 
         yield call, proc, node, spin
 
@@ -180,15 +187,7 @@ def test_paving_method_contractors_over_dds(processes, tmp_path) -> None:
             req.robot.lower, req.robot.upper = [-half, q2_low], [half, 20.0]
             req.robot.track_min, req.robot.track_max = 49.0, 50.0
             req.start, req.goal, req.epsilon = [0.9, 16.2], [-0.9, 16.2], 1 / 256
-            deadline = time.monotonic() + 60.0
-            while True:  # as a client should: a configuration being paved is asked again
-                fut = cli.call_async(req)
-                wait_for(fut.done, 60.0, spin, "plan_path response")
-                res = fut.result()
-                if res.error_code != PlanPath.Response.PAVING_IN_PROGRESS or time.monotonic() > deadline:
-                    return res
-                assert "retry in" in res.message, res.message
-                spin(0.2)
+            return ask_until_paved(cli, spin, req)
 
         ok = call(15.0)
         assert ok.success, ok.message

@@ -113,15 +113,6 @@ class HeadingConfig:
         return HeadingConfig(sensors=sensors_of(robot.sensors), gauge=float(robot.track_gauge), **overrides)
 
 
-@dataclass
-class HeadingEstimate:
-    y: float            # m, lateral position of base_link (left > 0) in the frame of the reset
-    psi: float          # rad, yaw relative to the walls (CCW > 0)
-    var_y: float        # m^2
-    var_psi: float      # rad^2
-    walls: int          # walls known (0, 1 or 2)
-
-
 _Y, _PSI = 0, 1
 _WALL = {1: 2, -1: 3}   # state index of the left and right wall's lateral position
 
@@ -159,9 +150,6 @@ class HeadingEstimator:
     @property
     def walls(self) -> int:
         return int(self.known[1]) + int(self.known[-1])
-
-    def estimate(self) -> HeadingEstimate:
-        return HeadingEstimate(self.y, self.psi, float(self.P[_Y, _Y]), float(self.P[_PSI, _PSI]), self.walls)
 
     def predict(self, ds: float, d_left: float, d_right: float) -> None:
         """Dead reckoning over ``ds`` m of mean belt travel; ``d_left``/``d_right``: each belt's

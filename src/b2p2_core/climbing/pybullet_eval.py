@@ -51,11 +51,9 @@ class PybulletOutcome:
 
 def stair_world(stair: Stair, walls: bool = True, start_y: float = 0.0, start_yaw: float = 0.0):
     """The world of one stair: in a stairwell (``walls``), the robot at (0, start_y, start_yaw)."""
-    from ..sim.world import world_from_mapping
+    from ..sim.world import stair_world_mapping, world_from_mapping
 
-    return world_from_mapping({"name": stair.name or "stair",
-                               "robot_start": {"x": 0.0, "y": start_y, "yaw": start_yaw},
-                               "obstacles": [{"type": "stair", "stair": stair.to_mapping(), "walls": walls}]})
+    return world_from_mapping(stair_world_mapping(stair, walls, start_y, start_yaw))
 
 
 def run_stair(weights: np.ndarray, spec: NetworkSpec, stair: Stair, timeout: float = 120.0,

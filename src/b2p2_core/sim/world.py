@@ -162,6 +162,14 @@ def world_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Wo
     )
 
 
+def stair_world_mapping(stair: Stair, walls: bool = True, start_y: float = 0.0, start_yaw: float = 0.0) -> dict:
+    """The world of one stair (for :func:`world_from_mapping` or a world YAML): in a stairwell
+    (``walls``), the robot at x = 0, ``start_y`` m to the left of the stair's axis, turned by
+    ``start_yaw`` rad."""
+    return {"name": stair.name or "stair", "robot_start": {"x": 0.0, "y": float(start_y), "yaw": float(start_yaw)},
+            "obstacles": [{"type": "stair", "stair": stair.to_mapping(), "walls": walls}]}
+
+
 def worlds_dir() -> Path:
     """b2p2_sim/config/worlds: installed share dir first, then this source checkout."""
     from ..package_files import find_package_file
