@@ -37,10 +37,11 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -202,11 +203,7 @@ def run_sample(name: str, out_dir: Path, keep_logs: bool = False) -> dict:
             _autonomous(run, node, truth, timeout)
             return run.result
         while True:
-            rclpy.spin_once(node, timeout_sec=0.02)
-            if not truth:
-                continue
-            gt = truth[-1]
-            t = gt.header.stamp.sec + gt.header.stamp.nanosec * 1e-9
+            gt, t = _latest_truth(node, truth, 0.02)
             if t_start is None:
                 t_start = t
             q = gt.pose.orientation
@@ -238,6 +235,17 @@ def run_sample(name: str, out_dir: Path, keep_logs: bool = False) -> dict:
     return run.result
 
 
+def _latest_truth(node: Any, truth: list, spin_timeout: float) -> tuple[Any, float]:
+    """Spin once (at least until a ground-truth message came); the latest one and its stamp in s."""
+    import rclpy
+
+    rclpy.spin_once(node, timeout_sec=spin_timeout)
+    while not truth:
+        rclpy.spin_once(node, timeout_sec=spin_timeout)
+    gt = truth[-1]
+    return gt, gt.header.stamp.sec + gt.header.stamp.nanosec * 1e-9
+
+
 def _autonomous(run: Run, node: Any, truth: list, timeout: float) -> None:
     """Engage the stair climber and record until DONE, a fault, a tip-over or the timeout."""
     import rclpy
@@ -259,11 +267,7 @@ def _autonomous(run: Run, node: Any, truth: list, timeout: float) -> None:
     run.result["engage"] = fut.result().message
     t_start = None
     while True:
-        rclpy.spin_once(node, timeout_sec=0.05)
-        if not truth:
-            continue
-        gt = truth[-1]
-        t = gt.header.stamp.sec + gt.header.stamp.nanosec * 1e-9
+        gt, t = _latest_truth(node, truth, 0.05)
         t_start = t if t_start is None else t_start
         st = states[-1].state if states else 0
         if gt.tipped_over or st in (ClimberState.STATE_DONE, ClimberState.STATE_FAULT) or t - t_start > timeout:

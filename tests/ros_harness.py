@@ -182,3 +182,11 @@ def live_children() -> list[int]:
         if int(fields[1]) == me and fields[0] != "Z":
             out.append(int(d.name))
     return out
+
+
+def actuator_command(**motors: tuple[int, float]):
+    """A b2p2_msgs/ActuatorCommand of ``name=(mode, setpoint)`` per motor, with no velocity limit."""
+    from b2p2_msgs.msg import ActuatorCommand, MotorCommand
+
+    return ActuatorCommand(motors=[MotorCommand(name=name, mode=mode, setpoint=float(sp), velocity_limit=0.0)
+                                   for name, (mode, sp) in motors.items()])

@@ -151,34 +151,41 @@ def _bringup(processes, fake_prefix, tmp_path, system, *args, **kw) -> Run:
     return Run(code, proc.output(), run_dir)
 
 
-def test_clean_stop_of_a_successful_mission_is_exit_0(processes, fake_prefix, tmp_path):
-    system = _system(tmp_path, [_proc("clean", "clean", ready_log="ready"),
-                                _proc("mission", "mission", args=["0"], until=True)])
-    run = _bringup(processes, fake_prefix, tmp_path, system)
-    assert run.code == 0, run.out
-    assert run.stopped() == {"clean": "0", "mission": "0"}
-    assert "unclean stop" not in run.out
+_CLEAN = _proc("clean", "clean", ready_log="ready")
+_MISSION_OK = _proc("mission", "mission", args=["0"], until=True)
+
+#: (processes, bringup arguments, exit code, how each process stopped, texts the output has, regular
+#: expressions it does not match)
+STOP_CASES = {
+    "a_clean_stop_of_a_successful_mission_is_exit_0": (
+        [_CLEAN, _MISSION_OK], (), 0, {"clean": "0", "mission": "0"}, [], ["unclean stop"]),
+    "a_process_dying_from_a_signal_at_the_stop_fails_the_run": (  # the mission succeeded, the stop did not
+        [_CLEAN, _proc("b2p2_sim", "segv_on_sigint", ready_log="ready"), _MISSION_OK], (), 4,
+        {"clean": "0", "b2p2_sim": "-11 (SIGSEGV)", "mission": "0"},
+        ["bringup: unclean stop: b2p2_sim died from SIGSEGV (-11)"], []),
+    "a_process_ignoring_sigint_is_killed_and_reported": (
+        [_CLEAN, _proc("stubborn", "ignore_sigint", ready_log="ready"), _MISSION_OK], ("--stop-timeout", "3"), 4,
+        {"clean": "0", "stubborn": "-15 (SIGTERM)", "mission": "0"},
+        ["stubborn did not stop on SIGINT, killed (SIGTERM)"], ["unclean stop:.*clean"]),  # clean stopped on SIGINT
+    "the_missions_failure_code_wins_and_the_crash_is_still_reported": (
+        [_proc("b2p2_sim", "segv_on_sigint", ready_log="ready"), _proc("mission", "mission", args=["3"], until=True)],
+        (), 3, {"b2p2_sim": "-11 (SIGSEGV)", "mission": "3"}, ["b2p2_sim died from SIGSEGV (-11)"], []),
+    "a_required_process_dying_from_a_signal_names_it": (
+        [_CLEAN, _proc("b2p2_sim", "segv_now", ready_log="ready", required=True)], (), 1,
+        {"clean": "0", "b2p2_sim": "-11 (SIGSEGV)"}, ["bringup: required process b2p2_sim exited (-11 (SIGSEGV))"], []),
+}
 
 
-def test_a_process_dying_from_a_signal_at_the_stop_fails_the_run(processes, fake_prefix, tmp_path):
-    system = _system(tmp_path, [_proc("clean", "clean", ready_log="ready"),
-                                _proc("b2p2_sim", "segv_on_sigint", ready_log="ready"),
-                                _proc("mission", "mission", args=["0"], until=True)])
-    run = _bringup(processes, fake_prefix, tmp_path, system)
-    assert run.code == 4, run.out  # the mission succeeded, the stop did not
-    assert run.stopped() == {"clean": "0", "b2p2_sim": "-11 (SIGSEGV)", "mission": "0"}
-    assert "bringup: unclean stop: b2p2_sim died from SIGSEGV (-11)" in run.out
-
-
-def test_a_process_ignoring_sigint_is_killed_and_reported(processes, fake_prefix, tmp_path):
-    system = _system(tmp_path, [_proc("clean", "clean", ready_log="ready"),
-                                _proc("stubborn", "ignore_sigint", ready_log="ready"),
-                                _proc("mission", "mission", args=["0"], until=True)])
-    run = _bringup(processes, fake_prefix, tmp_path, system, "--stop-timeout", "3")
-    assert run.code == 4, run.out
-    assert run.stopped() == {"clean": "0", "stubborn": "-15 (SIGTERM)", "mission": "0"}
-    assert "stubborn did not stop on SIGINT, killed (SIGTERM)" in run.out
-    assert "clean" not in run.out.split("unclean stop:")[1]  # the clean one stopped on SIGINT
+@pytest.mark.parametrize("case", sorted(STOP_CASES))
+def test_how_the_processes_stopped_decides_the_exit_code_and_the_report(case, processes, fake_prefix, tmp_path):
+    procs, args, code, stopped, said, unsaid = STOP_CASES[case]
+    run = _bringup(processes, fake_prefix, tmp_path, _system(tmp_path, procs), *args)
+    assert run.code == code, run.out
+    assert run.stopped() == stopped
+    for text in said:
+        assert text in run.out
+    for pattern in unsaid:
+        assert not re.search(pattern, run.out, re.DOTALL), pattern
 
 
 def test_a_stuck_stop_writes_every_threads_stack_to_the_log_before_the_kill(processes, fake_prefix, tmp_path):
@@ -190,24 +197,6 @@ def test_a_stuck_stop_writes_every_threads_stack_to_the_log_before_the_kill(proc
     assert "stuck did not stop on SIGINT, killed (SIGABRT)" in run.out
     log = (run.run_dir / "logs" / "stuck.log").read_text()
     assert "Fatal Python error: Aborted" in log and "in hangs_in_its_stop" in log, log
-
-
-def test_the_missions_failure_code_wins_and_the_crash_is_still_reported(processes, fake_prefix, tmp_path):
-    system = _system(tmp_path, [_proc("b2p2_sim", "segv_on_sigint", ready_log="ready"),
-                                _proc("mission", "mission", args=["3"], until=True)])
-    run = _bringup(processes, fake_prefix, tmp_path, system)
-    assert run.code == 3, run.out
-    assert run.stopped() == {"b2p2_sim": "-11 (SIGSEGV)", "mission": "3"}
-    assert "b2p2_sim died from SIGSEGV (-11)" in run.out
-
-
-def test_a_required_process_dying_from_a_signal_names_it(processes, fake_prefix, tmp_path):
-    system = _system(tmp_path, [_proc("clean", "clean", ready_log="ready"),
-                                _proc("b2p2_sim", "segv_now", ready_log="ready", required=True)])
-    run = _bringup(processes, fake_prefix, tmp_path, system)
-    assert run.code == 1, run.out
-    assert "bringup: required process b2p2_sim exited (-11 (SIGSEGV))" in run.out
-    assert run.stopped() == {"clean": "0", "b2p2_sim": "-11 (SIGSEGV)"}
 
 
 @pytest.mark.parametrize("crash, expected", [(False, 128 + signal.SIGINT), (True, 4)], ids=["clean", "crash"])

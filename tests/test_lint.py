@@ -1,11 +1,16 @@
-"""The lint gate: ruff (configured in ruff.toml) finds nothing, and the core library has no import cycle."""
+"""The lint gate: ruff (configured in ruff.toml) finds nothing, `duplicates` nothing but setup.py, and the core
+library has no import cycle."""
 
 from __future__ import annotations
 
 import ast
+import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CORE = ROOT / "src" / "b2p2_core"
@@ -15,6 +20,23 @@ def test_ruff_finds_nothing() -> None:
     run = subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", "--output-format", "concise", "."],
                          cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, f"ruff check (fix with ./b2p2 lint --fix or by hand):\n{run.stdout}{run.stderr}"
+
+
+def test_duplicates_finds_nothing_but_the_setup_py_boilerplate() -> None:
+    """The tool library's ``duplicates`` (on this machine's PATH): no repeated code but the
+    five packages' setup.py, which colcon needs one per package."""
+    tool = shutil.which("duplicates")
+    if tool is None:
+        pytest.skip("the duplicates command is not on this machine's PATH")
+    run = subprocess.run([tool, "--most", "200", "--seconds", "120"], cwd=ROOT, capture_output=True, text=True,
+                         timeout=180)
+    lines = run.stdout.splitlines()
+    assert not [line for line in lines if line.startswith("incomplete:")], run.stdout
+    rows = [line for line in lines if re.match(r"D\d+ ", line)]
+    places = [re.findall(r"(\S+):\d+-\d+", row) for row in rows]
+    assert places == [p for p in places if all(Path(f).name == "setup.py" for f in p)] and rows, \
+        "repeated code (./b2p2 lint does not fix it; `duplicates` lists it):\n" + "\n".join(
+            row for row, p in zip(rows, places) if not all(Path(f).name == "setup.py" for f in p))
 
 
 def _module_name(path: Path) -> str:

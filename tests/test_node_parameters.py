@@ -14,12 +14,14 @@ import yaml
 
 pytest.importorskip("rclpy")
 
+from b2p2_control.parameters import flat_parameters  # noqa: E402
 from b2p2_core.climbing.controller import ClimberConfig  # noqa: E402
 from b2p2_core.climbing.heading import HeadingConfig  # noqa: E402
 from b2p2_core.servo import MODE_RELAXED, MODE_TENSIONED, ServoConfig  # noqa: E402
+from b2p2_core.teleop import TeleopConfig  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-TABLES = {  # node: (module with PARAMETERS, shipped YAML, core dataclass or None)
+TABLES = {  # node: (module with PARAMETERS, shipped YAMLs, core dataclass or None)
     "tension_servo": ("b2p2_control.nodes.tension_servo", ROOT / "b2p2_control/config/tension_servo.yaml", ServoConfig),
     "stair_climber": ("b2p2_control.nodes.stair_climber", ROOT / "b2p2_control/config/stair_climber.yaml",
                       ClimberConfig),
@@ -29,6 +31,10 @@ TABLES = {  # node: (module with PARAMETERS, shipped YAML, core dataclass or Non
     "motor_driver": ("b2p2_control.nodes.motor_driver", ROOT / "b2p2_control/config/motor_driver.yaml", None),
     "sensor_board_driver": ("b2p2_control.nodes.sensor_board_driver",
                             ROOT / "b2p2_control/config/sensor_board_driver.yaml", None),
+    "b2p2_sim": ("b2p2_sim.sim_node", ROOT / "b2p2_sim/config/sim.yaml", None),
+    "recorder": ("b2p2_control.nodes.recorder", ROOT / "b2p2_control/config/recorder.yaml", None),
+    "teleop": ("b2p2_control.nodes.teleop", [ROOT / "b2p2_control/config/teleop_ps4.yaml",
+                                             ROOT / "b2p2_control/config/teleop_xbox.yaml"], TeleopConfig),
 }
 #: parameters declared alone (their defaults come from the robot description), not in the table
 COMPUTED = {"motor_driver": {"joint_names", "ports", "counts_per_unit"}}
@@ -42,10 +48,17 @@ def _table(node: str) -> dict:
     return importlib.import_module(TABLES[node][0]).PARAMETERS
 
 
+def _yamls(node: str) -> list[Path]:
+    files = TABLES[node][1]
+    return files if isinstance(files, list) else [files]
+
+
 def _core_name(name: str):
     """(field name, conversion) of node parameter ``name`` in the core dataclass."""
     if name in TO_CORE:
         return TO_CORE[name]
+    if "." in name:  # teleop_twist_joy's dotted names: TeleopConfig's field has an underscore
+        return name.replace(".", "_"), lambda v: v
     if name.endswith("_deg"):
         return name[: -len("_deg")], math.radians
     return name, lambda v: v
@@ -54,20 +67,22 @@ def _core_name(name: str):
 @pytest.mark.parametrize("node", sorted(TABLES))
 def test_the_shipped_yaml_sets_only_declared_parameters_of_their_type_in_range(node):
     table = _table(node)
-    doc = yaml.safe_load(TABLES[node][1].read_text())
-    values = doc[node]["ros__parameters"]
-    assert values, f"{TABLES[node][1]} sets nothing"
-    for name, value in values.items():
-        if name in BUILTIN or name in COMPUTED.get(node, ()):
-            continue
-        assert name in table, f"{TABLES[node][1].name}: {name!r} is not a parameter of {node}"
-        default, description, rng = table[name]
-        assert description.strip(), f"{node}.{name} has no description"
-        kind = float if isinstance(default, float) else type(default)
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool) if kind is float else isinstance(value, kind)
-        assert ok, f"{node}.{name}: {value!r} is not a {kind.__name__} like its default {default!r}"
-        if rng is not None:
-            assert rng[0] <= value <= rng[1], f"{node}.{name} = {value} outside {rng}"
+    for path in _yamls(node):
+        doc = yaml.safe_load(path.read_text())
+        values = flat_parameters((doc.get(node) or doc["/**"])["ros__parameters"])
+        assert values, f"{path} sets nothing"
+        for name, value in values.items():
+            if name in BUILTIN or name in COMPUTED.get(node, ()):
+                continue
+            assert name in table, f"{path.name}: {name!r} is not a parameter of {node}"
+            default, description, rng = table[name]
+            assert description.strip(), f"{node}.{name} has no description"
+            kind = float if isinstance(default, float) else type(default)
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) if kind is float \
+                else isinstance(value, kind)
+            assert ok, f"{path.name}: {node}.{name}: {value!r} is not a {kind.__name__} like its default {default!r}"
+            if rng is not None:
+                assert rng[0] <= value <= rng[1], f"{path.name}: {node}.{name} = {value} outside {rng}"
 
 
 @pytest.mark.parametrize("node", sorted(TABLES))
@@ -102,3 +117,34 @@ def test_the_climbers_heading_parameters_are_the_heading_configs_defaults():
              "heading_roll_gain": core.roll_gain, "max_turn_rate": core.max_turn_rate}
     for name, value in pairs.items():
         assert table[name][0] == value, f"stair_climber.{name} = {table[name][0]}, HeadingConfig: {value}"
+
+
+def test_teleops_table_is_every_field_of_teleop_config_and_the_nodes_own_three():
+    from b2p2_control.nodes.teleop import NODE_ONLY
+
+    names = {_core_name(name)[0] for name in _table("teleop")} - set(NODE_ONLY)
+    assert names == {f.name for f in dataclasses.fields(TeleopConfig)}
+
+
+@pytest.mark.parametrize("spec", [
+    {"rate": {"description": "no default"}},
+    {"rate": {"default": 1.0, "description": " "}},
+    {"rate": {"default": 1.0, "description": "Hz", "rnage": [0, 2]}},
+    {"rate": {"default": 1.0, "description": "Hz", "range": [2.0, 1.0]}},
+    {"rate": {"default": 1.0, "description": "Hz", "range": [1.0]}},
+    {"rate": 1.0},
+    [],
+])
+def test_a_malformed_parameter_spec_is_refused_naming_the_entry(spec):
+    from b2p2_control.parameters import table_from_spec
+
+    with pytest.raises(ValueError, match="rate" if isinstance(spec, dict) else "mapping"):
+        table_from_spec(spec, "test.parameters.yaml")
+
+
+def test_a_parameter_spec_gives_the_table():
+    from b2p2_control.parameters import table_from_spec
+
+    table = table_from_spec({"rate": {"default": 20.0, "description": "Hz", "range": [1.0, 200.0]},
+                             "name": {"default": "x", "description": "a name"}})
+    assert table == {"rate": (20.0, "Hz", (1.0, 200.0)), "name": ("x", "a name", None)}

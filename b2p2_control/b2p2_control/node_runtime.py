@@ -1,7 +1,9 @@
 """The one way our long-running nodes start, spin and stop (:func:`node_arguments`, :func:`run_node`).
 
-``main()`` of a node is ``args, full = node_arguments(prog, __doc__, argv)`` (its own
-command line, ``--help`` without starting ROS), then ``run_node(Factory, full)``.
+A node's ``main`` is ``node_main(prog, __doc__, NodeClass, parameters=PARAMETERS)``: its
+command line (``--help`` and ``--list-parameters`` without starting ROS), then
+``run_node(NodeClass, full)``. A node with options of its own calls :func:`node_arguments`
+with its parser, then :func:`run_node`.
 
 :func:`run_node` runs one rclpy node until SIGINT / SIGTERM, then shuts it down cleanly.
 
@@ -31,11 +33,18 @@ import argparse
 import faulthandler
 import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
+from b2p2_control.parameters import ParameterTable, format_table
 from b2p2_core.signal_flag import SignalFlag
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -49,11 +58,14 @@ class StopRequest:
     def __init__(self) -> None:
         self.flag = SignalFlag()
         self.signum: int | None = None
+        self.also: Callable[[], None] | None = None  # called by the handler too (async-signal-safe)
 
     def __call__(self, signum: int, _frame: Any = None) -> None:
         if self.signum is None:
             self.signum = signum
         self.flag.set()
+        if self.also is not None:
+            self.also()
 
     def is_set(self) -> bool:
         return self.flag.is_set()
@@ -63,50 +75,87 @@ class StopRequest:
 
 
 def node_arguments(prog: str, doc: str, argv: Sequence[str] | None = None,
-                   parser: argparse.ArgumentParser | None = None) -> tuple[argparse.Namespace, list[str]]:
+                   parser: argparse.ArgumentParser | None = None, *, parameters: ParameterTable | None = None,
+                   epilog: str | None = None) -> tuple[argparse.Namespace, list[str]]:
     """Parse the command line of node ``prog`` (``argv`` without the program name, default
-    ``sys.argv[1:]``): ``--help`` prints the first paragraph of ``doc`` and exits before any
-    ROS start-up. ``parser``: the node's own options (default: none). Returns (the parsed
-    options, the full command line with its ROS arguments, for :func:`run_node`)."""
+    ``sys.argv[1:]``): ``--help`` prints the first paragraph of ``doc`` (and ``epilog``) and exits
+    before any ROS start-up; with ``parameters`` (the node's table), ``--list-parameters``
+    prints them and exits too. ``parser``: the node's own options (default: none). Returns
+    (the parsed options, the full command line with its ROS arguments, for :func:`run_node`)."""
     full = list(sys.argv if argv is None else [prog, *argv])
     if parser is None:
-        parser = argparse.ArgumentParser(prog=prog, description=doc.strip().split("\n\n")[0],
+        parser = argparse.ArgumentParser(prog=prog, description=doc.strip().split("\n\n")[0], epilog=epilog,
                                          formatter_class=argparse.RawDescriptionHelpFormatter)
-    if parser.epilog is None:
-        parser.epilog = "ROS arguments (--ros-args -p name:=value ...) are passed through."
-    return parser.parse_args(remove_ros_args(full)[1:]), full
+    ros_epilog = "ROS arguments (--ros-args -p name:=value ...) are passed through."
+    parser.epilog = f"{parser.epilog}\n{ros_epilog}" if parser.epilog else ros_epilog
+    if parameters is not None:
+        parser.add_argument("--list-parameters", action="store_true",
+                            help="print the parameters (name = default  # description [range]) and exit")
+    args = parser.parse_args(remove_ros_args(full)[1:])
+    if parameters is not None and args.list_parameters:
+        print(format_table(parameters))
+        raise SystemExit(0)
+    return args, full
+
+
+def node_main(prog: str, doc: str, factory: Callable[[], Any], *, parameters: ParameterTable | None = None,
+              epilog: str | None = None, on_started: Callable[[Any], None] | None = None
+              ) -> Callable[[Sequence[str] | None], int]:
+    """The ``main(argv=None) -> int`` of a long-running node: its command line
+    (:func:`node_arguments`), then :func:`run_node` of ``factory``."""
+
+    def main(argv: Sequence[str] | None = None) -> int:
+        _, full = node_arguments(prog, doc, argv, parameters=parameters, epilog=epilog)
+        return run_node(factory, full, on_started=on_started)
+
+    return main
 
 
 def run_node(factory: Callable[[], Any], args: Sequence[str], *, on_started: Callable[[Any], None] | None = None,
-             poll_s: float = 0.05) -> int:
+             poll_s: float = 0.05, main_loop: bool = False,
+             start_errors: tuple[type[BaseException], ...] = ()) -> int:
     """Init rclpy with ``args`` (ROS arguments included), build ``factory()``, spin it on a
     events executor (rclpy's C++ EventsExecutor: a fraction of the CPU a Python executor
     spends per callback) in this (main) thread until SIGINT / SIGTERM or an external
     shutdown, then close it cleanly (see the module docstring). ``on_started(node)`` runs
     in this thread before spinning (e.g. to set this thread's scheduling policy).
     ``poll_s``: executor wait timeout, s, hence the longest delay between a signal and the
-    start of the shutdown. Returns the exit code (0)."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.experimental import EventsExecutor
-    from rclpy.signals import SignalHandlerOptions
+    start of the shutdown.
 
+    ``main_loop``: the node's ``run()`` owns this thread instead (the simulator's physics
+    loop) until its ``stop()``, which a signal calls (it must be async-signal-safe); the
+    executor spins in a thread of its own, joined before ``close()``. ``start_errors``:
+    exceptions of ``factory()`` that are a bad configuration, not a bug: one line
+    "<prog>: cannot start: ..." on stderr and exit code 2 instead of a traceback.
+    Returns the exit code (0 after a stop)."""
     stop = StopRequest()
     # Installed before rclpy.init: a signal during start-up also ends in a clean stop.
     previous = {s: signal.signal(s, stop) for s in STOP_SIGNALS}
     node = None
     executor = None
+    spinner = None
     try:
         rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
         if not stop.is_set():
-            node = factory()
+            try:
+                node = factory()
+            except start_errors as exc:
+                print(f"{Path(args[0]).name if args else 'node'}: cannot start: {exc}", file=sys.stderr)
+                return 2
         if node is not None and on_started is not None and not stop.is_set():
             on_started(node)
         if node is not None and not stop.is_set():
             executor = EventsExecutor()
             executor.add_node(node)
-            while not stop.is_set() and rclpy.ok():
-                executor.spin_once(timeout_sec=poll_s)
+            if main_loop:
+                stop.also = node.stop
+                if stop.is_set():  # a signal just before: run() must not start for good
+                    node.stop()
+                spinner = threading.Thread(target=_spin, args=(executor, stop, poll_s), name="executor", daemon=True)
+                spinner.start()
+                node.run()
+            else:
+                _spin(executor, stop, poll_s)
     except ExternalShutdownException:
         pass
     finally:
@@ -115,6 +164,10 @@ def run_node(factory: Callable[[], Any], args: Sequence[str], *, on_started: Cal
             if node is not None:
                 if stop.is_set():
                     node.get_logger().info(f"{stop.name()} received: stopping")
+                if spinner is not None:
+                    stop.flag.set()
+                    executor.wake()
+                    spinner.join(timeout=5.0)
                 close = getattr(node, "close", None)
                 if close is not None:
                     close()
@@ -127,3 +180,12 @@ def run_node(factory: Callable[[], Any], args: Sequence[str], *, on_started: Cal
             for s, h in previous.items():
                 signal.signal(s, h)
     return 0
+
+
+def _spin(executor: Any, stop: StopRequest, poll_s: float) -> None:
+    """Callbacks until ``stop`` or the context's shutdown (``stop`` checked every ``poll_s``)."""
+    try:
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=poll_s)
+    except ExternalShutdownException:
+        pass

@@ -1,7 +1,9 @@
 """Our nodes' parameters, declared one way: each with a description, numbers with a range.
 
 A node with a fixed set of parameters keeps them in one table, ``PARAMETERS: ParameterTable``
-(name -> (default, description, range or None)), declared by :func:`declare_table` and
+(name -> (default, description, range or None)), written in its package's
+``data/<node>.parameters.yaml`` (:func:`load_table`, the layout of generate_parameter_library's
+YAML: ``name: {default, description, range: [lo, hi]}``), declared by :func:`declare_table` and
 printed by ``--list-parameters`` (:func:`format_table`); tests/test_node_parameters.py checks
 the shipped YAML and the core dataclass against that table. A parameter whose default is
 computed (from the robot description, say) is declared alone by :func:`declare`.
@@ -10,11 +12,51 @@ computed (from the robot description, say) is declared alone by :func:`declare`.
 from __future__ import annotations
 
 from collections.abc import Collection, Mapping
+from importlib import resources
 from typing import Any
 
+import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 ParameterTable = dict[str, tuple[Any, str, tuple[float, float] | None]]
+
+
+_SPEC_KEYS = {"default", "description", "range"}
+
+
+def load_table(package: str, node: str) -> ParameterTable:
+    """The parameter table of ``node``, from ``<package>/data/<node>.parameters.yaml`` (installed
+    with the package)."""
+    path = resources.files(package).joinpath("data", f"{node}.parameters.yaml")
+    return table_from_spec(yaml.safe_load(path.read_text(encoding="utf-8")), str(path))
+
+
+def table_from_spec(spec: Any, source: str = "<spec>") -> ParameterTable:
+    """A table from a parsed parameters YAML; a malformed entry raises ValueError naming it."""
+    if not isinstance(spec, dict) or not spec:
+        raise ValueError(f"{source}: not a mapping of parameters")
+    table: ParameterTable = {}
+    for name, entry in spec.items():
+        if not isinstance(entry, dict) or "default" not in entry or not str(entry.get("description", "")).strip() \
+                or set(entry) - _SPEC_KEYS:
+            raise ValueError(f"{source}: {name!r} needs a default and a description (and at most a range)")
+        rng = entry.get("range")
+        if rng is not None and not (isinstance(rng, list) and len(rng) == 2 and rng[0] <= rng[1]):
+            raise ValueError(f"{source}: {name!r}: range must be [lo, hi] with lo <= hi, got {rng!r}")
+        table[name] = (entry["default"], str(entry["description"]), None if rng is None else (rng[0], rng[1]))
+    return table
+
+
+def flat_parameters(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A parameter file's ``ros__parameters`` with nested names flattened as rclpy reads them
+    (``axis_linear: {x: 1}`` is ``axis_linear.x``)."""
+    out: dict[str, Any] = {}
+    for k, v in values.items():
+        if isinstance(v, dict):
+            out.update(flat_parameters(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
 
 
 def descriptor(name: str, default: Any, description: str, lo: float | None = None, hi: float | None = None,

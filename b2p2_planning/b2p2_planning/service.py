@@ -18,6 +18,7 @@ import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -60,11 +61,21 @@ def _raise(error: BaseException):
     raise error
 
 
-def _pave(cfg: VgstvConfig, eps: float, cache_dir: str | None, max_boxes: int, method: str, max_seconds: float,
-          max_bytes: float):
+@dataclass(frozen=True)
+class PavingBudget:
+    """How a paving is made (``sivia`` or ``contractors``) and what it may cost: boxes evaluated,
+    wall time in s, memory in bytes; beyond any of them the paving is :class:`TooLarge`."""
+
+    method: str = "sivia"
+    max_boxes: int = 20_000_000
+    max_seconds: float = 60.0
+    max_memory: float = 4 << 30
+
+
+def _pave(cfg: VgstvConfig, eps: float, cache_dir: str | None, budget: PavingBudget):
     """The worker process's job: the paving (from the disk cache when there)."""
-    return cached_pave(cfg, eps, directory=cache_dir, progress=False, max_boxes=max_boxes, method=method,
-                       max_seconds=max_seconds, max_bytes=max_bytes)
+    return cached_pave(cfg, eps, directory=cache_dir, progress=False, max_boxes=budget.max_boxes,
+                       method=budget.method, max_seconds=budget.max_seconds, max_bytes=budget.max_memory)
 
 
 class PlannerPool:
@@ -77,17 +88,11 @@ class PlannerPool:
                  on_ready: Callable[[str, float, Planner | None, Exception | None], None] | None = None) -> None:
         if paving_method not in ("sivia", "contractors"):
             raise ValueError(f"paving_method must be 'sivia' or 'contractors', got {paving_method!r}")
-        self.paving_method = paving_method
         self.named = load_robot_configs(robots_file or None)
         self.cache_dir = cache_dir or None
-        self.default_epsilon = default_epsilon
-        self.min_epsilon = min_epsilon
-        self.max_planners = max_planners
-        self.cluster_size = cluster_size
-        self.max_paving_boxes = max_paving_boxes
-        self.max_stages = max_stages
-        self.max_paving_seconds = max_paving_seconds
-        self.max_paving_memory = max_paving_memory
+        self.budget = PavingBudget(paving_method, max_paving_boxes, max_paving_seconds, max_paving_memory)
+        self.default_epsilon, self.min_epsilon = default_epsilon, min_epsilon
+        self.max_planners, self.cluster_size, self.max_stages = max_planners, cluster_size, max_stages
         self._planners: OrderedDict[tuple[str, float], Planner] = OrderedDict()
         self.background = background
         self.on_ready = on_ready  # (name, eps, planner or None, error or None) when a background paving ends
@@ -163,8 +168,7 @@ class PlannerPool:
         with self._lock:
             if key in self._jobs:
                 return self._jobs[key][0]
-            args = (cfg, eps, self.cache_dir, self.max_paving_boxes, self.paving_method, self.max_paving_seconds,
-                    self.max_paving_memory)
+            args = (cfg, eps, self.cache_dir, self.budget)
             job = self._workers.apply_async(_pave, args, callback=lambda paving: self._collect(key, paving),
                                             error_callback=lambda exc: self._collect(key, error=exc))
             self._jobs[key] = (job, time.monotonic(), cfg)
@@ -209,8 +213,7 @@ class PlannerPool:
             raise TooLarge(f"{exc} (limits: max_paving_boxes, max_paving_seconds, max_paving_memory_mb)") from None
 
     def _paving(self, cfg: VgstvConfig, eps: float):
-        return self._checked(lambda: _pave(cfg, eps, self.cache_dir, self.max_paving_boxes, self.paving_method,
-                                           self.max_paving_seconds, self.max_paving_memory))
+        return self._checked(lambda: _pave(cfg, eps, self.cache_dir, self.budget))
 
     def _install(self, key: tuple[str, float], cfg: VgstvConfig, paving) -> Planner:
         pl = Planner(paving, self.cluster_size)

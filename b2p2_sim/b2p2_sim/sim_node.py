@@ -28,7 +28,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from b2p2_control.parameters import descriptor
+from b2p2_control.parameters import ParameterTable, declare, declare_table, load_table
 from b2p2_core.robot import load_robot
 from b2p2_core.rostime import split_seconds
 from b2p2_core.signal_flag import SignalFlag
@@ -40,7 +40,7 @@ from b2p2_core.sim.sensors import SensorConfig, SimSensors
 from b2p2_core.sim.world import load_world
 from b2p2_msgs.msg import ActuatorCommand, ClimberState, GroundTruth, TensionEvent, TensionState
 
-DEFAULT_RUN_DIR = "/tmp/b2p2_sim"
+PARAMETERS: ParameterTable = load_table("b2p2_sim", "sim")
 
 
 def stamp(t: float) -> TimeMsg:
@@ -51,50 +51,26 @@ def stamp(t: float) -> TimeMsg:
 class SimNode(Node):
     """pybullet B2P2: /clock, ground truth, tension events, serial devices or direct I/O."""
 
-    def __init__(self, overrides: dict[str, Any] | None = None) -> None:
+    def __init__(self) -> None:
         super().__init__("b2p2_sim")
-        ov = overrides or {}
-
-        def p(name: str, default: Any, desc: str, lo: float | None = None, hi: float | None = None,
-              read_only: bool = True) -> Any:
-            # the nodes' one descriptor (b2p2_control.parameters); ``overrides`` replace the value
-            return self.declare_parameter(name, ov.get(name, default),
-                                          descriptor(name, default, desc, lo, hi, read_only=read_only)).value
-
-        self.world_name = p("world", "thesis_real", "world: name in b2p2_sim/config/worlds, a YAML path or a stair spec")
-        physics = p("physics_config", "", "physics YAML (default b2p2_sim/config/physics.yaml)")
-        mass_model = p("mass_model", "", "mass model of physics.yaml ('' = its default: calibrated; 'thesis')")
-        self.rtf = p("real_time_factor", 1.0, "simulated s per wall s; 0 = as fast as possible", 0.0, 1000.0, read_only=False)
-        gui = p("gui", False, "open the pybullet GUI")
-        self.direct_io = p("direct_io", False, "consume actuators/command and publish joint_states (no motor_driver)")
-        serial = p("serial_devices", True, "open ptys speaking the sensor-board and motor-board protocols")
-        run_dir = p("run_dir", DEFAULT_RUN_DIR, "directory of the device symlinks and devices.yaml")
-        self.gt_period = 1.0 / p("ground_truth_rate", 50.0, "Hz (sim time) of sim/ground_truth", 1.0, 1000.0)
-        self.js_period = 1.0 / p("joint_states_rate", 100.0, "Hz (sim time) of joint_states with direct_io", 1.0, 1000.0)
-        self.cmd_timeout = p("command_timeout", 0.5, "s (sim) without actuators/command -> tracks stop (direct_io); 0 = off",
-                             0.0, 60.0)
-        theta0 = p("initial_theta", 0.0, "rad, front-part angle at start", -1.5, 1.5)
-        noise = p("sensor_noise", True, "add the sensors' noise")
-        seed = p("seed", 0, "random seed of the sensor noise", 0, 2**31 - 1)
-        self.max_sim_time = p("max_sim_time", 0.0, "s of simulated time after which the node exits; 0 = never", 0.0, 1e9)
-        self.diag_period = p("diagnostics_period", 1.0, "s (wall clock) between /diagnostics messages", 0.1, 60.0)
-        self.clock_period = 1.0 / p("clock_rate", 100.0, "Hz (sim time) of /clock: the control stack's finest "
-                                    "period (the servo's 100 Hz); each message wakes every node on sim time",
-                                    1.0, 1000.0)
-        self.lockstep = p("lockstep", False, "hold simulated time while a participant of the control loop lags "
-                          "(see b2p2_core.sim.lockstep): the serial drivers, and the stamps of lockstep_topics")
-        lock_topics = list(p("lockstep_topics", ["actuators/command", "stair_climber/state"],
-                             "topics (header.stamp first) whose stamps report a participant's progress"))
+        v = declare_table(self, PARAMETERS, read_only=set(PARAMETERS) - {"real_time_factor"})
+        self.world_name, physics, mass_model = v["world"], v["physics_config"], v["mass_model"]
+        self.rtf, gui, self.direct_io = v["real_time_factor"], v["gui"], v["direct_io"]
+        serial, run_dir = v["serial_devices"], v["run_dir"]
+        self.gt_period = 1.0 / v["ground_truth_rate"]
+        self.js_period = 1.0 / v["joint_states_rate"]
+        self.cmd_timeout = v["command_timeout"]
+        theta0, noise, seed = v["initial_theta"], v["sensor_noise"], v["seed"]
+        self.max_sim_time = v["max_sim_time"]
+        self.diag_period = v["diagnostics_period"]
+        self.clock_period = 1.0 / v["clock_rate"]
+        self.lockstep = v["lockstep"]
         # A participant on a timer of period T ticks at the first /clock past its own grid
         # deadline: up to T + clock period + 2 physics steps behind the simulation, hence the
-        # lags below (100 Hz servo: 10 + 10 + 8.3 ms; 20 Hz climber: 50 + 10 + 8.3 ms).
-        lock_lags = [float(x) for x in p("lockstep_topic_lags", [0.04, 0.09],
-                                         "s (sim) each lockstep_topics publisher may lag: its period + clock "
-                                         "period + 2 physics steps, rounded up")]
-        self.device_lag = p("lockstep_device_lag", 0.04, "s (sim) a serial driver may lag (its 10 ms cycle, "
-                            "same rule)", 0.0, 10.0)
-        lock_timeout = p("lockstep_timeout", 5.0, "s (wall) without progress after which a participant holding "
-                         "the simulation is declared lost (killed or hung) and no longer waited for", 0.1, 3600.0)
+        # default lags (100 Hz servo: 10 + 10 + 8.3 ms; 20 Hz climber: 50 + 10 + 8.3 ms).
+        lock_topics = list(v["lockstep_topics"])
+        lock_lags = [float(x) for x in v["lockstep_topic_lags"]]
+        self.device_lag, lock_timeout = v["lockstep_device_lag"], v["lockstep_timeout"]
         if len(lock_topics) != len(lock_lags):
             raise ValueError("lockstep_topics and lockstep_topic_lags need the same length")
 
@@ -112,7 +88,7 @@ class SimNode(Node):
             self.devices = SimDevices(self.sim, self.sensors, run_dir=run_dir, motor_boards=not self.direct_io)
             for name, path in self.devices.paths().items():
                 link = self.devices.links().get(name, "")
-                p(f"devices.{name}", link or path, f"path of the simulated {name}")
+                declare(self, f"devices.{name}", link or path, f"path of the simulated {name}", read_only=True)
                 self.get_logger().info(f"serial device {name}: {link} -> {path}")
         self.get_logger().info(
             f"world {self.world.name!r}, mass model {params.mass_model.name!r} (chassis CoG offset "

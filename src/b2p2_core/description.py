@@ -14,7 +14,7 @@ import math
 import sys
 from xml.sax.saxutils import escape
 
-from .robot import Inertial, Robot, load_robot
+from .robot import Inertial, JointLimits, Robot, load_robot
 
 SPROCKET_MASS = 0.005  # kg per drive pulley link, taken from the chassis mass (total kept)
 
@@ -69,6 +69,18 @@ def _fixed(name: str, parent: str, child: str, xyz: tuple[float, ...] | list[flo
     )
 
 
+def _moving(name: str, kind: str, parent: str, child: str, origin: str, axis: str, limit: str) -> str:
+    """A continuous, revolute or prismatic joint; ``origin``, ``axis``, ``limit`` as URDF attribute text."""
+    return (
+        f'  <joint name="{name}" type="{kind}">\n    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
+        f'    <origin xyz="{origin}" rpy="0 0 0"/>\n    <axis xyz="{axis}"/>\n    <limit {limit}/>\n  </joint>\n'
+    )
+
+
+def _limit(j: JointLimits) -> str:
+    return f'lower="{_f(j.lower)}" upper="{_f(j.upper)}" effort="{_f(j.effort)}" velocity="{_f(j.velocity)}"'
+
+
 def urdf(robot: Robot | None = None) -> str:
     """The URDF of B2P2 as a string."""
     r = robot or load_robot()
@@ -106,23 +118,15 @@ def urdf(robot: Robot | None = None) -> str:
         add(_inertial_xml(SPROCKET_MASS, (0, 0, 0), (sprocket_t, 0, 0, sprocket_i, 0, sprocket_t)))
         add(_cylinder(f"{side}_pulley_1", (0, 0, 0), rad, tw, collision=True))
         add("  </link>\n")
-        add(
-            f'  <joint name="{jname}" type="continuous">\n    <parent link="base_link"/>\n'
-            f'    <child link="{side}_sprocket_link"/>\n    <origin xyz="0 {_f(y)} 0" rpy="0 0 0"/>\n'
-            f'    <axis xyz="0 1 0"/>\n    <limit effort="20" velocity="{_f(r.max_track_speed / rad)}"/>\n  </joint>\n'
-        )
+        add(_moving(jname, "continuous", "base_link", f"{side}_sprocket_link", f"0 {_f(y)} 0", "0 1 0",
+                    f'effort="20" velocity="{_f(r.max_track_speed / rad)}"'))
     # Front part: solid S2 hinged at axle 2.
     fr = r.front
     add('  <link name="front_link">\n')
     add(_inertial_xml(r.front_solid.mass, r.front_solid.cog, r.front_solid.inertia))
     add(_box("front_body", (l2 / 2, 0, 0), (l2, r.width - 2 * tw, 0.6 * r.body_height), "front"))
     add("  </link>\n")
-    add(
-        f'  <joint name="{fr.name}" type="revolute">\n    <parent link="base_link"/>\n    <child link="front_link"/>\n'
-        f'    <origin xyz="{_f(l1)} 0 0" rpy="0 0 0"/>\n    <axis xyz="0 -1 0"/>\n'
-        f'    <limit lower="{_f(fr.lower)}" upper="{_f(fr.upper)}" effort="{_f(fr.effort)}" '
-        f'velocity="{_f(fr.velocity)}"/>\n  </joint>\n'
-    )
+    add(_moving(fr.name, "revolute", "base_link", "front_link", f"{_f(l1)} 0 0", "0 -1 0", _limit(fr)))
     # Solid S3 on the lead screw; its pulley (axle 3) at x = L2 in its frame.
     el = r.elongation
     add('  <link name="extension_link">\n')
@@ -131,12 +135,7 @@ def urdf(robot: Robot | None = None) -> str:
     for side, y in (("left", half_gauge), ("right", -half_gauge)):
         add(_cylinder(f"{side}_pulley_3", (l2, y, 0), rad, tw, collision=True))
     add("  </link>\n")
-    add(
-        f'  <joint name="{el.name}" type="prismatic">\n    <parent link="front_link"/>\n    <child link="extension_link"/>\n'
-        f'    <origin xyz="0 0 0" rpy="0 0 0"/>\n    <axis xyz="1 0 0"/>\n'
-        f'    <limit lower="{_f(el.lower)}" upper="{_f(el.upper)}" effort="{_f(el.effort)}" '
-        f'velocity="{_f(el.velocity)}"/>\n  </joint>\n'
-    )
+    add(_moving(el.name, "prismatic", "front_link", "extension_link", "0 0 0", "1 0 0", _limit(el)))
     # Sensor frames (massless): fixed, except the servo-stabilised infrared support.
     for _, spec in sorted(r.sensors.items()):
         frame = str(spec["frame"])

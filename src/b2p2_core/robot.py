@@ -129,17 +129,10 @@ def robot_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Ro
     """Build a :class:`Robot` from the parsed YAML, checking its consistency."""
     g, t, j = data["geometry"], data["track"], data["joints"]
     robot = Robot(
-        pulley_radius=float(g["pulley_radius"]),
-        axle_1_2=float(g["axle_1_2"]),
-        axle_2_3_min=float(g["axle_2_3_min"]),
-        width=float(g["width"]),
-        body_height=float(g["body_height"]),
-        track_width=float(g["track_width"]),
-        track_gauge=float(g["track_gauge"]),
-        track_nominal_length=float(t["nominal_length"]),
+        **{name: float(g[name]) for name in ("pulley_radius", "axle_1_2", "axle_2_3_min", "width", "body_height",
+                                              "track_width", "track_gauge")},
+        **{f"track_{name}": float(t[name]) for name in ("nominal_length", "min_length", "max_length")},
         wheel_circumference=float(t["wheel_circumference"]),
-        track_min_length=float(t["min_length"]),
-        track_max_length=float(t["max_length"]),
         front=_joint(j["front"]),
         elongation=_joint(j["elongation"]),
         left_track_joint=str(j["tracks"]["left"]),

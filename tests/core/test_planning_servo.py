@@ -138,7 +138,7 @@ def test_planned_paths_are_executed_by_the_servo(planner: Planner) -> None:
         assert all(c & ~(S.LIMIT_TRACK_MIN | S.LIMIT_TRACK_MAX) == 0 for c in clamps), (i, clamps)
         guarded += len(clamps)
         total += n
-        assert servo.counters.violations == 0 and servo.counters.recoveries == 0
+        assert servo.counters["violations"] == 0 and servo.counters["recoveries"] == 0
         assert worst >= 0.0, f"query {i}: executed perimeter {worst * 1e3:.3f} mm outside the servo band"
         assert th.position == pytest.approx(joints[-1, 0], abs=1e-4)
         assert el.position == pytest.approx(joints[-1, 1], abs=1e-5)

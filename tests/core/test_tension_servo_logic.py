@@ -162,7 +162,7 @@ def test_bad_inputs_are_counted_and_ignored():
     assert not sv.command(S.FrontPartInput(command_type=S.COMMAND_RATE, theta_rate=math.nan), 0.0)
     assert not sv.feedback(math.nan, 0.1, 0.0)
     assert not sv.velocity(math.inf, 0.0, 0.0)
-    assert (sv.counters.rejected_commands, sv.counters.rejected_feedback, sv.counters.rejected_twists) == (3, 1, 1)
+    assert (sv.counters["rejected_commands"], sv.counters["rejected_feedback"], sv.counters["rejected_twists"]) == (3, 1, 1)
     assert sv.command(S.FrontPartInput(theta=math.nan, elongation=math.nan), 0.0)  # NaN = keep
 
 
@@ -235,7 +235,7 @@ def test_recovery_from_an_infeasible_start():
     rig.tick(S.FrontPartInput(mode=S.MODE_RELAXED))
     st = rig.run(200)
     assert st.perimeter >= R.track_min_length
-    assert rig.servo.counters.recoveries > 0
+    assert rig.servo.counters["recoveries"] > 0
 
 
 def test_config_validation():
@@ -317,6 +317,6 @@ def test_stamped_feedback_counts_from_when_it_was_taken():
     assert sv.feedback(0.0, el, 1.01, measured_at=1.0)
     assert not sv.step(1.01).holding
     assert not sv.feedback(0.1, el, 1.02, measured_at=0.99)  # older than the sample held: ignored
-    assert sv.counters.out_of_order_feedback == 1 and sv.meas_theta == 0.0
+    assert sv.counters["out_of_order_feedback"] == 1 and sv.meas_theta == 0.0
     assert sv.feedback(0.0, el, 1.03, measured_at=5.0)  # a stamp ahead of the clock counts as now
     assert sv.t_feedback == 1.03

@@ -187,7 +187,7 @@ def simulate(p, segments):
             rig.tick(t)
             ticks += 1
     rig.run_until(t + 0.5, feedback=True)  # let the last set-points play out
-    assert servo.counters.violations == 0
+    assert servo.counters["violations"] == 0
     return rig.worst, ticks
 
 

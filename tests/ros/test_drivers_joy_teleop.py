@@ -70,20 +70,20 @@ def observe(spin, seconds: float) -> None:
 
 
 def start(processes, tmp_path, mapping: str, extra: tuple[str, ...] = ()):
+    """joy_driver on a FIFO joystick (not plugged yet) and teleop with ``mapping``'s shipped file."""
     fifo = tmp_path / "js0"
     os.mkfifo(fifo)
     joyp = processes.start(python_node("b2p2_control.nodes.joy_driver", "--ros-args", "-p", f"dev:={fifo}",
                                        "-p", "reconnect_period:=0.05"), name="joy_driver")
     tele = processes.start(python_node("b2p2_control.nodes.teleop", "--ros-args", "--params-file",
                                        str(CONFIG / MAPPINGS[mapping][0]), *extra), name="teleop")
-    return fifo, joyp, tele
+    return FifoJoystick(fifo, n_buttons=MAPPINGS[mapping][-1]), joyp, tele
 
 
 @pytest.mark.parametrize("mapping", sorted(MAPPINGS))
 def test_mapping_and_safety_cases(mapping, processes, tmp_path):
     _, enable, turbo, estop, release, toggle, engage, nb = MAPPINGS[mapping]
-    fifo, joyp, tele = start(processes, tmp_path, mapping)
-    js = FifoJoystick(fifo, n_buttons=nb)
+    js, joyp, tele = start(processes, tmp_path, mapping)
     with spinning_node("teleop_test") as (node, spin):
         g = Graph(node)
         js.plug()
@@ -177,8 +177,7 @@ def test_joy_silence_timeout(mapping, processes, tmp_path):
     """joy_driver killed (no 'lost' message, Joy just stops): one zero command after
     joy_timeout, then nothing; for each shipped mapping."""
     _, enable, _, _, _, _, _, nb = MAPPINGS[mapping]
-    fifo, joyp, tele = start(processes, tmp_path, mapping)
-    js = FifoJoystick(fifo, n_buttons=nb)
+    js, joyp, tele = start(processes, tmp_path, mapping)
     with spinning_node("teleop_test") as (node, spin):
         g = Graph(node)
         js.plug()

@@ -8,7 +8,7 @@ import time
 
 import pytest
 from drivers_fakes import MotorBoardSim, PtyDevice
-from ros_harness import python_node, spinning_node, wait_for
+from ros_harness import actuator_command, python_node, spinning_node, wait_for
 
 from b2p2_core.protocols import motor_board as mb
 
@@ -58,12 +58,7 @@ class Rig:
         self.pub = node.create_publisher(ActuatorCommand, "actuators/command", 10)
 
     def command(self, **modes) -> None:
-        from b2p2_msgs.msg import ActuatorCommand, MotorCommand
-
-        msg = ActuatorCommand()
-        for name, (mode, sp) in modes.items():
-            msg.motors.append(MotorCommand(name=name, mode=mode, setpoint=float(sp), velocity_limit=0.0))
-        self.pub.publish(msg)
+        self.pub.publish(actuator_command(**modes))
 
     def joint(self, name: str):
         for m in reversed(self.js[-8:]):

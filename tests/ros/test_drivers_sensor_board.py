@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import random
 import threading
@@ -84,6 +85,16 @@ def rig(tmp_path, processes):
     dev.close()
 
 
+@contextlib.contextmanager
+def connected_listener():
+    """A spinning listener node, once the driver says its board is connected."""
+    with spinning_node("listener") as (node, spin):
+        L = Listener(node)
+        wait_for(lambda: L.last("sensor_board/status") is not None and L.last("sensor_board/status").connected, 30,
+                 spin, "connected")
+        yield node, spin, L
+
+
 def test_valid_stream_decodes_exactly(rig):
     dev, scene, streamer, proc = rig
     with spinning_node("listener") as (node, spin):
@@ -137,10 +148,7 @@ def test_valid_stream_decodes_exactly(rig):
 def test_garbage_bursts_and_corruption_counted_frames_recovered(rig):
     dev, scene, streamer, proc = rig
     rng = random.Random(5)
-    with spinning_node("listener") as (node, spin):
-        L = Listener(node)
-        wait_for(lambda: L.last("sensor_board/status") is not None and L.last("sensor_board/status").connected, 30,
-                 spin, "connected")
+    with connected_listener() as (node, spin, L):
         base = L.last("sensor_board/status").frames_ok
         # 200 injections: random garbage, corrupted copies of frames, truncated frames, fake syncs
         enc = sb.SensorFrameEncoder(first_seq=40000)
@@ -174,10 +182,7 @@ def test_garbage_bursts_and_corruption_counted_frames_recovered(rig):
 
 def test_unplug_replug_and_wrong_baud(rig):
     dev, scene, streamer, proc = rig
-    with spinning_node("listener") as (node, spin):
-        L = Listener(node)
-        wait_for(lambda: L.last("sensor_board/status") is not None and L.last("sensor_board/status").connected, 30,
-                 spin, "connected")
+    with connected_listener() as (node, spin, L):
         streamer.paused.set()
         dev.unplug()
         wait_for(lambda: not L.last("sensor_board/status").connected, 10, spin, "disconnect seen")
@@ -237,10 +242,7 @@ def test_node_fuzz_thousands_of_streams_every_following_frame_recovered(rig):
     followed by one valid frame: the node survives and decodes exactly those 3000 frames."""
     dev, scene, streamer, proc = rig
     rng = random.Random(11)
-    with spinning_node("listener") as (node, spin):
-        L = Listener(node)
-        wait_for(lambda: L.last("sensor_board/status") is not None and L.last("sensor_board/status").connected, 30,
-                 spin, "connected")
+    with connected_listener() as (node, spin, L):
         streamer.paused.set()
         # let the last streamed frames drain, then take the baseline
         settle(L, spin)

@@ -13,6 +13,8 @@ from ros_harness import installed_executable, spinning_node, wait_for
 
 pytest.importorskip("rclpy")
 
+from b2p2_control.parameters import flat_parameters  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[2]
 #: (package, executable, parameter file, node name, extra command-line arguments)
 FILES = [
@@ -32,20 +34,10 @@ FILES = [
 OVERRIDDEN = {("b2p2_sim", "run_dir")}
 
 
-def _flatten(values: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in values.items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
 def _set_values(path: Path, node: str) -> dict:
     doc = yaml.safe_load(path.read_text())
     section = doc.get(node) or doc.get("/**")
-    return _flatten(section["ros__parameters"])
+    return flat_parameters(section["ros__parameters"])
 
 
 def _same(got, want) -> bool:

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 import pytest
-from ros_harness import python_node, spinning_node, wait_for
+from ros_harness import actuator_command, python_node, spinning_node, wait_for
 
 pytest.importorskip("pybullet")
 
@@ -49,12 +49,7 @@ class Listener:
         self.pub = node.create_publisher(ActuatorCommand, "actuators/command", 10)
 
     def command(self, **motors) -> None:
-        from b2p2_msgs.msg import ActuatorCommand, MotorCommand
-
-        msg = ActuatorCommand()
-        for name, (mode, sp) in motors.items():
-            msg.motors.append(MotorCommand(name=name, mode=mode, setpoint=float(sp), velocity_limit=0.0))
-        self.pub.publish(msg)
+        self.pub.publish(actuator_command(**motors))
 
     def diag_values(self, k: int = -1) -> dict[str, str]:
         return {kv.key: kv.value for kv in self.diag[k].values} if self.diag else {}

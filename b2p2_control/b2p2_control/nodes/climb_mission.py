@@ -26,22 +26,14 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from b2p2_control.node_runtime import node_arguments
-from b2p2_control.parameters import ParameterTable, declare_table
+from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_msgs.msg import ClimberState, GroundTruth
 from b2p2_msgs.srv import EngageClimber
 
 POLL_PERIOD = 0.2  # s (wall) between two looks at the climb once engaged
 
-PARAMETERS: ParameterTable = {
-    "steps": (10, "number of steps of the stair (0: rely on the climber's DONE state)", (0, 1000)),
-    "timeout": (240.0, "s (simulated, ground-truth stamps) allowed from engagement to the top", (1.0, 36000.0)),
-    "startup_timeout": (120.0, "s (wall time) allowed for the graph to come up", (1.0, 3600.0)),
-    "settle": (2.0, "s (simulated, ground-truth stamps) to wait after the graph is up, before engaging",
-               (0.0, 60.0)),
-    "fault_watch": (3.0, "s (simulated) the robot is watched after a climber fault: does it stay up?", (0.0, 60.0)),
-    "result_file": ("", "JSON file the verdict is written to (empty: none)", None),
-}
 
+PARAMETERS: ParameterTable = load_table("b2p2_control", "climb_mission")
 #: outcomes of a mission (the ``outcome`` of the result file) and their exit codes
 OUTCOMES = {"top": 0, "tipped": 1, "fault": 1, "early_done": 1, "timeout": 2, "no_graph": 3}
 
@@ -217,7 +209,7 @@ def _pitch(q) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    _, full = node_arguments("climb_mission", __doc__, argv)
+    _, full = node_arguments("climb_mission", __doc__, argv, parameters=PARAMETERS)
     rclpy.init(args=full)
     node = ClimbMission()
     try:

@@ -18,7 +18,6 @@ while the command timeout holds the motors). The counters are logged again on sh
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
@@ -28,8 +27,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from b2p2_control.drivers_common import diag_status
-from b2p2_control.node_runtime import node_arguments, run_node
-from b2p2_control.parameters import ParameterTable, declare_table
+from b2p2_control.node_runtime import node_main
+from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_core import servo as S
 from b2p2_core import tension
 from b2p2_core.robot import load_robot
@@ -37,26 +36,8 @@ from b2p2_msgs.msg import ActuatorCommand
 
 EPILOG = "Example: joint_plant --ros-args -p initial_theta:=0.3 -p tau_front:=0.03"
 
-PARAMETERS: ParameterTable = {
-    "rate_hz": (200.0, "integration rate, Hz", (1.0, 2000.0)),
-    "publish_rate_hz": (100.0, "joint_states rate, Hz", (1.0, 1000.0)),
-    "tau_tracks": (0.05, "track motors' velocity time constant, s", (0.0, 5.0)),
-    "tau_front": (0.02, "front-part position loop time constant, s", (0.0, 5.0)),
-    "tau_elongation": (0.02, "lead-screw position loop time constant, s", (0.0, 5.0)),
-    "initial_theta": (0.0, "θ at start, rad", (-3.0, 3.0)),
-    "initial_elongation": (-1.0, "l at start, m (< 0: f(initial_theta), the tensioned posture)", (-1.0, 1.0)),
-    "command_timeout": (0.5, "hold all motors when actuators/command is silent this long, s (0 = never)",
-                        (0.0, 600.0)),
-    "diagnostics_period": (1.0, "period of /diagnostics, s", (0.05, 60.0)),
-}
 
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="joint_plant", description=__doc__.split("\n\n")[0], epilog=EPILOG,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    _, full = node_arguments("joint_plant", __doc__, argv, parser)
-    # SIGINT / SIGTERM: stop spinning, log the counters (close()), then shut down.
-    return run_node(JointPlantNode, full)
+PARAMETERS: ParameterTable = load_table("b2p2_control", "joint_plant")
 
 
 class JointPlantNode(Node):
@@ -169,6 +150,10 @@ class JointPlantNode(Node):
         """Called by node_runtime on SIGINT / SIGTERM: log the counters."""
         self.get_logger().info("joint plant stopped: " + ", ".join(f"{k} {v}" for k, v in self.counters().items()
                                                                   if k != "last_rejection"))
+
+
+# SIGINT / SIGTERM: stop spinning, log the counters (close()), then shut down.
+main = node_main("joint_plant", __doc__, JointPlantNode, parameters=PARAMETERS, epilog=EPILOG)
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ connect / loss, so teleop stops without waiting for its Joy timeout, and /diagno
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 
@@ -26,45 +27,32 @@ from sensor_msgs.msg import Joy
 from std_msgs.msg import Bool
 
 from b2p2_control.drivers_common import diag_status
-from b2p2_control.node_runtime import node_arguments, run_node
-from b2p2_control.parameters import ParameterTable, declare_table
+from b2p2_control.node_runtime import node_main
+from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_core.joystick.device import JoystickDevice, list_evdev_joysticks, list_joysticks, resolve, resolve_evdev
-from b2p2_core.joystick.evdev_map import XPAD_AXES, XPAD_BUTTONS, AxisInfo, EvdevMapper, mapper_from_device
+from b2p2_core.joystick.evdev_map import AxisInfo, EvdevMapper, mapper_from_device
 from b2p2_core.joystick.events import EventParser, InputEvent
 from b2p2_core.joystick.state import JoyState
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-PARAMETERS: ParameterTable = {
-    # name: (default, description, range or None); all read-only
-    "device_id": (0, "N of /dev/input/jsN", (0, 255)),
-    "device_name": ("", "kernel joystick name to look for (wins over device_id)", None),
-    "dev": ("", "explicit device path (wins over device_name and device_id)", None),
-    "deadzone": (0.05, "axis dead zone, fraction of full travel (rescaled outside)", (0.0, 0.99)),
-    "autorepeat_rate": (20.0, "Hz: re-publish the state without events (0 = off)", (0.0, 1000.0)),
-    "coalesce_interval_ms": (1, "ms: axis events within this interval share one message", (0, 1000)),
-    "sticky_buttons": (False, "a press toggles the button, a release does nothing", None),
-    "reconnect_period": (0.5, "s between polls for a missing device", (0.01, 60.0)),
-    "frame_id": ("joy", "header.frame_id of Joy", None),
-    "backend": ("js", "'js' (joystick API, /dev/input/jsN) or 'evdev' (/dev/input/event*)", None),
-    "evdev_axes": ([a.code for a in XPAD_AXES], "evdev stand-in without ioctls: ABS codes", None),
-    "evdev_axis_min": ([a.minimum for a in XPAD_AXES], "evdev stand-in: axis minima", None),
-    "evdev_axis_max": ([a.maximum for a in XPAD_AXES], "evdev stand-in: axis maxima", None),
-    "evdev_buttons": (list(XPAD_BUTTONS), "evdev stand-in: key codes", None),
-}
+PARAMETERS: ParameterTable = load_table("b2p2_control", "joy_driver")
 
 
 class JoyDriver(Node):
+    """A joystick device (joydev or evdev) read in a thread, published as sensor_msgs/Joy."""
+
     def __init__(self) -> None:
         super().__init__("joy_driver")
         v = declare_table(self, PARAMETERS)
+        self.backend = v["backend"]
+        if self.backend not in ("js", "evdev"):
+            raise ValueError("backend must be 'js' or 'evdev'")
         self.device_id, self.device_name, self.dev = v["device_id"], v["device_name"], v["dev"]
         deadzone, rate, coalesce, sticky = (v["deadzone"], v["autorepeat_rate"], v["coalesce_interval_ms"],
                                             v["sticky_buttons"])
-        self.reconnect_period, self.frame_id, self.backend = v["reconnect_period"], v["frame_id"], v["backend"]
-        if self.backend not in ("js", "evdev"):
-            raise ValueError("backend must be 'js' or 'evdev'")
+        self.reconnect_period, self.frame_id = v["reconnect_period"], v["frame_id"]
         ax, amin, amax, btn = v["evdev_axes"], v["evdev_axis_min"], v["evdev_axis_max"], v["evdev_buttons"]
         if not len(ax) == len(amin) == len(amax):
             raise ValueError("evdev_axes, evdev_axis_min and evdev_axis_max need the same length")
@@ -218,11 +206,8 @@ class JoyDriver(Node):
             self.device.close()
 
 
-def main(argv: list[str] | None = None) -> int:
-    _, full = node_arguments("joy_driver", __doc__, argv)
-    return run_node(JoyDriver, full)
+main = node_main("joy_driver", __doc__, JoyDriver, parameters=PARAMETERS)
 
 
 if __name__ == "__main__":
-    import sys
     sys.exit(main())

@@ -27,6 +27,7 @@ simulation it does not (simulated time waits for it).
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
 
@@ -38,8 +39,8 @@ from sensor_msgs.msg import JointState
 
 from b2p2_control.control_clock import ControlClock, create_periodic
 from b2p2_control.drivers_common import diag_status
-from b2p2_control.node_runtime import node_arguments, run_node
-from b2p2_control.parameters import ParameterTable, declare, declare_table
+from b2p2_control.node_runtime import node_main
+from b2p2_control.parameters import ParameterTable, declare, declare_table, load_table
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_control.precise_loop import try_realtime
 from b2p2_core.protocols import motor_board as mb
@@ -48,23 +49,7 @@ from b2p2_core.protocols.motor_link import JointCommand, MotorChannel
 from b2p2_core.robot import load_robot
 from b2p2_msgs.msg import ActuatorCommand, MotorBoardStatus, MotorCommand, MotorStatus
 
-PARAMETERS: ParameterTable = {
-    # name: (default, description, range or None); all read-only
-    "baud_rate": (mb.BAUD_RATE, "baud rate", (1200, 4000000)),
-    "rate": (100.0, "Hz, command/feedback cycle of each board", (1.0, 500.0)),
-    "reply_timeout": (0.05, "s to wait for a board's reply", (0.001, 5.0)),
-    "retries": (2, "re-sends after a timeout", (0, 10)),
-    "board_watchdog_ms": (250, "board command watchdog (AT+WDT), 0 = off", (0, 60000)),
-    "command_timeout": (0.3, "s: older commands -> zero velocity / hold", (0.01, 60.0)),
-    "status_rate": (10.0, "Hz of motors/status", (0.1, 100.0)),
-    "diagnostics_period": (1.0, "period of /diagnostics, s", (0.01, 60.0)),
-    "feedback_timeout": (0.2, "s: older feedback is left out of joint_states", (0.01, 10.0)),
-    "reconnect_period": (0.5, "s between attempts to open a missing port", (0.05, 60.0)),
-    "check_identity": (True, "refuse a board whose ATI name is not its joint", None),
-    "lost_after": (2, "cycles without a reply (after retries) before a board is declared lost", (1, 1000)),
-    "realtime_priority": (15, "SCHED_FIFO priority of the board threads, 0 = do not ask (falls back to the normal "
-                              "policy if refused)", (0, 99)),
-}
+PARAMETERS: ParameterTable = load_table("b2p2_control", "motor_driver")
 
 
 class MotorDriver(Node):
@@ -311,11 +296,8 @@ class MotorDriver(Node):
         super().destroy_node()
 
 
-def main(argv: list[str] | None = None) -> int:
-    _, full = node_arguments("motor_driver", __doc__, argv)
-    return run_node(MotorDriver, full)
+main = node_main("motor_driver", __doc__, MotorDriver, parameters=PARAMETERS)
 
 
 if __name__ == "__main__":
-    import sys
     sys.exit(main())

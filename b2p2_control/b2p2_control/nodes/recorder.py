@@ -38,7 +38,6 @@ from typing import Any
 # context; rclpy.init and the nodes come in main.
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -54,6 +53,7 @@ from b2p2_control.bag_ros import (
     stop_on_signals,
 )
 from b2p2_control.node_runtime import node_arguments
+from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_control.polled_inputs import never_called
 from b2p2_core.bag import qos as qos_mod
 from b2p2_core.bag.msgdefs import message_definition
@@ -68,6 +68,7 @@ EPILOG = "Example: recorder -o /tmp/climb -e '/(imu|ir)/.*' -x '.*/status' --max
 
 #: messages taken from one topic per wake-up of the take loop, at most (bounds how long one topic holds it)
 DRAIN_MAX = 64
+PARAMETERS: ParameterTable = load_table("b2p2_control", "recorder")
 #: s, the take loop wakes at most once per period (the recording depth holds far more than a period
 #: of messages): one wake-up for all the messages of a period instead of one each
 BATCH_PERIOD_S = 0.02
@@ -143,18 +144,12 @@ class Recorder:
         node = self.node
         if args.use_sim_time:
             node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
-        discovery_interval = node.declare_parameter(
-            "discovery_interval", 0.25,
-            ParameterDescriptor(description="graph discovery period, s",
-                                floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0)])).value
-        status_rate = node.declare_parameter(
-            "status_rate", 1.0,
-            ParameterDescriptor(description="recorder/status rate, Hz",
-                                floating_point_range=[FloatingPointRange(from_value=0.1, to_value=100.0)])).value
-        if args.discovery_interval is not None:  # the command line wins over a params file
-            discovery_interval = min(max(args.discovery_interval, 0.01), 60.0)
-        if args.status_rate is not None:
-            status_rate = min(max(args.status_rate, 0.1), 100.0)
+        values = declare_table(node, PARAMETERS, read_only=False)
+        for name, given in (("discovery_interval", args.discovery_interval), ("status_rate", args.status_rate)):
+            if given is not None:  # the command line wins over a params file (clamped into the range)
+                lo, hi = PARAMETERS[name][2]
+                values[name] = min(max(given, lo), hi)
+        discovery_interval, status_rate = values["discovery_interval"], values["status_rate"]
         self.log = node.get_logger()
 
         self.topics: dict[str, TopicState] = {}
@@ -436,7 +431,7 @@ class Recorder:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args, raw_argv = node_arguments("recorder", __doc__, argv, _parser())
+    args, raw_argv = node_arguments("recorder", __doc__, argv, _parser(), parameters=PARAMETERS)
     # the topic selection and the bag directory are checked before rclpy starts
     selection = TopicSelection(args.topics, args.regex, args.exclude_topics, args.exclude_regex,
                                True if args.all else None, args.include_hidden_topics)

@@ -23,6 +23,7 @@ with use_sim_time, else monotonic); on the robot the reader thread asks for SCHE
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
 from collections import deque
@@ -36,8 +37,8 @@ from sensor_msgs.msg import Imu, JointState, Range
 
 from b2p2_control.control_clock import ControlClock, create_periodic
 from b2p2_control.drivers_common import diag_status
-from b2p2_control.node_runtime import node_arguments, run_node
-from b2p2_control.parameters import ParameterTable, declare_table
+from b2p2_control.node_runtime import node_main
+from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_control.precise_loop import try_realtime
 from b2p2_core.protocols import sensor_board as sb
@@ -45,42 +46,10 @@ from b2p2_core.protocols.serial_link import SerialLink
 from b2p2_core.robot import load_robot
 from b2p2_core.sensors.board import FRONT_NAMES, LATERAL_NAMES, BoardReadings, SensorBoardConverter
 from b2p2_core.sensors.inclinometer import quaternion_from_rpy
-from b2p2_core.sensors.sharp import DEFAULT_FRONT_MODELS, DEFAULT_LATERAL_MODEL
 from b2p2_msgs.msg import SensorBoardStatus
 
-PARAMETERS: ParameterTable = {
-    # name: (default, description, range or None); all read-only
-    "port": ("/dev/b2p2_sensor_board", "serial device (or symlink) of the sensor board", None),
-    "baud_rate": (sb.BAUD_RATE, "baud rate", (1200, 4000000)),
-    "reconnect_period": (0.5, "s between attempts to open a missing device", (0.05, 60.0)),
-    "frame_timeout": (0.5, "s without a valid frame before the link is reported down", (0.02, 60.0)),
-    "max_buffer": (4096, "decoder buffer bound, bytes", (128, 1 << 20)),
-    "status_rate": (1.0, "Hz of sensor_board/status and /diagnostics", (0.1, 50.0)),
-    "front_models": (list(DEFAULT_FRONT_MODELS), "SHARP model of front_0..front_3", None),
-    "lateral_models": ([DEFAULT_LATERAL_MODEL] * 2, "SHARP model of lateral left, right", None),
-    "calibration_file": ("", "YAML with per-sensor calibration overrides (doc/drivers.md)", None),
-    "filter_window": (5, "median window of each IR sensor (1 = no filtering)", (1, 31)),
-    "outlier_threshold": (0.05, "m, jump from the median counted as an outlier", (0.001, 10.0)),
-    "chassis_offset": ([1024.0, 1024.0], "chassis inclinometer offsets x, y (counts)", None),
-    "chassis_sensitivity": ([819.0, 819.0], "chassis inclinometer counts per g, x, y", None),
-    "chassis_cross_axis": ([1.0, 0.0, 0.0, 1.0], "chassis cross-axis matrix, row-major", None),
-    "front_offset": (1024.0, "front inclinometer offset (counts)", (-1e6, 1e6)),
-    "front_sensitivity": (819.0, "front inclinometer counts per g", (-1e6, 1e6)),
-    "inclinometer_noise_counts": (1.5, "1-sigma inclinometer noise (counts)", (0.0, 1000.0)),
-    "yaw_variance": (1.0e6, "rad^2 reported for the unobservable yaw", (0.0, 1e12)),
-    "distance_reference": ("nose", "ir/distance from the 'nose' or the 'sensor'", None),
-    "imu_rate": (25.0, "Hz of imu/chassis and imu/front (the newest frame's inclinations; 0 = every frame)",
-                 (0.0, 1000.0)),
-    "default_elongation": (0.10, "m, l used until joint_states gives it", (0.0, 1.0)),
-    "front_frame": ("ir_support_link", "frame of the four front IR sensors", None),
-    "lateral_left_frame": ("ir_lateral_left_link", "frame of the left lateral IR", None),
-    "lateral_right_frame": ("ir_lateral_right_link", "frame of the right lateral IR", None),
-    "chassis_imu_frame": ("chassis_imu_link", "frame of the chassis inclinometer", None),
-    "front_imu_frame": ("front_imu_link", "frame of the front inclinometer", None),
-    "servo_joint": ("ir_support_joint", "joint name of the IR support servo angle", None),
-    "realtime_priority": (15, "SCHED_FIFO priority of the reader thread, 0 = do not ask (falls back to the normal "
-                              "policy if refused)", (0, 99)),
-}
+PARAMETERS: ParameterTable = load_table("b2p2_control", "sensor_board_driver")
+
 
 class SensorBoardDriver(Node):
     def __init__(self) -> None:
@@ -323,21 +292,18 @@ class SensorBoardDriver(Node):
         arr.status = [diag_status(f"{self.get_name()}: sensor board", self.port, level, msg, values)]
         self.pub_diag.publish(arr)
 
+    def destroy_node(self) -> None:
+        self.polled.destroy()
+        super().destroy_node()
+
     def close(self) -> None:
         self._stop.set()
         self.thread.join(timeout=2.0)
         self.link.close()
 
-    def destroy_node(self) -> None:
-        self.polled.destroy()
-        super().destroy_node()
 
-
-def main(argv: list[str] | None = None) -> int:
-    _, full = node_arguments("sensor_board_driver", __doc__, argv)
-    return run_node(SensorBoardDriver, full)
+main = node_main("sensor_board_driver", __doc__, SensorBoardDriver, parameters=PARAMETERS)
 
 
 if __name__ == "__main__":
-    import sys
     sys.exit(main())

@@ -25,8 +25,8 @@ Config: b2p2_control/config/stair_climber.yaml.
 from __future__ import annotations
 
 import math
+import sys
 import threading
-from collections.abc import Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
@@ -36,8 +36,8 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState, Range
 
 from b2p2_control.control_clock import create_periodic
-from b2p2_control.node_runtime import node_arguments, run_node
-from b2p2_control.parameters import ParameterTable, declare_table
+from b2p2_control.node_runtime import node_main
+from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_core.climbing.artifact import default_weights_path, load_weights
 from b2p2_core.climbing.controller import ClimberConfig, ClimberCore
@@ -46,37 +46,7 @@ from b2p2_core.robot import load_robot
 from b2p2_msgs.msg import ClimberState, FrontPartCommand
 from b2p2_msgs.srv import EngageClimber
 
-PARAMETERS: ParameterTable = {
-    # name: (default, description, range or None)
-    "rate_hz": (20.0, "fixed command rate, Hz (the simulator trained at 20 Hz: 1 cm steps at 0.2 m/s)", (1.0, 200.0)),
-    "forward_speed": (0.20, "m/s forward while engaged (training speed)", (0.0, 1.5)),
-    "sensor_timeout": (0.5, "s: an input older than this disengages", (0.05, 10.0)),
-    "invalid_timeout": (1.0, "s of continuously invalid (NaN) ir/distance that disengages", (0.0, 10.0)),
-    "max_inclination_deg": (65.0, "deg: |chassis inclination| beyond this (tip-over margin) disengages", (5.0, 89.0)),
-    "ir_max": (0.80, "m: ranges beyond (or +inf) mean nothing ahead", (0.1, 5.0)),
-    "distance_reference": ("nose", "what ir/distance measures: 'nose' (the driver's default) or 'sensor'", None),
-    "weights_file": ("", "weights artifact YAML; empty = the shipped climber_weights.yaml", None),
-    "done_distance": (0.50, "m of net forward odometry level with nothing ahead, after the last step was seen "
-                            "from the stair (nothing ahead while pitched), before DONE", (0.05, 5.0)),
-    "done_inclination_deg": (3.0, "deg: |chassis inclination| below this is level (DONE needs it over "
-                                  "done_distance)", (0.5, 10.0)),
-    "min_climb_height": (0.05, "m: height estimate since engagement (odometry x sin inclination, summed) needed "
-                               "for DONE; half the thesis's smallest step (0.10 m)", (0.0, 2.0)),
-    "top_timeout": (10.0, "s level again after climbing without the top confirmed: FAULT, tracks stopped",
-                    (1.0, 300.0)),
-    "stall_time": (6.0, "s pitched with the inclination inside +-stall_band_deg and the distance inside "
-                        "+-stall_distance: jammed (tracks slipping), disengages; 0 = off", (0.0, 120.0)),
-    "stall_band_deg": (2.0, "deg: inclination band of the stall detection", (0.1, 20.0)),
-    "stall_distance": (0.05, "m: distance band of the stall detection", (0.005, 1.0)),
-    "heading_psi_gain": (0.5, "(rad/s)/rad: cmd_vel angular.z per rad of yaw to the stairwell's walls, estimated "
-                              "from the lateral range finders and the track odometry (thesis 5.7); 0 = off",
-                         (0.0, 10.0)),
-    "heading_offset_gain": (0.5, "(rad/s)/m: angular.z per m of lateral offset from the middle of the walls (from "
-                                 "where the climb started while only one wall is seen); 0 = off", (0.0, 10.0)),
-    "heading_roll_gain": (2.0, "(rad/s)/rad: angular.z per rad of chassis roll (skewed on nosings the robot rolls, "
-                               "about -0.6 rad of roll per rad of yaw); 0 = off", (0.0, 10.0)),
-    "max_turn_rate": (0.4, "rad/s: limit of the heading correction", (0.0, 2.0)),
-}
+PARAMETERS: ParameterTable = load_table("b2p2_control", "stair_climber")
 
 
 def _unit(q) -> tuple[float, float, float, float] | None:
@@ -299,12 +269,8 @@ class StairClimberNode(Node):
         self.pub_diag.publish(arr)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    _, full = node_arguments("stair_climber", __doc__, argv)
-    # our own SIGINT / SIGTERM handling: rclpy's default handler shuts the context down under
-    # a running take, which can end the process with a RuntimeError (exit 1) instead of a stop
-    return run_node(StairClimberNode, full)
+main = node_main("stair_climber", __doc__, StairClimberNode, parameters=PARAMETERS)
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(main())

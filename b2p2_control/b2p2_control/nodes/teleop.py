@@ -16,6 +16,7 @@ until it is lost or times out); the node runs on the wall clock like the joystic
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import fields
 
@@ -26,8 +27,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Joy
 from std_msgs.msg import Bool
 
-from b2p2_control.node_runtime import node_arguments, run_node
-from b2p2_control.parameters import declare
+from b2p2_control.node_runtime import node_main
+from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_core.teleop import TeleopConfig, TeleopLogic, TeleopOutput
 from b2p2_msgs.msg import ClimberState, FrontPartCommand, TensionState
 from b2p2_msgs.srv import EngageClimber
@@ -37,32 +38,16 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability
 DOTTED = {"axis_linear_x": "axis_linear.x", "scale_linear_x": "scale_linear.x",
           "scale_linear_turbo_x": "scale_linear_turbo.x", "axis_angular_yaw": "axis_angular.yaw",
           "scale_angular_yaw": "scale_angular.yaw", "scale_angular_turbo_yaw": "scale_angular_turbo.yaw"}
-RANGES = {"joy_timeout": (0.01, 60.0), "max_linear": (0.0, 10.0), "max_angular": (0.0, 50.0),
-          "scale_elongation": (-1.0, 1.0), "elongation_lower": (0.0, 1.0), "elongation_upper": (0.0, 1.0),
-          "axis_deadband": (0.0, 0.99)}
-DOCS = {"require_enable_button": "motion only while the enable (deadman) button is held",
-        "enable_button": "deadman button index", "enable_turbo_button": "turbo (and enable) button, -1 none",
-        "front_command": "'rate' (axis -> rad/s) or 'position' (axis -> rad)",
-        "joy_timeout": "s without Joy -> one zero command", "mode_toggle_button": "tensioned <-> relaxed",
-        "engage_button": "engage the stair climber", "disengage_button": "disengage the stair climber",
-        "estop_button": "emergency stop on", "estop_release_button": "emergency stop off (hold enable)"}
+#: the node's own parameters (not TeleopConfig's)
+NODE_ONLY = ("publish_stamped_twist", "frame", "check_rate")
+PARAMETERS: ParameterTable = load_table("b2p2_control", "teleop")
 
 
 class Teleop(Node):
     def __init__(self) -> None:
         super().__init__("teleop")
-        defaults = TeleopConfig()
-        values = {}
-        for f in fields(TeleopConfig):
-            name = DOTTED.get(f.name, f.name)
-            default = getattr(defaults, f.name)
-            lo, hi = RANGES.get(f.name, (-1, 63) if isinstance(default, int) and not isinstance(default, bool)
-                                else (-100.0, 100.0))
-            values[name] = declare(self, name, default, DOCS.get(f.name, f.name.replace("_", " ")), lo, hi)
-        self.stamped = declare(self, "publish_stamped_twist", False, "publish TwistStamped instead of Twist",
-                               read_only=True)
-        self.frame = declare(self, "frame", "base_link", "frame_id of TwistStamped", read_only=True)
-        rate = declare(self, "check_rate", 50.0, "Hz of the Joy-timeout check", 1.0, 1000.0, read_only=True)
+        values = declare_table(self, PARAMETERS, read_only=NODE_ONLY)
+        self.stamped, self.frame, rate = (values.pop(name) for name in NODE_ONLY)
         self.logic = TeleopLogic(TeleopConfig.from_dict(values))
         self.add_on_set_parameters_callback(self._on_params)
         self.pub_twist = self.create_publisher(TwistStamped if self.stamped else Twist, "cmd_vel", 10)
@@ -185,11 +170,8 @@ class Teleop(Node):
         fut.add_done_callback(done)
 
 
-def main(argv: list[str] | None = None) -> int:
-    _, full = node_arguments("teleop", __doc__, argv)
-    return run_node(Teleop, full)
+main = node_main("teleop", __doc__, Teleop, parameters=PARAMETERS)
 
 
 if __name__ == "__main__":
-    import sys
     sys.exit(main())

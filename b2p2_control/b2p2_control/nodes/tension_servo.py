@@ -19,7 +19,6 @@ b2p2_control/doc/tension_servo.md.
 
 from __future__ import annotations
 
-import argparse
 import gc
 import math
 import re
@@ -38,8 +37,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
 from b2p2_control.control_clock import ControlClock, create_periodic
-from b2p2_control.node_runtime import node_arguments, run_node
-from b2p2_control.parameters import ParameterTable, declare_table, format_table
+from b2p2_control.node_runtime import node_main
+from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_control.precise_loop import LoopStats, PreciseLoop, try_realtime
 from b2p2_core import servo as S
@@ -49,53 +48,11 @@ from b2p2_msgs.msg import ActuatorCommand, FrontPartCommand, MotorCommand, Tensi
 EPILOG = ("Example: tension_servo --ros-args -p rate_hz:=100.0 -p initial_mode:=relaxed "
           "--params-file b2p2_control/config/tension_servo.yaml")
 
-PARAMETERS: ParameterTable = {
-    "rate_hz": (100.0, "control-loop and actuators/command rate, Hz", (1.0, 1000.0)),
-    "state_rate": (20.0, "front_part/state rate, Hz (at most rate_hz); a tick whose mode, holding, active "
-                   "limits or violation count changed is published at once", (0.1, 1000.0)),
-    "theta_rate_max": (1.0, "front-part rate limit, rad/s (also the motor's velocity_limit)", (0.01, 5.0)),
-    "elongation_rate_max": (0.05, "lead-screw rate limit, m/s", (0.001, 0.5)),
-    "perimeter_margin": (0.0005, "margin kept inside [L_min, L_max], m (noise + model error)", (0.0, 0.004)),
-    "feedback_latency": (0.03, "max age of joint feedback + command transport, s (reachable box)", (0.0, 0.5)),
-    "joint_timeout": (0.2, "joint_states older than this: all motors hold, s", (0.01, 10.0)),
-    "command_timeout": (0.5, "front_part/command silent this long: front motors hold, s (0 = never)", (0.0, 600.0)),
-    "cmd_vel_timeout": (0.5, "cmd_vel silent this long: tracks hold, s (0 = never)", (0.0, 600.0)),
-    "tensioned_theta_margin": (0.01, "tensioned |θ| kept this far inside the f(θ) ≤ l_max limit, rad", (0.0, 0.5)),
-    "max_track_speed": (1.5, "belt speed saturation, m/s (curvature kept)", (0.01, 5.0)),
-    "max_track_acceleration": (3.0, "belt acceleration limit, m/s² (0 = none)", (0.0, 100.0)),
-    "initial_mode": ("tensioned", "mode at start: tensioned | relaxed", None),
-    "loop": ("thread", "loop implementation: thread (absolute deadlines) | timer (rclpy timer)", None),
-    "realtime_priority": (20, "SCHED_FIFO priority of the loop thread, 0 = do not ask (falls back if refused)",
-                          (0, 99)),
-    "executor_priority": (10, "SCHED_FIFO priority of the executor (subscriptions) thread, 0 = do not ask; keeps "
-                          "the GIL holder from being preempted by other processes", (0, 99)),
-    "diagnostics_period": (1.0, "period of /diagnostics, s", (0.05, 60.0)),
-    "robot_description": ("", "robot YAML path ('' = b2p2_description/config/b2p2.yaml)", None),
-}
+
+PARAMETERS: ParameterTable = load_table("b2p2_control", "tension_servo")
 #: s: a joint_states stamp further than this from the node's clock is on another clock
 FOREIGN_STAMP_AGE = 60.0
 RUNTIME_FIXED = {"loop", "realtime_priority", "executor_priority", "robot_description"}
-
-
-def _parser() -> argparse.ArgumentParser:
-    """The node's own options (--list-parameters)."""
-    p = argparse.ArgumentParser(prog="tension_servo", description=__doc__.split("\n\n")[0], epilog=EPILOG,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--list-parameters", action="store_true", help="print the parameters and exit")
-    return p
-
-
-def main(argv: list[str] | None = None) -> int:
-    args, full = node_arguments("tension_servo", __doc__, argv, _parser())
-    if args.list_parameters:
-        print(format_table(PARAMETERS))
-        return 0
-
-    # One executor thread (this one) for the subscriptions; the control loop has its own
-    # thread. (Measured here: a MultiThreadedExecutor's Python thread pool contends for the
-    # GIL and made the 100 Hz loop miss deadlines by 10-160 ms under load.) On SIGINT /
-    # SIGTERM the loop stops and a last command holds all four motors (close()).
-    return run_node(TensionServoNode, full, on_started=_on_started)
 
 
 def _on_started(node: TensionServoNode) -> None:
@@ -408,10 +365,7 @@ class TensionServoNode(Node):
         else:
             tens.level, tens.message = DiagnosticStatus.OK, "running"
         values: dict[str, Any] = {
-            "ticks": c.ticks, "rejected_commands": c.rejected_commands, "rejected_feedback": c.rejected_feedback,
-            "out_of_order_feedback": c.out_of_order_feedback, "rejected_twists": c.rejected_twists,
-            "unknown_joint_messages": self.unknown_joint_messages,
-            "violations": c.violations, "recoveries": c.recoveries, "holds": c.holds,
+            **c, "unknown_joint_messages": self.unknown_joint_messages,
             "callback_errors": self.callback_errors, "foreign_joint_stamps": self.foreign_stamps,
             "last_command_source": self.servo.last_command_source}
         if st is not None:
@@ -466,6 +420,13 @@ class TensionServoNode(Node):
                                    + ("" if acked else f" (not acknowledged within {ack_timeout:.1f} s)"))
         except Exception as exc:  # noqa: BLE001 - shutting down: report, do not mask the exit
             self.get_logger().error(f"final actuators/command not sent: {exc.__class__.__name__}: {exc}")
+
+
+# One executor thread (this one) for the subscriptions; the control loop has its own
+# thread. (Measured here: a MultiThreadedExecutor's Python thread pool contends for the
+# GIL and made the 100 Hz loop miss deadlines by 10-160 ms under load.) On SIGINT /
+# SIGTERM the loop stops and a last command holds all four motors (close()).
+main = node_main("tension_servo", __doc__, TensionServoNode, parameters=PARAMETERS, epilog=EPILOG, on_started=_on_started)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,6 @@ Pavings are computed on first use (or at start-up: precompute) and cached on dis
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 
@@ -27,8 +26,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from b2p2_control.node_runtime import node_arguments, run_node
-from b2p2_control.parameters import ParameterTable, declare_table, format_table
+from b2p2_control.node_runtime import node_main
+from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_core.planning.planner import PlanError, trajectory_times
 from b2p2_core.rostime import split_seconds
 from b2p2_msgs.srv import PlanPath
@@ -37,45 +36,8 @@ from b2p2_planning.service import PavingInProgress, PlannerPool, RequestError, T
 EPILOG = ("Example: planner --ros-args -p precompute:=b2p2 -p cache_dir:=/tmp/b2p2_cache\n"
           "         planner --ros-args --params-file b2p2_planning/config/planner.yaml")
 
-PARAMETERS: ParameterTable = {
-    "robots_file": ("", "named configurations YAML ('' = share/b2p2_planning/config/robots.yaml)", None),
-    "cache_dir": ("", "paving cache directory ('' = $B2P2_CACHE_DIR/planning or ~/.cache/b2p2/planning)", None),
-    "precompute": ("", "comma-separated named configurations to pave at start-up", None),
-    "default_epsilon": (1.0 / 64, "precision of inline configurations when the request says 0 (relative width)",
-                        (1.0 / 4096, 0.5)),
-    "min_epsilon": (1.0 / 512, "finest precision a request may ask for (bounds the paving time)", (1.0 / 4096, 0.5)),
-    "max_planners": (8, "pavings kept in memory (LRU)", (1, 64)),
-    "cluster_size": (16, "mean boxes per cell of the hierarchical A*'s cluster grid", (2, 4096)),
-    "max_stages": (3, "largest robot.stages of an inline configuration (envelopes grow factorially: 74 for 3 "
-                   "stages, 16 036 for 6); beyond: MALFORMED_REQUEST 'too large'", (1, 5)),
-    "max_paving_boxes": (20_000_000, "boxes one paving may evaluate in total (work and memory bound); beyond: "
-                         "MALFORMED_REQUEST 'too large'", (1000, 200_000_000)),
-    "max_paving_seconds": (60.0, "wall time one paving may take (it blocks the service meanwhile), s; beyond: "
-                           "MALFORMED_REQUEST 'too large'", (0.1, 3600.0)),
-    "max_paving_memory_mb": (4096.0, "memory one paving may use, MiB (lowers max_paving_boxes by the estimated "
-                             "bytes per box)", (16.0, 262144.0)),
-    "diagnostics_period": (1.0, "period of /diagnostics, s", (0.1, 60.0)),
-    "paving_wait": (1.0, "s a request waits for the paving of its configuration (done in a worker process); "
-                         "beyond: PAVING_IN_PROGRESS, retry. Requests of paved configurations are answered "
-                         "meanwhile", (0.0, 60.0)),
-    "paving_method": ("sivia", "'sivia' (union SIVIA, Algorithm 2) or 'contractors' (per-envelope Algorithm 3 "
-                      "with forward-backward contractors, merged; slower); anything else: error, sivia", None),
-}
 
-
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="planner", description=__doc__.split("\n\n")[0], epilog=EPILOG,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--list-parameters", action="store_true", help="print the parameters and exit")
-    return p
-
-
-def main(argv: list[str] | None = None) -> int:
-    args, full = node_arguments("planner", __doc__, argv, _parser())
-    if args.list_parameters:
-        print(format_table(PARAMETERS))
-        return 0
-    return run_node(PlannerNode, full)
+PARAMETERS: ParameterTable = load_table("b2p2_planning", "planner")
 
 
 class PlannerNode(Node):
@@ -187,6 +149,9 @@ class PlannerNode(Node):
         resp.message = res.message
         self.counters["ok"] += 1
         return resp
+
+
+main = node_main("planner", __doc__, PlannerNode, parameters=PARAMETERS, epilog=EPILOG)
 
 
 if __name__ == "__main__":

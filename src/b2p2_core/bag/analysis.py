@@ -204,6 +204,8 @@ def collect(reader: BagReader, cfg: AnalysisConfig | None = None) -> Series:
         src = str(c.source) or "?"
         s.commands[src] = s.commands.get(src, 0) + 1
 
+    by_suffix = {"sim/ground_truth": on_gt, "stair_climber/state": on_climber, "front_part/state": on_tension,
+                 "sim/tension_events": on_tevent, "sensor_board/status": on_board, "front_part/command": on_command}
     for name, info in reader.topics.items():
         s.topic_times[name] = []
         s.topic_types[name] = info.type
@@ -211,18 +213,10 @@ def collect(reader: BagReader, cfg: AnalysisConfig | None = None) -> Series:
             handlers[name] = on_imu
         elif name == js_topic and info.type == "sensor_msgs/msg/JointState":
             handlers[name] = on_js
-        elif _suffix(name, "sim/ground_truth"):
-            handlers[name] = generic(name, on_gt)
-        elif _suffix(name, "stair_climber/state"):
-            handlers[name] = generic(name, on_climber)
-        elif _suffix(name, "front_part/state"):
-            handlers[name] = generic(name, on_tension)
-        elif _suffix(name, "sim/tension_events"):
-            handlers[name] = generic(name, on_tevent)
-        elif _suffix(name, "sensor_board/status"):
-            handlers[name] = generic(name, on_board)
-        elif _suffix(name, "front_part/command"):
-            handlers[name] = generic(name, on_command)
+        else:
+            on = next((f for suffix, f in by_suffix.items() if _suffix(name, suffix)), None)
+            if on is not None:
+                handlers[name] = generic(name, on)
     times = s.topic_times
     for m in reader.messages():
         times[m.topic].append(m.log_time)

@@ -23,6 +23,15 @@ def _plt() -> Any:
     return plt
 
 
+def _save(plt: Any, fig: Any, path: str | Path) -> Path:
+    """Lay out, write (100 dpi) and close the figure; its path."""
+    fig.tight_layout()
+    p = Path(path)
+    fig.savefig(p, dpi=100)
+    plt.close(fig)
+    return p
+
+
 def _phases(ax: Any, report: dict[str, Any]) -> None:
     for ph in report.get("phases", []):
         key = ph["name"][:2]
@@ -50,11 +59,7 @@ def plot_inclination(report: dict[str, Any], path: str | Path, title: str = "") 
     ax2.set_ylabel("β̇ (deg/s)")
     ax2.set_xlabel("time (s)")
     ax2.grid(alpha=0.3)
-    fig.tight_layout()
-    p = Path(path)
-    fig.savefig(p, dpi=100)
-    plt.close(fig)
-    return p
+    return _save(plt, fig, path)
 
 
 def plot_cog_zmp(report: dict[str, Any], path: str | Path, title: str = "") -> Path | None:
@@ -84,11 +89,7 @@ def plot_cog_zmp(report: dict[str, Any], path: str | Path, title: str = "") -> P
     ax.set_ylabel("x (m)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    p = Path(path)
-    fig.savefig(p, dpi=100)
-    plt.close(fig)
-    return p
+    return _save(plt, fig, path)
 
 
 def write_plots(report: dict[str, Any], out_dir: str | Path) -> list[Path]:

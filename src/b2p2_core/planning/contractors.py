@@ -304,22 +304,17 @@ def box_difference(olo: Arr, ohi: Arr, ilo: Arr, ihi: Arr) -> tuple[Arr, Arr, ND
     out_lo, out_hi, rows = [], [], []
     idx = np.arange(olo.shape[0])
     for j in range(olo.shape[1]):
-        m = rem_lo[:, j] < ilo[:, j]
-        if m.any():
+        for below in (True, False):  # the slab of what remains below [i] along j, then the one above
+            m = rem_lo[:, j] < ilo[:, j] if below else ihi[:, j] < rem_hi[:, j]
+            if not m.any():
+                continue
+            cut = ilo[m, j] if below else ihi[m, j]
             blo, bhi = rem_lo[m].copy(), rem_hi[m].copy()
-            bhi[:, j] = ilo[m, j]
+            (bhi if below else blo)[:, j] = cut
             out_lo.append(blo)
             out_hi.append(bhi)
             rows.append(idx[m])
-            rem_lo[m, j] = ilo[m, j]
-        m = ihi[:, j] < rem_hi[:, j]
-        if m.any():
-            blo, bhi = rem_lo[m].copy(), rem_hi[m].copy()
-            blo[:, j] = ihi[m, j]
-            out_lo.append(blo)
-            out_hi.append(bhi)
-            rows.append(idx[m])
-            rem_hi[m, j] = ihi[m, j]
+            (rem_lo if below else rem_hi)[m, j] = cut
     d = olo.shape[1]
     if not out_lo:
         return np.empty((0, d)), np.empty((0, d)), np.empty(0, dtype=np.intp)

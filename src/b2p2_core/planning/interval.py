@@ -22,6 +22,8 @@ point and need no widening.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -159,23 +161,22 @@ def _contains_critical(lo: Arr, hi: Arr, offset: float) -> NDArray[np.bool_]:
     return offset + _TWO_PI * k <= hi + _SLACK * (1.0 + np.abs(hi))
 
 
-def sin(a: IBatch) -> IBatch:
+def _periodic(f: Callable[[Arr], Arr], a: IBatch, at_max: float, at_min: float) -> IBatch:
+    """Hull of sin or cos (``f``) over [a]: the end values widened by the rounding bound, and
+    1 / -1 where [a] holds a point at_max / at_min + 2 k pi (or a whole period)."""
     lo, hi = a
-    s1, s2 = np.sin(lo), np.sin(hi)
-    rlo = np.minimum(s1, s2) - TRIG_ABS_ERR
-    rhi = np.maximum(s1, s2) + TRIG_ABS_ERR
+    f1, f2 = f(lo), f(hi)
+    rlo = np.minimum(f1, f2) - TRIG_ABS_ERR
+    rhi = np.maximum(f1, f2) + TRIG_ABS_ERR
     wide = (hi - lo) >= _TWO_PI
-    rhi = np.where(wide | _contains_critical(lo, hi, _HALF_PI), 1.0, rhi)
-    rlo = np.where(wide | _contains_critical(lo, hi, -_HALF_PI), -1.0, rlo)
+    rhi = np.where(wide | _contains_critical(lo, hi, at_max), 1.0, rhi)
+    rlo = np.where(wide | _contains_critical(lo, hi, at_min), -1.0, rlo)
     return np.maximum(rlo, -1.0), np.minimum(rhi, 1.0)
+
+
+def sin(a: IBatch) -> IBatch:
+    return _periodic(np.sin, a, _HALF_PI, -_HALF_PI)
 
 
 def cos(a: IBatch) -> IBatch:
-    lo, hi = a
-    c1, c2 = np.cos(lo), np.cos(hi)
-    rlo = np.minimum(c1, c2) - TRIG_ABS_ERR
-    rhi = np.maximum(c1, c2) + TRIG_ABS_ERR
-    wide = (hi - lo) >= _TWO_PI
-    rhi = np.where(wide | _contains_critical(lo, hi, 0.0), 1.0, rhi)
-    rlo = np.where(wide | _contains_critical(lo, hi, np.pi), -1.0, rlo)
-    return np.maximum(rlo, -1.0), np.minimum(rhi, 1.0)
+    return _periodic(np.cos, a, 0.0, np.pi)

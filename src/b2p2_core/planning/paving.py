@@ -92,6 +92,17 @@ def grid_indices(lo: NDArray[np.float64], cuts: NDArray[np.int16], root_lo, root
     return np.rint((lo - root_lo) * scale).astype(np.int64)
 
 
+def _cross_key(ix: NDArray[np.int64], levels: NDArray[np.int64], coarse: NDArray[np.int64], k: int,
+               bits: int) -> NDArray[np.int64]:
+    """Each box's indices on every axis but ``k``, brought to the ``coarse`` levels and packed
+    into one integer (``bits`` per axis): boxes that can share a face across axis k have equal keys."""
+    key = np.zeros(ix.shape[0], dtype=np.int64)
+    for j in range(ix.shape[1]):
+        if j != k:
+            key = (key << bits) | (ix[:, j] >> (levels[j] - coarse[j]))
+    return key
+
+
 def face_adjacency(lo: NDArray[np.float64], cuts: NDArray[np.int16], root_lo, root_hi,
                    periodic: NDArray[np.bool_]) -> NDArray[np.int64]:
     """All face-adjacent pairs (i < j) of a set of dyadic boxes (see the module docstring)."""
@@ -115,10 +126,7 @@ def face_adjacency(lo: NDArray[np.float64], cuts: NDArray[np.int16], root_lo, ro
                 m = max(cp[k], cq[k])
                 pk = (p, k, tuple(int(g[j]) for j in range(d) if j != k), m)
                 if pk not in sorted_p:
-                    kp = np.zeros(ip.shape[0], dtype=np.int64)
-                    for j in range(d):
-                        if j != k:
-                            kp = (kp << max_bits) | (ip[:, j] >> (cp[j] - g[j]))
+                    kp = _cross_key(ip, cp, g, k, max_bits)
                     fp = (ip[:, k] + 1) << (m - cp[k])
                     if periodic[k]:
                         fp = fp % (1 << m)
@@ -130,11 +138,7 @@ def face_adjacency(lo: NDArray[np.float64], cuts: NDArray[np.int16], root_lo, ro
                 op, spk, valid_s = sorted_p[pk]
                 ck = (q, k, tuple(int(g[j]) for j in range(d) if j != k), m)
                 if ck not in sorted_q:
-                    kq = np.zeros(iq.shape[0], dtype=np.int64)
-                    for j in range(d):
-                        if j != k:
-                            kq = (kq << max_bits) | (iq[:, j] >> (cq[j] - g[j]))
-                    kq = (kq << (max_bits + 1)) | (iq[:, k] << (m - cq[k]))
+                    kq = (_cross_key(iq, cq, g, k, max_bits) << (max_bits + 1)) | (iq[:, k] << (m - cq[k]))
                     order = np.argsort(kq)
                     sorted_q[ck] = (order, kq[order])
                 order, sq = sorted_q[ck]

@@ -48,27 +48,17 @@ REPLY_TIMEOUT_S = 0.02        # nominal board reply time budget
 MODE_DISABLED, MODE_VELOCITY, MODE_POSITION, MODE_HOLD = 0, 1, 2, 3
 
 FAULT_NONE = 0
-FAULT_OVERCURRENT = 1
-FAULT_OVERTEMPERATURE = 2
-FAULT_UNDERVOLTAGE = 4
-FAULT_ENCODER = 8
-FAULT_LIMIT_SWITCH = 16
-FAULT_COMMUNICATION = 32
-FAULT_DERAILED = 64
-FAULT_NAMES = {FAULT_OVERCURRENT: "overcurrent", FAULT_OVERTEMPERATURE: "overtemperature",
-               FAULT_UNDERVOLTAGE: "undervoltage", FAULT_ENCODER: "encoder", FAULT_LIMIT_SWITCH: "limit_switch",
-               FAULT_COMMUNICATION: "communication", FAULT_DERAILED: "derailed"}
+# The fault bits (a board's fault word ORs those latched) with their names in status replies.
+FAULT_NAMES = {1: "overcurrent", 2: "overtemperature", 4: "undervoltage", 8: "encoder", 16: "limit_switch",
+               32: "communication", 64: "derailed"}
+(FAULT_OVERCURRENT, FAULT_OVERTEMPERATURE, FAULT_UNDERVOLTAGE, FAULT_ENCODER, FAULT_LIMIT_SWITCH,
+ FAULT_COMMUNICATION, FAULT_DERAILED) = FAULT_NAMES
 
-ERR_UNKNOWN_COMMAND = 1
-ERR_BAD_ARGUMENT = 2
-ERR_OUT_OF_RANGE = 3
-ERR_NOT_ENABLED = 4
-ERR_FAULT = 5
-ERR_CHECKSUM = 6
-ERR_LINE_TOO_LONG = 7
-ERROR_NAMES = {ERR_UNKNOWN_COMMAND: "unknown command", ERR_BAD_ARGUMENT: "bad argument",
-               ERR_OUT_OF_RANGE: "out of range", ERR_NOT_ENABLED: "not enabled", ERR_FAULT: "fault latched",
-               ERR_CHECKSUM: "checksum error", ERR_LINE_TOO_LONG: "line too long"}
+# The error codes of an ERR reply with their texts.
+ERROR_NAMES = {1: "unknown command", 2: "bad argument", 3: "out of range", 4: "not enabled", 5: "fault latched",
+               6: "checksum error", 7: "line too long"}
+(ERR_UNKNOWN_COMMAND, ERR_BAD_ARGUMENT, ERR_OUT_OF_RANGE, ERR_NOT_ENABLED, ERR_FAULT, ERR_CHECKSUM,
+ ERR_LINE_TOO_LONG) = ERROR_NAMES
 
 INT32_MAX = 2**31 - 1
 

@@ -8,38 +8,9 @@
 Angles in rad, lengths in m, times in s from one monotonic clock.
 """
 
-from .config import (
-    COMMAND_POSITION,
-    COMMAND_RATE,
-    LIMIT_ELONGATION_LOWER,
-    LIMIT_ELONGATION_RATE,
-    LIMIT_ELONGATION_UPPER,
-    LIMIT_NONE,
-    LIMIT_THETA_LOWER,
-    LIMIT_THETA_RATE,
-    LIMIT_THETA_UPPER,
-    LIMIT_TRACK_MAX,
-    LIMIT_TRACK_MIN,
-    MODE_KEEP,
-    MODE_RELAXED,
-    MODE_TENSIONED,
-    MOTOR_DISABLED,
-    MOTOR_HOLD,
-    MOTOR_POSITION,
-    MOTOR_VELOCITY,
-    TARGET_INSET,
-    FrontPartInput,
-    MotorOutput,
-    ServoConfig,
-    ServoState,
-)
+from . import config
+from .config import *  # noqa: F403  (the constants and dataclasses, listed in config.__all__)
 from .law import TensionServo
 from .motor_model import MotorModel
 
-__all__ = [
-    "COMMAND_POSITION", "COMMAND_RATE", "MODE_KEEP", "MODE_RELAXED", "MODE_TENSIONED",
-    "LIMIT_NONE", "LIMIT_THETA_LOWER", "LIMIT_THETA_UPPER", "LIMIT_THETA_RATE", "LIMIT_ELONGATION_LOWER",
-    "LIMIT_ELONGATION_UPPER", "LIMIT_ELONGATION_RATE", "LIMIT_TRACK_MIN", "LIMIT_TRACK_MAX",
-    "MOTOR_DISABLED", "MOTOR_VELOCITY", "MOTOR_POSITION", "MOTOR_HOLD", "TARGET_INSET",
-    "FrontPartInput", "MotorOutput", "ServoConfig", "ServoState", "TensionServo", "MotorModel",
-]
+__all__ = [*config.__all__, "TensionServo", "MotorModel"]

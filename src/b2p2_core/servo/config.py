@@ -11,6 +11,14 @@ from dataclasses import dataclass
 from ..drive import TrackSpeeds
 from ..robot import Robot
 
+__all__ = [
+    "COMMAND_POSITION", "COMMAND_RATE", "MODE_KEEP", "MODE_RELAXED", "MODE_TENSIONED",
+    "LIMIT_NONE", "LIMIT_THETA_LOWER", "LIMIT_THETA_UPPER", "LIMIT_THETA_RATE", "LIMIT_ELONGATION_LOWER",
+    "LIMIT_ELONGATION_UPPER", "LIMIT_ELONGATION_RATE", "LIMIT_TRACK_MIN", "LIMIT_TRACK_MAX",
+    "MOTOR_DISABLED", "MOTOR_VELOCITY", "MOTOR_POSITION", "MOTOR_HOLD", "TARGET_INSET",
+    "FrontPartInput", "MotorOutput", "ServoConfig", "ServoState",
+]
+
 MODE_KEEP = 0
 MODE_TENSIONED = 1
 MODE_RELAXED = 2
@@ -42,20 +50,20 @@ MOTOR_HOLD = 3
 class ServoConfig:
     """Tuning of the servo. Rates in rad/s and m/s, times in s, lengths in m."""
 
-    rate_hz: float = 100.0
-    theta_rate_max: float = 1.0
-    elongation_rate_max: float = 0.05
-    perimeter_margin: float = 0.0005
-    feedback_latency: float = 0.03
-    joint_timeout: float = 0.2
-    command_timeout: float = 0.5
-    cmd_vel_timeout: float = 0.5
-    tensioned_theta_margin: float = 0.01
-    sync_tolerance: float = 1e-4
-    max_track_speed: float = 1.5
-    max_track_acceleration: float = 3.0
-    initial_mode: int = MODE_TENSIONED
-    bisection_steps: int = 14
+    rate_hz: float = 100.0                 # Hz: the law's period is 1 / rate_hz
+    theta_rate_max: float = 1.0            # rad/s: front-part rate limit
+    elongation_rate_max: float = 0.05      # m/s: lead-screw rate limit
+    perimeter_margin: float = 0.0005       # m kept inside [L_min, L_max] (noise + model error)
+    feedback_latency: float = 0.03         # s: joint feedback age + command transport (reachable box)
+    joint_timeout: float = 0.2             # s: older joint feedback holds all motors
+    command_timeout: float = 0.5           # s of front-part command silence before the front holds (0 = never)
+    cmd_vel_timeout: float = 0.5           # s of cmd_vel silence before the tracks hold (0 = never)
+    tensioned_theta_margin: float = 0.01   # rad: tensioned |θ| kept this far inside f(θ) <= l_max
+    sync_tolerance: float = 1e-4           # m: tensioned l further than this from f(θ) is re-tensioned
+    max_track_speed: float = 1.5           # m/s: belt speed saturation (curvature kept)
+    max_track_acceleration: float = 3.0    # m/s²: belt acceleration limit (0 = none)
+    initial_mode: int = MODE_TENSIONED     # MODE_TENSIONED or MODE_RELAXED
+    bisection_steps: int = 14              # bisections finding the largest admissible share of a θ step
 
     @property
     def period(self) -> float:

@@ -45,7 +45,6 @@ simulated), the same for step(), the inputs and ``measured_at``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from .. import tension
 from ..drive import TrackSpeeds, limit_acceleration, twist_to_tracks
@@ -76,17 +75,9 @@ from .config import (
 )
 from .guarantee import Guarantee, Reach
 
-
-@dataclass
-class _Counters:
-    ticks: int = 0
-    rejected_commands: int = 0
-    rejected_feedback: int = 0
-    rejected_twists: int = 0
-    violations: int = 0
-    recoveries: int = 0
-    holds: int = 0
-    out_of_order_feedback: int = 0
+#: What the servo counts (its diagnostics), each from 0 at construction.
+COUNTERS = ("ticks", "rejected_commands", "rejected_feedback", "out_of_order_feedback", "rejected_twists",
+            "violations", "recoveries", "holds")
 
 
 class TensionServo(Guarantee):
@@ -95,7 +86,7 @@ class TensionServo(Guarantee):
     def __init__(self, robot: Robot, config: ServoConfig | None = None) -> None:
         self.robot = robot
         self.config = (config or ServoConfig(max_track_speed=robot.max_track_speed)).validated(robot)
-        self.counters = _Counters()
+        self.counters: dict[str, int] = dict.fromkeys(COUNTERS, 0)
         self.mode = self.config.initial_mode
         self.command_type = COMMAND_POSITION
         self.theta_cmd = math.nan   # C_θ (NaN until the first command / the first feedback)
@@ -135,7 +126,7 @@ class TensionServo(Guarantee):
         if ok and cmd.command_type == COMMAND_RATE:
             ok = math.isfinite(cmd.theta_rate) and math.isfinite(cmd.elongation_rate)
         if not ok:
-            self.counters.rejected_commands += 1
+            self.counters["rejected_commands"] += 1
             return False
         if cmd.mode != MODE_KEEP and cmd.mode != self.mode:
             self.mode = cmd.mode
@@ -158,7 +149,7 @@ class TensionServo(Guarantee):
     def velocity(self, linear_x: float, angular_z: float, now: float) -> bool:
         """Accept a body twist (m/s, rad/s); False (and a counter) if not finite."""
         if not (math.isfinite(linear_x) and math.isfinite(angular_z)):
-            self.counters.rejected_twists += 1
+            self.counters["rejected_twists"] += 1
             return False
         self.twist = (linear_x, angular_z)
         self.t_twist = now
@@ -174,11 +165,11 @@ class TensionServo(Guarantee):
         finite, or if it was taken before the sample already held (out of order).
         """
         if not (math.isfinite(theta) and math.isfinite(elongation)):
-            self.counters.rejected_feedback += 1
+            self.counters["rejected_feedback"] += 1
             return False
         taken = min(now, measured_at) if math.isfinite(measured_at) else now
         if taken < self.t_feedback:
-            self.counters.out_of_order_feedback += 1
+            self.counters["out_of_order_feedback"] += 1
             return False
         self.meas_theta, self.meas_l = theta, elongation
         self.t_feedback = taken
@@ -191,37 +182,37 @@ class TensionServo(Guarantee):
     # ------------------------------------------------------------------ the law
     def _goals(self, dt: float) -> tuple[float, int]:
         """Saturated θ goal and its limit bits."""
-        bits = 0
-        if self.command_type == COMMAND_RATE:
-            goal = self.sp_theta + self.theta_rate_cmd * dt
-        else:
-            goal = self.theta_cmd if math.isfinite(self.theta_cmd) else self.sp_theta
         lo, hi = self.theta_lim
         if self.mode == MODE_TENSIONED:
             b = self.tensioned_theta_bound()
             lo, hi = max(lo, -b), min(hi, b)
-        if goal < lo:
-            goal, bits = lo, LIMIT_THETA_LOWER
-        elif goal > hi:
-            goal, bits = hi, LIMIT_THETA_UPPER
+        goal, bits = self._saturated(self.sp_theta, self.theta_rate_cmd, self.theta_cmd, dt, (lo, hi),
+                                     (LIMIT_THETA_LOWER, LIMIT_THETA_UPPER))
         if self.command_type == COMMAND_RATE:
             self.theta_cmd = goal
         return goal, bits
 
     def _elongation_goal(self, dt: float) -> tuple[float, int]:
-        bits = 0
-        if self.command_type == COMMAND_RATE:
-            goal = self.sp_l + self.l_rate_cmd * dt
-        else:
-            goal = self.l_cmd if math.isfinite(self.l_cmd) else self.sp_l
-        lo, hi = self.l_lim
-        if goal < lo:
-            goal, bits = lo, LIMIT_ELONGATION_LOWER
-        elif goal > hi:
-            goal, bits = hi, LIMIT_ELONGATION_UPPER
+        """Saturated l goal and its limit bits."""
+        goal, bits = self._saturated(self.sp_l, self.l_rate_cmd, self.l_cmd, dt, self.l_lim,
+                                     (LIMIT_ELONGATION_LOWER, LIMIT_ELONGATION_UPPER))
         if self.command_type == COMMAND_RATE:
             self.l_cmd = goal
         return goal, bits
+
+    def _saturated(self, setpoint: float, rate_cmd: float, cmd: float, dt: float, limits: tuple[float, float],
+                   limit_bits: tuple[int, int]) -> tuple[float, int]:
+        """One joint's goal (the rate integrated from the set-point, or the position command) within limits."""
+        if self.command_type == COMMAND_RATE:
+            goal = setpoint + rate_cmd * dt
+        else:
+            goal = cmd if math.isfinite(cmd) else setpoint
+        lo, hi = limits
+        if goal < lo:
+            return lo, limit_bits[0]
+        if goal > hi:
+            return hi, limit_bits[1]
+        return goal, 0
 
     def _restart_from_measurement(self, now: float) -> None:
         """Bumpless restart after a hold: the set-points start at the (projected) measurement.
@@ -247,7 +238,7 @@ class TensionServo(Guarantee):
             # Outside the feasible set already (disturbance, start-up posture, model error):
             # forget the history, hold θ where it is measured and bring l back into the band,
             # aiming half a margin deeper so that normal operation resumes afterwards.
-            self.counters.recoveries += 1
+            self.counters["recoveries"] += 1
             self._reach.items.clear()
             lo_p, hi_p = self.perimeter_limits()
             half = 0.5 * cfg.perimeter_margin
@@ -342,13 +333,13 @@ class TensionServo(Guarantee):
         """Compute this tick's motor commands and state; ``now`` in s (monotonic)."""
         cfg = self.config
         c = self.counters
-        c.ticks += 1
+        c["ticks"] += 1
         reasons: list[str] = []
         feedback_ok = now - self.t_feedback <= cfg.joint_timeout
         if math.isfinite(self.meas_theta):
             p_meas = tension.perimeter_scalar(self.robot, self.meas_theta, self.meas_l)
             if feedback_ok and not (self.robot.track_min_length <= p_meas <= self.robot.track_max_length):
-                c.violations += 1
+                c["violations"] += 1
         else:
             p_meas = math.nan
         commands_ok = cfg.command_timeout <= 0.0 or now - self.t_command <= cfg.command_timeout
@@ -380,7 +371,7 @@ class TensionServo(Guarantee):
             bits, retension, frac = self._move(now)
         else:
             if not self._front_held:
-                c.holds += 1
+                c["holds"] += 1
             self._front_held = True
             self._reach.push(now, math.nan, math.nan)
             if math.isfinite(self.meas_theta):
@@ -437,7 +428,7 @@ class TensionServo(Guarantee):
             active_limits=bits,
             holding=holding,
             hold_reason="; ".join(reasons) if holding else "",
-            violations=c.violations,
+            violations=c["violations"],
             motors=motors,
             tracks=self.tracks,
             retensioning=retension,

@@ -26,6 +26,7 @@ apart), from ``WALL_BEHIND`` m behind the stair's x to the end of its top landin
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,12 +44,6 @@ WALL_ABOVE = 1.0       # m of wall above a stair's top
 
 
 @dataclass(frozen=True)
-class Box:
-    center: tuple[float, float, float]
-    size: tuple[float, float, float]
-
-
-@dataclass(frozen=True)
 class HalfCylinder:
     """Axis along y at height 0, x position of the axis (m), radius (m), length (m)."""
 
@@ -58,7 +53,18 @@ class HalfCylinder:
 
 
 @dataclass(frozen=True)
+class Box:
+    """An axis-aligned box in the world frame: centre and size (m)."""
+
+    center: tuple[float, float, float]
+    size: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class World:
+    """What the simulator builds: the obstacles, the stairs among them, the robot's start pose
+    (x, y in m, yaw in rad) and the ground's friction coefficient."""
+
     name: str
     boxes: tuple[Box, ...] = ()
     cylinders: tuple[HalfCylinder, ...] = ()
@@ -142,8 +148,11 @@ def world_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Wo
             stairs.append((x0, st))
             boxes += _stair_boxes(x0, st)
         elif kind == "bumper":
-            cyls.append(HalfCylinder(float(ob.get("x", 1.5)), float(ob.get("radius", DEFAULT_BUMPER_RADIUS)),
-                                     float(ob.get("length", 1.2))))
+            cyl = HalfCylinder(float(ob.get("x", 1.5)), float(ob.get("radius", DEFAULT_BUMPER_RADIUS)),
+                               float(ob.get("length", 1.2)))
+            if not (math.isfinite(cyl.x) and cyl.radius > 0 and cyl.length > 0):
+                raise ValueError(f"bumper needs a finite x and positive radius and length: {ob}")
+            cyls.append(cyl)
         elif kind == "box":
             c = tuple(float(v) for v in ob["center"])
             s = tuple(float(v) for v in ob["size"])
