@@ -3,6 +3,7 @@ spin-until-stopped main loop)."""
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import math
 import signal
@@ -11,7 +12,12 @@ import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
+import rclpy
 from rclpy.duration import Duration
+from rclpy.exceptions import InvalidHandle
+from rclpy.experimental import EventsExecutor
+from rclpy.guard_condition import GuardCondition
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
 from b2p2_core.bag import qos as qos_mod
@@ -95,9 +101,6 @@ def spin_until_stopped(node: Any, stop: SignalFlag, finish: Callable[[], None], 
     even if ``finish`` raises, shut down the executor, destroy the node and shut rclpy down.
     ``period`` (s) bounds how long a stop request waits.
     """
-    import rclpy
-    from rclpy.experimental import EventsExecutor
-
     executor = EventsExecutor()
     executor.add_node(node)
     try:
@@ -132,8 +135,6 @@ class TakeLoop:
 
     def __init__(self, context: Any, drain_max: int = 64, wait_s: float = 0.1, batch_period_s: float = 0.0,
                  on_batch: Callable[[], None] | None = None) -> None:
-        from rclpy.guard_condition import GuardCondition
-
         self._context = context
         self._drain_max = drain_max
         self._wait_ns = int(wait_s * 1e9)
@@ -183,11 +184,6 @@ class TakeLoop:
             self._on_batch()
 
     def _run(self) -> None:
-        import contextlib
-
-        from rclpy.exceptions import InvalidHandle
-        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-
         while not self._stop.is_set():
             with self._lock:
                 items = list(self._subs.items())

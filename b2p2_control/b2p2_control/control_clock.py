@@ -14,6 +14,9 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from rclpy.clock import JumpThreshold
+from rclpy.duration import Duration
+
 
 def uses_sim_time(node: Any) -> bool:
     """True when the node's ROS clock is driven by /clock."""
@@ -52,9 +55,6 @@ class Periodic:
         self.errors = 0
         self.simulated = uses_sim_time(node)
         if self.simulated:
-            from rclpy.clock import JumpThreshold
-            from rclpy.duration import Duration
-
             self._clock = node.get_clock()
             # every /clock update is a forward "jump" of at least 1 ns
             self._jump = self._clock.create_jump_callback(

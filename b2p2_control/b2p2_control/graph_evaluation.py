@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
+from ament_index_python.packages import get_package_share_directory
 
 from b2p2_core.sim.world import stair_world_mapping
 from b2p2_core.stairs import Stair
@@ -183,8 +184,6 @@ def evaluate_graph(bringup: Sequence[str], stairs: Sequence[Stair], out_dir: Pat
 
 def shipped_system() -> Path:
     """The installed system file (share/b2p2_control/config/system.yaml)."""
-    from ament_index_python.packages import get_package_share_directory
-
     return Path(get_package_share_directory("b2p2_control")) / "config" / "system.yaml"
 
 

@@ -7,19 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
+from b2p2_core.planning.envelopes import compile_model
 from b2p2_core.planning.graph import BoxGraph
 from b2p2_core.planning.model import VgstvConfig, convex_hull_order, wheel_positions
 from b2p2_core.planning.paving import Paving
 from b2p2_core.planning.planner import PlanResult
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+from b2p2_core.plotting import pyplot
 
 
 def _rectangles(lo: np.ndarray, hi: np.ndarray, i: int, j: int, **style):
@@ -120,12 +113,11 @@ def deformation_frames(path: Path, cfg: VgstvConfig, res: PlanResult, title: str
     """Frames of the robot along a planned path (like Fig. 4.23-4.24), see :func:`frame_positions`;
     each labelled with its number, the envelope of its posture (strict convex hull of the wheel
     centres) and its perimeter. Returns the envelope names of the frames."""
-    plt = _plt()
+    plt = pyplot()
     qs = frame_positions(res, frames)
     cols = min(len(qs), 4)
     rows = math.ceil(len(qs) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3 * cols, 2.6 * rows), squeeze=False)
-    from b2p2_core.planning.envelopes import compile_model
 
     model = compile_model(cfg.n_wheels)
     names = []

@@ -22,6 +22,7 @@ import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -141,8 +142,6 @@ class SimNode(Node):
 
     # ------------------------------------------------------------- callbacks
     def _on_params(self, params: list[Any]) -> Any:
-        from rcl_interfaces.msg import SetParametersResult
-
         for prm in params:
             if prm.name == "real_time_factor":
                 self.rtf = float(prm.value)

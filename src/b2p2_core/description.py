@@ -10,6 +10,7 @@ Each track is driven by its rear pulley (left/right_track_joint, continuous, rad
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 from xml.sax.saxutils import escape
@@ -159,8 +160,6 @@ def urdf(robot: Robot | None = None) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Print the URDF, or write it to a file."""
-    import argparse
-
     parser = argparse.ArgumentParser(description="Generate B2P2's URDF from the robot YAML.")
     parser.add_argument("output", nargs="?", help="file to write (default: standard output)")
     parser.add_argument("--robot", help="robot YAML (default: b2p2_description/config/b2p2.yaml)")

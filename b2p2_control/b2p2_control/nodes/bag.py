@@ -12,6 +12,13 @@ import json
 import sys
 from pathlib import Path
 
+from rclpy.utilities import remove_ros_args
+
+from b2p2_core.bag.analysis import AnalysisConfig, analyze, write_report
+from b2p2_core.bag.info import bag_info, format_info
+from b2p2_core.bag.plots import write_plots
+from b2p2_core.bag.repair import repair_bag
+
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="bag", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -36,21 +43,15 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        from rclpy.utilities import remove_ros_args
-
         raw = remove_ros_args(list(sys.argv if argv is None else ["bag", *argv]))[1:]
     except ImportError:
         raw = list(sys.argv[1:] if argv is None else argv)
     args = parse_args(raw)
     try:
         if args.command == "info":
-            from b2p2_core.bag.info import bag_info, format_info
-
             info = bag_info(args.bag)
             print(json.dumps(info, indent=2) if args.json else format_info(info))
         elif args.command == "repair":
-            from b2p2_core.bag.repair import repair_bag
-
             rep = repair_bag(args.bag, keep_original=not args.no_backup)
             for f in rep.files:
                 state = "complete" if f.was_complete else (
@@ -58,9 +59,6 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{f.path}: {state}")
             print(f"metadata.yaml rewritten: {rep.message_count} messages")
         elif args.command == "analyze":
-            from b2p2_core.bag.analysis import AnalysisConfig, analyze, write_report
-            from b2p2_core.bag.plots import write_plots
-
             cfg = AnalysisConfig(zmp=not args.no_zmp)
             for key in ("mt_rate_threshold", "mt_min_drop", "smooth_window"):
                 if getattr(args, key) is not None:

@@ -35,6 +35,9 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import NamedTuple
 
+from ament_index_python.packages import get_package_prefix, get_package_share_directory
+from rclpy.utilities import remove_ros_args
+
 from b2p2_control.dds_probe import nodes_in_domain
 from b2p2_core.bringup.dds import DISCOVERY_RANGES, DdsScope, DomainBusy, claim_domain, dds_scope, login_name
 from b2p2_core.bringup.supervisor import ProcessEnd, Supervisor, signal_name
@@ -55,14 +58,10 @@ EXIT_UNCLEAN_STOP = 4    # a process died from a signal or had to be killed
 
 
 def _share(pkg: str) -> Path:
-    from ament_index_python.packages import get_package_share_directory
-
     return Path(get_package_share_directory(pkg))
 
 
 def _executable(pkg: str, exe: str) -> Path:
-    from ament_index_python.packages import get_package_prefix
-
     path = Path(get_package_prefix(pkg)) / "lib" / pkg / exe
     if not (path.is_file() and os.access(path, os.X_OK)):
         raise FileNotFoundError(f"{pkg}/{exe}: no executable at {path}")
@@ -195,8 +194,6 @@ def _say_dds(scope: DdsScope) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from rclpy.utilities import remove_ros_args
-
     args_in = remove_ros_args(sys.argv if argv is None else ["bringup", *argv])[1:]
     parser = _parser()
     args = parser.parse_args(args_in)

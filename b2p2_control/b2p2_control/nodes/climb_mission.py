@@ -23,6 +23,7 @@ from pathlib import Path
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from b2p2_control.node_runtime import node_arguments
@@ -118,8 +119,6 @@ class ClimbMission(Node):
             self.get_logger().error(f"cannot write the result file {self.result_file}: {exc}")
 
     def _mission(self) -> tuple[str, str]:
-        from rclpy.experimental import EventsExecutor
-
         executor = self.executor_ = EventsExecutor()
         executor.add_node(self)
         spin = lambda: executor.spin_once(timeout_sec=0.05)  # noqa: E731

@@ -20,8 +20,25 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
+import time
 from collections.abc import Sequence
+from datetime import UTC, datetime
+from pathlib import Path
+
+from ament_index_python.packages import get_package_prefix
+from rclpy.utilities import remove_ros_args
+
+from b2p2_control.graph_evaluation import evaluate_graph, header, parse_parameters, row, summary
+from b2p2_core.climbing.artifact import default_weights_path, load_weights
+from b2p2_core.climbing.evaluation import evaluate, grid_layout, grid_table
+from b2p2_core.climbing.network import NetworkPolicy, hand_policy
+from b2p2_core.climbing.plots import draw_climb
+from b2p2_core.climbing.pybullet_eval import run_stair
+from b2p2_core.climbing.simulator import SimConfig
+from b2p2_core.climbing.stairsets import domain_stairs, random_stairs, thesis_grid
+from b2p2_core.stairs import parse_stair_spec
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -67,19 +84,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     raw = list(sys.argv[1:] if argv is None else argv)
     try:
-        from rclpy.utilities import remove_ros_args
-
         raw = remove_ros_args(["evaluate_climber", *raw])[1:]
     except ImportError:  # pragma: no cover
         pass
     args = build_parser().parse_args(raw)
-
-    from b2p2_core.climbing.artifact import default_weights_path, load_weights
-    from b2p2_core.climbing.evaluation import evaluate, grid_table
-    from b2p2_core.climbing.network import NetworkPolicy, hand_policy
-    from b2p2_core.climbing.simulator import SimConfig
-    from b2p2_core.climbing.stairsets import domain_stairs, random_stairs, thesis_grid
-    from b2p2_core.stairs import parse_stair_spec
 
     if args.policy == "hand":
         policy, label = hand_policy, "hand-written policy"
@@ -112,7 +120,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.policy != "network":
             print("evaluate_climber: --simulator pybullet runs the network (the node's logic)", file=sys.stderr)
             return 2
-        from b2p2_core.climbing.pybullet_eval import run_stair
 
         print(f"controller: {label}; simulator: pybullet (b2p2_core.sim, in process, node logic at 20 Hz)")
         for kind, stairs in sets:
@@ -140,8 +147,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         if kind == "grid":
             print("\nFig. 5.21 layout (physical reading: runs 15-30 cm x rises 10-25 cm)\n" + grid_table(ev))
         if args.picture and first:
-            from b2p2_core.climbing.plots import draw_climb
-
             draw_climb(stairs[0], ev.result.trace, 0, args.picture, title=f"{stairs[0].name}: {label}")
             print(f"picture: {args.picture}")
         first = False
@@ -161,15 +166,6 @@ class _Progress:
 
 def _graph(args: argparse.Namespace, sets: list, label: str) -> int:
     """--simulator graph: every stair through a whole system (b2p2_control.graph_evaluation)."""
-    import os
-    import time
-    from datetime import UTC, datetime
-    from pathlib import Path
-
-    from ament_index_python.packages import get_package_prefix
-
-    from b2p2_control.graph_evaluation import evaluate_graph, header, parse_parameters, row, summary
-
     bringup = [str(Path(get_package_prefix("b2p2_control")) / "lib" / "b2p2_control" / "bringup")]
     try:
         climber = parse_parameters(args.climber_param)
@@ -201,8 +197,6 @@ def _graph(args: argparse.Namespace, sets: list, label: str) -> int:
             return 130
         print(summary(runs, time.monotonic() - t0))
         if kind == "grid":
-            from b2p2_core.climbing.evaluation import grid_layout
-
             print("\nFig. 5.21 layout (physical reading: runs 15-30 cm x rises 10-25 cm)\n"
                   + grid_layout({(r.stair.steps[0].run, r.stair.steps[0].rise): r.success for r in runs}))
     print(f"\nwall time {time.monotonic() - t_all:.0f} s")

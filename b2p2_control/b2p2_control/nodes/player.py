@@ -20,6 +20,21 @@ import threading
 import time
 from typing import Any
 
+import rclpy
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from b2p2_control.bag_ros import message_class, spin_until_stopped, stop_on_signals
+from b2p2_core.bag import qos as qos_mod
+from b2p2_core.bag.reader import BagReader
+from b2p2_core.bag.selection import TopicSelection, parse_remaps
 from b2p2_core.signal_flag import SignalFlag
 
 EPILOG = "Example: player bags/stair_climb --rate 2 --topics /imu/chassis /joint_states --clock 100"
@@ -106,25 +121,8 @@ class Timeline:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import rclpy
-    from rclpy.utilities import remove_ros_args
-
     raw_argv = list(sys.argv if argv is None else ["player", *argv])
     args = parse_args(remove_ros_args(raw_argv)[1:])
-
-    from rclpy.clock import Clock as RosClock
-    from rclpy.clock import ClockType
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from rclpy.signals import SignalHandlerOptions
-    from rosgraph_msgs.msg import Clock
-    from std_msgs.msg import String
-    from std_srvs.srv import Trigger
-
-    from b2p2_control.bag_ros import message_class, spin_until_stopped, stop_on_signals
-    from b2p2_core.bag import qos as qos_mod
-    from b2p2_core.bag.reader import BagReader
-    from b2p2_core.bag.selection import TopicSelection, parse_remaps
 
     try:
         reader = BagReader(args.bag)

@@ -13,6 +13,14 @@ import signal
 import sys
 from collections.abc import Sequence
 
+from rclpy.utilities import remove_ros_args
+from tqdm import tqdm
+
+from b2p2_core.climbing.artifact import save_weights
+from b2p2_core.climbing.plots import learning_curves
+from b2p2_core.climbing.training import DEFAULT_TRAINING_STAIRS, Evaluator, default_validation_stairs, train
+from b2p2_core.stairs import parse_stair_spec
+
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="train_climber", description=__doc__,
@@ -48,21 +56,10 @@ def _raise_interrupt(signum, frame) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     raw = list(sys.argv[1:] if argv is None else argv)
-    try:
-        from rclpy.utilities import remove_ros_args
-
-        raw = remove_ros_args(["train_climber", *raw])[1:]
-    except ImportError:  # pragma: no cover - the core runs without ROS
-        pass
+    raw = remove_ros_args(["train_climber", *raw])[1:]
     args = build_parser().parse_args(raw)
     if args.workers is not None and args.workers < 1:
         build_parser().error("--workers must be >= 1")
-
-    from tqdm import tqdm
-
-    from b2p2_core.climbing.artifact import save_weights
-    from b2p2_core.climbing.training import DEFAULT_TRAINING_STAIRS, Evaluator, default_validation_stairs, train
-    from b2p2_core.stairs import parse_stair_spec
 
     stairs = [parse_stair_spec(s) for s in (args.stair or DEFAULT_TRAINING_STAIRS)]
     methods = ["ga", "cmaes"] if args.compare else [args.method]
@@ -106,8 +103,6 @@ def main(argv: Sequence[str] | None = None) -> int:
             reached = e if e is not None else "not reached"
             print(f"{meth}: evaluations to reach the GA's final best fitness {target:.2f}: {reached}")
     if args.plot:
-        from b2p2_core.climbing.plots import learning_curves
-
         learning_curves({m: r.history.curve() for m, r in results.items()}, args.plot)
         print(f"learning curve: {args.plot}")
     if args.json:

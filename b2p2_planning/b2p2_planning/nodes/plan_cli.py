@@ -16,7 +16,17 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
+from rclpy.utilities import remove_ros_args
+
 from b2p2_core.planning.budget import DEFAULT_MAX_BOXES, PavingTooLarge
+from b2p2_core.planning.configs import load_robot_configs
+from b2p2_core.planning.paving import cached_pave
+from b2p2_core.planning.planner import Planner
+from b2p2_core.plotting import pyplot
+from b2p2_core.robot import load_robot
+from b2p2_core.tension import tensioned_elongation
+from b2p2_planning.figures import deformation_frames, draw_projection
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
@@ -53,8 +63,6 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 
 def _named(args, name: str):
-    from b2p2_core.planning.configs import load_robot_configs
-
     named = load_robot_configs(args.robots_file or None)
     if name not in named:
         raise SystemExit(f"unknown robot {name!r}; known: {', '.join(sorted(named))}")
@@ -62,9 +70,6 @@ def _named(args, name: str):
 
 
 def _planner(args, cfg, eps, progress=True):
-    from b2p2_core.planning.paving import cached_pave
-    from b2p2_core.planning.planner import Planner
-
     pl = Planner(cached_pave(cfg, eps, directory=args.cache_dir or None, progress=progress,
                              method=getattr(args, "method", "sivia"), max_boxes=args.max_boxes,
                              max_seconds=args.max_seconds))
@@ -99,8 +104,6 @@ def cmd_plan(args) -> int:
     for q, e in zip(joints, res.envelopes):
         print("  " + "  ".join(f"{v:16.6f}" for v in q) + f"  {e}")
     if args.png:
-        from b2p2_planning.figures import deformation_frames
-
         radius = 0.06 if cfg.name == "b2p2" else 0.1 * cfg.base_length
         deformation_frames(Path(args.png), cfg, res, f"{args.robot}: {res.envelopes[0]} -> {res.envelopes[-1]}",
                            radius=radius)
@@ -110,8 +113,6 @@ def cmd_plan(args) -> int:
 
 def _pick(pl, envelope: str, rng, component: int):
     """A box of the component whose only possible envelope is ``envelope`` (its centre)."""
-    import numpy as np
-
     names = list(pl.paving.envelope_names)
     h = names.index(envelope)
     inc = pl.graph.component == component
@@ -127,8 +128,6 @@ def _pick(pl, envelope: str, rng, component: int):
 
 def _component_with(pl, a: str, b: str) -> int:
     """The largest component holding boxes of both envelopes."""
-    import numpy as np
-
     names = list(pl.paving.envelope_names)
     ha, hb = names.index(a), names.index(b)
     best, size = int(np.argmax(pl.graph.component_sizes)), -1
@@ -141,11 +140,7 @@ def _component_with(pl, a: str, b: str) -> int:
 
 
 def cmd_figures(args) -> int:
-    import numpy as np
-
-    from b2p2_planning.figures import _plt, deformation_frames, draw_projection
-
-    plt = _plt()
+    plt = pyplot()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     # Fig. 4.21
@@ -198,9 +193,6 @@ def cmd_figures(args) -> int:
     # B2P2 (θ, l)
     cfg, eps = _named(args, "b2p2")
     pl = _planner(args, cfg, eps)
-    from b2p2_core.robot import load_robot
-    from b2p2_core.tension import tensioned_elongation
-
     r = load_robot()
     s = cfg.from_joint([-1.2, float(tensioned_elongation(r, -1.2))])
     g = cfg.from_joint([1.2, float(tensioned_elongation(r, 1.2))])
@@ -222,8 +214,6 @@ def cmd_figures(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     raw = list(sys.argv[1:] if argv is None else argv)
     try:
-        from rclpy.utilities import remove_ros_args
-
         raw = remove_ros_args(["plan_cli", *raw])[1:]
     except ImportError:
         pass

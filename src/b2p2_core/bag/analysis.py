@@ -36,6 +36,9 @@ from typing import Any
 import numpy as np
 
 from .. import kinematics as kin
+from ..robot import load_robot
+from ..stability import GRAVITY
+from ..tension import hull_perimeter
 from . import cdr
 from .reader import BagReader, Decoder
 
@@ -396,8 +399,6 @@ def topic_health(s: Series, duration: float, cfg: AnalysisConfig) -> dict[str, A
 def _tension_section(s: Series, robot: Any) -> dict[str, Any]:
     out: dict[str, Any] = {}
     if s.js and robot is not None:
-        from ..tension import hull_perimeter
-
         arr = np.asarray(s.js, dtype=float)
         t = np.asarray(s.js_t)
         ok = np.isfinite(arr[:, 0]) & np.isfinite(arr[:, 1])
@@ -500,7 +501,6 @@ def cog_zmp(s: Series, robot: Any, cfg: AnalysisConfig) -> dict[str, Any] | None
     """
     if not s.js or not s.beta or robot is None:
         return None
-    from ..stability import GRAVITY
 
     js = np.asarray(s.js, dtype=float)
     jt = np.asarray(s.js_t)
@@ -554,8 +554,6 @@ def analyze(path: str | Path, cfg: AnalysisConfig | None = None, robot: Any = No
     cfg = cfg or AnalysisConfig()
     reader = BagReader(path)
     if robot is None:
-        from ..robot import load_robot
-
         robot = load_robot()
     s = collect(reader, cfg)
     duration = reader.duration_ns / 1e9

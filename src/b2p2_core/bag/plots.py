@@ -11,16 +11,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from ..plotting import pyplot
+
 _PHASE_COLOURS = {"A1": "#dbe9f6", "A2": "#e6f4e1", "A3": "#fbe3d6"}
 
 
-def _plt() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _save(plt: Any, fig: Any, path: str | Path) -> Path:
@@ -41,7 +38,7 @@ def _phases(ax: Any, report: dict[str, Any]) -> None:
 
 
 def plot_inclination(report: dict[str, Any], path: str | Path, title: str = "") -> Path:
-    plt = _plt()
+    plt = pyplot()
     ser = report["series"]
     fig, (ax, ax2) = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     _phases(ax, report)
@@ -66,8 +63,7 @@ def plot_cog_zmp(report: dict[str, Any], path: str | Path, title: str = "") -> P
     cz = report["series"].get("cog_zmp")
     if not cz:
         return None
-    plt = _plt()
-    import numpy as np
+    plt = pyplot()
 
     t = np.asarray(cz["t"])
     cog = np.asarray(cz["cog_x"])

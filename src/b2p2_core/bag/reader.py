@@ -18,6 +18,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap_ros2._dynamic import generate_dynamic
 
 from . import metadata as meta
 from . import qos as qos_mod
@@ -240,7 +241,7 @@ _CHUNK_HEAD = struct.Struct("<QQQI")
 def _decompress(compression: str, data: bytes, size: int) -> bytes:
     if compression == "":
         return data
-    if compression == "zstd":
+    if compression == "zstd":  # the decompressors are imported by the bags that need them (lz4 is optional)
         import zstandard
 
         return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
@@ -314,8 +315,6 @@ class Decoder:
     """CDR → Python objects for any topic of a bag, from the schemas it carries."""
 
     def __init__(self, reader: BagReader) -> None:
-        from mcap_ros2._dynamic import generate_dynamic
-
         self._gen = generate_dynamic
         self._types = {t.name: t for t in reader.topics.values()}
         self._cache: dict[str, Callable[[bytes], Any]] = {}

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from . import qos as qos_mod
 from .msgdefs import message_definition
@@ -65,8 +66,6 @@ def inclination_deg(spec: ClimbSpec, t: np.ndarray) -> np.ndarray:
 
 
 def _typestore() -> Any:
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
     ts = get_typestore(Stores.ROS2_JAZZY)
     for name in ("b2p2_msgs/msg/ClimberState", "b2p2_msgs/msg/SensorBoardStatus", "b2p2_msgs/msg/TensionState"):
         try:

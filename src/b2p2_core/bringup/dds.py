@@ -22,6 +22,7 @@ The rule, shared by the bringup executable and the launch file:
 from __future__ import annotations
 
 import os
+import pwd
 import zlib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -82,8 +83,6 @@ def derived_domain_id(login: str) -> int:
 def login_name() -> str:
     """This process's user name (from the password database; the uid if it has none)."""
     try:
-        import pwd
-
         return pwd.getpwuid(os.getuid()).pw_name
     except (ImportError, KeyError):
         return str(os.getuid())

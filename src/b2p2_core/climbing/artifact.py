@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from ..package_files import find_package_file
 from .network import N_WEIGHTS, NetworkSpec
 
 FORMAT = "b2p2_climber_weights/1"
@@ -72,7 +73,5 @@ def load_weights(path: str | os.PathLike[str]) -> tuple[np.ndarray, NetworkSpec,
 
 def default_weights_path() -> Path:
     """b2p2_control/config/climber_weights.yaml: installed share dir first, then the checkout."""
-    from ..package_files import find_package_file
-
     found = find_package_file("b2p2_control", "config/climber_weights.yaml")
     return found or Path(__file__).resolve().parents[3] / "b2p2_control" / "config" / "climber_weights.yaml"

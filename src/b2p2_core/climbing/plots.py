@@ -10,17 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..plotting import pyplot
 from ..stairs import Stair
 from .model import PlanarRobot, axles, centre_of_gravity
-
-
-def _mpl():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def hull_outline(m: PlanarRobot, x1: float, z1: float, beta: float, theta: float, l: float, n: int = 24) -> np.ndarray:
@@ -46,7 +38,7 @@ def hull_outline(m: PlanarRobot, x1: float, z1: float, beta: float, theta: float
 def draw_climb(stair: Stair, trace: Mapping[str, np.ndarray], element: int, path: str | Path,
                model: PlanarRobot | None = None, title: str = "", every: float = 0.5, dt: float = 0.05) -> Path:
     """Save a picture of one element's climb: stair, silhouettes every ``every`` s, CoG path."""
-    plt = _mpl()
+    plt = pyplot()
     m = model or PlanarRobot.from_robot()
     x1, z1, b, th, l = (np.asarray(trace[k])[:, element] for k in ("x1", "z1", "beta", "theta", "l"))
     fig, (ax, ax2) = plt.subplots(2, 1, figsize=(11, 7.5), gridspec_kw={"height_ratios": [3, 1]})
@@ -86,7 +78,7 @@ def draw_climb(stair: Stair, trace: Mapping[str, np.ndarray], element: int, path
 def learning_curves(curves: Mapping[str, Sequence[tuple[int, float, float]]], path: str | Path,
                     title: str = "Fitness per generation (cf. thesis Fig. 5.19)") -> Path:
     """Save learning curves: for each method, rows (generation, mean fitness, best fitness)."""
-    plt = _mpl()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for name, rows in curves.items():
         arr = np.asarray(rows, dtype=float)

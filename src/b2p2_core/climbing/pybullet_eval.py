@@ -26,6 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..sensors.board import SensorBoardConverter
+from ..sim.engine import Simulation
+from ..sim.sensors import SensorConfig, SimSensors
+from ..sim.world import stair_world_mapping, world_from_mapping
 from ..stairs import Stair
 from .controller import DONE, ClimberConfig, ClimberCore
 from .heading import HeadingConfig
@@ -51,8 +54,6 @@ class PybulletOutcome:
 
 def stair_world(stair: Stair, walls: bool = True, start_y: float = 0.0, start_yaw: float = 0.0):
     """The world of one stair: in a stairwell (``walls``), the robot at (0, start_y, start_yaw)."""
-    from ..sim.world import stair_world_mapping, world_from_mapping
-
     return world_from_mapping(stair_world_mapping(stair, walls, start_y, start_yaw))
 
 
@@ -65,9 +66,6 @@ def run_stair(weights: np.ndarray, spec: NetworkSpec, stair: Stair, timeout: flo
     its walls); ``start_y`` (m) / ``start_yaw`` (rad): the robot's start off the stair's axis.
     ``trace``: a list that gets one row per control tick: (t, true yaw, true y, estimated yaw,
     estimated offset, turn rate, left range, right range, inclination) in s, rad and m."""
-    from ..sim.engine import Simulation
-    from ..sim.sensors import SensorConfig, SimSensors
-
     world = stair_world(stair, walls, start_y, start_yaw)
     sim = Simulation(world=world)
     try:

@@ -30,7 +30,7 @@ from ..stairs import NAMED_STAIRS, Stair
 from .model import PlanarRobot
 from .network import N_WEIGHTS, NetworkPolicy, NetworkSpec
 from .simulator import SimConfig, SimResult, simulate
-from .stairsets import StairBatch
+from .stairsets import GRID_RISES, GRID_RUNS, StairBatch, random_stairs
 
 
 @dataclass(frozen=True)
@@ -234,8 +234,6 @@ class Evaluator:
         pop = np.atleast_2d(pop)
         stairs = list(self.stairs)
         if self.fresh_random:
-            from .stairsets import random_stairs
-
             stairs += random_stairs(self.fresh_random, seed=9_000_000 + noise_seed)
         n, s = pop.shape[0], len(stairs)
         rows = [st for st in stairs for _ in range(n)]
@@ -289,8 +287,6 @@ def default_validation_stairs(n: int = VALIDATION_STAIRS) -> tuple[Stair, ...]:
     not the grid's. With the first half only, the selection never saw a riser above 0.22 m and
     returned networks that stall under the grid's 0.25 m nosings (GA median 12/16 on the grid).
     """
-    from .stairsets import GRID_RISES, GRID_RUNS, random_stairs
-
     if n <= 0:
         return ()
     grid = {"rise": (min(GRID_RISES), max(GRID_RISES)), "run": (min(GRID_RUNS), max(GRID_RUNS))}
@@ -418,7 +414,7 @@ def train_cmaes(evaluator: Evaluator, seed: int, generations: int = 40, popsize:
                 sigma0: float = 0.5, callback: Callable[[int, History], None] | None = None,
                 workers: int | None = None) -> TrainResult:
     """CMA-ES (pycma) on the same simulator, stair, noise and budget; genes bounded to [-1, 1]."""
-    import cma
+    import cma  # here, not at the top: it loads scipy.stats (2 s), which nothing else of the climber needs
 
     with evaluator.parallel(workers, rows=popsize * len(evaluator.stairs)):
         opts = cma.CMAOptions()

@@ -26,6 +26,9 @@ from typing import Any
 
 import yaml
 
+from b2p2_core.robot import load_robot
+from b2p2_core.servo import TARGET_INSET, ServoConfig
+
 from ..package_files import find_package_file
 from .model import VgstvConfig
 
@@ -50,7 +53,6 @@ def servo_perimeter_margin(path: str | os.PathLike[str] | None = None) -> float:
             if not (math.isfinite(m) and m >= 0.0):
                 raise ValueError(f"{p}: perimeter_margin must be >= 0, got {m}")
             return m
-    from b2p2_core.servo import ServoConfig
 
     return ServoConfig().perimeter_margin
 
@@ -58,8 +60,6 @@ def servo_perimeter_margin(path: str | os.PathLike[str] | None = None) -> float:
 def servo_band_margin(perimeter_margin: float | None = None) -> float:
     """What the b2p2 band loses on each side, m: (1 + TARGET_INSET) · perimeter_margin (the servo's
     band edge plus the inset of its relaxed-mode targets)."""
-    from b2p2_core.servo import TARGET_INSET
-
     m = servo_perimeter_margin() if perimeter_margin is None else float(perimeter_margin)
     return (1.0 + TARGET_INSET) * m
 
@@ -68,8 +68,6 @@ def b2p2_config(robot=None, name: str = "b2p2", margin: float | None = None) -> 
     """The 1-stage configuration of B2P2 from b2p2_description/config/b2p2.yaml, its band shrunk by
     ``margin`` on each side (m; default :func:`servo_band_margin`, 0 = the full belt band)."""
     if robot is None:
-        from b2p2_core.robot import load_robot
-
         robot = load_robot()
     d = robot.wheel_circumference
     m = servo_band_margin() if margin is None else float(margin)

@@ -23,6 +23,7 @@ fast and not always optimal; unlike a flat A* in Python it answers in millisecon
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -162,7 +163,6 @@ class BoxGraph:
             if fr == 0.0 and base[j] > 0:
                 c.add(int(base[j]) - 1)
             options.append(sorted(c))
-        import itertools
 
         for combo in itertools.product(*options):
             key = 0

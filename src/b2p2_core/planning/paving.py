@@ -21,7 +21,9 @@ adjacent boxes are bit-identical on their common face.
 
 from __future__ import annotations
 
+import ast
 import math
+import multiprocessing as mp
 import os
 import time
 from dataclasses import dataclass, field
@@ -29,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
+from tqdm import tqdm
 
 from . import interval as ia
 from .boxes import halve
@@ -79,7 +82,6 @@ class Paving:
                 raise ValueError(f"{path}: stale or foreign paving")
             if epsilon is not None and float(z["epsilon"]) != float(epsilon):
                 raise ValueError(f"{path}: paving at epsilon {float(z['epsilon'])!r}, not {float(epsilon)!r}")
-            import ast
 
             return cls(config, float(z["epsilon"]), str(z["contact"]), z["lo"], z["hi"], z["possible"],
                        z["edges"], z["boundary_lo"], z["boundary_hi"],
@@ -322,7 +324,6 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
         while f_lo.shape[0] < workers and (f_cuts - bias).min() < min_cut - 1:
             f_lo, f_hi, f_cuts = _bisect(f_lo, f_hi, f_cuts, bias)
             pre += f_lo.shape[0] // 2
-        import multiprocessing as mp
 
         parts = np.array_split(np.arange(f_lo.shape[0]), workers)
         parts = [p for p in parts if p.size]
@@ -343,8 +344,6 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
     else:
         bar = None
         if progress:
-            from tqdm import tqdm
-
             bar = tqdm(total=None, unit="box", desc=f"paving {config.name or 'robot'} eps={epsilon:g}",
                        leave=False, mininterval=0.5)
         try:

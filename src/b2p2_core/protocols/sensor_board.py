@@ -31,6 +31,7 @@ follows garbage, a truncated frame or a corrupted one is recovered.
 
 from __future__ import annotations
 
+import math
 import struct
 from dataclasses import dataclass, fields, replace
 
@@ -94,7 +95,6 @@ class SensorFrame:
     @property
     def servo_angle_rad(self) -> float:
         """Support servo angle in rad (NaN when the board reports it unknown)."""
-        import math
         return math.nan if self.servo_cdeg == INVALID_SERVO else math.radians(self.servo_cdeg / 100.0)
 
 

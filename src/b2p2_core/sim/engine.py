@@ -21,6 +21,7 @@ import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
 from ..robot import Robot, load_robot
+from ..tension import tensioned_elongation
 from .ground_truth import GroundTruth, GroundTruthEstimator
 from .model import SIDES, sim_model, write_sim_urdf
 from .params import SimParams, load_sim_params
@@ -166,8 +167,6 @@ class Simulation:
 
     # ----------------------------------------------------------------- set-up
     def _tensioned(self, theta: float) -> float:
-        from ..tension import tensioned_elongation
-
         lim = self.robot.elongation
         return float(np.clip(tensioned_elongation(self.robot, theta), lim.lower, lim.upper))
 

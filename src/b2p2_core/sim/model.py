@@ -50,6 +50,7 @@ import tempfile
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from ..description import urdf as generate
 from ..robot import Robot
 from .params import SimParams
 from .urdf import Geometry, InertialSpec, Joint, Limit, Link, UrdfModel, Vec3, load_urdf, parse_urdf, to_urdf
@@ -125,7 +126,6 @@ def description_for(robot: Robot) -> UrdfModel:
         cand = src.parent.parent / "urdf" / "b2p2.urdf"
         if cand.is_file():
             return load_urdf(cand)
-    from ..description import urdf as generate
 
     return parse_urdf(generate(robot))
 

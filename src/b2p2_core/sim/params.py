@@ -14,6 +14,7 @@ the calibration has one home, shared with the quasi-static stair simulator) or a
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -115,8 +116,6 @@ def sim_params_from_mapping(data: Mapping[str, Any] | None) -> SimParams:
 
 def default_physics_yaml() -> Path:
     """b2p2_sim/config/physics.yaml: installed share dir first, then this source checkout."""
-    import os
-
     for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
         cand = Path(prefix) / "share" / "b2p2_sim" / "config" / "physics.yaml"
         if cand.is_file():

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 from ..robot import Robot
 from ..tension import elongation_band, tensioned_elongation
+from .engine import Simulation
 
 
 @dataclass
@@ -106,8 +107,6 @@ def run_climb(sim: object, speed: float = 0.2, timeout: float = 200.0, control_p
     Stops when base_link is ``beyond_last_nosing`` m past the last nosing, on tipping over
     or at ``timeout`` s of simulated time. Returns figures of the run.
     """
-    from .engine import Simulation
-
     assert isinstance(sim, Simulation)
     events0 = len(sim.tension.events)
     nos = sim.world.nosings()

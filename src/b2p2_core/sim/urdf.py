@@ -18,6 +18,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from ..package_files import package_file_candidates
 from ..robot import DESCRIPTION_PACKAGE
 
 URDF_RELATIVE = Path("urdf") / "b2p2.urdf"
@@ -112,8 +113,6 @@ class UrdfModel:
 # ------------------------------------------------------------------ location
 def description_urdf_candidates() -> list[Path]:
     """Installed share dirs (AMENT_PREFIX_PATH order), then this source checkout."""
-    from ..package_files import package_file_candidates
-
     return package_file_candidates(DESCRIPTION_PACKAGE, URDF_RELATIVE)
 
 

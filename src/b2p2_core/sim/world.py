@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from ..package_files import find_package_file
 from ..stairs import NAMED_STAIRS, Stair, Step, parse_stair_spec, stair_from_mapping
 
 DEFAULT_BUMPER_RADIUS = 0.15
@@ -181,8 +182,6 @@ def stair_world_mapping(stair: Stair, walls: bool = True, start_y: float = 0.0, 
 
 def worlds_dir() -> Path:
     """b2p2_sim/config/worlds: installed share dir first, then this source checkout."""
-    from ..package_files import find_package_file
-
     found = find_package_file("b2p2_sim", "config/worlds", directory=True)
     if found is None:
         raise FileNotFoundError("cannot find b2p2_sim/config/worlds")
