@@ -49,12 +49,17 @@ def test_roulette_takes_every_gene_from_a_fit_individual():
     assert np.array_equal(new, np.tile(pop[3], (4, 1)))
 
 
+#: a validation set of two short stairs where the model selection is not what a test is about
+#: (the default one, 24 stairs of up to 10 steps, is most of a small training's time)
+SMALL_VALIDATION = (parse_stair_spec("2x0.12x0.30"), parse_stair_spec("1x0.18x0.25"))
+
+
 @pytest.mark.parametrize("method", ["ga", "cmaes"])
 def test_training_is_reproducible_with_a_seed(method):
     small = (parse_stair_spec("2x0.10x0.30"),)
-    a = train(method, Evaluator(stairs=small), seed=3, generations=2, popsize=8)
-    b = train(method, Evaluator(stairs=small), seed=3, generations=2, popsize=8)
-    c = train(method, Evaluator(stairs=small), seed=4, generations=2, popsize=8)
+    a = train(method, Evaluator(stairs=small, validation=SMALL_VALIDATION), seed=3, generations=2, popsize=8)
+    b = train(method, Evaluator(stairs=small, validation=SMALL_VALIDATION), seed=3, generations=2, popsize=8)
+    c = train(method, Evaluator(stairs=small, validation=SMALL_VALIDATION), seed=4, generations=2, popsize=8)
     assert np.array_equal(a.weights, b.weights) and a.best_fitness == b.best_fitness
     assert not np.array_equal(a.weights, c.weights)
     assert a.evaluations == 16 and len(a.history.rows) == 2
@@ -82,8 +87,9 @@ def test_weights_artifact_round_trip_and_the_shipped_artifact(tmp_path):
 @pytest.mark.parametrize("method", ["ga", "cmaes"])
 def test_two_worker_processes_give_the_same_training_as_in_process(method):
     small = (parse_stair_spec("2x0.10x0.30"), parse_stair_spec("1x0.15x0.30"))
-    one = train(method, Evaluator(stairs=small), seed=5, generations=2, popsize=12, workers=1)
-    ev = Evaluator(stairs=small)
+    one = train(method, Evaluator(stairs=small, validation=SMALL_VALIDATION), seed=5, generations=2, popsize=12,
+                workers=1)
+    ev = Evaluator(stairs=small, validation=SMALL_VALIDATION)
     two = train(method, ev, seed=5, generations=2, popsize=12, workers=2)
     assert one.workers == 1 and two.workers == 2
     assert np.array_equal(one.weights, two.weights) and one.best_fitness == two.best_fitness

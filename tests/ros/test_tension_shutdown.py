@@ -133,3 +133,4 @@ def test_a_stop_that_hangs_dumps_every_threads_stack(processes, tmp_path):
     out = node.output()
     assert "SIGINT received: stopping" in out, out[-2000:]
     assert "run_node" in out and "hanging_node.py" in out, out[-2000:]
+    node.stop(signal.SIGKILL)  # it would hang until the harness's SIGINT timeout
