@@ -105,6 +105,7 @@ def test_the_core_dataclass_defaults_are_the_tables(node):
         if field in fields:
             shared += 1
             got, want = convert(default), fields[field]
+            got = tuple(got) if isinstance(got, list) else got  # a list parameter is a tuple field
             same = got == pytest.approx(want, rel=1e-12, abs=0.0) if isinstance(want, float) else got == want
             assert same, f"{node}.{name} = {default!r} but {core.__name__}.{field} = {want!r}"
     assert shared >= 8, f"{node}: only {shared} parameters map onto {core.__name__}"

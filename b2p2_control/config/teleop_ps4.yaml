@@ -34,3 +34,6 @@ teleop:
     estop_release_button: 0     # Cross (with L1 held): release
     joy_timeout: 0.5
     climber_requires_enable: true
+    # named postures (config/postures.yaml), L1 held, through the planner: R3: flat, L3: stair approach, Share: stowed
+    postures: [flat, stair_approach, stowed]
+    posture_buttons: [12, 11, 8]

@@ -33,3 +33,6 @@ teleop:
     estop_release_button: 0     # A (with LB held): release the emergency stop
     joy_timeout: 0.5
     climber_requires_enable: true
+    # named postures (config/postures.yaml), LB held, through the planner: R3: flat, L3: stair approach, Back: stowed
+    postures: [flat, stair_approach, stowed]
+    posture_buttons: [10, 9, 6]

@@ -63,6 +63,9 @@ class TeleopConfig:
     max_angular: float = 9.7               # rad/s clamp (2 x 1.5 / 0.31 track gauge)
     climber_requires_enable: bool = True   # releasing enable while climbing disengages
     estop_on_joy_loss: bool = False
+    # named postures (b2p2_control/config/postures.yaml) on buttons: postures[i] on posture_buttons[i]
+    postures: tuple[str, ...] = ("flat", "stair_approach", "stowed")
+    posture_buttons: tuple[int, ...] = (-1, -1, -1)  # -1: that posture has no button
 
     @staticmethod
     def from_dict(d: Mapping[str, Any]) -> TeleopConfig:
@@ -72,12 +75,14 @@ class TeleopConfig:
             key = k.replace(".", "_")
             if key not in names:
                 raise ValueError(f"teleop: unknown parameter {k!r}")
-            kw[key] = v
+            kw[key] = tuple(v) if isinstance(v, list) else v
         cfg = TeleopConfig(**kw)
         cfg.validate()
         return cfg
 
     def validate(self) -> None:
+        if len(self.postures) != len(self.posture_buttons):
+            raise ValueError("postures and posture_buttons need the same length")
         if self.front_command not in ("rate", "position"):
             raise ValueError("front_command must be 'rate' or 'position'")
         if not self.joy_timeout > 0:
@@ -111,6 +116,8 @@ class TeleopOutput:
     estop: bool | None = None          # publish emergency_stop with this value
     engage: bool | None = None         # call stair_climber/engage with this value
     stop_reason: str = ""              # set when this output is the one zero command
+    posture: str = ""                  # start moving to this named posture (through the planner)
+    posture_cancel: str = ""           # stop the posture under way, for this reason
     events: list[str] = field(default_factory=list)
 
 
@@ -132,6 +139,7 @@ class TeleopLogic:
         self.elongation_target = math.nan
         self.climber_engaged = False
         self.armed = True                   # False after a loss/timeout until enable is seen released
+        self.posture = ""                   # the named posture under way ("" = none): the front part is its
         self.stops = 0
         self.malformed = 0
         self.last_time = math.nan
@@ -145,6 +153,10 @@ class TeleopLogic:
 
     def set_climber_engaged(self, engaged: bool) -> None:
         self.climber_engaged = engaged
+
+    def posture_ended(self) -> None:
+        """The posture under way was reached or given up (the node's posture mover says)."""
+        self.posture = ""
 
     # -- helpers -------------------------------------------------------------------
     def _button(self, buttons: Sequence[int], i: int) -> bool:
@@ -164,6 +176,8 @@ class TeleopLogic:
         return self._button(buttons, i) and not self._button(self.prev_buttons, i)
 
     def _stop(self, out: TeleopOutput, reason: str) -> TeleopOutput:
+        if self.posture:
+            out.posture_cancel, self.posture = reason, ""
         if self.active:
             out.twist = ZERO_TWIST
             out.front = ZERO_FRONT
@@ -232,6 +246,8 @@ class TeleopLogic:
             self.mode = MODE_RELAXED if self.effective_mode == MODE_TENSIONED else MODE_TENSIONED
             self.elongation_target = math.nan
             out.events.append("mode " + ("relaxed" if self.mode == MODE_RELAXED else "tensioned"))
+        wanted = next((name for name, b in zip(c.postures, c.posture_buttons) if b >= 0 and self._pressed(buttons, b)),
+                      "")
         self.prev_buttons = buttons
 
         if not (enable or turbo):
@@ -265,6 +281,15 @@ class TeleopLogic:
             fa = 0.0
         if abs(ea) < c.axis_deadband:
             ea = 0.0
+        self.active = True
+        if wanted:  # a posture (relaxed mode, through the planner): the posture mover drives the front part
+            out.posture, self.posture, self.mode, self.elongation_target = wanted, wanted, MODE_RELAXED, math.nan
+            out.events.append(f"posture {wanted}")
+            return out
+        if self.posture:
+            if not (fa or ea):
+                return out
+            out.posture_cancel, self.posture = "the front-part axes moved", ""
         relaxed = self.effective_mode == MODE_RELAXED
         erate = ea * c.scale_elongation if relaxed else 0.0
         if c.front_command == "rate":
@@ -279,5 +304,4 @@ class TeleopLogic:
                                                  max(c.elongation_lower, self.elongation_target + erate * dt))
                 el = self.elongation_target
             out.front = FrontCmd(self.mode, COMMAND_POSITION, c.front_offset + fa * c.scale_front, el, 0.0, 0.0)
-        self.active = True
         return out

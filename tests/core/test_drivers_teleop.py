@@ -150,3 +150,35 @@ def test_malformed_joy_is_harmless():
     with pytest.raises(ValueError):
         TeleopConfig.from_dict({"bogus": 1})
     assert TeleopConfig.from_dict({"axis_linear.x": 3}).axis_linear_x == 3
+
+
+def test_a_posture_button_held_with_enable_asks_the_posture_and_leaves_the_front_part_to_it():
+    t = logic(postures=["flat", "stowed"], posture_buttons=[9, 10])
+    out = t.on_joy(*joy(pressed=(9,)), now=0.0)                   # no enable: nothing
+    assert out.posture == "" and t.posture == ""
+    t.on_joy(*joy(pressed=(4,)), now=0.05)
+    out = t.on_joy(*joy(ly=0.5, pressed=(4, 10)), now=0.1)       # enable held: the posture, in relaxed mode
+    assert out.posture == "stowed" and t.posture == "stowed" and t.mode == MODE_RELAXED
+    assert out.front is None and out.twist.linear_x == pytest.approx(0.25)  # the tracks still follow the stick
+    out = t.on_joy(*joy(pressed=(4, 10)), now=0.15)               # held, no new edge: the posture goes on
+    assert out.posture == "" and out.posture_cancel == "" and out.front is None
+    t.posture_ended()                                             # reached: the axes drive the front part again
+    out = t.on_joy(*joy(pressed=(4,)), now=0.2)
+    assert out.front is not None and out.front.mode == MODE_RELAXED and out.front.theta_rate == 0.0
+
+
+def test_a_posture_stops_on_release_on_a_front_axis_and_on_joystick_loss():
+    t = logic(postures=["flat"], posture_buttons=[9])
+    t.on_joy(*joy(pressed=(4,)), now=0.0)
+    assert t.on_joy(*joy(pressed=(4, 9)), now=0.05).posture == "flat"
+    out = t.on_joy(*joy(), now=0.1)                               # enable released
+    assert out.posture_cancel == "enable released" and t.posture == ""
+    t.on_joy(*joy(pressed=(4,)), now=0.15)
+    assert t.on_joy(*joy(pressed=(4, 9)), now=0.2).posture == "flat"
+    out = t.on_joy(*joy(ry=0.6, pressed=(4, 9)), now=0.25)       # the operator takes the front part back
+    assert out.posture_cancel == "the front-part axes moved" and out.front.theta_rate == pytest.approx(0.48)
+    t.on_joy(*joy(pressed=(4,)), now=0.3)
+    assert t.on_joy(*joy(pressed=(4, 9)), now=0.35).posture == "flat"
+    assert t.on_joy_lost(0.4).posture_cancel == "joystick lost"
+    with pytest.raises(ValueError, match="same length"):
+        logic(postures=["flat", "stowed"], posture_buttons=[9])

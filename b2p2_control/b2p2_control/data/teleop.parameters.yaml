@@ -143,6 +143,14 @@ estop_on_joy_loss:
   default: false
   description: a lost joystick also engages the emergency stop
 
+postures:
+  default: [flat, stair_approach, stowed]
+  description: named postures (postures_file) reachable by button, through the planner in relaxed mode
+
+posture_buttons:
+  default: [-1, -1, -1]
+  description: button index of each of postures (-1 none); hold enable, released or a front-part axis moved stops it
+
 publish_stamped_twist:
   default: false
   description: publish TwistStamped instead of Twist
@@ -150,6 +158,10 @@ publish_stamped_twist:
 frame:
   default: base_link
   description: frame_id of TwistStamped
+
+postures_file:
+  default: ''
+  description: the named postures' YAML ('' = the shipped b2p2_control/config/postures.yaml)
 
 check_rate:
   default: 50.0

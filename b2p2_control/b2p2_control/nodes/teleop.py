@@ -9,6 +9,10 @@ axis_linear.x, scale_linear.x, scale_linear_turbo.x, axis_angular.yaw, ...).
 Safety: on enable release, joystick loss (joy/connected false) or no Joy for
 joy_timeout s, exactly one zero command (Twist and zero-rate front command), never a
 repetition of the last command. Logic: b2p2_core.teleop. Mappings: config/teleop_*.yaml.
+Named postures (postures, posture_buttons; config/postures.yaml): a press, enable held,
+moves the front part there along a path of the planner (plan_path), in relaxed mode
+(b2p2_control.posture_mover); enable released, a front-part axis moved or the joystick
+lost stops it where it is.
 Idle costs nothing: the robot's state (front_part/state, stair_climber/state) is followed
 and the Joy timeout checked only while a joystick is in use (from its first Joy message
 until it is lost or times out); the node runs on the wall clock like the joystick.
@@ -16,6 +20,7 @@ until it is lost or times out); the node runs on the wall clock like the joystic
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from dataclasses import fields
@@ -29,6 +34,8 @@ from std_msgs.msg import Bool
 
 from b2p2_control.node_runtime import node_main
 from b2p2_control.parameters import ParameterTable, declare_table, load_table
+from b2p2_control.posture_mover import PostureMover
+from b2p2_core.postures import load_postures
 from b2p2_core.teleop import TeleopConfig, TeleopLogic, TeleopOutput
 from b2p2_msgs.msg import ClimberState, FrontPartCommand, TensionState
 from b2p2_msgs.srv import EngageClimber
@@ -39,7 +46,7 @@ DOTTED = {"axis_linear_x": "axis_linear.x", "scale_linear_x": "scale_linear.x",
           "scale_linear_turbo_x": "scale_linear_turbo.x", "axis_angular_yaw": "axis_angular.yaw",
           "scale_angular_yaw": "scale_angular.yaw", "scale_angular_turbo_yaw": "scale_angular_turbo.yaw"}
 #: the node's own parameters (not TeleopConfig's)
-NODE_ONLY = ("publish_stamped_twist", "frame", "check_rate")
+NODE_ONLY = ("publish_stamped_twist", "frame", "check_rate", "postures_file")
 PARAMETERS: ParameterTable = load_table("b2p2_control", "teleop")
 
 
@@ -47,11 +54,18 @@ class Teleop(Node):
     def __init__(self) -> None:
         super().__init__("teleop")
         values = declare_table(self, PARAMETERS, read_only=NODE_ONLY)
-        self.stamped, self.frame, rate = (values.pop(name) for name in NODE_ONLY)
+        self.stamped, self.frame, rate, postures_file = (values.pop(name) for name in NODE_ONLY)
         self.logic = TeleopLogic(TeleopConfig.from_dict(values))
+        postures = load_postures(postures_file or None)
+        unknown = [n for n, b in zip(self.logic.cfg.postures, self.logic.cfg.posture_buttons) if n not in postures]
+        if unknown:
+            raise ValueError(f"postures {unknown} are not in the postures file (it has {sorted(postures)})")
+        self._front_measured: tuple[float, float] | None = None
+        self.pub_front = self.create_publisher(FrontPartCommand, "front_part/command", 10)
+        self.postures = PostureMover(self, self.pub_front.publish, postures, lambda: self._front_measured,
+                                     self._posture_done)
         self.add_on_set_parameters_callback(self._on_params)
         self.pub_twist = self.create_publisher(TwistStamped if self.stamped else Twist, "cmd_vel", 10)
-        self.pub_front = self.create_publisher(FrontPartCommand, "front_part/command", 10)
         self.pub_estop = self.create_publisher(Bool, "emergency_stop", LATCHED)
         self.engage_client = self.create_client(EngageClimber, "stair_climber/engage")
         self.create_subscription(Joy, "joy", self._on_joy, 10)
@@ -93,6 +107,8 @@ class Teleop(Node):
         for sub in self._in_use:
             self.destroy_subscription(sub)
         self._in_use = []
+        self._front_measured = None  # no longer followed: not known until the next session
+        self.postures.cancel("the joystick is not in use")
         if self._check is not None:
             self._check.cancel()
 
@@ -108,6 +124,16 @@ class Teleop(Node):
 
     def _on_tension(self, msg: TensionState) -> None:
         self.logic.set_measured(int(msg.mode), float(msg.elongation_measured))
+        if math.isfinite(msg.theta_measured) and math.isfinite(msg.elongation_measured):
+            self._front_measured = (float(msg.theta_measured), float(msg.elongation_measured))
+
+    def _posture_done(self, name: str, ok: bool, message: str) -> None:
+        self.logic.posture_ended()
+        # one call site per severity: rclpy refuses a severity change at the same call site
+        if ok:
+            self.get_logger().info(f"posture {name}: {message}")
+        else:
+            self.get_logger().warning(f"posture {name}: {message}")
 
     def _on_climber(self, msg: ClimberState) -> None:
         self.logic.set_climber_engaged(bool(msg.engaged))
@@ -140,6 +166,13 @@ class Teleop(Node):
                                  theta_rate=f.theta_rate, elongation_rate=f.elongation_rate, source="teleop")
             m.header.stamp = self.get_clock().now().to_msg()
             self.pub_front.publish(m)
+        if out.posture_cancel:
+            self.postures.cancel(out.posture_cancel)
+        if out.posture:
+            why_not = self.postures.start(out.posture)
+            if why_not:
+                self.logic.posture_ended()
+                self.get_logger().warning(f"posture {out.posture}: {why_not}")
         if out.stop_reason:
             self.zero_commands += 1
             self.get_logger().info(f"stop: {out.stop_reason} (one zero command sent)")
@@ -164,8 +197,11 @@ class Teleop(Node):
                 self.logic.set_climber_engaged(True)
             elif not engage:
                 self.logic.set_climber_engaged(False)
-            (self.get_logger().info if r.success else self.get_logger().warning)(
-                f"stair climber {'engage' if engage else 'disengage'}: {r.message or ('ok' if r.success else 'refused')}")
+            text = f"stair climber {'engage' if engage else 'disengage'}: {r.message or ('ok' if r.success else 'refused')}"
+            if r.success:  # one call site per severity (rclpy refuses a change at the same site)
+                self.get_logger().info(text)
+            else:
+                self.get_logger().warning(text)
 
         fut.add_done_callback(done)
 

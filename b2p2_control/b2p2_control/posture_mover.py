@@ -1,0 +1,151 @@
+"""Moving the front part to a named posture along a path of the planner.
+
+:class:`PostureMover` asks ``plan_path`` (robot ``b2p2``) for a path from the measured
+posture (θ, l) to the named one, then streams the returned JointTrajectory to the tension
+servo as relaxed-mode position set-points (b2p2_msgs/FrontPartCommand, ``source``
+``posture:<name>``): the set-point at each tick is on the straight segment between two
+waypoints that the planner proved inside the feasible set, at the times it stamped (the
+joints' velocity limits), so the servo is never asked for a posture outside the band it
+guards anyway. The request waits for the first measured posture and the service, and a
+paving still in progress is asked again every ``retry_s`` s, for ``plan_timeout`` s in all;
+any other refusal, or :meth:`cancel`, ends the motion where it is (the
+servo holds the front part after its command timeout). Times on the node's clock.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from rclpy.node import Node
+
+from b2p2_core.planning.execution import TimedPath
+from b2p2_core.postures import Posture
+from b2p2_msgs.msg import FrontPartCommand
+from b2p2_msgs.srv import PlanPath
+
+JOINTS = ("front_joint", "elongation_joint")
+
+
+class PostureMover:
+    """A plan_path client and a follower of its trajectories, on ``node``'s executor.
+
+    ``measured()``: the current (θ rad, l m), or None when not known yet. ``on_done(name, ok,
+    message)``: once per :meth:`start`, when the posture is reached or the motion ends."""
+
+    def __init__(self, node: Node, publish: Callable[[FrontPartCommand], None], postures: dict[str, Posture],
+                 measured: Callable[[], tuple[float, float] | None],
+                 on_done: Callable[[str, bool, str], None], rate_hz: float = 50.0, retry_s: float = 1.0,
+                 plan_timeout: float = 30.0, robot_name: str = "b2p2") -> None:
+        self.node, self.publish, self.postures = node, publish, postures
+        self.measured, self.on_done = measured, on_done
+        self.retry_s, self.plan_timeout, self.robot_name = retry_s, plan_timeout, robot_name
+        self.client = node.create_client(PlanPath, "plan_path")
+        self.timer = node.create_timer(1.0 / rate_hz, self._tick)
+        self.timer.cancel()
+        self.name = ""             # the posture under way ("" = none)
+        self.path: TimedPath | None = None
+        self._t0 = 0.0             # s (node clock) of the path's start
+        self._asked_at = 0.0       # s (node clock) of the first plan_path request of this motion
+        self._retry_at = math.inf  # s (node clock) of the next request after PAVING_IN_PROGRESS
+        self._token = 0            # bumped by every start / cancel: late replies are ignored
+        self.moves = 0             # postures reached
+
+    @property
+    def busy(self) -> bool:
+        return bool(self.name)
+
+    def _now(self) -> float:
+        return self.node.get_clock().now().nanoseconds * 1e-9
+
+    def start(self, name: str) -> str:
+        """Begin moving to posture ``name``; "" or why not (the motion does not start)."""
+        if name not in self.postures:
+            return f"unknown posture {name!r} (known: {', '.join(sorted(self.postures))})"
+        self.cancel(f"replaced by {name}")
+        self.name = name
+        self._asked_at = self._retry_at = self._now()  # the tick asks (once the posture is measured)
+        self.timer.reset()
+        return ""
+
+    def cancel(self, reason: str) -> None:
+        """Stop following (the last set-point stays the servo's); ``reason`` goes to on_done."""
+        self._token += 1
+        self.timer.cancel()
+        name, self.name, self.path, self._retry_at = self.name, "", None, math.inf
+        if name and reason:
+            self.on_done(name, False, f"cancelled: {reason}")
+
+    def _finish(self, ok: bool, message: str) -> None:
+        name = self.name
+        self.timer.cancel()
+        self.name, self.path, self._retry_at = "", None, math.inf
+        self._token += 1
+        self.moves += ok
+        self.on_done(name, ok, message)
+
+    def _request(self) -> None:
+        now = self.measured()
+        waited = self._now() - self._asked_at
+        if now is None or not self.client.service_is_ready():
+            if waited + self.retry_s > self.plan_timeout:
+                self._finish(False, "the front part's posture is not known (no front_part/state)" if now is None
+                             else "plan_path is not available (is the planner running?)")
+            else:
+                self._retry_at = self._now() + 0.1
+                self.timer.reset()
+            return
+        goal = self.postures[self.name]
+        req = PlanPath.Request()
+        req.robot.name = self.robot_name
+        req.start = [float(now[0]), float(now[1])]
+        req.goal = [goal.theta, goal.elongation]
+        req.smooth = True
+        token = self._token
+        self.client.call_async(req).add_done_callback(lambda fut: self._planned(fut, token))
+
+    def _planned(self, fut, token: int) -> None:
+        if token != self._token:
+            return  # cancelled or restarted meanwhile
+        res = fut.result()
+        if res is None:
+            self._finish(False, "plan_path: no reply")
+            return
+        if res.error_code == PlanPath.Response.PAVING_IN_PROGRESS and \
+                self._now() - self._asked_at + self.retry_s <= self.plan_timeout:
+            self._retry_at = self._now() + self.retry_s
+            self.timer.reset()  # the tick asks again at _retry_at
+            return
+        if not res.success:
+            self._finish(False, f"plan_path refused (code {res.error_code}): {res.message}")
+            return
+        try:
+            cols = [list(res.trajectory.joint_names).index(j) for j in JOINTS]
+            self.path = TimedPath.of([p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec
+                                      for p in res.trajectory.points],
+                                     [[p.positions[c] for c in cols] for p in res.trajectory.points])
+        except (ValueError, IndexError) as exc:
+            self._finish(False, f"plan_path: unusable trajectory: {exc}")
+            return
+        self._t0 = self._now()
+        self.timer.reset()
+
+    def _tick(self) -> None:
+        if not self.name:
+            self.timer.cancel()
+            return
+        now = self._now()
+        if self.path is None:  # waiting to ask (first, or again: paving in progress, posture not known yet)
+            if now >= self._retry_at:
+                self._retry_at = math.inf
+                self.timer.cancel()
+                self._request()
+            return
+        t = now - self._t0
+        theta, elongation = self.path.at(t)
+        msg = FrontPartCommand(mode=FrontPartCommand.MODE_RELAXED, command_type=FrontPartCommand.COMMAND_POSITION,
+                               theta=float(theta), elongation=float(elongation), source=f"posture:{self.name}")
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.publish(msg)
+        if t >= self.path.duration:
+            self._finish(True, f"reached in {self.path.duration:.2f} s ({len(self.path.times)} waypoints)")
