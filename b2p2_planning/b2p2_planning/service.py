@@ -18,12 +18,11 @@ import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from b2p2_core.planning.budget import PavingTooLarge
+from b2p2_core.planning.budget import PavingBudget, PavingTooLarge
 from b2p2_core.planning.configs import load_robot_configs
 from b2p2_core.planning.envelopes import envelope_count
 from b2p2_core.planning.model import VgstvConfig
@@ -61,21 +60,10 @@ def _raise(error: BaseException):
     raise error
 
 
-@dataclass(frozen=True)
-class PavingBudget:
-    """How a paving is made (``sivia`` or ``contractors``) and what it may cost: boxes evaluated,
-    wall time in s, memory in bytes; beyond any of them the paving is :class:`TooLarge`."""
-
-    method: str = "sivia"
-    max_boxes: int = 20_000_000
-    max_seconds: float = 60.0
-    max_memory: float = 4 << 30
-
-
-def _pave(cfg: VgstvConfig, eps: float, cache_dir: str | None, budget: PavingBudget):
+def _pave(cfg: VgstvConfig, eps: float, cache_dir: str | None, method: str, budget: PavingBudget):
     """The worker process's job: the paving (from the disk cache when there)."""
-    return cached_pave(cfg, eps, directory=cache_dir, progress=False, max_boxes=budget.max_boxes,
-                       method=budget.method, max_seconds=budget.max_seconds, max_bytes=budget.max_memory)
+    return cached_pave(cfg, eps, directory=cache_dir, progress=False, max_boxes=budget.max_boxes, method=method,
+                       max_seconds=budget.max_seconds, max_bytes=budget.max_bytes)
 
 
 class PlannerPool:
@@ -90,7 +78,9 @@ class PlannerPool:
             raise ValueError(f"paving_method must be 'sivia' or 'contractors', got {paving_method!r}")
         self.named = load_robot_configs(robots_file or None)
         self.cache_dir = cache_dir or None
-        self.budget = PavingBudget(paving_method, max_paving_boxes, max_paving_seconds, max_paving_memory)
+        self.paving_method = paving_method
+        self.budget = PavingBudget(max_boxes=max_paving_boxes, max_seconds=max_paving_seconds,
+                                   max_bytes=max_paving_memory)
         self.default_epsilon, self.min_epsilon = default_epsilon, min_epsilon
         self.max_planners, self.cluster_size, self.max_stages = max_planners, cluster_size, max_stages
         self._planners: OrderedDict[tuple[str, float], Planner] = OrderedDict()
@@ -168,7 +158,7 @@ class PlannerPool:
         with self._lock:
             if key in self._jobs:
                 return self._jobs[key][0]
-            args = (cfg, eps, self.cache_dir, self.budget)
+            args = (cfg, eps, self.cache_dir, self.paving_method, self.budget)
             job = self._workers.apply_async(_pave, args, callback=lambda paving: self._collect(key, paving),
                                             error_callback=lambda exc: self._collect(key, error=exc))
             self._jobs[key] = (job, time.monotonic(), cfg)
@@ -213,7 +203,7 @@ class PlannerPool:
             raise TooLarge(f"{exc} (limits: max_paving_boxes, max_paving_seconds, max_paving_memory_mb)") from None
 
     def _paving(self, cfg: VgstvConfig, eps: float):
-        return self._checked(lambda: _pave(cfg, eps, self.cache_dir, self.budget))
+        return self._checked(lambda: _pave(cfg, eps, self.cache_dir, self.paving_method, self.budget))
 
     def _install(self, key: tuple[str, float], cfg: VgstvConfig, paving) -> Planner:
         pl = Planner(paving, self.cluster_size)

@@ -116,7 +116,7 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2, help="paving processes (default 2 = the cores here)")
     ap.add_argument("--max-boxes", type=int, default=200_000_000,
                     help="paving budget: boxes evaluated in total (default 2e8; the node's default is 2e7)")
-    ap.add_argument("--save", default="", help="also write the paving to this .npz")
+    ap.add_argument("--save", default="", help="also write the paving to this file (zstd-compressed npz)")
     ap.add_argument("--contractors-exp", type=int, default=0,
                     help="also pave envelope H1234 at 2^-k with the forward-backward contractors (Algorithm 3)"
                          " and with the inclusion test (0 = off, the default; 5 takes ~2 s, 6 ~20 s)")

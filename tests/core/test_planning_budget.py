@@ -97,7 +97,7 @@ def test_pool_refuses_too_many_stages_and_too_long_pavings(tmp_path) -> None:
     with pytest.raises(TooLarge, match="max_seconds"):
         pool.planner(cfg, eps)
     assert time.perf_counter() - t0 < 5.0
-    assert not list(tmp_path.glob("*.npz"))  # nothing half-done cached
+    assert not list(tmp_path.glob("*.npz.zst"))  # nothing half-done cached
     # and the pool goes on serving
     pl, built = pool.planner(*pool.named["thesis_1stage"])
     assert built and pl.paving.size > 0

@@ -102,12 +102,12 @@ def test_per_envelope_csp_is_inside_its_envelope() -> None:
 def test_cache_roundtrip(tmp_path) -> None:
     cfg = fig421(16.0)
     p1 = cached_pave(cfg, 1 / 64, directory=tmp_path, progress=False)
-    assert p1.stats["cached"] is False and list(tmp_path.glob("*.npz"))
+    assert p1.stats["cached"] is False and list(tmp_path.glob("*.npz.zst"))
     p2 = cached_pave(cfg, 1 / 64, directory=tmp_path, progress=False)
     assert p2.stats["cached"] is True
     assert np.array_equal(p1.lo, p2.lo) and np.array_equal(p1.edges, p2.edges)
     p3 = cached_pave(cfg, 1 / 32, directory=tmp_path, progress=False)  # other precision, other file
-    assert p3.stats["cached"] is False and len(list(tmp_path.glob("*.npz"))) == 2
+    assert p3.stats["cached"] is False and len(list(tmp_path.glob("*.npz.zst"))) == 2
 
 
 def test_progress_bar_is_shown(capsys) -> None:

@@ -122,7 +122,9 @@ def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
         node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
         wait_for(lambda: node.get_clock().now().nanoseconds > 0, 10, spin, "sim time on the probe's clock")
         now = node.get_clock().now().nanoseconds * 1e-9
-        assert abs(now - L.clock[-1]) < 0.5 and now < time.time() - 1e6  # simulated, not the epoch
+        assert now < time.time() - 1e6  # simulated, not the epoch
+        # exactly a /clock value (the probe's own /clock subscription may still be behind the time source's)
+        wait_for(lambda: any(abs(c - now) < 1e-6 for c in L.clock[-200:]), 10, spin, f"/clock {now:.4f} s received")
         # Commands stop: the tracks stop after command_timeout.
         t_stop = _t(L.gt[-1].header.stamp)
         wait_for(lambda: _t(L.gt[-1].header.stamp) > t_stop + 3.0, 30, spin, "3 s without commands")

@@ -22,6 +22,7 @@ adjacent boxes are bit-identical on their common face.
 from __future__ import annotations
 
 import ast
+import io
 import math
 import multiprocessing as mp
 import os
@@ -30,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import zstandard
 from numpy.typing import NDArray
 from tqdm import tqdm
 
@@ -41,7 +43,7 @@ from .envelopes import CompiledModel, compile_model, envelope_count
 from .inclusion import Evaluator, classify
 from .model import VgstvConfig
 
-PAVING_VERSION = 3
+PAVING_VERSION = 4
 PENDING, INNER, OUTER, BOUNDARY, SPLIT = 0, 1, 2, 3, 4
 
 
@@ -66,18 +68,25 @@ class Paving:
         return int(self.lo.shape[0])
 
     def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the paving: an npz, zstd-compressed (numpy's zlib took longer than a 2-stage
+        paving itself: its 2.3 million undetermined boxes make 160 MB raw, 18 MB here)."""
         c = self.config
-        np.savez_compressed(
-            path, version=PAVING_VERSION, lo=self.lo, hi=self.hi, possible=self.possible, edges=self.edges,
-            boundary_lo=self.boundary_lo, boundary_hi=self.boundary_hi, epsilon=self.epsilon,
-            contact=self.contact, envelope_names=np.array(self.envelope_names), key=c.key(),
-            stats=np.array(repr(self.stats)))
+        raw = io.BytesIO()
+        np.savez(raw, version=PAVING_VERSION, lo=self.lo, hi=self.hi, possible=self.possible, edges=self.edges,
+                 boundary_lo=self.boundary_lo, boundary_hi=self.boundary_hi, epsilon=self.epsilon,
+                 contact=self.contact, envelope_names=np.array(self.envelope_names), key=c.key(),
+                 stats=np.array(repr(self.stats)))
+        Path(path).write_bytes(zstandard.ZstdCompressor(level=3).compress(raw.getbuffer()))
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], config: VgstvConfig, epsilon: float | None = None) -> Paving:
         """Read a saved paving; ValueError if its format version, its configuration key or (when
         given) its precision differ from the expected ones (exact float comparison)."""
-        with np.load(path, allow_pickle=False) as z:
+        try:
+            raw = zstandard.ZstdDecompressor().decompress(Path(path).read_bytes())
+        except zstandard.ZstdError as exc:
+            raise ValueError(f"{path}: not a zstd-compressed paving: {exc}") from None
+        with np.load(io.BytesIO(raw), allow_pickle=False) as z:
             if int(z["version"]) != PAVING_VERSION or str(z["key"]) != config.key():
                 raise ValueError(f"{path}: stale or foreign paving")
             if epsilon is not None and float(z["epsilon"]) != float(epsilon):
@@ -567,7 +576,7 @@ def cache_path(config: VgstvConfig, epsilon: float, contact: str, forbid_crossin
     d = Path(directory) if directory else cache_dir()
     tag = (f"{config.key()}-eps{float(epsilon)!r}-a{angle_extra_cuts:+d}-{contact}{'-nocross' if forbid_crossing else ''}"
            f"{'' if method == 'sivia' else '-' + method}-v{PAVING_VERSION}")
-    return d / f"paving-{tag}.npz"
+    return d / f"paving-{tag}.npz.zst"
 
 
 def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
@@ -575,7 +584,7 @@ def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", f
                 use_cache: bool = True, angle_extra_cuts: int = 0, workers: int = 1,
                 max_boxes: int = 20_000_000, method: str = "sivia", max_seconds: float = math.inf,
                 max_bytes: float = DEFAULT_MAX_BYTES, max_envelopes: int = DEFAULT_MAX_ENVELOPES) -> Paving:
-    """:func:`pave`, read from / written to the on-disk cache (npz, keyed by config, precision and method;
+    """:func:`pave`, read from / written to the on-disk cache (zstd-compressed npz, keyed by config, precision and method;
     a file whose stored key or epsilon differs is ignored and recomputed). The budget applies to
     computing only: a cached paving is returned whatever its size."""
     path = cache_path(config, epsilon, contact, forbid_crossing, directory, angle_extra_cuts, method)
@@ -591,7 +600,7 @@ def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", f
              max_seconds=max_seconds, max_bytes=max_bytes, max_envelopes=max_envelopes)
     if use_cache:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".tmp{os.getpid()}.npz")
+        tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
         p.save(tmp)
         os.replace(tmp, path)
     p.stats["cached"] = False
