@@ -7,7 +7,7 @@
 #
 # ROS 2 comes from a real Jazzy install when there is one (/opt/ros/jazzy, or
 # ROS_DISTRO=jazzy already sourced); otherwise from PyPI wheels into .venv
-# (see ../shared/notes/ros2-jazzy-from-pypi.md for what was verified).
+# (the wheels' pitfalls are handled below, each where it bites).
 set -euo pipefail
 trap 'printf "b2p2 setup: error: failed at line %s (see above)\n" "$LINENO" >&2' ERR
 

@@ -1,7 +1,7 @@
 """The paving budget: envelopes, boxes evaluated in total, memory, time; and the pool's max_stages.
 
-Issue 7 review: an inline request with 6 stages paved for > 60 s, 8 stages hit MemoryError, and
-the old max_boxes only bounded one generation's frontier. Each limit here is checked to the box."""
+Each limit is checked to the box: an inline request of 6 stages would pave for minutes, 8 stages
+would run out of memory, and a limit of boxes must bound the whole paving, not one generation."""
 
 from __future__ import annotations
 

@@ -22,7 +22,7 @@ def test_figures_and_plan(tmp_path: Path, capsys) -> None:
         f = out / n
         assert f.is_file() and f.stat().st_size > 10_000 and f.read_bytes()[:4] == b"\x89PNG", n
     assert "H1234 -> H124 -> H1243" in text  # Fig. 4.24 passes through H124
-    # ... and has a frame labelled with each envelope of that sequence (review: no H124 frame before)
+    # ... and has a frame labelled with each envelope of that sequence
     line = next(ln for ln in text.splitlines() if "fig_4_24_H1234_to_H1243.png" in ln)
     frames = line.split("frames: ")[1].rstrip(")").split(", ")
     assert {"H1234", "H124", "H1243"} <= set(frames) and frames.index("H124") < frames.index("H1243")
