@@ -1,0 +1,139 @@
+#!/usr/bin/env python3
+"""The planner as a user meets it: the real `planner` node, queried over DDS through `plan_path`.
+
+1. Paving through the service, cold: from the node's start (empty cache directory) to the first
+   answer of the configuration (`precompute`): the paving, its adjacency and the cache write,
+   in the node's background worker.
+2. Queries between arbitrary feasible points (uniform over the proven-feasible set: a box of the
+   service's own paving drawn by volume, a point drawn uniformly in it; not box centres): the
+   round trip of every answer (request sent -> response received) and the service's own
+   `planning_time`, p50 / p99, per answer code; idle, then with ``--burn K`` background
+   processes each spinning a core (the same queries, in the same run).
+
+Usage: ./b2p2 bench planning_service [--robot thesis_2stage --queries 300 --burn 1 --seed 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from burn import Burners, die_with_parent  # noqa: E402
+from ros_harness import installed_executable, isolate_ros_environment  # noqa: E402
+
+
+def _queries(paving, n: int, seed: int) -> list[tuple[list[float], list[float]]]:
+    """n (start, goal) pairs of points proven feasible, uniform over the inner set (a box drawn
+    by its volume, a point drawn uniformly in it), in the robot's joint units."""
+    rng = np.random.default_rng(seed)
+    vol = np.prod(paving.hi - paving.lo, axis=1)
+    k = rng.choice(len(vol), size=2 * n, p=vol / vol.sum())
+    q = paving.lo[k] + (paving.hi[k] - paving.lo[k]) * rng.random((2 * n, paving.lo.shape[1]))
+    pts = np.asarray(paving.config.to_joint(q))
+    return [(list(map(float, pts[2 * i])), list(map(float, pts[2 * i + 1]))) for i in range(n)]
+
+
+def _ask(executor, cli, name: str, start, goal, timeout: float = 30.0):
+    from b2p2_msgs.srv import PlanPath
+
+    req = PlanPath.Request()
+    req.robot.name, req.start, req.goal = name, start, goal
+    t0 = time.perf_counter()
+    fut = cli.call_async(req)
+    executor.spin_until_future_complete(fut, timeout_sec=timeout)
+    return fut.result(), time.perf_counter() - t0
+
+
+def _round(executor, cli, name: str, queries) -> dict[str, list[tuple[float, float]]]:
+    from b2p2_msgs.srv import PlanPath
+
+    codes = {v: k for k, v in vars(PlanPath.Response).items() if k.isupper() and isinstance(v, int)}
+    out: dict[str, list[tuple[float, float]]] = {}
+    for start, goal in queries:
+        res, rtt = _ask(executor, cli, name, start, goal)
+        code = "NO_REPLY" if res is None else codes.get(res.error_code, str(res.error_code))
+        out.setdefault(code, []).append((rtt, res.planning_time if res is not None else float("nan")))
+    return out
+
+
+def _print(label: str, answers: dict[str, list[tuple[float, float]]]) -> None:
+    total = sum(len(v) for v in answers.values())
+    counts = Counter({k: len(v) for k, v in answers.items()})
+    print(f"{label}: {total} queries: " + ", ".join(f"{k} {n}" for k, n in counts.most_common()))
+    for code, rows in [("all", [r for v in answers.values() for r in v]), *sorted(answers.items())]:
+        rtt = np.array([r[0] for r in rows]) * 1e3
+        own = np.array([r[1] for r in rows]) * 1e3
+        print(f"  {code:<22} round trip p50 {np.percentile(rtt, 50):7.2f} ms  p99 {np.percentile(rtt, 99):7.2f} ms"
+              f"   planning_time p50 {np.nanpercentile(own, 50):7.2f} ms  p99 {np.nanpercentile(own, 99):7.2f} ms")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--robot", default="thesis_2stage", help="named configuration (config/robots.yaml)")
+    ap.add_argument("--queries", type=int, default=300)
+    ap.add_argument("--burn", type=int, default=1, metavar="K", help="background processes of the loaded round")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--domain", type=int, default=int(os.environ.get("B2P2_BENCH_DOMAIN", "87")))
+    args = ap.parse_args(argv)
+    isolate_ros_environment(args.domain)
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+
+    from b2p2_core.planning.configs import load_robot_configs
+    from b2p2_core.planning.paving import cached_pave
+    from b2p2_msgs.srv import PlanPath
+
+    cfg, eps = load_robot_configs()[args.robot]
+    cache = tempfile.mkdtemp(prefix="b2p2_bench_planner_")
+    parent = os.getpid()
+    t_start = time.perf_counter()
+    proc = subprocess.Popen([installed_executable("b2p2_planning", "planner"), "--ros-args", "-p",
+                             f"precompute:={args.robot}", "-p", f"cache_dir:={cache}", "-p", "paving_wait:=0.0"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            preexec_fn=lambda: die_with_parent(parent))
+    rclpy.init()
+    node = rclpy.create_node("bench_planning_service")
+    executor = EventsExecutor()  # as our nodes (b2p2_control.node_runtime): a Python executor adds ~4 ms a call
+    executor.add_node(node)
+    try:
+        cli = node.create_client(PlanPath, "plan_path")
+        if not cli.wait_for_service(timeout_sec=60.0):
+            print("planner: plan_path never came up", file=sys.stderr)
+            return 1
+        up = time.perf_counter() - t_start
+        start = goal = [float(v) for v in cfg.to_joint(0.5 * (cfg.lo + cfg.hi))]
+        while True:  # the first answer that is not PAVING_IN_PROGRESS: the paving is in
+            res, _ = _ask(executor, cli, args.robot, start, goal)
+            if res is not None and res.error_code != PlanPath.Response.PAVING_IN_PROGRESS:
+                break
+            time.sleep(0.05)
+        paved = time.perf_counter() - t_start
+        print(f"planner {args.robot} (epsilon {eps}): service up {up:.2f} s after start, paving answered "
+              f"{paved:.2f} s after start ({paved - up:.2f} s after the service came up), "
+              f"{res.paving_boxes} inner boxes")
+        queries = _queries(cached_pave(cfg, eps, directory=cache, progress=False), args.queries, args.seed)
+        _print("idle", _round(executor, cli, args.robot, queries))
+        if args.burn:
+            with Burners(args.burn) as burn:
+                loaded = _round(executor, cli, args.robot, queries)
+            _print(f"--burn {args.burn}", loaded)
+            print(f"  {burn.report().summary()}")
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+        proc.terminate()
+        proc.wait(timeout=10)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
