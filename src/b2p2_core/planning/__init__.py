@@ -9,13 +9,9 @@
 - :mod:`.certify`: certified straight segments (start/goal connection, smoothing);
 - :mod:`.planner`: the query facade with the service's error codes;
 - :mod:`.checker`: the independent high-precision path checker (mpmath);
-- :mod:`.configs`: named robot configurations (robots.yaml, B2P2 from its description).
+- :mod:`.configs`: named robot configurations (robots.yaml, B2P2 from its description);
+- :mod:`.execution`: a planned path's set-point at any time (what a follower streams).
+
+Import the modules themselves (``from b2p2_core.planning.planner import Planner``): the package
+loads none of them, so a node that only follows a path does not load the planner (scipy).
 """
-
-from .envelopes import enumerate_envelopes, envelope_count, envelope_name
-from .model import VgstvConfig
-from .paving import Paving, cached_pave, pave
-from .planner import PlanError, Planner, PlanResult
-
-__all__ = ["VgstvConfig", "Paving", "pave", "cached_pave", "Planner", "PlanError", "PlanResult",
-           "enumerate_envelopes", "envelope_count", "envelope_name"]
