@@ -74,17 +74,3 @@ def processes(tmp_path: Path):
 
 def pytest_report_header(config):
     return f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} discovery={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}"
-
-
-#: the test files whose tests take 10 s or more (whole node graphs, long motions): first, so that
-#: with ``--dist load`` the workers take them while the short ones are left to even out the end
-SLOW_FIRST = ("test_climbing_graph_evaluation.py", "test_bringup_end_to_end.py", "test_bringup_interrupt.py",
-              "test_tension_servo_sim.py", "test_planning_cli.py", "test_climbing_node.py",
-              "test_tension_servo_property.py", "test_tension_servo.py", "test_shipped_parameter_files.py",
-              "test_planning_node.py", "test_teleop_postures.py", "test_foundation_executables.py",
-              "test_tension_shutdown.py")
-
-
-def pytest_collection_modifyitems(session, config, items):
-    rank = {name: k for k, name in enumerate(SLOW_FIRST)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(SLOW_FIRST)))  # stable: the rest keep their order

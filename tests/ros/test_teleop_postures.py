@@ -33,8 +33,10 @@ def test_a_posture_button_moves_the_front_part_along_the_planned_path_inside_the
                      "-p", f"cache_dir:={tmp_path / 'cache'}"], name="planner")
     processes.start([exe("b2p2_control", "joy_driver"), "--ros-args", "-p", f"dev:={fifo}",
                      "-p", "reconnect_period:=0.05"], name="joy_driver")
+    # a Joy timeout of 5 s: the test is not about it, and a loaded machine can hold Joy messages
+    # back longer than the shipped 0.5 s (teleop then rightly asks for the deadman to be pressed again)
     teleop = processes.start([exe("b2p2_control", "teleop"), "--ros-args", "--params-file",
-                              str(CONFIG / "teleop_xbox.yaml")], name="teleop")
+                              str(CONFIG / "teleop_xbox.yaml"), "-p", "joy_timeout:=5.0"], name="teleop")
     js = FifoJoystick(fifo, n_buttons=11)
     with spinning_node("posture_test") as (node, spin):
         states: list = []
