@@ -44,6 +44,7 @@ class Graph:
         self.joy: list = []
         self.estop: list = []
         self.engage: list = []
+        self.refuse = False  # the stand-in climber refuses engage requests
         node.create_subscription(Twist, "cmd_vel", self._on_twist, 10)
         node.create_subscription(FrontPartCommand, "front_part/command", self.front.append, 10)
         node.create_subscription(Joy, "joy", self.joy.append, 10)
@@ -51,8 +52,8 @@ class Graph:
 
         def serve(req, res):
             self.engage.append((req.engage, req.source))
-            res.success = True
-            res.message = "test climber"
+            res.success = not (self.refuse and req.engage)
+            res.message = "test climber" if res.success else "test climber: refused"
             return res
 
         node.create_service(EngageClimber, "stair_climber/engage", serve)
@@ -170,6 +171,18 @@ def test_mapping_and_safety_cases(mapping, processes, tmp_path):
         observe(spin, 0.2)
         assert len(g.twist) == k + 1
         assert joyp.alive() and tele.alive()
+
+        # a refused engage after accepted ones: a warning, and teleop goes on
+        g.refuse = True
+        n_engage = len(g.engage)
+        js.button(enable, True)
+        js.button(engage, True)
+        wait_for(lambda: len(g.engage) > n_engage and "stair climber engage: test climber: refused" in tele.output(),
+                 10, spin, "the refusal logged")
+        js.button(engage, False)
+        js.button(enable, False)
+        observe(spin, 0.3)
+        assert tele.alive() and "Traceback" not in tele.output()
 
 
 @pytest.mark.parametrize("mapping", sorted(MAPPINGS))
