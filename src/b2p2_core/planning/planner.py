@@ -12,13 +12,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from .certify import certify_segments
 from .envelopes import compile_model
 from .graph import BoxGraph
 from .inclusion import Evaluator, classify
 from .model import TWO_PI, VgstvConfig, convex_hull_order, wheel_positions
-from .paving import Paving
+from .paving import Paving, face_adjacency
+
+#: inner + undetermined boxes up to which a separation is checked (face adjacency: ~10 µs a box)
+CLOSURE_MAX_BOXES = 500_000
 
 
 class PlanError(enum.IntEnum):
@@ -56,6 +61,7 @@ class Planner:
     def __init__(self, paving: Paving, cluster_size: int = 16) -> None:
         self.paving = paving
         self.config = paving.config
+        self._closure: NDArray[np.int64] | None = None  # see closure_components
         self.graph = BoxGraph(paving, cluster_size)
         self.model = compile_model(self.config.n_wheels, bool(paving.stats.get("forbid_crossing", False)))
         self.evaluator = Evaluator(self.model, self.config.base_length)
@@ -99,6 +105,45 @@ class Planner:
         choice = np.where(ev.excluded, 1 << 20, sizes[None, :]).argmin(axis=1)
         ok = (~ev.excluded).any(axis=1)
         return [names[int(c)] if o else "" for c, o in zip(choice, ok)]
+
+    def closure_components(self) -> NDArray[np.int64] | None:
+        """For each inner box, the connected component of the inner and undetermined boxes
+        together (face adjacency); None where that is not a proof (a paving that is not one
+        partition: the merged per-envelope contractor pavings) or too large to compute here.
+
+        Why face adjacency proves a separation: the paving partitions the domain into closed
+        boxes, and every point of an excluded box is proven infeasible. A feasible path lies in
+        the union of the inner and undetermined boxes; where it passes from one to another
+        through a point where they only touch at an edge or a corner, the boxes around that
+        point are excluded (then the point is infeasible: no path passes) or kept (then a chain
+        of face contacts joins the two boxes). So two inner boxes in different components of
+        this graph have no feasible path between them, at any precision."""
+        if self._closure is None:
+            p = self.paving
+            n = p.size + p.boundary_lo.shape[0]
+            if p.stats.get("method", "sivia") != "sivia" or n > CLOSURE_MAX_BOXES:
+                self._closure = np.zeros(0, dtype=np.int64)
+            else:
+                cfg = self.config
+                lo, hi = np.concatenate([p.lo, p.boundary_lo]), np.concatenate([p.hi, p.boundary_hi])
+                cuts = np.rint(np.log2((cfg.hi - cfg.lo) / (hi - lo))).astype(np.int16)
+                edges = face_adjacency(lo, cuts, cfg.lo, cfg.hi, cfg.periodic)
+                adj = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+                self._closure = connected_components(adj, directed=False)[1][:p.size].astype(np.int64)
+        return self._closure if self._closure.size else None
+
+    def _separation(self, sb: NDArray[np.int64], gb: NDArray[np.int64]) -> str:
+        """Why start boxes ``sb`` and goal boxes ``gb`` have no path: proven, or not found here."""
+        closure = self.closure_components()
+        if closure is None:
+            return (f"no path found at this resolution (epsilon {self.paving.epsilon}); a separation is not "
+                    f"checked for this paving ({self.paving.size + self.paving.boundary_lo.shape[0]} boxes, "
+                    f"method {self.paving.stats.get('method', 'sivia')})")
+        if not set(closure[sb].tolist()) & set(closure[gb].tolist()):
+            return ("proven disconnected: no chain of feasible or undetermined boxes joins them, and every other "
+                    "box of the domain is proven infeasible, so no feasible path exists at any precision")
+        return (f"no path found at this resolution (epsilon {self.paving.epsilon}): undetermined boxes join "
+                "their components, so a path may exist; a finer epsilon may find it")
 
     def _entry(self, q: NDArray[np.float64], reverse: bool):
         """Boxes to enter the graph from q: (boxes, connector pieces [(a, b, mask)])."""
@@ -151,9 +196,9 @@ class Planner:
         comp = self.graph.component
         common = set(comp[sb].tolist()) & set(comp[gb].tolist())
         if not common:
-            return PlanResult(PlanError.DIFFERENT_COMPONENTS,
-                              f"start (component {sorted(set(comp[sb].tolist()))}) and goal (component "
-                              f"{sorted(set(comp[gb].tolist()))}) are in different connected components")
+            where = (f"start (component {sorted(set(comp[sb].tolist()))}) and goal (component "
+                     f"{sorted(set(comp[gb].tolist()))})")
+            return PlanResult(PlanError.DIFFERENT_COMPONENTS, f"{where}: {self._separation(sb, gb)}")
         c = min(common)
         sb = sb[comp[sb] == c]
         gb = gb[comp[gb] == c]
