@@ -5,6 +5,9 @@ the band the whole time, and releasing the deadman stops a posture where it is."
 
 from __future__ import annotations
 
+import math
+import os
+
 import pytest
 from drivers_fakes import FifoJoystick
 from ros_harness import ROOT, installed_executable, spinning_node, wait_for
@@ -16,14 +19,15 @@ ENABLE, FLAT, STOWED = 4, 10, 6  # teleop_xbox.yaml: LB, R3, Back
 
 
 def test_a_posture_button_moves_the_front_part_along_the_planned_path_inside_the_band(processes, tmp_path):
+    from geometry_msgs.msg import Twist
+    from sensor_msgs.msg import Joy
+
     from b2p2_core.postures import load_postures
     from b2p2_msgs.msg import FrontPartCommand, TensionState
     from b2p2_msgs.srv import PlanPath
 
     postures = load_postures()
     fifo = tmp_path / "js0"
-    import os
-
     os.mkfifo(fifo)
     exe = installed_executable
     processes.start([exe("b2p2_control", "joint_plant")], name="joint_plant")
@@ -41,7 +45,11 @@ def test_a_posture_button_moves_the_front_part_along_the_planned_path_inside_the
     with spinning_node("posture_test") as (node, spin):
         states: list = []
         commands: list = []
+        twists: list = []
         node.create_subscription(TensionState, "front_part/state", states.append, 100)
+        node.create_subscription(Twist, "cmd_vel", twists.append, 100)
+        joys: list = []
+        node.create_subscription(Joy, "joy", joys.append, 100)
         node.create_subscription(FrontPartCommand, "front_part/command", commands.append, 100)
         plan = node.create_client(PlanPath, "plan_path")
         wait_for(plan.service_is_ready, 60.0, spin, "plan_path")
@@ -52,8 +60,23 @@ def test_a_posture_button_moves_the_front_part_along_the_planned_path_inside_the
             s, p = states[-1], postures[name]
             return abs(s.theta_measured - p.theta) < tol and abs(s.elongation_measured - p.elongation) < 0.005
 
+        def deadman() -> None:
+            """LB pressed afresh until teleop commands: the latched joy/connected false of joy_driver's
+            start can reach teleop after the first Joy messages (two topics, no order) and disarm it."""
+            for _ in range(5):
+                js.button(ENABLE, False)
+                wait_for(lambda: joys and not joys[-1].buttons[ENABLE], 5.0, spin, "a Joy with LB released")
+                n = len(twists)
+                js.button(ENABLE, True)
+                try:
+                    wait_for(lambda: len(twists) > n + 2, 3.0, spin, "teleop commanding")
+                    return
+                except AssertionError:
+                    continue
+            raise AssertionError(f"teleop never commanded with the deadman held: {teleop.output()[-1500:]}")
+
         # stowed (θ 1.2 rad), LB held: asked again while the planner still paves b2p2 in the background
-        js.button(ENABLE, True)
+        deadman()
         js.button(STOWED, True)
         wait_for(lambda: near("stowed"), 60.0, spin, "the stowed posture",
                  context=lambda: f"last state θ {states[-1].theta_measured:.3f} l {states[-1].elongation_measured:.4f}; "
@@ -78,6 +101,10 @@ def test_a_posture_button_moves_the_front_part_along_the_planned_path_inside_the
         assert abs(states[-1].theta_measured - settled) < 0.01 and settled > 0.1, (settled, states[-1].theta_measured)
 
         # the track's perimeter stayed in the band all along, and the servo saw no violation
-        assert all(s.perimeter_min <= s.perimeter <= s.perimeter_max for s in states)
+        measured = [s for s in states if math.isfinite(s.perimeter)]  # (before the first joint feedback: NaN)
+        assert len(measured) > 0.9 * len(states)
+        outside = [(k, s.perimeter, s.theta_measured, s.elongation_measured, s.mode)
+                   for k, s in enumerate(measured) if not s.perimeter_min <= s.perimeter <= s.perimeter_max]
+        assert not outside, (len(measured), outside[:5])
         assert states[-1].violations == 0
     assert "Traceback" not in teleop.output()
