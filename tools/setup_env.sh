@@ -129,4 +129,10 @@ if [ "$need_build" = 1 ]; then
   mv "$STAMPS/build.start" "$STAMPS/build"
   { ls "${pkgs[@]/%//*/nodes}" 2>/dev/null || true; } | sha256sum > "$STAMPS/nodes"
 fi
+# Byte-code of our Python sources, as an install writes it: colcon links the sources instead,
+# and where PYTHONDONTWRITEBYTECODE is set (as on these machines) every process would compile
+# them again at each import, 0.1-0.2 s of CPU per node start. Up-to-date files are skipped; a
+# source changed since is compiled in memory by Python as usual.
+"$VENV/bin/python" -m compileall -q -j 0 "${pkgs[@]}" "$ROOT/tests" >/dev/null \
+  || say "warning: compileall failed: our modules compile at each import"
 say "ready (ROS from $ROS_MODE; source tools/env.sh to use it in a shell)"
