@@ -6,22 +6,18 @@ from __future__ import annotations
 import contextlib
 import importlib
 import math
-import signal
 import threading
 import time
 from collections.abc import Callable, Mapping
 from typing import Any
 
-import rclpy
 from rclpy.duration import Duration
 from rclpy.exceptions import InvalidHandle
-from rclpy.experimental import EventsExecutor
 from rclpy.guard_condition import GuardCondition
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
 from b2p2_core.bag import qos as qos_mod
-from b2p2_core.signal_flag import SignalFlag
 
 _INFINITE_NS = qos_mod.INFINITE["sec"] * 1_000_000_000 + qos_mod.INFINITE["nsec"]
 
@@ -73,47 +69,6 @@ def rclpy_from_profile(p: Mapping[str, Any], depth: int | None = None) -> QoSPro
         if d != qos_mod.INFINITE:
             setattr(q, key, Duration(seconds=d["sec"], nanoseconds=d["nsec"]))
     return q
-
-
-def stop_on_signals(stop: SignalFlag, on_stop: Callable[[], None] | None = None) -> None:
-    """SIGINT and SIGTERM set ``stop`` (then call ``on_stop``, e.g. to wake a waiting thread).
-    A ``SignalFlag``, not a ``threading.Event``: the handler runs in the main thread, which
-    may hold an event's lock at that moment (its own ``set`` or ``wait``).
-
-    Use with ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``, so that the node
-    can finish its work (close a bag...) before rclpy shuts down.
-    """
-    def handler(_signum: int, _frame: Any) -> None:
-        stop.set()
-        if on_stop is not None:
-            on_stop()
-
-    signal.signal(signal.SIGINT, handler)
-    signal.signal(signal.SIGTERM, handler)
-
-
-def spin_until_stopped(node: Any, stop: SignalFlag, finish: Callable[[], None], period: float = 0.1) -> None:
-    """Spin ``node`` on an events executor (rclpy's C++ EventsExecutor, as the other nodes:
-    with use_sim_time a Python executor would rebuild its wait set for each /clock message)
-    until ``stop`` is set or rclpy shuts down.
-
-    Then set ``stop``, run ``finish()`` (join threads, close files, last status...) and,
-    even if ``finish`` raises, shut down the executor, destroy the node and shut rclpy down.
-    ``period`` (s) bounds how long a stop request waits.
-    """
-    executor = EventsExecutor()
-    executor.add_node(node)
-    try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=period)
-    finally:
-        stop.set()
-        try:
-            finish()
-        finally:
-            executor.shutdown(timeout_sec=1.0)
-            node.destroy_node()
-            rclpy.try_shutdown()
 
 
 class TakeLoop:

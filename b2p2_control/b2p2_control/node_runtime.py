@@ -3,7 +3,10 @@
 A node's ``main`` is ``node_main(prog, __doc__, NodeClass, parameters=PARAMETERS)``: its
 command line (``--help`` and ``--list-parameters`` without starting ROS), then
 ``run_node(NodeClass, full)``. A node with options of its own calls :func:`node_arguments`
-with its parser, then :func:`run_node`.
+with its parser, then :func:`run_node`. A node its caller builds and that may end its work by
+itself (the bag recorder and player) uses :func:`stop_on_signals` and :func:`spin_until_stopped`,
+and the climb mission, which runs its own loop to an outcome, :func:`stop_on_signals` and
+:func:`close_node`: the same signals, the same stop in the same order.
 
 :func:`run_node` runs one rclpy node until SIGINT / SIGTERM, then shuts it down cleanly.
 
@@ -159,33 +162,70 @@ def run_node(factory: Callable[[], Any], args: Sequence[str], *, on_started: Cal
     except ExternalShutdownException:
         pass
     finally:
-        faulthandler.dump_traceback_later(STUCK_STOP_S, exit=False, file=sys.stderr)
         try:
-            if node is not None:
-                if stop.is_set():
-                    node.get_logger().info(f"{stop.name()} received: stopping")
-                if spinner is not None:
-                    stop.flag.set()
-                    executor.wake()
-                    spinner.join(timeout=5.0)
-                close = getattr(node, "close", None)
-                if close is not None:
-                    close()
-            if executor is not None:
-                executor.shutdown(timeout_sec=1.0)
-            if node is not None:
-                node.destroy_node()
+            if node is not None and stop.is_set():
+                node.get_logger().info(f"{stop.name()} received: stopping")
+            if spinner is not None:
+                stop.flag.set()
+                executor.wake()
+                spinner.join(timeout=5.0)
+            close_node(node, executor, getattr(node, "close", None))
         finally:
-            rclpy.try_shutdown()
             for s, h in previous.items():
                 signal.signal(s, h)
     return 0
 
 
-def _spin(executor: Any, stop: StopRequest, poll_s: float) -> None:
+def stop_on_signals(stop: SignalFlag, on_stop: Callable[[], None] | None = None) -> None:
+    """For a node built before rclpy spins (the bag recorder and player): SIGINT and SIGTERM set
+    ``stop``, then call ``on_stop`` (e.g. to wake a waiting thread). Use with
+    ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)`` and :func:`spin_until_stopped`."""
+
+    def handler(_signum: int, _frame: Any) -> None:
+        stop.set()
+        if on_stop is not None:
+            on_stop()
+
+    for s in STOP_SIGNALS:
+        signal.signal(s, handler)
+
+
+def spin_until_stopped(node: Any, stop: SignalFlag, finish: Callable[[], None], period: float = 0.1) -> None:
+    """:func:`run_node`'s spin and stop for a node built by its caller: spin ``node`` on an events
+    executor until ``stop`` is set (by a signal, or by the node itself when its work is done) or
+    rclpy shuts down; then set ``stop`` and close as run_node does (``finish()`` in place of
+    ``close()``). ``period`` (s) bounds how long a stop request waits."""
+    executor = EventsExecutor()
+    executor.add_node(node)
+    try:
+        _spin(executor, stop, period)
+    finally:
+        stop.set()
+        close_node(node, executor, finish)
+
+
+def _spin(executor: Any, stop: StopRequest | SignalFlag, poll_s: float) -> None:
     """Callbacks until ``stop`` or the context's shutdown (``stop`` checked every ``poll_s``)."""
     try:
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=poll_s)
     except ExternalShutdownException:
         pass
+
+
+def close_node(node: Any, executor: Any, finish: Callable[[], None] | None = None) -> None:
+    """The stop, in order: ``finish()`` with the context alive (threads joined, last messages,
+    files closed), then the executor, the node and rclpy, even if ``finish`` raises; every
+    thread's stack on stderr if the process still runs ``STUCK_STOP_S`` s later."""
+    faulthandler.dump_traceback_later(STUCK_STOP_S, exit=False, file=sys.stderr)
+    try:
+        try:
+            if finish is not None:
+                finish()
+        finally:
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)
+            if node is not None:
+                node.destroy_node()
+    finally:
+        rclpy.try_shutdown()

@@ -25,9 +25,11 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
-from b2p2_control.node_runtime import node_arguments
+from b2p2_control.node_runtime import close_node, node_arguments, stop_on_signals
 from b2p2_control.parameters import ParameterTable, declare_table, load_table
+from b2p2_core.signal_flag import SignalFlag
 from b2p2_msgs.msg import ClimberState, GroundTruth
 from b2p2_msgs.srv import EngageClimber
 
@@ -39,11 +41,16 @@ PARAMETERS: ParameterTable = load_table("b2p2_control", "climb_mission")
 OUTCOMES = {"top": 0, "tipped": 1, "fault": 1, "early_done": 1, "timeout": 2, "no_graph": 3}
 
 
+class MissionStopped(Exception):
+    """SIGINT / SIGTERM during the mission."""
+
+
 class ClimbMission(Node):
     """Engage, then watch until the top, a tip-over, a fault or the timeout."""
 
-    def __init__(self) -> None:
+    def __init__(self, stop: SignalFlag | None = None) -> None:
         super().__init__("climb_mission")
+        self.stop = stop or SignalFlag()  # set by the signal handlers (main)
         p = declare_table(self, PARAMETERS, read_only=False)
         self.settle = float(p["settle"])
         self.fault_watch = float(p["fault_watch"])
@@ -78,12 +85,17 @@ class ClimbMission(Node):
     def _on_state(self, msg: ClimberState) -> None:
         self.state = msg
 
+    def _check_stop(self) -> None:
+        if self.stop.is_set():
+            raise MissionStopped
+
     def _poll(self) -> None:
         """Watching the climb: every POLL_PERIOD s (wall) take the newest ground truth and
         climber state. The executor is no longer spun, so the 50 Hz ground truth wakes
         nothing in between (the subscriptions keep the last sample only); the tip-over is
         latched in the ground truth and DONE / FAULT persist, so nothing is missed."""
         time.sleep(POLL_PERIOD)  # the judge's period
+        self._check_stop()
         for sub, on_msg in ((self._truth_sub, self._on_truth), (self._state_sub, self._on_state)):
             newest = None
             with sub.handle:
@@ -121,7 +133,10 @@ class ClimbMission(Node):
     def _mission(self) -> tuple[str, str]:
         executor = self.executor_ = EventsExecutor()
         executor.add_node(self)
-        spin = lambda: executor.spin_once(timeout_sec=0.05)  # noqa: E731
+        def spin() -> None:
+            self._check_stop()
+            executor.spin_once(timeout_sec=0.05)
+
         t0 = time.monotonic()
         while not (self.engage.service_is_ready() and self.truth is not None):
             if time.monotonic() - t0 > self.startup_timeout:
@@ -209,19 +224,17 @@ def _pitch(q) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     _, full = node_arguments("climb_mission", __doc__, argv, parameters=PARAMETERS)
-    rclpy.init(args=full)
-    node = ClimbMission()
+    stop = SignalFlag()
+    stop_on_signals(stop)  # SIGINT / SIGTERM: the mission loop ends (130), then the node closes as run_node's
+    rclpy.init(args=full, signal_handler_options=SignalHandlerOptions.NO)
+    node = ClimbMission(stop)
     try:
         code = node.run()
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except (MissionStopped, ExternalShutdownException):
         code = 130
     finally:
-        if node.executor_ is not None:
-            node.executor_.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
+        close_node(node, node.executor_)
     return code
-
 
 if __name__ == "__main__":
     sys.exit(main())

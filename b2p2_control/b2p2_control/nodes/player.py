@@ -31,7 +31,8 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from b2p2_control.bag_ros import message_class, spin_until_stopped, stop_on_signals
+from b2p2_control.bag_ros import message_class
+from b2p2_control.node_runtime import spin_until_stopped, stop_on_signals
 from b2p2_core.bag import qos as qos_mod
 from b2p2_core.bag.reader import BagReader
 from b2p2_core.bag.selection import TopicSelection, parse_remaps

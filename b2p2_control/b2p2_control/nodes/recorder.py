@@ -49,10 +49,8 @@ from b2p2_control.bag_ros import (
     message_class,
     profile_from_rclpy,
     rclpy_from_profile,
-    spin_until_stopped,
-    stop_on_signals,
 )
-from b2p2_control.node_runtime import node_arguments
+from b2p2_control.node_runtime import node_arguments, spin_until_stopped, stop_on_signals
 from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_control.polled_inputs import never_called
 from b2p2_core.bag import qos as qos_mod
