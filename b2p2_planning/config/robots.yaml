@@ -35,4 +35,4 @@ robots:
     lower: [-pi, 5, -pi, 5]
     upper: [pi, 20, pi, 20]
     track: [59, 62]
-    epsilon: 0.015625             # 1/64: ~10-20 s the first time, then read from the cache
+    epsilon: 0.015625             # 1/64: about 3.5 s the first time, then read from the cache

@@ -200,7 +200,7 @@ def test_paving_method_contractors_over_dds(processes, tmp_path) -> None:
 
 
 def test_a_long_paving_does_not_block_the_service_and_a_stop_ends_it(processes, tmp_path) -> None:
-    """thesis_2stage (about 10 s of paving) asked with paving_wait 0.2 s: PAVING_IN_PROGRESS at
+    """thesis_2stage (about 5 s of paving in the worker) asked with paving_wait 0.2 s: PAVING_IN_PROGRESS at
     once, b2p2 (precomputed) answered meanwhile, then the 2-stage answer; a second paving
     interrupted by SIGINT ends the node at once, cleanly."""
     from b2p2_core.robot import load_robot
