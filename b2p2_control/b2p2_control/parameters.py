@@ -27,7 +27,7 @@ _SPEC_KEYS = {"default", "description", "range"}
 def load_table(package: str, node: str) -> ParameterTable:
     """The parameter table of ``node``, from ``<package>/data/<node>.parameters.yaml`` (installed
     with the package)."""
-    path = resources.files(package).joinpath("data", f"{node}.parameters.yaml")
+    path = resources.files(package).joinpath("data").joinpath(f"{node}.parameters.yaml")  # a part at a time: Python 3.10
     return table_from_spec(yaml.safe_load(path.read_text(encoding="utf-8")), str(path))
 
 
