@@ -58,10 +58,10 @@ class StopRequest:
     """Set by the signal handlers (lock-free: b2p2_core.signal_flag); remembers which signal
     asked first."""
 
-    def __init__(self) -> None:
-        self.flag = SignalFlag()
+    def __init__(self, flag: SignalFlag | None = None, also: Callable[[], None] | None = None) -> None:
+        self.flag = flag or SignalFlag()
         self.signum: int | None = None
-        self.also: Callable[[], None] | None = None  # called by the handler too (async-signal-safe)
+        self.also = also  # called by the handler too (async-signal-safe)
 
     def __call__(self, signum: int, _frame: Any = None) -> None:
         if self.signum is None:
@@ -181,11 +181,7 @@ def stop_on_signals(stop: SignalFlag, on_stop: Callable[[], None] | None = None)
     ``stop``, then call ``on_stop`` (e.g. to wake a waiting thread). Use with
     ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)`` and :func:`spin_until_stopped`."""
 
-    def handler(_signum: int, _frame: Any) -> None:
-        stop.set()
-        if on_stop is not None:
-            on_stop()
-
+    handler = StopRequest(stop, on_stop)
     for s in STOP_SIGNALS:
         signal.signal(s, handler)
 

@@ -48,12 +48,7 @@ class PostureMover:
         self._t0 = 0.0             # s (node clock) of the path's start
         self._asked_at = 0.0       # s (node clock) of the first plan_path request of this motion
         self._retry_at = math.inf  # s (node clock) of the next request after PAVING_IN_PROGRESS
-        self._token = 0            # bumped by every start / cancel: late replies are ignored
-        self.moves = 0             # postures reached
-
-    @property
-    def busy(self) -> bool:
-        return bool(self.name)
+        self._token = 0            # bumped at every end of a motion: late replies are ignored
 
     def _now(self) -> float:
         return self.node.get_clock().now().nanoseconds * 1e-9
@@ -70,18 +65,15 @@ class PostureMover:
 
     def cancel(self, reason: str) -> None:
         """Stop following (the last set-point stays the servo's); ``reason`` goes to on_done."""
-        self._token += 1
-        self.timer.cancel()
-        name, self.name, self.path, self._retry_at = self.name, "", None, math.inf
-        if name and reason:
-            self.on_done(name, False, f"cancelled: {reason}")
+        if self.name:
+            self._finish(False, f"cancelled: {reason}")
 
     def _finish(self, ok: bool, message: str) -> None:
+        """The motion ends: nothing more is asked or published; ``on_done`` is told."""
         name = self.name
         self.timer.cancel()
         self.name, self.path, self._retry_at = "", None, math.inf
         self._token += 1
-        self.moves += ok
         self.on_done(name, ok, message)
 
     def _request(self) -> None:

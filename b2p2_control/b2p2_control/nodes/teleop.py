@@ -23,7 +23,6 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import fields
 
 from geometry_msgs.msg import Twist, TwistStamped
 from rcl_interfaces.msg import SetParametersResult
@@ -41,10 +40,6 @@ from b2p2_msgs.msg import ClimberState, FrontPartCommand, TensionState
 from b2p2_msgs.srv import EngageClimber
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# ROS parameter name <- TeleopConfig field (teleop_twist_joy's dotted names)
-DOTTED = {"axis_linear_x": "axis_linear.x", "scale_linear_x": "scale_linear.x",
-          "scale_linear_turbo_x": "scale_linear_turbo.x", "axis_angular_yaw": "axis_angular.yaw",
-          "scale_angular_yaw": "scale_angular.yaw", "scale_angular_turbo_yaw": "scale_angular_turbo.yaw"}
 #: the node's own parameters (not TeleopConfig's)
 NODE_ONLY = ("publish_stamped_twist", "frame", "check_rate", "postures_file")
 PARAMETERS: ParameterTable = load_table("b2p2_control", "teleop")
@@ -78,13 +73,14 @@ class Teleop(Node):
                                f"joy timeout {self.logic.cfg.joy_timeout:.2f} s")
 
     def _on_params(self, params) -> SetParametersResult:
-        inv = {v: k for k, v in DOTTED.items()}
-        current = {DOTTED.get(f.name, f.name): getattr(self.logic.cfg, f.name) for f in fields(TeleopConfig)}
+        # TeleopConfig's fields are the table's names with "_" for teleop_twist_joy's "."
+        current = {name: getattr(self.logic.cfg, name.replace(".", "_")) for name in PARAMETERS
+                   if name not in NODE_ONLY}
         for p in params:
             if p.name in current:
                 current[p.name] = p.value
         try:
-            cfg = TeleopConfig.from_dict({inv.get(k, k): v for k, v in current.items()})
+            cfg = TeleopConfig.from_dict(current)
         except (ValueError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         self.logic.cfg = cfg
