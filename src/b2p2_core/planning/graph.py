@@ -32,6 +32,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import connected_components, dijkstra
 
+from .bridges import wrap_shift
 from .paving import Paving
 
 
@@ -41,8 +42,9 @@ class Route:
 
     boxes: list[int]
     points: NDArray[np.float64]  # (K, 2n) waypoints, unwrapped
-    segment_boxes: list[int]  # box of each segment (K-1)
+    segment_boxes: list[int]  # box of each segment (K-1); -1: a certified bridge
     segment_shift: NDArray[np.float64]  # (K-1, 2n): segment - shift lies in its box
+    segment_masks: NDArray[np.bool_]  # (K-1, nH): envelopes possible along each segment
     cost: float
 
 
@@ -60,20 +62,27 @@ class BoxGraph:
         self.periodic = cfg.periodic
         self.period = np.where(self.periodic, self.width, 0.0)
         n = paving.size
-        e = paving.edges
+        face, bridges = paving.edges, paving.bridges
+        e = np.concatenate([face, bridges]) if bridges.size else face
         self.n = n
-        # edge geometry: shift of b relative to a, intersection centre
+        self.n_face_edges = nf = face.shape[0]
+        # edge geometry: shift of b relative to a, and the waypoint between the two centres
         a, b = e[:, 0], e[:, 1]
-        shift = self._shift(a, b)
+        shift = np.concatenate([self._shift(a[:nf], b[:nf]),
+                                wrap_shift(cfg, self.centre[a[nf:]], self.centre[b[nf:]])])
         blo, bhi = self.lo[b] + shift, self.hi[b] + shift
         ilo = np.maximum(self.lo[a], blo)
         ihi = np.minimum(self.hi[a], bhi)
-        mid = 0.5 * (ilo + ihi)
+        # a face edge passes through the centre of the shared face patch; a bridge is the certified
+        # segment between the two centres, entered at the centre of the box it leaves
+        mid = np.concatenate([0.5 * (ilo[:nf] + ihi[:nf]), self.centre[a[nf:]]])
         w = (np.linalg.norm((mid - self.centre[a]) * self.scale, axis=1)
              + np.linalg.norm((self.centre[b] + shift - mid) * self.scale, axis=1))
         w = np.maximum(w, 1e-12)
         self.edge_shift = shift
-        self.edge_mid = mid
+        self.edge_mid = mid  # in the frame of a, for a -> b
+        self.edge_mid_rev = np.concatenate([mid[:nf] - shift[:nf], self.centre[b[nf:]]])  # frame of b, b -> a
+        self.bridge_possible = paving.bridge_possible
         rows = np.concatenate([a, b])
         cols = np.concatenate([b, a])
         eid = np.concatenate([np.arange(e.shape[0]), -1 - np.arange(e.shape[0])])
@@ -360,20 +369,24 @@ class BoxGraph:
 
     def route(self, boxes: list[int], start: NDArray[np.float64] | None = None,
               goal: NDArray[np.float64] | None = None) -> Route:
-        """Polyline start -> (A∩B centre) -> B centre -> ... -> goal through the box sequence."""
+        """Polyline start -> (A∩B centre) -> B centre -> ... -> goal through the box sequence;
+        across a bridge, A centre -> B centre (the certified segment)."""
         d = self.lo.shape[1]
         bx = np.asarray(boxes, dtype=np.int64)
         k = bx.size - 1
+        possible = self.paving.possible
         if k > 0:
             eid = self.edge_of(bx[:-1], bx[1:])
             fwd = eid >= 0
             e = np.where(fwd, eid, -1 - eid)
             sh = np.where(fwd[:, None], self.edge_shift[e], -self.edge_shift[e])
-            mid = np.where(fwd[:, None], self.edge_mid[e], self.edge_mid[e] - self.edge_shift[e])
+            mid = np.where(fwd[:, None], self.edge_mid[e], self.edge_mid_rev[e])
             offset = np.vstack([np.zeros((1, d)), np.cumsum(sh, axis=0)])  # frame of box i
+            bridge = e - self.n_face_edges  # >= 0: index of the bridge
         else:
             mid = np.zeros((0, d))
             offset = np.zeros((1, d))
+            bridge = np.zeros(0, dtype=np.int64)
         first = start if start is not None else self.centre[bx[0]]
         if k == 0:
             pts = [first[None]]
@@ -393,16 +406,26 @@ class BoxGraph:
             seg_shift[1::2] = offset[1:]
             seg_shift[2::2] = offset[1:k]
             end = goal if goal is not None else self.centre[bx[k]]
+            if bridge[-1] >= 0 and goal is not None:  # the bridge ends at the centre, then on to the goal
+                pts.append((self.centre[bx[k]] + offset[k])[None])
+                seg_boxes = np.append(seg_boxes, bx[k])
+                seg_shift = np.vstack([seg_shift, offset[k]])
             pts.append((end + offset[k])[None])
         if k == 0 and goal is not None:
             pts.append(goal[None])
             seg_boxes = np.array([bx[0]], dtype=np.int64)
             seg_shift = np.zeros((1, d))
+        seg_masks = possible[seg_boxes] if seg_boxes.size else np.zeros((0, possible.shape[1]), dtype=bool)
+        if k > 0 and np.any(bridge >= 0):
+            at = np.flatnonzero(bridge >= 0)
+            seg_boxes[2 * at + 1] = -1
+            seg_masks[2 * at + 1] = self.bridge_possible[bridge[at]]
         P = np.concatenate(pts)
         keep = np.concatenate([[True], np.any(P[1:] != P[:-1], axis=1)]) if len(P) > 1 else np.array([True])
         idx = np.flatnonzero(keep)
         sb = seg_boxes[idx[1:] - 1].tolist()
         ss = seg_shift[idx[1:] - 1]
+        sm = seg_masks[idx[1:] - 1]
         P = P[idx]
         cost = float(np.sum(np.linalg.norm(np.diff(P, axis=0) * self.scale, axis=1))) if len(P) > 1 else 0.0
-        return Route(list(boxes), P, sb, ss.reshape(-1, d), cost)
+        return Route(list(boxes), P, sb, ss.reshape(-1, d), sm.reshape(-1, possible.shape[1]), cost)

@@ -37,13 +37,14 @@ from tqdm import tqdm
 
 from . import interval as ia
 from .boxes import halve
+from .bridges import Bridges, bridge_components
 from .budget import DEFAULT_MAX_BYTES, DEFAULT_MAX_ENVELOPES, BudgetClock, PavingBudget
 from .contractors import pave_envelope_contractors
 from .envelopes import CompiledModel, compile_model, envelope_count
 from .inclusion import Evaluator, classify
 from .model import VgstvConfig
 
-PAVING_VERSION = 4
+PAVING_VERSION = 5
 PENDING, INNER, OUTER, BOUNDARY, SPLIT = 0, 1, 2, 3, 4
 
 
@@ -62,6 +63,8 @@ class Paving:
     boundary_hi: NDArray[np.float64]
     envelope_names: tuple[str, ...]
     stats: dict = field(default_factory=dict)
+    bridges: NDArray[np.int64] = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))  # (B, 2)
+    bridge_possible: NDArray[np.bool_] = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))  # (B, nH)
 
     @property
     def size(self) -> int:
@@ -75,7 +78,7 @@ class Paving:
         np.savez(raw, version=PAVING_VERSION, lo=self.lo, hi=self.hi, possible=self.possible, edges=self.edges,
                  boundary_lo=self.boundary_lo, boundary_hi=self.boundary_hi, epsilon=self.epsilon,
                  contact=self.contact, envelope_names=np.array(self.envelope_names), key=c.key(),
-                 stats=np.array(repr(self.stats)))
+                 stats=np.array(repr(self.stats)), bridges=self.bridges, bridge_possible=self.bridge_possible)
         Path(path).write_bytes(zstandard.ZstdCompressor(level=3).compress(raw.getbuffer()))
 
     @classmethod
@@ -94,7 +97,8 @@ class Paving:
 
             return cls(config, float(z["epsilon"]), str(z["contact"]), z["lo"], z["hi"], z["possible"],
                        z["edges"], z["boundary_lo"], z["boundary_hi"],
-                       tuple(str(s) for s in z["envelope_names"]), ast.literal_eval(str(z["stats"])))
+                       tuple(str(s) for s in z["envelope_names"]), ast.literal_eval(str(z["stats"])),
+                       z["bridges"], z["bridge_possible"])
 
 
 def grid_indices(lo: NDArray[np.float64], cuts: NDArray[np.int16], root_lo, root_hi) -> NDArray[np.int64]:
@@ -389,14 +393,24 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
     poss_in = cat(in_poss, (0, nh), bool)
     e = face_adjacency(lo_in, cuts_in, root_lo, root_hi, periodic)
     t_graph = time.perf_counter() - tc
+    bridges, t_bridges = _bridge(config, model, lo_in, hi_in, e)
     boundary_lo, boundary_hi = cat(bd_lo, (0, d)), cat(bd_hi, (0, d))
     stats = {"evaluated": int(evaluated), "inner": int(lo_in.shape[0]), "boundary": int(boundary_lo.shape[0]),
              "edges": int(e.shape[0]), "generations": generation, "seconds": time.perf_counter() - t0,
-             "seconds_eval": t_eval, "seconds_graph": t_graph, "method": "sivia", "contact": contact,
-             "forbid_crossing": forbid_crossing, "angle_extra_cuts": angle_extra_cuts, "mirror": bool(mirror),
-             "extra_cuts": [int(b) for b in bias]}
+             "seconds_eval": t_eval, "seconds_graph": t_graph, "seconds_bridges": t_bridges,
+             "bridges": int(bridges.pairs.shape[0]), "bridges_tried": bridges.tried, "method": "sivia",
+             "contact": contact, "forbid_crossing": forbid_crossing, "angle_extra_cuts": angle_extra_cuts,
+             "mirror": bool(mirror), "extra_cuts": [int(b) for b in bias]}
     return Paving(config, float(epsilon), contact, lo_in, hi_in, poss_in, e, boundary_lo, boundary_hi,
-                  model.names, stats)
+                  model.names, stats, bridges.pairs, bridges.possible)
+
+
+def _bridge(config: VgstvConfig, model: CompiledModel, lo: NDArray[np.float64], hi: NDArray[np.float64],
+            edges: NDArray[np.int64]) -> tuple[Bridges, float]:
+    """The certified bridges between the face components of the inner boxes, and their time (s)."""
+    t = time.perf_counter()
+    bridges = bridge_components(config, Evaluator(model, config.base_length), lo, hi, edges)
+    return bridges, time.perf_counter() - t
 
 
 def pave_envelope(config: VgstvConfig, envelope: str, epsilon: float, *, chunk: int = 1 << 13,
@@ -551,12 +565,14 @@ def pave_contractors(config: VgstvConfig, epsilon: float, *, mirror: bool | None
     tc = time.perf_counter()
     edges = box_adjacency(lo_all, hi_all, root_lo, root_hi, periodic)
     t_graph = time.perf_counter() - tc
+    bridges, t_bridges = _bridge(config, model, lo_all, hi_all, edges)
     stats = {"evaluated": int(processed), "inner": int(lo_all.shape[0]), "boundary": int((~keep_bd).sum()),
              "promoted_boundary": int(keep_bd.sum()), "edges": int(edges.shape[0]),
              "seconds": time.perf_counter() - t0, "seconds_eval": t_eval, "seconds_graph": t_graph,
+             "seconds_bridges": t_bridges, "bridges": int(bridges.pairs.shape[0]), "bridges_tried": bridges.tried,
              "method": "contractors", "contact": "face", "forbid_crossing": False, "mirror": bool(mirror)}
     return Paving(config, float(epsilon), "face", lo_all, hi_all, poss_all, edges, bd_lo[~keep_bd],
-                  bd_hi[~keep_bd], model.names, stats)
+                  bd_hi[~keep_bd], model.names, stats, bridges.pairs, bridges.possible)
 
 
 def cache_dir() -> Path:

@@ -213,7 +213,7 @@ class Planner:
         g_in = g_pieces[0][0] if g_pieces else g
         route = self.graph.route(boxes, s_in, g_in)
         pts = list(route.points)
-        masks = [self.paving.possible[b] for b in route.segment_boxes]
+        masks = list(route.segment_masks)
         if s_pieces:
             pts = [s_pieces[0][0]] + pts
             masks = [s_pieces[0][2]] + masks
