@@ -7,8 +7,8 @@ import dataclasses
 
 import numpy as np
 
-from b2p2_core.planning.configs import load_robot_configs
 from b2p2_core.planning.checker import ExactChecker
+from b2p2_core.planning.configs import load_robot_configs
 from b2p2_core.planning.paving import Paving, pave
 from b2p2_core.planning.planner import PlanError, Planner
 
