@@ -194,3 +194,30 @@ def test_trajectory_stamps_increase_and_joint_speeds_stay_within_the_limits(plan
         assert np.all(speed <= limits * (1 + 1e-6) + 1e-9), (speed.max(axis=0), limits)
         segments += int(moving.sum())
     assert segments > queries  # the paths had several segments each
+
+
+def feasible_postures(pl: Planner, rng, k: int) -> np.ndarray:
+    """k postures drawn uniformly over the domain and kept where the rigorous point test proves
+    them feasible: most lie outside the inner boxes (the planner joins them by certified segments)."""
+    cfg = pl.config
+    out = np.zeros((0, cfg.dim))
+    while len(out) < k:
+        x = rng.uniform(cfg.lo, cfg.hi, (512, cfg.dim))
+        out = np.concatenate([out, x[[pl.point_status(q) == "feasible" for q in x]]])
+    return out[:k]
+
+
+@pytest.mark.parametrize("name,queries", [("one", 20), ("wrap", 20), ("two", 20), ("b2p2", 20)])
+def test_feasible_postures_anywhere_are_joined_and_the_path_verified_exactly(planners, name: str,
+                                                                              queries: int) -> None:
+    pl = planners[name]
+    chk = ExactChecker(pl.config)
+    rng = np.random.default_rng(sum(map(ord, name)))
+    pts = feasible_postures(pl, rng, 2 * queries)
+    outside = sum(not pl.graph.locate(q).size for q in pts)
+    assert outside > 0  # joins are exercised (most of the 2-stage robot's postures are outside)
+    for s, g in zip(pts[0::2], pts[1::2]):
+        res = pl.plan(s, g)
+        assert res.ok, res.message
+        rep = chk.check_path(res.points, res.segment_masks, res.envelopes)
+        assert rep.ok, rep.failures[:3]

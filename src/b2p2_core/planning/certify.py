@@ -27,8 +27,12 @@ def _widen(lo, hi, times: int = 3):
 
 
 def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q: NDArray[np.float64],
-                     max_depth: int = 4) -> list[NDArray[np.bool_] | None]:
-    """For each segment p[i] -> q[i]: the union of possible envelopes (bool (nH,)) or None."""
+                     max_depth: int = 4, split: int = 1) -> list[NDArray[np.bool_] | None]:
+    """For each segment p[i] -> q[i]: the union of possible envelopes (bool (nH,)) or None.
+
+    A piece that is neither proven inner nor proven outside is cut into ``2**split`` equal
+    pieces, until pieces of ``2**-max_depth`` of the segment: ``split`` > 1 evaluates more
+    pieces in fewer rounds (an evaluation round costs ~0.5 ms of fixed overhead)."""
     p = np.atleast_2d(np.asarray(p, dtype=float))
     q = np.atleast_2d(np.asarray(q, dtype=float))
     m = p.shape[0]
@@ -40,7 +44,8 @@ def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q:
     t1 = np.ones(m)
     np_lo, np_hi = cfg.lo, cfg.hi
     fixed = ~cfg.periodic
-    for depth in range(max_depth + 1):
+    depth = 0
+    while True:
         if seg.size == 0:
             break
         a = p[seg] + t0[:, None] * (q[seg] - p[seg])
@@ -65,7 +70,10 @@ def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q:
         ok[seg[bad]] = False
         keep = und & ok[seg]
         seg, t0, t1 = seg[keep], t0[keep], t1[keep]
-        tm = 0.5 * (t0 + t1)
-        seg = np.concatenate([seg, seg])
-        t0, t1 = np.concatenate([t0, tm]), np.concatenate([tm, t1])
+        step = min(split, max_depth - depth)
+        depth += step
+        parts = 1 << step
+        cut = [t0 + (t1 - t0) * (j / parts) for j in range(1, parts)]  # dyadic: exact in binary
+        seg = np.tile(seg, parts)
+        t0, t1 = np.concatenate([t0, *cut]), np.concatenate([*cut, t1])
     return [mask[i].copy() if ok[i] else None for i in range(m)]

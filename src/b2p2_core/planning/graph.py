@@ -31,6 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.spatial import cKDTree
 
 from .bridges import wrap_shift
 from .paving import Paving
@@ -155,6 +156,7 @@ class BoxGraph:
         self._loc_sorted = key[self._loc_order]
         big = np.any(cuts < lev, axis=1)
         self._big = np.flatnonzero(big)
+        self._tree: cKDTree | None = None  # box centres, for :meth:`nearest`
 
     # -- queries
     def locate(self, q: NDArray[np.float64]) -> NDArray[np.int64]:
@@ -185,11 +187,15 @@ class BoxGraph:
         return np.unique(c[inside])
 
     def nearest(self, q: NDArray[np.float64], k: int = 8) -> NDArray[np.int64]:
-        """The k inner boxes closest to q (scaled metric)."""
-        d = np.linalg.norm((np.clip(q, self.lo, self.hi) - q) * self.scale, axis=1)
+        """The k inner boxes closest to q (scaled metric, distance to the closed box), nearest
+        first, among the 4k boxes of nearest centre (a k-d tree) and the large boxes."""
+        if self._tree is None:
+            self._tree = cKDTree(self.centre * self.scale)
         k = min(k, self.n)
-        idx = np.argpartition(d, k - 1)[:k]
-        return idx[np.argsort(d[idx])]
+        near = self._tree.query(q * self.scale, k=min(4 * k, self.n))[1]
+        c = np.unique(np.concatenate([np.atleast_1d(near), self._big]))
+        d = np.linalg.norm((np.clip(q, self.lo[c], self.hi[c]) - q) * self.scale, axis=1)
+        return c[np.argsort(d, kind="stable")[:k]]
 
     def _neighbors(self, u: int):
         s, e = self.csr.indptr[u], self.csr.indptr[u + 1]

@@ -24,6 +24,8 @@ from .paving import Paving, face_adjacency
 
 #: inner + undetermined boxes up to which a separation is checked (face adjacency: ~10 µs a box)
 CLOSURE_MAX_BOXES = 500_000
+#: joins of a start or goal outside the inner boxes: pieces down to 2^-12 of a segment, 8 per round
+JOIN_DEPTH, JOIN_SPLIT = 12, 3
 
 
 class PlanError(enum.IntEnum):
@@ -145,23 +147,61 @@ class Planner:
         return (f"no path found at this resolution (epsilon {self.paving.epsilon}): undetermined boxes join "
                 "their components, so a path may exist; a finer epsilon may find it")
 
-    def _entry(self, q: NDArray[np.float64], reverse: bool):
-        """Boxes to enter the graph from q: (boxes, connector pieces [(a, b, mask)])."""
+    def _join(self, q: NDArray[np.float64], k: int = 8) -> tuple[int, list[NDArray[np.float64]], list] | None:
+        """A certified polyline from q (not in an inner box) into an inner box: (box, [q, ..., entry
+        point], [mask per segment]), or None. First straight to the closest point of one of the k
+        nearest boxes; else through a via point: up to 64 points drawn in the box of a tenth of the
+        domain around q (seeded by q), kept where a straight segment from q is certified, and joined
+        from there the same way."""
+        g, ev, cfg = self.graph, self.evaluator, self.config
+        cands = g.nearest(q, k)
+        targets = np.clip(q, g.lo[cands], g.hi[cands])
+        res = certify_segments(ev, cfg, np.repeat(q[None], cands.size, 0), targets, max_depth=JOIN_DEPTH,
+                               split=JOIN_SPLIT)
+        for b, t, m in zip(cands, targets, res):
+            if m is not None:
+                return int(b), [q, t], [m]
+        rng = np.random.default_rng(np.frombuffer(q.tobytes(), dtype=np.uint32).tolist())
+        via = np.clip(q + (rng.random((64, cfg.dim)) * 2 - 1) * 0.1 * (cfg.hi - cfg.lo), cfg.lo, cfg.hi)
+        feasible, _, _ = classify(ev.evaluate(via, via), cfg.track_min, cfg.track_max)
+        via = via[feasible]
+        if not via.size:
+            return None
+        first = certify_segments(ev, cfg, np.repeat(q[None], len(via), 0), via, max_depth=JOIN_DEPTH,
+                                 split=JOIN_SPLIT)
+        reached = [(v, m) for v, m in zip(via, first) if m is not None][:8]
+        if not reached:
+            return None
+        starts, ends, owner, boxes = [], [], [], []
+        for i, (v, _m) in enumerate(reached):
+            located = g.locate(v)
+            if located.size:
+                return int(located[0]), [q, v], [reached[i][1]]
+            c = g.nearest(v, k)
+            starts.append(np.repeat(v[None], c.size, 0))
+            ends.append(np.clip(v, g.lo[c], g.hi[c]))
+            owner.extend([i] * c.size)
+            boxes.extend(c.tolist())
+        P, T = np.concatenate(starts), np.concatenate(ends)
+        second = certify_segments(ev, cfg, P, T, max_depth=JOIN_DEPTH, split=JOIN_SPLIT)
+        for i, b, t, m in zip(owner, boxes, T, second):
+            if m is not None:
+                v, m1 = reached[i]
+                return b, [q, v, t], [m1, m]
+        return None
+
+    def _entry(self, q: NDArray[np.float64]) -> tuple[NDArray[np.int64], list[NDArray[np.float64]], list]:
+        """Boxes to enter the graph from q, and the certified polyline [q, ..., point in the box]
+        with its segment masks (just [q] when q is in an inner box); no boxes if q cannot be joined."""
         g = self.graph
         boxes = g.locate(q)
         if boxes.size:
-            return boxes, []
-        if g.n == 0:
-            return np.zeros(0, dtype=np.int64), []
-        cands = g.nearest(q, k=8)
-        targets = np.clip(q, g.lo[cands], g.hi[cands])
-        res = certify_segments(self.evaluator, self.config, np.repeat(q[None], cands.size, 0), targets,
-                               max_depth=12)
-        for b, t, m in zip(cands, targets, res):
-            if m is not None:
-                piece = (t, q, m) if reverse else (q, t, m)
-                return np.array([b]), [piece]
-        return np.zeros(0, dtype=np.int64), []
+            return boxes, [q], []
+        joined = self._join(q) if g.n else None
+        if joined is None:
+            return np.zeros(0, dtype=np.int64), [q], []
+        b, pts, masks = joined
+        return np.array([b]), pts, masks
 
     def plan(self, start: ArrayLike, goal: ArrayLike, algorithm: str = "astar", smooth: bool = False) -> PlanResult:
         t0 = time.perf_counter()
@@ -185,11 +225,11 @@ class Planner:
             out = np.flatnonzero((q < cfg.lo) | (q > cfg.hi))
             if out.size:
                 return PlanResult(code, f"{which} outside the joint domain at q{out[0] + 1}")
-        sb, s_pieces = self._entry(s, reverse=False)
+        sb, s_join, s_masks = self._entry(s)
         if not sb.size:
             return PlanResult(PlanError.START_OUTSIDE,
                               f"start is not in the guaranteed constrained set (point is {self.point_status(s)})")
-        gb, g_pieces = self._entry(g, reverse=True)
+        gb, g_join, g_masks = self._entry(g)
         if not gb.size:
             return PlanResult(PlanError.GOAL_OUTSIDE,
                               f"goal is not in the guaranteed constrained set (point is {self.point_status(g)})")
@@ -209,17 +249,10 @@ class Planner:
             boxes = self.graph.shortest(sb.tolist(), gb.tolist(), algorithm)
             if boxes is None:
                 return PlanResult(PlanError.INTERNAL_ERROR, "no path found inside one component")
-        s_in = s_pieces[0][1] if s_pieces else s
-        g_in = g_pieces[0][0] if g_pieces else g
-        route = self.graph.route(boxes, s_in, g_in)
-        pts = list(route.points)
-        masks = list(route.segment_masks)
-        if s_pieces:
-            pts = [s_pieces[0][0]] + pts
-            masks = [s_pieces[0][2]] + masks
-        if g_pieces:
-            pts = pts + [g_pieces[0][1] + (route.points[-1] - g_in)]
-            masks = masks + [g_pieces[0][2]]
+        route = self.graph.route(boxes, s_join[-1], g_join[-1])
+        shift = route.points[-1] - g_join[-1]  # the route ends in the goal box's unwrapped frame
+        pts = s_join[:-1] + list(route.points) + [x + shift for x in reversed(g_join[:-1])]
+        masks = s_masks + list(route.segment_masks) + list(reversed(g_masks))
         P = np.array(pts)
         if smooth and len(P) > 2:
             P, masks = self.smooth(P, masks)
