@@ -26,7 +26,7 @@ from b2p2_core.planning.budget import PavingBudget, PavingTooLarge
 from b2p2_core.planning.configs import load_robot_configs
 from b2p2_core.planning.envelopes import envelope_count
 from b2p2_core.planning.model import VgstvConfig
-from b2p2_core.planning.paving import cached_pave
+from b2p2_core.planning.paving import cached_pave, store_paving
 from b2p2_core.planning.planner import Planner
 
 
@@ -60,10 +60,12 @@ def _raise(error: BaseException):
     raise error
 
 
-def _pave(cfg: VgstvConfig, eps: float, cache_dir: str | None, method: str, budget: PavingBudget):
-    """The worker process's job: the paving (from the disk cache when there)."""
+def _pave(cfg: VgstvConfig, eps: float, cache_dir: str | None, method: str, budget: PavingBudget,
+          write: bool = True):
+    """The worker process's job: the paving (from the disk cache when there). ``write=False``:
+    a computed paving is left for the caller to store (after it serves it)."""
     return cached_pave(cfg, eps, directory=cache_dir, progress=False, max_boxes=budget.max_boxes, method=method,
-                       max_seconds=budget.max_seconds, max_bytes=budget.max_bytes)
+                       max_seconds=budget.max_seconds, max_bytes=budget.max_bytes, write=write)
 
 
 class PlannerPool:
@@ -85,7 +87,9 @@ class PlannerPool:
         self.max_planners, self.cluster_size, self.max_stages = max_planners, cluster_size, max_stages
         self._planners: OrderedDict[tuple[str, float], Planner] = OrderedDict()
         self.background = background
-        self.on_ready = on_ready  # (name, eps, planner or None, error or None) when a background paving ends
+        # (name, eps, planner or None, error or None) when a background paving ends; planner and
+        # error both set: served, but its cache file could not be written
+        self.on_ready = on_ready
         self._lock = threading.Lock()
         self._jobs: dict[tuple[str, float], tuple[Any, float, VgstvConfig]] = {}  # AsyncResult, start, config
         self._failed: dict[tuple[str, float], Exception] = {}
@@ -158,7 +162,7 @@ class PlannerPool:
         with self._lock:
             if key in self._jobs:
                 return self._jobs[key][0]
-            args = (cfg, eps, self.cache_dir, self.paving_method, self.budget)
+            args = (cfg, eps, self.cache_dir, self.paving_method, self.budget, False)
             job = self._workers.apply_async(_pave, args, callback=lambda paving: self._collect(key, paving),
                                             error_callback=lambda exc: self._collect(key, error=exc))
             self._jobs[key] = (job, time.monotonic(), cfg)
@@ -194,6 +198,12 @@ class PlannerPool:
                 self.on_ready(cfg.name or "inline robot", key[1], planner, failure)
             except Exception:  # noqa: BLE001 - a failing report must not stop the worker pool's thread
                 pass
+        if planner is not None and "cache_path" in paving.stats:  # served first, then stored
+            try:
+                store_paving(paving, paving.stats.pop("cache_path"))
+            except OSError as exc:
+                if self.on_ready is not None:
+                    self.on_ready(cfg.name or "inline robot", key[1], planner, exc)
 
     @staticmethod
     def _checked(get: Callable[[], Any]):

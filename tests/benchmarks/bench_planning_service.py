@@ -4,13 +4,15 @@
 1. Paving through the service, cold: from the node's start (empty cache directory) to the first
    answer of the configuration (`precompute`): the paving, its adjacency and the cache write,
    in the node's background worker.
-2. Queries between arbitrary feasible points (uniform over the proven-feasible set: a box of the
-   service's own paving drawn by volume, a point drawn uniformly in it; not box centres): the
-   round trip of every answer (request sent -> response received) and the service's own
-   `planning_time`, p50 / p99, per answer code; idle, then with ``--burn K`` background
-   processes each spinning a core (the same queries, in the same run).
+2. Queries between arbitrary points, two sets (``--points``): *feasible*, postures drawn uniformly
+   over the joint domain and kept where the rigorous point test proves them feasible (most lie
+   outside the inner boxes: the service joins them by certified segments); *inner*, points drawn
+   uniformly over the service's own inner boxes (a box by volume, a point in it; not centres).
+   For each: the share planned (completeness), the round trip of every answer (request sent ->
+   response received) and the service's own `planning_time`, p50 / p99, per answer code; idle,
+   then with ``--burn K`` background processes each spinning a core (the same queries, same run).
 
-Usage: ./b2p2 bench planning_service [--robot thesis_2stage --queries 300 --burn 1 --seed 1]
+Usage: ./b2p2 bench planning_service [--robot thesis_2stage --queries 300 --points both --burn 1 --seed 1]
 """
 
 from __future__ import annotations
@@ -31,14 +33,28 @@ from burn import Burners, die_with_parent  # noqa: E402
 from ros_harness import installed_executable, isolate_ros_environment  # noqa: E402
 
 
-def _queries(paving, n: int, seed: int) -> list[tuple[list[float], list[float]]]:
-    """n (start, goal) pairs of points proven feasible, uniform over the inner set (a box drawn
-    by its volume, a point drawn uniformly in it), in the robot's joint units."""
+def _queries(paving, n: int, seed: int, points: str) -> list[tuple[list[float], list[float]]]:
+    """n (start, goal) pairs of points proven feasible, in the robot's joint units: uniform over
+    the domain's feasible postures (``points="feasible"``) or over the inner set (a box drawn by
+    its volume, a point drawn uniformly in it)."""
+    from b2p2_core.planning.envelopes import compile_model
+    from b2p2_core.planning.inclusion import Evaluator, classify
+
     rng = np.random.default_rng(seed)
-    vol = np.prod(paving.hi - paving.lo, axis=1)
-    k = rng.choice(len(vol), size=2 * n, p=vol / vol.sum())
-    q = paving.lo[k] + (paving.hi[k] - paving.lo[k]) * rng.random((2 * n, paving.lo.shape[1]))
-    pts = np.asarray(paving.config.to_joint(q))
+    cfg = paving.config
+    if points == "feasible":
+        ev = Evaluator(compile_model(cfg.n_wheels, bool(paving.stats.get("forbid_crossing", False))), cfg.base_length)
+        q = np.zeros((0, cfg.dim))
+        while len(q) < 2 * n:
+            x = cfg.lo + (cfg.hi - cfg.lo) * rng.random((4096, cfg.dim))
+            inner, _, _ = classify(ev.evaluate(x, x), cfg.track_min, cfg.track_max)
+            q = np.concatenate([q, x[inner]])
+        q = q[:2 * n]
+    else:
+        vol = np.prod(paving.hi - paving.lo, axis=1)
+        k = rng.choice(len(vol), size=2 * n, p=vol / vol.sum())
+        q = paving.lo[k] + (paving.hi[k] - paving.lo[k]) * rng.random((2 * n, paving.lo.shape[1]))
+    pts = np.asarray(cfg.to_joint(q))
     return [(list(map(float, pts[2 * i])), list(map(float, pts[2 * i + 1]))) for i in range(n)]
 
 
@@ -68,7 +84,8 @@ def _round(executor, cli, name: str, queries) -> dict[str, list[tuple[float, flo
 def _print(label: str, answers: dict[str, list[tuple[float, float]]]) -> None:
     total = sum(len(v) for v in answers.values())
     counts = Counter({k: len(v) for k, v in answers.items()})
-    print(f"{label}: {total} queries: " + ", ".join(f"{k} {n}" for k, n in counts.most_common()))
+    print(f"{label}: {total} queries, {100.0 * counts['OK'] / max(total, 1):.1f} % planned: "
+          + ", ".join(f"{k} {n}" for k, n in counts.most_common()))
     for code, rows in [("all", [r for v in answers.values() for r in v]), *sorted(answers.items())]:
         rtt = np.array([r[0] for r in rows]) * 1e3
         own = np.array([r[1] for r in rows]) * 1e3
@@ -80,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--robot", default="thesis_2stage", help="named configuration (config/robots.yaml)")
     ap.add_argument("--queries", type=int, default=300)
+    ap.add_argument("--points", choices=("feasible", "inner", "both"), default="both",
+                    help="query set: feasible postures of the domain, points of the inner boxes, or both")
     ap.add_argument("--burn", type=int, default=1, metavar="K", help="background processes of the loaded round")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--domain", type=int, default=int(os.environ.get("B2P2_BENCH_DOMAIN", "87")))
@@ -89,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.experimental import EventsExecutor
 
     from b2p2_core.planning.configs import load_robot_configs
-    from b2p2_core.planning.paving import cached_pave
+    from b2p2_core.planning.paving import cache_path, cached_pave
     from b2p2_msgs.srv import PlanPath
 
     cfg, eps = load_robot_configs()[args.robot]
@@ -120,12 +139,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"planner {args.robot} (epsilon {eps}): service up {up:.2f} s after start, paving answered "
               f"{paved:.2f} s after start ({paved - up:.2f} s after the service came up), "
               f"{res.paving_boxes} inner boxes")
-        queries = _queries(cached_pave(cfg, eps, directory=cache, progress=False), args.queries, args.seed)
-        _print("idle", _round(executor, cli, args.robot, queries))
+        stored = cache_path(cfg, eps, "face", False, cache)  # the service writes it after it serves
+        deadline = time.monotonic() + 60.0
+        while not stored.is_file() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        paving = cached_pave(cfg, eps, directory=cache, progress=False)
+        kinds = ("feasible", "inner") if args.points == "both" else (args.points,)
+        sets = {kind: _queries(paving, args.queries, args.seed, kind) for kind in kinds}
+        for kind, queries in sets.items():
+            _print(f"{kind} postures, idle", _round(executor, cli, args.robot, queries))
         if args.burn:
             with Burners(args.burn) as burn:
-                loaded = _round(executor, cli, args.robot, queries)
-            _print(f"--burn {args.burn}", loaded)
+                loaded = {kind: _round(executor, cli, args.robot, queries) for kind, queries in sets.items()}
+            for kind, answers in loaded.items():
+                _print(f"{kind} postures, --burn {args.burn}", answers)
             print(f"  {burn.report().summary()}")
     finally:
         node.destroy_node()

@@ -201,8 +201,10 @@ def test_paving_method_contractors_over_dds(processes, tmp_path) -> None:
 
 def test_a_long_paving_does_not_block_the_service_and_a_stop_ends_it(processes, tmp_path) -> None:
     """thesis_2stage (about 5 s of paving in the worker) asked with paving_wait 0.2 s: PAVING_IN_PROGRESS at
-    once, b2p2 (precomputed) answered meanwhile, then the 2-stage answer; a second paving
+    once, b2p2 (precomputed) answered meanwhile, then the 2-stage answer, then its cache file; a second paving
     interrupted by SIGINT ends the node at once, cleanly."""
+    from b2p2_core.planning.configs import load_robot_configs
+    from b2p2_core.planning.paving import Paving, cache_path
     from b2p2_core.robot import load_robot
     from b2p2_core.tension import tensioned_elongation
     from b2p2_msgs.srv import PlanPath
@@ -236,6 +238,11 @@ def test_a_long_paving_does_not_block_the_service_and_a_stop_ends_it(processes, 
                  answers[-1].error_code != PlanPath.Response.PAVING_IN_PROGRESS, 60.0, spin, "the 2-stage paving")
         assert answers[-1].error_code != PlanPath.Response.INTERNAL_ERROR, answers[-1].message
         assert answers[-1].paving_boxes > 10000
+        # served first, then stored: the cache file appears and reads back as the same paving
+        cfg, eps = load_robot_configs()["thesis_2stage"]
+        stored = cache_path(cfg, eps, "face", False, tmp_path)
+        wait_for(stored.is_file, 30.0, spin, "the 2-stage paving's cache file")
+        assert Paving.load(stored, cfg, eps).size == answers[-1].paving_boxes
         # a new paving (a finer precision), interrupted
         req = PlanPath.Request()
         req.robot.name, req.start, req.goal, req.epsilon = "thesis_2stage", two[0], two[1], 1 / 128

@@ -72,7 +72,9 @@ class PlannerNode(Node):
 
     def _paving_ended(self, name: str, eps: float, planner, error) -> None:
         """The worker pool's report of a background paving (its thread: the logger is thread-safe)."""
-        if planner is not None:
+        if planner is not None and error is not None:
+            self.get_logger().warning(f"paving {name!r} eps={eps:g} served but not cached: {error}")
+        elif planner is not None:
             st = planner.paving.stats
             self.get_logger().info(f"paving {name!r} eps={eps:g} ready: {planner.paving.size} inner boxes, "
                                    f"{planner.graph.n_components} components ({st.get('seconds', 0.0):.2f} s, "

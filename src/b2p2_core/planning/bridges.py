@@ -12,9 +12,10 @@ a thin piece is where the box around it was not.
 Search, Borůvka-style: each box outside the largest component takes its ``k`` nearest box
 centres (scaled metric, full-turn angles wrapped, scipy's k-d tree; a component with no other
 component among them asks again with 2k); the candidate pairs that
-cross components are tried nearest first, one per pair of current components a round, in one
-vectorised certification; certified ones are kept (all of them: an extra bridge is a shortcut)
-and merge their components; the next round tries the next candidates of the pairs still apart.
+cross components are tried nearest first, the nearest one of each current component a round, in
+one vectorised certification; certified ones are kept (all of them: an extra bridge is a
+shortcut) and merge their components; the next round tries the next candidates of the
+components still apart.
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ def _candidates(tree: cKDTree, x: NDArray[np.float64], comp: NDArray[np.int64], 
     out_a, out_b = [], []
     while query.size:
         kk = min(k + 1, n)
-        nb = tree.query(x[query], k=kk)[1].reshape(query.size, kk)
+        nb = tree.query(x[query], k=kk, workers=-1)[1].reshape(query.size, kk)
         a = np.repeat(query, kk)
         b = nb.ravel()
         keep = (b < n) & (comp[a] != comp[np.minimum(b, n - 1)])
@@ -115,8 +116,9 @@ def bridge_components(config: VgstvConfig, evaluator: Evaluator, lo: NDArray[np.
         live = np.flatnonzero(pending & (ra != rb))
         if not live.size:
             break
-        key = np.minimum(ra[live], rb[live]) * np.int64(n_comp) + np.maximum(ra[live], rb[live])
-        pick = live[np.unique(key, return_index=True)[1]]  # nearest candidate of each pair of components
+        # the nearest candidate of each current component (live is sorted by length)
+        pick = np.union1d(live[np.unique(ra[live], return_index=True)[1]],
+                          live[np.unique(rb[live], return_index=True)[1]])
         pending[pick] = False
         tried += pick.size
         res = certify_segments(evaluator, config, ca[pick], cb[pick], max_depth=max_depth)

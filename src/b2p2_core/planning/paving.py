@@ -599,10 +599,12 @@ def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", f
                 directory: str | os.PathLike[str] | None = None, progress: bool | None = None,
                 use_cache: bool = True, angle_extra_cuts: int = 0, workers: int = 1,
                 max_boxes: int = 20_000_000, method: str = "sivia", max_seconds: float = math.inf,
-                max_bytes: float = DEFAULT_MAX_BYTES, max_envelopes: int = DEFAULT_MAX_ENVELOPES) -> Paving:
+                max_bytes: float = DEFAULT_MAX_BYTES, max_envelopes: int = DEFAULT_MAX_ENVELOPES,
+                write: bool = True) -> Paving:
     """:func:`pave`, read from / written to the on-disk cache (zstd-compressed npz, keyed by config, precision and method;
     a file whose stored key or epsilon differs is ignored and recomputed). The budget applies to
-    computing only: a cached paving is returned whatever its size."""
+    computing only: a cached paving is returned whatever its size. ``write=False``: a computed
+    paving is not written; its ``stats["cache_path"]`` says where :func:`store_paving` would put it."""
     path = cache_path(config, epsilon, contact, forbid_crossing, directory, angle_extra_cuts, method)
     if use_cache and path.is_file():
         try:
@@ -614,10 +616,18 @@ def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", f
     p = pave(config, epsilon, contact=contact, forbid_crossing=forbid_crossing, progress=progress,
              angle_extra_cuts=angle_extra_cuts, workers=workers, max_boxes=max_boxes, method=method,
              max_seconds=max_seconds, max_bytes=max_bytes, max_envelopes=max_envelopes)
-    if use_cache:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
-        p.save(tmp)
-        os.replace(tmp, path)
     p.stats["cached"] = False
+    if use_cache and write:
+        store_paving(p, path)
+    elif use_cache:
+        p.stats["cache_path"] = str(path)
     return p
+
+
+def store_paving(paving: Paving, path: str | os.PathLike[str]) -> None:
+    """Write ``paving`` to its cache file atomically (a temporary file, then a rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
+    paving.save(tmp)
+    os.replace(tmp, path)
