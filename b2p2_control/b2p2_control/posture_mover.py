@@ -3,7 +3,7 @@
 :class:`PostureMover` asks ``plan_path`` (robot ``b2p2``) for a path from the measured
 posture (θ, l) to the named one, then streams the returned JointTrajectory to the tension
 servo as relaxed-mode position set-points (b2p2_msgs/FrontPartCommand, ``source``
-``posture:<name>``): the set-point at each tick is on the straight segment between two
+``posture:<name>`` by default): the set-point at each tick is on the straight segment between two
 waypoints that the planner proved inside the feasible set, at the times it stamped (the
 joints' velocity limits), so the servo is never asked for a posture outside the band it
 guards anyway. The request waits for the first measured posture and the service, and a
@@ -19,6 +19,7 @@ from collections.abc import Callable
 
 from rclpy.node import Node
 
+from b2p2_control.control_clock import create_periodic
 from b2p2_core.planning.execution import TimedPath
 from b2p2_core.postures import Posture
 from b2p2_msgs.msg import FrontPartCommand
@@ -31,18 +32,20 @@ class PostureMover:
     """A plan_path client and a follower of its trajectories, on ``node``'s executor.
 
     ``measured()``: the current (θ rad, l m), or None when not known yet. ``on_done(name, ok,
-    message)``: once per :meth:`start`, when the posture is reached or the motion ends."""
+    message)``: once per :meth:`start`, when the posture is reached or the motion ends.
+    The commands' ``source`` is ``source_prefix`` + the posture's name."""
 
     def __init__(self, node: Node, publish: Callable[[FrontPartCommand], None], postures: dict[str, Posture],
                  measured: Callable[[], tuple[float, float] | None],
                  on_done: Callable[[str, bool, str], None], rate_hz: float = 50.0, retry_s: float = 1.0,
-                 plan_timeout: float = 30.0, robot_name: str = "b2p2") -> None:
+                 plan_timeout: float = 30.0, robot_name: str = "b2p2", source_prefix: str = "posture:") -> None:
         self.node, self.publish, self.postures = node, publish, postures
         self.measured, self.on_done = measured, on_done
         self.retry_s, self.plan_timeout, self.robot_name = retry_s, plan_timeout, robot_name
+        self.source_prefix = source_prefix  # the commands' source: prefix + posture name
         self.client = node.create_client(PlanPath, "plan_path")
-        self.timer = node.create_timer(1.0 / rate_hz, self._tick)
-        self.timer.cancel()
+        # on the node's clock: simulated time ticks it from /clock (b2p2_control.control_clock)
+        self.ticker = create_periodic(node, 1.0 / rate_hz, self._tick)
         self.name = ""             # the posture under way ("" = none)
         self.path: TimedPath | None = None
         self._t0 = 0.0             # s (node clock) of the path's start
@@ -60,7 +63,6 @@ class PostureMover:
         self.cancel(f"replaced by {name}")
         self.name = name
         self._asked_at = self._retry_at = self._now()  # the tick asks (once the posture is measured)
-        self.timer.reset()
         return ""
 
     def cancel(self, reason: str) -> None:
@@ -68,10 +70,13 @@ class PostureMover:
         if self.name:
             self._finish(False, f"cancelled: {reason}")
 
+    def close(self) -> None:
+        """Stop ticking (the node is going away)."""
+        self.ticker.cancel()
+
     def _finish(self, ok: bool, message: str) -> None:
         """The motion ends: nothing more is asked or published; ``on_done`` is told."""
         name = self.name
-        self.timer.cancel()
         self.name, self.path, self._retry_at = "", None, math.inf
         self._token += 1
         self.on_done(name, ok, message)
@@ -85,7 +90,6 @@ class PostureMover:
                              else "plan_path is not available (is the planner running?)")
             else:
                 self._retry_at = self._now() + 0.1
-                self.timer.reset()
             return
         goal = self.postures[self.name]
         req = PlanPath.Request()
@@ -105,8 +109,7 @@ class PostureMover:
             return
         if res.error_code == PlanPath.Response.PAVING_IN_PROGRESS and \
                 self._now() - self._asked_at + self.retry_s <= self.plan_timeout:
-            self._retry_at = self._now() + self.retry_s
-            self.timer.reset()  # the tick asks again at _retry_at
+            self._retry_at = self._now() + self.retry_s  # the tick asks again then
             return
         if not res.success:
             self._finish(False, f"plan_path refused (code {res.error_code}): {res.message}")
@@ -120,23 +123,20 @@ class PostureMover:
             self._finish(False, f"plan_path: unusable trajectory: {exc}")
             return
         self._t0 = self._now()
-        self.timer.reset()
 
     def _tick(self) -> None:
         if not self.name:
-            self.timer.cancel()
             return
         now = self._now()
         if self.path is None:  # waiting to ask (first, or again: paving in progress, posture not known yet)
             if now >= self._retry_at:
                 self._retry_at = math.inf
-                self.timer.cancel()
                 self._request()
             return
         t = now - self._t0
         theta, elongation = self.path.at(t)
         msg = FrontPartCommand(mode=FrontPartCommand.MODE_RELAXED, command_type=FrontPartCommand.COMMAND_POSITION,
-                               theta=float(theta), elongation=float(elongation), source=f"posture:{self.name}")
+                               theta=float(theta), elongation=float(elongation), source=f"{self.source_prefix}{self.name}")
         msg.header.stamp = self.node.get_clock().now().to_msg()
         self.publish(msg)
         if t >= self.path.duration:

@@ -9,6 +9,8 @@ stair_climber:
     ir_max: 0.80               # m: beyond (or +inf): nothing ahead
     distance_reference: nose   # ir/distance from the nose (sensor_board_driver default) or 'sensor'
     weights_file: ""           # empty: the shipped config/climber_weights.yaml
+    posture_after_top: flat    # at the top: the front part to this posture (config/postures.yaml) along a planned path; "" = stay
+    postures_file: ""          # empty: the shipped config/postures.yaml
     done_distance: 0.50        # m of odometry level with nothing ahead, after the last step was seen, before DONE
     done_inclination_deg: 3.0  # deg: |inclination| below this is level
     min_climb_height: 0.05     # m: height estimate (odometry x sin inclination) needed for DONE

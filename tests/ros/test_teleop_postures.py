@@ -5,16 +5,14 @@ the band the whole time, and releasing the deadman stops a posture where it is."
 
 from __future__ import annotations
 
-import math
 import os
 
 import pytest
 from drivers_fakes import FifoJoystick
-from ros_harness import ROOT, installed_executable, spinning_node, wait_for
+from front_part_graph import CONFIG, assert_perimeter_in_band, start_front_part_graph
+from ros_harness import installed_executable, spinning_node, wait_for
 
 pytest.importorskip("rclpy")
-
-CONFIG = ROOT / "b2p2_control" / "config"
 ENABLE, FLAT, STOWED = 4, 10, 6  # teleop_xbox.yaml: LB, R3, Back
 
 
@@ -30,11 +28,7 @@ def test_a_posture_button_moves_the_front_part_along_the_planned_path_inside_the
     fifo = tmp_path / "js0"
     os.mkfifo(fifo)
     exe = installed_executable
-    processes.start([exe("b2p2_control", "joint_plant")], name="joint_plant")
-    processes.start([exe("b2p2_control", "tension_servo"), "--ros-args", "--params-file",
-                     str(CONFIG / "tension_servo.yaml")], name="tension_servo")
-    processes.start([exe("b2p2_planning", "planner"), "--ros-args", "-p", "precompute:=b2p2",
-                     "-p", f"cache_dir:={tmp_path / 'cache'}"], name="planner")
+    start_front_part_graph(processes, tmp_path / "cache")
     processes.start([exe("b2p2_control", "joy_driver"), "--ros-args", "-p", f"dev:={fifo}",
                      "-p", "reconnect_period:=0.05"], name="joy_driver")
     # a Joy timeout of 5 s: the test is not about it, and a loaded machine can hold Joy messages
@@ -101,10 +95,5 @@ def test_a_posture_button_moves_the_front_part_along_the_planned_path_inside_the
         assert abs(states[-1].theta_measured - settled) < 0.01 and settled > 0.1, (settled, states[-1].theta_measured)
 
         # the track's perimeter stayed in the band all along, and the servo saw no violation
-        measured = [s for s in states if math.isfinite(s.perimeter)]  # (before the first joint feedback: NaN)
-        assert len(measured) > 0.9 * len(states)
-        outside = [(k, s.perimeter, s.theta_measured, s.elongation_measured, s.mode)
-                   for k, s in enumerate(measured) if not s.perimeter_min <= s.perimeter <= s.perimeter_max]
-        assert not outside, (len(measured), outside[:5])
-        assert states[-1].violations == 0
+        assert_perimeter_in_band(states)
     assert "Traceback" not in teleop.output()

@@ -40,6 +40,14 @@ weights_file:
   default: ''
   description: weights artifact YAML; empty = the shipped climber_weights.yaml
 
+posture_after_top:
+  default: flat
+  description: "named posture (postures_file) the front part is moved to at the top, through the planner in relaxed mode; '' = stay"
+
+postures_file:
+  default: ''
+  description: the named postures' YAML ('' = the shipped b2p2_control/config/postures.yaml)
+
 done_distance:
   default: 0.5
   description: m of net forward odometry level with nothing ahead, after the last step was seen from the stair (nothing ahead while pitched), before DONE

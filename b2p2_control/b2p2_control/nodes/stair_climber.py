@@ -39,9 +39,11 @@ from b2p2_control.control_clock import create_periodic
 from b2p2_control.node_runtime import node_main
 from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_control.polled_inputs import PolledInputs
+from b2p2_control.posture_mover import PostureMover
 from b2p2_core.climbing.artifact import default_weights_path, load_weights
-from b2p2_core.climbing.controller import ClimberConfig, ClimberCore
+from b2p2_core.climbing.controller import DONE, ClimberConfig, ClimberCore
 from b2p2_core.climbing.heading import HeadingConfig
+from b2p2_core.postures import load_postures
 from b2p2_core.robot import load_robot
 from b2p2_msgs.msg import ClimberState, FrontPartCommand
 from b2p2_msgs.srv import EngageClimber
@@ -105,6 +107,12 @@ class StairClimberNode(Node):
                             stall_time=g("stall_time"), stall_band=math.radians(g("stall_band_deg")),
                             stall_distance=g("stall_distance"), heading=heading)
         self.core = ClimberCore(w, spec, cfg)
+        postures = load_postures(g("postures_file") or None)
+        self.posture_after_top = str(g("posture_after_top"))
+        if self.posture_after_top and self.posture_after_top not in postures:
+            raise ValueError(f"posture_after_top {self.posture_after_top!r} is not a posture of the postures file "
+                             f"(known: {', '.join(sorted(postures))})")
+        self._joints_measured: tuple[float, float] | None = None  # (theta rad, l m), newest finite pair
         self.track_joints = {robot.left_track_joint: 0, robot.right_track_joint: 1}
         self.pulley_radius = float(robot.pulley_radius)  # m: drive-pulley rad -> belt travel
         self.diag_every = max(1, int(round(g("rate_hz"))))  # ticks between two /diagnostics
@@ -135,6 +143,9 @@ class StairClimberNode(Node):
         self._front = [math.nan] * 4  # m, newest ranges of the four front sensors (IR support)
         self.create_subscription(FrontPartCommand, "front_part/command", self._on_command, 10, callback_group=grp)
         self.create_service(EngageClimber, "stair_climber/engage", self._on_engage, callback_group=grp)
+        # its commands are the climber's own (not an override): source "stair_climber posture:<name>"
+        self.postures = PostureMover(self, self.pub_cmd.publish, postures, lambda: self._joints_measured,
+                                     self._posture_done, source_prefix="stair_climber posture:")
         # simulated time: ticks from /clock updates (rclpy's events executor stalls ROS-time timers)
         self._timer = create_periodic(self, 1.0 / g("rate_hz"), self._tick)
         self.get_logger().info(f"stair climber ready: {self.controller_name} ({wpath}), {g('rate_hz'):.0f} Hz")
@@ -150,6 +161,7 @@ class StairClimberNode(Node):
                 handler(*got)
 
     def destroy_node(self) -> None:
+        self.postures.close()
         self.polled.destroy()
         super().destroy_node()
 
@@ -189,9 +201,17 @@ class StairClimberNode(Node):
                     track[self.track_joints[n]] = float(msg.position[i]) * self.pulley_radius
         self.core.on_joints(th, el, now)
         self.core.on_tracks(track[0], track[1], now)
+        if th is not None and el is not None and math.isfinite(th) and math.isfinite(el):
+            self._joints_measured = (th, el)
+
+    def _posture_done(self, name: str, ok: bool, message: str) -> None:
+        if ok:
+            self.get_logger().info(f"posture {name}: {message}")
+        else:
+            self.get_logger().warning(f"posture {name}: {message}")
 
     def _on_command(self, msg) -> None:
-        if msg.source != "stair_climber":
+        if msg.source != "stair_climber" and not msg.source.startswith(self.postures.source_prefix):
             with self._lock:
                 was = self.core.engaged
                 self.core.on_foreign_command(msg.source, self._now())
@@ -202,6 +222,8 @@ class StairClimberNode(Node):
     def _on_engage(self, req, resp):
         with self._lock:
             self._take_inputs()  # decide on the newest samples, not those of the last tick
+            if req.engage:
+                self.postures.cancel("the climber is engaged")
             ok, why = self.core.request(bool(req.engage), str(req.source), self._now())
             resp.success, resp.message, resp.state = ok, why, self.core.state
         text = f"engage={req.engage} from '{req.source}': {why}"
@@ -223,6 +245,10 @@ class StairClimberNode(Node):
             out = self.core.step(self._now())
         if was and not out.engaged:
             self.get_logger().warning(f"disengaged: {out.reason}")
+            if out.state == DONE and self.posture_after_top:
+                why = self.postures.start(self.posture_after_top)
+                if why:
+                    self.get_logger().warning(f"posture {self.posture_after_top}: {why}")
         if out.stop:
             self._stop()
         # a tick's messages are built once and refilled (publish serialises at once)
