@@ -11,20 +11,20 @@ Across a wrapped angle (a box on the upper face of a full-turn dimension and one
 face), the path is unwrapped: the next box is shifted by ± 2π, so the joint trajectory stays
 continuous; each segment records the shift that brings it back into its box.
 
-Searches: Dijkstra on the whole graph (scipy, C, optimal on the graph) and A*, here
-hierarchical: boxes are grouped into clusters (the connected pieces of the graph inside the
-cells of a dyadic grid, ~16 boxes per cell), A* runs on the cluster graph with the larger of the
-Euclidean and the ALT (8 landmarks, triangle inequality) lower bounds, then Dijkstra runs inside
-the corridor of clusters it returned. Like the thesis's A*, it is
-fast and not always optimal; unlike a flat A* in Python it answers in milliseconds on graphs of
-10^5-10^6 boxes.
+Searches: Dijkstra on the whole graph (scipy, C, optimal on the graph) and the hierarchical
+search behind "astar": boxes are grouped into clusters (the connected pieces of the graph inside
+the cells of a dyadic grid, ~16 boxes per cell), Dijkstra (scipy, from all the start's clusters
+at once) on the cluster graph gives a corridor of clusters, then Dijkstra runs on the boxes of
+the corridor. Like the thesis's A*, it is fast and not always optimal; unlike a search in Python
+it answers in milliseconds on graphs of 10^5-10^6 boxes (an A* with landmark bounds over the
+cluster graph, in Python, took longer than the rest of a query). ``astar_flat``: a plain A* on
+the boxes, for reference.
 """
 
 from __future__ import annotations
 
 import heapq
 import itertools
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,9 +52,8 @@ class Route:
 class BoxGraph:
     """CSR adjacency of the inner boxes of a paving, with components and a cluster index."""
 
-    def __init__(self, paving: Paving, cluster_size: int = 16, heuristic_weight: float = 1.0) -> None:
+    def __init__(self, paving: Paving, cluster_size: int = 16) -> None:
         self.paving = paving
-        self.heuristic_weight = heuristic_weight
         cfg = paving.config
         self.lo, self.hi = paving.lo, paving.hi
         self.centre = 0.5 * (self.lo + self.hi)
@@ -94,6 +93,7 @@ class BoxGraph:
         self.csr = sp.csr_matrix((np.concatenate([w, w])[order], cols_s, indptr), shape=(n, n))
         # edge id per CSR entry (negative: reversed direction)
         self._eid_csr = eid[order]
+        self._entry_keys: NDArray[np.int64] | None = None  # see edge_of
         self.n_components, self.component = connected_components(self.csr, directed=False)
         self.component_sizes = np.bincount(self.component, minlength=self.n_components)
         self._build_clusters(cluster_size)
@@ -255,58 +255,23 @@ class BoxGraph:
         return None
 
     def _hierarchical(self, sources, targets) -> list[int] | None:
+        """Dijkstra on the cluster graph (scipy, from every source cluster at once) for the
+        corridor of clusters, then Dijkstra on the boxes of the corridor."""
         cs = {int(self.cluster[s]) for s in sources}
         ct = {int(self.cluster[t]) for t in targets}
-        goal = self.cluster_centre[list(ct)].mean(axis=0)
-        if not hasattr(self, "_cl_lists"):
-            m = self.cluster_csr
-            self._cl_lists = (m.indptr.tolist(), m.indices.tolist(), m.data.tolist(),
-                              [tuple(r) for r in (self.cluster_centre * self.scale).tolist()])
-        indptr, indices, data, cc = self._cl_lists
-        gs = tuple((goal * self.scale).tolist())
-        wh = self.heuristic_weight  # weighted A* if > 1 (not optimal; neither is the thesis's A*)
-        dist = math.dist
-        # ALT heuristic (landmarks + triangle inequality) where it is tighter than the Euclidean one
-        lm = self._landmarks()
-        tl = list(ct)
-        dgoal = [[row[t] for t in tl] for row in lm]
-
-        def h(v: int) -> float:
-            best = dist(cc[v], gs)
-            for row, dg in zip(lm, dgoal):
-                dv = row[v]
-                lb = min(abs(x - dv) for x in dg) if len(dg) > 1 else abs(dg[0] - dv)
-                if lb > best and lb < 1e300:
-                    best = lb
-            return wh * best
-
-        g = {c: 0.0 for c in cs}
-        prev: dict[int, int] = {}
-        heap = [(h(c), c) for c in cs]
-        heapq.heapify(heap)
-        closed = set()
-        found = None
-        while heap:
-            _, u = heapq.heappop(heap)
-            if u in closed:
-                continue
-            if u in ct:
-                found = u
-                break
-            closed.add(u)
-            gu = g[u]
-            for i in range(indptr[u], indptr[u + 1]):
-                v = indices[i]
-                nv = gu + data[i]
-                if nv < g.get(v, 1e300):
-                    g[v] = nv
-                    prev[v] = u
-                    heapq.heappush(heap, (nv + h(v), v))
-        if found is None:
-            return None
-        chain = [found]
-        while chain[-1] in prev:
-            chain.append(prev[chain[-1]])
+        if cs & ct:
+            found = next(iter(cs & ct))
+            chain = [found]
+        else:
+            dist, pred, _src = dijkstra(self.cluster_csr, directed=False, indices=sorted(cs),
+                                        return_predecessors=True, min_only=True)
+            tl = sorted(ct)
+            found = tl[int(np.argmin(dist[tl]))]
+            if not np.isfinite(dist[found]):
+                return None
+            chain = [found]
+            while pred[chain[-1]] >= 0:
+                chain.append(int(pred[chain[-1]]))
         nodes = np.concatenate([self.cluster_members[c] for c in chain] +
                                [self.cluster_members[c] for c in (cs | ct) if c not in chain])
         sub, nodes = self._subgraph(nodes)
@@ -314,36 +279,9 @@ class BoxGraph:
         src = [int(p) for p, v in zip(pos[:len(sources)], sources) if p < nodes.size and nodes[p] == v]
         tgt = [int(p) for p, v in zip(pos[len(sources):], targets) if p < nodes.size and nodes[p] == v]
         path = self._dijkstra(sub, src, tgt, nodes) if src and tgt else None
-        if path is None:  # cannot happen (clusters are connected), fall back to the full graph
+        if path is None:  # the corridor's clusters did not join them: search the full graph
             path = self._dijkstra(self.csr, sources, targets)
         return path
-
-    def _landmarks(self, k: int = 8) -> list[list[float]]:
-        """Cluster-graph distances from k landmarks (farthest-point picks per component)."""
-        if getattr(self, "_lm", None) is not None:
-            return self._lm
-        m = self.cluster_csr
-        nc = m.shape[0]
-        if nc == 0:
-            self._lm = []
-            return self._lm
-        ncomp, lab = connected_components(m, directed=False)
-        big = int(np.argmax(np.bincount(lab)))
-        start = int(np.flatnonzero(lab == big)[0])
-        picks, rows = [], []
-        d_min = None
-        cur = start
-        for _ in range(k):
-            d = dijkstra(m, directed=False, indices=cur)
-            if picks:
-                rows.append(d)
-            d_min = d if d_min is None else np.minimum(d_min, d)
-            picks.append(cur)
-            finite = np.where(np.isfinite(d_min), d_min, -1.0)
-            cur = int(np.argmax(finite))
-        rows.append(dijkstra(m, directed=False, indices=picks[0]))
-        self._lm = [np.where(np.isfinite(r), r, 1e300).tolist() for r in rows]
-        return self._lm
 
     def _subgraph(self, nodes: NDArray[np.int64]):
         """CSR of the graph restricted to ``nodes`` (returned sorted, unique)."""
@@ -366,12 +304,11 @@ class BoxGraph:
 
     def edge_of(self, u: NDArray[np.int64], v: NDArray[np.int64]) -> NDArray[np.int64]:
         """Edge ids of the directed pairs u -> v (negative: stored as v -> u)."""
-        ip, ix = self.csr.indptr, self.csr.indices
-        out = np.empty(len(u), dtype=np.int64)
-        for i, (a, b) in enumerate(zip(u.tolist(), v.tolist())):
-            s, e = ip[a], ip[a + 1]
-            out[i] = self._eid_csr[s + int(np.searchsorted(ix[s:e], b))]
-        return out
+        if self._entry_keys is None:  # CSR entries are sorted by row, then column: one sorted key
+            rows = np.repeat(np.arange(self.n, dtype=np.int64), np.diff(self.csr.indptr))
+            self._entry_keys = rows * self.n + self.csr.indices
+        at = np.searchsorted(self._entry_keys, np.asarray(u, dtype=np.int64) * self.n + np.asarray(v))
+        return self._eid_csr[at]
 
     def route(self, boxes: list[int], start: NDArray[np.float64] | None = None,
               goal: NDArray[np.float64] | None = None) -> Route:
