@@ -128,7 +128,7 @@ def test_planned_paths_are_executed_by_the_servo(planner: Planner) -> None:
         res = planner.plan(s, g, "astar", smooth=bool(i % 2))
         assert res.ok, res.message
         # the whole planned polyline keeps the servo margin (dense float samples)
-        dense = np.concatenate([np.linspace(a, b, 50) for a, b in zip(res.points[:-1], res.points[1:])])
+        dense = np.concatenate([np.linspace(a, b, 200) for a, b in zip(res.points[:-1], res.points[1:])])
         per = np.array([hull_perimeter(cfg, q) for q in dense])
         assert per.min() >= full.track_min + servo_band_margin() - 1e-12
         assert per.max() <= full.track_max - servo_band_margin() + 1e-12
@@ -152,10 +152,10 @@ def test_the_full_belt_band_would_plan_into_the_servo_margin(planner: Planner) -
     full = b2p2_config(margin=0.0)
     pl = Planner(cached_pave(full, EPS, directory=None, progress=False, use_cache=False))
     closest = np.inf
-    for i, (s, g) in enumerate(queries(pl, 20, seed=7)):
+    for i, (s, g) in enumerate(queries(pl, 40, seed=11)):  # the queries of the test above
         res = pl.plan(s, g, "astar", smooth=bool(i % 2))
         assert res.ok, res.message
-        dense = np.concatenate([np.linspace(a, b, 50) for a, b in zip(res.points[:-1], res.points[1:])])
+        dense = np.concatenate([np.linspace(a, b, 200) for a, b in zip(res.points[:-1], res.points[1:])])
         per = np.array([hull_perimeter(full, q) for q in dense])
         closest = min(closest, per.min() - full.track_min, full.track_max - per.max())
     print(f"closest approach to a belt limit on the full band: {closest * 1e3:.3f} mm")

@@ -3,9 +3,11 @@
 Guaranteed path between adjacent boxes A and B (Fig. 4.22): centre of A -> centre of A ∩ B
 (a face patch, in both closed boxes) -> centre of B. Each straight piece lies in one box,
 and boxes are convex, so the whole polyline stays in the union of inner boxes, where the
-track constraint is proven. Edge weight = length of that polyline (Remark 13 uses the
-distance between centres, a lower bound of it), measured in the metric that scales every
-joint by its domain width (so radians and lengths weigh alike).
+track constraint is proven. Along a route A, B, C the centre of B is left out: the centres of
+A ∩ B and B ∩ C both lie in the closed box B, and so does the segment between them. Edge
+weight = length of the polyline through B's centre (Remark 13 uses the distance between
+centres, a lower bound of it), measured in the metric that scales every joint by its domain
+width (so radians and lengths weigh alike).
 
 Across a wrapped angle (a box on the upper face of a full-turn dimension and one on the lower
 face), the path is unwrapped: the next box is shifted by ± 2π, so the joint trajectory stays
@@ -312,8 +314,8 @@ class BoxGraph:
 
     def route(self, boxes: list[int], start: NDArray[np.float64] | None = None,
               goal: NDArray[np.float64] | None = None) -> Route:
-        """Polyline start -> (A∩B centre) -> B centre -> ... -> goal through the box sequence;
-        across a bridge, A centre -> B centre (the certified segment)."""
+        """Polyline start -> (A∩B centre) -> (B∩C centre) -> ... -> goal through the box sequence
+        (each piece in one closed box); across a bridge, A centre -> B centre (the certified segment)."""
         d = self.lo.shape[1]
         bx = np.asarray(boxes, dtype=np.int64)
         k = bx.size - 1
@@ -364,8 +366,15 @@ class BoxGraph:
             seg_boxes[2 * at + 1] = -1
             seg_masks[2 * at + 1] = self.bridge_possible[bridge[at]]
         P = np.concatenate(pts)
-        keep = np.concatenate([[True], np.any(P[1:] != P[:-1], axis=1)]) if len(P) > 1 else np.array([True])
+        keep = np.ones(len(P), dtype=bool)
+        if k > 1:
+            # the centre of box j between two face edges: both face centres around it lie in the
+            # closed box j, so the straight segment between them does (boxes are convex)
+            j = np.arange(1, k)
+            keep[2 * j[(bridge[j - 1] < 0) & (bridge[j] < 0)]] = False
         idx = np.flatnonzero(keep)
+        if idx.size > 1:  # repeated points (a start on a face centre, ...)
+            idx = idx[np.concatenate([[True], np.any(P[idx[1:]] != P[idx[:-1]], axis=1)])]
         sb = seg_boxes[idx[1:] - 1].tolist()
         ss = seg_shift[idx[1:] - 1]
         sm = seg_masks[idx[1:] - 1]
