@@ -3,13 +3,15 @@
 :class:`PostureMover` asks ``plan_path`` (robot ``b2p2``) for a path from the measured
 posture (θ, l) to the named one, then streams the returned JointTrajectory to the tension
 servo as relaxed-mode position set-points (b2p2_msgs/FrontPartCommand, ``source``
-``posture:<name>`` by default): the set-point at each tick is on the straight segment between two
-waypoints that the planner proved inside the feasible set, at the times it stamped (the
-joints' velocity limits), so the servo is never asked for a posture outside the band it
-guards anyway. The request waits for the first measured posture and the service, and a
-paving still in progress is asked again every ``retry_s`` s, for ``plan_timeout`` s in all;
-any other refusal, or :meth:`cancel`, ends the motion where it is (the
-servo holds the front part after its command timeout). Times on the node's clock.
+``posture:<name>`` by default): the set-point at each tick is on the straight segment
+between two waypoints that the planner proved inside the feasible set, at the times it
+stamped (the joints' velocity limits), so the servo is never asked for a posture outside
+the band it guards anyway. At the path's end the last set-point is held until the measured
+posture is within ``tolerance`` of it (reached), or ``settle_timeout`` s have passed (not
+reached). The request waits for the first measured posture and the service, and a paving
+still in progress is asked again every ``retry_s`` s, for ``plan_timeout`` s in all; any
+other refusal, or :meth:`cancel`, ends the motion where it is (the servo holds the front
+part after its command timeout). Times on the node's clock.
 """
 
 from __future__ import annotations
@@ -38,11 +40,15 @@ class PostureMover:
     def __init__(self, node: Node, publish: Callable[[FrontPartCommand], None], postures: dict[str, Posture],
                  measured: Callable[[], tuple[float, float] | None],
                  on_done: Callable[[str, bool, str], None], rate_hz: float = 50.0, retry_s: float = 1.0,
-                 plan_timeout: float = 30.0, robot_name: str = "b2p2", source_prefix: str = "posture:") -> None:
+                 plan_timeout: float = 30.0, robot_name: str = "b2p2", source_prefix: str = "posture:",
+                 tolerance: tuple[float, float] = (0.01, 0.001), settle_timeout: float = 3.0) -> None:
         self.node, self.publish, self.postures = node, publish, postures
         self.measured, self.on_done = measured, on_done
         self.retry_s, self.plan_timeout, self.robot_name = retry_s, plan_timeout, robot_name
         self.source_prefix = source_prefix  # the commands' source: prefix + posture name
+        # reached: the measured posture within (rad, m) of the goal, at most settle_timeout s after the
+        # path's end (the last set-point is held meanwhile: the joints lag their set-points)
+        self.tolerance, self.settle_timeout = tolerance, settle_timeout
         self.client = node.create_client(PlanPath, "plan_path")
         # on the node's clock: simulated time ticks it from /clock (b2p2_control.control_clock)
         self.ticker = create_periodic(node, 1.0 / rate_hz, self._tick)
@@ -139,5 +145,12 @@ class PostureMover:
                                theta=float(theta), elongation=float(elongation), source=f"{self.source_prefix}{self.name}")
         msg.header.stamp = self.node.get_clock().now().to_msg()
         self.publish(msg)
-        if t >= self.path.duration:
-            self._finish(True, f"reached in {self.path.duration:.2f} s ({len(self.path.times)} waypoints)")
+        if t < self.path.duration:
+            return
+        now_q = self.measured()
+        off = (math.inf, math.inf) if now_q is None else (abs(now_q[0] - theta), abs(now_q[1] - elongation))
+        if off[0] <= self.tolerance[0] and off[1] <= self.tolerance[1]:
+            self._finish(True, f"reached in {t:.2f} s ({len(self.path.times)} waypoints, path {self.path.duration:.2f} s)")
+        elif t > self.path.duration + self.settle_timeout:
+            self._finish(False, f"not reached {self.settle_timeout:.1f} s after the path's end: theta off by "
+                                f"{off[0]:.3f} rad, l by {off[1] * 1e3:.1f} mm")

@@ -12,8 +12,6 @@ in the caller.
 from __future__ import annotations
 
 import math
-import multiprocessing
-import signal
 import threading
 import time
 from collections import OrderedDict
@@ -28,6 +26,7 @@ from b2p2_core.planning.envelopes import envelope_count
 from b2p2_core.planning.model import VgstvConfig
 from b2p2_core.planning.paving import cached_pave, store_paving
 from b2p2_core.planning.planner import Planner
+from b2p2_planning.worker import WorkerProcess
 
 
 class RequestError(ValueError):
@@ -48,12 +47,6 @@ class PavingInProgress(Exception):
     def __init__(self, what: str, elapsed: float, retry: float) -> None:
         super().__init__(f"paving {what}: {elapsed:.1f} s so far; retry in {retry:.0f} s")
         self.retry = retry
-
-
-def _ignore_sigint() -> None:
-    """The worker's initializer: Ctrl-C reaches the whole process group, and the node stops the
-    worker itself (terminate), so the worker ignores SIGINT instead of dying with a traceback."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _raise(error: BaseException):
@@ -93,10 +86,9 @@ class PlannerPool:
         self._lock = threading.Lock()
         self._jobs: dict[tuple[str, float], tuple[Any, float, VgstvConfig]] = {}  # AsyncResult, start, config
         self._failed: dict[tuple[str, float], Exception] = {}
-        self._workers = None
+        self._workers: WorkerProcess | None = None
         if background:  # one worker process, started now (its imports take a second)
-            self._workers = multiprocessing.get_context("spawn").Pool(1, initializer=_ignore_sigint)
-            self._workers.apply_async(int)
+            self._workers = WorkerProcess()
 
     def resolve(self, robot: Any, epsilon: float) -> tuple[VgstvConfig, float]:
         """Configuration and precision of a request (b2p2_msgs/RobotConfiguration + epsilon)."""
@@ -163,8 +155,8 @@ class PlannerPool:
             if key in self._jobs:
                 return self._jobs[key][0]
             args = (cfg, eps, self.cache_dir, self.paving_method, self.budget, False)
-            job = self._workers.apply_async(_pave, args, callback=lambda paving: self._collect(key, paving),
-                                            error_callback=lambda exc: self._collect(key, error=exc))
+            job = self._workers.submit(_pave, args, callback=lambda paving: self._collect(key, paving),
+                                       error_callback=lambda exc: self._collect(key, error=exc))
             self._jobs[key] = (job, time.monotonic(), cfg)
             return job
 
@@ -174,7 +166,7 @@ class PlannerPool:
             return len(self._jobs)
 
     def _collect(self, key: tuple[str, float], paving: Any = None, error: BaseException | None = None) -> None:
-        """A background job ended (the worker pool's callback, before the job reads as ready):
+        """A background job ended (the worker's callback, before the job reads as ready):
         install its planner, or remember its failure for the requests of that configuration."""
         with self._lock:
             entry = self._jobs.get(key)
@@ -196,7 +188,7 @@ class PlannerPool:
         if self.on_ready is not None:
             try:
                 self.on_ready(cfg.name or "inline robot", key[1], planner, failure)
-            except Exception:  # noqa: BLE001 - a failing report must not stop the worker pool's thread
+            except Exception:  # noqa: BLE001 - a failing report must not stop the worker's reader thread
                 pass
         if planner is not None and "cache_path" in paving.stats:  # served first, then stored
             try:
@@ -227,8 +219,7 @@ class PlannerPool:
     def close(self) -> None:
         """Stop the background worker at once (a paving in progress is abandoned)."""
         if self._workers is not None:
-            self._workers.terminate()
-            self._workers.join()
+            self._workers.close()
             self._workers = None
 
 

@@ -71,7 +71,7 @@ class PlannerNode(Node):
         self.get_logger().info(f"plan_path ready; named configurations: {', '.join(sorted(self.pool.named))}")
 
     def _paving_ended(self, name: str, eps: float, planner, error) -> None:
-        """The worker pool's report of a background paving (its thread: the logger is thread-safe)."""
+        """The paving worker's report of a background paving (its thread: the logger is thread-safe)."""
         if planner is not None and error is not None:
             self.get_logger().warning(f"paving {name!r} eps={eps:g} served but not cached: {error}")
         elif planner is not None:
