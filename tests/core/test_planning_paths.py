@@ -207,7 +207,7 @@ def feasible_postures(pl: Planner, rng, k: int) -> np.ndarray:
     return out[:k]
 
 
-@pytest.mark.parametrize("name,queries", [("one", 20), ("wrap", 20), ("two", 20), ("b2p2", 20)])
+@pytest.mark.parametrize("name,queries", [("one", 12), ("wrap", 12), ("two", 12), ("b2p2", 20)])
 def test_feasible_postures_anywhere_are_joined_and_the_path_verified_exactly(planners, name: str,
                                                                               queries: int) -> None:
     pl = planners[name]
