@@ -20,6 +20,8 @@ components still apart.
 
 from __future__ import annotations
 
+import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,9 +83,11 @@ def _candidates(tree: cKDTree, x: NDArray[np.float64], comp: NDArray[np.int64], 
 
 
 def bridge_components(config: VgstvConfig, evaluator: Evaluator, lo: NDArray[np.float64], hi: NDArray[np.float64],
-                      edges: NDArray[np.int64], *, k: int = 12, max_depth: int = 10, max_rounds: int = 8) -> Bridges:
+                      edges: NDArray[np.int64], *, k: int = 12, max_depth: int = 10, max_rounds: int = 8,
+                      deadline: float = math.inf) -> Bridges:
     """Certified bridges between the face components of the inner boxes ``lo``/``hi``
-    (model coordinates) whose face graph is ``edges``."""
+    (model coordinates) whose face graph is ``edges``. No new round starts after ``deadline``
+    (``time.perf_counter()`` s): the bridges found so far are kept."""
     n = lo.shape[0]
     nh = len(evaluator.model.envelopes)
     if n < 2:
@@ -112,6 +116,8 @@ def bridge_components(config: VgstvConfig, evaluator: Evaluator, lo: NDArray[np.
     masks: list[NDArray[np.bool_]] = []
     tried = 0
     for _ in range(max_rounds):
+        if time.perf_counter() > deadline:
+            break
         ra, rb = root[comp[a]], root[comp[b]]
         live = np.flatnonzero(pending & (ra != rb))
         if not live.size:

@@ -393,7 +393,7 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
     poss_in = cat(in_poss, (0, nh), bool)
     e = face_adjacency(lo_in, cuts_in, root_lo, root_hi, periodic)
     t_graph = time.perf_counter() - tc
-    bridges, t_bridges = _bridge(config, model, lo_in, hi_in, e)
+    bridges, t_bridges = _bridge(config, model, lo_in, hi_in, e, clock)
     boundary_lo, boundary_hi = cat(bd_lo, (0, d)), cat(bd_hi, (0, d))
     stats = {"evaluated": int(evaluated), "inner": int(lo_in.shape[0]), "boundary": int(boundary_lo.shape[0]),
              "edges": int(e.shape[0]), "generations": generation, "seconds": time.perf_counter() - t0,
@@ -406,10 +406,13 @@ def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_c
 
 
 def _bridge(config: VgstvConfig, model: CompiledModel, lo: NDArray[np.float64], hi: NDArray[np.float64],
-            edges: NDArray[np.int64]) -> tuple[Bridges, float]:
-    """The certified bridges between the face components of the inner boxes, and their time (s)."""
+            edges: NDArray[np.int64], clock: BudgetClock) -> tuple[Bridges, float]:
+    """The certified bridges between the face components of the inner boxes, and their time (s);
+    within the paving's time budget (:class:`PavingTooLarge` past it)."""
     t = time.perf_counter()
-    bridges = bridge_components(config, Evaluator(model, config.base_length), lo, hi, edges)
+    bridges = bridge_components(config, Evaluator(model, config.base_length), lo, hi, edges,
+                                deadline=clock.t0 + clock.budget.max_seconds)
+    clock.check_time()
     return bridges, time.perf_counter() - t
 
 
@@ -565,7 +568,7 @@ def pave_contractors(config: VgstvConfig, epsilon: float, *, mirror: bool | None
     tc = time.perf_counter()
     edges = box_adjacency(lo_all, hi_all, root_lo, root_hi, periodic)
     t_graph = time.perf_counter() - tc
-    bridges, t_bridges = _bridge(config, model, lo_all, hi_all, edges)
+    bridges, t_bridges = _bridge(config, model, lo_all, hi_all, edges, clock)
     stats = {"evaluated": int(processed), "inner": int(lo_all.shape[0]), "boundary": int((~keep_bd).sum()),
              "promoted_boundary": int(keep_bd.sum()), "edges": int(edges.shape[0]),
              "seconds": time.perf_counter() - t0, "seconds_eval": t_eval, "seconds_graph": t_graph,
