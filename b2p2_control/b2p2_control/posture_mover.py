@@ -34,12 +34,13 @@ class PostureMover:
     """A plan_path client and a follower of its trajectories, on ``node``'s executor.
 
     ``measured()``: the current (θ rad, l m), or None when not known yet. ``on_done(name, ok,
-    message)``: once per :meth:`start`, when the posture is reached or the motion ends.
+    message)`` (or None): once per :meth:`start`, when the posture is reached or the motion
+    ends; the node's log says which, either way.
     The commands' ``source`` is ``source_prefix`` + the posture's name."""
 
     def __init__(self, node: Node, publish: Callable[[FrontPartCommand], None], postures: dict[str, Posture],
                  measured: Callable[[], tuple[float, float] | None],
-                 on_done: Callable[[str, bool, str], None], rate_hz: float = 50.0, retry_s: float = 1.0,
+                 on_done: Callable[[str, bool, str], None] | None, rate_hz: float = 50.0, retry_s: float = 1.0,
                  plan_timeout: float = 30.0, robot_name: str = "b2p2", source_prefix: str = "posture:",
                  tolerance: tuple[float, float] = (0.01, 0.001), settle_timeout: float = 3.0) -> None:
         self.node, self.publish, self.postures = node, publish, postures
@@ -81,11 +82,18 @@ class PostureMover:
         self.ticker.cancel()
 
     def _finish(self, ok: bool, message: str) -> None:
-        """The motion ends: nothing more is asked or published; ``on_done`` is told."""
+        """The motion ends: nothing more is asked or published; the outcome is logged and
+        ``on_done`` (if any) told."""
         name = self.name
         self.name, self.path, self._retry_at = "", None, math.inf
         self._token += 1
-        self.on_done(name, ok, message)
+        # one call site per severity: rclpy refuses a severity change at the same call site
+        if ok:
+            self.node.get_logger().info(f"posture {name}: {message}")
+        else:
+            self.node.get_logger().warning(f"posture {name}: {message}")
+        if self.on_done is not None:
+            self.on_done(name, ok, message)
 
     def _request(self) -> None:
         now = self.measured()

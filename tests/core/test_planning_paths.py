@@ -9,6 +9,7 @@ import pytest
 
 from b2p2_core.planning.checker import ExactChecker
 from b2p2_core.planning.configs import load_robot_configs
+from b2p2_core.planning.inclusion import classify
 from b2p2_core.planning.model import VgstvConfig, hull_perimeter
 from b2p2_core.planning.paving import cached_pave
 from b2p2_core.planning.planner import PlanError, Planner
@@ -203,7 +204,8 @@ def feasible_postures(pl: Planner, rng, k: int) -> np.ndarray:
     out = np.zeros((0, cfg.dim))
     while len(out) < k:
         x = rng.uniform(cfg.lo, cfg.hi, (512, cfg.dim))
-        out = np.concatenate([out, x[[pl.point_status(q) == "feasible" for q in x]]])
+        feasible, _, _ = classify(pl.evaluator.evaluate(x, x), cfg.track_min, cfg.track_max)  # as point_status
+        out = np.concatenate([out, x[feasible]])
     return out[:k]
 
 

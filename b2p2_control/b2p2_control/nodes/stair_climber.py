@@ -145,7 +145,7 @@ class StairClimberNode(Node):
         self.create_service(EngageClimber, "stair_climber/engage", self._on_engage, callback_group=grp)
         # its commands are the climber's own (not an override): source "stair_climber posture:<name>"
         self.postures = PostureMover(self, self.pub_cmd.publish, postures, lambda: self._joints_measured,
-                                     self._posture_done, source_prefix="stair_climber posture:")
+                                     None, source_prefix="stair_climber posture:")
         # simulated time: ticks from /clock updates (rclpy's events executor stalls ROS-time timers)
         self._timer = create_periodic(self, 1.0 / g("rate_hz"), self._tick)
         self.get_logger().info(f"stair climber ready: {self.controller_name} ({wpath}), {g('rate_hz'):.0f} Hz")
@@ -203,12 +203,6 @@ class StairClimberNode(Node):
         self.core.on_tracks(track[0], track[1], now)
         if th is not None and el is not None and math.isfinite(th) and math.isfinite(el):
             self._joints_measured = (th, el)
-
-    def _posture_done(self, name: str, ok: bool, message: str) -> None:
-        if ok:
-            self.get_logger().info(f"posture {name}: {message}")
-        else:
-            self.get_logger().warning(f"posture {name}: {message}")
 
     def _on_command(self, msg) -> None:
         if msg.source != "stair_climber" and not msg.source.startswith(self.postures.source_prefix):

@@ -124,12 +124,7 @@ class Teleop(Node):
             self._front_measured = (float(msg.theta_measured), float(msg.elongation_measured))
 
     def _posture_done(self, name: str, ok: bool, message: str) -> None:
-        self.logic.posture_ended()
-        # one call site per severity: rclpy refuses a severity change at the same call site
-        if ok:
-            self.get_logger().info(f"posture {name}: {message}")
-        else:
-            self.get_logger().warning(f"posture {name}: {message}")
+        self.logic.posture_ended()  # the mover has logged the outcome
 
     def _on_climber(self, msg: ClimberState) -> None:
         self.logic.set_climber_engaged(bool(msg.engaged))

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 
 def halve(lo, hi, k):
@@ -17,3 +19,10 @@ def halve(lo, hi, k):
     h1[rows, k] = mid
     l2[rows, k] = mid
     return lo, h1, l2, hi
+
+
+def edge_components(n: int, edges) -> np.ndarray:
+    """Connected component (int64 label) of each of ``n`` nodes joined by ``edges`` (m, 2)."""
+    edges = np.asarray(edges).reshape(-1, 2)
+    adj = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    return connected_components(adj, directed=False)[1].astype(np.int64)

@@ -25,11 +25,10 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import NDArray
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from .boxes import edge_components
 from .certify import certify_segments
 from .inclusion import Evaluator
 from .model import VgstvConfig
@@ -44,8 +43,8 @@ class Bridges:
     tried: int = 0
 
     @classmethod
-    def empty(cls, n_envelopes: int) -> Bridges:
-        return cls(np.zeros((0, 2), dtype=np.int64), np.zeros((0, n_envelopes), dtype=bool))
+    def empty(cls, n_envelopes: int, tried: int = 0) -> Bridges:
+        return cls(np.zeros((0, 2), dtype=np.int64), np.zeros((0, n_envelopes), dtype=bool), tried)
 
 
 def wrap_shift(config: VgstvConfig, centre_a: NDArray[np.float64], centre_b: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -53,11 +52,6 @@ def wrap_shift(config: VgstvConfig, centre_a: NDArray[np.float64], centre_b: NDA
     every full-turn dimension (zero elsewhere): the unwrapped end of a bridge."""
     period = np.where(config.periodic, config.hi - config.lo, 1.0)
     return np.where(config.periodic, -period * np.round((centre_b - centre_a) / period), 0.0)
-
-
-def _components(n: int, edges: NDArray[np.int64]) -> NDArray[np.int64]:
-    adj = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
-    return connected_components(adj, directed=False)[1].astype(np.int64)
 
 
 def _candidates(tree: cKDTree, x: NDArray[np.float64], comp: NDArray[np.int64], query: NDArray[np.int64],
@@ -92,7 +86,7 @@ def bridge_components(config: VgstvConfig, evaluator: Evaluator, lo: NDArray[np.
     nh = len(evaluator.model.envelopes)
     if n < 2:
         return Bridges.empty(nh)
-    comp = _components(n, edges)
+    comp = edge_components(n, edges)
     n_comp = int(comp.max()) + 1
     if n_comp == 1:
         return Bridges.empty(nh)
@@ -134,9 +128,8 @@ def bridge_components(config: VgstvConfig, evaluator: Evaluator, lo: NDArray[np.
         found.extend(i for i, _ in ok)
         masks.extend(m for _, m in ok)
         f = np.asarray(found)
-        join = sp.coo_matrix((np.ones(f.size), (comp[a[f]], comp[b[f]])), shape=(n_comp, n_comp))
-        root = connected_components(join, directed=False)[1]
+        root = edge_components(n_comp, np.stack([comp[a[f]], comp[b[f]]], axis=1))
     if not found:
-        return Bridges(np.zeros((0, 2), dtype=np.int64), np.zeros((0, nh), dtype=bool), tried)
+        return Bridges.empty(nh, tried)
     f = np.asarray(found)
     return Bridges(np.stack([a[f], b[f]], axis=1), np.asarray(masks, dtype=bool), tried)

@@ -12,9 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
+from .boxes import edge_components
 from .certify import certify_segments
 from .envelopes import compile_model
 from .graph import BoxGraph
@@ -130,8 +129,7 @@ class Planner:
                 lo, hi = np.concatenate([p.lo, p.boundary_lo]), np.concatenate([p.hi, p.boundary_hi])
                 cuts = np.rint(np.log2((cfg.hi - cfg.lo) / (hi - lo))).astype(np.int16)
                 edges = face_adjacency(lo, cuts, cfg.lo, cfg.hi, cfg.periodic)
-                adj = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
-                self._closure = connected_components(adj, directed=False)[1][:p.size].astype(np.int64)
+                self._closure = edge_components(n, edges)[:p.size]
         return self._closure if self._closure.size else None
 
     def _separation(self, sb: NDArray[np.int64], gb: NDArray[np.int64]) -> str:
@@ -147,20 +145,33 @@ class Planner:
         return (f"no path found at this resolution (epsilon {self.paving.epsilon}): undetermined boxes join "
                 "their components, so a path may exist; a finer epsilon may find it")
 
+    def _into_boxes(self, P: NDArray[np.float64], k: int) -> list[tuple[int, NDArray[np.float64], NDArray[np.bool_]] | None]:
+        """For each point of ``P``: (box, entry point, mask) of the first of its k nearest inner
+        boxes that a certified straight segment reaches (at the box's closest point), or None."""
+        g = self.graph
+        cands = [g.nearest(p, k) for p in P]
+        starts = np.concatenate([np.repeat(p[None], c.size, 0) for p, c in zip(P, cands)])
+        ends = np.concatenate([np.clip(p, g.lo[c], g.hi[c]) for p, c in zip(P, cands)])
+        res = certify_segments(self.evaluator, self.config, starts, ends, max_depth=JOIN_DEPTH, split=JOIN_SPLIT)
+        out, at = [], 0
+        for c in cands:
+            hit = next(((int(b), ends[at + i], res[at + i]) for i, b in enumerate(c) if res[at + i] is not None),
+                       None)
+            out.append(hit)
+            at += c.size
+        return out
+
     def _join(self, q: NDArray[np.float64], k: int = 8) -> tuple[int, list[NDArray[np.float64]], list] | None:
         """A certified polyline from q (not in an inner box) into an inner box: (box, [q, ..., entry
         point], [mask per segment]), or None. First straight to the closest point of one of the k
         nearest boxes; else through a via point: up to 64 points drawn in the box of a tenth of the
         domain around q (seeded by q), kept where a straight segment from q is certified, and joined
         from there the same way."""
-        g, ev, cfg = self.graph, self.evaluator, self.config
-        cands = g.nearest(q, k)
-        targets = np.clip(q, g.lo[cands], g.hi[cands])
-        res = certify_segments(ev, cfg, np.repeat(q[None], cands.size, 0), targets, max_depth=JOIN_DEPTH,
-                               split=JOIN_SPLIT)
-        for b, t, m in zip(cands, targets, res):
-            if m is not None:
-                return int(b), [q, t], [m]
+        ev, cfg = self.evaluator, self.config
+        direct = self._into_boxes(q[None], k)[0]
+        if direct is not None:
+            b, t, m = direct
+            return b, [q, t], [m]
         rng = np.random.default_rng(np.frombuffer(q.tobytes(), dtype=np.uint32).tolist())
         via = np.clip(q + (rng.random((64, cfg.dim)) * 2 - 1) * 0.1 * (cfg.hi - cfg.lo), cfg.lo, cfg.hi)
         feasible, _, _ = classify(ev.evaluate(via, via), cfg.track_min, cfg.track_max)
@@ -170,24 +181,16 @@ class Planner:
         first = certify_segments(ev, cfg, np.repeat(q[None], len(via), 0), via, max_depth=JOIN_DEPTH,
                                  split=JOIN_SPLIT)
         reached = [(v, m) for v, m in zip(via, first) if m is not None][:8]
+        for v, m in reached:
+            located = self.graph.locate(v)
+            if located.size:
+                return int(located[0]), [q, v], [m]
         if not reached:
             return None
-        starts, ends, owner, boxes = [], [], [], []
-        for i, (v, _m) in enumerate(reached):
-            located = g.locate(v)
-            if located.size:
-                return int(located[0]), [q, v], [reached[i][1]]
-            c = g.nearest(v, k)
-            starts.append(np.repeat(v[None], c.size, 0))
-            ends.append(np.clip(v, g.lo[c], g.hi[c]))
-            owner.extend([i] * c.size)
-            boxes.extend(c.tolist())
-        P, T = np.concatenate(starts), np.concatenate(ends)
-        second = certify_segments(ev, cfg, P, T, max_depth=JOIN_DEPTH, split=JOIN_SPLIT)
-        for i, b, t, m in zip(owner, boxes, T, second):
-            if m is not None:
-                v, m1 = reached[i]
-                return b, [q, v, t], [m1, m]
+        for (v, m1), hit in zip(reached, self._into_boxes(np.array([v for v, _ in reached]), k)):
+            if hit is not None:
+                b, t, m2 = hit
+                return b, [q, v, t], [m1, m2]
         return None
 
     def _entry(self, q: NDArray[np.float64]) -> tuple[NDArray[np.int64], list[NDArray[np.float64]], list]:
