@@ -27,12 +27,15 @@ def _widen(lo, hi, times: int = 3):
 
 
 def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q: NDArray[np.float64],
-                     max_depth: int = 4, split: int = 1) -> list[NDArray[np.bool_] | None]:
+                     max_depth: int = 4, split: int = 1, groups: NDArray[np.int64] | None = None,
+                     enough: int = 0) -> list[NDArray[np.bool_] | None]:
     """For each segment p[i] -> q[i]: the union of possible envelopes (bool (nH,)) or None.
 
     A piece that is neither proven inner nor proven outside is cut into ``2**split`` equal
     pieces, until pieces of ``2**-max_depth`` of the segment: ``split`` > 1 evaluates more
-    pieces in fewer rounds (an evaluation round costs ~0.5 ms of fixed overhead)."""
+    pieces in fewer rounds (an evaluation round costs ~0.7 ms of fixed overhead).
+    ``groups`` (an id per segment) with ``enough`` > 0: once ``enough`` segments of a group are
+    certified, the group's undecided segments are given up (None) instead of refined."""
     p = np.atleast_2d(np.asarray(p, dtype=float))
     q = np.atleast_2d(np.asarray(q, dtype=float))
     m = p.shape[0]
@@ -45,6 +48,7 @@ def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q:
     np_lo, np_hi = cfg.lo, cfg.hi
     fixed = ~cfg.periodic
     depth = 0
+    n_groups = int(groups.max()) + 1 if groups is not None and len(groups) else 0
     while True:
         if seg.size == 0:
             break
@@ -69,6 +73,13 @@ def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q:
             und = np.zeros_like(und)
         ok[seg[bad]] = False
         keep = und & ok[seg]
+        if enough and groups is not None and keep.any():
+            pending = np.zeros(m, dtype=bool)
+            pending[seg[keep]] = True
+            done = np.bincount(groups[ok & ~pending], minlength=n_groups) >= enough
+            stop = done[groups[seg]] & keep
+            ok[seg[stop]] = False
+            keep &= ~stop
         seg, t0, t1 = seg[keep], t0[keep], t1[keep]
         step = min(split, max_depth - depth)
         depth += step

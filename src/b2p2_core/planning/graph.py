@@ -3,8 +3,8 @@
 Guaranteed path between adjacent boxes A and B (Fig. 4.22): centre of A -> centre of A ∩ B
 (a face patch, in both closed boxes) -> centre of B. Each straight piece lies in one box,
 and boxes are convex, so the whole polyline stays in the union of inner boxes, where the
-track constraint is proven. Along a route A, B, C the centre of B is left out: the centres of
-A ∩ B and B ∩ C both lie in the closed box B, and so does the segment between them. Edge
+track constraint is proven. The polyline is then pulled taut inside its chain of boxes
+(:mod:`.taut`), which keeps every segment in the union of the route's boxes. Edge
 weight = length of the polyline through B's centre (Remark 13 uses the distance between
 centres, a lower bound of it), measured in the metric that scales every joint by its domain
 width (so radians and lengths weigh alike).
@@ -37,6 +37,10 @@ from scipy.spatial import cKDTree
 
 from .bridges import wrap_shift
 from .paving import Paving
+from .taut import pull_taut
+
+#: margin of the taut polyline's face crossings, a fraction of each joint's domain width
+TAUT_MARGIN = 1e-9
 
 
 @dataclass
@@ -45,8 +49,6 @@ class Route:
 
     boxes: list[int]
     points: NDArray[np.float64]  # (K, 2n) waypoints, unwrapped
-    segment_boxes: list[int]  # box of each segment (K-1); -1: a certified bridge
-    segment_shift: NDArray[np.float64]  # (K-1, 2n): segment - shift lies in its box
     segment_masks: NDArray[np.bool_]  # (K-1, nH): envelopes possible along each segment
     cost: float
 
@@ -112,6 +114,7 @@ class BoxGraph:
 
     def _build_clusters(self, cluster_size: int) -> None:
         n = self.n
+        self._tree: cKDTree | None = None  # box centres, for :meth:`nearest`
         if n == 0:
             self.cluster = np.zeros(0, dtype=np.int64)
             self.n_clusters = 0
@@ -158,7 +161,6 @@ class BoxGraph:
         self._loc_sorted = key[self._loc_order]
         big = np.any(cuts < lev, axis=1)
         self._big = np.flatnonzero(big)
-        self._tree: cKDTree | None = None  # box centres, for :meth:`nearest`
 
     # -- queries
     def locate(self, q: NDArray[np.float64]) -> NDArray[np.int64]:
@@ -276,33 +278,30 @@ class BoxGraph:
                 chain.append(int(pred[chain[-1]]))
         nodes = np.concatenate([self.cluster_members[c] for c in chain] +
                                [self.cluster_members[c] for c in (cs | ct) if c not in chain])
-        sub, nodes = self._subgraph(nodes)
-        pos = np.searchsorted(nodes, np.asarray(list(sources) + list(targets), dtype=np.int64))
-        src = [int(p) for p, v in zip(pos[:len(sources)], sources) if p < nodes.size and nodes[p] == v]
-        tgt = [int(p) for p, v in zip(pos[len(sources):], targets) if p < nodes.size and nodes[p] == v]
-        path = self._dijkstra(sub, src, tgt, nodes) if src and tgt else None
+        sub, local = self._subgraph(nodes)
+        src, tgt = local[np.asarray(sources)], local[np.asarray(targets)]
+        path = self._dijkstra(sub, src[src >= 0], tgt[tgt >= 0], nodes) if (src >= 0).any() and (tgt >= 0).any() \
+            else None
         if path is None:  # the corridor's clusters did not join them: search the full graph
             path = self._dijkstra(self.csr, sources, targets)
         return path
 
     def _subgraph(self, nodes: NDArray[np.int64]):
-        """CSR of the graph restricted to ``nodes`` (returned sorted, unique)."""
-        nodes = np.unique(nodes)
+        """CSR of the graph restricted to ``nodes`` (distinct; row i is nodes[i]), and the map
+        box -> row (-1: not in ``nodes``)."""
+        local = np.full(self.n, -1, dtype=np.int64)
+        local[nodes] = np.arange(nodes.size)
         ip, ix, dt = self.csr.indptr, self.csr.indices, self.csr.data
-        starts, ends = ip[nodes], ip[nodes + 1]
-        cnt = ends - starts
-        rows = np.repeat(np.arange(nodes.size), cnt)
-        offs = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt) + np.repeat(starts, cnt)
-        cols_g = ix[offs]
-        posn = np.searchsorted(nodes, cols_g)
-        posn = np.minimum(posn, nodes.size - 1)
-        keep = nodes[posn] == cols_g
-        kept_per_row = np.bincount(rows[keep], minlength=nodes.size)
+        starts = ip[nodes]
+        cnt = ip[nodes + 1] - starts
+        total = np.cumsum(cnt)
+        offs = np.arange(int(total[-1])) + np.repeat(starts - (total - cnt), cnt)
+        cols = local[ix[offs]]
+        keep = cols >= 0
         indptr = np.zeros(nodes.size + 1, dtype=np.int64)
-        np.cumsum(kept_per_row, out=indptr[1:])
-        # rows are in order and columns stay sorted within a row: CSR directly, no conversion
-        sub = sp.csr_matrix((dt[offs][keep], posn[keep], indptr), shape=(nodes.size, nodes.size))
-        return sub, nodes
+        np.cumsum(np.bincount(np.repeat(np.arange(nodes.size), cnt)[keep], minlength=nodes.size), out=indptr[1:])
+        sub = sp.csr_matrix((dt[offs[keep]], cols[keep], indptr), shape=(nodes.size, nodes.size))
+        return sub, local
 
     def edge_of(self, u: NDArray[np.int64], v: NDArray[np.int64]) -> NDArray[np.int64]:
         """Edge ids of the directed pairs u -> v (negative: stored as v -> u)."""
@@ -314,8 +313,9 @@ class BoxGraph:
 
     def route(self, boxes: list[int], start: NDArray[np.float64] | None = None,
               goal: NDArray[np.float64] | None = None) -> Route:
-        """Polyline start -> (A∩B centre) -> (B∩C centre) -> ... -> goal through the box sequence
-        (each piece in one closed box); across a bridge, A centre -> B centre (the certified segment)."""
+        """Polyline start -> (A∩B centre) -> B centre -> (B∩C centre) -> ... -> goal through the box
+        sequence (each piece in one closed box; across a bridge, A centre -> B centre, the certified
+        segment), pulled taut in the boxes (:func:`.taut.pull_taut`)."""
         d = self.lo.shape[1]
         bx = np.asarray(boxes, dtype=np.int64)
         k = bx.size - 1
@@ -366,18 +366,20 @@ class BoxGraph:
             seg_boxes[2 * at + 1] = -1
             seg_masks[2 * at + 1] = self.bridge_possible[bridge[at]]
         P = np.concatenate(pts)
-        keep = np.ones(len(P), dtype=bool)
-        if k > 1:
-            # the centre of box j between two face edges: both face centres around it lie in the
-            # closed box j, so the straight segment between them does (boxes are convex)
-            j = np.arange(1, k)
-            keep[2 * j[(bridge[j - 1] < 0) & (bridge[j] < 0)]] = False
-        idx = np.flatnonzero(keep)
-        if idx.size > 1:  # repeated points (a start on a face centre, ...)
-            idx = idx[np.concatenate([[True], np.any(P[idx[1:]] != P[idx[:-1]], axis=1)])]
-        sb = seg_boxes[idx[1:] - 1].tolist()
-        ss = seg_shift[idx[1:] - 1]
-        sm = seg_masks[idx[1:] - 1]
+        # repeated points (a start on a face centre, ...) go, then the polyline is pulled taut
+        # in its chain of boxes (bridges kept as they are)
+        idx = np.flatnonzero(np.concatenate([[True], np.any(P[1:] != P[:-1], axis=1)]))
+        seg = idx[1:] - 1  # the segment ending at each kept point (the dropped ones have length 0)
+        if seg.size:
+            sbox = seg_boxes[seg]
+            fixed = sbox < 0
+            inbox = np.where(fixed, 0, sbox)
+            kept = pull_taut(P[idx], self.lo[inbox] + seg_shift[seg], self.hi[inbox] + seg_shift[seg], fixed,
+                             TAUT_MARGIN * self.width)
+            sm = np.logical_or.reduceat(seg_masks[seg], kept[:-1], axis=0)
+            idx = idx[kept]
+        else:
+            sm = seg_masks[:0]
         P = P[idx]
         cost = float(np.sum(np.linalg.norm(np.diff(P, axis=0) * self.scale, axis=1))) if len(P) > 1 else 0.0
-        return Route(list(boxes), P, sb, ss.reshape(-1, d), sm.reshape(-1, possible.shape[1]), cost)
+        return Route(list(boxes), P, sm.reshape(-1, possible.shape[1]), cost)

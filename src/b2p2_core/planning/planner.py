@@ -7,6 +7,7 @@ the CLI convert joint values with ``VgstvConfig.from_joint`` / ``to_joint``.
 from __future__ import annotations
 
 import enum
+import itertools
 import time
 from dataclasses import dataclass, field
 
@@ -25,6 +26,8 @@ from .paving import Paving, face_adjacency
 CLOSURE_MAX_BOXES = 500_000
 #: joins of a start or goal outside the inner boxes: pieces down to 2^-12 of a segment, 8 per round
 JOIN_DEPTH, JOIN_SPLIT = 12, 3
+#: a wheel triple whose orientation |cross| is below this x (robot size)^2 counts as collinear
+ORIENTATION_TOL = 1e-9
 
 
 class PlanError(enum.IntEnum):
@@ -66,6 +69,10 @@ class Planner:
         self.graph = BoxGraph(paving, cluster_size)
         self.model = compile_model(self.config.n_wheels, bool(paving.stats.get("forbid_crossing", False)))
         self.evaluator = Evaluator(self.model, self.config.base_length)
+        nw = self.config.n_wheels
+        self._triples = tuple(np.array(t) for t in zip(*itertools.combinations(range(nw), 3)))
+        self._bits = 1 << np.arange(len(self._triples[0]), dtype=np.int64)
+        self._pattern_names: dict[int, str] = {}  # see envelopes_at
 
     # -- helpers
     def reduce(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -96,16 +103,35 @@ class Planner:
         return self.model.envelopes[int(poss[-1])].name if poss.size else ""
 
     def envelopes_at(self, P: NDArray[np.float64]) -> list[str]:
-        """Envelope of the convex hull at each point (batch): the one envelope not excluded at
-        the point (rigorous point evaluation); at a degenerate point (a wheel on a hull edge,
-        several envelopes possible) the one with fewest wheels, i.e. the strict hull."""
+        """Envelope of the convex hull at each point (batch).
+
+        Where no three wheels are nearly collinear, the hull (its wheels and their order) is a
+        function of the orientations of all wheel triples, so the name is looked up by that
+        pattern, learnt once per pattern from the rigorous evaluation. Elsewhere, the rigorous
+        point evaluation: the one envelope not excluded at the point, or at a degenerate point
+        (a wheel on a hull edge, several envelopes possible) the one with fewest wheels, i.e.
+        the strict hull."""
         P = np.atleast_2d(P)
-        ev = self.evaluator.evaluate(P, P)
-        names = self.model.names
-        sizes = np.array([len(e.order) for e in self.model.envelopes])
-        choice = np.where(ev.excluded, 1 << 20, sizes[None, :]).argmin(axis=1)
-        ok = (~ev.excluded).any(axis=1)
-        return [names[int(c)] if o else "" for c, o in zip(choice, ok)]
+        w = wheel_positions(self.config, P)  # (K, wheels, 2)
+        i, j, k = self._triples
+        u, v = w[:, j] - w[:, i], w[:, k] - w[:, i]
+        cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]  # (K, triples)
+        size = np.max(np.abs(w), axis=(1, 2)) + self.config.base_length
+        clear = np.all(np.abs(cross) > ORIENTATION_TOL * size[:, None] ** 2, axis=1)
+        keys = ((cross > 0) @ self._bits).tolist()
+        out = [self._pattern_names.get(key, "") if c else "" for key, c in zip(keys, clear)]
+        todo = [r for r, name in enumerate(out) if not name]
+        if todo:
+            ev = self.evaluator.evaluate(P[todo], P[todo])
+            names = self.model.names
+            sizes = np.array([len(e.order) for e in self.model.envelopes])
+            choice = np.where(ev.excluded, 1 << 20, sizes[None, :]).argmin(axis=1)
+            n_possible = (~ev.excluded).sum(axis=1)
+            for r, c, n in zip(todo, choice.tolist(), n_possible.tolist()):
+                out[r] = names[c] if n else ""
+                if n == 1 and clear[r]:
+                    self._pattern_names[keys[r]] = out[r]
+        return out
 
     def closure_components(self) -> NDArray[np.int64] | None:
         """For each inner box, the connected component of the inner and undetermined boxes
@@ -145,14 +171,19 @@ class Planner:
         return (f"no path found at this resolution (epsilon {self.paving.epsilon}): undetermined boxes join "
                 "their components, so a path may exist; a finer epsilon may find it")
 
-    def _into_boxes(self, P: NDArray[np.float64], k: int) -> list[tuple[int, NDArray[np.float64], NDArray[np.bool_]] | None]:
-        """For each point of ``P``: (box, entry point, mask) of the first of its k nearest inner
-        boxes that a certified straight segment reaches (at the box's closest point), or None."""
+    def _into_boxes(self, P: NDArray[np.float64], k: int, groups: NDArray[np.int64] | None = None
+                    ) -> list[tuple[int, NDArray[np.float64], NDArray[np.bool_]] | None]:
+        """For each point of ``P``: (box, entry point, mask) of the nearest of its k nearest inner
+        boxes that a certified straight segment reaches (at the box's closest point), or None.
+        The search of a group of points (``groups``: an id per point; default, each point alone)
+        stops at its first certified segment."""
         g = self.graph
         cands = [g.nearest(p, k) for p in P]
         starts = np.concatenate([np.repeat(p[None], c.size, 0) for p, c in zip(P, cands)])
         ends = np.concatenate([np.clip(p, g.lo[c], g.hi[c]) for p, c in zip(P, cands)])
-        res = certify_segments(self.evaluator, self.config, starts, ends, max_depth=JOIN_DEPTH, split=JOIN_SPLIT)
+        owner = np.arange(len(P)) if groups is None else np.asarray(groups)
+        res = certify_segments(self.evaluator, self.config, starts, ends, max_depth=JOIN_DEPTH, split=JOIN_SPLIT,
+                               groups=np.repeat(owner, [c.size for c in cands]), enough=1)
         out, at = [], 0
         for c in cands:
             hit = next(((int(b), ends[at + i], res[at + i]) for i, b in enumerate(c) if res[at + i] is not None),
@@ -161,50 +192,64 @@ class Planner:
             at += c.size
         return out
 
-    def _join(self, q: NDArray[np.float64], k: int = 8) -> tuple[int, list[NDArray[np.float64]], list] | None:
-        """A certified polyline from q (not in an inner box) into an inner box: (box, [q, ..., entry
-        point], [mask per segment]), or None. First straight to the closest point of one of the k
-        nearest boxes; else through a via point: up to 64 points drawn in the box of a tenth of the
-        domain around q (seeded by q), kept where a straight segment from q is certified, and joined
-        from there the same way."""
+    def _joins(self, Q: NDArray[np.float64], k: int = 8) -> list[tuple[int, list[NDArray[np.float64]], list] | None]:
+        """For each point of ``Q`` (not in an inner box), a certified polyline into an inner box:
+        (box, [q, ..., entry point], [mask per segment]), or None. First straight to the closest
+        point of one of its k nearest boxes; else through a via point: up to 64 points drawn in
+        the box of a tenth of the domain around q (seeded by q), kept where a straight segment
+        from q is certified, and joined from there the same way. All points share each round of
+        evaluations (a round costs ~0.7 ms whatever its size)."""
         ev, cfg = self.evaluator, self.config
-        direct = self._into_boxes(q[None], k)[0]
-        if direct is not None:
-            b, t, m = direct
-            return b, [q, t], [m]
-        rng = np.random.default_rng(np.frombuffer(q.tobytes(), dtype=np.uint32).tolist())
-        via = np.clip(q + (rng.random((64, cfg.dim)) * 2 - 1) * 0.1 * (cfg.hi - cfg.lo), cfg.lo, cfg.hi)
-        feasible, _, _ = classify(ev.evaluate(via, via), cfg.track_min, cfg.track_max)
-        via = via[feasible]
-        if not via.size:
-            return None
-        first = certify_segments(ev, cfg, np.repeat(q[None], len(via), 0), via, max_depth=JOIN_DEPTH,
-                                 split=JOIN_SPLIT)
-        reached = [(v, m) for v, m in zip(via, first) if m is not None][:8]
-        for v, m in reached:
-            located = self.graph.locate(v)
-            if located.size:
-                return int(located[0]), [q, v], [m]
-        if not reached:
-            return None
-        for (v, m1), hit in zip(reached, self._into_boxes(np.array([v for v, _ in reached]), k)):
+        out: list[tuple[int, list[NDArray[np.float64]], list] | None] = [None] * len(Q)
+        for i, hit in enumerate(self._into_boxes(Q, k)):
             if hit is not None:
-                b, t, m2 = hit
-                return b, [q, v, t], [m1, m2]
-        return None
+                out[i] = (hit[0], [Q[i], hit[1]], [hit[2]])
+        rest = [i for i, o in enumerate(out) if o is None]
+        if not rest:
+            return out
+        vias = []
+        for i in rest:
+            rng = np.random.default_rng(np.frombuffer(Q[i].tobytes(), dtype=np.uint32).tolist())
+            vias.append(np.clip(Q[i] + (rng.random((64, cfg.dim)) * 2 - 1) * 0.1 * (cfg.hi - cfg.lo), cfg.lo, cfg.hi))
+        V = np.concatenate(vias)
+        feasible = classify(ev.evaluate(V, V), cfg.track_min, cfg.track_max)[0].reshape(len(rest), 64)
+        owner = np.repeat(np.array(rest), 64)[feasible.ravel()]
+        V = V[feasible.ravel()]
+        first = certify_segments(ev, cfg, Q[owner], V, max_depth=JOIN_DEPTH, split=JOIN_SPLIT, groups=owner,
+                                 enough=8)
+        reached: dict[int, list[tuple[NDArray[np.float64], NDArray[np.bool_]]]] = {i: [] for i in rest}
+        for i, v, m in zip(owner.tolist(), V, first):
+            if m is not None and len(reached[i]) < 8:
+                reached[i].append((v, m))
+        second = []  # via points that are not in an inner box themselves
+        for i in rest:
+            for v, m in reached[i]:
+                located = self.graph.locate(v)
+                if located.size:
+                    out[i] = (int(located[0]), [Q[i], v], [m])
+                    break
+            else:
+                second += [(i, v, m) for v, m in reached[i]]
+        if second:
+            hits = self._into_boxes(np.array([v for _, v, _ in second]), k, np.array([i for i, _, _ in second]))
+            for (i, v, m1), hit in zip(second, hits):
+                if out[i] is None and hit is not None:
+                    out[i] = (hit[0], [Q[i], v, hit[1]], [m1, hit[2]])
+        return out
 
-    def _entry(self, q: NDArray[np.float64]) -> tuple[NDArray[np.int64], list[NDArray[np.float64]], list]:
-        """Boxes to enter the graph from q, and the certified polyline [q, ..., point in the box]
-        with its segment masks (just [q] when q is in an inner box); no boxes if q cannot be joined."""
+    def _entries(self, Q: NDArray[np.float64]) -> list[tuple[NDArray[np.int64], list[NDArray[np.float64]], list]]:
+        """For each point q of ``Q``: the boxes to enter the graph from q, and the certified
+        polyline [q, ..., point in the box] with its segment masks (just [q] when q is in an
+        inner box); no boxes if q cannot be joined."""
         g = self.graph
-        boxes = g.locate(q)
-        if boxes.size:
-            return boxes, [q], []
-        joined = self._join(q) if g.n else None
-        if joined is None:
-            return np.zeros(0, dtype=np.int64), [q], []
-        b, pts, masks = joined
-        return np.array([b]), pts, masks
+        out = [(g.locate(q), [q], []) for q in Q]
+        outside = [i for i, (boxes, _, _) in enumerate(out) if not boxes.size]
+        if outside and g.n:
+            for i, joined in zip(outside, self._joins(Q[outside])):
+                if joined is not None:
+                    b, pts, masks = joined
+                    out[i] = (np.array([b]), pts, masks)
+        return out
 
     def plan(self, start: ArrayLike, goal: ArrayLike, algorithm: str = "astar", smooth: bool = False) -> PlanResult:
         t0 = time.perf_counter()
@@ -228,11 +273,10 @@ class Planner:
             out = np.flatnonzero((q < cfg.lo) | (q > cfg.hi))
             if out.size:
                 return PlanResult(code, f"{which} outside the joint domain at q{out[0] + 1}")
-        sb, s_join, s_masks = self._entry(s)
+        (sb, s_join, s_masks), (gb, g_join, g_masks) = self._entries(np.array([s, g]))
         if not sb.size:
             return PlanResult(PlanError.START_OUTSIDE,
                               f"start is not in the guaranteed constrained set (point is {self.point_status(s)})")
-        gb, g_join, g_masks = self._entry(g)
         if not gb.size:
             return PlanResult(PlanError.GOAL_OUTSIDE,
                               f"goal is not in the guaranteed constrained set (point is {self.point_status(g)})")
