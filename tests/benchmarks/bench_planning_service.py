@@ -11,6 +11,10 @@
    For each: the share planned (completeness), the round trip of every answer (request sent ->
    response received) and the service's own `planning_time`, p50 / p99, per answer code; idle,
    then with ``--burn K`` background processes each spinning a core (the same queries, same run).
+3. The floor of each round trip, in the same run: a replay server (`plan_replay_server.py`, an
+   events executor like the node) answers the same requests with the planner's own responses,
+   so its round trip is the cost of DDS, rclpy and those trajectories, without planning; the
+   bench prints planner / replay ratios and the waypoint counts.
 
 Usage: ./b2p2 bench planning_service [--robot thesis_2stage --queries 300 --points both --burn 1 --seed 1]
 """
@@ -19,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import pickle
 import subprocess
 import sys
 import tempfile
@@ -27,6 +32,7 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from burn import Burners, die_with_parent  # noqa: E402
@@ -69,7 +75,11 @@ def _ask(executor, cli, name: str, start, goal, timeout: float = 30.0):
     return fut.result(), time.perf_counter() - t0
 
 
-def _round(executor, cli, name: str, queries) -> dict[str, list[tuple[float, float]]]:
+def _round(executor, cli, name: str, queries, record: dict | None = None) -> dict[str, list[tuple[float, ...]]]:
+    """Answers by code: (round trip, planning_time, waypoints) each; ``record`` keeps the serialised
+    responses."""
+    from rclpy.serialization import serialize_message
+
     from b2p2_msgs.srv import PlanPath
 
     codes = {v: k for k, v in vars(PlanPath.Response).items() if k.isupper() and isinstance(v, int)}
@@ -77,11 +87,29 @@ def _round(executor, cli, name: str, queries) -> dict[str, list[tuple[float, flo
     for start, goal in queries:
         res, rtt = _ask(executor, cli, name, start, goal)
         code = "NO_REPLY" if res is None else codes.get(res.error_code, str(res.error_code))
-        out.setdefault(code, []).append((rtt, res.planning_time if res is not None else float("nan")))
+        out.setdefault(code, []).append((rtt, res.planning_time if res is not None else float("nan"),
+                                         len(res.trajectory.points) if res is not None else 0))
+        if record is not None and res is not None:
+            record[tuple(start), tuple(goal)] = serialize_message(res)
     return out
 
 
-def _print(label: str, answers: dict[str, list[tuple[float, float]]]) -> None:
+def _floor(executor, cli, name: str, queries) -> NDArray[np.float64]:
+    """Round trips (s) of the replay server: the same requests, the same responses, no planning."""
+    return np.array([_ask(executor, cli, name, start, goal)[1] for start, goal in queries])
+
+
+def _print_floor(rtt: NDArray[np.float64], answers: dict[str, list[tuple[float, ...]]]) -> None:
+    rows = [r for v in answers.values() for r in v]
+    planned = np.array([r[0] for r in rows])
+    points = np.array([r[2] for r in rows])
+    print(f"  {'replay (floor)':<22} round trip p50 {np.percentile(rtt, 50) * 1e3:7.2f} ms  p99 "
+          f"{np.percentile(rtt, 99) * 1e3:7.2f} ms   planner / replay: p50 x{np.percentile(planned, 50) / np.percentile(rtt, 50):.2f}"
+          f", p99 x{np.percentile(planned, 99) / np.percentile(rtt, 99):.2f}; waypoints p50 {np.percentile(points, 50):.0f}"
+          f", max {points.max()}")
+
+
+def _print(label: str, answers: dict[str, list[tuple[float, ...]]]) -> None:
     total = sum(len(v) for v in answers.values())
     counts = Counter({k: len(v) for k, v in answers.items()})
     print(f"{label}: {total} queries, {100.0 * counts['OK'] / max(total, 1):.1f} % planned: "
@@ -146,14 +174,33 @@ def main(argv: list[str] | None = None) -> int:
         paving = cached_pave(cfg, eps, directory=cache, progress=False)
         kinds = ("feasible", "inner") if args.points == "both" else (args.points,)
         sets = {kind: _queries(paving, args.queries, args.seed, kind) for kind in kinds}
-        for kind, queries in sets.items():
-            _print(f"{kind} postures, idle", _round(executor, cli, args.robot, queries))
-        if args.burn:
-            with Burners(args.burn) as burn:
-                loaded = {kind: _round(executor, cli, args.robot, queries) for kind, queries in sets.items()}
-            for kind, answers in loaded.items():
-                _print(f"{kind} postures, --burn {args.burn}", answers)
-            print(f"  {burn.report().summary()}")
+        record: dict = {}
+        idle = {kind: _round(executor, cli, args.robot, queries, record) for kind, queries in sets.items()}
+        replay_file = Path(cache) / "responses.pickle"
+        replay_file.write_bytes(pickle.dumps(record))
+        replay = subprocess.Popen([sys.executable, str(Path(__file__).with_name("plan_replay_server.py")),
+                                   str(replay_file)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                  preexec_fn=lambda: die_with_parent(parent))
+        try:
+            floor_cli = node.create_client(PlanPath, "replay/plan_path")
+            if not floor_cli.wait_for_service(timeout_sec=30.0):
+                print("replay server never came up", file=sys.stderr)
+                return 1
+            floor = {kind: _floor(executor, floor_cli, args.robot, queries) for kind, queries in sets.items()}
+            for kind in sets:
+                _print(f"{kind} postures, idle", idle[kind])
+                _print_floor(floor[kind], idle[kind])
+            if args.burn:
+                with Burners(args.burn) as burn:
+                    loaded = {kind: _round(executor, cli, args.robot, queries) for kind, queries in sets.items()}
+                    floor = {kind: _floor(executor, floor_cli, args.robot, queries) for kind, queries in sets.items()}
+                for kind in sets:
+                    _print(f"{kind} postures, --burn {args.burn}", loaded[kind])
+                    _print_floor(floor[kind], loaded[kind])
+                print(f"  {burn.report().summary()}")
+        finally:
+            replay.terminate()
+            replay.wait(timeout=10)
     finally:
         node.destroy_node()
         rclpy.shutdown()
