@@ -103,10 +103,10 @@ def _print_floor(rtt: NDArray[np.float64], answers: dict[str, list[tuple[float, 
     rows = [r for v in answers.values() for r in v]
     planned = np.array([r[0] for r in rows])
     points = np.array([r[2] for r in rows])
-    print(f"  {'replay (floor)':<22} round trip p50 {np.percentile(rtt, 50) * 1e3:7.2f} ms  p99 "
-          f"{np.percentile(rtt, 99) * 1e3:7.2f} ms   planner / replay: p50 x{np.percentile(planned, 50) / np.percentile(rtt, 50):.2f}"
-          f", p99 x{np.percentile(planned, 99) / np.percentile(rtt, 99):.2f}; waypoints p50 {np.percentile(points, 50):.0f}"
-          f", max {points.max()}")
+    p50, p99 = np.percentile(rtt, 50), np.percentile(rtt, 99)
+    print(f"  {'replay (floor)':<22} round trip p50 {p50 * 1e3:7.2f} ms  p99 {p99 * 1e3:7.2f} ms   planner / replay: "
+          f"p50 x{np.percentile(planned, 50) / p50:.2f}, p99 x{np.percentile(planned, 99) / p99:.2f}; "
+          f"waypoints p50 {np.percentile(points, 50):.0f}, max {points.max()}")
 
 
 def _print(label: str, answers: dict[str, list[tuple[float, ...]]]) -> None:
