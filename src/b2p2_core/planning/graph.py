@@ -18,9 +18,9 @@ search behind "astar": boxes are grouped into clusters (the connected pieces of 
 the cells of a dyadic grid, ~16 boxes per cell), Dijkstra (scipy, from all the start's clusters
 at once) on the cluster graph gives a corridor of clusters, then Dijkstra runs on the boxes of
 the corridor. Like the thesis's A*, it is fast and not always optimal; unlike a search in Python
-it answers in milliseconds on graphs of 10^5-10^6 boxes (an A* with landmark bounds over the
-cluster graph, in Python, took longer than the rest of a query). ``astar_flat``: a plain A* on
-the boxes, for reference.
+it answers in milliseconds on graphs of 10^5-10^6 boxes. On graphs of a few thousand boxes
+(B2P2) "astar" is the whole Dijkstra, quicker there. ``astar_flat``: a plain A* on the boxes,
+for reference.
 """
 
 from __future__ import annotations
@@ -39,6 +39,9 @@ from .bridges import wrap_shift
 from .paving import Paving
 from .taut import pull_taut
 
+#: "astar" runs Dijkstra on the whole graph up to this size (~0.4 µs a box; the hierarchical search
+#: costs ~1.5 ms whatever the size)
+WHOLE_GRAPH_MAX_BOXES = 4096
 #: margin of the taut polyline's face crossings, a fraction of each joint's domain width
 TAUT_MARGIN = 1e-9
 
@@ -211,11 +214,15 @@ class BoxGraph:
             return self._dijkstra(self.csr, sources, targets)
         if algorithm == "astar_flat":
             return self._astar_flat(sources, targets)
+        if self.n <= WHOLE_GRAPH_MAX_BOXES:  # small graphs: the whole Dijkstra is quicker, and optimal
+            return self._dijkstra(self.csr, sources, targets)
         return self._hierarchical(sources, targets)
 
     @staticmethod
     def _dijkstra(mat, sources, targets, nodes=None) -> list[int] | None:
-        dist, pred, _src = dijkstra(mat, directed=False, indices=list(sources), return_predecessors=True,
+        """Shortest path on ``mat`` (every edge stored both ways: searched as directed, which
+        spares scipy the transpose of an undirected search)."""
+        dist, pred, _src = dijkstra(mat, directed=True, indices=list(sources), return_predecessors=True,
                                     min_only=True)
         tg = np.asarray(targets)
         best = tg[np.argmin(dist[tg])]
@@ -267,7 +274,7 @@ class BoxGraph:
             found = next(iter(cs & ct))
             chain = [found]
         else:
-            dist, pred, _src = dijkstra(self.cluster_csr, directed=False, indices=sorted(cs),
+            dist, pred, _src = dijkstra(self.cluster_csr, directed=True, indices=sorted(cs),
                                         return_predecessors=True, min_only=True)
             tl = sorted(ct)
             found = tl[int(np.argmin(dist[tl]))]
