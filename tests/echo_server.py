@@ -12,11 +12,12 @@ import sys
 from pathlib import Path
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from msg_fill import fill, interface_classes, seed_of  # noqa: E402
+from ros_harness import serve_until_stopped  # noqa: E402
 
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
@@ -36,13 +37,7 @@ def main() -> int:
             return fill(_srv.Response, seed_of(request))
         keep.append(node.create_service(srv, f"roundtrip/srv/{srv.__name__}", answer))
     node.get_logger().info(f"echoing {len(msgs)} messages and {len(srvs)} services of {package}")
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    serve_until_stopped(node, SingleThreadedExecutor())
     return 0
 
 

@@ -132,6 +132,25 @@ class Process:
         return self.proc.wait(timeout=timeout)
 
 
+def serve_until_stopped(node, executor=None) -> None:
+    """Spin ``node`` (on ``executor``, default an events executor like our nodes) until Ctrl-C or
+    rclpy's shutdown, then destroy it and shut rclpy down: the main loop of a helper process."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+
+    executor = EventsExecutor() if executor is None else executor
+    executor.add_node(node)
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
 def installed_executable(package: str, executable: str) -> str:
     """Where `ros2 run package executable` finds it: <ament prefix>/lib/<package>/<executable>."""
     from ament_index_python.packages import get_package_prefix

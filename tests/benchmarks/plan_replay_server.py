@@ -15,11 +15,12 @@ import pickle
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from ros_harness import serve_until_stopped  # noqa: E402
+
 
 def main() -> int:
     import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.experimental import EventsExecutor
     from rclpy.serialization import deserialize_message
 
     from b2p2_msgs.srv import PlanPath
@@ -34,16 +35,7 @@ def main() -> int:
         return found if found is not None else resp
 
     node.create_service(PlanPath, "replay/plan_path", reply)
-    executor = EventsExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    serve_until_stopped(node)
     return 0
 
 
