@@ -96,7 +96,14 @@ def _round(executor, cli, name: str, queries, record: dict | None = None) -> dic
 
 def _floor(executor, cli, name: str, queries) -> NDArray[np.float64]:
     """Round trips (s) of the replay server: the same requests, the same responses, no planning."""
-    return np.array([_ask(executor, cli, name, start, goal)[1] for start, goal in queries])
+    rtt, missed = [], 0
+    for start, goal in queries:
+        res, t = _ask(executor, cli, name, start, goal)
+        rtt.append(t)
+        missed += res is None or not res.trajectory.points
+    if missed:
+        print(f"  replay: {missed} of {len(queries)} answers came back empty (no recorded trajectory for them)")
+    return np.array(rtt)
 
 
 def _print_floor(rtt: NDArray[np.float64], answers: dict[str, list[tuple[float, ...]]]) -> None:
@@ -200,7 +207,11 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  {burn.report().summary()}")
         finally:
             replay.terminate()
-            replay.wait(timeout=10)
+            try:
+                replay.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                replay.kill()
+                replay.wait()
     finally:
         node.destroy_node()
         rclpy.shutdown()

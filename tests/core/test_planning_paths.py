@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from b2p2_core.planning.certify import certify_segments
 from b2p2_core.planning.checker import ExactChecker
 from b2p2_core.planning.configs import load_robot_configs
 from b2p2_core.planning.inclusion import classify
@@ -223,3 +224,41 @@ def test_feasible_postures_anywhere_are_joined_and_the_path_verified_exactly(pla
         assert res.ok, res.message
         rep = chk.check_path(res.points, res.segment_masks, res.envelopes)
         assert rep.ok, rep.failures[:3]
+
+
+def test_a_group_stops_at_its_first_certified_segments(planners) -> None:
+    pl = planners["two"]
+    cfg, g = pl.config, pl.graph
+    rng = np.random.default_rng(3)
+    starts = cfg.lo + (cfg.hi - cfg.lo) * rng.random((12, cfg.dim))
+    ends = np.concatenate([np.clip(s, g.lo[c], g.hi[c]) for s in starts for c in [g.nearest(s, 6)]])
+    starts = np.repeat(starts, 6, axis=0)
+    groups = np.repeat(np.arange(12), 6)
+    full = certify_segments(pl.evaluator, cfg, starts, ends, max_depth=10, split=2)
+    early = certify_segments(pl.evaluator, cfg, starts, ends, max_depth=10, split=2, groups=groups, enough=1)
+    for f, e in zip(full, early):
+        if e is not None:  # certified early: certified in full, with the same envelopes possible
+            assert f is not None and np.array_equal(f, e)
+    for grp in range(12):
+        members = np.flatnonzero(groups == grp)
+        if any(full[i] is not None for i in members):
+            assert any(early[i] is not None for i in members)
+    assert sum(e is not None for e in early) < sum(f is not None for f in full)
+
+
+@pytest.mark.parametrize("name", ["two", "b2p2"])
+def test_envelope_names_equal_the_rigorous_point_evaluation(planners, name: str) -> None:
+    pl = planners[name]
+    cfg = pl.config
+    rng = np.random.default_rng(0)
+    X = cfg.lo + (cfg.hi - cfg.lo) * rng.random((3000, cfg.dim))
+    X[:20, 0::2] = 0.0  # every wheel on one line: degenerate, left to the rigorous evaluation
+    X[20:40, 0::2] = rng.choice([0.0, np.pi / 2, -np.pi / 2], (20, cfg.dim // 2))
+    X[40:60, 0::2] = rng.choice([0.0, np.pi], (20, cfg.dim // 2)) + rng.choice([-1, 1], (20, cfg.dim // 2)) * 1e-12
+    X[60:200] += np.where(cfg.periodic, 2 * np.pi * rng.integers(-3, 4, (140, cfg.dim)), 0.0)  # unwrapped
+    ev = pl.evaluator.evaluate(X, X)
+    sizes = np.array([len(e.order) for e in pl.model.envelopes])
+    choice = np.where(ev.excluded, 1 << 20, sizes[None, :]).argmin(axis=1)
+    expected = [pl.model.names[c] if ok else "" for c, ok in zip(choice, (~ev.excluded).any(axis=1))]
+    got = [name for at in range(0, len(X), 60) for name in pl.envelopes_at(X[at:at + 60])]
+    assert got == expected

@@ -1,12 +1,15 @@
-"""Routes pulled taut in their chain of boxes; early-stopping certification; fast envelope names."""
+"""Routes pulled taut in their chain of boxes (:mod:`b2p2_core.planning.taut`)."""
 
 from __future__ import annotations
+
+import math
+from fractions import Fraction
 
 import numpy as np
 import pytest
 
-from b2p2_core.planning.certify import certify_segments
-from b2p2_core.planning.configs import load_robot_configs
+import b2p2_core.planning.graph as graph_module
+from b2p2_core.planning.model import VgstvConfig
 from b2p2_core.planning.paving import cached_pave
 from b2p2_core.planning.planner import Planner
 from b2p2_core.planning.taut import pull_taut
@@ -83,43 +86,63 @@ def test_straight_runs_of_a_corridor_lose_their_waypoints() -> None:
     assert n_out < 0.8 * n_in
 
 
-@pytest.fixture(scope="module")
-def two_stage(tmp_path_factory) -> Planner:
-    cfg, eps = load_robot_configs()["thesis_2stage"]
-    return Planner(cached_pave(cfg, 1 / 32, directory=tmp_path_factory.mktemp("cache"), progress=False))
+def covered_exactly(p: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """Whether the segment p -> q lies in the union of the closed boxes (rational arithmetic)."""
+    P, Q = [Fraction(float(v)) for v in p], [Fraction(float(v)) for v in q]
+    spans = []
+    for blo, bhi in zip(lo, hi):
+        t0, t1 = Fraction(0), Fraction(1)
+        for pj, qj, lj, hj in zip(P, Q, map(Fraction, map(float, blo)), map(Fraction, map(float, bhi))):
+            dj = qj - pj
+            if dj == 0:
+                if not lj <= pj <= hj:
+                    t0, t1 = Fraction(1), Fraction(0)
+                continue
+            a, b = (lj - pj) / dj, (hj - pj) / dj
+            t0, t1 = max(t0, min(a, b)), min(t1, max(a, b))
+        if t0 <= t1:
+            spans.append((t0, t1))
+    reach = Fraction(0)
+    for t0, t1 in sorted(spans):
+        if t0 > reach:
+            return False
+        reach = max(reach, t1)
+    return reach >= 1
 
 
-def test_a_group_stops_at_its_first_certified_segments(two_stage: Planner) -> None:
-    pl = two_stage
-    cfg, g = pl.config, pl.graph
-    rng = np.random.default_rng(3)
-    starts = cfg.lo + (cfg.hi - cfg.lo) * rng.random((12, cfg.dim))
-    ends = np.concatenate([np.clip(s, g.lo[c], g.hi[c]) for s in starts for c in [g.nearest(s, 6)]])
-    starts = np.repeat(starts, 6, axis=0)
-    groups = np.repeat(np.arange(12), 6)
-    full = certify_segments(pl.evaluator, cfg, starts, ends, max_depth=10, split=2)
-    early = certify_segments(pl.evaluator, cfg, starts, ends, max_depth=10, split=2, groups=groups, enough=1)
-    for f, e in zip(full, early):
-        if e is not None:  # certified early: certified in full, with the same envelopes possible
-            assert f is not None and np.array_equal(f, e)
-    for grp in range(12):
-        members = np.flatnonzero(groups == grp)
-        if any(full[i] is not None for i in members):
-            assert any(early[i] is not None for i in members)
-    assert sum(e is not None for e in early) < sum(f is not None for f in full)
+WRAP2 = VgstvConfig(2, 10.0, (-math.pi, 5, -math.pi, 5), (math.pi, 20, math.pi, 20), 55.0, 62.0, name="two")
 
 
-def test_envelope_names_equal_the_rigorous_point_evaluation(two_stage: Planner) -> None:
-    pl = two_stage
-    cfg = pl.config
-    rng = np.random.default_rng(0)
-    X = cfg.lo + (cfg.hi - cfg.lo) * rng.random((3000, cfg.dim))
-    X[:20, 0::2] = 0.0  # every wheel on one line: degenerate, left to the rigorous evaluation
-    X[20:40, 0::2] = rng.choice([0.0, np.pi / 2, -np.pi / 2], (20, cfg.dim // 2))
-    ev = pl.evaluator.evaluate(X, X)
-    sizes = np.array([len(e.order) for e in pl.model.envelopes])
-    choice = np.where(ev.excluded, 1 << 20, sizes[None, :]).argmin(axis=1)
-    expected = [pl.model.names[c] if ok else "" for c, ok in zip(choice, (~ev.excluded).any(axis=1))]
-    got = [name for at in range(0, len(X), 60) for name in pl.envelopes_at(X[at:at + 60])]
-    assert got == expected
-    assert len(pl._pattern_names) > 1
+def test_taut_routes_of_a_wrapped_two_stage_paving_stay_in_their_boxes_exactly(tmp_path, monkeypatch) -> None:
+    """Real routes (full turns unwrapped, bridges, boxes of every size): every shortcut that
+    pull_taut keeps lies in the union of the boxes it replaces, checked in rational arithmetic."""
+    pl = Planner(cached_pave(WRAP2, 1 / 32, directory=tmp_path, progress=False))
+    calls = []
+
+    def recording(points, lo, hi, fixed, margin, **kw):
+        kept = pull_taut(points, lo, hi, fixed, margin, **kw)
+        calls.append((np.array(points), np.array(lo), np.array(hi), np.array(fixed), kept))
+        return kept
+
+    monkeypatch.setattr(graph_module, "pull_taut", recording)
+    g = pl.graph
+    rng = np.random.default_rng(4)
+    big = np.flatnonzero(g.component == int(np.argmax(g.component_sizes)))
+    boxes = rng.choice(big, 30)
+    pairs = list(rng.uniform(g.lo[boxes], g.hi[boxes]).reshape(15, 2, -1))
+    # and pairs on either side of q1 = +-pi, whose shortest routes go round through the wrap
+    near, far = big[g.centre[big, 0] > 2.6], big[g.centre[big, 0] < -2.6]
+    for s_box, g_box in zip(rng.choice(near, 15), rng.choice(far, 15)):
+        pairs.append((rng.uniform(g.lo[s_box], g.hi[s_box]), rng.uniform(g.lo[g_box], g.hi[g_box])))
+    planned = [pl.plan(s, e) for s, e in pairs]
+    assert all(r.ok for r in planned) and len(calls) == 30
+    shortcuts = wrapped = 0
+    for P, lo, hi, fixed, kept in calls:
+        wrapped += bool(np.any(np.abs(P[:, WRAP2.periodic]) > math.pi + 1e-9))
+        for a, b in zip(kept[:-1], kept[1:]):
+            if b - a == 1 and fixed[a]:
+                continue  # a bridge: certified on its own
+            assert not fixed[a:b].any()
+            assert covered_exactly(P[a], P[b], lo[a:b], hi[a:b]), (a, b)
+            shortcuts += b - a > 1
+    assert shortcuts > 100 and wrapped > 0

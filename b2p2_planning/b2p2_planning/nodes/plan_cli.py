@@ -120,7 +120,7 @@ def _pick(pl, envelope: str, rng, component: int):
     idx = np.flatnonzero(only)
     if not idx.size:  # no box of that envelope alone: any box where it is the hull at the centre
         cand = np.flatnonzero(pl.paving.possible[:, h] & inc)
-        idx = np.array([i for i in cand if pl.envelope_at(pl.graph.centre[i]) == envelope], dtype=int)
+        idx = np.array([i for i in cand if pl.envelopes_at(pl.graph.centre[i])[0] == envelope], dtype=int)
     if not idx.size:
         return None
     return pl.graph.centre[rng.choice(idx)]

@@ -19,7 +19,7 @@ from .certify import certify_segments
 from .envelopes import compile_model
 from .graph import BoxGraph
 from .inclusion import Evaluator, classify
-from .model import TWO_PI, VgstvConfig, convex_hull_order, wheel_positions
+from .model import TWO_PI, VgstvConfig, wheel_positions
 from .paving import Paving, face_adjacency
 
 #: inner + undetermined boxes up to which a separation is checked (face adjacency: ~10 µs a box)
@@ -71,8 +71,7 @@ class Planner:
         self.evaluator = Evaluator(self.model, self.config.base_length)
         nw = self.config.n_wheels
         self._triples = tuple(np.array(t) for t in zip(*itertools.combinations(range(nw), 3)))
-        self._bits = 1 << np.arange(len(self._triples[0]), dtype=np.int64)
-        self._pattern_names: dict[int, str] = {}  # see envelopes_at
+        self._pattern_names: dict[bytes, str] = {}  # see envelopes_at
 
     # -- helpers
     def reduce(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -90,18 +89,6 @@ class Planner:
         inner, outer, _ = classify(e, self.config.track_min, self.config.track_max)
         return "feasible" if inner[0] else ("infeasible" if outer[0] else "undetermined")
 
-    def envelope_at(self, q: NDArray[np.float64]) -> str:
-        """Name of the envelope of the (strict) convex hull of the wheels at q."""
-        w = wheel_positions(self.config, q)
-        order = tuple(convex_hull_order(w))
-        for e in self.model.envelopes:
-            if e.order == order:
-                return e.name
-        # all wheels collinear: the smallest possible envelope at the point
-        ev = self.evaluator.evaluate(q[None], q[None])
-        poss = np.flatnonzero(~ev.excluded[0])
-        return self.model.envelopes[int(poss[-1])].name if poss.size else ""
-
     def envelopes_at(self, P: NDArray[np.float64]) -> list[str]:
         """Envelope of the convex hull at each point (batch).
 
@@ -118,7 +105,7 @@ class Planner:
         cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]  # (K, triples)
         size = np.max(np.abs(w), axis=(1, 2)) + self.config.base_length
         clear = np.all(np.abs(cross) > ORIENTATION_TOL * size[:, None] ** 2, axis=1)
-        keys = ((cross > 0) @ self._bits).tolist()
+        keys = [row.tobytes() for row in np.packbits(cross > 0, axis=1)]
         out = [self._pattern_names.get(key, "") if c else "" for key, c in zip(keys, clear)]
         todo = [r for r, name in enumerate(out) if not name]
         if todo:
@@ -173,10 +160,10 @@ class Planner:
 
     def _into_boxes(self, P: NDArray[np.float64], k: int, groups: NDArray[np.int64] | None = None
                     ) -> list[tuple[int, NDArray[np.float64], NDArray[np.bool_]] | None]:
-        """For each point of ``P``: (box, entry point, mask) of the nearest of its k nearest inner
-        boxes that a certified straight segment reaches (at the box's closest point), or None.
-        The search of a group of points (``groups``: an id per point; default, each point alone)
-        stops at its first certified segment."""
+        """For each point of ``P``: (box, entry point, mask) of one of its k nearest inner boxes that
+        a certified straight segment reaches (at the box's closest point), or None. The search of
+        a group of points (``groups``: an id per point; default, each point alone) stops in the
+        first round that certifies one of its segments, and takes the nearest certified then."""
         g = self.graph
         cands = [g.nearest(p, k) for p in P]
         starts = np.concatenate([np.repeat(p[None], c.size, 0) for p, c in zip(P, cands)])

@@ -31,7 +31,10 @@ def pull_taut(points: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[
     ``points`` (K, d); ``lo``, ``hi`` (K-1, d) the box of each segment in the points' frame;
     ``fixed`` (K-1,) segments kept as they are (their boxes are ignored); ``margin`` (d,) or
     scalar, in the points' units."""
+    if window < 1:
+        raise ValueError(f"window must be >= 1, got {window}")
     P = np.asarray(points, dtype=float)
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     K, d = P.shape
     if K <= 2:
         return np.arange(K)
@@ -55,7 +58,7 @@ def pull_taut(points: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[
     m = np.broadcast_to(np.asarray(margin, dtype=float), (d,))
     # a face: thin in dimension j only, and neither side fixed
     face = (~fixed[:-1] & ~fixed[1:] & np.all(~other | (thick > 2 * m), axis=1)
-            & (thick[rows, j] <= m[j]))
+            & (thick[rows, j] >= 0.0) & (thick[rows, j] <= m[j]))
     plane = P[1:-1][rows, j]
     plo, phi = np.where(other, ilo + m, -np.inf), np.where(other, ihi - m, np.inf)
     # reach[a]: the farthest b <= a + window whose shortcut a -> b passes, for every a at once
