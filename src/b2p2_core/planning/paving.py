@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import zstandard
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from . import interval as ia
@@ -266,10 +267,18 @@ def mirror_permutation(model: CompiledModel) -> NDArray[np.intp]:
     return out
 
 
+#: the evaluation's matrix products are (envelopes x constraints) @ (constraints x boxes): a
+#: multithreaded BLAS spins a second thread on them for no gain (2-stage robot: 8.2 CPU-s for a
+#: 4.9 s paving, 4.0 CPU-s for 3.9 s single-threaded), taking the core other processes need
+_ONE_BLAS_THREAD = threadpool_limits.wrap(limits=1, user_api="blas")
+
+
+@_ONE_BLAS_THREAD
 def _worker(args):
     return _sivia(*args)
 
 
+@_ONE_BLAS_THREAD
 def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
          progress: bool | None = None, chunk: int = 1 << 13, max_boxes: int = 20_000_000,
          angle_extra_cuts: int = 0, workers: int = 1, mirror: bool | None = None,
