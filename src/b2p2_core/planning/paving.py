@@ -42,7 +42,7 @@ from .bridges import Bridges, bridge_components
 from .budget import DEFAULT_MAX_BYTES, DEFAULT_MAX_ENVELOPES, BudgetClock, PavingBudget
 from .contractors import pave_envelope_contractors
 from .envelopes import CompiledModel, compile_model, envelope_count
-from .inclusion import Evaluator, classify
+from .inclusion import ONE_BLAS_THREAD, Evaluator, classify
 from .model import VgstvConfig
 
 PAVING_VERSION = 5
@@ -267,10 +267,7 @@ def mirror_permutation(model: CompiledModel) -> NDArray[np.intp]:
     return out
 
 
-#: the evaluation's matrix products are (envelopes x constraints) @ (constraints x boxes): a
-#: multithreaded BLAS spins a second thread on them for no gain (2-stage robot: 8.2 CPU-s for a
-#: 4.9 s paving, 4.0 CPU-s for 3.9 s single-threaded), taking the core other processes need
-_ONE_BLAS_THREAD = threadpool_limits.wrap(limits=1, user_api="blas")
+_ONE_BLAS_THREAD = threadpool_limits.wrap(**ONE_BLAS_THREAD)
 
 
 @_ONE_BLAS_THREAD
