@@ -9,7 +9,7 @@ import pytest
 
 from b2p2_core.planning.graph import BoxGraph
 from b2p2_core.planning.model import VgstvConfig, hull_perimeter
-from b2p2_core.planning.paving import Paving, cache_path, cached_pave, pave, pave_envelope, touching
+from b2p2_core.planning.paving import CODE_KEY, Paving, cache_path, cached_pave, pave, pave_envelope, touching
 
 HALF_PI = math.pi / 2
 
@@ -159,3 +159,16 @@ def test_mirrored_paving_equals_the_direct_one(cfg: VgstvConfig, eps: float) -> 
     assert np.array_equal(p0.possible[o0], p1.possible[o1])
     assert p0.edges.shape == p1.edges.shape
     assert p1.stats["evaluated"] < 0.6 * p0.stats["evaluated"]
+
+
+def test_a_paving_cached_by_other_code_is_neither_read_nor_kept(tmp_path) -> None:
+    cfg = VgstvConfig(1, 9.75, (-math.pi / 2, 15.0), (math.pi / 2, 20.0), 49.0, 50.0)
+    path = cache_path(cfg, 1 / 16, "face", False, tmp_path)
+    assert CODE_KEY in path.name
+    other = path.with_name(path.name.replace(CODE_KEY, "0" * len(CODE_KEY)))
+    other.write_bytes(b"left by another version of the code")
+    unrelated = cache_path(cfg, 1 / 32, "face", False, tmp_path)
+    unrelated.write_bytes(b"another precision")
+    assert cached_pave(cfg, 1 / 16, directory=tmp_path, progress=False).stats["cached"] is False
+    assert path.is_file() and not other.exists() and unrelated.exists()
+    assert cached_pave(cfg, 1 / 16, directory=tmp_path, progress=False).stats["cached"] is True

@@ -22,6 +22,8 @@ adjacent boxes are bit-identical on their common face.
 from __future__ import annotations
 
 import ast
+import glob
+import hashlib
 import io
 import math
 import multiprocessing as mp
@@ -46,6 +48,21 @@ from .inclusion import ONE_BLAS_THREAD, Evaluator, classify
 from .model import VgstvConfig
 
 PAVING_VERSION = 5
+#: the modules whose code decides a paving's content (boxes, classification, bridges)
+_PAVING_MODULES = ("boxes", "bridges", "budget", "certify", "contractors", "envelopes", "inclusion", "interval",
+                   "model", "paving")
+
+
+def _code_key() -> str:
+    """12 hex digits of the SHA-256 of the paving modules' source: a cached paving is used only by
+    the code that computed it (a change that moves one bridge changes the file name)."""
+    h = hashlib.sha256()
+    for name in _PAVING_MODULES:
+        h.update((Path(__file__).with_name(f"{name}.py")).read_bytes())
+    return h.hexdigest()[:12]
+
+
+CODE_KEY = _code_key()
 PENDING, INNER, OUTER, BOUNDARY, SPLIT = 0, 1, 2, 3, 4
 
 
@@ -601,7 +618,14 @@ def cache_path(config: VgstvConfig, epsilon: float, contact: str, forbid_crossin
     d = Path(directory) if directory else cache_dir()
     tag = (f"{config.key()}-eps{float(epsilon)!r}-a{angle_extra_cuts:+d}-{contact}{'-nocross' if forbid_crossing else ''}"
            f"{'' if method == 'sivia' else '-' + method}-v{PAVING_VERSION}")
-    return d / f"paving-{tag}.npz.zst"
+    return d / f"paving-{tag}-{CODE_KEY}.npz.zst"
+
+
+def _older_codes(path: Path) -> list[Path]:
+    """Cache files of the same paving computed by other versions of the code."""
+    stem = path.name[:-len(f"-{CODE_KEY}.npz.zst")]
+    return [p for p in path.parent.glob(f"{glob.escape(stem)}-*.npz.zst")
+            if p != path and len(p.name) == len(path.name)]
 
 
 def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
@@ -634,9 +658,12 @@ def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", f
 
 
 def store_paving(paving: Paving, path: str | os.PathLike[str]) -> None:
-    """Write ``paving`` to its cache file atomically (a temporary file, then a rename)."""
+    """Write ``paving`` to its cache file atomically (a temporary file, then a rename); the files of
+    the same paving left by other versions of the code go (up to 160 MB each)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f"{path.name}.tmp{os.getpid()}")
     paving.save(tmp)
     os.replace(tmp, path)
+    for old in _older_codes(path):
+        old.unlink(missing_ok=True)
