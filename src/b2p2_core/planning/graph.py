@@ -15,7 +15,7 @@ continuous; each segment records the shift that brings it back into its box.
 
 Searches: Dijkstra on the whole graph (scipy, C, optimal on the graph) and the hierarchical
 search behind "astar": boxes are grouped into clusters (the connected pieces of the graph inside
-the cells of a dyadic grid, ~16 boxes per cell), Dijkstra (scipy, from all the start's clusters
+the cells of a dyadic grid, ~16 boxes per cell; the smallest pieces join a neighbour), Dijkstra (scipy, from all the start's clusters
 at once) on the cluster graph gives a corridor of clusters, then Dijkstra runs on the boxes of
 the corridor. Like the thesis's A*, it is fast and not always optimal; unlike a search in Python
 it answers in milliseconds on graphs of 10^5-10^6 boxes. On graphs of a few thousand boxes
@@ -42,6 +42,8 @@ from .taut import pull_taut
 #: "astar" runs Dijkstra on the whole graph up to this size (~0.4 µs a box; the hierarchical search
 #: costs ~1.5 ms whatever the size)
 WHOLE_GRAPH_MAX_BOXES = 4096
+#: clusters smaller than this join a neighbour (see BoxGraph._merge_small_clusters)
+MERGE_CLUSTERS_BELOW = 8
 #: margin of the taut polyline's face crossings, a fraction of each joint's domain width
 TAUT_MARGIN = 1e-9
 
@@ -136,6 +138,8 @@ class BoxGraph:
         same = key[coo.row] == key[coo.col]
         intra = sp.csr_matrix((np.ones(int(same.sum())), (coo.row[same], coo.col[same])), shape=(n, n))
         nc, lab = connected_components(intra, directed=False)
+        nc, lab = self._merge_small_clusters(nc, lab, coo.row, coo.col)
+        same = lab[coo.row] == lab[coo.col]
         self.cluster = lab
         self.n_clusters = nc
         cnt = np.bincount(lab, minlength=nc)
@@ -164,6 +168,27 @@ class BoxGraph:
         self._loc_sorted = key[self._loc_order]
         big = np.any(cuts < lev, axis=1)
         self._big = np.flatnonzero(big)
+
+    @staticmethod
+    def _merge_small_clusters(nc: int, lab: NDArray[np.int64], rows: NDArray[np.int64], cols: NDArray[np.int64],
+                              rounds: int = 2) -> tuple[int, NDArray[np.int64]]:
+        """Clusters of fewer than MERGE_CLUSTERS_BELOW boxes (the fragments where the set meets the
+        cells' borders) join their largest neighbouring cluster, ``rounds`` times: fewer nodes for
+        the cluster search, whose cost grows with their number; each cluster stays connected."""
+        for _ in range(rounds):
+            cnt = np.bincount(lab, minlength=nc)
+            cu, cv = lab[rows], lab[cols]
+            m = (cu != cv) & (cnt[cu] < MERGE_CLUSTERS_BELOW)
+            if not m.any():
+                break
+            cu, cv = cu[m], cv[m]
+            order = np.lexsort((-cnt[cv], cu))
+            first = np.concatenate([[True], cu[order][1:] != cu[order][:-1]])
+            src, dst = cu[order][first], cv[order][first]
+            merge = sp.csr_matrix((np.ones(src.size), (src, dst)), shape=(nc, nc))
+            nc, relabel = connected_components(merge, directed=False)
+            lab = relabel[lab]
+        return nc, lab
 
     # -- queries
     def locate(self, q: NDArray[np.float64]) -> NDArray[np.int64]:
