@@ -17,8 +17,9 @@ Searches: Dijkstra on the whole graph (scipy, C, optimal on the graph) and the h
 search behind "astar": boxes are grouped into clusters (the connected pieces of the graph inside
 the cells of a dyadic grid, ~16 boxes per cell; the smallest pieces join a neighbour),
 Dijkstra (scipy, from all the start's clusters at once) on the cluster graph gives a corridor
-of clusters, then Dijkstra runs on the boxes of the corridor. Like the thesis's A*, it is fast and not always optimal; unlike a search in Python
-it answers in milliseconds on graphs of 10^5-10^6 boxes. On graphs of a few thousand boxes
+of clusters, then Dijkstra runs on the boxes of the corridor. Like the thesis's A*, it is fast
+and not always optimal; unlike a search in Python it answers in milliseconds on graphs of
+10^5-10^6 boxes. On graphs of a few thousand boxes
 (B2P2) "astar" is the whole Dijkstra, quicker there. ``astar_flat``: a plain A* on the boxes,
 for reference.
 """
