@@ -47,6 +47,24 @@ def _help(item: tuple[str, str]) -> tuple[tuple[str, str], Path, int, str]:
     return item, path, proc.returncode, proc.stdout + proc.stderr
 
 
+def _bad_ros_arguments(item: tuple[str, str]) -> tuple[tuple[str, str], int, str]:
+    pkg, exe = item
+    path = Path(get_package_prefix(pkg)) / "lib" / pkg / exe
+    proc = subprocess.run([str(path), "--ros-args", "-p", "x:="], capture_output=True, text=True, timeout=120,
+                          stdin=subprocess.DEVNULL, env=os.environ)
+    return item, proc.returncode, proc.stderr
+
+
+def test_a_malformed_ros_argument_ends_with_a_message_not_a_traceback():
+    """`-p name:=` with no value: rcl cannot parse it; every executable says so and exits 2 (the
+    two without ROS arguments reject them as options)."""
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        results = list(pool.map(_bad_ros_arguments, declared()))
+    bad = [f"{pkg} {exe}: rc={rc}\n{err[-600:]}" for (pkg, exe), rc, err in results
+           if rc != 2 or "Traceback" in err or not ("bad ROS arguments" in err or "unrecognized arguments" in err)]
+    assert not bad, "\n\n".join(bad)
+
+
 def test_every_executable_is_where_ros2_run_looks_and_answers_help():
     items = declared()
     assert ("b2p2_description", "show") in items

@@ -44,6 +44,7 @@ from typing import Any
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
@@ -77,6 +78,18 @@ class StopRequest:
         return signal.Signals(self.signum).name if self.signum is not None else "shutdown"
 
 
+def without_ros_args(argv: Sequence[str]) -> list[str]:
+    """``argv`` (program name first) without its ROS arguments nor the program name. A malformed
+    ROS argument (``-p name:=`` with no value, ...) ends the program like a bad option: rcl's
+    message on stderr, exit status 2, no traceback."""
+    try:
+        return remove_ros_args(list(argv))[1:]
+    except _rclpy.RCLInvalidROSArgsError as exc:
+        prog = Path(argv[0]).name if argv else "b2p2"
+        print(f"{prog}: error: bad ROS arguments: {str(exc).split(', at ')[0]}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
 def node_arguments(prog: str, doc: str, argv: Sequence[str] | None = None,
                    parser: argparse.ArgumentParser | None = None, *, parameters: ParameterTable | None = None,
                    epilog: str | None = None) -> tuple[argparse.Namespace, list[str]]:
@@ -94,7 +107,7 @@ def node_arguments(prog: str, doc: str, argv: Sequence[str] | None = None,
     if parameters is not None:
         parser.add_argument("--list-parameters", action="store_true",
                             help="print the parameters (name = default  # description [range]) and exit")
-    args = parser.parse_args(remove_ros_args(full)[1:])
+    args = parser.parse_args(without_ros_args(full))
     if parameters is not None and args.list_parameters:
         print(format_table(parameters))
         raise SystemExit(0)

@@ -6,14 +6,26 @@ network of a few dozen weights, 2-D hulls, boxes of 4 dimensions): the pool neve
 anything up, and its start-up spin and wake-ups cost CPU in every node process (about
 0.1 CPU-s per process at start-up, 10 % of the robot side's CPU over a climb on the 2-core
 machine: README, "What a message costs"). :func:`single_threaded_blas` must run before
-numpy is first imported; it leaves a value the user has set alone.
+numpy is first imported; it leaves a value the user has set alone. Our node packages call it
+when they load.
+
+A library caller (a notebook, a benchmark) has usually imported numpy already: the one heavy
+BLAS user of the core, the planner's paving, is wrapped in :data:`one_blas_thread`, which
+limits the loaded BLAS at run time (threadpoolctl) for the duration of the call. Its
+(envelopes x constraints) @ (constraints x boxes) products gain nothing from a second thread:
+2-stage paving, 8.2 CPU-s for 4.9 s of wall time on the pool, 4.0 CPU-s for 3.9 s on one thread.
 """
 
 from __future__ import annotations
 
 import os
 
+from threadpoolctl import threadpool_limits
+
 BLAS_THREADS_VARIABLE = "OPENBLAS_NUM_THREADS"
+
+#: decorator: the function runs with the process's BLAS limited to one thread
+one_blas_thread = threadpool_limits.wrap(limits=1, user_api="blas")
 
 
 def single_threaded_blas() -> None:

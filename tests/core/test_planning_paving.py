@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -172,3 +175,29 @@ def test_a_paving_cached_by_other_code_is_neither_read_nor_kept(tmp_path) -> Non
     assert cached_pave(cfg, 1 / 16, directory=tmp_path, progress=False).stats["cached"] is False
     assert path.is_file() and not other.exists() and unrelated.exists()
     assert cached_pave(cfg, 1 / 16, directory=tmp_path, progress=False).stats["cached"] is True
+
+
+def test_a_paving_runs_on_one_blas_thread_whatever_the_caller_loaded() -> None:
+    """A caller that loaded numpy with a BLAS pool of one thread per core (no OPENBLAS_NUM_THREADS)
+    still gets a paving on one BLAS thread, and its pool back afterwards."""
+    probe = """
+import numpy, threadpoolctl
+from b2p2_core.planning import paving
+seen = []
+sivia = paving._sivia
+def recording(*args, **kw):
+    seen.append(max(p["num_threads"] for p in threadpoolctl.threadpool_info() if p["user_api"] == "blas"))
+    return sivia(*args, **kw)
+paving._sivia = recording
+before = max(p["num_threads"] for p in threadpoolctl.threadpool_info() if p["user_api"] == "blas")
+cfg = paving.VgstvConfig(1, 9.75, (-1.5707963267948966, 15.0), (1.5707963267948966, 20.0), 49.0, 50.0)
+paving.pave(cfg, 1 / 16, progress=False)
+after = max(p["num_threads"] for p in threadpoolctl.threadpool_info() if p["user_api"] == "blas")
+print(min(seen), max(seen), before, after)
+"""
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, timeout=120,
+                         check=True)
+    inside_min, inside_max, before, after = map(int, out.stdout.split())
+    assert inside_min == inside_max == 1, out.stdout + out.stderr
+    assert after == before

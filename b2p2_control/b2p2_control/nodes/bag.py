@@ -12,8 +12,7 @@ import json
 import sys
 from pathlib import Path
 
-from rclpy.utilities import remove_ros_args
-
+from b2p2_control.node_runtime import without_ros_args
 from b2p2_core.bag.analysis import AnalysisConfig, analyze, write_report
 from b2p2_core.bag.info import bag_info, format_info
 from b2p2_core.bag.plots import write_plots
@@ -43,7 +42,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        raw = remove_ros_args(list(sys.argv if argv is None else ["bag", *argv]))[1:]
+        raw = without_ros_args(sys.argv if argv is None else ["bag", *argv])
     except ImportError:
         raw = list(sys.argv[1:] if argv is None else argv)
     args = parse_args(raw)

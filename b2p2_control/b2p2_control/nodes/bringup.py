@@ -36,9 +36,9 @@ from pathlib import Path
 from typing import NamedTuple
 
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
-from rclpy.utilities import remove_ros_args
 
 from b2p2_control.dds_probe import nodes_in_domain
+from b2p2_control.node_runtime import without_ros_args
 from b2p2_core.bringup.dds import DISCOVERY_RANGES, DdsScope, DomainBusy, claim_domain, dds_scope, login_name
 from b2p2_core.bringup.supervisor import ProcessEnd, Supervisor, signal_name
 from b2p2_core.bringup.system import (
@@ -194,7 +194,7 @@ def _say_dds(scope: DdsScope) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args_in = remove_ros_args(sys.argv if argv is None else ["bringup", *argv])[1:]
+    args_in = without_ros_args(sys.argv if argv is None else ["bringup", *argv])
     parser = _parser()
     args = parser.parse_args(args_in)
 

@@ -28,9 +28,9 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ament_index_python.packages import get_package_prefix
-from rclpy.utilities import remove_ros_args
 
 from b2p2_control.graph_evaluation import evaluate_graph, header, parse_parameters, row, summary
+from b2p2_control.node_runtime import without_ros_args
 from b2p2_core.climbing.artifact import default_weights_path, load_weights
 from b2p2_core.climbing.evaluation import evaluate, grid_layout, grid_table
 from b2p2_core.climbing.network import NetworkPolicy, hand_policy
@@ -84,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     raw = list(sys.argv[1:] if argv is None else argv)
     try:
-        raw = remove_ros_args(["evaluate_climber", *raw])[1:]
+        raw = without_ros_args(["evaluate_climber", *raw])
     except ImportError:  # pragma: no cover
         pass
     args = build_parser().parse_args(raw)

@@ -26,13 +26,12 @@ from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from b2p2_control.bag_ros import message_class
-from b2p2_control.node_runtime import spin_until_stopped, stop_on_signals
+from b2p2_control.node_runtime import spin_until_stopped, stop_on_signals, without_ros_args
 from b2p2_core.bag import qos as qos_mod
 from b2p2_core.bag.reader import BagReader
 from b2p2_core.bag.selection import TopicSelection, parse_remaps
@@ -123,7 +122,7 @@ class Timeline:
 
 def main(argv: list[str] | None = None) -> int:
     raw_argv = list(sys.argv if argv is None else ["player", *argv])
-    args = parse_args(remove_ros_args(raw_argv)[1:])
+    args = parse_args(without_ros_args(raw_argv))
 
     try:
         reader = BagReader(args.bag)

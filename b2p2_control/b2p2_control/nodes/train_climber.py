@@ -13,9 +13,9 @@ import signal
 import sys
 from collections.abc import Sequence
 
-from rclpy.utilities import remove_ros_args
 from tqdm import tqdm
 
+from b2p2_control.node_runtime import without_ros_args
 from b2p2_core.climbing.artifact import save_weights
 from b2p2_core.climbing.plots import learning_curves
 from b2p2_core.climbing.training import DEFAULT_TRAINING_STAIRS, Evaluator, default_validation_stairs, train
@@ -56,7 +56,7 @@ def _raise_interrupt(signum, frame) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     raw = list(sys.argv[1:] if argv is None else argv)
-    raw = remove_ros_args(["train_climber", *raw])[1:]
+    raw = without_ros_args(["train_climber", *raw])
     args = build_parser().parse_args(raw)
     if args.workers is not None and args.workers < 1:
         build_parser().error("--workers must be >= 1")

@@ -17,8 +17,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from rclpy.utilities import remove_ros_args
 
+from b2p2_control.node_runtime import without_ros_args
 from b2p2_core.planning.budget import DEFAULT_MAX_BOXES, PavingTooLarge
 from b2p2_core.planning.configs import load_robot_configs
 from b2p2_core.planning.paving import cached_pave
@@ -214,7 +214,7 @@ def cmd_figures(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     raw = list(sys.argv[1:] if argv is None else argv)
     try:
-        raw = remove_ros_args(["plan_cli", *raw])[1:]
+        raw = without_ros_args(["plan_cli", *raw])
     except ImportError:
         pass
     args = parse_args(raw)

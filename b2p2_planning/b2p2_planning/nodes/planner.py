@@ -24,12 +24,10 @@ import time
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
-from threadpoolctl import threadpool_limits
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from b2p2_control.node_runtime import node_main
 from b2p2_control.parameters import ParameterTable, declare_table, load_table
-from b2p2_core.planning.inclusion import ONE_BLAS_THREAD
 from b2p2_core.planning.planner import PlanError, trajectory_times
 from b2p2_core.rostime import split_seconds
 from b2p2_msgs.srv import PlanPath
@@ -47,7 +45,6 @@ class PlannerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("planner")
-        self._blas = threadpool_limits(**ONE_BLAS_THREAD)  # for the process's life (joins evaluate ~10^4 boxes)
         p = declare_table(self, PARAMETERS)
         method = str(p["paving_method"])
         if method not in ("sivia", "contractors"):

@@ -29,12 +29,6 @@ from .envelopes import CompiledModel
 
 Arr = NDArray[np.float64]
 
-#: threadpoolctl limits for a process that evaluates boxes: the products of :meth:`Evaluator.evaluate`
-#: are (envelopes x constraints) @ (constraints x boxes), on which a multithreaded BLAS spins a
-#: second thread for no gain (2-stage paving: 8.2 CPU-s for 4.9 s of wall time, against 4.0 CPU-s
-#: for 3.9 s on one thread), taking the core that other processes need
-ONE_BLAS_THREAD = {"limits": 1, "user_api": "blas"}
-
 
 @dataclass
 class BoxEvaluation:

@@ -35,16 +35,16 @@ from pathlib import Path
 import numpy as np
 import zstandard
 from numpy.typing import NDArray
-from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
+from ..blas_threads import one_blas_thread
 from . import interval as ia
 from .boxes import halve
 from .bridges import Bridges, bridge_components
 from .budget import DEFAULT_MAX_BYTES, DEFAULT_MAX_ENVELOPES, BudgetClock, PavingBudget
 from .contractors import pave_envelope_contractors
 from .envelopes import CompiledModel, compile_model, envelope_count
-from .inclusion import ONE_BLAS_THREAD, Evaluator, classify
+from .inclusion import Evaluator, classify
 from .model import VgstvConfig
 
 PAVING_VERSION = 5
@@ -284,15 +284,12 @@ def mirror_permutation(model: CompiledModel) -> NDArray[np.intp]:
     return out
 
 
-_ONE_BLAS_THREAD = threadpool_limits.wrap(**ONE_BLAS_THREAD)
-
-
-@_ONE_BLAS_THREAD
+@one_blas_thread
 def _worker(args):
     return _sivia(*args)
 
 
-@_ONE_BLAS_THREAD
+@one_blas_thread
 def pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
          progress: bool | None = None, chunk: int = 1 << 13, max_boxes: int = 20_000_000,
          angle_extra_cuts: int = 0, workers: int = 1, mirror: bool | None = None,
