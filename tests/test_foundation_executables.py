@@ -60,8 +60,10 @@ def test_a_malformed_ros_argument_ends_with_a_message_not_a_traceback():
     two without ROS arguments reject them as options)."""
     with ThreadPoolExecutor(max_workers=4) as pool:
         results = list(pool.map(_bad_ros_arguments, declared()))
+    no_ros = {("b2p2_core", "generate_urdf"), ("b2p2_description", "show")}
     bad = [f"{pkg} {exe}: rc={rc}\n{err[-600:]}" for (pkg, exe), rc, err in results
-           if rc != 2 or "Traceback" in err or not ("bad ROS arguments" in err or "unrecognized arguments" in err)]
+           if rc != 2 or "Traceback" in err
+           or ("unrecognized arguments" if (pkg, exe) in no_ros else "bad ROS arguments") not in err]
     assert not bad, "\n\n".join(bad)
 
 

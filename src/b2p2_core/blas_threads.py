@@ -18,14 +18,29 @@ limits the loaded BLAS at run time (threadpoolctl) for the duration of the call.
 
 from __future__ import annotations
 
+import functools
 import os
+from collections.abc import Callable
+from typing import ParamSpec, TypeVar
 
 from threadpoolctl import threadpool_limits
 
 BLAS_THREADS_VARIABLE = "OPENBLAS_NUM_THREADS"
 
-#: decorator: the function runs with the process's BLAS limited to one thread
-one_blas_thread = threadpool_limits.wrap(limits=1, user_api="blas")
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+def one_blas_thread(fn: Callable[_P, _R]) -> Callable[_P, _R]:
+    """Decorator: each call of ``fn`` runs with the process's BLAS limited to one thread (the
+    limit taken and restored around the call, which any threadpoolctl >= 3.0 does right)."""
+
+    @functools.wraps(fn)
+    def run(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        with threadpool_limits(limits=1, user_api="blas"):
+            return fn(*args, **kwargs)
+
+    return run
 
 
 def single_threaded_blas() -> None:

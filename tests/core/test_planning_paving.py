@@ -12,7 +12,7 @@ import pytest
 
 from b2p2_core.planning.graph import BoxGraph
 from b2p2_core.planning.model import VgstvConfig, hull_perimeter
-from b2p2_core.planning.paving import CODE_KEY, Paving, cache_path, cached_pave, pave, pave_envelope, touching
+from b2p2_core.planning.paving import Paving, cache_path, cached_pave, code_key, pave, pave_envelope, touching
 
 HALF_PI = math.pi / 2
 
@@ -167,13 +167,19 @@ def test_mirrored_paving_equals_the_direct_one(cfg: VgstvConfig, eps: float) -> 
 def test_a_paving_cached_by_other_code_is_neither_read_nor_kept(tmp_path) -> None:
     cfg = VgstvConfig(1, 9.75, (-math.pi / 2, 15.0), (math.pi / 2, 20.0), 49.0, 50.0)
     path = cache_path(cfg, 1 / 16, "face", False, tmp_path)
-    assert CODE_KEY in path.name
-    other = path.with_name(path.name.replace(CODE_KEY, "0" * len(CODE_KEY)))
+    key = code_key()
+    assert key in path.name and len(key) == 12
+    other = path.with_name(path.name.replace(key, "0" * len(key)))
     other.write_bytes(b"left by another version of the code")
+    unkeyed = path.with_name(path.name.replace(f"-{key}", ""))
+    unkeyed.write_bytes(b"named before the code key")
+    method = cache_path(cfg, 1 / 16, "face", False, tmp_path, method="contractors")
+    method.write_bytes(b"another method")
     unrelated = cache_path(cfg, 1 / 32, "face", False, tmp_path)
     unrelated.write_bytes(b"another precision")
     assert cached_pave(cfg, 1 / 16, directory=tmp_path, progress=False).stats["cached"] is False
-    assert path.is_file() and not other.exists() and unrelated.exists()
+    assert path.is_file() and not other.exists() and not unkeyed.exists()
+    assert unrelated.exists() and method.exists()
     assert cached_pave(cfg, 1 / 16, directory=tmp_path, progress=False).stats["cached"] is True
 
 
@@ -195,9 +201,12 @@ paving.pave(cfg, 1 / 16, progress=False)
 after = max(p["num_threads"] for p in threadpoolctl.threadpool_info() if p["user_api"] == "blas")
 print(min(seen), max(seen), before, after)
 """
-    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one CPU: the BLAS pool has one thread anyway")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "GOTO_NUM_THREADS", "MKL_NUM_THREADS")}
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, timeout=120,
                          check=True)
     inside_min, inside_max, before, after = map(int, out.stdout.split())
-    assert inside_min == inside_max == 1, out.stdout + out.stderr
+    assert before > 1 and inside_min == inside_max == 1, out.stdout + out.stderr
     assert after == before

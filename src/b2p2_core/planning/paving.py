@@ -22,6 +22,7 @@ adjacent boxes are bit-identical on their common face.
 from __future__ import annotations
 
 import ast
+import functools
 import glob
 import hashlib
 import io
@@ -53,16 +54,19 @@ _PAVING_MODULES = ("boxes", "bridges", "budget", "certify", "contractors", "enve
                    "model", "paving")
 
 
-def _code_key() -> str:
-    """12 hex digits of the SHA-256 of the paving modules' source: a cached paving is used only by
-    the code that computed it (a change that moves one bridge changes the file name)."""
+@functools.cache
+def code_key() -> str:
+    """12 hex digits of the SHA-256 of the paving modules' syntax trees (comments and layout left
+    out): a cached paving is used only by the code that computed it (a change that moves one
+    bridge changes the file name); computed at the cache's first use. Without the sources (a
+    bytecode-only install): the format version."""
     h = hashlib.sha256()
-    for name in _PAVING_MODULES:
-        h.update((Path(__file__).with_name(f"{name}.py")).read_bytes())
+    try:
+        for name in _PAVING_MODULES:
+            h.update(ast.dump(ast.parse(Path(__file__).with_name(f"{name}.py").read_text())).encode())
+    except (OSError, SyntaxError, UnicodeDecodeError):
+        return f"{PAVING_VERSION:012d}"
     return h.hexdigest()[:12]
-
-
-CODE_KEY = _code_key()
 PENDING, INNER, OUTER, BOUNDARY, SPLIT = 0, 1, 2, 3, 4
 
 
@@ -615,14 +619,16 @@ def cache_path(config: VgstvConfig, epsilon: float, contact: str, forbid_crossin
     d = Path(directory) if directory else cache_dir()
     tag = (f"{config.key()}-eps{float(epsilon)!r}-a{angle_extra_cuts:+d}-{contact}{'-nocross' if forbid_crossing else ''}"
            f"{'' if method == 'sivia' else '-' + method}-v{PAVING_VERSION}")
-    return d / f"paving-{tag}-{CODE_KEY}.npz.zst"
+    return d / f"paving-{tag}-{code_key()}.npz.zst"
 
 
 def _older_codes(path: Path) -> list[Path]:
-    """Cache files of the same paving computed by other versions of the code."""
-    stem = path.name[:-len(f"-{CODE_KEY}.npz.zst")]
-    return [p for p in path.parent.glob(f"{glob.escape(stem)}-*.npz.zst")
-            if p != path and len(p.name) == len(path.name)]
+    """Cache files of the same paving computed by other versions of the code (with another code
+    key, or named without one)."""
+    key = code_key()
+    stem = path.name[:-len(f"-{key}.npz.zst")]
+    keyed = path.parent.glob(f"{glob.escape(stem)}-{'[0-9a-f]' * len(key)}.npz.zst")
+    return [p for p in keyed if p != path] + [p for p in [path.with_name(f"{stem}.npz.zst")] if p.exists()]
 
 
 def cached_pave(config: VgstvConfig, epsilon: float, *, contact: str = "face", forbid_crossing: bool = False,
