@@ -19,9 +19,8 @@ the cells of a dyadic grid, ~16 boxes per cell; the smallest pieces join a neigh
 Dijkstra (scipy, from all the start's clusters at once) on the cluster graph gives a corridor
 of clusters, then Dijkstra runs on the boxes of the corridor. Like the thesis's A*, it is fast
 and not always optimal; unlike a search in Python it answers in milliseconds on graphs of
-10^5-10^6 boxes. On graphs of a few thousand boxes
-(B2P2) "astar" is the whole Dijkstra, quicker there. ``astar_flat``: a plain A* on the boxes,
-for reference.
+10^5-10^6 boxes. On graphs of a few thousand boxes (B2P2) "astar" is the whole Dijkstra,
+quicker there. ``astar_flat``: a plain A* on the boxes, for reference.
 """
 
 from __future__ import annotations
@@ -182,10 +181,10 @@ class BoxGraph:
             m = (cu != cv) & (cnt[cu] < MERGE_CLUSTERS_BELOW)
             if not m.any():
                 break
-            cu, cv = cu[m], cv[m]
-            order = np.lexsort((-cnt[cv], cu))
-            first = np.concatenate([[True], cu[order][1:] != cu[order][:-1]])
-            src, dst = cu[order][first], cv[order][first]
+            order = np.lexsort((-cnt[cv[m]], cu[m]))
+            cu, cv = cu[m][order], cv[m][order]
+            first = np.concatenate([[True], cu[1:] != cu[:-1]])
+            src, dst = cu[first], cv[first]
             merge = sp.csr_matrix((np.ones(src.size), (src, dst)), shape=(nc, nc))
             nc, relabel = connected_components(merge, directed=False)
             lab = relabel[lab]
@@ -236,12 +235,11 @@ class BoxGraph:
 
     def shortest(self, sources: list[int], targets: list[int], algorithm: str = "astar") -> list[int] | None:
         """Box sequence from one of the sources to one of the targets, or None."""
-        if algorithm == "dijkstra":
+        # small graphs: the whole Dijkstra is quicker than the hierarchical search, and optimal
+        if algorithm == "dijkstra" or (algorithm == "astar" and self.n <= WHOLE_GRAPH_MAX_BOXES):
             return self._dijkstra(self.csr, sources, targets)
         if algorithm == "astar_flat":
             return self._astar_flat(sources, targets)
-        if self.n <= WHOLE_GRAPH_MAX_BOXES:  # small graphs: the whole Dijkstra is quicker, and optimal
-            return self._dijkstra(self.csr, sources, targets)
         return self._hierarchical(sources, targets)
 
     @staticmethod
@@ -313,8 +311,8 @@ class BoxGraph:
                                [self.cluster_members[c] for c in (cs | ct) if c not in chain])
         sub, local = self._subgraph(nodes)
         src, tgt = local[np.asarray(sources)], local[np.asarray(targets)]
-        path = self._dijkstra(sub, src[src >= 0], tgt[tgt >= 0], nodes) if (src >= 0).any() and (tgt >= 0).any() \
-            else None
+        src, tgt = src[src >= 0], tgt[tgt >= 0]
+        path = self._dijkstra(sub, src, tgt, nodes) if src.size and tgt.size else None
         if path is None:  # the corridor's clusters did not join them: search the full graph
             path = self._dijkstra(self.csr, sources, targets)
         return path

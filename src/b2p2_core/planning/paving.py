@@ -49,24 +49,6 @@ from .inclusion import Evaluator, classify
 from .model import VgstvConfig
 
 PAVING_VERSION = 5
-#: the modules whose code decides a paving's content (boxes, classification, bridges)
-_PAVING_MODULES = ("boxes", "bridges", "budget", "certify", "contractors", "envelopes", "inclusion", "interval",
-                   "model", "paving")
-
-
-@functools.cache
-def code_key() -> str:
-    """12 hex digits of the SHA-256 of the paving modules' syntax trees (comments and layout left
-    out): a cached paving is used only by the code that computed it (a change that moves one
-    bridge changes the file name); computed at the cache's first use. Without the sources (a
-    bytecode-only install): the format version."""
-    h = hashlib.sha256()
-    try:
-        for name in _PAVING_MODULES:
-            h.update(ast.dump(ast.parse(Path(__file__).with_name(f"{name}.py").read_text())).encode())
-    except (OSError, SyntaxError, UnicodeDecodeError):
-        return f"{PAVING_VERSION:012d}"
-    return h.hexdigest()[:12]
 PENDING, INNER, OUTER, BOUNDARY, SPLIT = 0, 1, 2, 3, 4
 
 
@@ -600,6 +582,26 @@ def pave_contractors(config: VgstvConfig, epsilon: float, *, mirror: bool | None
              "method": "contractors", "contact": "face", "forbid_crossing": False, "mirror": bool(mirror)}
     return Paving(config, float(epsilon), "face", lo_all, hi_all, poss_all, edges, bd_lo[~keep_bd],
                   bd_hi[~keep_bd], model.names, stats, bridges.pairs, bridges.possible)
+
+
+#: the modules whose code decides a paving's content (boxes, classification, bridges)
+_PAVING_MODULES = ("boxes", "bridges", "budget", "certify", "contractors", "envelopes", "inclusion", "interval",
+                   "model", "paving")
+
+
+@functools.cache
+def code_key() -> str:
+    """12 hex digits of the SHA-256 of the paving modules' syntax trees (comments and layout left
+    out): a cached paving is used only by the code that computed it (a change that moves one
+    bridge changes the file name); computed at the cache's first use. Without the sources (a
+    bytecode-only install): the format version."""
+    h = hashlib.sha256()
+    try:
+        for name in _PAVING_MODULES:
+            h.update(ast.dump(ast.parse(Path(__file__).with_name(f"{name}.py").read_text())).encode())
+    except (OSError, SyntaxError, UnicodeDecodeError):
+        return f"{PAVING_VERSION:012d}"
+    return h.hexdigest()[:12]
 
 
 def cache_dir() -> Path:

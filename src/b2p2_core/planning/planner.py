@@ -71,6 +71,7 @@ class Planner:
         self.evaluator = Evaluator(self.model, self.config.base_length)
         nw = self.config.n_wheels
         self._triples = tuple(np.array(t) for t in zip(*itertools.combinations(range(nw), 3)))
+        self._hull_sizes = np.array([len(e.order) for e in self.model.envelopes])  # wheels of each envelope
         self._pattern_names: dict[bytes, str] = {}  # see envelopes_at
 
     # -- helpers
@@ -111,8 +112,7 @@ class Planner:
         if todo:
             ev = self.evaluator.evaluate(P[todo], P[todo])
             names = self.model.names
-            sizes = np.array([len(e.order) for e in self.model.envelopes])
-            choice = np.where(ev.excluded, 1 << 20, sizes[None, :]).argmin(axis=1)
+            choice = np.where(ev.excluded, 1 << 20, self._hull_sizes[None, :]).argmin(axis=1)
             n_possible = (~ev.excluded).sum(axis=1)
             for r, c, n in zip(todo, choice.tolist(), n_possible.tolist()):
                 out[r] = names[c] if n else ""

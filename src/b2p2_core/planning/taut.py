@@ -64,22 +64,23 @@ def pull_taut(points: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[
     # reach[a]: the farthest b <= a + window whose shortcut a -> b passes, for every a at once
     W = min(window, K - 1)
     a = np.arange(K - 1)[:, None]
+    Pa = P[:-1]  # the start of each shortcut
     bs = a + 1 + np.arange(W)[None, :]  # (K-1, W) candidate ends
     ks = a + 1 + np.arange(W - 1)[None, :]  # (K-1, W-1) interior points they may cross
     inb, ink = bs < K, ks < K - 1
     # the shortcut to b crosses the points before b (never a fixed segment's end: not a face)
     crossed = ks[:, None, :] < bs[:, :, None]
     bs, ks = np.minimum(bs, K - 1), np.minimum(ks, K - 2)
-    D = P[bs] - P[a]  # (K-1, W, d)
+    D = P[bs] - Pa[:, None, :]  # (K-1, W, d)
     jj = j[ks - 1]  # (K-1, W-1)
     Dj = np.take_along_axis(D, np.broadcast_to(jj[:, None, :], (K - 1, W, W - 1)), axis=2)
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = (plane[ks - 1] - np.take_along_axis(P[a[:, 0]], jj, axis=1))[:, None, :] / Dj  # (K-1, W, W-1)
-        X = P[a[:, 0]][:, None, None, :] + t[..., None] * D[:, :, None, :]
+        t = (plane[ks - 1] - np.take_along_axis(Pa, jj, axis=1))[:, None, :] / Dj  # (K-1, W, W-1)
+        X = Pa[:, None, None, :] + t[..., None] * D[:, :, None, :]
     ok = (face[ks - 1][:, None, :] & ink[:, None, :] & np.isfinite(t)
           & np.all((X >= plo[ks - 1][:, None]) & (X <= phi[ks - 1][:, None]), axis=3))
     valid = np.all(ok | ~crossed, axis=2) & inb
-    reach = a[:, 0] + 1 + (W - 1 - np.argmax(valid[:, ::-1], axis=1))
+    reach = np.arange(1, K) + (W - 1 - np.argmax(valid[:, ::-1], axis=1))
     out = [0]
     at = 0
     while at < K - 1:
