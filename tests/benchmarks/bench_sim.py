@@ -2,6 +2,7 @@
 
     ./b2p2 bench sim                 # default: thesis_real, physics.yaml as shipped
     ./b2p2 bench sim --iterations 30 60 100 --robustness
+    ./b2p2 bench sim --risers        # the highest single curb the scripted climb clears
 
 For each solver-iteration count it runs the scripted climb (b2p2_core.sim.scripts) up the
 default world (10 x 0.20 x 0.25) and prints: physics step, simulated time, wall time,
@@ -9,7 +10,9 @@ real-time factor of the physics alone (time inside Simulation.step) and of the w
 (script + ground truth every 50 ms + the node's per-step load: sensor board frames at
 100 Hz with IR ray casts at 25 Hz), the outcome (steps climbed, tipped over, max
 inclination) and a stability check: the robot parked on the stair for 5 s (tracks held)
-must not creep (< 1 cm) nor gain energy. Not collected by pytest.
+must not creep (< 1 cm) nor gain energy. ``--risers`` sweeps single curbs (1.5 m landing
+behind each) from 0.18 to 0.26 m at three belt speeds with the same script: the model's riser
+limit, the figure a change of the track or mass model has to move. Not collected by pytest.
 """
 
 from __future__ import annotations
@@ -152,6 +155,8 @@ def main() -> int:
     ap.add_argument("--sub-steps", type=int, default=None)
     ap.add_argument("--mass-model", default=None)
     ap.add_argument("--robustness", action="store_true", help="also start offsets x speeds and the thesis masses")
+    ap.add_argument("--risers", action="store_true",
+                    help="also single curbs 0.18-0.26 m x speeds 0.10, 0.15, 0.20 m/s (the model's riser limit)")
     ap.add_argument("--node", type=float, default=0.0, metavar="SIM_S",
                     help="also run the ROS node for SIM_S simulated seconds at real_time_factor 0")
     a = ap.parse_args()
@@ -189,7 +194,30 @@ def main() -> int:
         for world in ("curb", "thesis_zmp", "thesis_training", "10x0.10x0.30"):
             r = climb(world, None, None, "thesis", node_load=False)
             print(f"thesis masses on {world}: climbed {r['steps_climbed']} done={r['done']} tipped={r['tipped']}")
+    if a.risers:
+        risers(a.mass_model)
     return 0
+
+
+RISERS = (0.18, 0.20, 0.21, 0.22, 0.23, 0.24, 0.26)  # m, single curbs
+RISER_SPEEDS = (0.10, 0.15, 0.20)  # m/s
+
+
+def risers(mass_model: str | None) -> None:
+    """Single curbs x belt speeds with the scripted climb: the highest cleared at every speed."""
+    print("curb m | " + " | ".join(f"{v:.2f} m/s" for v in RISER_SPEEDS) + "   (outcome, max inclination)")
+    limit, unbroken = 0.0, True
+    for h in RISERS:
+        cells, all_ok = [], True
+        for v in RISER_SPEEDS:
+            r = climb(f"1x{h:.2f}x1.5", None, None, mass_model, speed=v, node_load=False)
+            ok = bool(r["done"] and not r["tipped"])
+            all_ok &= ok
+            cells.append(f"{'top' if ok else 'TIPPED' if r['tipped'] else 'stopped'} {r['max_incl_deg']:.0f} deg")
+        unbroken &= all_ok
+        limit = h if unbroken else limit
+        print(f"{h:6.2f} | " + " | ".join(cells), flush=True)
+    print(f"riser limit: {limit:.2f} m (the highest curb cleared at every speed, every lower one cleared too)")
 
 
 if __name__ == "__main__":
