@@ -118,6 +118,19 @@ model_calibration:
   # pack mounted low at the front would do; it is the value the pybullet model was validated
   # with (b2p2_sim/doc/simulator.md) and the quasi-static model uses the same.
   chassis_cog_offset: [0.10, 0.0, -0.03]
+  # m, deepest a nosing presses into the slack belly span (axles 1-2) in relaxed mode (thesis
+  # §3.1.2.1: the slack track "hugs the obstacle" and lowers the CoG): the belt's slack puts the
+  # nosing on an ellipse whose foci are the tangent points (the climber's 1 cm of slack allows
+  # 4 cm at mid-span), capped here, tapering to 0 over belly_hug_taper toward each pulley. With
+  # it pybullet clears single curbs up to 0.28 m where a rigid belly tips at 0.22 m
+  # (`./b2p2 bench sim --risers`); the quasi-static model uses the same law.
+  belly_hug_depth: 0.04
+  belly_hug_taper: 0.10
+  # rad (68 deg), the steepest track tangent along which the belt hauls the robot: grousers
+  # hook stair nosings. The thesis grid's steepest stairs are 59 deg (0.25 x 0.15), 53 and
+  # 51 deg; pybullet takes the belt's friction coefficient as tan of it (2.48): at μ = 1.5 the
+  # robot stalls, tracks slipping, on the 53 and 51 deg stairs of the grid.
+  max_climb_angle: 1.1868238913561442
 
 sensors:
   # Mounting poses (parent frame, xyz in m, rpy in rad). chosen where the thesis has no

@@ -5,7 +5,7 @@ time_step: 0.004166666666666667   # s, 1/240: pybullet's native step
 solver_iterations: 30             # chosen: the belt model needs no more (measured, see the doc)
 sub_steps: 0
 gravity: 9.81
-track_friction: 1.5               # μ belt/ground, chosen: high end of rubber on wood/concrete (0.8-1.5); 1.2 stalls on 0.20 m risers (doc)
+track_friction: robot             # μ belt/ground: tan of the robot YAML's model_calibration.max_climb_angle (68 deg: 2.48), grousers hooking nosings (doc)
 track_lateral_scale: 0.05         # lateral μ = 0.05 μ while turning (anisotropic friction): skid-steering turns follow the command (doc)
 track_lateral_scale_straight: 0.6 # lateral μ = 0.6 μ with equal belt speeds: no sideways sliding on stairs (doc)
 track_lateral_blend: 0.02         # m/s: scale = turning + (straight - turning) exp(-|v_left - v_right| / blend)
@@ -16,7 +16,10 @@ track_force_limit: 150.0          # N per belt element (drive motor stall force 
 track_drag_force: 10.0            # N per element when not driven (disabled motor's gearbox, derailed belt)
 track_accel_limit: 4.0            # m/s^2 of the drive motors
 front_force_gain: 1.0
-body_clearance: 0.012             # m between the belt's lower line and the chassis body box
+body_clearance: 0.012             # m between the belt's deepest hugged line and the chassis body box
+belly_max_depth: robot            # m, the slack belly's deepest hug: the robot YAML's model_calibration.belly_hug_depth (doc)
+belly_taper: robot                # m, its taper toward each pulley: model_calibration.belly_hug_taper
+belly_force: 10.0                 # N per side, chosen: the belt's pretension pushing the unloaded belly out
 
 # Mass models. "thesis": the solids of Appendix B.3 exactly as in the description URDF (S1 CoG
 # at (0.161, 0.003, 0.035) m from axle 1, 3.5 cm ABOVE the axle line). "calibrated": the S1 CoG

@@ -71,6 +71,13 @@ class Robot:
     #: Model calibration (YAML ``model_calibration.chassis_cog_offset``): m, base_link axes,
     #: added to the chassis CoG by the simulators; not part of the robot's data (URDF).
     chassis_cog_calibration: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    #: Model calibration (YAML ``model_calibration``), shared by both simulators: how deep a
+    #: nosing may press into the slack belly span (axles 1-2), m (0: rigid), the length over
+    #: which that depth tapers to 0 toward each pulley, m, and the steepest track tangent the
+    #: belt hauls the robot along, rad (pybullet: the belt's μ = tan of it).
+    belly_hug_depth: float = 0.0
+    belly_hug_taper: float = 0.10
+    max_climb_angle: float = math.radians(68.0)
 
     @property
     def total_mass(self) -> float:
@@ -125,6 +132,18 @@ def _offset(v: Any) -> tuple[float, float, float]:
     return off  # type: ignore[return-value]
 
 
+def _calibration(cal: Mapping[str, Any]) -> dict[str, float]:
+    """The model calibration's scalars (``model_calibration`` of the robot YAML), checked."""
+    out = {}
+    for key, lo, hi in (("belly_hug_depth", 0.0, 0.2), ("belly_hug_taper", 1e-3, 1.0), ("max_climb_angle", 0.0, math.pi / 2)):
+        if key in cal:
+            v = float(cal[key])
+            if not lo <= v < hi or not math.isfinite(v):
+                raise ValueError(f"model_calibration.{key} must be in [{lo}, {hi}), got {cal[key]!r}")
+            out[key] = v
+    return out
+
+
 def robot_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Robot:
     """Build a :class:`Robot` from the parsed YAML, checking its consistency."""
     g, t, j = data["geometry"], data["track"], data["joints"]
@@ -144,6 +163,7 @@ def robot_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Ro
         sensors=dict(data.get("sensors", {})),
         source=source,
         chassis_cog_calibration=_offset(data.get("model_calibration", {}).get("chassis_cog_offset", (0.0, 0.0, 0.0))),
+        **_calibration(data.get("model_calibration", {})),
     )
     if not math.isclose(robot.wheel_circumference, 2 * math.pi * robot.pulley_radius, rel_tol=1e-9):
         raise ValueError("track.wheel_circumference must be 2 π geometry.pulley_radius")

@@ -146,3 +146,27 @@ def elongation_for_length_scalar(robot: Robot, theta: float, length: float) -> f
 def tensioned_elongation_scalar(robot: Robot, theta: float) -> float:
     """f(θ) (3.2) for one θ, with the math module, m."""
     return elongation_for_length_scalar(robot, theta, robot.track_nominal_length)
+
+
+def belly_sag(span: ArrayLike, slack: ArrayLike, s: ArrayLike | None = None) -> FloatArray:
+    """How far a slack belt span can be pushed in, m: the belt between two tangent points
+    ``span`` m apart takes the whole ``slack`` (m), so a point pressing it lies on the ellipse
+    whose foci are the tangent points (major axis span + slack); its depth at ``s`` m from the
+    first tangent point (None: mid-span, the deepest)."""
+    span = np.asarray(span, dtype=float)
+    half = 0.5 * span
+    a = half + 0.5 * np.maximum(np.asarray(slack, dtype=float), 0.0)
+    x = 0.0 if s is None else np.asarray(s, dtype=float) - half
+    return np.sqrt((a * a - half * half) * np.maximum(1.0 - x * x / (a * a), 0.0))
+
+
+def belly_hug_depth(span: float, slack: ArrayLike, s: ArrayLike, max_depth: float, taper: float) -> FloatArray:
+    """How deep a nosing at ``s`` m from the belly's rear tangent point sits inside the slack
+    belly span (axles 1-2, ``span`` m), m (thesis §3.1.2.1: in relaxed mode the chassis hugs
+    the obstacle). The slack's :func:`belly_sag`, capped by ``max_depth`` and tapering
+    linearly to 0 over ``taper`` m toward each pulley, where the belt wraps the pulley.
+    The hug model of both simulators (quasi-static and pybullet)."""
+    s = np.asarray(s, dtype=float)
+    ell = belly_sag(span, slack, s)
+    tap = max_depth * np.clip(np.minimum(s, span - s) / taper, 0.0, 1.0)
+    return np.minimum(np.minimum(ell, tap), max_depth)

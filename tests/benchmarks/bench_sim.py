@@ -2,7 +2,7 @@
 
     ./b2p2 bench sim                 # default: thesis_real, physics.yaml as shipped
     ./b2p2 bench sim --iterations 30 60 100 --robustness
-    ./b2p2 bench sim --risers        # the highest single curb the scripted climb clears
+    ./b2p2 bench sim --risers        # the highest single curb the scripted climb clears, per track mode
 
 For each solver-iteration count it runs the scripted climb (b2p2_core.sim.scripts) up the
 default world (10 x 0.20 x 0.25) and prints: physics step, simulated time, wall time,
@@ -11,8 +11,8 @@ real-time factor of the physics alone (time inside Simulation.step) and of the w
 100 Hz with IR ray casts at 25 Hz), the outcome (steps climbed, tipped over, max
 inclination) and a stability check: the robot parked on the stair for 5 s (tracks held)
 must not creep (< 1 cm) nor gain energy. ``--risers`` sweeps single curbs (1.5 m landing
-behind each) from 0.18 to 0.26 m at three belt speeds with the same script: the model's riser
-limit, the figure a change of the track or mass model has to move. Not collected by pytest.
+behind each) from 0.18 to 0.30 m at three belt speeds with the same script, tensioned and
+relaxed (the belly hugs the nosing): the model's riser limit per track mode. Not collected by pytest.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ import math
 import platform
 import time
 
+from b2p2_core.climbing.model import Calibration
 from b2p2_core.sim.engine import MODE_HOLD, Simulation
 from b2p2_core.sim.params import load_sim_params
 from b2p2_core.sim.scripts import ScriptedClimber
@@ -43,7 +44,7 @@ class TimedSim(Simulation):
 
 
 def climb(world_name: str, iterations: int | None, sub_steps: int | None, mass_model: str | None,
-          start_x: float | None = None, speed: float = 0.2, node_load: bool = True) -> dict[str, float]:
+          start_x: float | None = None, speed: float = 0.2, node_load: bool = True, slack: float = 0.0) -> dict[str, float]:
     params = load_sim_params(mass_model=mass_model)
     if iterations:
         params = dataclasses.replace(params, solver_iterations=iterations)
@@ -54,7 +55,7 @@ def climb(world_name: str, iterations: int | None, sub_steps: int | None, mass_m
         world = dataclasses.replace(world, robot_start=(start_x, 0.0, 0.0))
     sim = TimedSim(world=world, params=params)
     sensors = SimSensors(sim) if node_load else None
-    pol = ScriptedClimber(sim.robot, speed=speed)
+    pol = ScriptedClimber(sim.robot, speed=speed, slack=slack)
     dt = params.time_step
     per_control = int(round(0.05 / dt))
     nos = world.nosings()
@@ -199,25 +200,29 @@ def main() -> int:
     return 0
 
 
-RISERS = (0.18, 0.20, 0.21, 0.22, 0.23, 0.24, 0.26)  # m, single curbs
+RISERS = (0.18, 0.20, 0.22, 0.24, 0.26, 0.28, 0.30)  # m, single curbs
 RISER_SPEEDS = (0.10, 0.15, 0.20)  # m/s
+#: (label, m of belt slack): tensioned (a taut, rigid belly) and the climber's relaxed mode
+RISER_MODES = (("tensioned", 0.0), ("relaxed", float(Calibration().relaxed_slack)))
 
 
 def risers(mass_model: str | None) -> None:
-    """Single curbs x belt speeds with the scripted climb: the highest cleared at every speed."""
-    print("curb m | " + " | ".join(f"{v:.2f} m/s" for v in RISER_SPEEDS) + "   (outcome, max inclination)")
-    limit, unbroken = 0.0, True
-    for h in RISERS:
-        cells, all_ok = [], True
-        for v in RISER_SPEEDS:
-            r = climb(f"1x{h:.2f}x1.5", None, None, mass_model, speed=v, node_load=False)
-            ok = bool(r["done"] and not r["tipped"])
-            all_ok &= ok
-            cells.append(f"{'top' if ok else 'TIPPED' if r['tipped'] else 'stopped'} {r['max_incl_deg']:.0f} deg")
-        unbroken &= all_ok
-        limit = h if unbroken else limit
-        print(f"{h:6.2f} | " + " | ".join(cells), flush=True)
-    print(f"riser limit: {limit:.2f} m (the highest curb cleared at every speed, every lower one cleared too)")
+    """Single curbs x belt speeds x track modes with the scripted climb: the highest cleared."""
+    for label, slack in RISER_MODES:
+        print(f"{label} (slack {slack:.3f} m)\ncurb m | " + " | ".join(f"{v:.2f} m/s" for v in RISER_SPEEDS)
+              + "   (outcome, max inclination)")
+        limit, unbroken = 0.0, True
+        for h in RISERS:
+            cells, all_ok = [], True
+            for v in RISER_SPEEDS:
+                r = climb(f"1x{h:.2f}x1.5", None, None, mass_model, speed=v, node_load=False, slack=slack)
+                ok = bool(r["done"] and not r["tipped"])
+                all_ok &= ok
+                cells.append(f"{'top' if ok else 'TIPPED' if r['tipped'] else 'stopped'} {r['max_incl_deg']:.0f} deg")
+            unbroken &= all_ok
+            limit = h if unbroken else limit
+            print(f"{h:6.2f} | " + " | ".join(cells), flush=True)
+        print(f"{label}: riser limit {limit:.2f} m (the highest curb cleared at every speed, every lower one too)")
 
 
 if __name__ == "__main__":

@@ -75,8 +75,11 @@ def test_every_description_link_and_joint_is_in_the_model_unchanged(robot, descr
             assert got.inertia == lk.inertial.inertia, lk.name
         else:  # base_footprint and the sensor frames: massless pure frames
             assert got == lk.inertial and lk.inertial.mass == 0.0
-    # The track model adds 2 x 5 links (pulleys 2, 3 and the three slabs per side) and nothing else.
-    assert len(sim.links) == len(description.links) + 10
+    # The track model adds 2 x 5 links (pulleys 2, 3 and the three slabs per side) and, for a
+    # slack belly, the carrier each chassis slab rides on; nothing else.
+    bellies = 2 if robot.belly_hug_depth > 0 else 0
+    assert len(sim.links) == len(description.links) + 10 + bellies
+    assert sorted(lk.name for lk in sim.links if "belly" in lk.name) == ["left_belly_link", "right_belly_link"][:bellies]
     assert {e.link for e in model.elements} >= drive and len(model.elements) == 12
 
 
@@ -102,9 +105,10 @@ def test_description_geometry_is_kept_and_only_the_documented_collisions_are_add
     slabs = [g for g in added if "_belt_" in g[0]]
     bodies = [g for g in added if g not in slabs]
     assert len(slabs) == 6
-    # Chassis and front-part bodies: the description's visual boxes, lower by the clearance.
+    # Chassis and front-part bodies: the description's visual boxes, lower by the clearance
+    # above the belly's deepest hug.
     assert sorted(b[0] for b in bodies) == ["base_link", "front_link"]
-    clearance = load_sim_params().body_clearance
+    clearance = load_sim_params().body_clearance + robot.belly_hug_depth
     chassis = next(b for b in bodies if b[0] == "base_link")
     assert chassis[2][2] == pytest.approx(robot.body_height - 2 * clearance)
 
@@ -118,13 +122,21 @@ def test_solids_keep_the_description_masses_and_cogs_but_the_calibration(robot, 
         assert np.linalg.norm(expected_offset) > 0.05  # the YAML's calibration is really applied
 
     def group(u: UrdfModel, links: tuple[str, ...], solid: str) -> tuple[float, np.ndarray]:
-        at = {j.child: np.array(j.xyz) for j in u.joints if j.parent == solid}
+        by_child = {j.child: j for j in u.joints}
+
+        def at(n: str) -> np.ndarray:  # the link's frame in the solid's (every joint at 0, no rotation)
+            out = np.zeros(3)
+            while n != solid:
+                j = by_child[n]
+                out, n = out + np.array(j.xyz), j.parent
+            return out
+
         m, mom = 0.0, np.zeros(3)
         for n in links:
             i = u.link(n).inertial
             assert i is not None
             m += i.mass
-            mom += i.mass * (at.get(n, np.zeros(3)) + np.array(i.cog))
+            mom += i.mass * (at(n) + np.array(i.cog))
         return m, mom / m
 
     drive = tuple(description.joint(n).child for n in (robot.left_track_joint, robot.right_track_joint))
@@ -136,7 +148,8 @@ def test_solids_keep_the_description_masses_and_cogs_but_the_calibration(robot, 
         shift = expected_offset if solid == "base_link" else np.zeros(3)
         assert np.allclose(c_sim - c_urdf, shift, atol=1e-9, rtol=0), (solid, c_sim - c_urdf)
     assert model.urdf.total_mass() == pytest.approx(URDF_TOTAL_MASS, abs=1e-9)
-    assert sum(len(v) for v in model.solids.values()) == 3 + 2 + 10  # solids, drive pulleys, 10 elements
+    # solids, drive pulleys, the 10 other elements, the belly carriers
+    assert sum(len(v) for v in model.solids.values()) == 3 + 2 + 10 + (2 if robot.belly_hug_depth > 0 else 0)
 
 
 def test_pybullet_loads_the_model_with_the_description_mass(robot) -> None:

@@ -31,13 +31,15 @@ def test_model_keeps_the_thesis_masses_and_the_chosen_cog() -> None:
         with Simulation(params=params) as sim:
             gt = sim.gt
             assert gt.total_mass == pytest.approx(r.total_mass, rel=1e-6)
-            # Chassis CoG in base_link, from the links' masses (chassis + its belt elements).
+            # Chassis CoG in base_link, from the links' masses (chassis, its belt elements, the
+            # belly carriers).
             import numpy as np
 
             c = sim.client
             pos, orn = sim.link_pose("base_link")
             rot = np.array(c.getMatrixFromQuaternion(orn.tolist())).reshape(3, 3)
-            names = ["base_link"] + [e.link for e in sim.elements if e.parent == "base_link"]
+            names = list(sim.model.solids["base_link"])
+            assert set(names) >= {"base_link"} | {e.link for e in sim.elements if e.parent == "base_link"}
             m_tot, mom = 0.0, np.zeros(3)
             for n in names:
                 j = sim.link_index[n]

@@ -83,6 +83,32 @@ def test_scripted_sequence_crosses_the_mixed_stair_and_the_bumper(world: str, st
     assert res["steps_climbed"] == steps
 
 
+def test_the_slack_belly_hugs_a_024_curb_that_the_taut_belly_cannot_climb() -> None:
+    """Relaxed mode (thesis §3.1.2.1): with the climber's 1 cm of slack the belly gives under the
+    nosing, up to the robot YAML's belly_hug_depth, and the script clears a 0.24 m curb; with the
+    belt taut the belly stays rigid and the same script tips over backwards at it."""
+    world = load_world("1x0.24x1.5")
+    runs = {}
+    for slack in (0.0, 0.01):
+        with Simulation(world=world) as sim:
+            give = [0.0]
+            step = sim.step
+
+            def recording(n: int = 1, sim: Simulation = sim, step=step, give=give):
+                out = step(n)
+                give[0] = max([give[0]] + [sim.client.getJointState(sim.body, j)[0] for j in sim._bellies])
+                return out
+
+            sim.step = recording  # type: ignore[method-assign]
+            runs[slack] = (run_climb(sim, speed=0.2, timeout=40.0, slack=slack), give[0])
+            cap = sim.robot.belly_hug_depth
+    (taut, taut_give), (relaxed, relaxed_give) = runs[0.0], runs[0.01]
+    assert taut["tipped_over"] and not taut["done"], taut
+    assert relaxed["done"] and not relaxed["tipped_over"] and relaxed["steps_climbed"] == 1, relaxed
+    assert taut_give < 0.1 * cap  # the joint limit's softness and the lead screw's lag: millimetres
+    assert 0.5 * cap < relaxed_give <= cap + 2e-3
+
+
 def test_thesis_masses_tip_over_at_the_first_020_riser() -> None:
     """The honest finding behind the calibrated mass model (see the doc)."""
     with Simulation(world=load_world("curb"), params=load_sim_params(mass_model="thesis")) as sim:

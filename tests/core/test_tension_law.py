@@ -90,3 +90,19 @@ def test_box_band_makes_feasible_boxes():
             continue
         pmin, pmax = tension.perimeter_box_bounds(R, ta, tb, lo, hi)
         assert pmin >= R.track_min_length - 1e-12 and pmax <= R.track_max_length + 1e-12
+
+
+def test_the_slack_belly_sags_on_the_ellipse_of_its_slack_capped_and_tapered():
+    span, cap, taper = 0.32, 0.04, 0.10
+    s = np.linspace(0.0, span, 321)
+    sag = tension.belly_sag(span, 0.01, s)
+    # a point of the belt T1-N-T2, of length span + slack: |T1 N| + |N T2| = span + slack
+    n = np.stack([s, sag], -1)
+    assert np.allclose(np.hypot(*n.T) + np.hypot(*(n - [span, 0.0]).T), span + 0.01, atol=1e-12)
+    assert tension.belly_sag(span, 0.01) == pytest.approx(math.sqrt(0.165**2 - 0.16**2))
+    assert float(tension.belly_sag(span, 0.0)) == 0.0 and float(tension.belly_sag(span, -0.01)) == 0.0
+    hug = tension.belly_hug_depth(span, 0.01, s, cap, taper)
+    assert hug.max() == pytest.approx(cap) and hug[0] == 0.0 and hug[-1] == 0.0
+    assert tension.belly_hug_depth(span, 0.01, 0.05, cap, taper) == pytest.approx(0.5 * cap)  # the taper
+    assert np.all(hug <= sag + 1e-15)
+    assert np.all(tension.belly_hug_depth(span, 0.0, s, cap, taper) == 0.0)  # taut: rigid

@@ -16,7 +16,7 @@ one call handles a whole population and many candidate poses.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,10 +41,10 @@ class Calibration:
     """
 
     #: Steepest track tangent (rad above horizontal) along which the belt can haul the
-    #: robot at a contact. A rubber track with grousers hooks stair nosings: the thesis
-    #: grid (Fig. 5.21) has 59 deg stairs (0.25 rise x 0.15 run) that B2P2 climbed, so
-    #: the value must exceed 59 deg; 68 deg (tan = 2.5) is used.
-    max_climb_angle: float = float(np.radians(68.0))
+    #: robot at a contact; None (default): the robot YAML's ``model_calibration.max_climb_angle``.
+    #: A rubber track with grousers hooks stair nosings: the thesis grid (Fig. 5.21) has
+    #: 59 deg stairs (0.25 rise x 0.15 run) that B2P2 climbed, so the value must exceed 59 deg.
+    max_climb_angle: float | None = None
     #: Offset added to the chassis (S1) CoG of the robot YAML, (dx, dz) in the chassis
     #: frame, m; None (default): the robot YAML's ``model_calibration.chassis_cog_offset``
     #: (its x and z), the one calibration both simulators share (+0.10, -0.03). With the
@@ -57,10 +57,25 @@ class Calibration:
     relaxed_slack: float = 0.01
     #: Deepest a nosing may press into the slack belly span (axles 1-2), m (thesis §3.1.2.1:
     #: in relaxed mode "the chassis hugs the obstacle ... and lowers the CoG"); 0: a rigid
-    #: belly (the earlier model of this project). See :func:`hug_depth`.
-    hug_max_depth: float = 0.04
-    #: Length over which that depth tapers to 0 toward each pulley of the span, m.
-    hug_taper: float = 0.10
+    #: belly; None (default): the robot YAML's ``model_calibration.belly_hug_depth``. See
+    #: :func:`hug_depth`.
+    hug_max_depth: float | None = None
+    #: Length over which that depth tapers to 0 toward each pulley of the span, m; None: the
+    #: robot YAML's ``model_calibration.belly_hug_taper``.
+    hug_taper: float | None = None
+
+    def resolved(self, robot: Robot) -> Calibration:
+        """This calibration with every None taken from the robot YAML's ``model_calibration``."""
+        off = self.chassis_cog_offset
+        if off is None:
+            off = (robot.chassis_cog_calibration[0], robot.chassis_cog_calibration[2])
+        return replace(self, chassis_cog_offset=off, max_climb_angle=_given(self.max_climb_angle, robot.max_climb_angle),
+                       hug_max_depth=_given(self.hug_max_depth, robot.belly_hug_depth),
+                       hug_taper=_given(self.hug_taper, robot.belly_hug_taper))
+
+
+def _given(value: float | None, default: float) -> float:
+    return default if value is None else value
 
 
 @dataclass(frozen=True)
@@ -93,11 +108,10 @@ class PlanarRobot:
     @classmethod
     def from_robot(cls, robot: Robot | None = None, calibration: Calibration | None = None) -> PlanarRobot:
         robot = robot or load_robot()
-        cal = calibration or Calibration()
+        cal = (calibration or Calibration()).resolved(robot)
         cc = robot.chassis.cog
         off = cal.chassis_cog_offset
-        if off is None:
-            off = (robot.chassis_cog_calibration[0], robot.chassis_cog_calibration[2])
+        assert off is not None
         ir = robot.sensors.get("ir_support", {}).get("xyz", [robot.axle_1_2, 0.0, 0.08])
         return cls(
             r=robot.pulley_radius,
@@ -190,12 +204,7 @@ def hug_depth(m: PlanarRobot, s1: FloatArray, slack: FloatArray) -> FloatArray:
     ``Calibration.hug_taper`` toward each pulley (where the belt wraps the pulley).
     """
     cal = m.calibration
-    half = 0.5 * m.l1
-    a = half + 0.5 * slack
-    x = s1 - half
-    ell = np.sqrt((a * a - half * half) * np.maximum(1.0 - x * x / (a * a), 0.0))
-    taper = cal.hug_max_depth * np.clip(np.minimum(s1, m.l1 - s1) / cal.hug_taper, 0.0, 1.0)
-    return np.minimum(np.minimum(ell, taper), cal.hug_max_depth)
+    return tension.belly_hug_depth(m.l1, slack, s1, cal.hug_max_depth, cal.hug_taper)
 
 
 def ir_sensor_position(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArray) -> tuple[FloatArray, FloatArray]:

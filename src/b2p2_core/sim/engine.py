@@ -21,7 +21,7 @@ import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
 from ..robot import Robot, load_robot
-from ..tension import tensioned_elongation
+from ..tension import belly_hug_depth, tensioned_elongation
 from .ground_truth import GroundTruth, GroundTruthEstimator
 from .model import SIDES, sim_model, write_sim_urdf
 from .params import SimParams, load_sim_params
@@ -77,7 +77,7 @@ class Simulation:
                  gui: bool = False, theta0: float = 0.0, elongation0: float | None = None,
                  cache_dir: str | None = None) -> None:
         self.robot = robot or load_robot()
-        self.params = params or load_sim_params()
+        self.params = (params or load_sim_params()).for_robot(self.robot)
         self.world = world or world_from_mapping({"name": "flat"})
         self.time = 0.0
         self.steps = 0
@@ -115,6 +115,9 @@ class Simulation:
         self.j_elong = self.joint_index[r.elongation.name]
         self.j_track = {"left": self.joint_index[r.left_track_joint], "right": self.joint_index[r.right_track_joint]}
         self._element_links = [self.link_index[e.link] for e in self.elements]
+        self._bellies = [self.joint_index[f"{s}_belly_joint"] for s in SIDES if f"{s}_belly_joint" in self.joint_index]
+        self._belly_slabs = [self.joint_index[f"{s}_belt_chassis_joint"] for s in SIDES] if self._bellies else []
+        self._belly_limit: dict[int, float] = {}
         self._set_dynamics()
         c.resetJointState(self.body, self.j_front, theta0)
         c.resetJointState(self.body, self.j_elong, l0)
@@ -204,6 +207,10 @@ class Simulation:
         # Free every default motor; ours are set each step.
         for j in range(c.getNumJoints(self.body)):
             c.setJointMotorControl2(self.body, j, pybullet.VELOCITY_CONTROL, force=0.0)
+        # The slack belly: pushed out (to 0) by the belt's pretension, it gives under a larger load.
+        for j in self._bellies:
+            c.setJointMotorControl2(self.body, j, pybullet.POSITION_CONTROL, targetPosition=0.0, force=p.belly_force,
+                                    positionGain=0.2, velocityGain=1.0)
 
     # --------------------------------------------------------------- commands
     def set_motor(self, name: str, mode: int, setpoint: float = 0.0, velocity_limit: float = 0.0) -> None:
@@ -338,11 +345,33 @@ class Simulation:
             for side in SIDES:
                 self.track_travel[side] += self.belt_speed[side] * dt
             evs = self.tension.update(self.time, th, el)
+            if self._bellies:
+                self._limit_bellies()
             if evs:
                 events.extend(evs)
             self.gt.after_step()
         self.pending_events.extend(events)
         return events
+
+    def _limit_bellies(self) -> None:
+        """How far each belly may give: the hug depth (:func:`b2p2_core.tension.belly_hug_depth`)
+        at the nosings it touches, from the belt's slack (m); unloaded, it is pushed out."""
+        c, r, p = self.client, self.robot, self.params
+        slack = r.track_nominal_length - self.tension.perimeter
+        if not math.isfinite(slack):
+            slack = 0.0
+        inv = None
+        for j, slab in zip(self._bellies, self._belly_slabs):
+            depth = p.belly_max_depth
+            for cp in c.getContactPoints(bodyA=self.body, linkIndexA=slab):
+                if inv is None:
+                    inv = c.invertTransform(*(v.tolist() for v in self.link_pose("base_link")))
+                x = c.multiplyTransforms(*inv, cp[5], (0.0, 0.0, 0.0, 1.0))[0][0]  # along the chassis, m
+                depth = min(depth, float(belly_hug_depth(r.axle_1_2, slack, x, p.belly_max_depth, p.belly_taper)))
+            if abs(depth - self._belly_limit.get(j, -1.0)) < 2e-4:
+                continue
+            self._belly_limit[j] = depth
+            c.changeDynamics(self.body, j, jointLowerLimit=0.0, jointUpperLimit=max(depth, 1e-6))
 
     # ---------------------------------------------------------------- readout
     def joint_state(self) -> JointState:

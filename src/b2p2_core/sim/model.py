@@ -57,6 +57,8 @@ from .urdf import Geometry, InertialSpec, Joint, Limit, Link, UrdfModel, Vec3, l
 
 SIDES = ("left", "right")
 SOLIDS = ("base_link", "front_link", "extension_link")  # S1, S2, S3 of Appendix B.3
+#: kg of each slack-belly carrier (the link the chassis slab rides on), taken from base_link
+BELLY_CARRIER_MASS = 0.01
 
 
 @dataclass(frozen=True)
@@ -161,6 +163,7 @@ def _pulley_inertia(m: float, r: float, w: float) -> tuple[float, ...]:
 def sim_model(robot: Robot, params: SimParams, description: UrdfModel | None = None) -> SimModel:
     """Build the simulation model from the description URDF (see the module docstring)."""
     d = description or description_for(robot)
+    params = params.for_robot(robot)
     m_e = params.element_mass
     off = params.mass_model.offset(robot)
     base, front, ext = (d.link(n) for n in SOLIDS)
@@ -173,6 +176,7 @@ def sim_model(robot: Robot, params: SimParams, description: UrdfModel | None = N
     moved: dict[str, set[str]] = {n: set() for n in SOLIDS}
     new_links: dict[str, Link] = {}
     new_joints: dict[str, Joint] = {}
+    belly_joints: dict[str, Joint] = {}  # carrier link -> its joint on base_link (slack belly only)
     drive: dict[str, Link] = {}
     vmax = robot.max_track_speed
     for side, tj_name in (("left", robot.left_track_joint), ("right", robot.right_track_joint)):
@@ -209,8 +213,16 @@ def sim_model(robot: Robot, params: SimParams, description: UrdfModel | None = N
             box = Geometry(f"{side}_belt_{name}", "box", (length / 2, 0.0, 0.0), size=size, material="rubber")
             new_links[link] = Link(link, InertialSpec(m_e, (length / 2, 0.0, 0.0), _box_inertia(m_e, *size)),  # type: ignore[arg-type]
                                    (box,), (replace(box, material=""),))
+            on, at = parent, (0.0, y, 0.0)
+            if name == "chassis" and params.belly_max_depth > 0:
+                # the slack belly: the chassis slab rides on a carrier that gives upwards
+                on, at = f"{side}_belly_link", (0.0, 0.0, 0.0)
+                new_links[on] = Link(on, InertialSpec(BELLY_CARRIER_MASS, (length / 2, 0.0, 0.0),  # type: ignore[arg-type]
+                                                      _box_inertia(BELLY_CARRIER_MASS, *size)), (), ())
+                belly_joints[on] = Joint(f"{side}_belly_joint", "prismatic", parent, on, (0.0, y, 0.0), (0.0, 0.0, 0.0),
+                                         (0.0, 0.0, 1.0), Limit(0.0, params.belly_max_depth, params.belly_force, 1.0))
             # Travel far beyond need: the simulator re-centres the slab after every step.
-            new_joints[link] = Joint(f"{side}_belt_{name}_joint", "prismatic", parent, link, (0.0, y, 0.0), (0.0, 0.0, 0.0),
+            new_joints[link] = Joint(f"{side}_belt_{name}_joint", "prismatic", on, link, at, (0.0, 0.0, 0.0),
                                      (1.0, 0.0, 0.0), Limit(-1000.0, 1000.0, params.track_force_limit, vmax))
             mine[name] = Element(f"{side}_belt_{name}_joint", link, parent, "slab", side, (0.0, y, 0.0), m_e, length)
         # The order the model always had (pybullet link order): pulley 1, 2, slabs, pulley 3.
@@ -218,7 +230,7 @@ def sim_model(robot: Robot, params: SimParams, description: UrdfModel | None = N
     # Solids: the description links with mass, each with the elements it carries.
     solids = {"base_link": ("base_link", *drive), "front_link": ("front_link",), "extension_link": ("extension_link",)}
     links: dict[str, Link] = {}
-    scale = 1.0 - 2.0 * params.body_clearance / _box(base, "chassis_body").size[2]
+    scale = 1.0 - 2.0 * (params.body_clearance + params.belly_max_depth) / _box(base, "chassis_body").size[2]
     for name in SOLIDS:
         lk = d.link(name)
         assert lk.inertial is not None
@@ -234,6 +246,11 @@ def sim_model(robot: Robot, params: SimParams, description: UrdfModel | None = N
             mom = [mo + mass * o for mo, o in zip(mom, off)]
         carried = [e for e in els if e.parent == name]
         m_rest = mass - m_e * len(carried)  # drive pulleys (members) weigh m_e in the simulation too
+        if name == "base_link":
+            for bj in belly_joints.values():
+                m_rest -= BELLY_CARRIER_MASS
+                for i, c in enumerate((l1 / 2, bj.xyz[1], bj.xyz[2])):
+                    mom[i] -= BELLY_CARRIER_MASS * c
         if m_rest <= 0:
             raise ValueError("element_mass too large for the solids")
         for e in carried:
@@ -247,14 +264,17 @@ def sim_model(robot: Robot, params: SimParams, description: UrdfModel | None = N
             collisions += (replace(body, size=(body.size[0], body.size[1], body.size[2] * scale), material=""),)
         links[name] = replace(lk, inertial=rest, visuals=_without(lk.visuals, moved[name]), collisions=collisions)
         solids[name] = solids[name] + tuple(e.link for e in carried if e.link not in solids[name])
+        if name == "base_link":
+            solids[name] = solids[name] + tuple(belly_joints)
     links.update(drive)
     # Link / joint order: the solids, the elements (as the model always had them), then the
     # description's other links and joints (base_footprint, sensor frames) as in its file.
     el_links = [e.link for e in els]
     out_links = [links[n] for n in SOLIDS] + [links.get(n) or new_links[n] for n in el_links]
+    out_links += [new_links[n] for n in belly_joints]
     out_links += [lk for lk in d.links if lk.name not in links and lk.name not in new_links]
     by_child = {j.child: j for j in d.joints}
-    out_joints = [fj, ej] + [by_child.get(n) or new_joints[n] for n in el_links]
+    out_joints = [fj, ej] + [by_child.get(n) or new_joints[n] for n in el_links] + list(belly_joints.values())
     out_joints += [j for j in d.joints if j not in out_joints]
     sim = UrdfModel(d.name, tuple(out_links), tuple(out_joints), dict(d.materials),
                     comment=(f"Generated by b2p2_core.sim.model from the description URDF ({d.name}) + the track model "

@@ -54,7 +54,9 @@ class SimParams:
     solver_iterations: int = 30              # constraint-solver iterations per step
     sub_steps: int = 0                       # pybullet numSubSteps (0: none)
     gravity: float = 9.81                    # m/s^2
-    track_friction: float = 1.5              # Coulomb μ of the belt surface (rubber on wood/concrete)
+    #: Coulomb μ of the belt surface; None ("robot" in physics.yaml): tan of the robot YAML's
+    #: model_calibration.max_climb_angle, the steepest tangent the belt hauls along (grousers)
+    track_friction: float | None = None
     track_lateral_scale: float = 0.05        # anisotropic friction: lateral μ = scale · μ while turning (skid steering)
     track_lateral_scale_straight: float = 0.6  # lateral μ scale with equal belt speeds (no turn asked)
     track_lateral_blend: float = 0.02        # m/s of belt-speed difference over which the scale goes from straight to turning
@@ -66,8 +68,22 @@ class SimParams:
     track_accel_limit: float = 4.0           # m/s^2, belt acceleration of the drive motors
     front_force_gain: float = 1.0            # position gain of the θ servo (pybullet positionGain)
     body_clearance: float = 0.012            # m, chassis body collision box above the belt bottom
+    #: m, deepest the slack belly (the chassis belt slab, axles 1-2) gives under a nosing, the
+    #: belt's slack allowing (:func:`b2p2_core.tension.belly_hug_depth`); 0: a rigid belly;
+    #: None ("robot"): the robot YAML's model_calibration.belly_hug_depth
+    belly_max_depth: float | None = None
+    #: m over which the hug depth tapers to 0 toward each pulley; None ("robot"): belly_hug_taper
+    belly_taper: float | None = None
+    belly_force: float = 10.0                # N per side pushing the slack belly out (belt pretension)
     mass_model: MassModel = field(default_factory=MassModel)
     mass_models: Mapping[str, MassModel] = field(default_factory=dict)
+
+    def for_robot(self, robot: Robot) -> SimParams:
+        """These parameters with every "robot" (None) value taken from the robot YAML's calibration."""
+        return replace(self,
+                       track_friction=math.tan(robot.max_climb_angle) if self.track_friction is None else self.track_friction,
+                       belly_max_depth=robot.belly_hug_depth if self.belly_max_depth is None else self.belly_max_depth,
+                       belly_taper=robot.belly_hug_taper if self.belly_taper is None else self.belly_taper)
 
     def with_mass_model(self, name: str) -> SimParams:
         """The same parameters with another named mass model."""
@@ -105,6 +121,9 @@ def sim_params_from_mapping(data: Mapping[str, Any] | None) -> SimParams:
     kw: dict[str, Any] = {}
     for k, v in data.items():
         default = getattr(SimParams, k)
+        if default is None and v == "robot":  # the robot YAML's model_calibration (SimParams.for_robot)
+            kw[k] = None
+            continue
         kw[k] = int(v) if isinstance(default, int) else float(v)
     if choice not in models:
         raise ValueError(f"unknown mass_model {choice!r}; known: {sorted(models)}")

@@ -1,14 +1,16 @@
 """Scripted command sequences for the simulator's sanity gates (no ROS, no learning).
 
 :class:`ScriptedClimber` is a hand-written stair/curb policy adapted
-to the track-tension constraint (l follows the tensioned law f(θ) of 3.2, so at θ = 0
-l = 0.10 m, not 0.20 m):
+to the track-tension constraint (by default l follows the tensioned law f(θ) of 3.2, so at
+θ = 0 l = 0.10 m, not 0.20 m):
 
 - approach with the front part up (θ = 50°) at a constant belt speed;
 - when the chassis inclination β (nose up > 0) exceeds ``switch_inclination`` the front
   track has hooked the nosing: lower the front part to θ = 0 (never below, which lifts
   the chassis and moves the CoG back);
 - climb with θ = 0, the mass transfer happening by itself on each nosing;
+- l on the tensioned law, or (``slack`` > 0, relaxed mode) ``slack`` m of belt short of it,
+  which lets the belly hug the nosings (thesis §3.1.2.1);
 - no progress for 3 s: toggle the phase (a higher riser after low ones needs the front up
   again; a stall with the front up on a low slope needs it down);
 - keep the heading with a proportional correction of the belt speeds (the thesis uses its
@@ -23,8 +25,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..robot import Robot
-from ..tension import elongation_band, tensioned_elongation
+from ..tension import elongation_band, elongation_for_length, tensioned_elongation
 from .engine import Simulation
 
 
@@ -42,7 +46,8 @@ class ScriptedClimber:
 
     def __init__(self, robot: Robot, speed: float = 0.2, approach_theta: float = math.radians(50.0),
                  climb_theta: float = 0.0, switch_inclination: float = math.radians(30.0),
-                 heading_gain: float = 0.8, lateral_gain: float = 0.6, heading: float = 0.0, lateral: float = 0.0) -> None:
+                 heading_gain: float = 0.8, lateral_gain: float = 0.6, heading: float = 0.0, lateral: float = 0.0,
+                 slack: float = 0.0) -> None:
         self.robot = robot
         self.speed = speed
         self.approach_theta = approach_theta
@@ -52,6 +57,7 @@ class ScriptedClimber:
         self.lateral_gain = lateral_gain    # rad of heading correction per m of lateral offset
         self.heading = heading
         self.lateral = lateral
+        self.slack = slack  # m of belt slack kept (relaxed mode, the belly hugs nosings); 0: tensioned
         self.phase = "approach"
         self.stall_time = 3.0      # s without progress before raising the front again
         self.theta_rate = 1.0      # rad/s of the θ ramp (the motor's own limit)
@@ -60,8 +66,13 @@ class ScriptedClimber:
         self._best = (-math.inf, 0.0)  # (best progress m, time it was reached s)
 
     def _l(self, theta: float) -> float:
-        lim = self.robot.elongation
-        return min(max(float(tensioned_elongation(self.robot, theta)), lim.lower), lim.upper)
+        r, lim = self.robot, self.robot.elongation
+        if self.slack > 0.0:
+            lo, hi = elongation_band(r, theta)
+            l = float(np.clip(elongation_for_length(r, theta, r.track_nominal_length - self.slack), lo, max(lo, hi)))
+        else:
+            l = float(tensioned_elongation(r, theta))
+        return min(max(l, lim.lower), lim.upper)
 
     def update(self, inclination: float, yaw: float = 0.0, y: float = 0.0, progress: float | None = None,
                time: float | None = None, theta_measured: float | None = None) -> ClimbCommand:
