@@ -1,7 +1,7 @@
 """evaluate_climber --simulator graph: stairs through whole sim-mode systems, judged by climb_mission.
 
 Two stairs, one after the other, each through the bringup's real processes: a low stair the
-climber takes, and a 0.25 m curb it cannot, where the climber must stop the robot at its
+climber takes, and a 0.30 m curb it cannot, where the climber must stop the robot at its
 tip-over margin and the robot stay upright. The table, the verdict files and each run's bag
 and analysis are checked.
 """
@@ -21,16 +21,16 @@ pytest.importorskip("pybullet")
 def test_graph_evaluation_of_a_climb_and_a_safe_abort(tmp_path):
     exe = installed_executable("b2p2_control", "evaluate_climber")
     runs = tmp_path / "runs"
-    proc = Process([exe, "--simulator", "graph", "--stair", "2x0.10x0.30", "--stair", "1x0.25x1.0",
+    proc = Process([exe, "--simulator", "graph", "--stair", "2x0.10x0.30", "--stair", "1x0.30x1.0",
                     "--runs-dir", str(runs), "--domain", os.environ["ROS_DOMAIN_ID"], "--timeout", "60"],
                    log=tmp_path / "evaluate.log")
     code = proc.finish(timeout=400, stop_timeout=40)
     out = proc.output()
     assert code == 0, out[-3000:]
     rows = {m.group(1): m for m in re.finditer(r"^(\S+)\s+(\d+)\s+(\d+)\s+(\S+)\s+([\d.]+)°.*\[(\d)/2\]$", out, re.M)}
-    assert set(rows) == {"2x0.10x0.30", "1x0.25x1.0"}, out
+    assert set(rows) == {"2x0.10x0.30", "1x0.30x1.0"}, out
     assert rows["2x0.10x0.30"].group(4) == "OK" and rows["2x0.10x0.30"].group(3) == "2", out
-    assert rows["1x0.25x1.0"].group(4) == "ABORTED", out
+    assert rows["1x0.30x1.0"].group(4) == "ABORTED", out
     assert "success 1/2 (50.0 %), tip-overs 0, aborted by the safety layer (stopped upright) 1, wall" in out
     assert re.search(r"heading: max \|yaw\| median [\d.]+° \(worst [\d.]+°\), lateral drift median", out), out
     assert re.search(r"^wall time \d+ s$", out, re.M)
