@@ -122,8 +122,9 @@ model_calibration:
   # §3.1.2.1: the slack track "hugs the obstacle" and lowers the CoG): the belt's slack puts the
   # nosing on an ellipse whose foci are the tangent points (the climber's 1 cm of slack allows
   # 4 cm at mid-span), capped here, tapering to 0 over belly_hug_taper toward each pulley. With
-  # it pybullet clears single curbs up to 0.28 m where a rigid belly tips at 0.22 m
-  # (`./b2p2 bench sim --risers`); the quasi-static model uses the same law.
+  # it the scripted climb in pybullet clears single curbs up to 0.24 m at every speed, where the
+  # taut (rigid) belly tips over at 0.22 m (`./b2p2 bench sim --iterations --risers`), and the
+  # shipped climber the grid's 0.25 m rises; the quasi-static model uses the same law.
   belly_hug_depth: 0.04
   belly_hug_taper: 0.10
   # rad (68 deg), the steepest track tangent along which the belt hauls the robot: grousers
