@@ -21,12 +21,15 @@ def start_front_part_graph(processes, cache_dir: Path) -> None:
 
 
 def assert_perimeter_in_band(states: list) -> None:
-    """Every measured perimeter of the servo's front_part/state messages inside the band
-    (before the first joint feedback it is NaN), and the servo counted no violation."""
+    """Every measured perimeter of the servo's front_part/state messages inside the band: NaN
+    only before the first joint feedback (however long the start-up takes), never after it;
+    and the servo counted no violation."""
     import math
 
-    measured = [s for s in states if math.isfinite(s.perimeter)]
-    assert len(measured) > 0.9 * len(states)
+    first = next(k for k, s in enumerate(states) if math.isfinite(s.perimeter))
+    measured = states[first:]
+    lost = [k for k, s in enumerate(measured) if not math.isfinite(s.perimeter)]
+    assert not lost, f"{len(lost)} of {len(measured)} states after the first joint feedback have no perimeter"
     outside = [(k, s.perimeter, s.theta_measured, s.elongation_measured, s.mode)
                for k, s in enumerate(measured) if not s.perimeter_min <= s.perimeter <= s.perimeter_max]
     assert not outside, (len(measured), outside[:5])
