@@ -148,6 +148,14 @@ def tensioned_elongation_scalar(robot: Robot, theta: float) -> float:
     return elongation_for_length_scalar(robot, theta, robot.track_nominal_length)
 
 
+def relaxed_elongation(robot: Robot, theta: ArrayLike, slack: float) -> FloatArray:
+    """l for a hull perimeter of K - ``slack`` at angle θ (relaxed mode: the belt that much
+    short of taut), kept in the elongation band and the lead screw's travel, m."""
+    lo, hi = elongation_band(robot, theta)
+    le = elongation_for_length(robot, theta, robot.track_nominal_length - slack)
+    return np.clip(np.clip(le, lo, np.maximum(lo, hi)), robot.elongation.lower, robot.elongation.upper)
+
+
 def belly_sag(span: ArrayLike, slack: ArrayLike, s: ArrayLike | None = None) -> FloatArray:
     """How far a slack belt span can be pushed in, m: the belt between two tangent points
     ``span`` m apart takes the whole ``slack`` (m), so a point pressing it lies on the ellipse

@@ -157,7 +157,8 @@ def main() -> int:
     ap.add_argument("--mass-model", default=None)
     ap.add_argument("--robustness", action="store_true", help="also start offsets x speeds and the thesis masses")
     ap.add_argument("--risers", action="store_true",
-                    help="also single curbs 0.18-0.26 m x speeds 0.10, 0.15, 0.20 m/s (the model's riser limit)")
+                    help="also single curbs 0.18-0.30 m x speeds 0.10, 0.15, 0.20 m/s, tensioned and relaxed "
+                         "(the model's riser limit per track mode)")
     ap.add_argument("--node", type=float, default=0.0, metavar="SIM_S",
                     help="also run the ROS node for SIM_S simulated seconds at real_time_factor 0")
     a = ap.parse_args()

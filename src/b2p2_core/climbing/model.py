@@ -137,10 +137,7 @@ class PlanarRobot:
 
     def relaxed_elongation(self, theta: FloatArray | float) -> FloatArray:
         """l the climber commands in relaxed mode at angle theta: perimeter K - slack, m."""
-        k = self.robot.track_nominal_length - self.calibration.relaxed_slack
-        lo, hi = tension.elongation_band(self.robot, theta)
-        le = tension.elongation_for_length(self.robot, theta, k)
-        return np.clip(np.clip(le, lo, np.maximum(lo, hi)), self.l_min, self.l_max)
+        return tension.relaxed_elongation(self.robot, theta, self.calibration.relaxed_slack)
 
 
 def axles(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArray,

@@ -25,10 +25,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..robot import Robot
-from ..tension import elongation_band, elongation_for_length, tensioned_elongation
+from ..tension import elongation_band, relaxed_elongation, tensioned_elongation
 from .engine import Simulation
 
 
@@ -68,11 +66,8 @@ class ScriptedClimber:
     def _l(self, theta: float) -> float:
         r, lim = self.robot, self.robot.elongation
         if self.slack > 0.0:
-            lo, hi = elongation_band(r, theta)
-            l = float(np.clip(elongation_for_length(r, theta, r.track_nominal_length - self.slack), lo, max(lo, hi)))
-        else:
-            l = float(tensioned_elongation(r, theta))
-        return min(max(l, lim.lower), lim.upper)
+            return float(relaxed_elongation(r, theta, self.slack))
+        return min(max(float(tensioned_elongation(r, theta)), lim.lower), lim.upper)
 
     def update(self, inclination: float, yaw: float = 0.0, y: float = 0.0, progress: float | None = None,
                time: float | None = None, theta_measured: float | None = None) -> ClimbCommand:
