@@ -273,15 +273,14 @@ def _edge_terms(xs: FloatArray, zs: FloatArray, r: float):
 
 
 def envelope_pieces(xs: FloatArray, zs: FloatArray, r: float, x: FloatArray,
-                    edges=None, pieces_only: bool = False) -> tuple[FloatArray, NDArray[np.intp]]:
+                    edges=None) -> tuple[FloatArray, NDArray[np.intp]]:
     """Lowest hull point above ``x`` (+inf outside) and which piece gives it (see NO_PIECE).
 
     The values are those of the original piece-by-piece minimum bit for bit (same float
     operations per piece; ties go to the lowest piece index, like a running strict
     minimum); the slope is left to :func:`envelope_slope`, so that callers compute it
     only where they need it. The three circles and the three edges are each evaluated
-    in one vectorised pass (piece index first). ``pieces_only``: return (g, the per-piece
-    values (6, ...)) instead, for :func:`winning_piece` on a subset.
+    in one vectorised pass (piece index first).
     """
     x = np.asarray(x, dtype=float)
     shape = np.broadcast_shapes(x.shape, xs.shape[:-1] + (1,))
@@ -309,18 +308,9 @@ def envelope_pieces(xs: FloatArray, zs: FloatArray, r: float, x: FloatArray,
     np.logical_not(ok, out=ok)
     mask_to(t, ok)
     g = v.min(0)
-    if pieces_only:
-        return g, v
     win = np.argmin(v, axis=0)
     win[g == np.inf] = NO_PIECE
     return g, win
-
-
-def winning_piece(v: FloatArray, g: FloatArray) -> NDArray[np.intp]:
-    """Piece index from the per-piece values ``v`` (6, n) and their minimum ``g`` (n,) (see NO_PIECE)."""
-    win = np.argmin(v, axis=0)
-    win[g == np.inf] = NO_PIECE
-    return win
 
 
 def envelope_slope(cx: FloatArray, r: float, x: FloatArray, win: NDArray[np.intp],

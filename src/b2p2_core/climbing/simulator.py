@@ -43,17 +43,14 @@ import numpy as np
 from .model import (
     PlanarRobot,
     _clip,
-    _edge_terms,
     axles,
     axles_and_cog,
     envelope_pieces,
-    envelope_slope,
     hug_depth,
     ir_sensor_position,
-    mask_to,
     track_slack,
-    winning_piece,
 )
+from .rest_kernel import rest_columns
 from .stairsets import StairBatch
 
 EPS_COL = 1e-6
@@ -215,53 +212,17 @@ def _hugged(m: PlanarRobot, theta: np.ndarray, l: np.ndarray, beta: np.ndarray, 
 
 def _rest_columns(m: PlanarRobot, cfg: SimConfig, xs: np.ndarray, zs: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                   a: np.ndarray, b: np.ndarray, h: np.ndarray):
-    """Rest of the poses (B,K) on the columns (B,C): (z, front_angle, front_x, drive_angle)."""
-    bsz, kc = lo.shape
-    r = m.r
-    a, b, h = a[:, None, :], b[:, None, :], h[:, None, :]
-    ib_k = np.arange(bsz)[:, None]
-    ik_k = np.arange(kc)[None, :]
-    lowest = np.argmin(zs, axis=-1)
-    xstar = xs[ib_k, ik_k, lowest][..., None]  # (B,K,1)
-    ae = a + EPS_COL
-    xe = _clip(xstar, ae, b)  # (B,K,C)
-    valid = (ae <= hi[..., None]) & (b >= lo[..., None])
-    edges, edge_slope = _edge_terms(xs, zs, r)
-    g, pv = envelope_pieces(xs, zs, r, xe, edges, pieces_only=True)
-    # g is finite or +inf (outside the hull: h - g = -inf already)
-    lift = mask_to(h - g, ~valid, -np.inf)
-    z = lift.max(-1)
-    contact = lift >= (z[..., None] - cfg.contact_tol)
-    cx = mask_to(xe.copy(), ~contact, -np.inf)
-    fidx = np.argmax(cx, axis=-1)
-    front_x = cx[ib_k, ik_k, fidx]
-    # slopes (and their angles) only at the contacts: the front contact is one of them
-    ib, ik, ic = np.nonzero(contact)
-    wc = winning_piece(pv[:, ib, ik, ic], g[ib, ik, ic])
-    xc = xe[ib, ik, ic]
-    sl = envelope_slope(xs[ib, ik, np.minimum(wc, 2)], r, xc, wc, edge_slope[ib, ik, _clip(wc - 3, 0, 2)])
-    ang_c = np.arctan(sl)
-    ang = np.zeros(xe.shape)
-    ang[ib, ik, ic] = ang_c
-    front_angle = ang[ib_k, ik_k, fidx]
-    cl = ang_c <= m.calibration.max_climb_angle
-    cxc = np.full(xe.shape, -np.inf)
-    cxc[ib[cl], ik[cl], ic[cl]] = xc[cl]
-    didx = np.argmax(cxc, axis=-1)
-    climbable_any = cxc[ib_k, ik_k, didx] > -np.inf
-    drive_angle = np.where(climbable_any, ang[ib_k, ik_k, didx], 0.0)
-    belly_s = None
-    if m.calibration.hug_max_depth > 0:
-        # a nosing touching the belly span (edge A1-A2) between its tangent points (at the
-        # contacts only, like the slopes)
-        on = (wc == 3) & (xstar[ib, ik, 0] < ae[ib, 0, ic])
-        if on.any():
-            ax0, den0 = edges[0][0][ib, ik, 0], edges[3][0][ib, ik, 0]
-            u = (xc - ax0) / den0
-            on &= (u > 0.0) & (u < 1.0) & (den0 > 0.0)
-            bs = np.full(z.shape, np.inf)
-            np.minimum.at(bs, (ib[on], ik[on]), u[on] * m.l1)
-            belly_s = np.where(np.isfinite(bs), bs, np.nan)
+    """Rest of the poses (B,K) on the columns (B,C): (z, front_angle, front_x, drive_angle, belly_s).
+
+    ``belly_s`` is None without a slack belly model or when no nosing touches a belly span.
+    """
+    belly = m.calibration.hug_max_depth > 0
+    z, front_angle, front_x, drive_angle, belly_s = rest_columns(
+        np.ascontiguousarray(xs), np.ascontiguousarray(zs), np.ascontiguousarray(lo), np.ascontiguousarray(hi),
+        np.ascontiguousarray(a), np.ascontiguousarray(b), np.ascontiguousarray(h), m.r, cfg.contact_tol,
+        m.calibration.max_climb_angle, m.l1, belly)
+    if not belly or np.isnan(belly_s).all():
+        belly_s = None
     return z, front_angle, front_x, drive_angle, belly_s
 
 
