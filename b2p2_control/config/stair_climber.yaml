@@ -9,6 +9,7 @@ stair_climber:
     ir_max: 0.80               # m: beyond (or +inf): nothing ahead
     distance_reference: nose   # ir/distance from the nose (sensor_board_driver default) or 'sensor'
     weights_file: ""           # empty: the shipped config/climber_weights.yaml
+    policy: network            # posture policy: network (the weights) or hand (the sanity policy, for comparisons)
     posture_after_top: flat    # at the top: the front part to this posture (config/postures.yaml) along a planned path; "" = stay
     postures_file: ""          # empty: the shipped config/postures.yaml
     done_distance: 0.50        # m of odometry level with nothing ahead, after the last step was seen, before DONE

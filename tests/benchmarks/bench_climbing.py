@@ -15,7 +15,13 @@ Figures printed (and their targets):
 - per training seed: success on the thesis grid of Fig. 5.21 (physical reading, target 16/16),
   on >= 200 unseen random stairs (rise 0.10-0.22, run 0.22-0.32, 5-12 steps, jitter, sensor
   noise; target >= 90 % median over 5 seeds), tip-overs (target 0);
-- GA vs CMA-ES: evaluations to reach the GA's final best fitness, wall time, success rates;
+- GA vs CMA-ES: evaluations to reach the GA's final best fitness, wall time, success rates, and
+  the success of the best-so-far individual against evaluations on the hard set (a table, and a
+  plot with ``--plot``);
+- the hard set (``--hard`` stairs of ``stairsets.hard_stairs``: high, steep, irregular), on the
+  nominal model and on a slippery one (``--slippery-deg`` steepest haul angle): the hand policy,
+  the shipped weights and every trained network, and the room any controller has there (the
+  share of the hard stairs that at least one of the bench's controllers climbs);
 - the hand-written policy and the shipped weights artifact on the same sets, for reference;
 - with ``--graph N``: the grid and N random stairs of the grid's domain through whole node graphs
   (the acceptance evaluation, ``evaluate_climber --simulator graph``) for the shipped weights and
@@ -36,8 +42,10 @@ from burn import Burners
 
 from b2p2_core.climbing.artifact import default_weights_path, load_weights
 from b2p2_core.climbing.evaluation import evaluate
+from b2p2_core.climbing.model import Calibration, PlanarRobot
 from b2p2_core.climbing.network import NetworkPolicy, hand_policy
-from b2p2_core.climbing.stairsets import random_stairs, thesis_grid
+from b2p2_core.climbing.simulator import simulate
+from b2p2_core.climbing.stairsets import StairBatch, hard_stairs, random_stairs, thesis_grid
 from b2p2_core.climbing.training import (
     DEFAULT_TRAINING_STAIRS,
     Evaluator,
@@ -60,6 +68,24 @@ def score(policy, grid, rnd, noise_seed):
             "real_training": [bool(v) for v in real.result.success],
             "highest_riser_climbed": max(climbed, default=0.0),
             "lowest_top_riser_tipped": min(tipped, default=float("inf"))}
+
+
+#: generations (0-based) after which the best-so-far individual is scored on the hard set
+CHECKPOINTS = (0, 4, 9, 19, 29, 39)
+
+
+def hard_success(weights: np.ndarray, hard, model: PlanarRobot | None = None, noise_seed: int = 11) -> np.ndarray:
+    """(N, S) climbed flags of the networks ``weights`` (N, 15) on the hard stairs (one batch)."""
+    w = np.atleast_2d(weights)
+    rows = [st for st in hard for _ in range(len(w))]
+    res = simulate(NetworkPolicy(np.tile(w, (len(hard), 1))), StairBatch.from_stairs(rows), model,
+                   noise_seeds=noise_seed)
+    return res.success.reshape(len(hard), len(w)).T
+
+
+def hand_hard(hard, model: PlanarRobot | None = None, noise_seed: int = 11) -> np.ndarray:
+    """(S,) climbed flags of the hand policy on the hard stairs."""
+    return simulate(hand_policy, StairBatch.from_stairs(hard), model, noise_seeds=noise_seed).success
 
 
 def ceiling(rnd, highest: float) -> float:
@@ -141,6 +167,10 @@ def main() -> int:
     ap.add_argument("--speed-only", action="store_true",
                     help="only the training speed figures (one seed, no scoring on the grid / random stairs)")
     ap.add_argument("--burn", type=int, default=0, metavar="K", help="background processes each spinning a core")
+    ap.add_argument("--hard", type=int, default=60, help="stairs of the hard set (stairsets.hard_stairs)")
+    ap.add_argument("--slippery-deg", type=float, default=60.0,
+                    help="steepest haul angle of the slippery model the hard set is also run on (deg; nominal 68)")
+    ap.add_argument("--plot", default=None, help="PNG: success on the hard set against evaluations, GA and CMA-ES")
     ap.add_argument("--graph", type=int, default=0, metavar="N",
                     help="also run the grid and N random stairs of the grid's domain through the node graph "
                          "(evaluate_climber --simulator graph) for the shipped weights and each trained network")
@@ -182,6 +212,22 @@ def full(args: argparse.Namespace) -> int:
         out["shipped"] = sp
     except (OSError, ValueError) as exc:
         print(f"shipped artifact: {exc}")
+        w = None
+    hard = hard_stairs(args.hard, seed=515)
+    slip = PlanarRobot.from_robot(calibration=Calibration(max_climb_angle=float(np.radians(args.slippery_deg))))
+    hh, hs = hand_hard(hard), hand_hard(hard, slip)
+    room = {"nominal": hh.copy(), "slippery": hs.copy()}
+    out["hard"] = {"stairs": len(hard), "slippery_deg": args.slippery_deg,
+                   "hand": float(hh.mean()), "hand_slippery": float(hs.mean())}
+    line = (f"hard set: {len(hard)} stairs (high / steep / irregular thirds); hand policy {100 * hh.mean():.1f} % "
+            f"(slippery, {args.slippery_deg:g} deg haul: {100 * hs.mean():.1f} %)")
+    if w is not None:
+        sh, ss = hard_success(w, hard)[0], hard_success(w, hard, slip)[0]
+        room["nominal"] |= sh
+        room["slippery"] |= ss
+        out["hard"].update(shipped=float(sh.mean()), shipped_slippery=float(ss.mean()))
+        line += f"; shipped weights {100 * sh.mean():.1f} % (slippery {100 * ss.mean():.1f} %)"
+    print(line, flush=True)
     methods = [m for m in args.methods.split(",") if m]
     for seed in range(args.seeds):
         ga_final = None
@@ -195,6 +241,13 @@ def full(args: argparse.Namespace) -> int:
                    "best_fitness": r.best_fitness, "fresh_random": args.fresh_random, **s, "history": r.history.rows,
                    "weights": [float(v) for v in r.weights], "cpu_s": r.cpu_time, "workers": r.workers,
                    "children_cpu_s": t["children_cpu_s"], "load": t["load"]}
+            gens = sorted({g for g in CHECKPOINTS if g < len(r.history.best_weights)} | {len(r.history.best_weights) - 1})
+            curve = hard_success(np.array([r.history.best_weights[g] for g in gens]), hard)
+            final, final_s = hard_success(r.weights, hard)[0], hard_success(r.weights, hard, slip)[0]
+            room["nominal"] |= curve.any(0) | final
+            room["slippery"] |= final_s
+            row.update(hard=float(final.mean()), hard_slippery=float(final_s.mean()),
+                       hard_curve=[(r.history.rows[g][5], float(c.mean())) for g, c in zip(gens, curve)])
             if meth == "ga":
                 ga_final = r.best_fitness
             out["runs"].append(row)
@@ -205,7 +258,9 @@ def full(args: argparse.Namespace) -> int:
                   f"({r.cpu_time:.1f} s CPU over {r.workers} process(es), load {t['load'][0]:.1f}->{t['load'][1]:.1f}), "
                   f"best f {r.best_fitness:7.2f} (returned {r.fitness:7.2f}, "
                   f"validation {100 * (r.validation_success or 0):.0f} %), grid {s['grid']:2d}/16 (tips {s['grid_tips']}), "
-                  f"random {100 * s['random']:5.1f} % (tips {s['random_tips']}), real/training {s['real_training']}",
+                  f"random {100 * s['random']:5.1f} % (tips {s['random_tips']}), real/training {s['real_training']}, "
+                  f"hard {100 * row['hard']:.1f} % (slippery {100 * row['hard_slippery']:.1f} %); best so far on the "
+                  "hard set after " + ", ".join(f"{e} evaluations {100 * v:.0f} %" for e, v in row["hard_curve"]),
                   flush=True)
         if ga_final is not None:
             for row in out["runs"]:
@@ -228,12 +283,58 @@ def full(args: argparse.Namespace) -> int:
         if args.json:
             with open(args.json, "w", encoding="utf-8") as fh:
                 json.dump(out, fh, indent=1)
+    hard_summary(args, out, methods, room)
     if args.graph:
         graph_figures(args, out)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(out, fh, indent=1)
     return 0
+
+
+def hard_summary(args: argparse.Namespace, out: dict, methods: list[str], room: dict) -> None:
+    """The hard set: success against evaluations per method (median and range over the seeds),
+    the room any controller has there, and the plot (``--plot``)."""
+    h = out["hard"]
+    print(f"\nhard set, success of the best-so-far individual against evaluations (median [min-max] over seeds; "
+          f"hand policy {100 * h['hand']:.1f} %, shipped weights {100 * h.get('shipped', float('nan')):.1f} %):")
+    curves = {}
+    for meth in methods:
+        rows = [r for r in out["runs"] if r["method"] == meth and r.get("hard_curve")]
+        if not rows:
+            continue
+        evals = [e for e, _ in rows[0]["hard_curve"]]
+        vals = np.array([[v for _, v in r["hard_curve"]] for r in rows])  # (seeds, checkpoints)
+        curves[meth] = (evals, vals)
+        print(f"  {meth:>5}: " + ", ".join(f"{e}: {100 * np.median(v):.0f} [{100 * v.min():.0f}-{100 * v.max():.0f}] %"
+                                          for e, v in zip(evals, vals.T))
+              + f"; final selection {100 * statistics.median(r['hard'] for r in rows):.1f} % "
+                f"(slippery {100 * statistics.median(r['hard_slippery'] for r in rows):.1f} %)")
+    h.update(room=float(room["nominal"].mean()), room_slippery=float(room["slippery"].mean()))
+    print(f"  room: {100 * room['nominal'].mean():.1f} % of the hard stairs are climbed by at least one controller of "
+          f"this bench (slippery: {100 * room['slippery'].mean():.1f} %), against the hand policy's "
+          f"{100 * h['hand']:.1f} % ({100 * h['hand_slippery']:.1f} %): the most any controller gained here")
+    if args.plot and curves:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(7, 4.2))
+        for meth, (evals, vals) in curves.items():
+            ax.plot(evals, 100 * np.median(vals, 0), marker="o", label=f"{meth} (median of {len(vals)} seeds)")
+            ax.fill_between(evals, 100 * vals.min(0), 100 * vals.max(0), alpha=0.2)
+        ax.axhline(100 * h["hand"], color="k", ls="--", lw=1, label="hand-written policy")
+        if "shipped" in h:
+            ax.axhline(100 * h["shipped"], color="g", ls=":", lw=1, label="shipped weights")
+        ax.axhline(100 * h["room"], color="r", ls="-.", lw=1, label="climbed by any controller of the bench")
+        ax.set_xlabel("evaluations (individuals simulated)")
+        ax.set_ylabel(f"success on the hard set (%, {h['stairs']} stairs)")
+        ax.set_title("best-so-far individual, quasi-static simulator")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="lower right")
+        fig.tight_layout()
+        fig.savefig(args.plot, dpi=120)
+        print(f"  plot: {args.plot}")
 
 
 def graph_figures(args: argparse.Namespace, out: dict) -> None:

@@ -130,3 +130,32 @@ def test_hug_depth_of_the_slack_belly():
     assert np.all(hug_depth(m, s, 0.0) == 0.0)  # a taut belt does not give
     small = hug_depth(m, np.array([m.l1 / 2]), 0.002)[0]  # 2 mm of slack: sqrt(2 s s1 s2 / L1)
     assert small == pytest.approx(np.sqrt(2 * 0.002 * (m.l1 / 2) ** 2 / m.l1), rel=0.02)
+
+
+def test_pitch_rate_is_the_mean_rate_over_its_window_and_not_the_settling_bound():
+    """beta_rate_max is max |beta(t) - beta(t - window)| / window over the run (beta(t < 0) = 0),
+    which, unlike the per-step rate (bounded by the settling search at 128 deg/s), tells the
+    controllers apart on the grid and the training stairs."""
+    from b2p2_core.climbing.artifact import default_weights_path, load_weights
+
+    cfg = SimConfig()
+    dt = cfg.drive_step / cfg.speed
+    win = int(round(cfg.rate_window / dt))
+    step_bound = 2 * max(cfg.settle_angles) / dt
+    stairs = thesis_grid() + [NAMED_STAIRS["thesis_training"], NAMED_STAIRS["curb_025"]]
+    w, spec, _ = load_weights(default_weights_path())
+    rates = {}
+    for name, pol in (("hand", hand_policy), ("net", NetworkPolicy(np.tile(w, (len(stairs), 1)), spec))):
+        res = simulate(pol, StairBatch.from_stairs(stairs), cfg=cfg, noise_seeds=3, record=True)
+        beta = np.vstack([np.zeros((win, len(stairs))), res.trace["beta"]])
+        steps = np.round(res.time / dt).astype(int)
+        for i in range(len(stairs)):
+            b = beta[:win + steps[i], i]
+            want = np.abs(b[win:] - b[:-win]).max() / (win * dt)
+            assert res.beta_rate_max[i] == pytest.approx(want, rel=1e-12, abs=1e-12)
+        assert res.beta_rate_max.max() <= step_bound + 1e-9
+        rates[name] = res.beta_rate_max
+    net = np.degrees(rates["net"])
+    assert (net >= np.degrees(step_bound) - 1).mean() < 0.25  # not saturated
+    assert np.percentile(net, 90) - np.percentile(net, 10) > 15.0  # deg/s of spread
+    assert np.median(rates["net"]) < np.median(rates["hand"])

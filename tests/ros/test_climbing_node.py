@@ -208,3 +208,61 @@ def test_stair_climber_over_dds(processes):
         assert last_state().reason.startswith("done: at the top") and not last_state().engaged
         wait_for(lambda: got["vel"][-1].linear.x == 0.0, 5, spin, "a zero cmd_vel at the top")
         assert proc.alive()
+
+
+def test_stair_climber_on_simulated_time_refuses_to_engage_before_the_first_clock(processes):
+    """use_sim_time and no /clock yet: the node's time is 0, every input looks fresh then and
+    stale at the first clock message, so engaging is refused until the clock runs; then it engages."""
+    from rclpy.qos import qos_profile_sensor_data
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu, JointState, Range
+
+    from b2p2_core.robot import load_robot
+    from b2p2_msgs.msg import ClimberState
+    from b2p2_msgs.srv import EngageClimber
+
+    robot = load_robot()
+    cfg = ROOT / "b2p2_control" / "config" / "stair_climber.yaml"
+    proc = processes.start([executable("b2p2_control", "stair_climber"), "--ros-args", "--params-file", str(cfg),
+                            "-p", "use_sim_time:=true"], name="stair_climber")
+    sim = {"t": 0.0, "clock_on": False}
+    states: list = []
+    with spinning_node("climber_clock_test") as (node, spin):
+        pubs = {k: node.create_publisher(t, n, qos_profile_sensor_data) for k, t, n in (
+            ("range", Range, "ir/distance"), ("chassis", Imu, "imu/chassis"), ("front", Imu, "imu/front"),
+            ("joints", JointState, "joint_states"))}
+        pub_clock = node.create_publisher(Clock, "/clock", 10)
+        node.create_subscription(ClimberState, "stair_climber/state", states.append, 10)
+        cli = node.create_client(EngageClimber, "stair_climber/engage")
+
+        def publish():
+            if sim["clock_on"]:
+                sim["t"] += 0.02
+                c = Clock(); c.clock.sec = int(sim["t"]); c.clock.nanosec = int((sim["t"] % 1.0) * 1e9)
+                pub_clock.publish(c)
+            r = Range(); r.range = 0.5; r.min_range = 0.03; r.max_range = 0.8
+            pubs["range"].publish(r)
+            for k in ("chassis", "front"):
+                m = Imu(); m.orientation.w = 1.0; pubs[k].publish(m)
+            j = JointState()
+            j.name = ["front_joint", "elongation_joint", robot.left_track_joint, robot.right_track_joint]
+            j.position = [0.0, 0.095, 0.0, 0.0]
+            pubs["joints"].publish(j)
+
+        node.create_timer(0.02, publish)
+        wait_for(lambda: cli.service_is_ready() and proc.alive(), 30, spin, "stair_climber/engage")
+
+        def call(engage: bool):
+            fut = cli.call_async(EngageClimber.Request(engage=engage, source="test"))
+            wait_for(fut.done, 10, spin, "engage reply")
+            return fut.result()
+
+        wait_for(lambda: node.count_subscribers("imu/front") > 0, 10, spin, "the climber subscribed")
+        for _ in range(3):  # inputs flow, time does not
+            res = call(True)
+            assert not res.success and "no /clock" in res.message, res.message
+        sim["clock_on"] = True
+        wait_for(lambda: states and states[-1].header.stamp.sec + states[-1].header.stamp.nanosec > 0, 15, spin,
+                 "the climber ticks on simulated time")
+        wait_for(lambda: call(True).success, 10, spin, "engaged once the clock runs")
+        assert call(False).success

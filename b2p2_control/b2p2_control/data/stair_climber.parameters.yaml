@@ -40,6 +40,10 @@ weights_file:
   default: ''
   description: weights artifact YAML; empty = the shipped climber_weights.yaml
 
+policy:
+  default: network
+  description: the front part's posture policy, 'network' (the weights artifact) or 'hand' (the hand-written sanity policy, for comparisons)
+
 posture_after_top:
   default: flat
   description: "named posture (postures_file) the front part is moved to at the top, through the planner in relaxed mode; '' = stay"

@@ -5,6 +5,7 @@
     ./b2p2 run b2p2_control evaluate_climber --random 200 --seed 7
     ./b2p2 run b2p2_control evaluate_climber --policy hand --stair 10x0.20x0.25
     ./b2p2 run b2p2_control evaluate_climber --simulator graph --grid --jobs 2
+    ./b2p2 run b2p2_control evaluate_climber --simulator graph --grid --jobs 2 --policy hand
 
 The grid uses the PHYSICAL reading of Fig. 5.21: runs 15-30 cm x rises 10-25 cm (the
 thesis's header reads the other way, which would put 10 cm treads under the robot).
@@ -111,10 +112,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not sets:
         sets.append(("stairs", [parse_stair_spec("thesis_real")]))
     if args.simulator == "graph":
-        if args.policy != "network" or args.weights:
-            print("evaluate_climber: --simulator graph runs the stair_climber node with its shipped weights",
-                  file=sys.stderr)
-            return 2
         return _graph(args, sets, label)
     if args.simulator == "pybullet":
         if args.policy != "network":
@@ -172,6 +169,11 @@ def _graph(args: argparse.Namespace, sets: list, label: str) -> int:
     except ValueError as exc:
         print(f"evaluate_climber: {exc}", file=sys.stderr)
         return 2
+    # --policy and --weights are the stair_climber's policy and weights_file
+    if args.policy != "network":
+        climber.setdefault("policy", args.policy)
+    if args.weights:
+        climber.setdefault("weights_file", str(Path(args.weights).resolve()))
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     out = Path(args.runs_dir or Path(os.environ.get("B2P2_BAGS", "bags")) / f"evaluate_{stamp}").resolve()
     env_domain = os.environ.get("ROS_DOMAIN_ID", "")

@@ -43,6 +43,7 @@ from b2p2_control.posture_mover import PostureMover
 from b2p2_core.climbing.artifact import default_weights_path, load_weights
 from b2p2_core.climbing.controller import DONE, ClimberConfig, ClimberCore
 from b2p2_core.climbing.heading import HeadingConfig
+from b2p2_core.climbing.network import hand_policy
 from b2p2_core.postures import load_postures
 from b2p2_core.robot import load_robot
 from b2p2_msgs.msg import ClimberState, FrontPartCommand
@@ -87,7 +88,11 @@ class StairClimberNode(Node):
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         wpath = g("weights_file") or str(default_weights_path())
         w, spec, doc = load_weights(wpath)
-        self.controller_name = f"{doc.get('name', '?')} {doc.get('version', '?')}"
+        policy = str(g("policy"))
+        if policy not in ("network", "hand"):
+            raise ValueError("policy must be 'network' or 'hand'")
+        self.controller_name = (f"{doc.get('name', '?')} {doc.get('version', '?')}" if policy == "network"
+                                else "hand-written policy")
         ref = str(g("distance_reference"))
         if ref not in ("nose", "sensor"):
             raise ValueError("distance_reference must be 'nose' or 'sensor'")
@@ -106,7 +111,7 @@ class StairClimberNode(Node):
                             min_climb_height=g("min_climb_height"), top_timeout=g("top_timeout"),
                             stall_time=g("stall_time"), stall_band=math.radians(g("stall_band_deg")),
                             stall_distance=g("stall_distance"), heading=heading)
-        self.core = ClimberCore(w, spec, cfg)
+        self.core = ClimberCore(w, spec, cfg, posture=hand_policy if policy == "hand" else None)
         postures = load_postures(g("postures_file") or None)
         self.posture_after_top = str(g("posture_after_top"))
         if self.posture_after_top and self.posture_after_top not in postures:
@@ -216,9 +221,15 @@ class StairClimberNode(Node):
     def _on_engage(self, req, resp):
         with self._lock:
             self._take_inputs()  # decide on the newest samples, not those of the last tick
-            if req.engage:
-                self.postures.cancel("the climber is engaged")
-            ok, why = self.core.request(bool(req.engage), str(req.source), self._now())
+            now = self._now()
+            if req.engage and now <= 0.0:
+                # simulated time (use_sim_time) with no /clock seen yet: every input would look
+                # fresh at t = 0 and stale at the first clock message (a FAULT just after engaging)
+                ok, why = False, "refused: no time yet (use_sim_time and no /clock received)"
+            else:
+                if req.engage:
+                    self.postures.cancel("the climber is engaged")
+                ok, why = self.core.request(bool(req.engage), str(req.source), now)
             resp.success, resp.message, resp.state = ok, why, self.core.state
         text = f"engage={req.engage} from '{req.source}': {why}"
         if ok:

@@ -26,6 +26,7 @@ nothing ahead over ``done_distance`` of net forward odometry.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -113,6 +114,10 @@ class ClimberCore:
     spec: NetworkSpec = field(default_factory=NetworkSpec)
     config: ClimberConfig = field(default_factory=ClimberConfig)
     model: PlanarRobot = field(default_factory=PlanarRobot.from_robot)
+    #: The front part's posture policy, (distance m, beta rad, theta rad) arrays -> theta command
+    #: (rad), as the simulators call it; None: the network of ``weights`` (the node's ``policy``
+    #: parameter picks it or ``network.hand_policy``).
+    posture: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         self.weights = np.asarray(self.weights, dtype=float).reshape(1, -1)
@@ -368,7 +373,10 @@ class ClimberCore:
             return self._output(False, math.nan, math.nan, 0.0, d_in, beta, stop)
         turn = self._turn_rate(ds, now)
         d_use = cfg.ir_max if math.isnan(d_in) else d_in  # short invalid spells: nothing ahead
-        theta_cmd = float(forward(self.weights, np.array([d_use]), np.array([beta]), self.spec)[0])
+        if self.posture is None:
+            theta_cmd = float(forward(self.weights, np.array([d_use]), np.array([beta]), self.spec)[0])
+        else:
+            theta_cmd = float(self.posture(np.array([d_use]), np.array([beta]), np.array([self.theta.value]))[0])
         theta_cmd = min(max(theta_cmd, self.model.theta_min), self.model.theta_max)
         l_cmd = float(self.model.relaxed_elongation(theta_cmd))
         self.odometry += ds

@@ -74,6 +74,11 @@ class SimConfig:
     lift_tol: float = 0.002  # m a drive may raise the CoG beyond what the translation does
     contact_tol: float = 0.003  # m: columns this close to bearing are contacts
     tip_pitch: float = float(np.radians(80.0))
+    #: s: the pitch rate (``SimResult.beta_rate_max``, the fitness's) is the mean rate over this
+    #: window, an inclinometer's view. One step's pitch change is bounded by the settling search
+    #: (two passes of at most ``settle_angles``' 3.2 deg per 0.05 s step: 128 deg/s), so a
+    #: per-step rate sits at that bound whenever the robot drops off a nosing, for every controller.
+    rate_window: float = 0.25
     tip_steps: int = 4  # consecutive steps with the CoG behind the rearmost contact -> tip-over
     stuck_time: float = 3.0  # s without 1 cm of progress -> stuck
     goal_margin: float = 0.08  # m past the last nosing for the rear axle: success
@@ -103,7 +108,7 @@ class SimResult:
     aborted: np.ndarray  # bool: the safety layer stopped the robot (beyond the tip-over margin)
     steps_climbed: np.ndarray  # int, nosings passed by the rear axle
     beta_max: np.ndarray  # rad, max |beta|
-    beta_rate_max: np.ndarray  # rad/s, max |d beta / dt|
+    beta_rate_max: np.ndarray  # rad/s, max |d beta / dt| over SimConfig.rate_window
     theta_move_mean: np.ndarray  # rad per step, mean |delta theta|
     time: np.ndarray  # s simulated
     blocked_fraction: np.ndarray
@@ -392,6 +397,8 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
     behind_n = np.zeros(bsz, dtype=int)
     steps = np.zeros(bsz)
     stuck_steps = int(round(cfg.stuck_time / dt))
+    rate_steps = max(1, int(round(cfg.rate_window / dt)))
+    beta_ago = np.tile(beta, (rate_steps, 1))  # ring: beta rate_steps steps ago, slot t % rate_steps
     tr: dict[str, list[np.ndarray]] = {k: [] for k in ("x1", "z1", "beta", "theta", "l", "distance")}
 
     for t in range(n_max):
@@ -508,7 +515,9 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
                 cogz_now[idx[ci]] = rc.cog_z_rigid[:, 0]
                 behind[ci] = False
         # bookkeeping
-        rate = np.abs(nb - sb) / dt
+        slot = t % rate_steps
+        rate = np.abs(nb - beta_ago[slot, idx]) / (rate_steps * dt)
+        beta_ago[slot, idx] = nb
         rate_max[idx] = np.maximum(rate_max[idx], rate)
         beta_max[idx] = np.maximum(beta_max[idx], np.abs(nb))
         dtheta_sum[idx] += np.abs(nth - sth)

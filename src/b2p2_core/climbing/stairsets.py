@@ -137,3 +137,22 @@ def domain_stairs(count: int, seed: int, landing_share: float = 0.3, landing: tu
             s[i] = Step(s[i].rise, s[i].run, float(rng.uniform(*landing)))
         out.append(Stair(steps=tuple(s), approach=st.approach, top=st.top, name=f"domain_{seed}_{k}"))
     return out
+
+
+#: the hard set's thirds: (rise, run) ranges in m and (rise, run) jitter in m
+HARD_KINDS = {"high": ((0.22, 0.27), (0.22, 0.32), (0.01, 0.015)),
+              "steep": ((0.18, 0.25), (0.15, 0.19), (0.01, 0.015)),
+              "irregular": ((0.12, 0.26), (0.15, 0.32), (0.04, 0.05))}
+
+
+def hard_stairs(count: int, seed: int, steps: tuple[int, int] = (3, 8)) -> list[Stair]:
+    """Stairs at the quasi-static model's limits, in thirds (:data:`HARD_KINDS`): high risers
+    (0.22-0.27 m), steep flights (runs 0.15-0.19 m under 0.18-0.25 m risers) and irregular ones
+    (each step's rise jittered by up to 4 cm and its run by 5 cm). Deterministic for a seed."""
+    out: list[Stair] = []
+    kinds = list(HARD_KINDS.items())
+    for i, (kind, (rise, run, (jr, jt))) in enumerate(kinds):
+        n = count // len(kinds) + (1 if i < count % len(kinds) else 0)
+        for st in random_stairs(n, seed * 10 + i, rise=rise, run=run, steps=steps, jitter_rise=jr, jitter_run=jt):
+            out.append(Stair(steps=st.steps, approach=st.approach, top=st.top, name=f"hard_{kind}_{seed}_{len(out)}"))
+    return out

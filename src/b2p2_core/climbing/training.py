@@ -298,6 +298,9 @@ class History:
     """Per generation: (generation, mean fitness, best fitness, best-so-far, success rate, evals, wall s)."""
 
     rows: list[tuple[int, float, float, float, float, int, float]] = field(default_factory=list)
+    #: the best-so-far individual after each generation (15 weights), for curves of its
+    #: success against evaluations on stairs the search does not see
+    best_weights: list[np.ndarray] = field(default_factory=list)
 
     def curve(self) -> list[tuple[int, float, float]]:
         return [(r[0], r[1], r[2]) for r in self.rows]
@@ -350,6 +353,7 @@ class _Run:
             self.best_f, self.best_w = float(f[k]), pop[k].copy()
         self.hist.rows.append((gen, float(f.mean()), float(f[k]), self.best_f, float(res.success.mean()),
                                self.evaluator.evaluations - self.start_evals, time.perf_counter() - self.t0))
+        self.hist.best_weights.append(self.best_w.copy())
         if self.callback:
             self.callback(gen, self.hist)
         return k
