@@ -12,6 +12,8 @@ YAML (file or inline string)::
     approach: 1.0                # m of flat ground before the first riser (default 1.0)
     top: 1.5                     # m of landing after the last step (default 1.5)
     width: 1.2                   # m, lateral extent for 3-D simulators (default 1.2)
+    start: bottom                # where the robot starts: bottom (before the first riser, facing
+                                 # up the stair; default) or top (on the top landing, facing down)
     steps:                       # explicit list ...
       - {rise: 0.20, run: 0.25}
       - {rise: 0.20, run: 0.25, landing: 0.5}
@@ -53,6 +55,10 @@ class Step:
             raise ValueError(f"step needs rise >= 0, run > 0, landing >= 0: {self}")
 
 
+#: where a robot may start on a stair (``Stair.start``)
+STARTS = ("bottom", "top")
+
+
 @dataclass(frozen=True)
 class Stair:
     """A staircase profile (see the module docstring for the YAML)."""
@@ -63,10 +69,14 @@ class Stair:
     width: float = 1.2
     name: str = ""
     extra: Mapping[str, Any] = field(default_factory=dict, compare=False)
+    #: where the robot starts: "bottom" (facing up the stair) or "top" (on the top landing, facing down)
+    start: str = "bottom"
 
     def __post_init__(self) -> None:
         if self.approach < 0 or self.top < 0 or self.width <= 0:
             raise ValueError("stair needs approach >= 0, top >= 0, width > 0")
+        if self.start not in STARTS:
+            raise ValueError(f"stair start must be one of {', '.join(STARTS)}, got {self.start!r}")
 
     @property
     def height(self) -> float:
@@ -118,6 +128,8 @@ class Stair:
                 d["landing"] = s.landing
             steps.append(d)
         out: dict[str, Any] = {"approach": self.approach, "top": self.top, "width": self.width, "steps": steps}
+        if self.start != "bottom":
+            out["start"] = self.start
         if self.name:
             out = {"name": self.name, **out}
         return out
@@ -144,7 +156,7 @@ def stair_from_mapping(data: Mapping[str, Any]) -> Stair:
             raise ValueError("repeat count must be >= 0")
         steps.extend(Step(float(group["rise"]), float(group["run"]), float(group.get("landing", 0.0)))
                      for _ in range(count))
-    known = {"name", "approach", "top", "width", "steps", "repeat"}
+    known = {"name", "approach", "top", "width", "steps", "repeat", "start"}
     return Stair(
         steps=tuple(steps),
         approach=float(data.get("approach", 1.0)),
@@ -152,6 +164,7 @@ def stair_from_mapping(data: Mapping[str, Any]) -> Stair:
         width=float(data.get("width", 1.2)),
         name=str(data.get("name", "")),
         extra={k: v for k, v in data.items() if k not in known},
+        start=str(data.get("start", "bottom")),
     )
 
 

@@ -3,6 +3,7 @@
     ./b2p2 bench sim                 # default: thesis_real, physics.yaml as shipped
     ./b2p2 bench sim --iterations 30 60 100 --robustness
     ./b2p2 bench sim --risers        # the highest single curb the scripted climb clears, per track mode
+    ./b2p2 bench sim --descent       # the scripted descent down the thesis grid, per front-part angle
 
 For each solver-iteration count it runs the scripted climb (b2p2_core.sim.scripts) up the
 default world (10 x 0.20 x 0.25) and prints: physics step, simulated time, wall time,
@@ -12,7 +13,11 @@ real-time factor of the physics alone (time inside Simulation.step) and of the w
 inclination) and a stability check: the robot parked on the stair for 5 s (tracks held)
 must not creep (< 1 cm) nor gain energy. ``--risers`` sweeps single curbs (1.5 m landing
 behind each) from 0.18 to 0.30 m at three belt speeds with the same script, tensioned and
-relaxed (the belly hugs the nosing): the model's riser limit per track mode. Not collected by pytest.
+relaxed (the belly hugs the nosing): the model's riser limit per track mode. ``--descent``
+starts the robot on the top landing of each stair of the thesis grid, facing down, and runs
+the scripted descent (b2p2_core.sim.scripts.ScriptedDescender) with the front part held at
+each of ``--descent-thetas`` relative to the chassis line: outcome, steps descended, peak
+nose-down pitch and pitch rate. Not collected by pytest.
 """
 
 from __future__ import annotations
@@ -159,6 +164,11 @@ def main() -> int:
     ap.add_argument("--risers", action="store_true",
                     help="also single curbs 0.18-0.30 m x speeds 0.10, 0.15, 0.20 m/s, tensioned and relaxed "
                          "(the model's riser limit per track mode)")
+    ap.add_argument("--descent", action="store_true",
+                    help="also the scripted descent of every grid stair from its top landing")
+    ap.add_argument("--descent-thetas", default="0,-30,-50",
+                    help="front-part angles (deg, relative to the chassis line; < 0 lowered) for --descent")
+    ap.add_argument("--descent-speed", type=float, default=0.15, help="belt speed of --descent, m/s")
     ap.add_argument("--node", type=float, default=0.0, metavar="SIM_S",
                     help="also run the ROS node for SIM_S simulated seconds at real_time_factor 0")
     a = ap.parse_args()
@@ -198,7 +208,38 @@ def main() -> int:
             print(f"thesis masses on {world}: climbed {r['steps_climbed']} done={r['done']} tipped={r['tipped']}")
     if a.risers:
         risers(a.mass_model)
+    if a.descent:
+        descent([float(v) for v in a.descent_thetas.split(",") if v.strip()], a.descent_speed)
     return 0
+
+
+def descent(thetas: list[float], speed: float) -> None:
+    """Every stair of the thesis grid from its top landing, facing down, with the scripted descent
+    at each front-part angle (deg): descended / tipped, steps, peak nose-down pitch and rate."""
+    from b2p2_core.climbing.stairsets import thesis_grid
+    from b2p2_core.sim.scripts import run_descent
+    from b2p2_core.sim.world import stair_world_mapping
+
+    print(f"scripted descent at {speed:.2f} m/s, front part at " + ", ".join(f"{t:+.0f}" for t in thetas)
+          + " deg to the chassis line (outcome, steps descended, peak nose-down pitch, peak pitch rate)")
+    ok = {t: 0 for t in thetas}
+    worst = {t: 0.0 for t in thetas}
+    grid = thesis_grid()
+    for st in grid:
+        cells = []
+        for t in thetas:
+            w = world_from_mapping(stair_world_mapping(dataclasses.replace(st, start="top")))
+            with Simulation(world=w) as sim:
+                r = run_descent(sim, speed=speed, timeout=90.0, descent_theta=math.radians(t))
+            good = bool(r["done"] and not r["tipped_over"])
+            ok[t] += good
+            worst[t] = max(worst[t], math.degrees(r["max_nose_down"]))
+            cells.append(f"{t:+4.0f}: {'down' if good else 'TIPPED' if r['tipped_over'] else 'stopped'} "
+                         f"{r['steps_descended']} {math.degrees(r['max_nose_down']):3.0f} deg "
+                         f"{math.degrees(r['max_pitch_rate']):3.0f} deg/s")
+        print(f"{st.name:<24} " + " | ".join(cells), flush=True)
+    for t in thetas:
+        print(f"front part {t:+.0f} deg: {ok[t]}/{len(grid)} descended, worst nose-down pitch {worst[t]:.0f} deg")
 
 
 RISERS = (0.18, 0.20, 0.22, 0.24, 0.26, 0.28, 0.30)  # m, single curbs

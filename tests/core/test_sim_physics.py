@@ -16,8 +16,9 @@ pytest.importorskip("pybullet")
 
 from b2p2_core.sim.engine import Simulation  # noqa: E402
 from b2p2_core.sim.params import load_sim_params  # noqa: E402
-from b2p2_core.sim.scripts import run_climb  # noqa: E402
-from b2p2_core.sim.world import load_world, world_from_mapping  # noqa: E402
+from b2p2_core.sim.scripts import run_climb, run_descent  # noqa: E402
+from b2p2_core.sim.world import load_world, stair_world_mapping, world_from_mapping  # noqa: E402
+from b2p2_core.stairs import parse_stair_spec  # noqa: E402
 
 SPEED_TOLERANCE = 0.05      # relative, straight line
 TURN_TOLERANCE = 0.25       # relative, skid-steering turn rate
@@ -134,3 +135,34 @@ def test_inclination_and_tip_over_are_those_of_base_link_not_of_pybullets_inerti
         assert abs(g.pitch) < math.radians(1.0)
         assert g.max_inclination < math.radians(1.0), math.degrees(g.max_inclination)
         assert not g.tipped_over
+
+
+def _descent(spec: str, theta_deg: float) -> dict[str, float]:
+    from dataclasses import replace
+
+    world = world_from_mapping(stair_world_mapping(replace(parse_stair_spec(spec), start="top")))
+    with Simulation(world=world) as sim:
+        assert sim.world.robot_start[2] == pytest.approx(math.pi)  # on the top landing, facing down
+        return run_descent(sim, speed=0.15, timeout=90.0, descent_theta=math.radians(theta_deg))
+
+
+def test_scripted_descent_of_the_thesis_real_stair_with_the_front_part_leading() -> None:
+    """From the top landing, front part 30 deg below the chassis line: all 10 steps down, no
+    tip-over, the belt never over-stretched, the nose-down pitch well short of the 75 deg criterion."""
+    res = _descent("thesis_real", -30.0)
+    assert res["done"] and not res["tipped_over"], res
+    assert res["steps_descended"] == 10, res
+    assert res["tension_events"] == 0, res
+    assert math.degrees(res["max_nose_down"]) < 40.0, res
+    assert abs(res["y"]) < 0.15, res  # heading kept down the stair's axis
+
+
+def test_the_lowered_front_part_takes_the_steepest_grid_stair_down_gently_a_raised_one_flips() -> None:
+    """Run 0.15 x rise 0.25 (59 deg): led by the front part 30 deg below the chassis line, the
+    robot goes down with a much smaller nose-down pitch than with the front part in line; with
+    the front part raised 40 deg nothing leads it down the first riser and it pitches over."""
+    led, inline, raised = _descent("6x0.25x0.15", -30.0), _descent("6x0.25x0.15", 0.0), _descent("6x0.25x0.15", 40.0)
+    assert led["done"] and led["steps_descended"] == 6 and not led["tipped_over"], led
+    assert math.degrees(led["max_nose_down"]) < 55.0, led
+    assert math.degrees(inline["max_nose_down"]) > math.degrees(led["max_nose_down"]) + 15.0, (led, inline)
+    assert raised["tipped_over"], raised

@@ -5,7 +5,8 @@ A world is the ground plus a list of obstacles::
 
     name: thesis_real
     ground_friction: 1.0          # optional, multiplies the physics world_friction
-    robot_start: {x: 0.0, y: 0.0, yaw: 0.0}   # base_link (axle 1) on the ground, m, rad (default 0)
+    robot_start: {x: 0.0, y: 0.0, yaw: 0.0}   # base_link (axle 1) on the ground, m, rad (default 0,
+                                  # or the first stair's start: top, see below)
                                   # (the nose is 0.71 m ahead of axle 1 at θ = 0, l = 0.10 m)
     obstacles:
       - {type: stair, stair: thesis_real, x: 0.0}       # a named stair, a spec "10x0.2x0.25",
@@ -22,6 +23,10 @@ radius, 0.15 m, is chosen (a sheet-metal half cylinder a little higher than the 
 (§5.7): a wall ``WALL_THICKNESS`` thick on each side, against the treads' edges (``width``
 apart), from ``WALL_BEHIND`` m behind the stair's x to the end of its top landing and
 ``WALL_ABOVE`` m higher than the top. The lateral range finders see them.
+
+A stair whose ``start`` is ``top`` (b2p2_core.stairs) puts the robot, when the world gives
+no ``robot_start``, on its top landing facing down the stair (yaw π): axle 1 ``TOP_START`` m
+behind the top nosing, or nearer if the landing is shorter (:func:`stair_start`).
 """
 
 from __future__ import annotations
@@ -42,6 +47,17 @@ DEFAULT_BUMPER_RADIUS = 0.15
 WALL_THICKNESS = 0.05  # m
 WALL_BEHIND = 1.0      # m of wall behind a stair's x (beside a robot starting there)
 WALL_ABOVE = 1.0       # m of wall above a stair's top
+TOP_START = 1.0        # m from the top nosing back to axle 1 of a robot starting on the top landing
+
+
+def stair_start(x0: float, stair: Stair) -> tuple[float, float]:
+    """Axle 1's x (m) and the yaw (rad) of a robot starting on ``stair`` (placed at ``x0``):
+    x0 facing up the stair (``start: bottom``), or on the top landing facing down (``top``),
+    ``TOP_START`` behind the top nosing and at least 0.1 m inside the landing's end."""
+    if stair.start != "top" or not stair.steps:
+        return x0, 0.0
+    nosing = x0 + float(stair.nosings()[-1, 0])
+    return min(nosing + TOP_START, x0 + stair.length - 0.1), math.pi
 
 
 @dataclass(frozen=True)
@@ -163,6 +179,9 @@ def world_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Wo
         else:
             raise ValueError(f"unknown obstacle type {kind!r} (stair, curb, bumper, box)")
     rs = data.get("robot_start", {}) or {}
+    if "robot_start" not in data and stairs and stairs[0][1].start == "top":
+        x_s, yaw_s = stair_start(*stairs[0])
+        rs = {"x": x_s, "yaw": yaw_s}
     return World(
         name=str(data.get("name", Path(source).stem if source else "world")),
         boxes=tuple(boxes), cylinders=tuple(cyls), stairs=tuple(stairs),
@@ -174,9 +193,12 @@ def world_from_mapping(data: Mapping[str, Any], source: str = "<mapping>") -> Wo
 
 def stair_world_mapping(stair: Stair, walls: bool = True, start_y: float = 0.0, start_yaw: float = 0.0) -> dict:
     """The world of one stair (for :func:`world_from_mapping` or a world YAML): in a stairwell
-    (``walls``), the robot at x = 0, ``start_y`` m to the left of the stair's axis, turned by
-    ``start_yaw`` rad."""
-    return {"name": stair.name or "stair", "robot_start": {"x": 0.0, "y": float(start_y), "yaw": float(start_yaw)},
+    (``walls``), the robot where the stair starts it (:func:`stair_start`: x = 0 facing up, or on
+    the top landing facing down), ``start_y`` m to the left of the stair's axis, turned by
+    ``start_yaw`` rad more."""
+    x_s, yaw_s = stair_start(0.0, stair)
+    return {"name": stair.name or "stair",
+            "robot_start": {"x": x_s, "y": float(start_y), "yaw": float(yaw_s + start_yaw)},
             "obstacles": [{"type": "stair", "stair": stair.to_mapping(), "walls": walls}]}
 
 
