@@ -31,7 +31,7 @@ from b2p2_core.sim.world import stair_world_mapping
 from b2p2_core.stairs import Stair
 
 #: climb_mission's outcomes as the table's result column
-RESULTS = {"top": "OK", "tipped": "TIPPED", "fault": "ABORTED", "early_done": "EARLY", "timeout": "TIMEOUT",
+RESULTS = {"top": "OK", "bottom": "OK", "tipped": "TIPPED", "fault": "ABORTED", "early_done": "EARLY", "timeout": "TIMEOUT",
            "no_graph": "NO_GRAPH"}
 
 
@@ -42,8 +42,8 @@ class GraphRun:
     stair: Stair
     run_dir: Path
     outcome: str          # climb_mission's outcome (RESULTS keys), or "error" (no verdict)
-    steps_climbed: int
-    max_pitch_deg: float  # deg, peak nose-up inclination (bag analysis; NaN if none)
+    steps_climbed: int    # steps climbed, or descended on a stair that starts the robot at its top
+    max_pitch_deg: float  # deg, peak nose-up inclination, on a descent nose-down (< 0) (bag analysis; NaN if none)
     max_rate_deg: float   # deg/s, peak |pitch rate| (bag analysis)
     time: float           # s of simulated time from engagement to the verdict
     wall: float           # s of wall time for the whole run (start-up and analysis included)
@@ -54,7 +54,7 @@ class GraphRun:
 
     @property
     def success(self) -> bool:
-        return self.outcome == "top"
+        return self.outcome == ("bottom" if self.stair.start == "top" else "top")
 
     @property
     def tipped(self) -> bool:
@@ -103,14 +103,16 @@ def run_one(bringup: Sequence[str], stair: Stair, run_dir: Path, domain_id: int,
             seed: int, walls: bool, stop: threading.Event, start: tuple[float, float] = (0.0, 0.0),
             system: Path | None = None) -> GraphRun:
     """Run ``stair`` through a whole system (``bringup``: the command that starts the bringup;
-    ``system``: its system file, default the shipped one)."""
+    ``system``: its system file, default the shipped one): a climb, or a descent (the mission
+    ``down``) when the stair starts the robot at its top."""
     run_dir.mkdir(parents=True, exist_ok=True)
     world = run_dir / "world.yaml"
     world.write_text(yaml.safe_dump(stair_world_mapping(stair, walls, *start), sort_keys=False), encoding="utf-8")
     cmd = [*bringup, *(["--system", str(system)] if system else []), "--mode", "sim", "--joystick", "no",
            "--run-dir", str(run_dir), "--domain-id", str(domain_id),
            "--set", f"world={world}", "--set", f"steps={len(stair.steps)}", "--set", f"rtf={float(rtf)!r}",
-           "--set", f"mission_timeout={float(timeout)!r}", "--set", f"sim_seed={seed}"]
+           "--set", f"mission_timeout={float(timeout)!r}", "--set", f"sim_seed={seed}",
+           "--set", f"mission={'down' if stair.start == 'top' else 'up'}"]
     t0 = time.monotonic()
     with open(run_dir / "bringup.log", "wb") as log:
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
@@ -128,8 +130,10 @@ def run_one(bringup: Sequence[str], stair: Stair, run_dir: Path, domain_id: int,
     outcome = str(verdict.get("outcome", "error"))
     reason = str(verdict.get("message") or f"no verdict (bringup exit {proc.returncode}; see {run_dir}/bringup.log)")
     t = verdict.get("time")
-    return GraphRun(stair, run_dir, outcome, int(verdict.get("steps_climbed", 0)),
-                    float(incl.get("max", math.nan)), float(incl.get("max_rate", math.nan)),
+    steps = verdict.get("steps_descended" if stair.start == "top" else "steps_climbed", 0)
+    return GraphRun(stair, run_dir, outcome, int(steps),
+                    float(incl.get("min" if stair.start == "top" else "max", math.nan)),
+                    float(incl.get("max_rate", math.nan)),
                     float(t) if t is not None else math.nan, wall, reason, int(proc.returncode),
                     float(verdict.get("max_yaw_deg", math.nan)), float(verdict.get("max_offset", math.nan)))
 

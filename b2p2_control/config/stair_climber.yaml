@@ -10,9 +10,11 @@ stair_climber:
     distance_reference: nose   # ir/distance from the nose (sensor_board_driver default) or 'sensor'
     weights_file: ""           # empty: the shipped config/climber_weights.yaml
     policy: network            # posture policy: network (the weights) or hand (the sanity policy, for comparisons)
-    posture_after_top: flat    # at the top: the front part to this posture (config/postures.yaml) along a planned path; "" = stay
+    posture_after_top: flat    # at the top (and the bottom of a descent): the front part to this posture (config/postures.yaml) along a planned path; "" = stay
     postures_file: ""          # empty: the shipped config/postures.yaml
     done_distance: 0.50        # m of odometry level with nothing ahead, after the last step was seen, before DONE
+    descent_speed: 0.15        # m/s while engaged to descend
+    descent_done_distance: 1.0 # m of odometry level after going down before DONE at the bottom
     done_inclination_deg: 3.0  # deg: |inclination| below this is level
     min_climb_height: 0.05     # m: height estimate (odometry x sin inclination) needed for DONE
     top_timeout: 10.0          # s level after climbing without the top confirmed: FAULT, tracks stopped

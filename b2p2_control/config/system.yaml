@@ -18,6 +18,8 @@ variables:
                               # time; 0 = as fast as the stack allows. Lockstep (below) holds simulated
                               # time while a node lags, so a loaded machine runs slower, not differently
   mission_timeout: "240.0"    # s of simulated time for the autonomous climb
+  mission: up                 # climb the stair (up), or go down it from its top landing (down: the
+                              # world must start the robot there, a stair with start: top)
   sim_seed: "0"               # seed of the simulated sensors' noise
   gamepad: teleop_xbox        # teleop mapping: teleop_xbox or teleop_ps4
 
@@ -134,7 +136,7 @@ processes:
     executable: climb_mission
     modes: [sim]
     parameters: {steps: "${steps}", timeout: "${mission_timeout}", use_sim_time: false,   # times from ground truth
-                 result_file: "${run_dir}/mission.json"}
+                 direction: "${mission}", result_file: "${run_dir}/mission.json"}
     until: true
 
 finally:

@@ -9,4 +9,5 @@ geometry_msgs/Point[] contacts       # contact points with the world, odom, m
 float64 stability_margin             # m, signed distance of the CoG projection to the support polygon edge
 float64 track_perimeter              # m, hull perimeter from the joint positions
 bool tipped_over
-uint32 steps_climbed                 # stair steps whose tread the whole robot has reached
+uint32 steps_climbed                 # stair steps whose tread the whole robot has reached (above its start)
+uint32 steps_descended               # stair steps the whole robot has come down (below its start tread)

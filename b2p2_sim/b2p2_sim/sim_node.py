@@ -237,6 +237,7 @@ class SimNode(Node):
         m.track_perimeter = g.perimeter
         m.tipped_over = g.tipped_over
         m.steps_climbed = g.steps_climbed
+        m.steps_descended = g.steps_descended
         self.gt_pub.publish(m)
 
     def publish_events(self) -> None:

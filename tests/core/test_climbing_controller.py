@@ -1,6 +1,8 @@
 """The climber's runtime logic (ClimberCore, the stair_climber node's core): the stall detector,
 the mass-transfer count, and the top (DONE) declared only on the climber's own evidence.
 
+Going down, the bottom is declared on the same kind of evidence, read on the path's slope.
+
 The false tops are the ones seen in full-system runs on the default stair (10 x 0.20 x 0.25):
 the robot pitched up and fell back at the first riser several times, then lay level at the
 bottom, and the climber said DONE. Each is driven here through ClimberCore at the node's 20 Hz.
@@ -24,22 +26,23 @@ class Rig:
     """A ClimberCore fed synthetic sensors at 20 Hz: chassis inclination beta (theta = 0, so
     gamma = beta), ir/distance and the track odometry, which advances by ``rate`` m/s."""
 
-    def __init__(self, **cfg: float) -> None:
+    def __init__(self, descend: bool = False, theta: float = 0.0, **cfg: float) -> None:
         w, spec, _ = load_weights(default_weights_path())
         self.core = ClimberCore(w, spec, ClimberConfig(**cfg))
         self.t = 0.0
         self.s = 0.0  # m, belt travel
+        self.theta = theta  # rad, the measured front-part angle
         self.outputs = []
         self._feed(0.0, 0.6)
-        ok, why = self.core.request(True, "test", 0.0)
+        ok, why = self.core.request(True, "test", 0.0, descend=descend)
         assert ok, why
 
     def _feed(self, beta: float, distance: float) -> None:
         c, t = self.core, self.t
         c.on_distance(distance, t)
-        c.on_front(beta, t)
+        c.on_front(beta + self.theta, t)
         c.on_chassis(beta, t)
-        c.on_joints(0.0, 0.095, t)
+        c.on_joints(self.theta, 0.095, t)
         c.on_tracks(self.s, self.s, t)
 
     def run(self, duration: float, beta: Callable[[float], float], distance: Callable[[float], float],
@@ -273,3 +276,61 @@ def test_a_robot_pushing_a_riser_level_is_stopped_as_stalled():
 def test_stall_time_zero_disables_the_detector():
     rig = Rig(stall_time=0.0)
     assert rig.run(30.0, _const(math.radians(40.0)), _const(0.4)) is None
+
+
+# -- descent -----------------------------------------------------------------------------
+
+def _descend_default_stair(rig: Rig, steps: int, prop: float) -> None:
+    """Facing down the default stair with the front part lowered (``prop``: the inclination
+    that posture gives on flat ground): the top landing, then per step the chassis tips
+    nose-down along the flight and recovers by 8 deg as the front part takes the next tread."""
+    assert rig.run(1.0, _const(prop), _const(math.inf)) is None
+    assert rig.run(1.0, _ramp(prop, -STAIR_ANGLE, 1.0), _const(math.inf)) is None
+    for _ in range(steps):
+        assert rig.run(FLIGHT / SPEED - 0.5, _const(-STAIR_ANGLE), _const(math.inf)) is None
+        assert rig.run(0.5, _ramp(-STAIR_ANGLE + math.radians(8.0), -STAIR_ANGLE, 0.5), _const(math.inf)) is None
+
+
+def test_a_descent_ends_done_at_the_bottom_with_the_front_part_lowered():
+    """The lowered front part props the chassis 15 deg nose-up on flat ground: that is level
+    for the descent (model.flat_inclination), at the top landing as at the bottom."""
+    from b2p2_core.climbing.model import PlanarRobot, flat_inclination
+
+    theta = math.radians(-30.0)
+    prop = float(flat_inclination(PlanarRobot.from_robot(), theta, 0.095))
+    assert math.radians(14.0) < prop < math.radians(17.0)
+    rig = Rig(descend=True, theta=theta)
+    assert rig.run(2.0, _const(prop), _const(math.inf)) is None
+    assert rig.outputs[-1].theta == math.radians(-30.0)  # the hand descent posture
+    assert rig.outputs[-1].speed == rig.core.config.descent_speed
+    assert DONE not in rig.states() and FAULT not in rig.states()  # level on the top landing: not the bottom
+    _descend_default_stair(rig, 6, prop)
+    assert rig.run(0.5, _ramp(-STAIR_ANGLE, prop, 0.5), _const(math.inf)) is None
+    s_level = rig.s
+    out = rig.run(12.0, _const(prop), _const(math.inf))
+    assert out is not None and out.state == DONE, rig.outputs[-1]
+    assert out.reason.startswith("done: at the bottom") and out.stop and out.speed == 0.0
+    cfg = rig.core.config
+    assert cfg.descent_done_distance - 1e-9 <= rig.s - s_level <= cfg.descent_done_distance + 2 * SPEED * DT
+    assert -1.9 <= out.height <= -1.2  # 6 x 0.20 m down, and the tip-in and the last ramp
+
+
+def test_a_descent_that_stays_on_its_first_tread_is_not_the_bottom():
+    """Nose-down once, then level: no height lost, no transfer; after top_timeout a FAULT."""
+    rig = Rig(descend=True)
+    assert rig.run(1.0, _ramp(0.0, math.radians(-20.0), 1.0), _const(math.inf)) is None
+    assert rig.run(0.3, _ramp(math.radians(-20.0), 0.0, 0.3), _const(math.inf)) is None
+    out = rig.run(20.0, _const(0.0), _const(math.inf), rate=0.0)
+    assert out is not None and out.state == FAULT and out.reason.startswith("bottom not confirmed"), out
+    assert "height estimate" in out.reason and DONE not in rig.states()
+
+
+def test_a_descent_whose_bottom_could_never_be_confirmed_is_refused():
+    w, spec, _ = load_weights(default_weights_path())
+    core = ClimberCore(w, spec, ClimberConfig(top_timeout=4.0))  # 1.0 m at 0.15 m/s takes 6.7 s
+    core.on_distance(0.6, 0.0); core.on_front(0.0, 0.0); core.on_chassis(0.0, 0.0)
+    core.on_joints(0.0, 0.095, 0.0); core.on_tracks(0.0, 0.0, 0.0)
+    ok, why = core.request(True, "test", 0.0, descend=True)
+    assert not ok and "refused to descend" in why and "6.7 s" in why, why
+    assert core.request(True, "test", 0.0)[0]  # climbing is still allowed
+

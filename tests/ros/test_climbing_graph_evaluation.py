@@ -45,3 +45,27 @@ def test_graph_evaluation_of_a_climb_and_a_safe_abort(tmp_path):
         assert (run / "world.yaml").is_file() and any((run / "bag").glob("*.mcap"))
         report = json.loads((run / "analysis" / "report.json").read_text())
         assert report["inclination"]["max"] > 5.0
+
+
+def test_graph_evaluation_of_a_descent(tmp_path):
+    # --descend: the robot starts on the top landing facing down; the climber engaged to
+    # descend (climb_mission's mission down) brings it to the bottom, judged from ground truth
+    exe = installed_executable("b2p2_control", "evaluate_climber")
+    runs = tmp_path / "runs"
+    proc = Process([exe, "--simulator", "graph", "--descend", "--stair", "3x0.17x0.28",
+                    "--runs-dir", str(runs), "--domain", os.environ["ROS_DOMAIN_ID"], "--timeout", "60"],
+                   log=tmp_path / "evaluate.log")
+    code = proc.finish(timeout=300, stop_timeout=40)
+    out = proc.output()
+    assert code == 0, out[-3000:]
+    row = re.search(r"^3x0.17x0.28\s+3\s+(\d+)\s+(\S+)\s+(-[\d.]+)°.*\[1/1\]$", out, re.M)
+    assert row and row.group(1) == "3" and row.group(2) == "OK", out
+    assert float(row.group(3)) < -10.0  # the peak inclination of a descent is nose-down
+    assert "success 1/1 (100.0 %), tip-overs 0" in out
+    (run,) = runs.glob("stairs/*")
+    world = (run / "world.yaml").read_text()
+    assert "start: top" in world
+    verdict = json.loads((run / "mission.json").read_text())
+    assert verdict["outcome"] == "bottom" and verdict["direction"] == "down", verdict
+    assert verdict["steps_descended"] == 3 and verdict["steps_climbed"] == 0 and not verdict["tipped_over"]
+    assert verdict["max_nose_down_deg"] > 10.0 and verdict["max_yaw_deg"] < 5.0, verdict

@@ -58,10 +58,10 @@ def test_stair_climber_over_dds(processes):
 
     robot = load_robot()
     cfg = ROOT / "b2p2_control" / "config" / "stair_climber.yaml"
-    # top_timeout shortened from the YAML's 10 s (still above done_distance / forward_speed = 2.5 s):
-    # the fail-safe at a false top comes sooner
+    # top_timeout shortened from the YAML's 10 s (still above done_distance / forward_speed = 2.5 s,
+    # and descent_done_distance / descent_speed = 3.3 s): the fail-safe at a false top comes sooner
     proc = processes.start([executable("b2p2_control", "stair_climber"), "--ros-args", "--params-file", str(cfg),
-                            "-p", "top_timeout:=4.0"], name="stair_climber")
+                            "-p", "top_timeout:=4.0", "-p", "descent_done_distance:=0.5"], name="stair_climber")
     feed = {"distance": 0.25, "gamma": 0.0, "chassis": 0.0, "theta": 0.0, "l": 0.095, "range_on": True,
             "tracks_on": False, "track": 0.0, "track_rate": 0.0}  # track: rad of the drive pulleys
     got = {"cmd": [], "vel": [], "state": [], "diag": []}
@@ -98,8 +98,8 @@ def test_stair_climber_over_dds(processes):
         node.create_timer(0.02, publish)
         wait_for(lambda: cli.service_is_ready() and proc.alive(), 30, spin, "stair_climber/engage")
 
-        def call(engage: bool):
-            fut = cli.call_async(EngageClimber.Request(engage=engage, source="test"))
+        def call(engage: bool, direction: int = EngageClimber.Request.DIRECTION_UP):
+            fut = cli.call_async(EngageClimber.Request(engage=engage, source="test", direction=direction))
             wait_for(fut.done, 10, spin, "engage reply")
             return fut.result()
 
@@ -207,6 +207,20 @@ def test_stair_climber_over_dds(processes):
         assert time.monotonic() - t_level >= 0.5 / 0.2 - 0.3
         assert last_state().reason.startswith("done: at the top") and not last_state().engaged
         wait_for(lambda: got["vel"][-1].linear.x == 0.0, 5, spin, "a zero cmd_vel at the top")
+
+        # 9. engaged to descend: an unknown direction is refused; going down, the front part is
+        # held 30 deg below the chassis line at descent_speed (0.15 m/s) and the state says so
+        r = call(True, direction=7)
+        assert not r.success and "unknown direction 7" in r.message, r.message
+        feed.update(distance=math.inf)
+        assert call(True, direction=EngageClimber.Request.DIRECTION_DOWN).success
+        got["cmd"].clear()
+        wait_for(lambda: len(got["cmd"]) >= 3 and got["vel"][-1].linear.x == pytest.approx(0.15), 10, spin,
+                 "descent commands")
+        assert got["cmd"][-1].theta == pytest.approx(math.radians(-30.0), abs=1e-9)
+        wait_for(lambda: last_state().descending and last_state().engaged, 5, spin, "descending in the state")
+        assert "to descend" in last_state().reason
+        assert call(False).success
         assert proc.alive()
 
 
@@ -252,8 +266,8 @@ def test_stair_climber_on_simulated_time_refuses_to_engage_before_the_first_cloc
         node.create_timer(0.02, publish)
         wait_for(lambda: cli.service_is_ready() and proc.alive(), 30, spin, "stair_climber/engage")
 
-        def call(engage: bool):
-            fut = cli.call_async(EngageClimber.Request(engage=engage, source="test"))
+        def call(engage: bool, direction: int = EngageClimber.Request.DIRECTION_UP):
+            fut = cli.call_async(EngageClimber.Request(engage=engage, source="test", direction=direction))
             wait_for(fut.done, 10, spin, "engage reply")
             return fut.result()
 

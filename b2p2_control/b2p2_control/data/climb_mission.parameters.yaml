@@ -7,6 +7,10 @@ steps:
   description: 'number of steps of the stair (0: rely on the climber''s DONE state)'
   range: [0, 1000]
 
+direction:
+  default: up
+  description: 'the mission: climb the stair (up) or go down it from its top landing (down); the climber is engaged that way and the ground truth judges the steps climbed or descended'
+
 timeout:
   default: 240.0
   description: s (simulated, ground-truth stamps) allowed from engagement to the top

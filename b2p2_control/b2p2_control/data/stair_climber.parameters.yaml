@@ -46,7 +46,7 @@ policy:
 
 posture_after_top:
   default: flat
-  description: "named posture (postures_file) the front part is moved to at the top, through the planner in relaxed mode; '' = stay"
+  description: "named posture (postures_file) the front part is moved to at the top (and at the bottom of a descent), through the planner in relaxed mode; '' = stay"
 
 postures_file:
   default: ''
@@ -55,6 +55,16 @@ postures_file:
 done_distance:
   default: 0.5
   description: m of net forward odometry level with nothing ahead, after the last step was seen from the stair (nothing ahead while pitched), before DONE
+  range: [0.05, 5.0]
+
+descent_speed:
+  default: 0.15
+  description: m/s forward while engaged to descend (facing down the stair)
+  range: [0.0, 1.5]
+
+descent_done_distance:
+  default: 1.0
+  description: m of net forward odometry level after going down before DONE at the bottom (longer than an intermediate landing's level stretch)
   range: [0.05, 5.0]
 
 done_inclination_deg:

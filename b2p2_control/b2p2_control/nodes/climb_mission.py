@@ -5,9 +5,12 @@ truth are up, engages the climber (b2p2_msgs/srv/EngageClimber), then watches
 sim/ground_truth and stair_climber/state. The simulator's ground truth is the judge.
 Exit code: 0 when the robot reached the top (steps_climbed >= steps; with steps = 0,
 the climber's DONE), 1 if it tipped over, the climber faulted or declared the top too
-early, 2 on timeout, 3 if the graph never came up. After a fault the robot is watched for
-``fault_watch`` more seconds: a failed climb must end stopped and upright, and one that
-falls after the fault is reported as tipped over. `settle`, `timeout` and `fault_watch`
+early, 2 on timeout, 3 if the graph never came up. With ``direction: down`` the climber is
+engaged to descend (the world starts the robot on the top landing, facing down) and the
+mission succeeds at the bottom (steps_descended >= steps, or the climber's DONE with
+steps = 0). After a fault the robot is watched for ``fault_watch`` more seconds: a failed
+climb must end stopped and upright, and one that falls after the fault is reported as
+tipped over. `settle`, `timeout` and `fault_watch`
 are simulated seconds read from the ground truth's own stamps (the judge's clock: no
 /clock needed). With ``result_file`` set, the verdict is also written there as JSON
 (outcome, steps, time, reason): what ``evaluate_climber --simulator graph`` reads.
@@ -38,7 +41,7 @@ POLL_PERIOD = 0.2  # s (wall) between two looks at the climb once engaged
 
 PARAMETERS: ParameterTable = load_table("b2p2_control", "climb_mission")
 #: outcomes of a mission (the ``outcome`` of the result file) and their exit codes
-OUTCOMES = {"top": 0, "tipped": 1, "fault": 1, "early_done": 1, "timeout": 2, "no_graph": 3}
+OUTCOMES = {"top": 0, "bottom": 0, "tipped": 1, "fault": 1, "early_done": 1, "timeout": 2, "no_graph": 3}
 
 
 class MissionStopped(Exception):
@@ -56,6 +59,10 @@ class ClimbMission(Node):
         self.fault_watch = float(p["fault_watch"])
         self.result_file = str(p["result_file"])
         self.steps = int(p["steps"])
+        self.direction = str(p["direction"])
+        if self.direction not in ("up", "down"):
+            raise ValueError(f"direction must be 'up' or 'down', got {self.direction!r}")
+        self.down = self.direction == "down"
         self.timeout = float(p["timeout"])
         self.startup_timeout = float(p["startup_timeout"])
         self.truth: GroundTruth | None = None
@@ -69,6 +76,7 @@ class ClimbMission(Node):
         self.last_steps = -1
         self.engaged_at = float("nan")  # s, simulated time of the engagement
         self.max_pitch = 0.0  # rad, largest nose-up chassis inclination seen while watching (0.2 s samples)
+        self.max_nose_down = 0.0  # rad, largest nose-down chassis inclination seen while watching
         self.max_yaw = 0.0  # rad, largest |yaw| off the stair's axis (odom x) while watching
         self.start_y = float("nan")  # m, lateral position at the engagement
         self.max_offset = 0.0  # m, largest |lateral drift| from there while watching
@@ -107,7 +115,7 @@ class ClimbMission(Node):
     def run(self) -> int:
         """Engage and watch; the exit code of the outcome (the result file written first)."""
         outcome, message = self._mission()
-        log = self.get_logger().info if outcome == "top" else self.get_logger().error
+        log = self.get_logger().info if OUTCOMES[outcome] == 0 else self.get_logger().error
         log(message)
         if self.result_file:
             self._write_result(outcome, message)
@@ -115,8 +123,10 @@ class ClimbMission(Node):
 
     def _write_result(self, outcome: str, message: str) -> None:
         t = self.truth
-        result = {"outcome": outcome, "message": message, "steps": self.steps,
+        result = {"outcome": outcome, "message": message, "steps": self.steps, "direction": self.direction,
                   "steps_climbed": int(t.steps_climbed) if t is not None else 0,
+                  "steps_descended": int(t.steps_descended) if t is not None else 0,
+                  "max_nose_down_deg": round(math.degrees(self.max_nose_down), 2),
                   "tipped_over": bool(t.tipped_over) if t is not None else False,
                   "time": None if math.isnan(self.engaged_at) else round(self.sim_now() - self.engaged_at, 3),
                   "max_pitch_deg": round(math.degrees(self.max_pitch), 2),
@@ -154,7 +164,9 @@ class ClimbMission(Node):
         while True:
             if time.monotonic() - last_try >= 1.0:
                 last_try = time.monotonic()
-                future = self.engage.call_async(EngageClimber.Request(engage=True, source="climb_mission"))
+                future = self.engage.call_async(EngageClimber.Request(
+                    engage=True, source="climb_mission",
+                    direction=EngageClimber.Request.DIRECTION_DOWN if self.down else EngageClimber.Request.DIRECTION_UP))
                 call_deadline = time.monotonic() + 10.0
                 while not future.done() and time.monotonic() < call_deadline:
                     spin()
@@ -176,21 +188,22 @@ class ClimbMission(Node):
             t = self.truth
             if t is not None:
                 self._track_pose(t)
-            if t is not None and t.steps_climbed != self.last_steps:
-                self.last_steps = t.steps_climbed
-                self.get_logger().info(f"steps climbed: {t.steps_climbed}/{self.steps or '?'}")
+            done_steps = (t.steps_descended if self.down else t.steps_climbed) if t is not None else 0
+            verb, goal = ("descended", "bottom") if self.down else ("climbed", "top")
+            if t is not None and done_steps != self.last_steps:
+                self.last_steps = done_steps
+                self.get_logger().info(f"steps {verb}: {done_steps}/{self.steps or '?'}")
             if t is not None and t.tipped_over:
-                return "tipped", f"the robot tipped over after {t.steps_climbed}/{self.steps or '?'} steps"
+                return "tipped", f"the robot tipped over after {done_steps}/{self.steps or '?'} steps {verb}"
             if self.state is not None and self.state.state == ClimberState.STATE_FAULT:
                 return self._after_fault(f"climber fault: {self.state.reason}")
-            if self.steps and t is not None and t.steps_climbed >= self.steps:
-                return "top", f"the robot reached the top ({t.steps_climbed} steps)"
+            if self.steps and t is not None and done_steps >= self.steps:
+                return goal, f"the robot reached the {goal} ({done_steps} steps)"
             if self.state is not None and self.state.state == ClimberState.STATE_DONE:
                 if not self.steps:
-                    return "top", "the climber reports the top"
+                    return goal, f"the climber reports the {goal}"
                 # The ground truth is the judge: a climber that stops early has failed.
-                got = t.steps_climbed if t is not None else 0
-                return "early_done", f"the climber declared the top after {got}/{self.steps} steps"
+                return "early_done", f"the climber declared the {goal} after {done_steps}/{self.steps} steps"
             if self.sim_now() - start > self.timeout:
                 return "timeout", f"timeout: {self.last_steps} steps in {self.timeout:.0f} s"
 
@@ -198,7 +211,10 @@ class ClimbMission(Node):
         """Peak pitch, |yaw| and lateral drift of the robot since the engagement."""
         q = t.pose.orientation
         self.max_pitch = max(self.max_pitch, -_pitch(q))
-        self.max_yaw = max(self.max_yaw, abs(math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))))
+        self.max_nose_down = max(self.max_nose_down, _pitch(q))
+        yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        yaw -= math.pi if self.down else 0.0  # off the stair's axis, facing up it or down it
+        self.max_yaw = max(self.max_yaw, abs(math.atan2(math.sin(yaw), math.cos(yaw))))
         if math.isnan(self.start_y):
             self.start_y = t.pose.position.y
         self.max_offset = max(self.max_offset, abs(t.pose.position.y - self.start_y))

@@ -6,6 +6,7 @@
     ./b2p2 run b2p2_control evaluate_climber --policy hand --stair 10x0.20x0.25
     ./b2p2 run b2p2_control evaluate_climber --simulator graph --grid --jobs 2
     ./b2p2 run b2p2_control evaluate_climber --simulator graph --grid --jobs 2 --policy hand
+    ./b2p2 run b2p2_control evaluate_climber --simulator graph --domain-random 60 --descend
 
 The grid uses the PHYSICAL reading of Fig. 5.21: runs 15-30 cm x rises 10-25 cm (the
 thesis's header reads the other way, which would put 10 cm treads under the robot).
@@ -15,6 +16,9 @@ judge; b2p2_control.graph_evaluation), --jobs of them side by side, each in its 
 domain; bags and verdicts under --runs-dir. This is the evaluation the climbing figures
 come from. --simulator pybullet runs the node's ClimberCore in process on the same
 simulated sensors (a development harness); quasi-static is the default (fastest).
+--descend starts the robot on each stair's top landing facing down (as a stair YAML with
+``start: top`` does) and engages the climber to go down: pybullet and graph only (the
+quasi-static simulator climbs).
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ import os
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -75,6 +80,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                               "to the left of the stair's axis")
     p.add_argument("--climber-param", action="append", default=[], metavar="NAME=VALUE",
                    help="graph: a stair_climber parameter for these runs (e.g. heading_roll_gain=0.0; repeatable)")
+    p.add_argument("--descend", action="store_true",
+                   help="pybullet, graph: go down every stair from its top landing (as start: top in a stair YAML)")
     p.add_argument("--picture", default=None, help="PNG of the climb on the first stair")
     p.add_argument("--max-inclination-deg", type=float, default=65.0,
                    help="the climber's tip-over margin (the stair_climber node's max_inclination_deg, default 65): "
@@ -111,6 +118,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         sets.append(("domain", domain_stairs(args.domain_random, args.seed)))
     if not sets:
         sets.append(("stairs", [parse_stair_spec("thesis_real")]))
+    if args.descend:
+        sets = [(kind, [replace(st, start="top") for st in stairs]) for kind, stairs in sets]
+    if args.simulator == "quasi-static" and any(st.start == "top" for _, stairs in sets for st in stairs):
+        print("evaluate_climber: the quasi-static simulator climbs; a descent (a stair that starts the robot "
+              "at its top, --descend) runs with --simulator pybullet or graph", file=sys.stderr)
+        return 2
     if args.simulator == "graph":
         return _graph(args, sets, label)
     if args.simulator == "pybullet":

@@ -110,7 +110,8 @@ class StairClimberNode(Node):
                             done_inclination=math.radians(g("done_inclination_deg")),
                             min_climb_height=g("min_climb_height"), top_timeout=g("top_timeout"),
                             stall_time=g("stall_time"), stall_band=math.radians(g("stall_band_deg")),
-                            stall_distance=g("stall_distance"), heading=heading)
+                            stall_distance=g("stall_distance"), heading=heading,
+                            descent_speed=g("descent_speed"), descent_done_distance=g("descent_done_distance"))
         self.core = ClimberCore(w, spec, cfg, posture=hand_policy if policy == "hand" else None)
         postures = load_postures(g("postures_file") or None)
         self.posture_after_top = str(g("posture_after_top"))
@@ -222,14 +223,19 @@ class StairClimberNode(Node):
         with self._lock:
             self._take_inputs()  # decide on the newest samples, not those of the last tick
             now = self._now()
+            directions = (EngageClimber.Request.DIRECTION_UP, EngageClimber.Request.DIRECTION_DOWN)
             if req.engage and now <= 0.0:
                 # simulated time (use_sim_time) with no /clock seen yet: every input would look
                 # fresh at t = 0 and stale at the first clock message (a FAULT just after engaging)
                 ok, why = False, "refused: no time yet (use_sim_time and no /clock received)"
+            elif req.engage and req.direction not in directions:
+                ok, why = False, (f"refused: unknown direction {req.direction} (DIRECTION_UP = 0, "
+                                  "DIRECTION_DOWN = 1)")
             else:
                 if req.engage:
                     self.postures.cancel("the climber is engaged")
-                ok, why = self.core.request(bool(req.engage), str(req.source), now)
+                ok, why = self.core.request(bool(req.engage), str(req.source), now,
+                                            descend=req.direction == EngageClimber.Request.DIRECTION_DOWN)
             resp.success, resp.message, resp.state = ok, why, self.core.state
         text = f"engage={req.engage} from '{req.source}': {why}"
         if ok:
@@ -268,6 +274,7 @@ class StairClimberNode(Node):
         s = self._out_state
         s.header.stamp = self.get_clock().now().to_msg()
         s.state, s.engaged, s.reason = out.state, out.engaged, out.reason
+        s.descending = self.core.descending
         s.distance_input = out.distance_input
         s.inclination_input = out.inclination_input
         s.theta_command = out.theta

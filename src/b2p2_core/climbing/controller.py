@@ -21,6 +21,20 @@ seen from the stair (nothing ahead, +inf or ``ir_max`` and beyond, while still p
 beyond ``hook_inclination``) and no obstacle (a nearer range, or -inf: at the nose) has
 been ahead since; (c) the chassis has been level (|beta| < ``done_inclination``) with
 nothing ahead over ``done_distance`` of net forward odometry.
+
+Engaged to descend (``request(..., descend=True)``, the robot on the top landing facing down
+the stair), the front part is held by the descent posture (by default the hand-written one,
+``network.descent_hand_policy``: 30 deg below the chassis line, leading down each riser) at
+``descent_speed``; the same input, margin (nose-down as nose-up) and override rules apply,
+the stall detector does not (the pitch and the level range ahead stay put along a regular
+flight going down). The lowered front part props the chassis up on flat ground
+(``model.flat_inclination``, 15 deg at -30 deg): the descent's phases, height estimate and
+mass transfers read the path's slope, the inclination less that one. The bottom (DONE)
+needs: nose-down beyond ``hook_inclination`` since engagement, the height estimate at or
+below ``-min_climb_height``, one mass transfer (a nose-up recovery by ``transfer_drop`` from a
+nose-down trough), then level over ``descent_done_distance`` of net forward odometry (longer
+than an intermediate landing's level stretch under the robot). Level for ``top_timeout``
+after going down without that: FAULT.
 """
 
 from __future__ import annotations
@@ -33,8 +47,8 @@ import numpy as np
 
 from ..sensors.board import nose_offset
 from .heading import HeadingConfig, HeadingKeeper
-from .model import PlanarRobot
-from .network import NetworkSpec, forward
+from .model import PlanarRobot, flat_inclination
+from .network import NetworkSpec, descent_hand_policy, forward
 
 # ClimberState.STATE_* (kept numeric here: no ROS import in the core)
 DISENGAGED, APPROACH, INTERMEDIATE, LAST_STEP, DONE, FAULT = 0, 1, 2, 3, 4, 5
@@ -79,6 +93,11 @@ class ClimberConfig:
     stall_distance: float = 0.05  # m
     #: heading keeping from the lateral range finders and the track odometry
     heading: HeadingConfig = field(default_factory=HeadingConfig)
+    #: m/s while engaged to descend
+    descent_speed: float = 0.15
+    #: m of net forward odometry level after going down before DONE at the bottom: the robot
+    #: (0.8 m) is level on a landing only over its length less the robot's
+    descent_done_distance: float = 1.0
 
 
 @dataclass
@@ -118,6 +137,8 @@ class ClimberCore:
     #: (rad), as the simulators call it; None: the network of ``weights`` (the node's ``policy``
     #: parameter picks it or ``network.hand_policy``).
     posture: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
+    #: The descent's posture policy, same signature; None: ``network.descent_hand_policy``
+    descent_posture: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         self.weights = np.asarray(self.weights, dtype=float).reshape(1, -1)
@@ -139,6 +160,7 @@ class ClimberCore:
         self.counters = {"invalid_distance": 0, "stale_disengage": 0, "overrides": 0, "rejected_inputs": 0,
                          "stalls": 0, "odometry_jumps": 0, "top_unconfirmed": 0}
         self._stop_pending = False
+        self.descending = False  # engaged (or last engaged) to go down
         self._reset_climb()
 
     def _reset_climb(self) -> None:
@@ -216,7 +238,8 @@ class ClimberCore:
             self._disengage(FAULT, f"operator override by '{source}'")
 
     # -- engage -----------------------------------------------------------------------
-    def request(self, engage: bool, source: str, now: float) -> tuple[bool, str]:
+    def request(self, engage: bool, source: str, now: float, descend: bool = False) -> tuple[bool, str]:
+        """Engage (to climb, or with ``descend`` to go down, facing down the stair) or disengage."""
         if not engage:
             if self.engaged:
                 self._disengage(DISENGAGED, f"disengaged by {source or 'request'}")
@@ -228,9 +251,15 @@ class ClimberCore:
         incl = self.inclination()
         if abs(incl) > self.config.max_inclination:
             return False, f"refused: inclination {math.degrees(incl):.1f} deg beyond the margin"
+        cfg = self.config
+        if descend and cfg.descent_speed > 0 and cfg.top_timeout <= cfg.descent_done_distance / cfg.descent_speed:
+            return False, (f"refused to descend: top_timeout {cfg.top_timeout:.1f} s does not exceed "
+                           f"descent_done_distance / descent_speed = {cfg.descent_done_distance / cfg.descent_speed:.1f} s "
+                           "(the bottom's confirmation would always fault)")
         self.engaged = True
+        self.descending = bool(descend)
         self.state = APPROACH
-        self.reason = f"engaged by {source or 'request'}"
+        self.reason = f"engaged by {source or 'request'}" + (" to descend" if descend else "")
         self._reset_climb()
         self.invalid_since = None
         return True, self.reason
@@ -330,6 +359,8 @@ class ClimberCore:
         dl, dr = self._track_steps()
         left, right = self._lateral_ranges(now)
         roll = self.roll.value if now - self.roll.stamp <= self.config.sensor_timeout else math.nan
+        if self.descending:
+            roll = -roll  # facing down the stair, a yaw error rolls the chassis the other way
         return self.heading.step(ds, dl, dr, left, right, roll)
 
     def _output(self, publish: bool, theta: float, l_cmd: float, speed: float, d_in: float, beta: float,
@@ -361,7 +392,7 @@ class ClimberCore:
             if self.engaged and worst > cfg.max_inclination:
                 self._disengage(FAULT, f"inclination {math.degrees(worst):.1f} deg beyond the tip-over margin "
                                        f"{math.degrees(cfg.max_inclination):.1f} deg")
-            if self.engaged and self._stalled(beta, self._stall_distance(d_in, now), now):
+            if self.engaged and not self.descending and self._stalled(beta, self._stall_distance(d_in, now), now):
                 self.counters["stalls"] += 1
                 self._disengage(FAULT, f"stalled: inclination {math.degrees(beta):.1f} deg and distance "
                                        f"within +-{math.degrees(cfg.stall_band):.1f} deg / "
@@ -371,34 +402,46 @@ class ClimberCore:
             self._track_steps()
             stop, self._stop_pending = self._stop_pending, False
             return self._output(False, math.nan, math.nan, 0.0, d_in, beta, stop)
+        down = self.descending
         turn = self._turn_rate(ds, now)
         d_use = cfg.ir_max if math.isnan(d_in) else d_in  # short invalid spells: nothing ahead
-        if self.posture is None:
+        posture = self.descent_posture if down else self.posture
+        if down and posture is None:
+            posture = descent_hand_policy
+        if posture is None:
             theta_cmd = float(forward(self.weights, np.array([d_use]), np.array([beta]), self.spec)[0])
         else:
-            theta_cmd = float(self.posture(np.array([d_use]), np.array([beta]), np.array([self.theta.value]))[0])
+            theta_cmd = float(posture(np.array([d_use]), np.array([beta]), np.array([self.theta.value]))[0])
         theta_cmd = min(max(theta_cmd, self.model.theta_min), self.model.theta_max)
         l_cmd = float(self.model.relaxed_elongation(theta_cmd))
         self.odometry += ds
-        if math.isfinite(beta):
-            self.height += ds * math.sin(beta)
-        self._count_transfers(beta)
-        self._phase(beta, ds, now)
+        # going down, the lowered front part props the chassis up on flat ground: the path's
+        # slope is the inclination less that of the posture at rest on flat ground
+        slope = beta - float(flat_inclination(self.model, self.theta.value, self.elongation.value)) if down else beta
+        if math.isfinite(slope):
+            self.height += ds * math.sin(slope)
+        self._count_transfers(-slope if down else slope)
+        if down:
+            self._phase_down(slope, ds, now)
+        else:
+            self._phase(slope, ds, now)
+        where, what = ("bottom", "descending") if down else ("top", "climbing")
         if self.state == DONE:
-            self._disengage(DONE, f"done: at the top: level with nothing ahead over {self.top_travel:.2f} m "
-                                  f"after the last step was seen, height estimate {self.height:.2f} m over "
+            evidence = (f"level over {self.top_travel:.2f} m after going down" if down else
+                        f"level with nothing ahead over {self.top_travel:.2f} m after the last step was seen")
+            self._disengage(DONE, f"done: at the {where}: {evidence}, height estimate {self.height:.2f} m over "
                                   f"{self.odometry:.2f} m of odometry, {self.steps} mass transfers")
             self._stop_pending = False
             return self._output(False, math.nan, math.nan, 0.0, d_in, beta, True)
         if self.state == FAULT:
             self.counters["top_unconfirmed"] += 1
-            self._disengage(FAULT, f"top not confirmed: level for {cfg.top_timeout:.1f} s after climbing, "
+            self._disengage(FAULT, f"{where} not confirmed: level for {cfg.top_timeout:.1f} s after {what}, "
                                    f"{self._missing_evidence()}; height estimate {self.height:.2f} m over "
                                    f"{self.odometry:.2f} m of odometry, {self.steps} mass transfers")
             self._stop_pending = False
             return self._output(False, math.nan, math.nan, 0.0, d_in, beta, True)
-        return self._output(True, theta_cmd, l_cmd, cfg.forward_speed, d_in, beta,
-                            turn=turn if cfg.forward_speed != 0.0 else 0.0)
+        speed = cfg.descent_speed if down else cfg.forward_speed
+        return self._output(True, theta_cmd, l_cmd, speed, d_in, beta, turn=turn if speed != 0.0 else 0.0)
 
     def _stall_distance(self, d_in: float, now: float) -> float:
         """The range the stall detector watches: the front sensors' nearest one while fresh,
@@ -448,6 +491,14 @@ class ClimberCore:
     def _missing_evidence(self) -> str:
         """What is missing for DONE, in words (the reason of a top that is not confirmed)."""
         cfg, why = self.config, []
+        if self.descending:
+            if self.height > -cfg.min_climb_height:
+                why.append(f"height estimate {self.height:.2f} m > -min_climb_height {-cfg.min_climb_height:.2f} m")
+            if self.steps < 1:
+                why.append("no mass transfer counted")
+            if self.top_travel < cfg.descent_done_distance:
+                why.append(f"level over {self.top_travel:.2f} m < descent_done_distance {cfg.descent_done_distance:.2f} m")
+            return ", ".join(why) or "no evidence missing"
         if self.height < cfg.min_climb_height:
             why.append(f"height estimate {self.height:.2f} m < min_climb_height {cfg.min_climb_height:.2f} m")
         if self.steps < 1:
@@ -461,6 +512,29 @@ class ClimberCore:
             why.append(f"level with nothing ahead over {self.top_travel:.2f} m < done_distance "
                        f"{cfg.done_distance:.2f} m")
         return ", ".join(why) or "no evidence missing"
+
+    def _phase_down(self, beta: float, ds: float, now: float) -> None:
+        """The descent's phases: APPROACH to the top edge, INTERMEDIATE going down, DONE at the
+        bottom (see the module docstring), FAULT when level too long without that evidence."""
+        cfg = self.config
+        nose_down = math.isfinite(beta) and beta < -cfg.hook_inclination
+        level = math.isfinite(beta) and abs(beta) < cfg.done_inclination
+        if nose_down:
+            self._climbed = True
+            self._level_since = None
+        self.top_travel = self.top_travel + ds if level and self._climbed else 0.0
+        if not self._climbed:
+            self.state = APPROACH
+            return
+        if level and self._level_since is None:
+            self._level_since = now
+        evidence = self.height <= -cfg.min_climb_height and self.steps >= 1
+        if evidence and self.top_travel >= cfg.descent_done_distance:
+            self.state = DONE
+        elif self._level_since is not None and now - self._level_since > cfg.top_timeout:
+            self.state = FAULT
+        else:
+            self.state = INTERMEDIATE
 
     def _phase(self, beta: float, ds: float, now: float) -> None:
         cfg = self.config

@@ -158,6 +158,17 @@ def axles(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArray,
     return xs, zs
 
 
+def flat_inclination(m: PlanarRobot, theta: FloatArray | float, l: FloatArray | float) -> FloatArray:
+    """Chassis inclination (rad, nose up > 0) of the robot at rest on flat ground with the
+    front part at ``theta`` (rad) and elongation ``l`` (m): 0 with the front part raised or in
+    line (the robot on pulleys 1 and 2); lowered (theta < 0), the front pulley props the
+    chassis up: axles 1 and 3 at the same height, tan beta = -a sin(theta) / (l1 + a cos(theta)),
+    a = l2 + l."""
+    th = np.minimum(np.asarray(theta, dtype=float), 0.0)
+    a = m.l2 + np.asarray(l, dtype=float)
+    return np.arctan2(-a * np.sin(th), m.l1 + a * np.cos(th))
+
+
 def centre_of_gravity(m: PlanarRobot, x1: FloatArray, z1: FloatArray, beta: FloatArray,
                       theta: FloatArray, l: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Whole-robot CoG in the world plane, m (the static criterion of §3.3 uses its x)."""

@@ -100,3 +100,16 @@ def hand_policy(distance: np.ndarray, beta: np.ndarray, theta: np.ndarray) -> np
     approach = np.where(d < 0.70, np.radians(40.0), 0.0)
     climbing = np.maximum(np.radians(30.0) - b, 0.0)
     return np.where(b >= np.radians(5.0), climbing, approach)
+
+
+#: rad, the hand descent policy's posture: the front part this far below the chassis line
+DESCENT_THETA = float(np.radians(-30.0))
+
+
+def descent_hand_policy(distance: np.ndarray, beta: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """The hand-written descent policy (robot facing down the stair): the front part held
+    30 deg below the chassis line from the top landing to the bottom, so that it reaches the
+    next tread down before the CoG passes each nosing (the scripted descent of
+    b2p2_core.sim.scripts, as a policy). Works in radians.
+    """
+    return np.full(np.broadcast_shapes(np.shape(distance), np.shape(beta), np.shape(theta)), DESCENT_THETA)

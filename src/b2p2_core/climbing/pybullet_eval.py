@@ -61,11 +61,14 @@ def run_stair(weights: np.ndarray, spec: NetworkSpec, stair: Stair, timeout: flo
               speed: float = 0.20, seed: int = 0, max_inclination: float = ClimberConfig.max_inclination,
               settle_time: float = 3.0, walls: bool = True, start_y: float = 0.0, start_yaw: float = 0.0,
               heading: HeadingConfig | None = None, trace: list | None = None) -> PybulletOutcome:
-    """Climb ``stair`` with the node's logic; ``max_inclination`` is its tip-over margin (rad,
-    the node's default). ``walls``: the stair in a stairwell (the lateral range finders see
+    """Climb ``stair`` with the node's logic, or go down it when it starts the robot at its top
+    (``stair.start == "top"``: facing down, the climber engaged to descend; ``steps_climbed``
+    then counts the steps descended); ``max_inclination`` is its tip-over margin (rad, the
+    node's default). ``walls``: the stair in a stairwell (the lateral range finders see
     its walls); ``start_y`` (m) / ``start_yaw`` (rad): the robot's start off the stair's axis.
     ``trace``: a list that gets one row per control tick: (t, true yaw, true y, estimated yaw,
     estimated offset, turn rate, left range, right range, inclination) in s, rad and m."""
+    descend = stair.start == "top"
     world = stair_world(stair, walls, start_y, start_yaw)
     sim = Simulation(world=world)
     try:
@@ -77,11 +80,15 @@ def run_stair(weights: np.ndarray, spec: NetworkSpec, stair: Stair, timeout: flo
         hcfg = heading or HeadingConfig.for_robot(r)
         core = ClimberCore(weights, spec, ClimberConfig(forward_speed=speed, max_inclination=max_inclination,
                                                         heading=hcfg))
+
+        def done_steps(g) -> int:
+            return g.steps_descended if descend else g.steps_climbed
         rad = r.pulley_radius
         dt = sim.params.time_step
         per_frame = max(1, int(round(FRAME_PERIOD / dt)))
         nos = world.nosings()
         x_goal = float(nos[-1, 0]) + 0.4 if len(nos) else 1.0
+        goal = "bottom" if descend else "top"
         n = len(stair.steps)
         engaged = top = False
         next_tick = 0.0
@@ -102,20 +109,21 @@ def run_stair(weights: np.ndarray, spec: NetworkSpec, stair: Stair, timeout: flo
             if now + 1e-9 >= next_tick:
                 next_tick += CONTROL_PERIOD
                 if not engaged:
-                    engaged, _ = core.request(True, "pybullet_eval", now)
+                    engaged, _ = core.request(True, "pybullet_eval", now, descend=descend)
                 out = core.step(now)
                 if trace is not None:
                     trace.append((now, g.yaw, float(g.position[1]), out.heading, out.lateral_offset, out.turn_rate,
                                   b.lateral[0].distance, b.lateral[1].distance, out.inclination_input))
                 if out.state == DONE:
-                    at_top = top or g.steps_climbed >= n
-                    verdict = "top reached, climber DONE" if at_top else \
-                        f"climber DONE before the top ({g.steps_climbed}/{n} steps)"
-                    return PybulletOutcome(at_top, False, g.steps_climbed, n, sim.time, g.max_inclination,
+                    at_top = top or done_steps(g) >= n
+                    verdict = f"{goal} reached, climber DONE" if at_top else \
+                        f"climber DONE before the {goal} ({done_steps(g)}/{n} steps)"
+                    return PybulletOutcome(at_top, False, done_steps(g), n, sim.time, g.max_inclination,
                                            f"{verdict}: height estimate {out.height:.2f} m, "
-                                           f"{out.top_travel:.2f} m level at the top", True, max_yaw, max_off)
+                                           f"{out.top_travel:.2f} m level at the {goal}", True, max_yaw, max_off)
                 if engaged and not out.engaged:
-                    return _settle(sim, js, g, top, settle_time, per_frame, out.reason, n, max_yaw, max_off)
+                    return _settle(sim, js, g, top, settle_time, per_frame, out.reason, n, max_yaw, max_off,
+                                   done_steps, goal)
                 if out.publish_command:
                     half = 0.5 * r.track_gauge * out.turn_rate
                     sim.command_tracks(out.speed - half, out.speed + half)
@@ -123,21 +131,22 @@ def run_stair(weights: np.ndarray, spec: NetworkSpec, stair: Stair, timeout: flo
             sim.step(per_frame)
             g = sim.ground_truth()
             if engaged:
-                max_yaw = max(max_yaw, abs(math.atan2(math.sin(g.yaw), math.cos(g.yaw))))
+                off_axis = g.yaw - (math.pi if descend else 0.0)  # the stair's axis, up or down
+                max_yaw = max(max_yaw, abs(math.atan2(math.sin(off_axis), math.cos(off_axis))))
                 max_off = max(max_off, abs(float(g.position[1]) - start_y))
             if g.tipped_over:
-                return PybulletOutcome(False, True, g.steps_climbed, n, sim.time, g.max_inclination, "tipped over",
+                return PybulletOutcome(False, True, done_steps(g), n, sim.time, g.max_inclination, "tipped over",
                                        False, max_yaw, max_off)
-            top = top or g.position[0] > x_goal
-        return PybulletOutcome(top, False, g.steps_climbed, n, sim.time, g.max_inclination,
-                               "top reached, timeout before the climber's DONE" if top else "timeout",
+            top = top or (done_steps(g) >= n if descend else g.position[0] > x_goal)
+        return PybulletOutcome(top, False, done_steps(g), n, sim.time, g.max_inclination,
+                               f"{goal} reached, timeout before the climber's DONE" if top else "timeout",
                                False, max_yaw, max_off)
     finally:
         sim.close()
 
 
 def _settle(sim, js, g, top: bool, settle_time: float, per: int, reason: str, n: int, max_yaw: float,
-            max_off: float) -> PybulletOutcome:
+            max_off: float, done_steps, goal: str) -> PybulletOutcome:
     """Disengaged: tracks stopped, the front part held; the physics runs on to see whether
     the robot stays up."""
     sim.command_tracks(0.0, 0.0)
@@ -146,6 +155,6 @@ def _settle(sim, js, g, top: bool, settle_time: float, per: int, reason: str, n:
     while sim.time < t_end and not g.tipped_over:
         sim.step(per)
         g = sim.ground_truth()
-    return PybulletOutcome(top and not g.tipped_over, g.tipped_over, g.steps_climbed, n, sim.time,
-                           g.max_inclination, ("top reached, then " if top else "") + reason
+    return PybulletOutcome(top and not g.tipped_over, g.tipped_over, done_steps(g), n, sim.time,
+                           g.max_inclination, (f"{goal} reached, then " if top else "") + reason
                            + (", then tipped over" if g.tipped_over else ""), False, max_yaw, max_off)

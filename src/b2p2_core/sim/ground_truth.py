@@ -6,7 +6,8 @@ from every link's mass; ZMP from the CoG acceleration (point-mass form of thesis
 contact); contacts with the world; the static stability margin (signed distance of the
 CoG's vertical projection to the edge of the support polygon, the convex hull of the
 contacts in the horizontal plane, > 0 inside, the criterion the thesis keeps, §3.3.3);
-steps climbed (stair steps whose tread axle 1, the rearmost axle, has reached);
+steps climbed and descended (the tread axle 1, the rearmost axle, is on, counted from the
+one it started on: up from a bottom start, down from a top start);
 tipped over (the chassis up axis more than ``tip_angle`` from the vertical, latched).
 """
 
@@ -42,9 +43,10 @@ class GroundTruth:
     stability_margin: float                           # m
     perimeter: float                                  # m
     tipped_over: bool
-    steps_climbed: int
+    steps_climbed: int                                # treads axle 1 reached above its start tread
     max_inclination: float                            # rad, largest |pitch| seen
     distance: float                                   # m travelled by base_link (path length)
+    steps_descended: int = 0                          # treads axle 1 reached below its start tread
 
     @property
     def inclination(self) -> float:
@@ -63,6 +65,8 @@ class GroundTruthEstimator:
         self.total_mass = float(self.masses.sum())
         self.tipped = False
         self.steps_climbed = 0
+        self.steps_descended = 0
+        self._start_tread: int | None = None  # the tread axle 1 was on at the first sample
         self.max_incl = 0.0
         self.distance = 0.0
         self._last_pos: np.ndarray | None = None
@@ -103,8 +107,12 @@ class GroundTruthEstimator:
         if len(self._nosings):
             axle1, _ = sim.link_pose("base_link")
             r = sim.robot.pulley_radius
+            # the tread axle 1 is on: the nosings behind it (stair x) and below it
             k = int(np.sum((self._nosings[:, 0] < axle1[0]) & (self._nosings[:, 1] < axle1[2] - 0.5 * r)))
-            self.steps_climbed = max(self.steps_climbed, k)
+            if self._start_tread is None:
+                self._start_tread = k
+            self.steps_climbed = max(self.steps_climbed, k - self._start_tread)
+            self.steps_descended = max(self.steps_descended, self._start_tread - k)
 
     def compute(self) -> GroundTruth:
         sim = self.sim
@@ -147,4 +155,5 @@ class GroundTruthEstimator:
             steps_climbed=self.steps_climbed,
             max_inclination=self.max_incl,
             distance=self.distance,
+            steps_descended=self.steps_descended,
         )
