@@ -15,6 +15,9 @@ stair_climber:
     done_distance: 0.50        # m of odometry level with nothing ahead, after the last step was seen, before DONE
     descent_speed: 0.15        # m/s while engaged to descend
     descent_done_distance: 1.0 # m of odometry level after going down before DONE at the bottom
+    turn_rate: 0.5             # rad/s turning around in place on a landing (stair_climber/turn_around)
+    turn_odometry_ratio: 0.91  # chassis yaw / track-odometry yaw in place (skid steering; pybullet measurement)
+    turn_max_tilt_deg: 12.0    # deg of inclination or roll that stops a turn
     done_inclination_deg: 3.0  # deg: |inclination| below this is level
     min_climb_height: 0.05     # m: height estimate (odometry x sin inclination) needed for DONE
     top_timeout: 10.0          # s level after climbing without the top confirmed: FAULT, tracks stopped

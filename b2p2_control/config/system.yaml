@@ -18,8 +18,9 @@ variables:
                               # time; 0 = as fast as the stack allows. Lockstep (below) holds simulated
                               # time while a node lags, so a loaded machine runs slower, not differently
   mission_timeout: "240.0"    # s of simulated time for the autonomous climb
-  mission: up                 # climb the stair (up), or go down it from its top landing (down: the
-                              # world must start the robot there, a stair with start: top)
+  mission: up                 # climb the stair (up), go down it from its top landing (down: the
+                              # world must start the robot there, a stair with start: top), or
+                              # up_and_down (climb, turn around on the top landing, descend)
   sim_seed: "0"               # seed of the simulated sensors' noise
   gamepad: teleop_xbox        # teleop mapping: teleop_xbox or teleop_ps4
 

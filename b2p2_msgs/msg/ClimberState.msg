@@ -6,6 +6,7 @@ uint8 STATE_INTERMEDIATE = 2    # phase A2: intermediate steps, one mass transfe
 uint8 STATE_LAST_STEP = 3       # phase A3: the last step
 uint8 STATE_DONE = 4            # at the top (descent: at the bottom)
 uint8 STATE_FAULT = 5           # disengaged by a safety rule; see reason
+uint8 STATE_TURNING = 6         # turning around in place (stair_climber/turn_around); then DONE or FAULT
 
 std_msgs/Header header
 uint8 state                     # STATE_*

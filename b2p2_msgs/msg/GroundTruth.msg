@@ -10,4 +10,4 @@ float64 stability_margin             # m, signed distance of the CoG projection 
 float64 track_perimeter              # m, hull perimeter from the joint positions
 bool tipped_over
 uint32 steps_climbed                 # stair steps whose tread the whole robot has reached (above its start)
-uint32 steps_descended               # stair steps the whole robot has come down (below its start tread)
+uint32 steps_descended               # stair steps the whole robot has come down (below the highest tread it was on)

@@ -121,3 +121,28 @@ def test_full_graph_climbs_a_short_stair(tmp_path):
     assert printed and len(printed) == len(report["mass_transfers"]), f"mass transfers not summarised\n{out[-3000:]}"
     assert "tension-limit violations: 0" in out and f"report: {analysis / 'report.json'}" in out, out[-3000:]
     assert "analysis failed" not in out, out[-3000:]
+
+
+def test_full_graph_goes_up_a_short_stair_turns_around_and_comes_back_down(tmp_path):
+    # mission=up_and_down: climb, the climber's DONE at the top, half a turn in place on the
+    # top landing (stair_climber/turn_around), the descent; climb_mission judges each leg
+    run_dir = tmp_path / "run"
+    proc = Process(_bringup(run_dir, "--set", "world=3x0.20x0.25", "--set", "steps=3", "--set", "mission=up_and_down",
+                            "--set", "mission_timeout=120.0", "--timeout", "500"),
+                   log=tmp_path / "bringup.log")
+    code = proc.finish(timeout=560, stop_timeout=25)
+    logs = "\n".join(f"--- {p.name}\n{p.read_text(errors='replace')[-1500:]}"
+                     for p in sorted((run_dir / "logs").glob("*.log")))
+    assert code == 0, f"the mission failed (exit {code})\n{proc.output()[-3000:]}\n{logs}"
+    verdict = json.loads((run_dir / "mission.json").read_text())
+    assert verdict["outcome"] == "bottom" and verdict["direction"] == "up_and_down", verdict
+    assert [(g["leg"], g["outcome"]) for g in verdict["legs"]] == [("up", "top"), ("turn", "turned"),
+                                                                   ("down", "bottom")], verdict
+    assert "the climber says DONE" in verdict["legs"][0]["message"]
+    assert verdict["steps_climbed"] == 3 and verdict["steps_descended"] == 3 and not verdict["tipped_over"]
+    assert verdict["max_yaw_deg"] < 10.0, verdict  # the descent square to the stair after the turn
+    tracebacks = [p.name for p in (run_dir / "logs").glob("*.log") if "Traceback (most recent call last)"
+                  in p.read_text(errors="replace")]
+    assert not tracebacks, f"tracebacks in {tracebacks}\n{logs}"
+    climber = (run_dir / "logs" / "stair_climber.log").read_text(errors="replace")
+    assert "turned around: 180 deg by the track odometry" in climber and "to descend" in climber

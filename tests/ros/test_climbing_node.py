@@ -49,6 +49,7 @@ def test_stair_climber_over_dds(processes):
     from geometry_msgs.msg import Twist
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import Imu, JointState, Range
+    from std_srvs.srv import Trigger
 
     from b2p2_core.climbing.artifact import default_weights_path, load_weights
     from b2p2_core.climbing.controller import DONE, FAULT, ClimberConfig, ClimberCore
@@ -80,6 +81,7 @@ def test_stair_climber_over_dds(processes):
         node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: got["diag"].extend(
             {kv.key: kv.value for kv in st.values} for st in m.status if st.name == "stair_climber: climb"), 10)
         cli = node.create_client(EngageClimber, "stair_climber/engage")
+        turner = node.create_client(Trigger, "stair_climber/turn_around")
 
         def publish():
             if feed["range_on"]:
@@ -220,7 +222,27 @@ def test_stair_climber_over_dds(processes):
         assert got["cmd"][-1].theta == pytest.approx(math.radians(-30.0), abs=1e-9)
         wait_for(lambda: last_state().descending and last_state().engaged, 5, spin, "descending in the state")
         assert "to descend" in last_state().reason
+
+        # 10. turning around in place: refused while engaged; disengaged, cmd_vel turns the robot
+        # (angular.z only) and the state says TURNING; a tilt beyond 12 deg stops it (FAULT, zero cmd_vel)
+        def turn_around():
+            fut = turner.call_async(Trigger.Request())
+            wait_for(fut.done, 10, spin, "turn_around reply")
+            return fut.result()
+
+        r = turn_around()
+        assert not r.success and "the climber is engaged" in r.message, r.message
         assert call(False).success
+        feed.update(track_rate=0.0, chassis=0.0, gamma=0.0)
+        r = turn_around()
+        assert r.success and "turning 180 deg" in r.message, r.message
+        wait_for(lambda: last_state().state == ClimberState.STATE_TURNING and got["vel"][-1].angular.z > 0.2, 10,
+                 spin, "turning", context=lambda: last_state().reason)
+        assert got["vel"][-1].linear.x == 0.0
+        feed.update(chassis=math.radians(15.0), gamma=math.radians(15.0))
+        wait_for(lambda: last_state().state == FAULT and "tilting while turning" in last_state().reason, 10, spin,
+                 "the turn stopped by the tilt", context=lambda: last_state().reason)
+        wait_for(lambda: got["vel"][-1].angular.z == 0.0, 5, spin, "a zero cmd_vel")
         assert proc.alive()
 
 

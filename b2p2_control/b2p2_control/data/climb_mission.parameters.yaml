@@ -9,7 +9,7 @@ steps:
 
 direction:
   default: up
-  description: 'the mission: climb the stair (up) or go down it from its top landing (down); the climber is engaged that way and the ground truth judges the steps climbed or descended'
+  description: 'the mission: climb the stair (up), go down it from its top landing (down), or both (up_and_down: climb, turn around in place on the top landing, descend); the ground truth judges the steps climbed and descended'
 
 timeout:
   default: 240.0

@@ -67,6 +67,21 @@ descent_done_distance:
   description: m of net forward odometry level after going down before DONE at the bottom (longer than an intermediate landing's level stretch)
   range: [0.05, 5.0]
 
+turn_rate:
+  default: 0.5
+  description: rad/s of chassis yaw rate turning around in place (stair_climber/turn_around)
+  range: [0.05, 2.0]
+
+turn_odometry_ratio:
+  default: 0.91
+  description: 'chassis yaw / track-odometry yaw turning in place (skid steering slips; pybullet, front part in line: 158 deg of yaw for 174 deg of odometry)'
+  range: [0.3, 1.2]
+
+turn_max_tilt_deg:
+  default: 12.0
+  description: deg of |inclination| or |roll| that stops a turn in place (a track over the landing's edge)
+  range: [1.0, 45.0]
+
 done_inclination_deg:
   default: 3.0
   description: 'deg: |chassis inclination| below this is level (DONE needs it over done_distance)'

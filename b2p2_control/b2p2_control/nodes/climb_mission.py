@@ -8,12 +8,16 @@ the climber's DONE), 1 if it tipped over, the climber faulted or declared the to
 early, 2 on timeout, 3 if the graph never came up. With ``direction: down`` the climber is
 engaged to descend (the world starts the robot on the top landing, facing down) and the
 mission succeeds at the bottom (steps_descended >= steps, or the climber's DONE with
-steps = 0). After a fault the robot is watched for ``fault_watch`` more seconds: a failed
-climb must end stopped and upright, and one that falls after the fault is reported as
-tipped over. `settle`, `timeout` and `fault_watch`
-are simulated seconds read from the ground truth's own stamps (the judge's clock: no
-/clock needed). With ``result_file`` set, the verdict is also written there as JSON
-(outcome, steps, time, reason): what ``evaluate_climber --simulator graph`` reads.
+steps = 0). ``direction: up_and_down`` climbs, waits for the climber's DONE at the top (the
+robot stopped, the front part moved to its after-top posture), turns the robot around in
+place on the top landing (stair_climber/turn_around: the front part must lead going down),
+then descends: each leg is judged from the ground truth and the result file lists them.
+After a fault the robot is watched for ``fault_watch`` more seconds: a failed climb must end
+stopped and upright, and one that falls after the fault is reported as tipped over.
+``settle``, ``timeout`` (per leg) and ``fault_watch`` are simulated seconds read from the
+ground truth's own stamps (the judge's clock: no /clock needed). With ``result_file`` set,
+the verdict is also written there as JSON (outcome, steps, time, reason, legs): what
+``evaluate_climber --simulator graph`` reads.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from std_srvs.srv import Trigger
 
 from b2p2_control.node_runtime import close_node, node_arguments, stop_on_signals
 from b2p2_control.parameters import ParameterTable, declare_table, load_table
@@ -41,7 +46,12 @@ POLL_PERIOD = 0.2  # s (wall) between two looks at the climb once engaged
 
 PARAMETERS: ParameterTable = load_table("b2p2_control", "climb_mission")
 #: outcomes of a mission (the ``outcome`` of the result file) and their exit codes
-OUTCOMES = {"top": 0, "bottom": 0, "tipped": 1, "fault": 1, "early_done": 1, "timeout": 2, "no_graph": 3}
+OUTCOMES = {"top": 0, "bottom": 0, "turned": 0, "tipped": 1, "fault": 1, "early_done": 1, "timeout": 2, "no_graph": 3}
+
+
+#: the legs of each mission (``direction``): a climb, a descent from the top landing, or both
+#: with half a turn in place on the top landing between them (the front part leads down)
+LEGS = {"up": ("up",), "down": ("down",), "up_and_down": ("up", "turn", "down")}
 
 
 class MissionStopped(Exception):
@@ -60,16 +70,19 @@ class ClimbMission(Node):
         self.result_file = str(p["result_file"])
         self.steps = int(p["steps"])
         self.direction = str(p["direction"])
-        if self.direction not in ("up", "down"):
-            raise ValueError(f"direction must be 'up' or 'down', got {self.direction!r}")
-        self.down = self.direction == "down"
+        if self.direction not in LEGS:
+            raise ValueError(f"direction must be one of {', '.join(LEGS)}, got {self.direction!r}")
+        self.down = self.direction == "down"  # the leg under way goes down
         self.timeout = float(p["timeout"])
         self.startup_timeout = float(p["startup_timeout"])
         self.truth: GroundTruth | None = None
         self.state: ClimberState | None = None
+        self._state_seen = None  # while set: states it rejects are the previous leg's, ignored
         self._truth_sub = self.create_subscription(GroundTruth, "sim/ground_truth", self._on_truth, 1)
         self._state_sub = self.create_subscription(ClimberState, "stair_climber/state", self._on_state, 1)
         self.engage = self.create_client(EngageClimber, "stair_climber/engage")
+        self.turn = self.create_client(Trigger, "stair_climber/turn_around")
+        self.legs: list[dict] = []  # one per leg done: leg, outcome, message, simulated s
         self.result: int | None = None
         self.executor_: object | None = None
         self.truth_wall = 0.0
@@ -91,7 +104,9 @@ class ClimbMission(Node):
         return 0.0 if t is None else t.header.stamp.sec + t.header.stamp.nanosec * 1e-9
 
     def _on_state(self, msg: ClimberState) -> None:
-        self.state = msg
+        if self._state_seen is None or self._state_seen(msg):
+            self._state_seen = None
+            self.state = msg
 
     def _check_stop(self) -> None:
         if self.stop.is_set():
@@ -132,7 +147,8 @@ class ClimbMission(Node):
                   "max_pitch_deg": round(math.degrees(self.max_pitch), 2),
                   "max_yaw_deg": round(math.degrees(self.max_yaw), 2), "max_offset": round(self.max_offset, 4),
                   "climber_state": int(self.state.state) if self.state is not None else None,
-                  "climber_reason": self.state.reason if self.state is not None else ""}
+                  "climber_reason": self.state.reason if self.state is not None else "",
+                  "legs": self.legs}
         try:
             path = Path(self.result_file)
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -158,28 +174,67 @@ class ClimbMission(Node):
             if time.monotonic() - t0 > self.startup_timeout:
                 return "no_graph", "simulated time never advanced"
             spin()
-        # The climber refuses while its inputs are not yet fresh (drivers starting): ask again
-        # once a second until it accepts or the start-up time is over.
+        legs = LEGS[self.direction]
+        self.engaged_at = self.sim_now()
+        for k, leg in enumerate(legs):
+            last = k == len(legs) - 1
+            leg_start = self.sim_now()
+            outcome, message = self._turn(spin) if leg == "turn" else self._climb(leg == "down", not last, spin)
+            self.legs.append({"leg": leg, "outcome": outcome, "message": message,
+                              "time": round(self.sim_now() - leg_start, 3)})
+            if OUTCOMES[outcome] != 0 or last:
+                if len(legs) > 1 and OUTCOMES[outcome] == 0:
+                    message = "; ".join(f"{g['leg']}: {g['message']}" for g in self.legs)
+                elif len(legs) > 1:
+                    message = f"{leg} (leg {k + 1}/{len(legs)}): {message}"
+                return outcome, message
+        raise AssertionError("unreachable")
+
+    def _call(self, client, make_request, what: str, budget: float, spin) -> tuple[bool, str]:
+        """Call ``client`` once a second until it accepts or ``budget`` s (wall) are over: the
+        climber refuses while its inputs are not yet fresh (drivers starting) or a posture is
+        under way. (accepted, its message or the last refusal)."""
+        t0 = time.monotonic()
         last_try = -1.0
         while True:
             if time.monotonic() - last_try >= 1.0:
                 last_try = time.monotonic()
-                future = self.engage.call_async(EngageClimber.Request(
-                    engage=True, source="climb_mission",
-                    direction=EngageClimber.Request.DIRECTION_DOWN if self.down else EngageClimber.Request.DIRECTION_UP))
+                future = client.call_async(make_request())
                 call_deadline = time.monotonic() + 10.0
                 while not future.done() and time.monotonic() < call_deadline:
                     spin()
                 reply = future.result() if future.done() else None
                 if reply is not None and reply.success:
-                    break
+                    self.get_logger().info(f"{what}: {reply.message}")
+                    return True, reply.message
                 why = reply.message if reply else "no reply"
-                if time.monotonic() - t0 > self.startup_timeout:
-                    return "no_graph", f"engage refused: {why}"
-                self.get_logger().info(f"engage refused for now ({why}); asking again", throttle_duration_sec=5.0)
+                if time.monotonic() - t0 > budget:
+                    return False, f"{what} refused: {why}"
+                self.get_logger().info(f"{what} refused for now ({why}); asking again", throttle_duration_sec=5.0)
             spin()
-        self.get_logger().info(f"climber engaged: {reply.message}")
-        start = self.engaged_at = self.sim_now()
+
+    def _fresh_state(self, seen) -> None:
+        """Forget the climber's state until one that ``seen(state)`` accepts comes (the state
+        of the previous leg, DONE, must not end this one)."""
+        self.state = None
+        self._state_seen = seen
+
+    def _climb(self, down: bool, then_stop: bool, spin) -> tuple[str, str]:
+        """Engage the climber up (or down) and watch until the top (bottom) by the ground truth;
+        with ``then_stop``, on until the climber's own DONE (the robot stopped there)."""
+        self.down = down
+        direction = EngageClimber.Request.DIRECTION_DOWN if down else EngageClimber.Request.DIRECTION_UP
+        ok, why = self._call(self.engage, lambda: EngageClimber.Request(engage=True, source="climb_mission",
+                                                                        direction=direction),
+                             "climber engaged" + (" to descend" if down else ""), self.startup_timeout, spin)
+        if not ok:
+            return "no_graph", why
+        self._fresh_state(lambda st: st.engaged)
+        self.start_y = math.nan
+        self.last_steps = -1
+        start = self.sim_now()
+        verb, goal = ("descended", "bottom") if down else ("climbed", "top")
+        reached = False
         while True:
             self._poll()
             if time.monotonic() - self.truth_wall > 10.0:
@@ -188,24 +243,48 @@ class ClimbMission(Node):
             t = self.truth
             if t is not None:
                 self._track_pose(t)
-            done_steps = (t.steps_descended if self.down else t.steps_climbed) if t is not None else 0
-            verb, goal = ("descended", "bottom") if self.down else ("climbed", "top")
+            done_steps = (t.steps_descended if down else t.steps_climbed) if t is not None else 0
             if t is not None and done_steps != self.last_steps:
                 self.last_steps = done_steps
                 self.get_logger().info(f"steps {verb}: {done_steps}/{self.steps or '?'}")
             if t is not None and t.tipped_over:
                 return "tipped", f"the robot tipped over after {done_steps}/{self.steps or '?'} steps {verb}"
-            if self.state is not None and self.state.state == ClimberState.STATE_FAULT:
-                return self._after_fault(f"climber fault: {self.state.reason}")
+            st = self.state
+            if st is not None and st.state == ClimberState.STATE_FAULT:
+                return self._after_fault(f"climber fault: {st.reason}")
             if self.steps and t is not None and done_steps >= self.steps:
-                return goal, f"the robot reached the {goal} ({done_steps} steps)"
-            if self.state is not None and self.state.state == ClimberState.STATE_DONE:
-                if not self.steps:
-                    return goal, f"the climber reports the {goal}"
+                if not then_stop:
+                    return goal, f"the robot reached the {goal} ({done_steps} steps)"
+                reached = True
+            if st is not None and st.state == ClimberState.STATE_DONE:
+                if not self.steps or reached:
+                    return goal, f"the robot reached the {goal} ({done_steps} steps), the climber says DONE"
                 # The ground truth is the judge: a climber that stops early has failed.
                 return "early_done", f"the climber declared the {goal} after {done_steps}/{self.steps} steps"
             if self.sim_now() - start > self.timeout:
                 return "timeout", f"timeout: {self.last_steps} steps in {self.timeout:.0f} s"
+
+    def _turn(self, spin) -> tuple[str, str]:
+        """Half a turn in place on the landing (stair_climber/turn_around), watched to its end."""
+        ok, why = self._call(self.turn, Trigger.Request, "turn around", 60.0, spin)
+        if not ok:
+            return "fault", why
+        self._fresh_state(lambda st: st.state == ClimberState.STATE_TURNING)
+        start = self.sim_now()
+        while True:
+            self._poll()
+            if time.monotonic() - self.truth_wall > 10.0:
+                return "no_graph", "no sim/ground_truth for 10 s (wall): the simulator is gone"
+            t = self.truth
+            if t is not None and t.tipped_over:
+                return "tipped", "the robot tipped over turning around"
+            st = self.state
+            if st is not None and st.state == ClimberState.STATE_FAULT:
+                return self._after_fault(f"turn fault: {st.reason}")
+            if st is not None and st.state == ClimberState.STATE_DONE:
+                return "turned", st.reason
+            if self.sim_now() - start > self.timeout:
+                return "timeout", f"timeout: not turned around in {self.timeout:.0f} s"
 
     def _track_pose(self, t: GroundTruth) -> None:
         """Peak pitch, |yaw| and lateral drift of the robot since the engagement."""

@@ -12,7 +12,10 @@ detect an operator override). While engaged it publishes, at ``rate_hz``,
 front_part/command (relaxed mode, theta = the network's output, l = the relaxed-mode
 elongation) and cmd_vel (forward speed; angular.z keeps the heading square to the stair:
 b2p2_core.climbing.heading).
-Service stair_climber/engage (b2p2_msgs/srv/EngageClimber); state on stair_climber/state
+Service stair_climber/engage (b2p2_msgs/srv/EngageClimber: direction up, or down from a
+top landing facing down); service stair_climber/turn_around (std_srvs/Trigger): half a turn
+in place on the landing between a climb and its descent (b2p2_core.climbing.turn; cmd_vel
+angular.z from the track odometry, state TURNING, then DONE or FAULT); state on stair_climber/state
 (b2p2_msgs/ClimberState) every tick; once a second (of ticks) /diagnostics with the climb's
 evidence (height estimate, odometry, level travel with nothing ahead). Disengages (and
 sends one zero cmd_vel) on stale or invalid sensors, inclination beyond the tip-over margin,
@@ -34,6 +37,7 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState, Range
+from std_srvs.srv import Trigger
 
 from b2p2_control.control_clock import create_periodic
 from b2p2_control.node_runtime import node_main
@@ -44,6 +48,7 @@ from b2p2_core.climbing.artifact import default_weights_path, load_weights
 from b2p2_core.climbing.controller import DONE, ClimberConfig, ClimberCore
 from b2p2_core.climbing.heading import HeadingConfig
 from b2p2_core.climbing.network import hand_policy
+from b2p2_core.climbing.turn import TurnAround, TurnConfig
 from b2p2_core.postures import load_postures
 from b2p2_core.robot import load_robot
 from b2p2_msgs.msg import ClimberState, FrontPartCommand
@@ -119,6 +124,10 @@ class StairClimberNode(Node):
             raise ValueError(f"posture_after_top {self.posture_after_top!r} is not a posture of the postures file "
                              f"(known: {', '.join(sorted(postures))})")
         self._joints_measured: tuple[float, float] | None = None  # (theta rad, l m), newest finite pair
+        self.turn = TurnAround(robot.track_gauge, TurnConfig(
+            rate=g("turn_rate"), odometry_ratio=g("turn_odometry_ratio"),
+            max_tilt=math.radians(g("turn_max_tilt_deg")), sensor_timeout=g("sensor_timeout")))
+        self._turn_end: tuple[int, str] | None = None  # (state, reason) of the last turn, until the next engage
         self.track_joints = {robot.left_track_joint: 0, robot.right_track_joint: 1}
         self.pulley_radius = float(robot.pulley_radius)  # m: drive-pulley rad -> belt travel
         self.diag_every = max(1, int(round(g("rate_hz"))))  # ticks between two /diagnostics
@@ -149,6 +158,7 @@ class StairClimberNode(Node):
         self._front = [math.nan] * 4  # m, newest ranges of the four front sensors (IR support)
         self.create_subscription(FrontPartCommand, "front_part/command", self._on_command, 10, callback_group=grp)
         self.create_service(EngageClimber, "stair_climber/engage", self._on_engage, callback_group=grp)
+        self.create_service(Trigger, "stair_climber/turn_around", self._on_turn, callback_group=grp)
         # its commands are the climber's own (not an override): source "stair_climber posture:<name>"
         self.postures = PostureMover(self, self.pub_cmd.publish, postures, lambda: self._joints_measured,
                                      None, source_prefix="stair_climber posture:")
@@ -175,7 +185,9 @@ class StairClimberNode(Node):
         self.core.on_distance(float(msg.range), now)
 
     def _on_chassis(self, msg, now: float) -> None:
-        self.core.on_chassis(-_pitch(msg.orientation), now, _roll(msg.orientation))
+        incl, roll = -_pitch(msg.orientation), _roll(msg.orientation)
+        self.core.on_chassis(incl, now, roll)
+        self.turn.on_chassis(incl, roll, now)
 
     def _front_handler(self, k: int):
         def on_front_range(msg, now: float) -> None:
@@ -207,15 +219,20 @@ class StairClimberNode(Node):
                     track[self.track_joints[n]] = float(msg.position[i]) * self.pulley_radius
         self.core.on_joints(th, el, now)
         self.core.on_tracks(track[0], track[1], now)
+        if track[0] is not None and track[1] is not None:
+            self.turn.on_tracks(track[0], track[1], now)
         if th is not None and el is not None and math.isfinite(th) and math.isfinite(el):
             self._joints_measured = (th, el)
 
     def _on_command(self, msg) -> None:
         if msg.source != "stair_climber" and not msg.source.startswith(self.postures.source_prefix):
             with self._lock:
-                was = self.core.engaged
+                was = self.core.engaged or self.turn.turning
                 self.core.on_foreign_command(msg.source, self._now())
-            if was and not self.core.engaged:
+                if self.turn.turning:
+                    self.turn.cancel(f"operator override by '{msg.source}'")
+                    self._turn_end = (ClimberState.STATE_FAULT, self.turn.reason)
+            if was and not (self.core.engaged or self.turn.turning):
                 self.get_logger().warning(self.core.reason)
                 self._stop()
 
@@ -231,9 +248,12 @@ class StairClimberNode(Node):
             elif req.engage and req.direction not in directions:
                 ok, why = False, (f"refused: unknown direction {req.direction} (DIRECTION_UP = 0, "
                                   "DIRECTION_DOWN = 1)")
+            elif req.engage and self.turn.turning:
+                ok, why = False, "refused: turning around"
             else:
                 if req.engage:
                     self.postures.cancel("the climber is engaged")
+                    self._turn_end = None
                 ok, why = self.core.request(bool(req.engage), str(req.source), now,
                                             descend=req.direction == EngageClimber.Request.DIRECTION_DOWN)
             resp.success, resp.message, resp.state = ok, why, self.core.state
@@ -246,6 +266,29 @@ class StairClimberNode(Node):
             self._stop()
         return resp
 
+    def _on_turn(self, req, resp):
+        """Half a turn in place (the climber disengaged, no posture under way)."""
+        with self._lock:
+            self._take_inputs()
+            now = self._now()
+            if now <= 0.0:
+                ok, why = False, "refused: no time yet (use_sim_time and no /clock received)"
+            elif self.core.engaged:
+                ok, why = False, "refused: the climber is engaged"
+            elif self.postures.name:
+                ok, why = False, f"refused: posture {self.postures.name} under way"
+            else:
+                ok, why = self.turn.start(now)
+                if ok:
+                    self._turn_end = None
+            resp.success, resp.message = ok, why
+        # one call site per severity: rclpy refuses a severity change at the same call site
+        if ok:
+            self.get_logger().info(f"turn around: {why}")
+        else:
+            self.get_logger().warning(f"turn around: {why}")
+        return resp
+
     def _stop(self) -> None:
         self.pub_vel.publish(Twist())
 
@@ -254,6 +297,18 @@ class StairClimberNode(Node):
             self._take_inputs()
             was = self.core.engaged
             out = self.core.step(self._now())
+            turning = self.turn.turning
+            turn = self.turn.step(self._now())
+        if turning:
+            v = self._out_vel
+            v.linear.x, v.angular.z = turn.linear, turn.angular
+            self.pub_vel.publish(v)
+            if not turn.turning:
+                self._turn_end = (ClimberState.STATE_DONE if turn.done else ClimberState.STATE_FAULT, turn.reason)
+                if turn.done:
+                    self.get_logger().info(turn.reason)
+                else:
+                    self.get_logger().warning(turn.reason)
         if was and not out.engaged:
             self.get_logger().warning(f"disengaged: {out.reason}")
             if out.state == DONE and self.posture_after_top:
@@ -274,6 +329,10 @@ class StairClimberNode(Node):
         s = self._out_state
         s.header.stamp = self.get_clock().now().to_msg()
         s.state, s.engaged, s.reason = out.state, out.engaged, out.reason
+        if self.turn.turning:
+            s.state, s.reason = ClimberState.STATE_TURNING, turn.reason
+        elif self._turn_end is not None and not out.engaged:
+            s.state, s.reason = self._turn_end
         s.descending = self.core.descending
         s.distance_input = out.distance_input
         s.inclination_input = out.inclination_input

@@ -6,8 +6,9 @@ from every link's mass; ZMP from the CoG acceleration (point-mass form of thesis
 contact); contacts with the world; the static stability margin (signed distance of the
 CoG's vertical projection to the edge of the support polygon, the convex hull of the
 contacts in the horizontal plane, > 0 inside, the criterion the thesis keeps, §3.3.3);
-steps climbed and descended (the tread axle 1, the rearmost axle, is on, counted from the
-one it started on: up from a bottom start, down from a top start);
+steps climbed and descended (the tread axle 1, the rearmost axle, is on: climbed above the
+one it started on, descended below the highest one it has been on, so a climb then a
+descent counts both);
 tipped over (the chassis up axis more than ``tip_angle`` from the vertical, latched).
 """
 
@@ -46,7 +47,7 @@ class GroundTruth:
     steps_climbed: int                                # treads axle 1 reached above its start tread
     max_inclination: float                            # rad, largest |pitch| seen
     distance: float                                   # m travelled by base_link (path length)
-    steps_descended: int = 0                          # treads axle 1 reached below its start tread
+    steps_descended: int = 0                          # treads axle 1 reached below the highest it was on
 
     @property
     def inclination(self) -> float:
@@ -67,6 +68,7 @@ class GroundTruthEstimator:
         self.steps_climbed = 0
         self.steps_descended = 0
         self._start_tread: int | None = None  # the tread axle 1 was on at the first sample
+        self._top_tread = 0  # the highest tread axle 1 has been on
         self.max_incl = 0.0
         self.distance = 0.0
         self._last_pos: np.ndarray | None = None
@@ -110,9 +112,10 @@ class GroundTruthEstimator:
             # the tread axle 1 is on: the nosings behind it (stair x) and below it
             k = int(np.sum((self._nosings[:, 0] < axle1[0]) & (self._nosings[:, 1] < axle1[2] - 0.5 * r)))
             if self._start_tread is None:
-                self._start_tread = k
+                self._start_tread = self._top_tread = k
+            self._top_tread = max(self._top_tread, k)
             self.steps_climbed = max(self.steps_climbed, k - self._start_tread)
-            self.steps_descended = max(self.steps_descended, self._start_tread - k)
+            self.steps_descended = max(self.steps_descended, self._top_tread - k)
 
     def compute(self) -> GroundTruth:
         sim = self.sim
