@@ -15,6 +15,7 @@ up to about twice as much CPU from one minute to the next).
     ./b2p2 bench system                                        # one run of the default stair
     ./b2p2 bench system --runs 20 --burn 2 --set rtf=1.0 --json /tmp/sys.json
     ./b2p2 bench system --runs 2 --set world=3x0.20x0.25 --set steps=3 --burn 1
+    ./b2p2 bench system --runs 10 --set mission=up_and_down --burn 1   # up, turn around, down
 
 --hardware-timing runs the robot side as it runs on the robot: wall-clock time in every node
 (use_sim_time false), no lockstep, the simulator's own topics (/clock, sim/*) not recorded;
@@ -168,6 +169,8 @@ class Truth:
     messages: int = 0
     steps_climbed: int = 0
     top_reached: bool = False
+    steps_descended: int = 0     # below the highest tread reached (a descent, or up then down)
+    bottom_reached: bool = False
     tipped_over: bool = False
     max_inclination_deg: float = math.nan  # largest |β| (nose up > 0), base_link in odom
     max_tilt_deg: float = math.nan  # largest angle of base_link's z axis from the vertical
@@ -198,10 +201,13 @@ def read_truth(bag: Path, expected: int) -> Truth:
             tilt = max(tilt, math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (q.x * q.x + q.y * q.y)))))
             t.messages += 1
             t.steps_climbed = max(t.steps_climbed, int(g.steps_climbed))
+            t.steps_descended = max(t.steps_descended, int(getattr(g, "steps_descended", 0)))
             if g.tipped_over:
                 t.tipped_over = True
             elif expected and g.steps_climbed >= expected and not t.tipped_over:
                 t.top_reached = True
+            if expected and t.steps_descended >= expected and not t.tipped_over:
+                t.bottom_reached = True
     except Exception as exc:  # a torn or corrupt bag: report what was read
         t.error = f"bag read stopped: {type(exc).__name__}: {exc}"
     if t.messages:
@@ -300,6 +306,7 @@ class Run:
     climb: dict[str, float] = field(default_factory=dict)  # name -> mean cores while climbing
     kept: bool = False
     reference_ms: float = math.nan  # reference_loop_ms() just before the run
+    mission: str = "up"  # the mission variable: up, down or up_and_down
 
     @property
     def mean_cores(self) -> float:
@@ -307,13 +314,18 @@ class Run:
 
     @property
     def ok(self) -> bool:
-        return self.truth.top_reached and not self.truth.tipped_over and self.exit_code == 0
+        t = self.truth
+        up = t.top_reached or self.mission == "down"
+        down = t.bottom_reached or self.mission == "up"
+        return up and down and not t.tipped_over and self.exit_code == 0
 
     def line(self, n: int) -> str:
         t = self.truth
         yn = lambda b: "yes" if b else "no"  # noqa: E731
         s = (f"run {self.index + 1:>{len(str(n))}}/{n}: top {yn(t.top_reached):3s} "
              f"steps {t.steps_climbed}/{self.expected_steps}  tipped {yn(t.tipped_over):3s} "
+             + (f"bottom {yn(t.bottom_reached):3s} descended {t.steps_descended}/{self.expected_steps}  "
+                if self.mission != "up" else "") +
              f"max incl {t.max_inclination_deg:5.1f} deg (tilt {t.max_tilt_deg:5.1f})  "
              f"wall {self.wall_s:6.1f} s  CPU {self.cpu_s:6.1f} core-s = {self.mean_cores:4.2f} cores  "
              f"peak RSS {self.peak_rss_mb:6.0f} MB  exit {self.exit_code}  load {self.load_1min_end:.2f}  "
@@ -335,7 +347,7 @@ def _reap(pid: int) -> tuple[int, float] | None:
 
 
 def run_once(index: int, cmd_base: list[str], expected: int, period: float,
-             hardware_timing: bool = False) -> tuple[Run, Path]:
+             hardware_timing: bool = False, mission: str = "up") -> tuple[Run, Path]:
     """One bringup in a fresh run directory, monitored until it ends."""
     run_dir = Path(tempfile.mkdtemp(prefix=f"b2p2_bench_system_{index + 1}_"))
     cmd = cmd_base[:1] + ["--run-dir", str(run_dir)] + cmd_base[1:]
@@ -363,7 +375,8 @@ def run_once(index: int, cmd_base: list[str], expected: int, period: float,
     top.returncode = code  # reaped by wait4 above
     truth = truth_from_mission_log(run_dir, expected) if hardware_timing else read_truth(run_dir / "bag", expected)
     run = Run(index, str(run_dir), code, wall, cpu, usage.total_rss_peak / 1e6, os.getloadavg()[0], expected,
-              truth, failure_reasons(run_dir), usage.by_name(wall), climb=usage.climb_by_name(), reference_ms=reference)
+              truth, failure_reasons(run_dir), usage.by_name(wall), climb=usage.climb_by_name(), reference_ms=reference,
+              mission=mission)
     return run, run_dir
 
 
@@ -475,6 +488,7 @@ def summary(runs: list[Run], load: str) -> dict[str, Any]:
     out = {
         "runs": len(runs),
         "top_reached": sum(r.truth.top_reached for r in runs),
+        "bottom_reached": sum(r.truth.bottom_reached for r in runs),
         "ok": sum(r.ok for r in runs),
         "tipped_over": sum(r.truth.tipped_over for r in runs),
         "wall_p50_s": _percentile(walls, 0.5), "wall_max_s": max(walls, default=math.nan),
@@ -483,7 +497,12 @@ def summary(runs: list[Run], load: str) -> dict[str, Any]:
         "max_inclination_deg": max((r.truth.max_inclination_deg for r in runs
                                     if not math.isnan(r.truth.max_inclination_deg)), default=math.nan),
     }
-    print(f"\nsummary: top reached {out['top_reached']}/{len(runs)} (exit 0 and top: {out['ok']}), "
+    mission = runs[0].mission
+    reached = {"up": f"top reached {out['top_reached']}/{len(runs)} (exit 0 and top: {out['ok']})",
+               "down": f"bottom reached {out['bottom_reached']}/{len(runs)} (exit 0 and bottom: {out['ok']})",
+               "up_and_down": f"top reached {out['top_reached']}/{len(runs)}, then the bottom "
+                              f"{out['bottom_reached']}/{len(runs)} (exit 0, up and down: {out['ok']})"}.get(mission, "")
+    print(f"\nsummary: mission {mission}: {reached}, "
           f"tipped over {out['tipped_over']}, wall p50 {out['wall_p50_s']:.1f} s / max {out['wall_max_s']:.1f} s, "
           f"mean {out['mean_cores']:.2f} cores, peak RSS max {out['peak_rss_max_mb']:.0f} MB, "
           f"max inclination {out['max_inclination_deg']:.1f} deg")
@@ -532,7 +551,8 @@ def main() -> int:
     with Burners(args.burn) as burn:
         for i in range(args.runs):
             try:
-                run, run_dir = run_once(i, cmd, expected, args.period, args.hardware_timing)
+                run, run_dir = run_once(i, cmd, expected, args.period, args.hardware_timing,
+                                        str(variables.get("mission", "up")))
             except KeyboardInterrupt:
                 interrupted = True
                 break
