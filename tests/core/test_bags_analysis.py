@@ -165,7 +165,7 @@ def test_phases_from_a_hesitating_climber():
     from b2p2_core.bag.analysis import Series, _phases_from_climber
 
     states = [(0.0, 0), (1.0, 1), (2.0, 2), (3.0, 3), (3.5, 2), (5.0, 3), (5.2, 2), (7.0, 3), (9.0, 4)]
-    s = Series(climber=[(t, st, st in (1, 2, 3), 0, "") for t, st in states])
+    s = Series(climber=[(t, st, st in (1, 2, 3), 0, "", False) for t, st in states])
     ph = _phases_from_climber(s, 10.0)
     assert [(p["name"][:2], p["start"], p["end"]) for p in ph] == [("A1", 1.0, 2.0), ("A2", 2.0, 7.0),
                                                                    ("A3", 7.0, 9.0)]

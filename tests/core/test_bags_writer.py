@@ -38,7 +38,7 @@ def _imu(ts, k: int) -> bytes:
 def _climber(ts, k: int) -> bytes:
     T = ts.types
     h = T["std_msgs/msg/Header"](T["builtin_interfaces/msg/Time"](k, 0), "")
-    m = T["b2p2_msgs/msg/ClimberState"](h, 2, True, "engaged by test", 0.4, 0.1, -0.2, 0.13, k, "net v1")
+    m = T["b2p2_msgs/msg/ClimberState"](h, 2, True, False, "engaged by test", 0.4, 0.1, -0.2, 0.13, k, "net v1")
     return bytes(ts.serialize_cdr(m, "b2p2_msgs/msg/ClimberState"))
 
 

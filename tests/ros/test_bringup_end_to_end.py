@@ -146,3 +146,17 @@ def test_full_graph_goes_up_a_short_stair_turns_around_and_comes_back_down(tmp_p
     assert not tracebacks, f"tracebacks in {tracebacks}\n{logs}"
     climber = (run_dir / "logs" / "stair_climber.log").read_text(errors="replace")
     assert "turned around: 180 deg by the track odometry" in climber and "to descend" in climber
+    # the analysis splits the bag into the climb's phases, the turn and the descent's, with a
+    # descent transfer (the chassis tipping further nose-down over a nosing) per step going down
+    report = json.loads((run_dir / "analysis" / "report.json").read_text())
+    names = [ph["name"] for ph in report["phases"]]
+    assert names[0] == "A1 approach" and names[-3:] == ["TA turn around", "D1 top edge", "D2 going down"], names
+    assert report["steps_descended"] == {"value": 3, "source": "sim/ground_truth"}
+    dts = report["descent_transfers"]
+    assert 2 <= len(dts) <= 4 and all(d["min_inclination"] < -10.0 for d in dts), dts
+    assert all("min_stability_margin" in d for d in dts)
+    d2 = next(ph for ph in report["phases"] if ph["name"] == "D2 going down")
+    assert all(d2["start"] - 5.0 <= d["start"] <= d2["end"] for d in dts)
+    assert report["mass_transfers"] and all(m["end"] < d2["start"] for m in report["mass_transfers"])
+    out = proc.output()
+    assert re.search(r"^DT1: [\d.]+-[\d.]+ s  min β -", out, re.M) and "steps descended: 3 (" in out, out[-3000:]

@@ -73,6 +73,14 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"MT{k + 1}: {mt['start']:.2f}-{mt['end']:.2f} s  max β {mt['max_inclination']:.1f}°  "
                       f"max |β̇| {mt['max_rate']:.2f}°/s  mean |β̇| {mt['mean_rate']:.2f}°/s  "
                       f"mean β̈ {mt['mean_acceleration']:.2f}°/s²  max |β̈| {mt['max_acceleration']:.1f}°/s²")
+            if "steps_descended" in report:
+                print(f"steps descended: {report['steps_descended']['value']} ({report['steps_descended']['source']})")
+            for k, dt in enumerate(report.get("descent_transfers", [])):
+                margin = (f"  stability margin min {dt['min_stability_margin']:.3f} m"
+                          if "min_stability_margin" in dt else "")
+                print(f"DT{k + 1}: {dt['start']:.2f}-{dt['end']:.2f} s  min β {dt['min_inclination']:.1f}°  "
+                      f"max |β̇| {dt['max_rate']:.2f}°/s  mean |β̇| {dt['mean_rate']:.2f}°/s  "
+                      f"max |β̈| {dt['max_acceleration']:.1f}°/s²{margin}")
             for ph in report["phases"]:
                 print(f"{ph['name']}: {ph['start']:.2f}-{ph['end']:.2f} s ({ph['source']})")
             print(f"tension-limit violations: {report['tension']['total_violations']}")

@@ -75,10 +75,11 @@ class Series:
     beta: list[float] = field(default_factory=list)
     beta_source: str = ""
     gt_t: list[float] = field(default_factory=list)
-    gt: list[tuple[float, ...]] = field(default_factory=list)  # x, z, inclination, cog_x, zmp_x, steps, tipped
+    # x, z, inclination, cog_x, zmp_x, steps climbed, tipped, y, yaw, steps descended, stability margin
+    gt: list[tuple[float, ...]] = field(default_factory=list)
     js_t: list[float] = field(default_factory=list)
     js: list[tuple[float, float, float, float]] = field(default_factory=list)  # theta, l, v_left, v_right (rad/s)
-    climber: list[tuple[float, int, bool, int, str]] = field(default_factory=list)
+    climber: list[tuple[float, int, bool, int, str, bool]] = field(default_factory=list)  # ..., descending
     tension: list[tuple[float, int, int, float, int]] = field(default_factory=list)  # mode, limits, perimeter, violations
     tension_events: list[tuple[float, int, float]] = field(default_factory=list)
     sensor_board: list[tuple[float, dict[str, float]]] = field(default_factory=list)
@@ -186,11 +187,14 @@ def collect(reader: BagReader, cfg: AnalysisConfig | None = None) -> Series:
         q = g.pose.orientation
         sinp = max(-1.0, min(1.0, 2.0 * (q.w * q.y - q.z * q.x)))
         s.gt_t.append(t)
+        yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
         s.gt.append((g.pose.position.x, g.pose.position.z, -math.asin(sinp), g.centre_of_gravity.x, g.zmp.x,
-                     float(g.steps_climbed), float(g.tipped_over)))
+                     float(g.steps_climbed), float(g.tipped_over), g.pose.position.y, yaw,
+                     float(getattr(g, "steps_descended", 0)), float(g.stability_margin)))
 
     def on_climber(t: float, c: Any) -> None:
-        s.climber.append((t, int(c.state), bool(c.engaged), int(c.steps_climbed), str(c.reason)))
+        s.climber.append((t, int(c.state), bool(c.engaged), int(c.steps_climbed), str(c.reason),
+                          bool(getattr(c, "descending", False))))
 
     def on_tension(t: float, c: Any) -> None:
         s.tension.append((t, int(c.mode), int(c.active_limits), float(c.perimeter), int(c.violations)))
@@ -291,8 +295,10 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def find_mass_transfers(t: np.ndarray, beta_deg: np.ndarray, rate: np.ndarray, acc: np.ndarray,
-                        cfg: AnalysisConfig) -> list[dict[str, float]]:
-    """Mass transfers on a uniform grid (β in deg, rate deg/s, acc deg/s²)."""
+                        cfg: AnalysisConfig, descending: bool = False) -> list[dict[str, float]]:
+    """Mass transfers on a uniform grid (β in deg, rate deg/s, acc deg/s²). Climbing, one
+    starts nose up (β ≥ ``mt_min_start``); ``descending``, the chassis tips further nose
+    down over each nosing: one ends nose down (β ≤ -``mt_min_start``)."""
     hz = 1.0 / (t[1] - t[0]) if len(t) > 1 else cfg.resample_hz
     core = _runs(rate < -cfg.mt_rate_threshold)
     release = rate < -cfg.mt_rate_release
@@ -314,13 +320,14 @@ def find_mass_transfers(t: np.ndarray, beta_deg: np.ndarray, rate: np.ndarray, a
         seg = slice(a, b + 1)
         duration = float(t[b] - t[a])
         drop = float(beta_deg[a] - beta_deg[b])
-        if duration < cfg.mt_min_duration or drop < cfg.mt_min_drop or beta_deg[a] < cfg.mt_min_start:
+        nose = beta_deg[b] > -cfg.mt_min_start if descending else beta_deg[a] < cfg.mt_min_start
+        if duration < cfg.mt_min_duration or drop < cfg.mt_min_drop or nose:
             continue
         r, c = rate[seg], acc[seg]
         out.append({
             "start": float(t[a]), "end": float(t[b]), "duration": duration,
             "inclination_start": float(beta_deg[a]), "inclination_end": float(beta_deg[b]), "drop": drop,
-            "max_inclination": float(np.max(beta_deg[seg])),
+            "max_inclination": float(np.max(beta_deg[seg])), "min_inclination": float(np.min(beta_deg[seg])),
             "max_rate": float(np.max(np.abs(r))), "mean_rate": float(np.mean(np.abs(r))),
             "max_acceleration": float(np.max(np.abs(c))), "mean_acceleration": float(np.mean(c)),
             "mean_abs_acceleration": float(np.mean(np.abs(c))),
@@ -329,21 +336,40 @@ def find_mass_transfers(t: np.ndarray, beta_deg: np.ndarray, rate: np.ndarray, a
 
 
 def _phases_from_climber(s: Series, end: float) -> list[dict[str, Any]]:
-    """A1 / A2 / A3 from the climber's states, in the thesis's sense of Fig. 3.19.
-
-    A1 until the climber first leaves APPROACH; A3 from its last entry into LAST_STEP that
-    no INTERMEDIATE follows, to DONE (or the end); A2 in between. A climber that hesitates
-    between INTERMEDIATE and LAST_STEP on the way up is thus read as still in A2.
-    """
+    """The phases of every engagement of the climber, from its states: climbing, A1 / A2 / A3
+    in the thesis's sense of Fig. 3.19 (:func:`_climb_phases`); descending, D1 (to the top
+    edge: APPROACH) and D2 (going down, to DONE or the fault); a turn around in place
+    (TURNING) between them is a phase of its own."""
     if not s.climber:
         return []
-    times = [c[0] for c in s.climber]
-    states = [c[1] for c in s.climber]
+    phases: list[dict[str, Any]] = []
     src = "stair_climber/state"
-    try:
-        first = next(i for i, st in enumerate(states) if st == 1)
-    except StopIteration:
-        return []
+    starts = [i for i, c in enumerate(s.climber) if c[1] == 1 and (i == 0 or s.climber[i - 1][1] != 1)]
+    bounds = [*starts, len(s.climber)]
+    for k, first in enumerate(starts):
+        seg = s.climber[first:bounds[k + 1]]
+        seg_end = s.climber[bounds[k + 1]][0] if bounds[k + 1] < len(s.climber) else end
+        times, states = [c[0] for c in seg], [c[1] for c in seg]
+        if seg[0][5]:
+            d1_end = next((times[i] for i, st in enumerate(states) if st != 1), seg_end)
+            d2_end = next((times[i] for i, st in enumerate(states) if st in (4, 5) and times[i] >= d1_end), seg_end)
+            phases.append({"name": "D1 top edge", "start": times[0], "end": d1_end, "source": src})
+            if d2_end > d1_end:
+                phases.append({"name": "D2 going down", "start": d1_end, "end": d2_end, "source": src})
+        else:
+            phases += _climb_phases(times, states, seg_end, src)
+    turning = [c[0] for c in s.climber if c[1] == 6]
+    if turning:
+        after = next((c[0] for c in s.climber if c[0] > turning[-1]), end)
+        phases.append({"name": "TA turn around", "start": turning[0], "end": after, "source": src})
+    return sorted(phases, key=lambda ph: ph["start"])
+
+
+def _climb_phases(times: list[float], states: list[int], end: float, src: str) -> list[dict[str, Any]]:
+    """A1 until the climber first leaves APPROACH; A3 from its last entry into LAST_STEP that
+    no INTERMEDIATE follows, to DONE (or the end); A2 in between. A climber that hesitates
+    between INTERMEDIATE and LAST_STEP on the way up is thus read as still in A2."""
+    first = 0
     a1_end = next((times[i] for i in range(first, len(states)) if states[i] in (2, 3, 4, 5)), end)
     done = next((times[i] for i in range(first, len(states)) if states[i] in (4, 5) and times[i] >= a1_end), end)
     last2 = max((i for i, st in enumerate(states) if st == 2 and times[i] < done), default=None)
@@ -355,6 +381,39 @@ def _phases_from_climber(s: Series, end: float) -> list[dict[str, Any]]:
     if a3:
         phases.append({"name": "A3 last step", "start": a3_start, "end": done, "source": src})
     return phases
+
+
+def _descent_spans(s: Series, end: float) -> list[tuple[float, float]]:
+    """(start, end) s of the climber's engagements to descend (its state's ``descending``)."""
+    spans, cur = [], None
+    for t, _st, eng, _n, _reason, down in s.climber:
+        if eng and down and cur is None:
+            cur = t
+        elif cur is not None and not (eng and down):
+            spans.append((cur, t))
+            cur = None
+    if cur is not None:
+        spans.append((cur, end))
+    return spans
+
+
+def _within(tr: dict[str, float], spans: list[tuple[float, float]]) -> bool:
+    mid = 0.5 * (tr["start"] + tr["end"])
+    return any(a <= mid <= b for a, b in spans)
+
+
+def _step_margin(s: Series, start: float, end: float) -> dict[str, float]:
+    """The simulator's static stability margin (CoG projection to the support polygon's edge,
+    m, > 0 inside) over a transfer: its minimum, and at the transfer's end; {} without it."""
+    if not s.gt:
+        return {}
+    t = np.asarray(s.gt_t)
+    m = np.asarray([g[10] for g in s.gt], dtype=float)
+    m[m < -1.0e6] = np.nan  # published when the support polygon is degenerate
+    sel = (t >= start) & (t <= end) & np.isfinite(m)
+    if not sel.any():
+        return {}
+    return {"min_stability_margin": float(np.min(m[sel])), "end_stability_margin": float(m[sel][-1])}
 
 
 def _phases_from_motion(t: np.ndarray, beta_deg: np.ndarray, mts: list[dict[str, float]],
@@ -443,9 +502,9 @@ def _engagement(s: Series, end: float) -> dict[str, Any]:
         out["climber_recorded"] = False
         return out
     spans, cur, reasons = [], None, []
-    names = {0: "disengaged", 1: "approach", 2: "intermediate", 3: "last_step", 4: "done", 5: "fault"}
+    names = {0: "disengaged", 1: "approach", 2: "intermediate", 3: "last_step", 4: "done", 5: "fault", 6: "turning"}
     states = []
-    for t, st, eng, _n, reason in s.climber:
+    for t, st, eng, _n, reason, _down in s.climber:
         if not states or states[-1]["state"] != names.get(st, str(st)):
             states.append({"state": names.get(st, str(st)), "at": t})
         if eng and cur is None:
@@ -512,7 +571,11 @@ def cog_zmp(s: Series, robot: Any, cfg: AnalysisConfig) -> dict[str, Any] | None
     beta = np.interp(tg, np.asarray(s.beta_t), np.asarray(s.beta))
     if s.gt:
         g = np.asarray(s.gt, dtype=float)
-        gx = np.interp(tg, s.gt_t, g[:, 0])
+        # the planar model's x is along the robot's heading: facing down a stair (yaw ~ pi)
+        # the world's x runs backwards; integrate the displacement projected on the heading
+        along = np.concatenate([[g[0, 0]], g[0, 0] + np.cumsum(
+            np.diff(g[:, 0]) * np.cos(g[:-1, 8]) + np.diff(g[:, 7]) * np.sin(g[:-1, 8]))])
+        gx = np.interp(tg, s.gt_t, along)
         gz = np.interp(tg, s.gt_t, g[:, 1])
         base_source = "sim/ground_truth"
     else:
@@ -568,12 +631,21 @@ def analyze(path: str | Path, cfg: AnalysisConfig | None = None, robot: Any = No
         mts = find_mass_transfers(grid, beta_s, rate, acc, cfg)
         report["inclination"] = {"max": float(beta_s.max()), "min": float(beta_s.min()),
                                  "max_rate": float(np.abs(rate).max()), "max_acceleration": float(np.abs(acc).max())}
+    down = _descent_spans(s, duration)
+    dts: list[dict[str, float]] = []
+    if down and len(grid):
+        dts = [d for d in find_mass_transfers(grid, beta_s, rate, acc, cfg, descending=True) if _within(d, down)]
+        mts = [m for m in mts if not _within(m, down)]
+    for tr in (*mts, *dts):
+        tr.update(_step_margin(s, tr["start"], tr["end"]))
     report["mass_transfers"] = mts
+    report["descent_transfers"] = dts
     phases = _phases_from_climber(s, duration) if s.climber else []
     if not phases:
         phases = _phases_from_motion(grid, beta_s, mts, cfg)
     for ph in phases:
-        ph["mass_transfers"] = [i for i, m in enumerate(mts) if ph["start"] <= 0.5 * (m["start"] + m["end"]) <= ph["end"]]
+        for key, trs in (("mass_transfers", mts), ("descent_transfers", dts)):
+            ph[key] = [i for i, m in enumerate(trs) if ph["start"] <= 0.5 * (m["start"] + m["end"]) <= ph["end"]]
     report["phases"] = phases
     steps_sources = []
     if s.gt:
@@ -583,6 +655,9 @@ def analyze(path: str | Path, cfg: AnalysisConfig | None = None, robot: Any = No
     steps_sources.append(("mass transfers", len(mts)))
     report["steps_climbed"] = {"value": steps_sources[0][1], "source": steps_sources[0][0],
                                "all": dict(steps_sources)}
+    if down:
+        report["steps_descended"] = ({"value": int(max(g[9] for g in s.gt)), "source": "sim/ground_truth"} if s.gt
+                                     else {"value": len(dts), "source": "descent transfers"})
     report["tipped_over"] = bool(s.gt and any(g[6] for g in s.gt))
     if mts:
         last = mts[-1]

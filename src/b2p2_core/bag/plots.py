@@ -15,7 +15,7 @@ import numpy as np
 
 from ..plotting import pyplot
 
-_PHASE_COLOURS = {"A1": "#dbe9f6", "A2": "#e6f4e1", "A3": "#fbe3d6"}
+_PHASE_COLOURS = {"A1": "#dbe9f6", "A2": "#e6f4e1", "A3": "#fbe3d6", "D1": "#efe3f6", "D2": "#f6efd9", "TA": "#e0e0e0"}
 
 
 
@@ -48,6 +48,11 @@ def plot_inclination(report: dict[str, Any], path: str | Path, title: str = "") 
             a.axvspan(mt["start"], mt["end"], color="tab:red", alpha=0.18, lw=0)
         ax.text(0.5 * (mt["start"] + mt["end"]), mt["max_inclination"], f"MT{i + 1}", ha="center", va="bottom",
                 fontsize=8, color="tab:red")
+    for i, dt in enumerate(report.get("descent_transfers", [])):
+        for a in (ax, ax2):
+            a.axvspan(dt["start"], dt["end"], color="tab:purple", alpha=0.18, lw=0)
+        ax.text(0.5 * (dt["start"] + dt["end"]), dt["min_inclination"], f"DT{i + 1}", ha="center", va="top",
+                fontsize=8, color="tab:purple")
     ax.set_ylabel("β (deg, nose up > 0)")
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)

@@ -120,7 +120,7 @@ def write_climb_bag(path: str | Path, spec: ClimbSpec | None = None) -> dict[str
     if have_b2p2:
         for t, state in spec.climber_states:
             done = sum(1 for tr in spec.transfers if tr.fall_start + tr.fall_time <= t)
-            msg = T["b2p2_msgs/msg/ClimberState"](header(t, ""), state, state not in (0, 4, 5), "synthetic",
+            msg = T["b2p2_msgs/msg/ClimberState"](header(t, ""), state, state not in (0, 4, 5), False, "synthetic",
                                                   0.5, 0.0, 0.0, 0.13, done, "synthetic")
             events.append((t, "/stair_climber/state", bytes(ts.serialize_cdr(msg, "b2p2_msgs/msg/ClimberState"))))
         for k, t in enumerate(np.arange(0.0, spec.duration, 1.0)):
