@@ -28,7 +28,8 @@ teleop:
     scale_elongation: -0.04
     axis_deadband: 0.1
     mode_toggle_button: 2       # Triangle: tensioned <-> relaxed
-    engage_button: 9            # Options: engage the stair climber
+    engage_button: 9            # Options: engage the stair climber (to climb)
+    descend_button: 10          # PS: engage it to descend (on a top landing, facing down)
     disengage_button: 3         # Square: disengage
     estop_button: 1             # Circle: emergency stop
     estop_release_button: 0     # Cross (with L1 held): release

@@ -27,7 +27,8 @@ teleop:
     scale_elongation: -0.04     # m/s; stick right (-1) lengthens
     axis_deadband: 0.1
     mode_toggle_button: 3       # Y: tensioned <-> relaxed
-    engage_button: 7            # Start: engage the stair climber
+    engage_button: 7            # Start: engage the stair climber (to climb)
+    descend_button: 8           # Guide: engage it to descend (on a top landing, facing down)
     disengage_button: 2         # X: disengage it (releasing LB also does)
     estop_button: 1             # B: emergency stop
     estop_release_button: 0     # A (with LB held): release the emergency stop

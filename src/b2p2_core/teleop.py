@@ -54,7 +54,8 @@ class TeleopConfig:
     elongation_upper: float = 0.20
     axis_deadband: float = 0.0             # extra |axis| below which the B2P2 axes read 0
     mode_toggle_button: int = 3            # tensioned <-> relaxed
-    engage_button: int = 2                 # stair climber on
+    engage_button: int = 2                 # stair climber on (to climb)
+    descend_button: int = -1               # stair climber on to descend (facing down the stair); -1: none
     disengage_button: int = 1              # stair climber off
     estop_button: int = 6                  # emergency stop ON
     estop_release_button: int = 7          # emergency stop OFF (needs the enable button held)
@@ -115,6 +116,7 @@ class TeleopOutput:
     front: FrontCmd | None = None
     estop: bool | None = None          # publish emergency_stop with this value
     engage: bool | None = None         # call stair_climber/engage with this value
+    descend: bool = False              # ... engaging to descend (EngageClimber DIRECTION_DOWN)
     stop_reason: str = ""              # set when this output is the one zero command
     posture: str = ""                  # start moving to this named posture (through the planner)
     posture_cancel: str = ""           # stop the posture under way, for this reason
@@ -240,6 +242,8 @@ class TeleopLogic:
                 out.events.append("emergency stop release ignored: hold the enable button")
         if self._pressed(buttons, c.engage_button):
             out.engage = True
+        if self._pressed(buttons, c.descend_button):
+            out.engage, out.descend = True, True
         if self._pressed(buttons, c.disengage_button):
             out.engage = False
         if self._pressed(buttons, c.mode_toggle_button):

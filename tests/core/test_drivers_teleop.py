@@ -139,6 +139,17 @@ def test_engage_disengage_and_climber_takes_over():
     assert out.engage is False
 
 
+def test_the_descend_button_engages_the_climber_to_descend():
+    t = logic(descend_button=8)
+    out = t.on_joy(*joy(pressed=(4, 8)), now=0.0)
+    assert out.engage is True and out.descend is True
+    out = t.on_joy(*joy(pressed=(4, 8)), now=0.05)
+    assert out.engage is None  # still held: an edge, not a level
+    t.on_joy(*joy(pressed=(4,)), now=0.1)
+    out = t.on_joy(*joy(pressed=(4, 7)), now=0.15)
+    assert out.engage is True and out.descend is False  # the engage button climbs
+
+
 def test_malformed_joy_is_harmless():
     t = logic()
     out = t.on_joy([math.nan, math.inf], [0, 0, 0, 0, 1], now=0.0)

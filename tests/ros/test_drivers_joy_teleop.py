@@ -21,9 +21,9 @@ from drivers_fakes import FifoJoystick
 from ros_harness import ROOT, python_node, spinning_node, wait_for
 
 CONFIG = ROOT / "b2p2_control" / "config"
-MAPPINGS = {  # name: (file, enable, turbo, estop, release, toggle, engage, n_buttons)
-    "xbox": ("teleop_xbox.yaml", 4, 5, 1, 0, 3, 7, 11),
-    "ps4": ("teleop_ps4.yaml", 4, 5, 1, 0, 2, 9, 13),
+MAPPINGS = {  # name: (file, enable, turbo, estop, release, toggle, engage, n_buttons, descend)
+    "xbox": ("teleop_xbox.yaml", 4, 5, 1, 0, 3, 7, 11, 8),
+    "ps4": ("teleop_ps4.yaml", 4, 5, 1, 0, 2, 9, 13, 10),
 }
 
 
@@ -44,6 +44,7 @@ class Graph:
         self.joy: list = []
         self.estop: list = []
         self.engage: list = []
+        self.directions: list = []  # EngageClimber direction of each request
         self.refuse = False  # the stand-in climber refuses engage requests
         node.create_subscription(Twist, "cmd_vel", self._on_twist, 10)
         node.create_subscription(FrontPartCommand, "front_part/command", self.front.append, 10)
@@ -52,6 +53,7 @@ class Graph:
 
         def serve(req, res):
             self.engage.append((req.engage, req.source))
+            self.directions.append(req.direction)
             res.success = not (self.refuse and req.engage)
             res.message = "test climber" if res.success else "test climber: refused"
             return res
@@ -78,12 +80,14 @@ def start(processes, tmp_path, mapping: str, extra: tuple[str, ...] = ()):
                                        "-p", "reconnect_period:=0.05"), name="joy_driver")
     tele = processes.start(python_node("b2p2_control.nodes.teleop", "--ros-args", "--params-file",
                                        str(CONFIG / MAPPINGS[mapping][0]), *extra), name="teleop")
-    return FifoJoystick(fifo, n_buttons=MAPPINGS[mapping][-1]), joyp, tele
+    return FifoJoystick(fifo, n_buttons=MAPPINGS[mapping][7]), joyp, tele
 
 
 @pytest.mark.parametrize("mapping", sorted(MAPPINGS))
 def test_mapping_and_safety_cases(mapping, processes, tmp_path):
-    _, enable, turbo, estop, release, toggle, engage, nb = MAPPINGS[mapping]
+    from b2p2_msgs.srv import EngageClimber
+
+    _, enable, turbo, estop, release, toggle, engage, nb, descend = MAPPINGS[mapping]
     js, joyp, tele = start(processes, tmp_path, mapping)
     with spinning_node("teleop_test") as (node, spin):
         g = Graph(node)
@@ -150,6 +154,17 @@ def test_mapping_and_safety_cases(mapping, processes, tmp_path):
         js.button(engage, False)
         js.button(enable, False)                                    # deadman released while climbing
         wait_for(lambda: g.engage[-1] == (False, "teleop"), 10, spin, "disengage on release")
+        assert g.directions[-2] == EngageClimber.Request.DIRECTION_UP
+
+        # engage to descend: its own button, the same service with DIRECTION_DOWN
+        n_eng = len(g.engage)
+        js.button(enable, True)
+        js.button(descend, True)
+        wait_for(lambda: len(g.engage) > n_eng and g.engage[-1] == (True, "teleop"), 10, spin, "descend request")
+        assert g.directions[-1] == EngageClimber.Request.DIRECTION_DOWN
+        js.button(descend, False)
+        js.button(enable, False)
+        wait_for(lambda: g.engage[-1] == (False, "teleop"), 10, spin, "disengage on release")
 
         # joystick loss while commanding: one zero command, then nothing
         n_tw = len(g.twist)
@@ -189,7 +204,7 @@ def test_mapping_and_safety_cases(mapping, processes, tmp_path):
 def test_joy_silence_timeout(mapping, processes, tmp_path):
     """joy_driver killed (no 'lost' message, Joy just stops): one zero command after
     joy_timeout, then nothing; for each shipped mapping."""
-    _, enable, _, _, _, _, _, nb = MAPPINGS[mapping]
+    _, enable, _, _, _, _, _, nb, _ = MAPPINGS[mapping]
     js, joyp, tele = start(processes, tmp_path, mapping)
     with spinning_node("teleop_test") as (node, spin):
         g = Graph(node)

@@ -105,6 +105,11 @@ engage_button:
   description: 'button index: engage the stair climber'
   range: [-1, 63]
 
+descend_button:
+  default: -1
+  description: 'button index: engage the stair climber to descend (the robot on a top landing facing down the stair); -1 = none'
+  range: [-1, 63]
+
 disengage_button:
   default: 1
   description: 'button index: disengage the stair climber'

@@ -170,14 +170,15 @@ class Teleop(Node):
         for e in out.events:
             self.get_logger().info(e)
         if out.engage is not None:
-            self._engage(out.engage)
+            self._engage(out.engage, out.descend)
 
-    def _engage(self, engage: bool) -> None:
+    def _engage(self, engage: bool, descend: bool = False) -> None:
         if not self.engage_client.service_is_ready():
             self.get_logger().warning(f"stair_climber/engage not available: cannot "
                                       f"{'engage' if engage else 'disengage'}")
             return
-        fut = self.engage_client.call_async(EngageClimber.Request(engage=engage, source="teleop"))
+        direction = EngageClimber.Request.DIRECTION_DOWN if descend else EngageClimber.Request.DIRECTION_UP
+        fut = self.engage_client.call_async(EngageClimber.Request(engage=engage, source="teleop", direction=direction))
 
         def done(f) -> None:
             r = f.result()
@@ -188,7 +189,8 @@ class Teleop(Node):
                 self.logic.set_climber_engaged(True)
             elif not engage:
                 self.logic.set_climber_engaged(False)
-            text = f"stair climber {'engage' if engage else 'disengage'}: {r.message or ('ok' if r.success else 'refused')}"
+            what = ("engage to descend" if descend else "engage") if engage else "disengage"
+            text = f"stair climber {what}: {r.message or ('ok' if r.success else 'refused')}"
             if r.success:  # one call site per severity (rclpy refuses a change at the same site)
                 self.get_logger().info(text)
             else:
