@@ -334,3 +334,12 @@ def test_a_descent_whose_bottom_could_never_be_confirmed_is_refused():
     assert not ok and "refused to descend" in why and "6.7 s" in why, why
     assert core.request(True, "test", 0.0)[0]  # climbing is still allowed
 
+
+
+def test_going_down_nose_down_beyond_the_margin_disengages():
+    rig = Rig(descend=True)
+    assert rig.run(1.0, _ramp(0.0, math.radians(-40.0), 1.0), _const(math.inf)) is None
+    out = rig.run(2.0, _ramp(math.radians(-40.0), math.radians(-70.0), 1.0), _const(math.inf))
+    assert out is not None and out.state == FAULT and "tip-over margin" in out.reason, out
+    assert out.stop and out.speed == 0.0 and not out.publish_command
+    assert math.radians(-66.0) <= rig.outputs[-2].inclination_input <= math.radians(-64.0)
