@@ -14,7 +14,7 @@ file(GLOB _interfaces RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" CONFIGURE_DEPENDS "
 list(SORT _interfaces)
 rosidl_generate_interfaces(${PROJECT_NAME}
   ${_interfaces}
-  DEPENDENCIES std_msgs geometry_msgs trajectory_msgs sensor_msgs diagnostic_msgs
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs trajectory_msgs sensor_msgs diagnostic_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

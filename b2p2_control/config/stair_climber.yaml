@@ -15,6 +15,7 @@ stair_climber:
     done_distance: 0.50        # m of odometry level with nothing ahead, after the last step was seen, before DONE
     descent_speed: 0.15        # m/s while engaged to descend
     descent_done_distance: 1.0 # m of odometry level after going down before DONE at the bottom
+    descent_edge_distance: 3.0 # m of odometry engaged to descend without finding the top edge: FAULT
     turn_rate: 0.5             # rad/s turning around in place on a landing (stair_climber/turn_around)
     turn_odometry_ratio: 0.91  # chassis yaw / track-odometry yaw in place (skid steering; pybullet measurement)
     turn_max_tilt_deg: 12.0    # deg of inclination or roll that stops a turn

@@ -226,9 +226,14 @@ def truth_from_mission_log(run_dir: Path, expected: int) -> Truth:
         if text.startswith("steps climbed: "):
             t.steps_climbed = max(t.steps_climbed, int(text.split()[2].split("/")[0]))
             t.messages += 1
-        elif text.startswith("the robot reached the top"):
+        elif text.startswith("steps descended: "):
+            t.steps_descended = max(t.steps_descended, int(text.split()[2].split("/")[0]))
+            t.messages += 1
+        if "the robot reached the top" in text:  # a mission's verdict (of each leg, up and down)
             t.top_reached = not t.tipped_over and t.steps_climbed >= expected
-        elif text == "the robot tipped over":
+        if "the robot reached the bottom" in text:
+            t.bottom_reached = not t.tipped_over and t.steps_descended >= expected
+        if text.startswith("the robot tipped over") or "then the robot tipped over" in text:
             t.tipped_over = True
     if not t.messages:
         t.error = "climb_mission logged no progress"

@@ -343,3 +343,35 @@ def test_going_down_nose_down_beyond_the_margin_disengages():
     assert out is not None and out.state == FAULT and "tip-over margin" in out.reason, out
     assert out.stop and out.speed == 0.0 and not out.publish_command
     assert math.radians(-66.0) <= rig.outputs[-2].inclination_input <= math.radians(-64.0)
+
+
+def test_a_descent_that_never_finds_the_top_edge_stops():
+    """Level on and on (no edge ahead: a long landing, a wrong way): a FAULT after
+    descent_edge_distance of odometry, the tracks stopped."""
+    rig = Rig(descend=True)
+    out = rig.run(60.0, _const(0.0), _const(math.inf))
+    assert out is not None and out.state == FAULT and out.reason.startswith("no top edge"), out
+    assert out.stop and out.speed == 0.0
+    assert rig.core.config.descent_edge_distance <= out.odometry <= rig.core.config.descent_edge_distance + 0.02
+
+
+def test_a_descent_jammed_nose_down_is_stopped_as_stalled():
+    """Nose-down on the flight and the pitch no longer moving (the front part against a riser,
+    the tracks slipping): the stall detector, on the path's slope, stops it after stall_time."""
+    rig = Rig(descend=True, stall_time=6.0)
+    assert rig.run(1.0, _ramp(0.0, math.radians(-35.0), 1.0), _const(math.inf)) is None
+    t0 = rig.t
+    out = rig.run(20.0, _const(math.radians(-35.0)), _const(math.inf))
+    assert out is not None and out.state == FAULT and out.reason.startswith("stalled: slope -35.0 deg"), out
+    assert 6.0 - DT <= rig.t - t0 <= 6.0 + 3 * DT
+
+
+def test_a_regular_descent_with_the_front_part_lowered_does_not_stall():
+    """Level on the top landing with the front part lowered (15 deg nose up: that is level
+    going down) for longer than stall_time: no stall."""
+    from b2p2_core.climbing.model import PlanarRobot, flat_inclination
+
+    theta = math.radians(-30.0)
+    prop = float(flat_inclination(PlanarRobot.from_robot(), theta, 0.095))
+    rig = Rig(descend=True, theta=theta, stall_time=6.0)
+    assert rig.run(12.0, _const(prop), _const(math.inf)) is None

@@ -88,6 +88,19 @@ def test_a_turn_that_does_not_progress_times_out():
     assert out.fault and "not turned in 5 s" in out.reason and 5.0 <= t <= 5.0 + 2 * DT
 
 
+def test_a_turn_is_refused_tilted():
+    turn = TurnAround(GAUGE)
+    turn.on_tracks(0.0, 0.0, 0.0)
+    turn.on_chassis(math.radians(20.0), 0.0, 0.0)
+    ok, why = turn.start(0.0)
+    assert not ok and why.startswith("refused: tilted (inclination 20.0 deg"), why
+
+
+def test_a_slow_turn_rate_is_an_upper_bound():
+    outs, _ = _turn(TurnConfig(rate=0.1))
+    assert max(o.angular for o in outs) == pytest.approx(0.1)
+
+
 def test_the_gauge_must_be_positive():
     with pytest.raises(ValueError, match="track_gauge"):
         TurnAround(0.0)

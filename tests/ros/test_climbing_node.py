@@ -243,6 +243,17 @@ def test_stair_climber_over_dds(processes):
         wait_for(lambda: last_state().state == FAULT and "tilting while turning" in last_state().reason, 10, spin,
                  "the turn stopped by the tilt", context=lambda: last_state().reason)
         wait_for(lambda: got["vel"][-1].angular.z == 0.0, 5, spin, "a zero cmd_vel")
+        r = turn_around()
+        assert not r.success and r.message.startswith("refused: tilted"), r.message
+        # a disengage request stops a turn too (the teleop's disengage button, its deadman)
+        feed.update(chassis=0.0, gamma=0.0)
+        wait_for(lambda: turn_around().success, 10, spin, "turning again")
+        wait_for(lambda: got["vel"][-1].angular.z > 0.2, 10, spin, "turning")
+        r = call(False)
+        assert r.success and "turn cancelled: disengaged by test" in r.message, r.message
+        wait_for(lambda: got["vel"][-1].angular.z == 0.0 and last_state().state == ClimberState.STATE_DISENGAGED,
+                 5, spin, "the turn stopped by the disengage", context=lambda: last_state().reason)
+        assert r.stamp.sec > 0 or r.stamp.nanosec > 0  # the climber's time of the answer
         assert proc.alive()
 
 

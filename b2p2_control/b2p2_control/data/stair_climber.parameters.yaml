@@ -62,6 +62,11 @@ descent_speed:
   description: m/s forward while engaged to descend (facing down the stair)
   range: [0.0, 1.5]
 
+descent_edge_distance:
+  default: 3.0
+  description: m of odometry engaged to descend without ever going nose-down (no top edge found) before a FAULT
+  range: [0.1, 50.0]
+
 descent_done_distance:
   default: 1.0
   description: m of net forward odometry level after going down before DONE at the bottom (longer than an intermediate landing's level stretch)

@@ -175,11 +175,11 @@ class ClimbMission(Node):
                 return "no_graph", "simulated time never advanced"
             spin()
         legs = LEGS[self.direction]
-        self.engaged_at = self.sim_now()
         for k, leg in enumerate(legs):
             last = k == len(legs) - 1
             leg_start = self.sim_now()
-            outcome, message = self._turn(spin) if leg == "turn" else self._climb(leg == "down", not last, spin)
+            outcome, message = (self._turn(spin) if leg == "turn" else
+                                self._climb(leg == "down", not last, spin, first=k == 0))
             self.legs.append({"leg": leg, "outcome": outcome, "message": message,
                               "time": round(self.sim_now() - leg_start, 3)})
             if OUTCOMES[outcome] != 0 or last:
@@ -190,10 +190,10 @@ class ClimbMission(Node):
                 return outcome, message
         raise AssertionError("unreachable")
 
-    def _call(self, client, make_request, what: str, budget: float, spin) -> tuple[bool, str]:
+    def _call(self, client, make_request, what: str, budget: float, spin) -> tuple[object | None, str]:
         """Call ``client`` once a second until it accepts or ``budget`` s (wall) are over: the
         climber refuses while its inputs are not yet fresh (drivers starting) or a posture is
-        under way. (accepted, its message or the last refusal)."""
+        under way. (the accepting reply or None, its message or the last refusal)."""
         t0 = time.monotonic()
         last_try = -1.0
         while True:
@@ -206,10 +206,10 @@ class ClimbMission(Node):
                 reply = future.result() if future.done() else None
                 if reply is not None and reply.success:
                     self.get_logger().info(f"{what}: {reply.message}")
-                    return True, reply.message
+                    return reply, reply.message
                 why = reply.message if reply else "no reply"
                 if time.monotonic() - t0 > budget:
-                    return False, f"{what} refused: {why}"
+                    return None, f"{what} refused: {why}"
                 self.get_logger().info(f"{what} refused for now ({why}); asking again", throttle_duration_sec=5.0)
             spin()
 
@@ -219,17 +219,22 @@ class ClimbMission(Node):
         self.state = None
         self._state_seen = seen
 
-    def _climb(self, down: bool, then_stop: bool, spin) -> tuple[str, str]:
+    def _climb(self, down: bool, then_stop: bool, spin, first: bool = True) -> tuple[str, str]:
         """Engage the climber up (or down) and watch until the top (bottom) by the ground truth;
         with ``then_stop``, on until the climber's own DONE (the robot stopped there)."""
         self.down = down
         direction = EngageClimber.Request.DIRECTION_DOWN if down else EngageClimber.Request.DIRECTION_UP
-        ok, why = self._call(self.engage, lambda: EngageClimber.Request(engage=True, source="climb_mission",
-                                                                        direction=direction),
-                             "climber engaged" + (" to descend" if down else ""), self.startup_timeout, spin)
-        if not ok:
-            return "no_graph", why
-        self._fresh_state(lambda st: st.engaged)
+        reply, why = self._call(self.engage, lambda: EngageClimber.Request(engage=True, source="climb_mission",
+                                                                           direction=direction),
+                                "climber engaged" + (" to descend" if down else ""), self.startup_timeout, spin)
+        if reply is None:
+            # the first engagement waits for the graph; a later one refused is the climb's failure
+            return ("no_graph" if first else "fault"), why
+        if math.isnan(self.engaged_at):
+            self.engaged_at = self.sim_now()
+        # the climber's states stamped after its answer are of this engagement (a FAULT at once included)
+        answered = _seconds(reply.stamp)
+        self._fresh_state(lambda st: st.engaged or _seconds(st.header.stamp) > answered)
         self.start_y = math.nan
         self.last_steps = -1
         start = self.sim_now()
@@ -266,10 +271,12 @@ class ClimbMission(Node):
 
     def _turn(self, spin) -> tuple[str, str]:
         """Half a turn in place on the landing (stair_climber/turn_around), watched to its end."""
-        ok, why = self._call(self.turn, Trigger.Request, "turn around", 60.0, spin)
-        if not ok:
+        reply, why = self._call(self.turn, Trigger.Request, "turn around", 60.0, spin)
+        if reply is None:
             return "fault", why
-        self._fresh_state(lambda st: st.state == ClimberState.STATE_TURNING)
+        # the turn's own states: TURNING, or its end (however soon it came)
+        self._fresh_state(lambda st: st.state == ClimberState.STATE_TURNING
+                          or st.reason.startswith(("turned around", "turn stopped", "turn cancelled")))
         start = self.sim_now()
         while True:
             self._poll()
@@ -309,6 +316,11 @@ class ClimbMission(Node):
             if t is not None and t.tipped_over:
                 return "tipped", f"{why}; then the robot tipped over"
         return "fault", f"{why}; stopped upright"
+
+
+def _seconds(stamp) -> float:
+    """A builtin_interfaces/Time in s."""
+    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def _pitch(q) -> float:

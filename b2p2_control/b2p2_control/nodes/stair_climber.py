@@ -116,7 +116,8 @@ class StairClimberNode(Node):
                             min_climb_height=g("min_climb_height"), top_timeout=g("top_timeout"),
                             stall_time=g("stall_time"), stall_band=math.radians(g("stall_band_deg")),
                             stall_distance=g("stall_distance"), heading=heading,
-                            descent_speed=g("descent_speed"), descent_done_distance=g("descent_done_distance"))
+                            descent_speed=g("descent_speed"), descent_done_distance=g("descent_done_distance"),
+                            descent_edge_distance=g("descent_edge_distance"))
         self.core = ClimberCore(w, spec, cfg, posture=hand_policy if policy == "hand" else None)
         postures = load_postures(g("postures_file") or None)
         self.posture_after_top = str(g("posture_after_top"))
@@ -233,7 +234,7 @@ class StairClimberNode(Node):
                     self.turn.cancel(f"operator override by '{msg.source}'")
                     self._turn_end = (ClimberState.STATE_FAULT, self.turn.reason)
             if was and not (self.core.engaged or self.turn.turning):
-                self.get_logger().warning(self.core.reason)
+                self.get_logger().warning(self._turn_end[1] if self._turn_end else self.core.reason)
                 self._stop()
 
     def _on_engage(self, req, resp):
@@ -250,6 +251,10 @@ class StairClimberNode(Node):
                                   "DIRECTION_DOWN = 1)")
             elif req.engage and self.turn.turning:
                 ok, why = False, "refused: turning around"
+            elif not req.engage and self.turn.turning:
+                self.turn.cancel(f"disengaged by {req.source or 'request'}")
+                self._turn_end = (ClimberState.STATE_DISENGAGED, self.turn.reason)
+                ok, why = True, self.turn.reason
             else:
                 if req.engage:
                     self.postures.cancel("the climber is engaged")
@@ -257,6 +262,7 @@ class StairClimberNode(Node):
                 ok, why = self.core.request(bool(req.engage), str(req.source), now,
                                             descend=req.direction == EngageClimber.Request.DIRECTION_DOWN)
             resp.success, resp.message, resp.state = ok, why, self.core.state
+            resp.stamp = self.get_clock().now().to_msg()
         text = f"engage={req.engage} from '{req.source}': {why}"
         if ok:
             self.get_logger().info(text)

@@ -127,7 +127,8 @@ class Teleop(Node):
         self.logic.posture_ended()  # the mover has logged the outcome
 
     def _on_climber(self, msg: ClimberState) -> None:
-        self.logic.set_climber_engaged(bool(msg.engaged))
+        # a turn in place drives the tracks as an engagement does: the deadman and disengage apply
+        self.logic.set_climber_engaged(bool(msg.engaged) or msg.state == ClimberState.STATE_TURNING)
 
     def _tick(self) -> None:
         self._apply(self.logic.on_tick(time.monotonic()))

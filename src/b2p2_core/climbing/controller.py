@@ -25,16 +25,17 @@ nothing ahead over ``done_distance`` of net forward odometry.
 Engaged to descend (``request(..., descend=True)``, the robot on the top landing facing down
 the stair), the front part is held by the descent posture (by default the hand-written one,
 ``network.descent_hand_policy``: 30 deg below the chassis line, leading down each riser) at
-``descent_speed``; the same input, margin (nose-down as nose-up) and override rules apply,
-the stall detector does not (the pitch and the level range ahead stay put along a regular
-flight going down). The lowered front part props the chassis up on flat ground
+``descent_speed``; the same input, margin (nose-down as nose-up), override and stall rules
+apply. The lowered front part props the chassis up on flat ground
 (``model.flat_inclination``, 15 deg at -30 deg): the descent's phases, height estimate and
 mass transfers read the path's slope, the inclination less that one. The bottom (DONE)
 needs: nose-down beyond ``hook_inclination`` since engagement, the height estimate at or
 below ``-min_climb_height``, one mass transfer (a nose-up recovery by ``transfer_drop`` from a
 nose-down trough), then level over ``descent_done_distance`` of net forward odometry (longer
 than an intermediate landing's level stretch under the robot). Level for ``top_timeout``
-after going down without that: FAULT.
+after going down without that: FAULT; ``descent_edge_distance`` of odometry without ever going
+nose-down (no top edge): FAULT. The stall detector watches the slope: a robot jammed
+nose-down, or pushing level against an obstacle, is stopped after ``stall_time``.
 """
 
 from __future__ import annotations
@@ -95,6 +96,8 @@ class ClimberConfig:
     heading: HeadingConfig = field(default_factory=HeadingConfig)
     #: m/s while engaged to descend
     descent_speed: float = 0.15
+    #: m of odometry engaged to descend without going nose-down (no top edge found): FAULT
+    descent_edge_distance: float = 3.0
     #: m of net forward odometry level after going down before DONE at the bottom: the robot
     #: (0.8 m) is level on a landing only over its length less the robot's
     descent_done_distance: float = 1.0
@@ -180,6 +183,7 @@ class ClimberCore:
         self._level_since: float | None = None
         self._stall_ref = (math.nan, math.nan)
         self._stall_since: float | None = None
+        self._no_edge = False  # going down: driven descent_edge_distance without finding the top edge
 
     # -- inputs -----------------------------------------------------------------------
     def on_distance(self, rng: float, now: float) -> None:
@@ -376,6 +380,10 @@ class ClimberCore:
         beta = self.inclination() if math.isfinite(self.gamma.value) and math.isfinite(self.theta.value) else math.nan
         d_in = self.network_distance()
         ds = self._odometry_step()
+        down = self.descending
+        # going down, the lowered front part props the chassis up on flat ground: the path's
+        # slope is the inclination less that of the posture at rest on flat ground
+        slope = beta - float(flat_inclination(self.model, self.theta.value, self.elongation.value)) if down else beta
         if self.engaged:
             problem = self._input_problem(now)
             if problem:
@@ -392,9 +400,10 @@ class ClimberCore:
             if self.engaged and worst > cfg.max_inclination:
                 self._disengage(FAULT, f"inclination {math.degrees(worst):.1f} deg beyond the tip-over margin "
                                        f"{math.degrees(cfg.max_inclination):.1f} deg")
-            if self.engaged and not self.descending and self._stalled(beta, self._stall_distance(d_in, now), now):
+            if self.engaged and self._stalled(slope, self._stall_distance(d_in, now), now):
                 self.counters["stalls"] += 1
-                self._disengage(FAULT, f"stalled: inclination {math.degrees(beta):.1f} deg and distance "
+                what = "slope" if down else "inclination"
+                self._disengage(FAULT, f"stalled: {what} {math.degrees(slope):.1f} deg and distance "
                                        f"within +-{math.degrees(cfg.stall_band):.1f} deg / "
                                        f"+-{cfg.stall_distance:.2f} m for {cfg.stall_time:.1f} s "
                                        f"(jammed, tracks slipping)")
@@ -402,7 +411,6 @@ class ClimberCore:
             self._track_steps()
             stop, self._stop_pending = self._stop_pending, False
             return self._output(False, math.nan, math.nan, 0.0, d_in, beta, stop)
-        down = self.descending
         turn = self._turn_rate(ds, now)
         d_use = cfg.ir_max if math.isnan(d_in) else d_in  # short invalid spells: nothing ahead
         posture = self.descent_posture if down else self.posture
@@ -415,9 +423,6 @@ class ClimberCore:
         theta_cmd = min(max(theta_cmd, self.model.theta_min), self.model.theta_max)
         l_cmd = float(self.model.relaxed_elongation(theta_cmd))
         self.odometry += ds
-        # going down, the lowered front part props the chassis up on flat ground: the path's
-        # slope is the inclination less that of the posture at rest on flat ground
-        slope = beta - float(flat_inclination(self.model, self.theta.value, self.elongation.value)) if down else beta
         if math.isfinite(slope):
             self.height += ds * math.sin(slope)
         self._count_transfers(-slope if down else slope)
@@ -431,6 +436,11 @@ class ClimberCore:
                         f"level with nothing ahead over {self.top_travel:.2f} m after the last step was seen")
             self._disengage(DONE, f"done: at the {where}: {evidence}, height estimate {self.height:.2f} m over "
                                   f"{self.odometry:.2f} m of odometry, {self.steps} mass transfers")
+            self._stop_pending = False
+            return self._output(False, math.nan, math.nan, 0.0, d_in, beta, True)
+        if self.state == FAULT and self._no_edge:
+            self._disengage(FAULT, f"no top edge: {self.odometry:.2f} m of odometry without going nose-down "
+                                   f"(descent_edge_distance {cfg.descent_edge_distance:.2f} m)")
             self._stop_pending = False
             return self._output(False, math.nan, math.nan, 0.0, d_in, beta, True)
         if self.state == FAULT:
@@ -525,6 +535,9 @@ class ClimberCore:
         self.top_travel = self.top_travel + ds if level and self._climbed else 0.0
         if not self._climbed:
             self.state = APPROACH
+            if self.odometry > cfg.descent_edge_distance:
+                self.state = FAULT
+                self._no_edge = True
             return
         if level and self._level_since is None:
             self._level_since = now

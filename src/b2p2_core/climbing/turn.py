@@ -73,10 +73,14 @@ class TurnAround:
             self._tilt = (float(inclination), float(roll), float(stamp))
 
     def start(self, now: float) -> tuple[bool, str]:
-        """Begin the turn; refused (False, why) without fresh odometry and inclinometer."""
+        """Begin the turn; refused (False, why) without fresh odometry and inclinometer, or tilted."""
         why = self._stale(now)
         if why:
             return False, f"refused: {why}"
+        assert self._tilt is not None
+        if max(abs(self._tilt[0]), abs(self._tilt[1])) > self.config.max_tilt:
+            return False, (f"refused: tilted (inclination {math.degrees(self._tilt[0]):.1f} deg, roll "
+                           f"{math.degrees(self._tilt[1]):.1f} deg; at most {math.degrees(self.config.max_tilt):.0f})")
         assert self._tracks is not None
         self._start = self._tracks[:2]
         self._started_at = now
@@ -126,5 +130,5 @@ class TurnAround:
             self.reason = (f"turned around: {math.degrees(self.yaw):.0f} deg by the track odometry in "
                            f"{now - self._started_at:.1f} s")
             return TurnOutput(0.0, 0.0, False, True, False, self.reason, self.yaw)
-        rate = max(cfg.min_rate, min(cfg.rate, cfg.rate * left / cfg.slow_angle))
+        rate = max(min(cfg.min_rate, cfg.rate), min(cfg.rate, cfg.rate * left / cfg.slow_angle))
         return TurnOutput(0.0, math.copysign(rate, cfg.angle), True, False, False, self.reason, self.yaw)
