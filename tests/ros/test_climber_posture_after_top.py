@@ -68,7 +68,10 @@ def test_the_climber_moves_the_front_part_to_its_posture_after_the_top_through_t
                 m.orientation = _inclination(feed["pitch"])
                 pubs[key].publish(m)
             if "front_joint" in plant and "elongation_joint" in plant:
-                feed["track"] += feed["track_rate"] * 0.02
+                # the belts move with the time that passed, however late the timer fires (a loaded machine)
+                now = time.monotonic()
+                feed["track"] += feed["track_rate"] * (now - feed.setdefault("t", now))
+                feed["t"] = now
                 j = JointState()
                 j.name = ["front_joint", "elongation_joint", robot.left_track_joint, robot.right_track_joint]
                 j.position = [plant["front_joint"], plant["elongation_joint"], feed["track"], feed["track"]]

@@ -33,6 +33,15 @@ def test_help_exits_quickly():
         assert time.monotonic() - t0 < 20.0
 
 
+def _engage(cli, spin, engage: bool, direction: int):
+    """stair_climber/engage asked by the test: its reply."""
+    from b2p2_msgs.srv import EngageClimber
+
+    fut = cli.call_async(EngageClimber.Request(engage=engage, source="test", direction=direction))
+    wait_for(fut.done, 10, spin, "engage reply")
+    return fut.result()
+
+
 def _stamp(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
@@ -91,7 +100,10 @@ def test_stair_climber_over_dds(processes):
                 m = Imu(); m.orientation = _quat_for_inclination(feed[key]); pub.publish(m)
             names, pos = ["front_joint", "elongation_joint"], [feed["theta"], feed["l"]]
             if feed["tracks_on"]:
-                feed["track"] += feed["track_rate"] * 0.02
+                # the belts move with the time that passed, however late the timer fires (a loaded machine)
+                now = time.monotonic()
+                feed["track"] += feed["track_rate"] * (now - feed.setdefault("t", now))
+                feed["t"] = now
                 names += [robot.left_track_joint, robot.right_track_joint]
                 pos += [feed["track"], feed["track"]]
             j = JointState(); j.name = names; j.position = pos
@@ -100,10 +112,8 @@ def test_stair_climber_over_dds(processes):
         node.create_timer(0.02, publish)
         wait_for(lambda: cli.service_is_ready() and proc.alive(), 30, spin, "stair_climber/engage")
 
-        def call(engage: bool, direction: int = EngageClimber.Request.DIRECTION_UP):
-            fut = cli.call_async(EngageClimber.Request(engage=engage, source="test", direction=direction))
-            wait_for(fut.done, 10, spin, "engage reply")
-            return fut.result()
+        def call(engage: bool, direction: int = 0):  # 0: EngageClimber.Request.DIRECTION_UP
+            return _engage(cli, spin, engage, direction)
 
         def last_state():
             return got["state"][-1] if got["state"] else None
@@ -299,10 +309,8 @@ def test_stair_climber_on_simulated_time_refuses_to_engage_before_the_first_cloc
         node.create_timer(0.02, publish)
         wait_for(lambda: cli.service_is_ready() and proc.alive(), 30, spin, "stair_climber/engage")
 
-        def call(engage: bool, direction: int = EngageClimber.Request.DIRECTION_UP):
-            fut = cli.call_async(EngageClimber.Request(engage=engage, source="test", direction=direction))
-            wait_for(fut.done, 10, spin, "engage reply")
-            return fut.result()
+        def call(engage: bool, direction: int = 0):  # 0: EngageClimber.Request.DIRECTION_UP
+            return _engage(cli, spin, engage, direction)
 
         wait_for(lambda: node.count_subscribers("imu/front") > 0, 10, spin, "the climber subscribed")
         for _ in range(3):  # inputs flow, time does not
