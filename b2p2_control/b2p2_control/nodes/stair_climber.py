@@ -302,9 +302,10 @@ class StairClimberNode(Node):
         with self._lock:
             self._take_inputs()
             was = self.core.engaged
-            out = self.core.step(self._now())
+            now = self._now()
+            out = self.core.step(now)
             turning = self.turn.turning
-            turn = self.turn.step(self._now())
+            turn = self.turn.step(now)
         if turning:
             v = self._out_vel
             v.linear.x, v.angular.z = turn.linear, turn.angular

@@ -369,12 +369,11 @@ def _climb_phases(times: list[float], states: list[int], end: float, src: str) -
     """A1 until the climber first leaves APPROACH; A3 from its last entry into LAST_STEP that
     no INTERMEDIATE follows, to DONE (or the end); A2 in between. A climber that hesitates
     between INTERMEDIATE and LAST_STEP on the way up is thus read as still in A2."""
-    first = 0
-    a1_end = next((times[i] for i in range(first, len(states)) if states[i] in (2, 3, 4, 5)), end)
-    done = next((times[i] for i in range(first, len(states)) if states[i] in (4, 5) and times[i] >= a1_end), end)
+    a1_end = next((t for t, st in zip(times, states) if st in (2, 3, 4, 5)), end)
+    done = next((t for t, st in zip(times, states) if st in (4, 5) and t >= a1_end), end)
     last2 = max((i for i, st in enumerate(states) if st == 2 and times[i] < done), default=None)
     a3 = [i for i, st in enumerate(states) if st == 3 and times[i] < done and (last2 is None or i > last2)]
-    phases = [{"name": "A1 approach", "start": times[first], "end": a1_end, "source": src}]
+    phases = [{"name": "A1 approach", "start": times[0], "end": a1_end, "source": src}]
     a3_start = times[a3[0]] if a3 else done
     if a3_start > a1_end:
         phases.append({"name": "A2 intermediate steps", "start": a1_end, "end": a3_start, "source": src})
