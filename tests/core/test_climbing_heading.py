@@ -99,6 +99,21 @@ def test_the_law_turns_back_to_the_axis_and_the_middle():
     assert keeper.turn_rate() == -keeper.config.max_turn_rate
 
 
+def test_blind_the_law_steers_on_the_roll_not_on_the_belts_difference():
+    # no wall in range: a belt held by a riser turns slower than its twin; the chassis goes
+    # straight, so the odometric "turn" must not be steered on; the roll still is
+    keeper = HeadingKeeper()
+    est = keeper.estimator
+    for _ in range(30):
+        est.predict(0.01, 0.006, 0.014)  # 0.12 m of belt difference: 0.39 rad by the odometry
+        est.update(math.inf, math.inf)
+    assert est.walls == 0 and est.psi > 0.3
+    assert keeper.turn_rate() == 0.0
+    assert keeper.turn_rate(roll=-0.08) < 0
+    est.update(*_readings(0.0, 0.0, est.config, 0.0, random.Random(1), right_wall=None))
+    assert est.walls == 1 and keeper.turn_rate() < 0  # a wall anchors the estimate: steered on
+
+
 def _q(roll: float, pitch: float = 0.0, yaw: float = 0.0) -> SimpleNamespace:
     cr, sr = math.cos(roll / 2), math.sin(roll / 2)
     cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)

@@ -145,7 +145,9 @@ def test_full_graph_goes_up_a_short_stair_turns_around_and_comes_back_down(tmp_p
                   in p.read_text(errors="replace")]
     assert not tracebacks, f"tracebacks in {tracebacks}\n{logs}"
     climber = (run_dir / "logs" / "stair_climber.log").read_text(errors="replace")
-    assert "turned around: 180 deg by the track odometry" in climber and "to descend" in climber
+    # the turn ends on the first tick past half a turn by the odometry
+    turned = re.search(r"turned around: (\d+) deg by the track odometry", climber)
+    assert turned and 180 <= int(turned.group(1)) <= 185 and "to descend" in climber, climber[-2000:]
     # the analysis splits the bag into the climb's phases, the turn and the descent's, with a
     # descent transfer (the chassis tipping further nose-down over a nosing) per step going down
     report = json.loads((run_dir / "analysis" / "report.json").read_text())

@@ -26,7 +26,12 @@ odometry alone and drifts with the belt slip; the chassis roll (a robot skewed o
 nosings rolls) is then the only absolute cue, which :class:`HeadingKeeper` can add.
 
 :class:`HeadingKeeper` turns the estimate into a turn rate (rad/s, cmd_vel angular.z):
-``-psi_gain * psi - offset_gain * (y - y_ref)`` plus ``roll_gain * roll``, nothing inside a
+``-psi_gain * psi - offset_gain * (y - y_ref)`` plus ``roll_gain * roll``. The first two
+terms count only once a wall has been seen: before that the estimate is the belts'
+difference alone, and on a stair that is slip, not yaw (a belt held by a riser turns slower
+than its twin while the chassis goes straight: in pybullet, 0.2 rad of odometric turn over
+the first riser of the default stair for 0.2 deg of chassis yaw), so steering on it would
+turn a straight robot askew. Blind, the keeper steers on the roll only. Nothing inside a
 ``deadband`` (a turning track slips sideways: a correction is asked only when it is worth
 it), limited to ``max_turn_rate``. ``y_ref`` is the middle of the two walls once both are
 known, else the position at the reset.
@@ -258,9 +263,10 @@ class HeadingKeeper:
         return self.turn_rate(roll)
 
     def turn_rate(self, roll: float = math.nan) -> float:
-        """``-psi_gain psi - offset_gain offset + roll_gain roll``, zero inside the deadband, limited."""
+        """``-psi_gain psi - offset_gain offset`` (once a wall is known) ``+ roll_gain roll``, zero
+        inside the deadband, limited."""
         cfg, est = self.config, self.estimator
-        w = -cfg.psi_gain * est.psi - cfg.offset_gain * est.offset()
+        w = -cfg.psi_gain * est.psi - cfg.offset_gain * est.offset() if est.walls else 0.0
         if cfg.roll_gain and math.isfinite(roll):
             w += cfg.roll_gain * roll
         if abs(w) < cfg.deadband:
