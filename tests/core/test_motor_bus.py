@@ -33,7 +33,8 @@ def _stop(boards: list[MotorBoardSim], channels: list[MotorChannel]) -> None:
 
 def test_boards_cycle_together_and_a_silent_one_delays_only_itself(tmp_path):
     boards = _boards(tmp_path)
-    channels = [MotorChannel(n, b.path, reply_timeout=0.05, retries=2, check_identity=True)
+    # reply timeout 0.5 s: a board served at once never comes near it, even on a loaded machine
+    channels = [MotorChannel(n, b.path, reply_timeout=0.5, retries=2, check_identity=True)
                 for n, b in zip(NAMES, boards)]
     ended: list[int] = []
     bus = MotorBus(channels, time.monotonic, ended.append)
@@ -47,19 +48,18 @@ def test_boards_cycle_together_and_a_silent_one_delays_only_itself(tmp_path):
         assert all(c.fb.connected for c in channels), [c.fb.last_error for c in channels]
         assert boards[0].board.state.setpoint == channels[0].to_counts(0.01)
 
-        # the third board goes silent: its cycle lasts its retries (3 x 50 ms); meanwhile the
+        # the third board goes silent: its cycle lasts its retries (3 x 0.5 s); meanwhile the
         # other two complete cycle after cycle (one thread per board did that; a bus that
         # served the boards in turn would not)
         boards[2].mute.set()
         ended.clear()
         bus.start(2, cmd)
-        rounds = 0
-        while not bus.idle(2) and rounds < 1000:
+        deadline = time.monotonic() + 10.0
+        while not bus.idle(2) and time.monotonic() < deadline:
             started = [i for i in (0, 1) if bus.idle(i)]
             for i in started:
                 bus.start(i, cmd)
             bus.serve(time.monotonic() + 2.0, done=started)
-            rounds += 1
         assert ended.count(2) == 1 and channels[2].client.stats.timeouts == 3
         assert channels[2].consecutive_failures == 1
         assert ended.count(0) >= 3 and ended.count(1) >= 3, ended

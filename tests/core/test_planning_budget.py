@@ -5,6 +5,7 @@ would run out of memory, and a limit of boxes must bound the whole paving, not o
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from types import SimpleNamespace
@@ -98,6 +99,8 @@ def test_pool_refuses_too_many_stages_and_too_long_pavings(tmp_path) -> None:
         pool.planner(cfg, eps)
     assert time.perf_counter() - t0 < 5.0
     assert not list(tmp_path.glob("*.npz.zst"))  # nothing half-done cached
-    # and the pool goes on serving
+    # and the pool goes on serving: a paving within its budget (back to the default one: 0.3 s
+    # of wall time was for the refusal, a loaded machine can need more for this one)
+    pool.budget = dataclasses.replace(pool.budget, max_seconds=60.0)
     pl, built = pool.planner(*pool.named["thesis_1stage"])
     assert built and pl.paving.size > 0

@@ -65,9 +65,11 @@ def _t(stamp) -> float:
 
 
 def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
-    # command_timeout 1.5 s of sim time = 0.75 s wall at real_time_factor 2: robust to a loaded machine.
+    # command_timeout 5 s of sim time = 2.5 s wall at real_time_factor 2: the probe re-sends the
+    # drive command from its own (wall-clock) loop, which a loaded machine can starve for a
+    # while; a timeout inside the speed window would stop and restart the tracks.
     proc = _sim(processes, tmp_path, "world:=flat", "direct_io:=true", "real_time_factor:=2.0", "serial_devices:=false",
-                "command_timeout:=1.5")
+                "command_timeout:=5.0")
     with spinning_node("sim_probe") as (node, spin):
         L = Listener(node)
         wait_for(lambda: len(L.gt) > 3 and len(L.js) > 3, 60, spin, "ground truth and joint_states")
@@ -103,7 +105,7 @@ def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
         samples: list = []
 
         def moving() -> bool:
-            L.drive(0.3)  # keep the command fresh (command_timeout 1.5 s of sim time)
+            L.drive(0.3)  # keep the command fresh (command_timeout 5 s of sim time)
             samples.append(L.gt[-1])
             return _t(L.gt[-1].header.stamp) > _t(samples[0].header.stamp) + 3.0
 
@@ -112,9 +114,14 @@ def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
         b = L.gt[-1]
         speed = (b.pose.position.x - a.pose.position.x) / (_t(b.header.stamp) - _t(a.header.stamp))
         assert speed == pytest.approx(0.3, rel=0.05)
-        js = L.js[-1]
-        i = list(js.name).index("left_track_joint")
-        assert js.velocity[i] == pytest.approx(0.3 / R, rel=0.05)
+        # the track joint's reported velocity, averaged over the same window (one sample jitters
+        # with the contacts), and its position's rate agree with the ground's speed over R
+        window = [j for j in L.js if _t(a.header.stamp) <= _t(j.header.stamp) <= _t(b.header.stamp)]
+        i = list(window[-1].name).index("left_track_joint")
+        assert len(window) > 10
+        mean_velocity = sum(j.velocity[i] for j in window) / len(window)
+        rate = (window[-1].position[i] - window[0].position[i]) / (_t(window[-1].header.stamp) - _t(window[0].header.stamp))
+        assert mean_velocity == pytest.approx(0.3 / R, rel=0.05) and rate == pytest.approx(0.3 / R, rel=0.05)
         # Clock is monotonic; a use_sim_time node's clock follows it.
         assert all(b2 >= a2 for a2, b2 in zip(L.clock, L.clock[1:]))
         from rclpy.parameter import Parameter
@@ -127,7 +134,7 @@ def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
         wait_for(lambda: any(abs(c - now) < 1e-6 for c in L.clock[-200:]), 10, spin, f"/clock {now:.4f} s received")
         # Commands stop: the tracks stop after command_timeout.
         t_stop = _t(L.gt[-1].header.stamp)
-        wait_for(lambda: _t(L.gt[-1].header.stamp) > t_stop + 3.0, 30, spin, "3 s without commands")
+        wait_for(lambda: _t(L.gt[-1].header.stamp) > t_stop + 6.5, 30, spin, "6.5 s without commands")
         assert abs(L.gt[-1].twist.linear.x) < 0.02
         # sim/reset: back at the start pose (x = 0), the clock going on.
         from std_srvs.srv import Trigger

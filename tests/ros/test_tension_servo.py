@@ -118,7 +118,12 @@ def test_servo_with_plant_over_dds(processes):
         assert s.violations == 0
         assert set(motors()) == {"left_track_joint", "right_track_joint", "front_joint", "elongation_joint"}
         assert motors()["front_joint"].mode == MotorCommand.MODE_POSITION
-        wait_for(lambda: last("joints") is not None, 10.0, spin, "joint_states seen by the test")
+        # the plant's joint_states from the same moment on agree (an older one may still be the
+        # last the test has received)
+        t_state = s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec
+        wait_for(lambda: last("joints") is not None and last("joints").header.stamp.sec
+                 + 1e-9 * last("joints").header.stamp.nanosec >= t_state, 10.0, spin,
+                 "joint_states as recent as the state, seen by the test")
         js = last("joints")
         assert js.position[list(js.name).index("front_joint")] == pytest.approx(0.8, abs=3e-3)
 
