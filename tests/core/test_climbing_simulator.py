@@ -159,3 +159,32 @@ def test_pitch_rate_is_the_mean_rate_over_its_window_and_not_the_settling_bound(
     assert (net >= np.degrees(step_bound) - 1).mean() < 0.25  # not saturated
     assert np.percentile(net, 90) - np.percentile(net, 10) > 15.0  # deg/s of spread
     assert np.median(rates["net"]) < np.median(rates["hand"])
+
+
+def test_a_descending_batch_is_the_stair_mirrored_with_the_top_landing_first():
+    s = parse_stair_spec("3x0.20x0.25")
+    st = StairBatch.descending_from([s])
+    assert st.descending and st.n_steps[0] == 3 and st.first_riser[0] == 0.0
+    np.testing.assert_allclose(st.a[0], [-1e9, 0.0, 0.25, 0.50])
+    np.testing.assert_allclose(st.b[0], [0.0, 0.25, 0.50, 1e9])
+    np.testing.assert_allclose(st.h[0], [0.60, 0.40, 0.20, 0.0])
+    assert st.last_nosing[0] == pytest.approx(0.50)  # the bottom edge, over the ground
+    assert st.repeat(2).descending and st.tile(2).size == 2 and st.tile(2).descending
+
+
+def test_the_hand_descent_posture_goes_down_and_a_raised_front_part_tips_forward():
+    from b2p2_core.climbing.network import descent_hand_policy
+
+    stairs = StairBatch.descending_from([NAMED_STAIRS["thesis_real"], parse_stair_spec("6x0.20x0.25")])
+    res = simulate(descent_hand_policy, stairs, noise_seeds=3, record=True)
+    assert res.success.all() and not res.tipped.any() and res.steps_climbed.tolist() == [10, 6]
+    beta = res.trace["beta"]
+    # propped on the lowered front part on the landing (15 deg nose-up, model.flat_inclination),
+    # then nose-down over the nosings
+    assert np.nanmax(beta) == pytest.approx(np.radians(15.4), abs=np.radians(1.0))
+    assert np.nanmin(beta) < -np.radians(20.0)
+    # the front part raised: past the top edge nothing catches the nose, the CoG passes the
+    # frontmost contact and the robot falls forward down the stair
+    raised = simulate(lambda d, b, th: np.full_like(d, np.radians(60.0)), stairs, noise_seeds=None)
+    assert raised.tipped.all() and (raised.steps_climbed == 0).all()
+

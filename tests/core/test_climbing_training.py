@@ -127,3 +127,35 @@ def test_validation_picks_the_generation_best_that_climbs_most_validation_stairs
     # the returned individual climbs as many validation stairs as the best-fitness one, or more
     rate = ev.validate(np.stack([chosen.weights, plain.weights]))
     assert rate[0] == chosen.validation_success and rate[0] >= rate[1]
+
+
+def test_the_descent_network_is_the_hand_posture_plus_a_learnt_correction():
+    from b2p2_core.climbing.network import DESCENT_NETWORK, DESCENT_THETA, descent_hand_policy, forward
+
+    d, b = np.array([0.8, 0.3, 0.8]), np.array([0.0, -0.4, 0.3])
+    zero = forward(np.zeros(15), d, b, DESCENT_NETWORK)
+    np.testing.assert_array_equal(zero, descent_hand_policy(d, b, b))
+    assert zero[0] == DESCENT_THETA
+    w = np.zeros(15)
+    w[1], w[10] = 1.0, 1.0  # one hidden neuron on the signed inclination
+    out = forward(w, d, b, DESCENT_NETWORK)
+    assert out[1] < DESCENT_THETA < out[2]  # nose-down is seen (no floor on beta)
+    assert forward(np.full(15, -1.0), d, b, DESCENT_NETWORK).min() >= -np.pi / 2
+
+
+def test_descent_training_runs_down_the_stairs_and_two_workers_agree():
+    from b2p2_core.climbing.network import DESCENT_NETWORK
+    from b2p2_core.climbing.training import DESCENT_SIM
+
+    small = (parse_stair_spec("2x0.15x0.30"), parse_stair_spec("1x0.20x0.30"))
+
+    def evaluator():
+        return Evaluator(stairs=small, validation=SMALL_VALIDATION, descend=True, net=DESCENT_NETWORK,
+                         cfg=DESCENT_SIM)
+
+    one = train("cmaes", evaluator(), seed=5, generations=2, popsize=12, workers=1)
+    two = train("cmaes", evaluator(), seed=5, generations=2, popsize=12, workers=2)
+    assert np.array_equal(one.weights, two.weights) and one.best_fitness == two.best_fitness
+    # going down is what was simulated: the all-zero network (the hand posture) succeeds there
+    f, res = evaluator()(np.zeros((1, 15)), noise_seed=1)
+    assert res.success.all() and res.steps_climbed.tolist() == [2, 1] and f[0] > 150.0

@@ -43,15 +43,17 @@ class Evaluation:
 
 
 def evaluate(policy, stairs: Sequence[Stair], model: PlanarRobot | None = None, cfg: SimConfig | None = None,
-             noise_seed: int | None = 0, record: bool = False) -> Evaluation:
-    """Run ``policy`` (a batch policy, weights (15,) or a function) on every stair at once."""
+             noise_seed: int | None = 0, record: bool = False, descend: bool = False) -> Evaluation:
+    """Run ``policy`` (a batch policy, weights (15,) or a function) on every stair at once
+    (``descend``: down each stair from its top landing, ``StairBatch.descending_from``)."""
     stairs = tuple(stairs)
     if isinstance(policy, np.ndarray):
         policy = NetworkPolicy(np.tile(policy.reshape(1, -1), (len(stairs), 1)))
     elif isinstance(policy, NetworkPolicy) and policy.weights.shape[0] == 1:
         policy = NetworkPolicy(np.tile(policy.weights, (len(stairs), 1)), policy.spec)
     seeds = None if noise_seed is None else noise_seed * 1000 + np.arange(len(stairs))
-    res = simulate(policy, StairBatch.from_stairs(stairs), model, cfg, noise_seeds=seeds, record=record)
+    batch = StairBatch.descending_from(stairs) if descend else StairBatch.from_stairs(stairs)
+    res = simulate(policy, batch, model, cfg, noise_seeds=seeds, record=record)
     return Evaluation(stairs, res)
 
 

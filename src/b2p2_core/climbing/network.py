@@ -49,6 +49,11 @@ class NetworkSpec:
     #: answered the nose-down dip of pybullet's last step by raising the front part (+5 deg
     #: per degree of dip), which took away the nose's support: a forward tip-over.
     beta_min: float = 0.0
+    #: rad added to the output before the saturation (a deviation from the thesis, whose output
+    #: has none): the posture the network corrects. 0 for climbing; the descent network
+    #: (:data:`DESCENT_NETWORK`) corrects the hand descent posture, which the bias-free network
+    #: could not hold on a level landing (every input at 0 gives a zero sum).
+    out_offset: float = 0.0
 
     def to_mapping(self) -> dict:
         return asdict(self)
@@ -69,7 +74,7 @@ def forward(weights: np.ndarray, distance: np.ndarray, beta: np.ndarray, spec: N
     for j in range(N_HIDDEN):
         h = np.tanh(spec.k_hidden * (w[..., 2 * j] * xd + w[..., 2 * j + 1] * xb))
         out = out + w[..., 10 + j] * h
-    return np.clip(spec.k_out * out, max(-spec.out_limit, spec.out_min), spec.out_limit)
+    return np.clip(spec.out_offset + spec.k_out * out, max(-spec.out_limit, spec.out_min), spec.out_limit)
 
 
 class NetworkPolicy:
@@ -104,6 +109,13 @@ def hand_policy(distance: np.ndarray, beta: np.ndarray, theta: np.ndarray) -> np
 
 #: rad, the hand descent policy's posture: the front part this far below the chassis line
 DESCENT_THETA = float(np.radians(-30.0))
+
+
+#: The descent network's constants: the hand posture (``DESCENT_THETA``) plus a learnt correction
+#: from the signed inclination (nose-down < 0 is what going down is about: no floor) and the
+#: distance; the output may go down to -out_limit (the front part below the chassis line leads).
+#: All-zero weights are the hand descent policy.
+DESCENT_NETWORK = NetworkSpec(out_min=-float(np.pi / 2), beta_min=-float(np.inf), out_offset=DESCENT_THETA)
 
 
 def descent_hand_policy(distance: np.ndarray, beta: np.ndarray, theta: np.ndarray) -> np.ndarray:

@@ -25,6 +25,17 @@ In relaxed mode the belt is slack: a nosing under the belly span presses into it
 (``model.hug_depth``, thesis §3.1.2.1), and the CoG that the settling and the static
 criterion use is that of the robot sitting that much lower on the nosing (see ``_hugged``).
 
+Descent (a batch built by ``StairBatch.descending_from``: the robot starts on the top landing
+facing down the stair): the same steps, with the forward criterion added to the static one.
+A CoG past the frontmost contact (the robot balanced on a nosing, its nose over the drop)
+tips the robot forward about that contact until the hull meets the stair ahead
+(``DROP_ANGLES``, up to 60 deg): a drop, if the CoG is then over the new support (the lowered
+front part caught the tread below), else, held for ``tip_steps``, a forward tip-over. Success
+is the rear axle past the bottom edge (``StairBatch.last_nosing``) by ``goal_margin``;
+``steps_climbed`` counts the edges passed, i.e. the steps gone down; ``beta_max`` is the
+largest |beta|, nose-down as nose-up. The policy sees the signed beta (the descent network
+takes it unfloored: ``network.DESCENT_NETWORK``).
+
 The run of an element ends on success (rear axle past the last nosing), tip-over,
 stuck (no progress for ``stuck_time``), the step budget, or an abort: the controller's
 safety layer (the ``stair_climber`` node's ``ClimberCore``) disengages when the measured
@@ -292,25 +303,32 @@ def _pivot_candidates(x1: np.ndarray, z1: np.ndarray, beta: np.ndarray, px: np.n
 
 #: rad: the rock-back search, nose-up about the rear contact (0.5 deg steps up to 15 deg)
 ROCK_ANGLES = np.radians(np.arange(0.5, 15.01, 0.5))
+#: rad: the drop search going down, nose-down about the front contact (0.5 deg steps up to
+#: 60 deg): a descending robot whose CoG passes the nosing it rests on tips forward about it
+#: until its lowered front part (or its nose) meets the stair ahead
+DROP_ANGLES = -np.radians(np.arange(0.5, 60.01, 0.5))
 
 
-def _rock_back(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, z1: np.ndarray, beta: np.ndarray,
-               theta: np.ndarray, l: np.ndarray, px: np.ndarray, pz: np.ndarray,
-               rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Robots (B,) whose CoG is behind their rearmost contact (px, pz), rotated nose-up about it
-    until the hull meets the stair behind (first of ROCK_ANGLES), rested there.
+def _rock(m: PlanarRobot, st: StairBatch, cfg: SimConfig, x1: np.ndarray, z1: np.ndarray, beta: np.ndarray,
+          theta: np.ndarray, l: np.ndarray, px: np.ndarray, pz: np.ndarray, rows: np.ndarray,
+          forward: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Robots (B,) whose CoG is outside their support, rotated about the contact (px, pz) it
+    passed (the rearmost one nose-up, ``ROCK_ANGLES``; with ``forward`` the frontmost one
+    nose-down, ``DROP_ANGLES``) until the hull meets the stair there, rested there.
 
     Returns (caught, x1, z1, beta): ``caught`` where that pose exists, is below ``tip_pitch``
-    and has its (hugged) CoG over its new support, i.e. the robot rocks back onto the stair
-    instead of tipping over; the pose (m, m, rad) is meaningful where caught.
+    and has its (hugged) CoG over its new support, i.e. the robot rocks back (or drops
+    forward) onto the stair instead of tipping over; the pose (m, m, rad) is meaningful where
+    caught.
     """
-    cx1, cz1, cb = _rotated(x1, z1, beta, px, pz, ROCK_ANGLES)
+    cx1, cz1, cb = _rotated(x1, z1, beta, px, pz, DROP_ANGLES if forward else ROCK_ANGLES)
     rd = _rest(m, st, cfg, cx1, cb, theta, l, rows=rows)
     hit = rd.z > cz1 + cfg.lift_tol  # the rotated hull reaches into the stair: it met it there
     j = np.argmax(hit, -1)
     bx, bz, bb, gx = _pick(cx1, j), _pick(rd.z, j), _pick(cb, j), _pick(rd.cog_x, j)
-    rx, _, _, _ = support_interval(m, st, cfg, bx, bz, bb, theta, l, rows=rows)
-    caught = hit.any(-1) & (gx >= rx - 1e-3) & (np.abs(bb) < cfg.tip_pitch)
+    rx, fx, _, _ = support_interval(m, st, cfg, bx, bz, bb, theta, l, rows=rows)
+    over = (gx <= fx + 1e-3) if forward else (gx >= rx - 1e-3)
+    caught = hit.any(-1) & over & (np.abs(bb) < cfg.tip_pitch)
     return caught, bx, bz, bb
 
 
@@ -407,7 +425,8 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         idx = np.flatnonzero(active)
         sx1, sz1, sb, sth, sl = x1[idx], z1[idx], beta[idx], theta[idx], l[idx]
         sub = StairBatch(a=stairs.a[idx], b=stairs.b[idx], h=stairs.h[idx], first_riser=stairs.first_riser[idx],
-                         last_nosing=stairs.last_nosing[idx], n_steps=stairs.n_steps[idx], stairs=())
+                         last_nosing=stairs.last_nosing[idx], n_steps=stairs.n_steps[idx], stairs=(),
+                         descending=stairs.descending)
         # 1. sensors
         d_true = measure_distance(m, sub, sx1, sz1, sb)
         d = d_true * (1.0 + n_ir_rel[t, idx]) + n_ir_abs[t, idx]
@@ -430,7 +449,8 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
                     continue
                 sx1, sz1, sb, sth, sl = sx1[keep], sz1[keep], sb[keep], sth[keep], sl[keep]
                 sub = StairBatch(a=stairs.a[idx], b=stairs.b[idx], h=stairs.h[idx], first_riser=stairs.first_riser[idx],
-                                 last_nosing=stairs.last_nosing[idx], n_steps=stairs.n_steps[idx], stairs=())
+                                 last_nosing=stairs.last_nosing[idx], n_steps=stairs.n_steps[idx], stairs=(),
+                                 descending=stairs.descending)
                 d, b_meas = d[keep], b_meas[keep]
         # 2. controller and joints
         cmd = np.asarray(policy(d, b_meas, sth, rows=idx) if getattr(policy, "takes_rows", False)
@@ -495,14 +515,17 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
         # pass); it tips over when it stays behind for tip_steps steps or pitches beyond
         # tip_pitch.
         behind = cogx < rear_x - 1e-3
-        if behind.any():
-            # balanced on a nosing with the CoG behind it, the robot rocks back about that
-            # contact until the hull meets the stair behind: if the CoG is then over the new
-            # support, that is a rock-back (the settling's small steps can stall short of it),
-            # not a tip-over
-            bh = np.flatnonzero(behind)
-            caught, rx1, rz1, rb = _rock_back(m, sub, cfg, nx1[bh], nz1[bh], nb[bh], nth[bh], nl[bh],
-                                              rear_x[bh], rear_z[bh], bh)
+        ahead = (cogx > front_x + 1e-3) if stairs.descending else np.zeros_like(behind)
+        for outside, pivot_x, pivot_z, forward in ((behind, rear_x, rear_z, False), (ahead, front_x, front_z, True)):
+            if not outside.any():
+                continue
+            # balanced on a nosing with the CoG outside it, the robot rocks about that contact
+            # (back onto the support behind, or forward down onto the tread ahead) until the
+            # hull meets the stair: if the CoG is then over the new support, that is a rock-back
+            # or a drop (the settling's small steps can stall short of it), not a tip-over
+            bh = np.flatnonzero(outside)
+            caught, rx1, rz1, rb = _rock(m, sub, cfg, nx1[bh], nz1[bh], nb[bh], nth[bh], nl[bh],
+                                         pivot_x[bh], pivot_z[bh], bh, forward=forward)
             if caught.any():
                 ci = bh[caught]
                 nx1[ci], nz1[ci], nb[ci] = rx1[caught], rz1[caught], rb[caught]
@@ -513,7 +536,8 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
                 rc = _rest(m, sub, cfg, nx1[ci], nb[ci][:, None], nth[ci], nl[ci], rows=ci)
                 drive_angle[idx[ci]] = rc.drive_angle[:, 0]
                 cogz_now[idx[ci]] = rc.cog_z_rigid[:, 0]
-                behind[ci] = False
+                outside[ci] = False
+        behind |= ahead  # the CoG outside the support either way: tip_steps of it is a tip-over
         # bookkeeping
         slot = t % rate_steps
         rate = np.abs(nb - beta_ago[slot, idx]) / (rate_steps * dt)

@@ -4,6 +4,12 @@ A :class:`StairBatch` turns a list of :class:`b2p2_core.stairs.Stair` (one per s
 robot) into padded arrays of *columns*: the stair solid is the union of the columns
 ``x in [a, b], z <= h`` (flat ground before the first riser and the top landing extend
 to infinity). Padding columns sit at x = +1e9 and never touch the robot.
+
+:meth:`StairBatch.descending_from` builds the same stairs to be gone down in +x: the top landing
+(at the stair's height) up to its edge at x = 0, the treads from the top one down, then the
+ground on. ``first_riser`` is then the top edge and ``last_nosing`` the bottom one (the
+edge over the ground), so that the simulator's start (the robot short of the first edge)
+and goal (the rear axle past the last one) read the same both ways.
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ class StairBatch:
     last_nosing: np.ndarray  # (B,) x of the last nosing, m
     n_steps: np.ndarray  # (B,) int
     stairs: tuple[Stair, ...]
+    descending: bool = False  # the stairs are gone down in +x (:meth:`descending_from`)
 
     @property
     def size(self) -> int:
@@ -66,13 +73,50 @@ class StairBatch:
             n[k] = len(s.steps)
         return cls(a=a, b=b, h=h, first_riser=first, last_nosing=last, n_steps=n, stairs=stairs)
 
+    @classmethod
+    def descending_from(cls, stairs: Sequence[Stair]) -> StairBatch:
+        """The stairs to go down in +x: top landing to x = 0, the treads from the top one down, the ground.
+
+        A stair of n steps gives n + 1 columns, as climbing: the top landing, the n - 1 treads
+        between the drops (tread i keeps its run and landing) and the ground after the last drop.
+        """
+        stairs = tuple(stairs)
+        if not stairs:
+            raise ValueError("need at least one stair")
+        ncol = max(len(s.steps) for s in stairs) + 1
+        bsz = len(stairs)
+        a = np.full((bsz, ncol), PAD_X)
+        b = np.full((bsz, ncol), PAD_X)
+        h = np.zeros((bsz, ncol))
+        last = np.zeros(bsz)
+        n = np.zeros(bsz, dtype=int)
+        for k, s in enumerate(stairs):
+            z = float(sum(st.rise for st in s.steps))
+            a[k, 0], b[k, 0], h[k, 0] = -PAD_X, 0.0, z
+            x = 0.0
+            for i, st in enumerate(reversed(s.steps)):  # each drop, from the top one down
+                z -= st.rise
+                lower = s.steps[len(s.steps) - 2 - i] if i < len(s.steps) - 1 else None
+                width = PAD_X if lower is None else lower.run + lower.landing
+                a[k, i + 1], b[k, i + 1], h[k, i + 1] = x, (PAD_X if lower is None else x + width), (0.0 if lower is None else z)
+                last[k] = x
+                x += 0.0 if lower is None else width
+            if not s.steps:
+                b[k, 0] = PAD_X
+            n[k] = len(s.steps)
+        return cls(a=a, b=b, h=h, first_riser=np.zeros(bsz), last_nosing=last, n_steps=n, stairs=stairs,
+                   descending=True)
+
+    def _rebuilt(self, stairs: Sequence[Stair]) -> StairBatch:
+        return StairBatch.descending_from(stairs) if self.descending else StairBatch.from_stairs(stairs)
+
     def repeat(self, count: int) -> StairBatch:
         """Each stair ``count`` times in a row (for population x stair products)."""
-        return StairBatch.from_stairs([s for s in self.stairs for _ in range(count)])
+        return self._rebuilt([s for s in self.stairs for _ in range(count)])
 
     def tile(self, count: int) -> StairBatch:
         """The whole list ``count`` times."""
-        return StairBatch.from_stairs(list(self.stairs) * count)
+        return self._rebuilt(list(self.stairs) * count)
 
 
 #: Fig. 5.21, physical reading (m): the grid's runs and rises

@@ -101,6 +101,11 @@ def _take(res: SimResult, idx: np.ndarray) -> SimResult:
     return SimResult(**kw, trace=None)
 
 
+def stair_batch(stairs: Sequence[Stair], descend: bool = False) -> StairBatch:
+    """The simulator's batch of ``stairs``, to climb or (``descend``) to go down."""
+    return StairBatch.descending_from(stairs) if descend else StairBatch.from_stairs(stairs)
+
+
 # --- worker side ---------------------------------------------------------------------------
 _WORKER: dict[str, Any] = {}
 
@@ -117,17 +122,18 @@ def _watch_parent(parent_pid: int) -> None:  # pragma: no cover - runs in the wo
             pass
 
 
-def _worker_init(model: PlanarRobot, cfg: SimConfig, net: NetworkSpec, parent_pid: int) -> None:  # pragma: no cover
+def _worker_init(model: PlanarRobot, cfg: SimConfig, net: NetworkSpec, descend: bool,
+                 parent_pid: int) -> None:  # pragma: no cover
     # Ctrl-C goes to the whole process group: the training process handles it (and
     # stops the workers); a worker must not die half-way through a chunk on its own.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _WORKER.update(model=model, cfg=cfg, net=net)
+    _WORKER.update(model=model, cfg=cfg, net=net, descend=descend)
     threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
 
 
 def _simulate_chunk(weights: np.ndarray, stairs: Sequence[Stair], noise_seed: int) -> tuple[SimResult, float]:  # pragma: no cover
     c0 = time.process_time()
-    res = simulate(NetworkPolicy(weights, _WORKER["net"]), StairBatch.from_stairs(stairs), _WORKER["model"],
+    res = simulate(NetworkPolicy(weights, _WORKER["net"]), stair_batch(stairs, _WORKER["descend"]), _WORKER["model"],
                    _WORKER["cfg"], noise_seeds=noise_seed)
     return res, time.process_time() - c0
 
@@ -135,7 +141,7 @@ def _simulate_chunk(weights: np.ndarray, stairs: Sequence[Stair], noise_seed: in
 class _Workers:
     """N - 1 worker processes; the caller's process simulates the first chunk itself."""
 
-    def __init__(self, n: int, model: PlanarRobot, cfg: SimConfig, net: NetworkSpec) -> None:
+    def __init__(self, n: int, model: PlanarRobot, cfg: SimConfig, net: NetworkSpec, descend: bool) -> None:
         self.n = n
         # fork (fast, nothing re-imported, works from any script) while this process has
         # no other thread; forkserver otherwise (forking a multi-threaded process can
@@ -147,7 +153,7 @@ class _Workers:
         if self.method == "forkserver":
             ctx.set_forkserver_preload(["b2p2_core.climbing.training"])
         self.pool = ProcessPoolExecutor(max_workers=n - 1, mp_context=ctx, initializer=_worker_init,
-                                        initargs=(model, cfg, net, os.getpid()))
+                                        initargs=(model, cfg, net, descend, os.getpid()))
         try:
             # start the workers now (before a progress bar or other threads exist)
             for fu in [self.pool.submit(os.getpid) for _ in range(n - 1)]:
@@ -182,6 +188,9 @@ class _Workers:
 #: under every 0.25 m nosing (b2p2_control/doc/stair_climbing.md, "Training").
 DEFAULT_TRAINING_STAIRS = ("thesis_training", "curb_025")
 
+#: The descent's simulation: the stair_climber's ``descent_speed`` (0.15 m/s)
+DESCENT_SIM = SimConfig(speed=0.15)
+
 
 @dataclass
 class Evaluator:
@@ -201,6 +210,10 @@ class Evaluator:
     #: them is returned (ties: the higher training fitness) instead of the best training
     #: fitness. The thesis keeps the best training individual.
     validation: Sequence[Stair] = field(default_factory=lambda: default_validation_stairs())
+    #: go down every stair (training and validation) instead of climbing it: the robot starts
+    #: on the top landing facing down (``StairBatch.descending_from``); pair it with
+    #: ``net=network.DESCENT_NETWORK`` and ``cfg=DESCENT_SIM``
+    descend: bool = False
     evaluations: int = 0
     #: CPU seconds spent in worker processes (the training process's own CPU not included)
     worker_cpu: float = 0.0
@@ -220,7 +233,7 @@ class Evaluator:
         if n == 1 or self._workers is not None:
             yield self
             return
-        self._workers = _Workers(n, self.model, self.cfg, self.net)
+        self._workers = _Workers(n, self.model, self.cfg, self.net, self.descend)
         ok = False
         try:
             yield self
@@ -239,7 +252,7 @@ class Evaluator:
         rows = [st for st in stairs for _ in range(n)]
         w = np.tile(pop, (s, 1))
         if self._workers is None or len(rows) < 2:
-            res = simulate(NetworkPolicy(w, self.net), StairBatch.from_stairs(rows), self.model, self.cfg,
+            res = simulate(NetworkPolicy(w, self.net), stair_batch(rows, self.descend), self.model, self.cfg,
                            noise_seeds=noise_seed)
         else:
             # rows dealt out in turn (row i to chunk i mod k), so that every chunk gets its share
@@ -251,8 +264,8 @@ class Evaluator:
             cuts = np.linspace(0, len(rows), k + 1).round().astype(int)
             futs = [self._workers.submit(w[i:j], rows[i:j], noise_seed) for i, j in zip(cuts[1:-1], cuts[2:])]
             i, j = cuts[0], cuts[1]
-            first = simulate(NetworkPolicy(w[i:j], self.net), StairBatch.from_stairs(rows[i:j]), self.model, self.cfg,
-                             noise_seeds=noise_seed)
+            first = simulate(NetworkPolicy(w[i:j], self.net), stair_batch(rows[i:j], self.descend), self.model,
+                             self.cfg, noise_seeds=noise_seed)
             parts = [first]
             for fu in futs:
                 r, cpu = fu.result()
@@ -269,7 +282,7 @@ class Evaluator:
         stairs = list(self.validation)
         n, s = cands.shape[0], len(stairs)
         rows = [st for st in stairs for _ in range(n)]
-        res = simulate(NetworkPolicy(np.tile(cands, (s, 1)), self.net), StairBatch.from_stairs(rows), self.model,
+        res = simulate(NetworkPolicy(np.tile(cands, (s, 1)), self.net), stair_batch(rows, self.descend), self.model,
                        self.cfg, noise_seeds=noise_seed)  # not counted in ``evaluations`` (the search's budget)
         return res.success.reshape(s, n).mean(0)
 
