@@ -2,6 +2,7 @@
 
     ./b2p2 bench descent                            # grid + 60 domain stairs x 3 seeds, 2 jobs, 1 burner
     ./b2p2 bench descent --domain 20 --seeds 1 --burn 0
+    ./b2p2 bench descent --policy network          # the trained descent network (default: the node's)
 
 Every stair starts the robot on its top landing facing down (``evaluate_climber --simulator
 graph --descend``: the whole sim-mode system per stair, climb_mission's mission ``down``
@@ -39,6 +40,8 @@ def main() -> int:
     ap.add_argument("--burn", type=int, default=1, metavar="K", help="background processes each spinning a core")
     ap.add_argument("--runs-dir", default=None, help="where the runs go (default: a fresh temporary directory)")
     ap.add_argument("--json", default=None, help="write the figures here too")
+    ap.add_argument("--policy", choices=("hand", "network"), default=None,
+                    help="the stair_climber's descent_policy (default: the node's default)")
     args = ap.parse_args()
     if args.burn < 0 or args.jobs < 1:
         ap.error("--burn must be >= 0 and --jobs >= 1")
@@ -70,8 +73,10 @@ def run(args: argparse.Namespace, seeds: list[int]) -> dict:
     first = int(os.environ.get("ROS_DOMAIN_ID", "59")) + 1
     sets = [] if args.no_grid else [("grid", thesis_grid())]
     sets += [(f"domain seed {s}", domain_stairs(args.domain, seed=s)) for s in seeds]
-    print(f"descent through the node graph: {args.jobs} job(s), {args.burn} burner(s), runs in {root}", flush=True)
-    out: dict = {"sets": []}
+    climber = {} if args.policy is None else {"descent_policy": args.policy}
+    print(f"descent through the node graph: {args.jobs} job(s), {args.burn} burner(s), descent policy "
+          f"{args.policy or 'the node default'}, runs in {root}", flush=True)
+    out: dict = {"sets": [], "descent_policy": args.policy or "node default"}
     t_all = time.perf_counter()
     for kind, stairs in sets:
         stairs = [replace(st, start="top") for st in stairs]
@@ -84,7 +89,7 @@ def run(args: argparse.Namespace, seeds: list[int]) -> dict:
 
         t0 = time.perf_counter()
         runs = evaluate_graph(bringup, stairs, root / kind.replace(" ", "_"), jobs=args.jobs, first_domain=first,
-                              on_done=progress)
+                              on_done=progress, climber=climber)
         wall = time.perf_counter() - t0
         print(summary(runs, wall), flush=True)
         nose = [-r.max_pitch_deg for r in runs if r.max_pitch_deg == r.max_pitch_deg]

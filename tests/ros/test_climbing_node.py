@@ -42,6 +42,21 @@ def _engage(cli, spin, engage: bool, direction: int):
     return fut.result()
 
 
+def _publish_still(pubs, robot, distance: float, inclination: float) -> None:
+    """One sample of a robot standing still: range (m), both inclinometers at ``inclination``
+    (rad, nose-up > 0, so the front part in line), the joints and the track odometry at rest."""
+    from sensor_msgs.msg import Imu, JointState, Range
+
+    r = Range(); r.range = distance; r.min_range = 0.03; r.max_range = 0.8
+    pubs["range"].publish(r)
+    for k in ("chassis", "front"):
+        m = Imu(); m.orientation = _quat_for_inclination(inclination); pubs[k].publish(m)
+    j = JointState()
+    j.name = ["front_joint", "elongation_joint", robot.left_track_joint, robot.right_track_joint]
+    j.position = [0.0, 0.095, 0.0, 0.0]
+    pubs["joints"].publish(j)
+
+
 def _stamp(msg) -> float:
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
@@ -297,14 +312,7 @@ def test_stair_climber_on_simulated_time_refuses_to_engage_before_the_first_cloc
                 sim["t"] += 0.02
                 c = Clock(); c.clock.sec = int(sim["t"]); c.clock.nanosec = int((sim["t"] % 1.0) * 1e9)
                 pub_clock.publish(c)
-            r = Range(); r.range = 0.5; r.min_range = 0.03; r.max_range = 0.8
-            pubs["range"].publish(r)
-            for k in ("chassis", "front"):
-                m = Imu(); m.orientation.w = 1.0; pubs[k].publish(m)
-            j = JointState()
-            j.name = ["front_joint", "elongation_joint", robot.left_track_joint, robot.right_track_joint]
-            j.position = [0.0, 0.095, 0.0, 0.0]
-            pubs["joints"].publish(j)
+            _publish_still(pubs, robot, 0.5, 0.0)
 
         node.create_timer(0.02, publish)
         wait_for(lambda: cli.service_is_ready() and proc.alive(), 30, spin, "stair_climber/engage")
@@ -321,3 +329,70 @@ def test_stair_climber_on_simulated_time_refuses_to_engage_before_the_first_cloc
                  "the climber ticks on simulated time")
         wait_for(lambda: call(True).success, 10, spin, "engaged once the clock runs")
         assert call(False).success
+
+
+def test_stair_climber_descends_with_the_descent_network(processes, tmp_path):
+    """descent_policy network: going down, the front part follows the descent weights artifact
+    (the hand posture plus its correction on the signed inclination), and the state names it."""
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import Imu, JointState, Range
+
+    from b2p2_core.climbing.artifact import save_weights
+    from b2p2_core.climbing.network import DESCENT_NETWORK, forward
+    from b2p2_core.robot import load_robot
+    from b2p2_msgs.msg import ClimberState, FrontPartCommand
+    from b2p2_msgs.srv import EngageClimber
+
+    w = np.zeros(15)
+    w[1], w[10] = 1.0, 0.5  # a correction on the inclination alone
+    weights = save_weights(tmp_path / "descent.yaml", w, DESCENT_NETWORK, "descender_test", "t1", {"method": "test"})
+    robot = load_robot()
+    cfg = ROOT / "b2p2_control" / "config" / "stair_climber.yaml"
+    proc = processes.start([executable("b2p2_control", "stair_climber"), "--ros-args", "--params-file", str(cfg),
+                            "-p", "descent_policy:=network", "-p", f"descent_weights_file:={weights}"],
+                           name="stair_climber")
+    beta = -0.3  # rad, nose-down
+    states: list = []
+    cmds: list = []
+    with spinning_node("climber_descent_test") as (node, spin):
+        pubs = {k: node.create_publisher(t, n, qos_profile_sensor_data) for k, t, n in (
+            ("range", Range, "ir/distance"), ("chassis", Imu, "imu/chassis"), ("front", Imu, "imu/front"),
+            ("joints", JointState, "joint_states"))}
+        node.create_subscription(ClimberState, "stair_climber/state", states.append, 10)
+        node.create_subscription(FrontPartCommand, "front_part/command",
+                                 lambda m: cmds.append(m) if m.source == "stair_climber" else None, 10)
+        cli = node.create_client(EngageClimber, "stair_climber/engage")
+
+        node.create_timer(0.02, lambda: _publish_still(pubs, robot, math.inf, beta))
+        wait_for(lambda: cli.service_is_ready() and proc.alive(), 30, spin, "stair_climber/engage")
+        wait_for(lambda: states, 10, spin, "a state")
+        assert "descender_test t1" in states[-1].controller, states[-1].controller
+        wait_for(lambda: _engage(cli, spin, True, EngageClimber.Request.DIRECTION_DOWN).success, 10, spin,
+                 "engaged to descend")
+        cmds.clear()
+        wait_for(lambda: len(cmds) >= 3, 10, spin, "descent commands")
+        expected = float(forward(w, np.array([0.8]), np.array([beta]), DESCENT_NETWORK)[0])
+        assert cmds[-1].theta == pytest.approx(expected, abs=1e-6)
+        assert abs(expected - math.radians(-30.0)) > 0.05  # not the hand posture
+        assert _engage(cli, spin, False, 0).success and proc.alive()
+
+
+def test_train_and_evaluate_a_descent_network_from_the_command_line(tmp_path):
+    # train_climber --descend writes a descent artifact (its task and network in it);
+    # evaluate_climber --descend runs it down a stair in the quasi-static simulator
+    import yaml
+
+    out = tmp_path / "descent.yaml"
+    r = subprocess.run([executable("b2p2_control", "train_climber"), "--descend", "--method", "cmaes",
+                        "--generations", "2", "--population", "6", "--validation", "0", "--no-progress",
+                        "--stair", "2x0.15x0.30", "--workers", "1", "--out", str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    doc = yaml.safe_load(out.read_text())
+    assert doc["name"].startswith("descender_cmaes") and doc["provenance"]["task"] == "descend"
+    assert doc["network"]["out_offset"] == pytest.approx(math.radians(-30.0)) and doc["network"]["beta_min"] == -math.inf
+    for policy in (["--weights", str(out)], ["--policy", "hand"]):
+        r = subprocess.run([executable("b2p2_control", "evaluate_climber"), "--descend", "--stair", "3x0.17x0.28",
+                            *policy], capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+        assert "simulator: quasi-static" in r.stdout and "success 1/1" in r.stdout, r.stdout

@@ -44,6 +44,14 @@ policy:
   default: network
   description: the front part's posture policy, 'network' (the weights artifact) or 'hand' (the hand-written sanity policy, for comparisons)
 
+descent_weights_file:
+  default: ''
+  description: descent network weights artifact YAML; empty = the shipped descent_weights.yaml
+
+descent_policy:
+  default: hand
+  description: the front part's posture going down, 'hand' (30 deg below the chassis line) or 'network' (the descent weights artifact)
+
 posture_after_top:
   default: flat
   description: "named posture (postures_file) the front part is moved to at the top (and at the bottom of a descent), through the planner in relaxed mode; '' = stay"

@@ -17,8 +17,13 @@ domain; bags and verdicts under --runs-dir. This is the evaluation the climbing 
 come from. --simulator pybullet runs the node's ClimberCore in process on the same
 simulated sensors (a development harness); quasi-static is the default (fastest).
 --descend starts the robot on each stair's top landing facing down (as a stair YAML with
-``start: top`` does) and engages the climber to go down: pybullet and graph only (the
-quasi-static simulator climbs).
+``start: top`` does) and engages the climber to go down; the controller is then the descent
+posture: --policy hand (30 deg below the chassis line) or network (--weights, default the
+shipped b2p2_control/config/descent_weights.yaml). The quasi-static simulator goes down
+at the descent speed (0.15 m/s, training.DESCENT_SIM).
+
+    ./b2p2 run b2p2_control evaluate_climber --descend --grid --policy hand
+    ./b2p2 run b2p2_control evaluate_climber --descend --simulator graph --grid --jobs 2
 """
 
 from __future__ import annotations
@@ -37,20 +42,22 @@ from ament_index_python.packages import get_package_prefix
 
 from b2p2_control.graph_evaluation import evaluate_graph, header, parse_parameters, row, summary
 from b2p2_control.node_runtime import without_ros_args
-from b2p2_core.climbing.artifact import default_weights_path, load_weights
+from b2p2_core.climbing.artifact import default_descent_weights_path, default_weights_path, load_weights
 from b2p2_core.climbing.evaluation import evaluate, grid_layout, grid_table
-from b2p2_core.climbing.network import NetworkPolicy, hand_policy
+from b2p2_core.climbing.network import NetworkPolicy, descent_hand_policy, hand_policy
 from b2p2_core.climbing.plots import draw_climb
 from b2p2_core.climbing.pybullet_eval import run_stair
 from b2p2_core.climbing.simulator import SimConfig
 from b2p2_core.climbing.stairsets import domain_stairs, random_stairs, thesis_grid
+from b2p2_core.climbing.training import DESCENT_SIM
 from b2p2_core.stairs import parse_stair_spec
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="evaluate_climber", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--weights", default=None, help="weights artifact (default: b2p2_control/config/climber_weights.yaml)")
+    p.add_argument("--weights", default=None, help="weights artifact (default: b2p2_control/config/climber_weights.yaml; "
+                                                   "with --descend, b2p2_control/config/descent_weights.yaml)")
     p.add_argument("--policy", choices=("network", "hand"), default="network",
                    help="the trained network (default) or the hand-written sanity policy")
     p.add_argument("--stair", action="append", default=[], help="stair name, YAML file or NxRISExRUN (repeatable)")
@@ -81,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--climber-param", action="append", default=[], metavar="NAME=VALUE",
                    help="graph: a stair_climber parameter for these runs (e.g. heading_roll_gain=0.0; repeatable)")
     p.add_argument("--descend", action="store_true",
-                   help="pybullet, graph: go down every stair from its top landing (as start: top in a stair YAML)")
+                   help="go down every stair from its top landing (as start: top in a stair YAML)")
     p.add_argument("--picture", default=None, help="PNG of the climb on the first stair")
     p.add_argument("--max-inclination-deg", type=float, default=65.0,
                    help="the climber's tip-over margin (the stair_climber node's max_inclination_deg, default 65): "
@@ -97,16 +104,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         pass
     args = build_parser().parse_args(raw)
 
-    if args.policy == "hand":
-        policy, label = hand_policy, "hand-written policy"
+    try:
+        w, spec, doc = load_weights(default_weights_path() if args.descend or not args.weights else args.weights)
+        if args.descend and args.policy == "network":
+            dpath = args.weights or default_descent_weights_path()
+            dw, dspec, ddoc = load_weights(dpath)
+    except (OSError, ValueError) as exc:
+        print(f"evaluate_climber: cannot load weights: {exc}", file=sys.stderr)
+        return 2
+    if args.descend:
+        # the descent posture; the climbing weights are the node's, unused going down
+        if args.policy == "hand":
+            policy, label, descent_posture = descent_hand_policy, "hand-written descent posture", None
+        else:
+            policy = descent_posture = NetworkPolicy(dw[None, :], dspec)
+            label = f"{ddoc.get('name')} {ddoc.get('version')} ({dpath})"
+    elif args.policy == "hand":
+        policy, label, descent_posture = hand_policy, "hand-written policy", None
     else:
-        path = args.weights or default_weights_path()
-        try:
-            w, spec, doc = load_weights(path)
-        except (OSError, ValueError) as exc:
-            print(f"evaluate_climber: cannot load weights: {exc}", file=sys.stderr)
-            return 2
-        policy, label = NetworkPolicy(w[None, :], spec), f"{doc.get('name')} {doc.get('version')} ({path})"
+        policy, descent_posture = NetworkPolicy(w[None, :], spec), None
+        label = f"{doc.get('name')} {doc.get('version')} ({args.weights or default_weights_path()})"
     sets = []
     if args.stair:
         sets.append(("stairs", [parse_stair_spec(s) for s in args.stair]))
@@ -120,14 +137,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         sets.append(("stairs", [parse_stair_spec("thesis_real")]))
     if args.descend:
         sets = [(kind, [replace(st, start="top") for st in stairs]) for kind, stairs in sets]
-    if args.simulator == "quasi-static" and any(st.start == "top" for _, stairs in sets for st in stairs):
-        print("evaluate_climber: the quasi-static simulator climbs; a descent (a stair that starts the robot "
-              "at its top, --descend) runs with --simulator pybullet or graph", file=sys.stderr)
+    if args.simulator == "quasi-static" and not args.descend and any(st.start == "top" for _, s in sets for st in s):
+        print("evaluate_climber: a stair that starts the robot at its top is gone down: add --descend",
+              file=sys.stderr)
         return 2
     if args.simulator == "graph":
         return _graph(args, sets, label)
     if args.simulator == "pybullet":
-        if args.policy != "network":
+        if args.policy != "network" and not args.descend:
             print("evaluate_climber: --simulator pybullet runs the network (the node's logic)", file=sys.stderr)
             return 2
 
@@ -138,7 +155,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             for st in stairs:
                 o = run_stair(w, spec, st, timeout=args.timeout, seed=args.seed, walls=not args.open,
                               start_y=args.start_y, start_yaw=math.radians(args.start_yaw_deg),
-                              max_inclination=math.radians(args.max_inclination_deg or 180.0))
+                              max_inclination=math.radians(args.max_inclination_deg or 180.0),
+                              descent_posture=descent_posture)
                 ok += o.success
                 tips += o.tipped
                 print(f"{(st.name or 'stair')[:32]:<32} {o.n_steps:>5} {o.steps_climbed:>7} "
@@ -150,8 +168,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"controller: {label}; simulator: quasi-static")
     first = True
     for kind, stairs in sets:
-        cfg = SimConfig(abort_inclination=math.radians(args.max_inclination_deg) if args.max_inclination_deg > 0 else None)
-        ev = evaluate(policy, stairs, cfg=cfg, noise_seed=noise, record=bool(args.picture) and first)
+        cfg = replace(DESCENT_SIM if args.descend else SimConfig(),
+                      abort_inclination=math.radians(args.max_inclination_deg) if args.max_inclination_deg > 0 else None)
+        ev = evaluate(policy, stairs, cfg=cfg, noise_seed=noise, record=bool(args.picture) and first,
+                      descend=args.descend)
         print(f"\n== {kind} ==")
         print(ev.table() if kind != "random" or len(stairs) <= 30 else ev.table().splitlines()[-1])
         if kind == "grid":
@@ -182,11 +202,12 @@ def _graph(args: argparse.Namespace, sets: list, label: str) -> int:
     except ValueError as exc:
         print(f"evaluate_climber: {exc}", file=sys.stderr)
         return 2
-    # --policy and --weights are the stair_climber's policy and weights_file
-    if args.policy != "network":
-        climber.setdefault("policy", args.policy)
+    # --policy and --weights are the stair_climber's policy and weights_file (going down: its
+    # descent_policy and descent_weights_file)
+    policy_key, weights_key = ("descent_policy", "descent_weights_file") if args.descend else ("policy", "weights_file")
+    climber.setdefault(policy_key, args.policy)
     if args.weights:
-        climber.setdefault("weights_file", str(Path(args.weights).resolve()))
+        climber.setdefault(weights_key, str(Path(args.weights).resolve()))
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     out = Path(args.runs_dir or Path(os.environ.get("B2P2_BAGS", "bags")) / f"evaluate_{stamp}").resolve()
     env_domain = os.environ.get("ROS_DOMAIN_ID", "")

@@ -21,7 +21,9 @@ evidence (height estimate, odometry, level travel with nothing ahead). Disengage
 sends one zero cmd_vel) on stale or invalid sensors, inclination beyond the tip-over margin,
 operator override, a stall, a top it cannot confirm within ``top_timeout``, or at the top
 (DONE, on its own evidence only: see b2p2_core.climbing.controller). The network weights:
-parameter ``weights_file`` (default: the shipped b2p2_control/config/climber_weights.yaml).
+parameter ``weights_file`` (default: the shipped b2p2_control/config/climber_weights.yaml);
+going down, ``descent_policy`` picks the hand posture or the descent network of
+``descent_weights_file`` (default: the shipped b2p2_control/config/descent_weights.yaml).
 Config: b2p2_control/config/stair_climber.yaml.
 """
 
@@ -44,10 +46,10 @@ from b2p2_control.node_runtime import node_main
 from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_control.polled_inputs import PolledInputs
 from b2p2_control.posture_mover import PostureMover
-from b2p2_core.climbing.artifact import default_weights_path, load_weights
+from b2p2_core.climbing.artifact import default_descent_weights_path, default_weights_path, load_weights
 from b2p2_core.climbing.controller import DONE, ClimberConfig, ClimberCore
 from b2p2_core.climbing.heading import HeadingConfig
-from b2p2_core.climbing.network import hand_policy
+from b2p2_core.climbing.network import NetworkPolicy, hand_policy
 from b2p2_core.climbing.turn import TurnAround, TurnConfig
 from b2p2_core.postures import load_postures
 from b2p2_core.robot import load_robot
@@ -118,7 +120,17 @@ class StairClimberNode(Node):
                             stall_distance=g("stall_distance"), heading=heading,
                             descent_speed=g("descent_speed"), descent_done_distance=g("descent_done_distance"),
                             descent_edge_distance=g("descent_edge_distance"))
-        self.core = ClimberCore(w, spec, cfg, posture=hand_policy if policy == "hand" else None)
+        descent = str(g("descent_policy"))
+        if descent not in ("network", "hand"):
+            raise ValueError("descent_policy must be 'network' or 'hand'")
+        descent_posture = None
+        if descent == "network":
+            dpath = g("descent_weights_file") or str(default_descent_weights_path())
+            dw, dspec, ddoc = load_weights(dpath)
+            descent_posture = NetworkPolicy(dw, dspec)
+            self.controller_name += f"; descent {ddoc.get('name', '?')} {ddoc.get('version', '?')}"
+        self.core = ClimberCore(w, spec, cfg, posture=hand_policy if policy == "hand" else None,
+                                descent_posture=descent_posture)
         postures = load_postures(g("postures_file") or None)
         self.posture_after_top = str(g("posture_after_top"))
         if self.posture_after_top and self.posture_after_top not in postures:

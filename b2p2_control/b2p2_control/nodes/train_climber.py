@@ -3,6 +3,11 @@
     ./b2p2 run b2p2_control train_climber --method ga --generations 40 --seed 0 \
         --out b2p2_control/config/climber_weights.yaml --plot /tmp/learning.png
     ./b2p2 run b2p2_control train_climber --compare --generations 40 --seed 0 --plot /tmp/compare.png
+    ./b2p2 run b2p2_control train_climber --descend --compare --out b2p2_control/config/descent_weights.yaml
+
+--descend trains the descent network (network.DESCENT_NETWORK: the hand descent posture plus a
+learnt correction on the signed inclination and the distance) going down the training and
+validation stairs from their top landings, at the descent speed (training.DESCENT_SIM).
 """
 
 from __future__ import annotations
@@ -17,8 +22,16 @@ from tqdm import tqdm
 
 from b2p2_control.node_runtime import without_ros_args
 from b2p2_core.climbing.artifact import save_weights
+from b2p2_core.climbing.network import DESCENT_NETWORK
 from b2p2_core.climbing.plots import learning_curves
-from b2p2_core.climbing.training import DEFAULT_TRAINING_STAIRS, Evaluator, default_validation_stairs, train
+from b2p2_core.climbing.training import (
+    DEFAULT_DESCENT_TRAINING_STAIRS,
+    DEFAULT_TRAINING_STAIRS,
+    DESCENT_SIM,
+    Evaluator,
+    default_validation_stairs,
+    train,
+)
 from b2p2_core.stairs import parse_stair_spec
 
 
@@ -32,7 +45,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--stair", action="append", default=None,
                    help="training stair(s): name, YAML file or NxRISExRUN (default: thesis_training and "
-                        "curb_025, the grid's 0.25 m rise; --stair thesis_training alone is the thesis's set)")
+                        "curb_025, the grid's 0.25 m rise; --stair thesis_training alone is the thesis's set; "
+                        "with --descend, also 6x0.23x0.17, a steep flight)")
     p.add_argument("--fresh-random", type=int, default=0,
                    help="deviation: add N fresh random stairs per generation to the training set (default 0)")
     p.add_argument("--validation", type=int, default=12,
@@ -40,6 +54,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "random stairs, N of the benchmark's distribution (seed 31337) and N of the grid's domain "
                         "(rise 0.10-0.25 m, run 0.15-0.30 m, seed 31338), disjoint from the evaluation sets; "
                         "default 12; 0 = the thesis's best training fitness")
+    p.add_argument("--descend", action="store_true",
+                   help="train the descent network: down every stair from its top landing (default: climb)")
     p.add_argument("--out", default=None, help="write the best weights artifact (YAML) here")
     p.add_argument("--plot", default=None, help="write the learning curve (PNG) here (cf. Fig. 5.19)")
     p.add_argument("--json", default=None, help="write the history as JSON here")
@@ -48,6 +64,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="processes evaluating each generation (default: the idle usable cores, i.e. cores minus "
                         "the load average, 1 to 2; 1 = in-process); the result does not depend on it")
     return p
+
+
+def _evaluator(args: argparse.Namespace, stairs: list, validation: tuple) -> Evaluator:
+    """The training's evaluator: climbing, or (``--descend``) the descent network going down."""
+    if args.descend:
+        return Evaluator(stairs=tuple(stairs), fresh_random=args.fresh_random, validation=validation, descend=True,
+                         net=DESCENT_NETWORK, cfg=DESCENT_SIM)
+    return Evaluator(stairs=tuple(stairs), fresh_random=args.fresh_random, validation=validation)
 
 
 def _raise_interrupt(signum, frame) -> None:
@@ -61,7 +85,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.workers is not None and args.workers < 1:
         build_parser().error("--workers must be >= 1")
 
-    stairs = [parse_stair_spec(s) for s in (args.stair or DEFAULT_TRAINING_STAIRS)]
+    defaults = DEFAULT_DESCENT_TRAINING_STAIRS if args.descend else DEFAULT_TRAINING_STAIRS
+    stairs = [parse_stair_spec(s) for s in (args.stair or defaults)]
     methods = ["ga", "cmaes"] if args.compare else [args.method]
     results = {}
     validation = default_validation_stairs(args.validation)
@@ -69,8 +94,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         for meth in methods:
-            ev = Evaluator(stairs=tuple(stairs), fresh_random=args.fresh_random,
-                           validation=validation)
+            ev = _evaluator(args, stairs, validation)
             # the evaluation workers start before the progress bar (and its monitor thread);
             # they are stopped on leaving the block, at once on Ctrl-C or an error
             with ev.parallel(args.workers, rows=args.population * len(stairs)):
@@ -112,11 +136,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                        for m, r in results.items()}, fh, indent=1)
     if args.out:
         best = max(results.values(), key=lambda r: r.best_fitness) if args.compare else results[args.method]
-        ev = Evaluator()
-        p = save_weights(args.out, best.weights, ev.net, name=f"climber_{best.method}_seed{best.seed}",
+        ev = _evaluator(args, stairs, validation)
+        role = "descender" if args.descend else "climber"
+        p = save_weights(args.out, best.weights, ev.net, name=f"{role}_{best.method}_seed{best.seed}",
                          version=f"{best.method}-s{best.seed}-g{args.generations}",
                          provenance={"method": best.method, "seed": best.seed, "generations": args.generations,
                                      "population": args.population, "best_fitness": best.best_fitness,
+                                     "task": "descend" if args.descend else "climb",
                                      "fitness": best.fitness,
                                      "training_stairs": [s.name for s in stairs],
                                      "fresh_random_per_generation": args.fresh_random,

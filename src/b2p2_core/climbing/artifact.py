@@ -46,7 +46,8 @@ def save_weights(path: str | os.PathLike[str], weights: np.ndarray, spec: Networ
     }
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text("# Trained stair-climber network (b2p2_core.climbing); see b2p2_control/doc/stair_climbing.md\n"
+    doc_page = "stair_descent.md" if spec.out_offset else "stair_climbing.md"
+    p.write_text(f"# Trained stair-climber network (b2p2_core.climbing); see b2p2_control/doc/{doc_page}\n"
                  + yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
     return p
 
@@ -69,6 +70,12 @@ def load_weights(path: str | os.PathLike[str]) -> tuple[np.ndarray, NetworkSpec,
     kw.setdefault("beta_min", -np.inf)
     spec = NetworkSpec(**kw)
     return w, spec, doc
+
+
+def default_descent_weights_path() -> Path:
+    """b2p2_control/config/descent_weights.yaml (the descent network): installed share dir first, then the checkout."""
+    found = find_package_file("b2p2_control", "config/descent_weights.yaml")
+    return found or Path(__file__).resolve().parents[3] / "b2p2_control" / "config" / "descent_weights.yaml"
 
 
 def default_weights_path() -> Path:

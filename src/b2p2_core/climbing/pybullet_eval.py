@@ -21,6 +21,7 @@ tracks stopped: a failed climb must end stopped and upright.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,14 +61,17 @@ def stair_world(stair: Stair, walls: bool = True, start_y: float = 0.0, start_ya
 def run_stair(weights: np.ndarray, spec: NetworkSpec, stair: Stair, timeout: float = 120.0,
               speed: float = 0.20, seed: int = 0, max_inclination: float = ClimberConfig.max_inclination,
               settle_time: float = 3.0, walls: bool = True, start_y: float = 0.0, start_yaw: float = 0.0,
-              heading: HeadingConfig | None = None, trace: list | None = None) -> PybulletOutcome:
+              heading: HeadingConfig | None = None, trace: list | None = None,
+              descent_posture: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
+              ) -> PybulletOutcome:
     """Climb ``stair`` with the node's logic, or go down it when it starts the robot at its top
     (``stair.start == "top"``: facing down, the climber engaged to descend; ``steps_climbed``
     then counts the steps descended); ``max_inclination`` is its tip-over margin (rad, the
     node's default). ``walls``: the stair in a stairwell (the lateral range finders see
     its walls); ``start_y`` (m) / ``start_yaw`` (rad): the robot's start off the stair's axis.
     ``trace``: a list that gets one row per control tick: (t, true yaw, true y, estimated yaw,
-    estimated offset, turn rate, left range, right range, inclination) in s, rad and m."""
+    estimated offset, turn rate, left range, right range, inclination) in s, rad and m.
+    ``descent_posture``: the front part's policy going down (None: the hand descent posture)."""
     descend = stair.start == "top"
     world = stair_world(stair, walls, start_y, start_yaw)
     sim = Simulation(world=world)
@@ -79,7 +83,7 @@ def run_stair(weights: np.ndarray, spec: NetworkSpec, stair: Stair, timeout: flo
                     "support_x": float(r.sensors.get("ir_support", {}).get("xyz", [r.axle_1_2])[0])}
         hcfg = heading or HeadingConfig.for_robot(r)
         core = ClimberCore(weights, spec, ClimberConfig(forward_speed=speed, max_inclination=max_inclination,
-                                                        heading=hcfg))
+                                                        heading=hcfg), descent_posture=descent_posture)
 
         def done_steps(g) -> int:
             return g.steps_descended if descend else g.steps_climbed

@@ -24,6 +24,16 @@ from ..stairs import Stair, Step
 PAD_X = 1e9
 
 
+def _columns(stairs: tuple[Stair, ...]) -> tuple[np.ndarray, ...]:
+    """Padding columns for ``stairs`` (a, b, h of shape (B, steps + 1)) and zeroed last_nosing, n_steps (B,)."""
+    if not stairs:
+        raise ValueError("need at least one stair")
+    ncol = max(len(s.steps) for s in stairs) + 1
+    bsz = len(stairs)
+    return (np.full((bsz, ncol), PAD_X), np.full((bsz, ncol), PAD_X), np.zeros((bsz, ncol)), np.zeros(bsz),
+            np.zeros(bsz, dtype=int))
+
+
 @dataclass(frozen=True)
 class StairBatch:
     """Padded column arrays of B stairs: a, b, h of shape (B, C), plus per-stair facts."""
@@ -44,16 +54,8 @@ class StairBatch:
     @classmethod
     def from_stairs(cls, stairs: Sequence[Stair]) -> StairBatch:
         stairs = tuple(stairs)
-        if not stairs:
-            raise ValueError("need at least one stair")
-        ncol = max(len(s.steps) for s in stairs) + 1
-        bsz = len(stairs)
-        a = np.full((bsz, ncol), PAD_X)
-        b = np.full((bsz, ncol), PAD_X)
-        h = np.zeros((bsz, ncol))
-        first = np.zeros(bsz)
-        last = np.zeros(bsz)
-        n = np.zeros(bsz, dtype=int)
+        a, b, h, last, n = _columns(stairs)
+        first = np.zeros(len(stairs))
         for k, s in enumerate(stairs):
             x, z = s.approach, 0.0
             a[k, 0], b[k, 0], h[k, 0] = -PAD_X, s.approach, 0.0
@@ -81,15 +83,7 @@ class StairBatch:
         between the drops (tread i keeps its run and landing) and the ground after the last drop.
         """
         stairs = tuple(stairs)
-        if not stairs:
-            raise ValueError("need at least one stair")
-        ncol = max(len(s.steps) for s in stairs) + 1
-        bsz = len(stairs)
-        a = np.full((bsz, ncol), PAD_X)
-        b = np.full((bsz, ncol), PAD_X)
-        h = np.zeros((bsz, ncol))
-        last = np.zeros(bsz)
-        n = np.zeros(bsz, dtype=int)
+        a, b, h, last, n = _columns(stairs)
         for k, s in enumerate(stairs):
             z = float(sum(st.rise for st in s.steps))
             a[k, 0], b[k, 0], h[k, 0] = -PAD_X, 0.0, z
@@ -104,8 +98,8 @@ class StairBatch:
             if not s.steps:
                 b[k, 0] = PAD_X
             n[k] = len(s.steps)
-        return cls(a=a, b=b, h=h, first_riser=np.zeros(bsz), last_nosing=last, n_steps=n, stairs=stairs,
-                   descending=True)
+        return cls(a=a, b=b, h=h, first_riser=np.zeros(len(stairs)), last_nosing=last, n_steps=n,
+                   stairs=stairs, descending=True)
 
     def _rebuilt(self, stairs: Sequence[Stair]) -> StairBatch:
         return StairBatch.descending_from(stairs) if self.descending else StairBatch.from_stairs(stairs)

@@ -188,6 +188,11 @@ class _Workers:
 #: under every 0.25 m nosing (b2p2_control/doc/stair_climbing.md, "Training").
 DEFAULT_TRAINING_STAIRS = ("thesis_training", "curb_025")
 
+#: The descent network's default training stairs, gone down: the climbing ones and a steep flight
+#: (0.23 m rises on 0.17 m runs, 54 deg; not a cell of the grid): going down, the steep
+#: flights are where the nose drops furthest over each nosing.
+DEFAULT_DESCENT_TRAINING_STAIRS = (*DEFAULT_TRAINING_STAIRS, "6x0.23x0.17")
+
 #: The descent's simulation: the stair_climber's ``descent_speed`` (0.15 m/s)
 DESCENT_SIM = SimConfig(speed=0.15)
 
