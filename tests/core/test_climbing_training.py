@@ -159,3 +159,13 @@ def test_descent_training_runs_down_the_stairs_and_two_workers_agree():
     # going down is what was simulated: the all-zero network (the hand posture) succeeds there
     f, res = evaluator()(np.zeros((1, 15)), noise_seed=1)
     assert res.success.all() and res.steps_climbed.tolist() == [2, 1] and f[0] > 150.0
+
+
+def test_the_shipped_descent_artifact_is_a_descent_network():
+    from b2p2_core.climbing.artifact import default_descent_weights_path
+    from b2p2_core.climbing.network import DESCENT_NETWORK
+
+    w, spec, doc = load_weights(default_descent_weights_path())
+    assert w.shape == (15,) and spec == DESCENT_NETWORK
+    assert doc["provenance"]["task"] == "descend" and doc["provenance"]["method"] in ("ga", "cmaes")
+    assert doc["provenance"]["training_stairs"] and doc["provenance"]["command"].startswith("train_climber --descend")

@@ -38,7 +38,7 @@ def save_weights(path: str | os.PathLike[str], weights: np.ndarray, spec: Networ
         "version": version,
         "network": {"inputs": ["ir_distance_m", "chassis_inclination_rad"], "hidden": 5,
                     "activation": "tanh(k_hidden x)",
-                    "output": "clip(k_out x, max(-out_limit, out_min), out_limit) = theta command (rad)",
+                    "output": "clip(out_offset + k_out x, max(-out_limit, out_min), out_limit) = theta command (rad)",
                     **spec.to_mapping()},
         "weights": w,
         "provenance": {"created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
