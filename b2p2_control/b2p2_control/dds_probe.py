@@ -9,8 +9,15 @@ import rclpy
 
 PROBE_NODE = "_b2p2_domain_probe"  # a leading underscore: hidden from node lists
 
+#: s the probe listens for a domain's nodes. Fast DDS announces a participant at its start and
+#: then every 3 s: a probe that misses the answer to its own first announcements sees a running
+#: node only at that node's next announcement. Measured here (a node already running, load 14 on
+#: 2 cores): 16 probes saw it after 0.4-0.7 s (3 of them) or 2.1-3.3 s (13); a 1 s window missed it
+#: in most of them. A free domain costs the whole window at the bringup's start.
+PROBE_WINDOW = 4.0
 
-def nodes_in_domain(domain_id: int, discovery_range: str, wait_s: float = 1.0,
+
+def nodes_in_domain(domain_id: int, discovery_range: str, wait_s: float = PROBE_WINDOW,
                     looking_for: frozenset[str] = frozenset()) -> set[str]:
     """Names of the nodes discovered in ``domain_id`` within ``wait_s`` s (sooner once one of
     ``looking_for`` is seen), discovering with ``discovery_range`` as the run itself will."""

@@ -11,7 +11,7 @@ stair_climber:
     weights_file: ""           # empty: the shipped config/climber_weights.yaml
     policy: network            # posture policy: network (the weights) or hand (the sanity policy, for comparisons)
     descent_weights_file: ""   # empty: the shipped config/descent_weights.yaml
-    descent_policy: hand       # posture going down: hand (30 deg below the chassis line) or network (the descent weights)
+    descent_policy: network    # posture going down: network (the descent weights) or hand (30 deg below the chassis line)
     posture_after_top: flat    # at the top (and the bottom of a descent): the front part to this posture (config/postures.yaml) along a planned path; "" = stay
     postures_file: ""          # empty: the shipped config/postures.yaml
     done_distance: 0.50        # m of odometry level with nothing ahead, after the last step was seen, before DONE

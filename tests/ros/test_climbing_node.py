@@ -86,7 +86,8 @@ def test_stair_climber_over_dds(processes):
     # top_timeout shortened from the YAML's 10 s (still above done_distance / forward_speed = 2.5 s,
     # and descent_done_distance / descent_speed = 3.3 s): the fail-safe at a false top comes sooner
     proc = processes.start([executable("b2p2_control", "stair_climber"), "--ros-args", "--params-file", str(cfg),
-                            "-p", "top_timeout:=4.0", "-p", "descent_done_distance:=0.5"], name="stair_climber")
+                            "-p", "top_timeout:=4.0", "-p", "descent_done_distance:=0.5",
+                            "-p", "descent_policy:=hand"], name="stair_climber")
     feed = {"distance": 0.25, "gamma": 0.0, "chassis": 0.0, "theta": 0.0, "l": 0.095, "range_on": True,
             "tracks_on": False, "track": 0.0, "track_rate": 0.0}  # track: rad of the drive pulleys
     got = {"cmd": [], "vel": [], "state": [], "diag": []}
@@ -236,7 +237,8 @@ def test_stair_climber_over_dds(processes):
         wait_for(lambda: got["vel"][-1].linear.x == 0.0, 5, spin, "a zero cmd_vel at the top")
 
         # 9. engaged to descend: an unknown direction is refused; going down, the front part is
-        # held 30 deg below the chassis line at descent_speed (0.15 m/s) and the state says so
+        # held 30 deg below the chassis line (descent_policy hand) at descent_speed (0.15 m/s) and
+        # the state says so
         r = call(True, direction=7)
         assert not r.success and "unknown direction 7" in r.message, r.message
         feed.update(distance=math.inf)

@@ -140,8 +140,13 @@ def test_valid_stream_decodes_exactly(rig):
         # the inclinometers at imu_rate (25 Hz), the fresh IR samples with every frame (100 Hz)
         n_ir, n_imu, sent = len(L.msgs["ir/front_3"]), len(L.msgs["imu/chassis"]), streamer.sent
         wait_for(lambda: len(L.msgs["ir/front_3"]) >= n_ir + 200, 20, spin, "200 more frames")
-        ratio = (len(L.msgs["imu/chassis"]) - n_imu) / (len(L.msgs["ir/front_3"]) - n_ir)
-        assert 0.15 < ratio < 0.35, f"imu/chassis per frame {ratio:.2f} (streamed {streamer.sent - sent})"
+        # never faster than imu_rate (0.9 / imu_rate apart at least, on the host's clock), and one
+        # in four frames or so: a starved streamer sends fewer frames per second, not more
+        imu = L.msgs["imu/chassis"][n_imu:]
+        t = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in imu]
+        assert min(b - a for a, b in zip(t, t[1:])) >= 0.9 / 25 - 1e-3
+        ratio = len(imu) / (len(L.msgs["ir/front_3"]) - n_ir)
+        assert ratio > 0.15, f"imu/chassis per frame {ratio:.2f} (streamed {streamer.sent - sent})"
         assert proc.alive()
 
 

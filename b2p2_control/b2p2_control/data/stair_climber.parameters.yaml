@@ -49,8 +49,8 @@ descent_weights_file:
   description: descent network weights artifact YAML; empty = the shipped descent_weights.yaml
 
 descent_policy:
-  default: hand
-  description: the front part's posture going down, 'hand' (30 deg below the chassis line) or 'network' (the descent weights artifact)
+  default: network
+  description: the front part's posture going down, 'network' (the descent weights artifact) or 'hand' (30 deg below the chassis line, the sanity policy)
 
 posture_after_top:
   default: flat

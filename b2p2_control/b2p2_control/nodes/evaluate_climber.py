@@ -205,7 +205,8 @@ def _graph(args: argparse.Namespace, sets: list, label: str) -> int:
     # --policy and --weights are the stair_climber's policy and weights_file (going down: its
     # descent_policy and descent_weights_file)
     policy_key, weights_key = ("descent_policy", "descent_weights_file") if args.descend else ("policy", "weights_file")
-    climber.setdefault(policy_key, args.policy)
+    if args.policy != "network":  # the node's default, both ways
+        climber.setdefault(policy_key, args.policy)
     if args.weights:
         climber.setdefault(weights_key, str(Path(args.weights).resolve()))
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
