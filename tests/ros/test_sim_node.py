@@ -146,7 +146,8 @@ def test_direct_io_clock_ground_truth_and_speed(processes, tmp_path) -> None:
         fut = cli.call_async(Trigger.Request())
         wait_for(fut.done, 20, spin, "reset reply")
         assert fut.result().success
-        wait_for(lambda: L.clock[-1] > t_reset + 0.5, 20, spin, "time after the reset")
+        # a ground truth of after the reset (its messages may arrive behind /clock's)
+        wait_for(lambda: _t(L.gt[-1].header.stamp) > t_reset + 0.5, 20, spin, "ground truth after the reset")
         assert abs(L.gt[-1].pose.position.x) < 0.02 and not L.gt[-1].tipped_over
         # Valid commands only since the garbage: the counters stand still, no longer WARN for them
         # (the level may still be WARN for "behind real time" on a loaded machine).
