@@ -53,4 +53,4 @@ provenance:
   validation_stairs: 24
   validation_success: 0.9583333333333334
   command: train_climber --descend --compare --generations 40 --seed 1 --out b2p2_control/config/descent_weights.yaml
-    --plot b2p2_control/doc/images/descent_training.png --json /tmp/dev/descent_train.json
+    --plot b2p2_control/doc/images/descent_training.png

@@ -52,8 +52,7 @@ def evaluate(policy, stairs: Sequence[Stair], model: PlanarRobot | None = None, 
     elif isinstance(policy, NetworkPolicy) and policy.weights.shape[0] == 1:
         policy = NetworkPolicy(np.tile(policy.weights, (len(stairs), 1)), policy.spec)
     seeds = None if noise_seed is None else noise_seed * 1000 + np.arange(len(stairs))
-    batch = StairBatch.descending_from(stairs) if descend else StairBatch.from_stairs(stairs)
-    res = simulate(policy, batch, model, cfg, noise_seeds=seeds, record=record)
+    res = simulate(policy, StairBatch.of(stairs, descend), model, cfg, noise_seeds=seeds, record=record)
     return Evaluation(stairs, res)
 
 

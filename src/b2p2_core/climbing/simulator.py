@@ -424,9 +424,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
             break
         idx = np.flatnonzero(active)
         sx1, sz1, sb, sth, sl = x1[idx], z1[idx], beta[idx], theta[idx], l[idx]
-        sub = StairBatch(a=stairs.a[idx], b=stairs.b[idx], h=stairs.h[idx], first_riser=stairs.first_riser[idx],
-                         last_nosing=stairs.last_nosing[idx], n_steps=stairs.n_steps[idx], stairs=(),
-                         descending=stairs.descending)
+        sub = stairs.rows(idx)
         # 1. sensors
         d_true = measure_distance(m, sub, sx1, sz1, sb)
         d = d_true * (1.0 + n_ir_rel[t, idx]) + n_ir_abs[t, idx]
@@ -448,9 +446,7 @@ def simulate(policy: Policy | Callable[..., np.ndarray], stairs: StairBatch, mod
                 if idx.size == 0:
                     continue
                 sx1, sz1, sb, sth, sl = sx1[keep], sz1[keep], sb[keep], sth[keep], sl[keep]
-                sub = StairBatch(a=stairs.a[idx], b=stairs.b[idx], h=stairs.h[idx], first_riser=stairs.first_riser[idx],
-                                 last_nosing=stairs.last_nosing[idx], n_steps=stairs.n_steps[idx], stairs=(),
-                                 descending=stairs.descending)
+                sub = stairs.rows(idx)
                 d, b_meas = d[keep], b_meas[keep]
         # 2. controller and joints
         cmd = np.asarray(policy(d, b_meas, sth, rows=idx) if getattr(policy, "takes_rows", False)

@@ -101,16 +101,24 @@ class StairBatch:
         return cls(a=a, b=b, h=h, first_riser=np.zeros(len(stairs)), last_nosing=last, n_steps=n,
                    stairs=stairs, descending=True)
 
-    def _rebuilt(self, stairs: Sequence[Stair]) -> StairBatch:
-        return StairBatch.descending_from(stairs) if self.descending else StairBatch.from_stairs(stairs)
+    @classmethod
+    def of(cls, stairs: Sequence[Stair], descending: bool = False) -> StairBatch:
+        """The batch of ``stairs`` to climb (:meth:`from_stairs`) or to go down (:meth:`descending_from`)."""
+        return cls.descending_from(stairs) if descending else cls.from_stairs(stairs)
+
+    def rows(self, idx: np.ndarray) -> StairBatch:
+        """The rows ``idx`` of the arrays (the simulator's active robots; no Stair objects kept)."""
+        return StairBatch(a=self.a[idx], b=self.b[idx], h=self.h[idx], first_riser=self.first_riser[idx],
+                          last_nosing=self.last_nosing[idx], n_steps=self.n_steps[idx], stairs=(),
+                          descending=self.descending)
 
     def repeat(self, count: int) -> StairBatch:
         """Each stair ``count`` times in a row (for population x stair products)."""
-        return self._rebuilt([s for s in self.stairs for _ in range(count)])
+        return StairBatch.of([s for s in self.stairs for _ in range(count)], self.descending)
 
     def tile(self, count: int) -> StairBatch:
         """The whole list ``count`` times."""
-        return self._rebuilt(list(self.stairs) * count)
+        return StairBatch.of(list(self.stairs) * count, self.descending)
 
 
 #: Fig. 5.21, physical reading (m): the grid's runs and rises

@@ -101,11 +101,6 @@ def _take(res: SimResult, idx: np.ndarray) -> SimResult:
     return SimResult(**kw, trace=None)
 
 
-def stair_batch(stairs: Sequence[Stair], descend: bool = False) -> StairBatch:
-    """The simulator's batch of ``stairs``, to climb or (``descend``) to go down."""
-    return StairBatch.descending_from(stairs) if descend else StairBatch.from_stairs(stairs)
-
-
 # --- worker side ---------------------------------------------------------------------------
 _WORKER: dict[str, Any] = {}
 
@@ -133,7 +128,7 @@ def _worker_init(model: PlanarRobot, cfg: SimConfig, net: NetworkSpec, descend: 
 
 def _simulate_chunk(weights: np.ndarray, stairs: Sequence[Stair], noise_seed: int) -> tuple[SimResult, float]:  # pragma: no cover
     c0 = time.process_time()
-    res = simulate(NetworkPolicy(weights, _WORKER["net"]), stair_batch(stairs, _WORKER["descend"]), _WORKER["model"],
+    res = simulate(NetworkPolicy(weights, _WORKER["net"]), StairBatch.of(stairs, _WORKER["descend"]), _WORKER["model"],
                    _WORKER["cfg"], noise_seeds=noise_seed)
     return res, time.process_time() - c0
 
@@ -257,7 +252,7 @@ class Evaluator:
         rows = [st for st in stairs for _ in range(n)]
         w = np.tile(pop, (s, 1))
         if self._workers is None or len(rows) < 2:
-            res = simulate(NetworkPolicy(w, self.net), stair_batch(rows, self.descend), self.model, self.cfg,
+            res = simulate(NetworkPolicy(w, self.net), StairBatch.of(rows, self.descend), self.model, self.cfg,
                            noise_seeds=noise_seed)
         else:
             # rows dealt out in turn (row i to chunk i mod k), so that every chunk gets its share
@@ -269,7 +264,7 @@ class Evaluator:
             cuts = np.linspace(0, len(rows), k + 1).round().astype(int)
             futs = [self._workers.submit(w[i:j], rows[i:j], noise_seed) for i, j in zip(cuts[1:-1], cuts[2:])]
             i, j = cuts[0], cuts[1]
-            first = simulate(NetworkPolicy(w[i:j], self.net), stair_batch(rows[i:j], self.descend), self.model,
+            first = simulate(NetworkPolicy(w[i:j], self.net), StairBatch.of(rows[i:j], self.descend), self.model,
                              self.cfg, noise_seeds=noise_seed)
             parts = [first]
             for fu in futs:
@@ -287,7 +282,7 @@ class Evaluator:
         stairs = list(self.validation)
         n, s = cands.shape[0], len(stairs)
         rows = [st for st in stairs for _ in range(n)]
-        res = simulate(NetworkPolicy(np.tile(cands, (s, 1)), self.net), stair_batch(rows, self.descend), self.model,
+        res = simulate(NetworkPolicy(np.tile(cands, (s, 1)), self.net), StairBatch.of(rows, self.descend), self.model,
                        self.cfg, noise_seeds=noise_seed)  # not counted in ``evaluations`` (the search's budget)
         return res.success.reshape(s, n).mean(0)
 
