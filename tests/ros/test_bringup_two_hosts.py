@@ -47,13 +47,17 @@ def test_joystick_on_the_operator_host_drives_the_robot_host(processes, tmp_path
         processes.start(robot.argv([py, "-m", "b2p2_control.nodes.tension_servo"]), name="tension_servo", env=env)
         joy = processes.start(operator.argv([py, "-m", "b2p2_control.nodes.joy_driver", "--ros-args",
                                              "-p", f"dev:={fifo}"]), name="joy_driver", env=env)
-        processes.start(operator.argv([py, "-m", "b2p2_control.nodes.teleop", "--ros-args", "--params-file",
-                                       str(CONFIG / "teleop_xbox.yaml")]), name="teleop", env=env)
+        teleop = processes.start(operator.argv([py, "-m", "b2p2_control.nodes.teleop", "--ros-args",
+                                                "--params-file", str(CONFIG / "teleop_xbox.yaml")]),
+                                 name="teleop", env=env)
         js.plug(timeout=60)
         lines = lambda: observer.output().splitlines()  # noqa: E731
         wait_for(lambda: len(_tracks(lines())) > 10, timeout=60, what="actuator commands on the robot host")
         assert all(abs(l) < 1e-9 and abs(r) < 1e-9 for _, l, r in _tracks(lines())), "tracks moved unasked"
 
+        # The teleop reads the joystick at rest before the deadman is held: a first Joy with the
+        # deadman already held (its Joy subscription matched late) would rightly ask for a fresh press.
+        wait_for(lambda: "joystick in use" in teleop.output(), timeout=60, what="teleop reading the joystick")
         # Hold the deadman (LB = button 4) and push the left stick forward: the robot drives.
         js.button(4, True)
         t_push = time.time()
@@ -64,7 +68,8 @@ def test_joystick_on_the_operator_host_drives_the_robot_host(processes, tmp_path
                 break
             time.sleep(0.05)  # the operator's hand: events at 20 Hz
         moving = [(t, l, r) for t, l, r in _tracks(lines()) if t > t_push and l > 0.1 and r > 0.1]
-        assert moving, f"the operator's joystick never reached the robot's motors\n{joy.output()[-2000:]}"
+        assert moving, (f"the operator's joystick never reached the robot's motors\njoy_driver: {joy.output()[-2000:]}"
+                        f"\nteleop: {teleop.output()[-2000:]}\nrobot host: {lines()[-5:]}")
         first = moving[0][0] - t_push
 
         # The operator host vanishes (its processes killed): the robot stops by itself.

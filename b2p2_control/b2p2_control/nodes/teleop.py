@@ -91,6 +91,7 @@ class Teleop(Node):
         """First Joy of a session: follow the robot's state and check the Joy timeout."""
         if self._in_use:
             return
+        self.get_logger().info("joystick in use: following the robot's state")
         self._in_use = [self.create_subscription(TensionState, "front_part/state", self._on_tension, 10),
                         self.create_subscription(ClimberState, "stair_climber/state", self._on_climber, 10)]
         if self._check is None:
@@ -100,6 +101,8 @@ class Teleop(Node):
 
     def _stop_following(self) -> None:
         """Joystick lost or silent: nothing to do until the next Joy."""
+        if self._in_use:
+            self.get_logger().info("joystick not in use")
         for sub in self._in_use:
             self.destroy_subscription(sub)
         self._in_use = []
