@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from mcap.reader import make_reader
 
 from b2p2_core.bag.synthetic import write_climb_bag
 
@@ -38,12 +39,16 @@ def test_bag_cli_info_analyze_repair(tmp_path: Path):
     rep = json.loads((tmp_path / "out" / "report.json").read_text())
     assert len(rep["mass_transfers"]) == 3
     assert (tmp_path / "out" / "inclination.png").exists() and (tmp_path / "out" / "cog_zmp.png").exists()
-    # a torn copy: no summary, cut inside the last chunk
+    # a torn copy: no summary, cut inside the last chunk (located by an independent reader)
     torn = tmp_path / "torn"
     shutil.copytree(bag, torn, ignore=shutil.ignore_patterns("analysis"))
     f = torn / "climb_0.mcap"
+    with open(f, "rb") as fh:
+        chunks = make_reader(fh).get_summary().chunk_indexes
+    assert len(chunks) >= 2
+    last = max(chunks, key=lambda c: c.chunk_start_offset)
     data = f.read_bytes()
-    f.write_bytes(data[: int(len(data) * 0.7)])
+    f.write_bytes(data[: last.chunk_start_offset + last.chunk_length // 2])
     r = _run("b2p2_control.nodes.bag", "info", str(torn))
     assert r.returncode == 0 and "Torn files:" in r.stdout
     r = _run("b2p2_control.nodes.bag", "repair", str(torn))

@@ -20,6 +20,9 @@ from . import qos as qos_mod
 from .msgdefs import message_definition
 from .writer import BagWriter, TopicSpec
 
+#: bytes of uncompressed messages per chunk of the synthetic bag (several chunks)
+SYNTHETIC_CHUNK_SIZE = 1 << 16
+
 
 @dataclass
 class Transfer:
@@ -87,7 +90,8 @@ def write_climb_bag(path: str | Path, spec: ClimbSpec | None = None) -> dict[str
         ns = spec.start_ns + int(round(t * 1e9))
         return Header(Time(ns // 1_000_000_000, ns % 1_000_000_000), frame)
 
-    w = BagWriter(path, overwrite=True)
+    # chunks closed by size only (not by wall time): the same file on every run, in several chunks
+    w = BagWriter(path, overwrite=True, chunk_size=SYNTHETIC_CHUNK_SIZE, chunk_interval=math.inf)
     reliable = [qos_mod.make_profile(depth=10)]
     latched = [qos_mod.make_profile(depth=1, durability="transient_local")]
     w.add_topic(TopicSpec("/imu/chassis", "sensor_msgs/msg/Imu", reliable))
