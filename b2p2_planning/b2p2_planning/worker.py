@@ -42,6 +42,10 @@ def _serve(conn) -> None:
             return
 
 
+class WorkerClosed(RuntimeError):
+    """The job was abandoned: :meth:`WorkerProcess.close` stopped the worker before it ended."""
+
+
 class Job:
     """A submitted job: :meth:`ready` once its callback has run."""
 
@@ -101,11 +105,13 @@ class WorkerProcess:
             job._finish(ok, value)
         with self._lock:
             left, self._jobs = list(self._jobs), deque()
+            closed = self._closed
         for job in left:
-            job._finish(False, RuntimeError("the worker process ended before the job"))
+            job._finish(False, WorkerClosed("abandoned: the worker was stopped") if closed else
+                        RuntimeError("the worker process ended before the job"))
 
     def close(self) -> None:
-        """End the worker now (a job in progress is abandoned and fails); never blocks longer
+        """End the worker now (a job in progress is abandoned and fails with :class:`WorkerClosed`); never blocks longer
         than the grace period and a kill."""
         with self._lock:
             if self._closed:

@@ -26,8 +26,8 @@ def test_figures_and_plan(tmp_path: Path, capsys) -> None:
     line = next(ln for ln in text.splitlines() if "fig_4_24_H1234_to_H1243.png" in ln)
     frames = line.split("frames: ")[1].rstrip(")").split(", ")
     assert {"H1234", "H124", "H1243"} <= set(frames) and frames.index("H124") < frames.index("H1243")
-    rc = plan_cli.main(["--cache-dir", str(tmp_path / "cache"), "plan", "--robot", "b2p2", "--start=-1.2,0.16",
-                        "--goal=1.2,0.16", "--smooth", "--png", str(tmp_path / "p.png")])
+    rc = plan_cli.main(["--cache-dir", str(tmp_path / "cache"), "plan", "--robot", "b2p2", "--start", "-1.2,0.16",
+                        "--goal", "1.2,0.16", "--smooth", "--png", str(tmp_path / "p.png")])
     text = capsys.readouterr().out
     assert rc == 0 and text.startswith("OK") and "H132" in text and "H123" in text
     assert (tmp_path / "p.png").is_file()

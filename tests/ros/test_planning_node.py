@@ -253,3 +253,5 @@ def test_a_long_paving_does_not_block_the_service_and_a_stop_ends_it(processes, 
     code = proc.stop(timeout=10)
     assert code == 0 and time.monotonic() - t0 < 5.0, (code, time.monotonic() - t0)
     assert "Traceback" not in proc.output()
+    # the abandoned paving is reported as such, not as a failure
+    assert "abandoned: the planner is stopping" in proc.output() and "[ERROR]" not in proc.output(), proc.output()

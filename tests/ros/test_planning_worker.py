@@ -15,7 +15,7 @@ import pytest
 
 pytest.importorskip("b2p2_planning")
 
-from b2p2_planning.worker import WorkerProcess  # noqa: E402
+from b2p2_planning.worker import WorkerClosed, WorkerProcess  # noqa: E402
 
 
 class Outcomes:
@@ -63,7 +63,7 @@ def test_close_abandons_a_job_in_progress_and_fails_it():
     assert time.monotonic() - t0 < worker.grace + 1.0
     assert long.wait(5.0) and queued.wait(5.0)
     assert [t for t, _ in got.items] == ["long", "queued"]
-    assert all(isinstance(v, RuntimeError) for _, v in got.items)
+    assert all(isinstance(v, WorkerClosed) for _, v in got.items)
     with pytest.raises(RuntimeError, match="closed"):
         worker.submit(operator.add, (1, 1), got.ok("late"), got.error("late"))
 
@@ -76,6 +76,6 @@ def test_a_killed_worker_fails_its_jobs():
         os.kill(worker._proc.pid, signal.SIGKILL)
         assert job.wait(30.0)
         assert len(got.items) == 1 and isinstance(got.items[0][1], RuntimeError)
-        assert "ended" in str(got.items[0][1])
+        assert not isinstance(got.items[0][1], WorkerClosed) and "ended" in str(got.items[0][1])
     finally:
         worker.close()

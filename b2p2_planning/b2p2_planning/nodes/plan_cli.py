@@ -59,7 +59,21 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     pl.add_argument("--algorithm", choices=["astar", "dijkstra"], default="astar")
     pl.add_argument("--smooth", action="store_true")
     pl.add_argument("--png", default="", help="draw the deformation frames into this PNG")
-    return p.parse_args(argv)
+    return p.parse_args(_joined_postures(argv))
+
+
+def _joined_postures(argv: list[str]) -> list[str]:
+    """``--start -1.2,0.16`` as ``--start=-1.2,0.16``: argparse takes a value that starts with
+    '-' (and is not a bare number) for an option."""
+    out: list[str] = []
+    it = iter(argv)
+    for a in it:
+        if a in ("--start", "--goal"):
+            value = next(it, None)
+            out.append(a if value is None else f"{a}={value}")
+        else:
+            out.append(a)
+    return out
 
 
 def _named(args, name: str):

@@ -32,6 +32,7 @@ from b2p2_core.planning.planner import PlanError, trajectory_times
 from b2p2_core.rostime import split_seconds
 from b2p2_msgs.srv import PlanPath
 from b2p2_planning.service import PavingInProgress, PlannerPool, RequestError, TooLarge, joint_vector
+from b2p2_planning.worker import WorkerClosed
 
 EPILOG = ("Example: planner --ros-args -p precompute:=b2p2 -p cache_dir:=/tmp/b2p2_cache\n"
           "         planner --ros-args --params-file b2p2_planning/config/planner.yaml")
@@ -72,7 +73,9 @@ class PlannerNode(Node):
 
     def _paving_ended(self, name: str, eps: float, planner, error) -> None:
         """The paving worker's report of a background paving (its thread: the logger is thread-safe)."""
-        if planner is not None and error is not None:
+        if isinstance(error, WorkerClosed):
+            self.get_logger().info(f"paving {name!r} eps={eps:g} abandoned: the planner is stopping")
+        elif planner is not None and error is not None:
             self.get_logger().warning(f"paving {name!r} eps={eps:g} served but not cached: {error}")
         elif planner is not None:
             st = planner.paving.stats
