@@ -111,8 +111,8 @@ class WorkerProcess:
                         RuntimeError("the worker process ended before the job"))
 
     def close(self) -> None:
-        """End the worker now (a job in progress is abandoned and fails with :class:`WorkerClosed`); never blocks longer
-        than the grace period and a kill."""
+        """End the worker now (a job in progress is abandoned and fails with :class:`WorkerClosed`);
+        never blocks longer than the grace period and a kill."""
         with self._lock:
             if self._closed:
                 return

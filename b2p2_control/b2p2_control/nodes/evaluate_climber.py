@@ -42,6 +42,7 @@ from ament_index_python.packages import get_package_prefix
 
 from b2p2_control.graph_evaluation import evaluate_graph, header, parse_parameters, row, summary
 from b2p2_control.node_runtime import without_ros_args
+from b2p2_control.parameters import load_table
 from b2p2_core.climbing.artifact import default_descent_weights_path, default_weights_path, load_weights
 from b2p2_core.climbing.evaluation import evaluate, grid_layout, grid_table
 from b2p2_core.climbing.network import NetworkPolicy, descent_hand_policy, hand_policy
@@ -205,7 +206,7 @@ def _graph(args: argparse.Namespace, sets: list, label: str) -> int:
     # --policy and --weights are the stair_climber's policy and weights_file (going down: its
     # descent_policy and descent_weights_file)
     policy_key, weights_key = ("descent_policy", "descent_weights_file") if args.descend else ("policy", "weights_file")
-    if args.policy != "network":  # the node's default, both ways
+    if args.policy != load_table("b2p2_control", "stair_climber")[policy_key][0]:  # not the node's default
         climber.setdefault(policy_key, args.policy)
     if args.weights:
         climber.setdefault(weights_key, str(Path(args.weights).resolve()))

@@ -90,7 +90,7 @@ def write_climb_bag(path: str | Path, spec: ClimbSpec | None = None) -> dict[str
         ns = spec.start_ns + int(round(t * 1e9))
         return Header(Time(ns // 1_000_000_000, ns % 1_000_000_000), frame)
 
-    # chunks closed by size only (not by wall time): the same file on every run, in several chunks
+    # chunks closed by size only, not by wall time: the same file on every run
     w = BagWriter(path, overwrite=True, chunk_size=SYNTHETIC_CHUNK_SIZE, chunk_interval=math.inf)
     reliable = [qos_mod.make_profile(depth=10)]
     latched = [qos_mod.make_profile(depth=1, durability="transient_local")]
