@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from . import interval as ia
 from .envelopes import CompiledModel
+from .inclusion_kernel import ModelTape
 
 Arr = NDArray[np.float64]
 
@@ -40,19 +41,17 @@ class BoxEvaluation:
 
 
 class Evaluator:
-    """Evaluates all envelopes of one robot on batches of boxes (lo, hi of shape (N, 2n))."""
+    """Evaluates all envelopes of one robot on batches of boxes (lo, hi of shape (N, 2n)).
+
+    :meth:`evaluate` runs the compiled loop of :mod:`.inclusion_kernel`; :meth:`crosses` is the
+    same natural extension as numpy operations on the whole batch (the mean-value form and the
+    per-envelope CSP build on its terms)."""
 
     def __init__(self, model: CompiledModel, base_length: float, centred: bool = False) -> None:
         self.model = model
         self.base_length = float(base_length)
         self.centred = centred
-        nh = len(model.envelopes)
-        self._excl_matrix = np.zeros((nh, len(model.cross)), dtype=np.float32)
-        self._edge_matrix = np.zeros((nh, len(model.dists)))
-        for h, env in enumerate(model.envelopes):
-            self._excl_matrix[h, list(env.constraints)] = 1.0
-            for di in env.edges:
-                self._edge_matrix[h, di] += 1.0
+        self._tape = ModelTape.of(model, self.base_length)
 
     def _links(self, lo: Arr, hi: Arr) -> list[ia.IBatch]:
         n = lo.shape[0]
@@ -175,27 +174,15 @@ class Evaluator:
         is off by default (``Evaluator.centred``)."""
         if centred is None:
             centred = self.centred
-        crosses, dists = self.crosses(lo, hi)
-        n = lo.shape[0]
-        # exclusion: one matrix product (envelopes x constraints) @ (constraints x boxes)
-        neg = np.stack([c[1] < 0.0 for c in crosses]).astype(np.float32)
-        excluded = (self._excl_matrix @ neg).T > 0.5
-        # perimeters: sums of non-negative distances, one product each, rounded once (gamma_k
-        # bound of summation holds in any order; k <= number of wheels)
-        dlo = np.stack([dd[0] for dd in dists])
-        dhi = np.stack([dd[1] for dd in dists])
-        k = float(self.model.n_wheels)
-        l_lo = np.maximum(ia.down((self._edge_matrix @ dlo) * (1.0 - k * 2.0 ** -51)), 0.0).T
-        l_hi = ia.up((self._edge_matrix @ dhi) * (1.0 + k * 2.0 ** -51)).T
+        excluded, l_lo, l_hi, cross_ok, cross_bad = self._tape.evaluate(lo, hi)
         if centred:
+            _crosses, dists = self.crosses(lo, hi)
             spreads = self._dist_spreads(lo, hi, dists)
             mid = 0.5 * (lo + hi)
             rad = ia.up(np.maximum(hi - mid, mid - lo))
             links_m = self._links(mid, mid)
             _s, c_m, _cs = self._pairs(mid, mid, links_m)
             dists_m = self._dists(links_m, c_m)
-            l_lo = l_lo.copy()
-            l_hi = l_hi.copy()
             for h, env in enumerate(self.model.envelopes):
                 lm, hm = ia.sum_nonneg([dists_m[di] for di in env.edges])
                 g = spreads[env.edges[0]].copy()
@@ -204,13 +191,6 @@ class Evaluator:
                 spread = ia.up(np.sum(ia.up(g * (1.0 + 8 * 2.0 ** -50)) * rad, axis=1) * (1.0 + 8 * 2.0 ** -50))
                 l_lo[:, h] = np.maximum(l_lo[:, h], ia.down(lm - spread))
                 l_hi[:, h] = np.minimum(l_hi[:, h], ia.up(hm + spread))
-        cross_ok = np.ones(n, dtype=bool)
-        cross_bad = np.zeros(n, dtype=bool)
-        for i1, i2, i3, i4 in self.model.crossings:
-            p1 = ia.mul(crosses[i1], crosses[i2])
-            p2 = ia.mul(crosses[i3], crosses[i4])
-            cross_ok &= (p1[0] >= 0.0) | (p2[0] >= 0.0)
-            cross_bad |= (p1[1] < 0.0) & (p2[1] < 0.0)
         return BoxEvaluation(excluded, l_lo, l_hi, cross_ok, cross_bad)
 
 

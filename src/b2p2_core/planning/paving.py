@@ -585,8 +585,8 @@ def pave_contractors(config: VgstvConfig, epsilon: float, *, mirror: bool | None
 
 
 #: the modules whose code decides a paving's content (boxes, classification, bridges)
-_PAVING_MODULES = ("boxes", "bridges", "budget", "certify", "contractors", "envelopes", "inclusion", "interval",
-                   "model", "paving")
+_PAVING_MODULES = ("boxes", "bridges", "budget", "certify", "contractors", "envelopes", "inclusion",
+                   "inclusion_kernel", "interval", "model", "paving")
 
 
 @functools.cache

@@ -1,0 +1,245 @@
+"""Compiled natural extension of all envelope constraints: one loop over the boxes.
+
+:class:`~.inclusion.Evaluator` evaluates the model as a sequence of numpy operations on whole
+batches; on the few boxes of a query (joins, certified segments, point labels) that sequence
+costs ~0.7 ms of per-call overhead whatever the batch size. This module runs the same
+evaluation box by box in one numba-compiled loop, from a flat description of the model
+(:class:`ModelTape`, built once per robot).
+
+Each interval operation is the one of :mod:`.interval` (same float operations, same outward
+rounding: x -/+ (|x| 2^-50 + 2^-1000)); sin and cos are the C library's, whose error the tests
+bound against mpmath as they do numpy's. The perimeters are summed left to right (numpy sums
+them in a matrix product, in an order of its own); the rounding bound covers any order, so
+both are enclosures of the same natural extension and agree to a few ulps
+(``tests/core/test_planning_inclusion_kernel.py``). numba compiles the loop at the first call
+(cached on disk afterwards).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from .envelopes import CompiledModel
+from .interval import TRIG_ABS_ERR
+
+Arr = NDArray[np.float64]
+IArr = NDArray[np.int64]
+
+_REL = 2.0 ** -50
+_ABS = 2.0 ** -1000
+_TWO_PI = 2.0 * math.pi
+_HALF_PI = 0.5 * math.pi
+_SLACK = 1e-9
+
+
+@dataclass(frozen=True)
+class ModelTape:
+    """A :class:`CompiledModel` as flat integer arrays (every list as start offsets + values).
+
+    Links: link 0 is the base (``base_length``), link k >= 1 is column 2k - 1 clipped at 0.
+    Pair p = (a, b): its angle is the sum of columns 2a, 2a + 2, ..., 2b - 2."""
+
+    base_length: float
+    n_links: int
+    n_wheels: int
+    pair_a: IArr
+    pair_b: IArr
+    cross_start: IArr  # (n_cross + 1,): terms of cross ci are term_pair/term_coef[start[ci]:start[ci + 1]]
+    term_pair: IArr
+    term_coef: IArr
+    dist_link_start: IArr  # links of distance di with a non-zero coefficient
+    dist_link: IArr
+    dist_pair_start: IArr  # pairs (a, b) of those links and their factor 2 c_a c_b
+    dist_pair: IArr
+    dist_pair_coef: IArr
+    env_cons_start: IArr
+    env_cons: IArr
+    env_edge_start: IArr
+    env_edge: IArr
+    crossings: IArr  # (n, 4) cross indices
+
+    @classmethod
+    def of(cls, model: CompiledModel, base_length: float) -> ModelTape:
+        pair_index = {ab: i for i, ab in enumerate(model.pairs)}
+
+        def flat(groups: list[list[int]]) -> tuple[IArr, IArr]:
+            start = np.cumsum([0] + [len(g) for g in groups]).astype(np.int64)
+            values = np.array([v for g in groups for v in g], dtype=np.int64)
+            return start, values
+
+        cross_start, term_pair = flat([[pair_index[a, b] for a, b, _ in terms] for terms in model.cross])
+        term_coef = np.array([coef for terms in model.cross for _, _, coef in terms], dtype=np.int64)
+        links = [[k for k, v in enumerate(c) if v] for c in model.dists]
+        dist_link_start, dist_link = flat(links)
+        pairs = [[(pair_index[a, b], 2 * c[a] * c[b]) for i, a in enumerate(nz) for b in nz[i + 1:]]
+                 if len(nz) > 1 else [] for c, nz in zip(model.dists, links)]
+        dist_pair_start, dist_pair = flat([[p for p, _ in g] for g in pairs])
+        dist_pair_coef = np.array([k for g in pairs for _, k in g], dtype=np.int64)
+        env_cons_start, env_cons = flat([list(e.constraints) for e in model.envelopes])
+        env_edge_start, env_edge = flat([list(e.edges) for e in model.envelopes])
+        crossings = np.array(model.crossings, dtype=np.int64).reshape(-1, 4)
+        return cls(float(base_length), model.n_links, model.n_wheels,
+                   np.array([a for a, _ in model.pairs], dtype=np.int64),
+                   np.array([b for _, b in model.pairs], dtype=np.int64),
+                   cross_start, term_pair, term_coef, dist_link_start, dist_link, dist_pair_start, dist_pair,
+                   dist_pair_coef, env_cons_start, env_cons, env_edge_start, env_edge, crossings)
+
+    def evaluate(self, lo: Arr, hi: Arr) -> tuple[NDArray[np.bool_], Arr, Arr, NDArray[np.bool_], NDArray[np.bool_]]:
+        """(excluded (N, nH), l_lo, l_hi (N, nH), cross_ok (N,), cross_bad (N,)) on boxes (N, 2n)."""
+        return evaluate_boxes(np.ascontiguousarray(lo, dtype=np.float64), np.ascontiguousarray(hi, dtype=np.float64),
+                              self.base_length, self.n_links, self.n_wheels, self.pair_a, self.pair_b,
+                              self.cross_start, self.term_pair, self.term_coef, self.dist_link_start,
+                              self.dist_link, self.dist_pair_start, self.dist_pair, self.dist_pair_coef,
+                              self.env_cons_start, self.env_cons, self.env_edge_start, self.env_edge,
+                              self.crossings)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _down(x: float) -> float:
+    return x - (abs(x) * _REL + _ABS)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _up(x: float) -> float:
+    return x + (abs(x) * _REL + _ABS)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _critical(lo: float, hi: float, offset: float) -> bool:
+    k = math.ceil((lo - offset) / _TWO_PI - _SLACK)
+    return offset + _TWO_PI * k <= hi + _SLACK * (1.0 + abs(hi))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _trig(lo: float, hi: float, cosine: bool) -> tuple[float, float]:
+    """Hull of sin (or cos) over [lo, hi], as :func:`.interval.sin` / :func:`.interval.cos`."""
+    if cosine:
+        f1, f2 = math.cos(lo), math.cos(hi)
+        at_max, at_min = 0.0, math.pi
+    else:
+        f1, f2 = math.sin(lo), math.sin(hi)
+        at_max, at_min = _HALF_PI, -_HALF_PI
+    rlo = min(f1, f2) - TRIG_ABS_ERR
+    rhi = max(f1, f2) + TRIG_ABS_ERR
+    wide = (hi - lo) >= _TWO_PI
+    if wide or _critical(lo, hi, at_max):
+        rhi = 1.0
+    if wide or _critical(lo, hi, at_min):
+        rlo = -1.0
+    return max(rlo, -1.0), min(rhi, 1.0)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _mul(alo: float, ahi: float, blo: float, bhi: float) -> tuple[float, float]:
+    p1, p2, p3, p4 = alo * blo, alo * bhi, ahi * blo, ahi * bhi
+    return _down(min(min(p1, p2), min(p3, p4))), _up(max(max(p1, p2), max(p3, p4)))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _scale(lo: float, hi: float, k: int) -> tuple[float, float]:
+    m = float(abs(k))
+    return (lo * m, hi * m) if k > 0 else (-(hi * m), -(lo * m))
+
+
+@njit(cache=True, nogil=True)
+def evaluate_boxes(lo, hi, base_length, n_links, n_wheels, pair_a, pair_b, cross_start, term_pair, term_coef,
+                   dist_link_start, dist_link, dist_pair_start, dist_pair, dist_pair_coef, env_cons_start,
+                   env_cons, env_edge_start, env_edge, crossings):
+    """The natural extension of :meth:`.inclusion.Evaluator.evaluate` (not centred), box by box."""
+    n = lo.shape[0]
+    n_pairs = pair_a.shape[0]
+    n_cross = cross_start.shape[0] - 1
+    n_dist = dist_link_start.shape[0] - 1
+    n_env = env_cons_start.shape[0] - 1
+    excluded = np.zeros((n, n_env), dtype=np.bool_)
+    l_lo = np.zeros((n, n_env))
+    l_hi = np.zeros((n, n_env))
+    cross_ok = np.ones(n, dtype=np.bool_)
+    cross_bad = np.zeros(n, dtype=np.bool_)
+    link_lo = np.empty(n_links)
+    link_hi = np.empty(n_links)
+    s_lo = np.empty(n_pairs)
+    s_hi = np.empty(n_pairs)
+    c_lo = np.empty(n_pairs)
+    c_hi = np.empty(n_pairs)
+    x_lo = np.empty(n_cross)
+    x_hi = np.empty(n_cross)
+    d_lo = np.empty(n_dist)
+    d_hi = np.empty(n_dist)
+    widen_lo = 1.0 - n_wheels * 2.0 ** -51
+    widen_hi = 1.0 + n_wheels * 2.0 ** -51
+    for i in range(n):
+        link_lo[0] = base_length
+        link_hi[0] = base_length
+        for k in range(1, n_links):
+            link_lo[k] = max(lo[i, 2 * k - 1], 0.0)
+            link_hi[k] = hi[i, 2 * k - 1]
+        for p in range(n_pairs):
+            a, b = pair_a[p], pair_b[p]
+            plo, phi = lo[i, 2 * a], hi[i, 2 * a]
+            for j in range(a + 2, b + 1):
+                plo, phi = _down(plo + lo[i, 2 * j - 2]), _up(phi + hi[i, 2 * j - 2])
+            prod_lo = max(_down(link_lo[a] * link_lo[b]), 0.0)
+            prod_hi = _up(link_hi[a] * link_hi[b])
+            sn_lo, sn_hi = _trig(plo, phi, False)
+            cs_lo, cs_hi = _trig(plo, phi, True)
+            s_lo[p], s_hi[p] = _mul(prod_lo, prod_hi, sn_lo, sn_hi)
+            c_lo[p], c_hi[p] = _mul(prod_lo, prod_hi, cs_lo, cs_hi)
+        for ci in range(n_cross):
+            t0, t1 = cross_start[ci], cross_start[ci + 1]
+            if t0 == t1:
+                x_lo[ci], x_hi[ci] = 0.0, 0.0
+                continue
+            alo, ahi = _scale(s_lo[term_pair[t0]], s_hi[term_pair[t0]], term_coef[t0])
+            for t in range(t0 + 1, t1):
+                blo, bhi = _scale(s_lo[term_pair[t]], s_hi[term_pair[t]], term_coef[t])
+                alo, ahi = _down(alo + blo), _up(ahi + bhi)
+            x_lo[ci], x_hi[ci] = alo, ahi
+        for di in range(n_dist):
+            k0, k1 = dist_link_start[di], dist_link_start[di + 1]
+            if k1 - k0 == 1:
+                d_lo[di], d_hi[di] = link_lo[dist_link[k0]], link_hi[dist_link[k0]]
+                continue
+            alo = ahi = 0.0
+            for kk in range(k0, k1):
+                k = dist_link[kk]
+                a2, b2 = link_lo[k] * link_lo[k], link_hi[k] * link_hi[k]
+                if link_lo[k] <= 0.0 and link_hi[k] >= 0.0:
+                    sq_lo = 0.0
+                else:
+                    sq_lo = max(_down(min(a2, b2)), 0.0)
+                sq_hi = _up(max(a2, b2))
+                if kk == k0:
+                    alo, ahi = sq_lo, sq_hi
+                else:
+                    alo, ahi = _down(alo + sq_lo), _up(ahi + sq_hi)
+            for pp in range(dist_pair_start[di], dist_pair_start[di + 1]):
+                blo, bhi = _scale(c_lo[dist_pair[pp]], c_hi[dist_pair[pp]], dist_pair_coef[pp])
+                alo, ahi = _down(alo + blo), _up(ahi + bhi)
+            d_lo[di] = max(_down(math.sqrt(max(alo, 0.0))), 0.0)
+            d_hi[di] = _up(math.sqrt(max(ahi, 0.0)))
+        for h in range(n_env):
+            for cc in range(env_cons_start[h], env_cons_start[h + 1]):
+                if x_hi[env_cons[cc]] < 0.0:
+                    excluded[i, h] = True
+                    break
+            slo = shi = 0.0
+            for ee in range(env_edge_start[h], env_edge_start[h + 1]):
+                slo += d_lo[env_edge[ee]]
+                shi += d_hi[env_edge[ee]]
+            l_lo[i, h] = max(_down(slo * widen_lo), 0.0)
+            l_hi[i, h] = _up(shi * widen_hi)
+        for r in range(crossings.shape[0]):
+            i1, i2, i3, i4 = crossings[r, 0], crossings[r, 1], crossings[r, 2], crossings[r, 3]
+            p1lo, p1hi = _mul(x_lo[i1], x_hi[i1], x_lo[i2], x_hi[i2])
+            p2lo, p2hi = _mul(x_lo[i3], x_hi[i3], x_lo[i4], x_hi[i4])
+            if not (p1lo >= 0.0 or p2lo >= 0.0):
+                cross_ok[i] = False
+            if p1hi < 0.0 and p2hi < 0.0:
+                cross_bad[i] = True
+    return excluded, l_lo, l_hi, cross_ok, cross_bad
