@@ -13,17 +13,12 @@ stay inside the domain.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
-from . import interval as ia
-from .inclusion import Evaluator, classify
+from .inclusion import Evaluator
+from .inclusion_kernel import ModelTape, _down, _scratch, _up, classify_box, evaluate_box
 from .model import VgstvConfig
-
-
-def _widen(lo, hi, times: int = 3):
-    for _ in range(times):
-        lo, hi = ia.down(lo), ia.up(hi)
-    return lo, hi
 
 
 def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q: NDArray[np.float64],
@@ -32,59 +27,101 @@ def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q:
     """For each segment p[i] -> q[i]: the union of possible envelopes (bool (nH,)) or None.
 
     A piece that is neither proven inner nor proven outside is cut into ``2**split`` equal
-    pieces, until pieces of ``2**-max_depth`` of the segment: ``split`` > 1 evaluates more
-    pieces in fewer rounds (an evaluation round costs ~0.7 ms of fixed overhead).
-    ``groups`` (an id per segment) with ``enough`` > 0: once ``enough`` segments of a group are
-    certified, the group's undecided segments are given up (None) instead of refined."""
-    p = np.atleast_2d(np.asarray(p, dtype=float))
-    q = np.atleast_2d(np.asarray(q, dtype=float))
+    pieces, until pieces of ``2**-max_depth`` of the segment; the pieces of all segments are
+    refined together, one depth after the other. ``groups`` (an id per segment) with
+    ``enough`` > 0: once ``enough`` segments of a group are certified, the group's undecided
+    segments are given up (None) instead of refined."""
+    p = np.ascontiguousarray(np.atleast_2d(np.asarray(p, dtype=float)))
+    q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
     m = p.shape[0]
-    nh = len(ev.model.envelopes)
-    ok = np.ones(m, dtype=bool)
-    mask = np.zeros((m, nh), dtype=bool)
+    g = np.zeros(m, dtype=np.int64) if groups is None else np.ascontiguousarray(groups, dtype=np.int64)
+    ok, mask = _certify(p, q, int(max_depth), max(int(split), 1), g, int(enough) if groups is not None else 0,
+                        cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min), float(cfg.track_max), ev.tape)
+    return [mask[i].copy() if ok[i] else None for i in range(m)]
+
+
+@njit(cache=True, nogil=True)
+def _certify(p, q, max_depth: int, split: int, groups, enough: int, dom_lo, dom_hi, fixed, track_min: float,
+             track_max: float, tape: ModelTape):
+    """(ok (m,), mask (m, nH)) of :func:`certify_segments`."""
+    m, d = p.shape
+    nh = tape.env_cons_start.shape[0] - 1
+    ok = np.ones(m, dtype=np.bool_)
+    mask = np.zeros((m, nh), dtype=np.bool_)
+    n_groups = groups.max() + 1 if m else 0
+    w = _scratch(tape)
+    excluded = np.empty(nh, dtype=np.bool_)
+    l_lo = np.empty(nh)
+    l_hi = np.empty(nh)
+    lo = np.empty(d)
+    hi = np.empty(d)
     seg = np.arange(m)
     t0 = np.zeros(m)
     t1 = np.ones(m)
-    np_lo, np_hi = cfg.lo, cfg.hi
-    fixed = ~cfg.periodic
     depth = 0
-    n_groups = int(groups.max()) + 1 if groups is not None and len(groups) else 0
-    while True:
-        if seg.size == 0:
-            break
-        a = p[seg] + t0[:, None] * (q[seg] - p[seg])
-        b = p[seg] + t1[:, None] * (q[seg] - p[seg])
-        a = np.where((t0 == 0)[:, None], p[seg], a)
-        b = np.where((t1 == 1)[:, None], q[seg], b)
-        lo, hi = _widen(np.minimum(a, b), np.maximum(a, b))
-        # exact end points need no widening in dimensions where the segment is constant
-        const = p[seg] == q[seg]
-        lo = np.where(const, p[seg], lo)
-        hi = np.where(const, p[seg], hi)
-        in_dom = np.all(~fixed | ((lo >= np_lo) & (hi <= np_hi)), axis=1)
-        e = ev.evaluate(lo, hi)
-        inner, outer, poss = classify(e, cfg.track_min, cfg.track_max)
-        inner &= in_dom
-        np.logical_or.at(mask, seg[inner], poss[inner])
-        bad = (outer | (~in_dom & np.any(fixed & ((hi < np_lo) | (lo > np_hi)), axis=1)))
-        und = ~inner & ~bad
-        if depth == max_depth:
-            bad = bad | und
-            und = np.zeros_like(und)
-        ok[seg[bad]] = False
-        keep = und & ok[seg]
-        if enough and groups is not None and keep.any():
-            pending = np.zeros(m, dtype=bool)
-            pending[seg[keep]] = True
-            done = np.bincount(groups[ok & ~pending], minlength=n_groups) >= enough
-            stop = done[groups[seg]] & keep
-            ok[seg[stop]] = False
-            keep &= ~stop
+    while seg.size:
+        n = seg.size
+        und = np.zeros(n, dtype=np.bool_)
+        for r in range(n):
+            i = seg[r]
+            inside = True
+            outside = False
+            for k in range(d):
+                a = p[i, k] if t0[r] == 0.0 else p[i, k] + t0[r] * (q[i, k] - p[i, k])
+                b = q[i, k] if t1[r] == 1.0 else p[i, k] + t1[r] * (q[i, k] - p[i, k])
+                if p[i, k] == q[i, k]:  # exact end points need no widening where the segment is constant
+                    lo[k] = hi[k] = p[i, k]
+                else:
+                    lo[k] = _down(_down(_down(min(a, b))))
+                    hi[k] = _up(_up(_up(max(a, b))))
+                if fixed[k]:
+                    if lo[k] < dom_lo[k] or hi[k] > dom_hi[k]:
+                        inside = False
+                    if hi[k] < dom_lo[k] or lo[k] > dom_hi[k]:
+                        outside = True
+            cross_ok, cross_bad = evaluate_box(lo, hi, tape, w, excluded, l_lo, l_hi)
+            inner, outer = classify_box(excluded, l_lo, l_hi, cross_ok, cross_bad, track_min, track_max)
+            inner = inner and inside
+            if inner:
+                for h in range(nh):
+                    if not excluded[h]:
+                        mask[i, h] = True
+            bad = outer or (not inside and outside)
+            if not inner and not bad:
+                if depth == max_depth:
+                    bad = True
+                else:
+                    und[r] = True
+            if bad:
+                ok[i] = False
+        keep = und.copy()
+        for r in range(n):
+            keep[r] = keep[r] and ok[seg[r]]
+        if enough > 0:
+            pending = np.zeros(m, dtype=np.bool_)
+            for r in range(n):
+                if keep[r]:
+                    pending[seg[r]] = True
+            done = np.zeros(n_groups, dtype=np.int64)
+            for i in range(m):
+                if ok[i] and not pending[i]:
+                    done[groups[i]] += 1
+            for r in range(n):
+                if keep[r] and done[groups[seg[r]]] >= enough:
+                    ok[seg[r]] = False
+                    keep[r] = False
         seg, t0, t1 = seg[keep], t0[keep], t1[keep]
         step = min(split, max_depth - depth)
         depth += step
         parts = 1 << step
-        cut = [t0 + (t1 - t0) * (j / parts) for j in range(1, parts)]  # dyadic: exact in binary
-        seg = np.tile(seg, parts)
-        t0, t1 = np.concatenate([t0, *cut]), np.concatenate([*cut, t1])
-    return [mask[i].copy() if ok[i] else None for i in range(m)]
+        n = seg.size
+        nseg = np.empty(n * parts, dtype=np.int64)
+        n0 = np.empty(n * parts)
+        n1 = np.empty(n * parts)
+        for j in range(parts):  # dyadic cuts: exact in binary
+            for r in range(n):
+                nseg[j * n + r] = seg[r]
+                n0[j * n + r] = t0[r] if j == 0 else t0[r] + (t1[r] - t0[r]) * (j / parts)
+                n1[j * n + r] = t1[r] if j == parts - 1 else t0[r] + (t1[r] - t0[r]) * ((j + 1) / parts)
+        seg, t0, t1 = nseg, n0, n1
+    return ok, mask

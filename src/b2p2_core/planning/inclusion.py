@@ -51,7 +51,7 @@ class Evaluator:
         self.model = model
         self.base_length = float(base_length)
         self.centred = centred
-        self._tape = ModelTape.of(model, self.base_length)
+        self.tape = ModelTape.of(model, self.base_length)
 
     def _links(self, lo: Arr, hi: Arr) -> list[ia.IBatch]:
         n = lo.shape[0]
@@ -174,7 +174,7 @@ class Evaluator:
         is off by default (``Evaluator.centred``)."""
         if centred is None:
             centred = self.centred
-        excluded, l_lo, l_hi, cross_ok, cross_bad = self._tape.evaluate(lo, hi)
+        excluded, l_lo, l_hi, cross_ok, cross_bad = self.tape.evaluate(lo, hi)
         if centred:
             _crosses, dists = self.crosses(lo, hi)
             spreads = self._dist_spreads(lo, hi, dists)

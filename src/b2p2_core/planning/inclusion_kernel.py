@@ -18,7 +18,7 @@ both are enclosures of the same natural extension and agree to a few ulps
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -37,9 +37,9 @@ _HALF_PI = 0.5 * math.pi
 _SLACK = 1e-9
 
 
-@dataclass(frozen=True)
-class ModelTape:
-    """A :class:`CompiledModel` as flat integer arrays (every list as start offsets + values).
+class ModelTape(NamedTuple):
+    """A :class:`CompiledModel` as flat arrays (every list as start offsets + values), for the
+    compiled loops.
 
     Links: link 0 is the base (``base_length``), link k >= 1 is column 2k - 1 clipped at 0.
     Pair p = (a, b): its angle is the sum of columns 2a, 2a + 2, ..., 2b - 2."""
@@ -89,14 +89,14 @@ class ModelTape:
                    cross_start, term_pair, term_coef, dist_link_start, dist_link, dist_pair_start, dist_pair,
                    dist_pair_coef, env_cons_start, env_cons, env_edge_start, env_edge, crossings)
 
+    @property
+    def n_envelopes(self) -> int:
+        return self.env_cons_start.shape[0] - 1
+
     def evaluate(self, lo: Arr, hi: Arr) -> tuple[NDArray[np.bool_], Arr, Arr, NDArray[np.bool_], NDArray[np.bool_]]:
         """(excluded (N, nH), l_lo, l_hi (N, nH), cross_ok (N,), cross_bad (N,)) on boxes (N, 2n)."""
-        return evaluate_boxes(np.ascontiguousarray(lo, dtype=np.float64), np.ascontiguousarray(hi, dtype=np.float64),
-                              self.base_length, self.n_links, self.n_wheels, self.pair_a, self.pair_b,
-                              self.cross_start, self.term_pair, self.term_coef, self.dist_link_start,
-                              self.dist_link, self.dist_pair_start, self.dist_pair, self.dist_pair_coef,
-                              self.env_cons_start, self.env_cons, self.env_edge_start, self.env_edge,
-                              self.crossings)
+        return evaluate_boxes(np.ascontiguousarray(lo, dtype=np.float64),
+                              np.ascontiguousarray(hi, dtype=np.float64), self)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -146,100 +146,135 @@ def _scale(lo: float, hi: float, k: int) -> tuple[float, float]:
     return (lo * m, hi * m) if k > 0 else (-(hi * m), -(lo * m))
 
 
+class _Scratch(NamedTuple):
+    link_lo: Arr
+    link_hi: Arr
+    s_lo: Arr
+    s_hi: Arr
+    c_lo: Arr
+    c_hi: Arr
+    x_lo: Arr
+    x_hi: Arr
+    d_lo: Arr
+    d_hi: Arr
+
+
 @njit(cache=True, nogil=True)
-def evaluate_boxes(lo, hi, base_length, n_links, n_wheels, pair_a, pair_b, cross_start, term_pair, term_coef,
-                   dist_link_start, dist_link, dist_pair_start, dist_pair, dist_pair_coef, env_cons_start,
-                   env_cons, env_edge_start, env_edge, crossings):
-    """The natural extension of :meth:`.inclusion.Evaluator.evaluate` (not centred), box by box."""
+def _scratch(t: ModelTape) -> _Scratch:
+    n_pairs, n_cross, n_dist = t.pair_a.shape[0], t.cross_start.shape[0] - 1, t.dist_link_start.shape[0] - 1
+    return _Scratch(np.empty(t.n_links), np.empty(t.n_links), np.empty(n_pairs), np.empty(n_pairs),
+                    np.empty(n_pairs), np.empty(n_pairs), np.empty(n_cross), np.empty(n_cross),
+                    np.empty(n_dist), np.empty(n_dist))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def evaluate_box(lo, hi, t: ModelTape, w: _Scratch, excluded, l_lo, l_hi) -> tuple[bool, bool]:
+    """One box (lo, hi: (2n,)): fills excluded, l_lo, l_hi (nH,); returns (cross_ok, cross_bad)."""
+    link_lo, link_hi, s_lo, s_hi, c_lo, c_hi, x_lo, x_hi, d_lo, d_hi = w
+    link_lo[0] = t.base_length
+    link_hi[0] = t.base_length
+    for k in range(1, t.n_links):
+        link_lo[k] = max(lo[2 * k - 1], 0.0)
+        link_hi[k] = hi[2 * k - 1]
+    for p in range(t.pair_a.shape[0]):
+        a, b = t.pair_a[p], t.pair_b[p]
+        plo, phi = lo[2 * a], hi[2 * a]
+        for j in range(a + 2, b + 1):
+            plo, phi = _down(plo + lo[2 * j - 2]), _up(phi + hi[2 * j - 2])
+        prod_lo = max(_down(link_lo[a] * link_lo[b]), 0.0)
+        prod_hi = _up(link_hi[a] * link_hi[b])
+        sn_lo, sn_hi = _trig(plo, phi, False)
+        cs_lo, cs_hi = _trig(plo, phi, True)
+        s_lo[p], s_hi[p] = _mul(prod_lo, prod_hi, sn_lo, sn_hi)
+        c_lo[p], c_hi[p] = _mul(prod_lo, prod_hi, cs_lo, cs_hi)
+    for ci in range(t.cross_start.shape[0] - 1):
+        t0, t1 = t.cross_start[ci], t.cross_start[ci + 1]
+        if t0 == t1:
+            x_lo[ci], x_hi[ci] = 0.0, 0.0
+            continue
+        alo, ahi = _scale(s_lo[t.term_pair[t0]], s_hi[t.term_pair[t0]], t.term_coef[t0])
+        for tt in range(t0 + 1, t1):
+            blo, bhi = _scale(s_lo[t.term_pair[tt]], s_hi[t.term_pair[tt]], t.term_coef[tt])
+            alo, ahi = _down(alo + blo), _up(ahi + bhi)
+        x_lo[ci], x_hi[ci] = alo, ahi
+    for di in range(t.dist_link_start.shape[0] - 1):
+        k0, k1 = t.dist_link_start[di], t.dist_link_start[di + 1]
+        if k1 - k0 == 1:
+            d_lo[di], d_hi[di] = link_lo[t.dist_link[k0]], link_hi[t.dist_link[k0]]
+            continue
+        alo = ahi = 0.0
+        for kk in range(k0, k1):
+            k = t.dist_link[kk]
+            a2, b2 = link_lo[k] * link_lo[k], link_hi[k] * link_hi[k]
+            if link_lo[k] <= 0.0 and link_hi[k] >= 0.0:
+                sq_lo = 0.0
+            else:
+                sq_lo = max(_down(min(a2, b2)), 0.0)
+            sq_hi = _up(max(a2, b2))
+            if kk == k0:
+                alo, ahi = sq_lo, sq_hi
+            else:
+                alo, ahi = _down(alo + sq_lo), _up(ahi + sq_hi)
+        for pp in range(t.dist_pair_start[di], t.dist_pair_start[di + 1]):
+            blo, bhi = _scale(c_lo[t.dist_pair[pp]], c_hi[t.dist_pair[pp]], t.dist_pair_coef[pp])
+            alo, ahi = _down(alo + blo), _up(ahi + bhi)
+        d_lo[di] = max(_down(math.sqrt(max(alo, 0.0))), 0.0)
+        d_hi[di] = _up(math.sqrt(max(ahi, 0.0)))
+    widen_lo = 1.0 - t.n_wheels * 2.0 ** -51
+    widen_hi = 1.0 + t.n_wheels * 2.0 ** -51
+    for h in range(t.env_cons_start.shape[0] - 1):
+        excluded[h] = False
+        for cc in range(t.env_cons_start[h], t.env_cons_start[h + 1]):
+            if x_hi[t.env_cons[cc]] < 0.0:
+                excluded[h] = True
+                break
+        slo = shi = 0.0
+        for ee in range(t.env_edge_start[h], t.env_edge_start[h + 1]):
+            slo += d_lo[t.env_edge[ee]]
+            shi += d_hi[t.env_edge[ee]]
+        l_lo[h] = max(_down(slo * widen_lo), 0.0)
+        l_hi[h] = _up(shi * widen_hi)
+    ok, bad = True, False
+    for r in range(t.crossings.shape[0]):
+        i1, i2, i3, i4 = t.crossings[r, 0], t.crossings[r, 1], t.crossings[r, 2], t.crossings[r, 3]
+        p1lo, p1hi = _mul(x_lo[i1], x_hi[i1], x_lo[i2], x_hi[i2])
+        p2lo, p2hi = _mul(x_lo[i3], x_hi[i3], x_lo[i4], x_hi[i4])
+        if not (p1lo >= 0.0 or p2lo >= 0.0):
+            ok = False
+        if p1hi < 0.0 and p2hi < 0.0:
+            bad = True
+    return ok, bad
+
+
+@njit(cache=True, nogil=True)
+def evaluate_boxes(lo, hi, t: ModelTape):
+    """The natural extension of :meth:`.inclusion.Evaluator.evaluate` (not centred) on boxes (N, 2n)."""
     n = lo.shape[0]
-    n_pairs = pair_a.shape[0]
-    n_cross = cross_start.shape[0] - 1
-    n_dist = dist_link_start.shape[0] - 1
-    n_env = env_cons_start.shape[0] - 1
-    excluded = np.zeros((n, n_env), dtype=np.bool_)
-    l_lo = np.zeros((n, n_env))
-    l_hi = np.zeros((n, n_env))
+    nh = t.env_cons_start.shape[0] - 1
+    excluded = np.zeros((n, nh), dtype=np.bool_)
+    l_lo = np.zeros((n, nh))
+    l_hi = np.zeros((n, nh))
     cross_ok = np.ones(n, dtype=np.bool_)
     cross_bad = np.zeros(n, dtype=np.bool_)
-    link_lo = np.empty(n_links)
-    link_hi = np.empty(n_links)
-    s_lo = np.empty(n_pairs)
-    s_hi = np.empty(n_pairs)
-    c_lo = np.empty(n_pairs)
-    c_hi = np.empty(n_pairs)
-    x_lo = np.empty(n_cross)
-    x_hi = np.empty(n_cross)
-    d_lo = np.empty(n_dist)
-    d_hi = np.empty(n_dist)
-    widen_lo = 1.0 - n_wheels * 2.0 ** -51
-    widen_hi = 1.0 + n_wheels * 2.0 ** -51
+    w = _scratch(t)
     for i in range(n):
-        link_lo[0] = base_length
-        link_hi[0] = base_length
-        for k in range(1, n_links):
-            link_lo[k] = max(lo[i, 2 * k - 1], 0.0)
-            link_hi[k] = hi[i, 2 * k - 1]
-        for p in range(n_pairs):
-            a, b = pair_a[p], pair_b[p]
-            plo, phi = lo[i, 2 * a], hi[i, 2 * a]
-            for j in range(a + 2, b + 1):
-                plo, phi = _down(plo + lo[i, 2 * j - 2]), _up(phi + hi[i, 2 * j - 2])
-            prod_lo = max(_down(link_lo[a] * link_lo[b]), 0.0)
-            prod_hi = _up(link_hi[a] * link_hi[b])
-            sn_lo, sn_hi = _trig(plo, phi, False)
-            cs_lo, cs_hi = _trig(plo, phi, True)
-            s_lo[p], s_hi[p] = _mul(prod_lo, prod_hi, sn_lo, sn_hi)
-            c_lo[p], c_hi[p] = _mul(prod_lo, prod_hi, cs_lo, cs_hi)
-        for ci in range(n_cross):
-            t0, t1 = cross_start[ci], cross_start[ci + 1]
-            if t0 == t1:
-                x_lo[ci], x_hi[ci] = 0.0, 0.0
-                continue
-            alo, ahi = _scale(s_lo[term_pair[t0]], s_hi[term_pair[t0]], term_coef[t0])
-            for t in range(t0 + 1, t1):
-                blo, bhi = _scale(s_lo[term_pair[t]], s_hi[term_pair[t]], term_coef[t])
-                alo, ahi = _down(alo + blo), _up(ahi + bhi)
-            x_lo[ci], x_hi[ci] = alo, ahi
-        for di in range(n_dist):
-            k0, k1 = dist_link_start[di], dist_link_start[di + 1]
-            if k1 - k0 == 1:
-                d_lo[di], d_hi[di] = link_lo[dist_link[k0]], link_hi[dist_link[k0]]
-                continue
-            alo = ahi = 0.0
-            for kk in range(k0, k1):
-                k = dist_link[kk]
-                a2, b2 = link_lo[k] * link_lo[k], link_hi[k] * link_hi[k]
-                if link_lo[k] <= 0.0 and link_hi[k] >= 0.0:
-                    sq_lo = 0.0
-                else:
-                    sq_lo = max(_down(min(a2, b2)), 0.0)
-                sq_hi = _up(max(a2, b2))
-                if kk == k0:
-                    alo, ahi = sq_lo, sq_hi
-                else:
-                    alo, ahi = _down(alo + sq_lo), _up(ahi + sq_hi)
-            for pp in range(dist_pair_start[di], dist_pair_start[di + 1]):
-                blo, bhi = _scale(c_lo[dist_pair[pp]], c_hi[dist_pair[pp]], dist_pair_coef[pp])
-                alo, ahi = _down(alo + blo), _up(ahi + bhi)
-            d_lo[di] = max(_down(math.sqrt(max(alo, 0.0))), 0.0)
-            d_hi[di] = _up(math.sqrt(max(ahi, 0.0)))
-        for h in range(n_env):
-            for cc in range(env_cons_start[h], env_cons_start[h + 1]):
-                if x_hi[env_cons[cc]] < 0.0:
-                    excluded[i, h] = True
-                    break
-            slo = shi = 0.0
-            for ee in range(env_edge_start[h], env_edge_start[h + 1]):
-                slo += d_lo[env_edge[ee]]
-                shi += d_hi[env_edge[ee]]
-            l_lo[i, h] = max(_down(slo * widen_lo), 0.0)
-            l_hi[i, h] = _up(shi * widen_hi)
-        for r in range(crossings.shape[0]):
-            i1, i2, i3, i4 = crossings[r, 0], crossings[r, 1], crossings[r, 2], crossings[r, 3]
-            p1lo, p1hi = _mul(x_lo[i1], x_hi[i1], x_lo[i2], x_hi[i2])
-            p2lo, p2hi = _mul(x_lo[i3], x_hi[i3], x_lo[i4], x_hi[i4])
-            if not (p1lo >= 0.0 or p2lo >= 0.0):
-                cross_ok[i] = False
-            if p1hi < 0.0 and p2hi < 0.0:
-                cross_bad[i] = True
+        cross_ok[i], cross_bad[i] = evaluate_box(lo[i], hi[i], t, w, excluded[i], l_lo[i], l_hi[i])
     return excluded, l_lo, l_hi, cross_ok, cross_bad
+
+
+@njit(cache=True, nogil=True)
+def classify_box(excluded, l_lo, l_hi, cross_ok: bool, cross_bad: bool, track_min: float,
+                 track_max: float) -> tuple[bool, bool]:
+    """(inner, outer) of one evaluated box, as :func:`.inclusion.classify`."""
+    inner = cross_ok
+    outer = True
+    any_possible = False
+    for h in range(excluded.shape[0]):
+        if excluded[h]:
+            continue
+        any_possible = True
+        if not (l_lo[h] >= track_min and l_hi[h] <= track_max):
+            inner = False
+        if not (l_hi[h] < track_min or l_lo[h] > track_max):
+            outer = False
+    return inner and any_possible, outer or cross_bad
