@@ -20,6 +20,7 @@ most ``window`` ahead), never across a fixed segment.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 
@@ -33,57 +34,87 @@ def pull_taut(points: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[
     scalar, in the points' units."""
     if window < 1:
         raise ValueError(f"window must be >= 1, got {window}")
-    P = np.asarray(points, dtype=float)
-    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    P = np.ascontiguousarray(points, dtype=float)
     K, d = P.shape
     if K <= 2:
         return np.arange(K)
-    fixed = np.asarray(fixed, dtype=bool)
+    m = np.ascontiguousarray(np.broadcast_to(np.asarray(margin, dtype=float), (d,)))
+    return _pull_taut(P, np.ascontiguousarray(lo, dtype=float), np.ascontiguousarray(hi, dtype=float),
+                      np.ascontiguousarray(fixed, dtype=np.bool_), m, int(window))
+
+
+@njit(cache=True, nogil=True)
+def _pull_taut(P, lo, hi, fixed, m, window: int):
+    K0, d = P.shape
     # points between two segments of the same box go first (their shortcut stays in the box)
-    same = (~fixed[:-1] & ~fixed[1:] & np.all(lo[:-1] == lo[1:], axis=1) & np.all(hi[:-1] == hi[1:], axis=1))
-    keep = np.concatenate([[True], ~same, [True]])
+    keep = np.ones(K0, dtype=np.bool_)
+    for k in range(1, K0 - 1):
+        if not fixed[k - 1] and not fixed[k]:
+            same = True
+            for j in range(d):
+                if lo[k - 1, j] != lo[k, j] or hi[k - 1, j] != hi[k, j]:
+                    same = False
+                    break
+            keep[k] = not same
     idx = np.flatnonzero(keep)
-    seg = idx[:-1]  # the box of each merged segment: that of its first original segment
-    P, lo, hi, fixed = P[idx], lo[seg], hi[seg], fixed[seg]
-    K = len(P)
+    K = idx.size
     if K <= 2:
         return idx
-    # the face between segment k-1 and k (at interior point k): its dimension j, plane, patch
-    ilo, ihi = np.maximum(lo[:-1], lo[1:]), np.minimum(hi[:-1], hi[1:])
-    thick = ihi - ilo
-    j = np.argmin(thick, axis=1)
-    rows = np.arange(K - 2)
-    other = np.ones((K - 2, d), dtype=bool)
-    other[rows, j] = False
-    m = np.broadcast_to(np.asarray(margin, dtype=float), (d,))
-    # a face: thin in dimension j only, and neither side fixed
-    face = (~fixed[:-1] & ~fixed[1:] & np.all(~other | (thick > 2 * m), axis=1)
-            & (thick[rows, j] >= 0.0) & (thick[rows, j] <= m[j]))
-    plane = P[1:-1][rows, j]
-    plo, phi = np.where(other, ilo + m, -np.inf), np.where(other, ihi - m, np.inf)
-    # reach[a]: the farthest b <= a + window whose shortcut a -> b passes, for every a at once
-    W = min(window, K - 1)
-    a = np.arange(K - 1)[:, None]
-    Pa = P[:-1]  # the start of each shortcut
-    bs = a + 1 + np.arange(W)[None, :]  # (K-1, W) candidate ends
-    ks = a + 1 + np.arange(W - 1)[None, :]  # (K-1, W-1) interior points they may cross
-    inb, ink = bs < K, ks < K - 1
-    # the shortcut to b crosses the points before b (never a fixed segment's end: not a face)
-    crossed = ks[:, None, :] < bs[:, :, None]
-    bs, ks = np.minimum(bs, K - 1), np.minimum(ks, K - 2)
-    D = P[bs] - Pa[:, None, :]  # (K-1, W, d)
-    jj = j[ks - 1]  # (K-1, W-1)
-    Dj = np.take_along_axis(D, np.broadcast_to(jj[:, None, :], (K - 1, W, W - 1)), axis=2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = (plane[ks - 1] - np.take_along_axis(Pa, jj, axis=1))[:, None, :] / Dj  # (K-1, W, W-1)
-        X = Pa[:, None, None, :] + t[..., None] * D[:, :, None, :]
-    ok = (face[ks - 1][:, None, :] & ink[:, None, :] & np.isfinite(t)
-          & np.all((X >= plo[ks - 1][:, None]) & (X <= phi[ks - 1][:, None]), axis=3))
-    valid = np.all(ok | ~crossed, axis=2) & inb
-    reach = np.arange(1, K) + (W - 1 - np.argmax(valid[:, ::-1], axis=1))
+    Q = P[idx]
+    seg = idx[:-1]  # the box of each merged segment: that of its first original segment
+    # the face between merged segments k-1 and k (at interior point k): dimension j, plane, patch
+    face = np.zeros(K, dtype=np.bool_)
+    dim = np.zeros(K, dtype=np.int64)
+    plo = np.empty((K, d))
+    phi = np.empty((K, d))
+    for k in range(1, K - 1):
+        s0, s1 = seg[k - 1], seg[k]
+        best = 0
+        for j in range(d):
+            plo[k, j] = max(lo[s0, j], lo[s1, j])
+            phi[k, j] = min(hi[s0, j], hi[s1, j])
+            if phi[k, j] - plo[k, j] < phi[k, best] - plo[k, best]:
+                best = j
+        dim[k] = best
+        thin = phi[k, best] - plo[k, best]
+        ok = not fixed[s0] and not fixed[s1] and 0.0 <= thin <= m[best]
+        for j in range(d):
+            if j != best:
+                if not phi[k, j] - plo[k, j] > 2 * m[j]:
+                    ok = False
+                plo[k, j] += m[j]
+                phi[k, j] -= m[j]
+        face[k] = ok
+    # from each kept waypoint, the farthest b <= a + window whose shortcut crosses every face
+    # between them inside its patch
     out = [0]
-    at = 0
-    while at < K - 1:
-        at = int(reach[at])
-        out.append(at)
-    return idx[np.asarray(out)]
+    a = 0
+    while a < K - 1:
+        reach = a + 1
+        for b in range(min(a + window, K - 1), a + 1, -1):
+            good = True
+            for k in range(a + 1, b):
+                if not face[k]:
+                    good = False
+                    break
+                j = dim[k]
+                den = Q[b, j] - Q[a, j]
+                t = (Q[k, j] - Q[a, j]) / den if den != 0.0 else np.inf
+                if not np.isfinite(t):
+                    good = False
+                    break
+                for i in range(d):
+                    if i == j:
+                        continue
+                    x = Q[a, i] + t * (Q[b, i] - Q[a, i])
+                    if not (plo[k, i] <= x <= phi[k, i]):
+                        good = False
+                        break
+                if not good:
+                    break
+            if good:
+                reach = b
+                break
+        out.append(reach)
+        a = reach
+    return idx[np.array(out)]
