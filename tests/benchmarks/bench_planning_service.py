@@ -64,18 +64,19 @@ def _queries(paving, n: int, seed: int, points: str) -> list[tuple[list[float], 
     return [(list(map(float, pts[2 * i])), list(map(float, pts[2 * i + 1]))) for i in range(n)]
 
 
-def _ask(executor, cli, name: str, start, goal, timeout: float = 30.0):
+def _ask(executor, cli, name: str, start, goal, smooth: bool, timeout: float = 30.0):
     from b2p2_msgs.srv import PlanPath
 
     req = PlanPath.Request()
-    req.robot.name, req.start, req.goal = name, start, goal
+    req.robot.name, req.start, req.goal, req.smooth = name, start, goal, smooth
     t0 = time.perf_counter()
     fut = cli.call_async(req)
     executor.spin_until_future_complete(fut, timeout_sec=timeout)
     return fut.result(), time.perf_counter() - t0
 
 
-def _round(executor, cli, name: str, queries, record: dict | None = None) -> dict[str, list[tuple[float, ...]]]:
+def _round(executor, cli, name: str, queries, smooth: bool, record: dict | None = None
+           ) -> dict[str, list[tuple[float, ...]]]:
     """Answers by code: (round trip, planning_time, waypoints) each; ``record`` keeps the serialised
     responses."""
     from rclpy.serialization import serialize_message
@@ -85,7 +86,7 @@ def _round(executor, cli, name: str, queries, record: dict | None = None) -> dic
     codes = {v: k for k, v in vars(PlanPath.Response).items() if k.isupper() and isinstance(v, int)}
     out: dict[str, list[tuple[float, float]]] = {}
     for start, goal in queries:
-        res, rtt = _ask(executor, cli, name, start, goal)
+        res, rtt = _ask(executor, cli, name, start, goal, smooth)
         code = "NO_REPLY" if res is None else codes.get(res.error_code, str(res.error_code))
         out.setdefault(code, []).append((rtt, res.planning_time if res is not None else float("nan"),
                                          len(res.trajectory.points) if res is not None else 0))
@@ -94,11 +95,11 @@ def _round(executor, cli, name: str, queries, record: dict | None = None) -> dic
     return out
 
 
-def _floor(executor, cli, name: str, queries) -> NDArray[np.float64]:
+def _floor(executor, cli, name: str, queries, smooth: bool) -> NDArray[np.float64]:
     """Round trips (s) of the replay server: the same requests, the same responses, no planning."""
     rtt, missed = [], 0
     for start, goal in queries:
-        res, t = _ask(executor, cli, name, start, goal)
+        res, t = _ask(executor, cli, name, start, goal, smooth)
         rtt.append(t)
         missed += res is None or not res.trajectory.points
     if missed:
@@ -136,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="query set: feasible postures of the domain, points of the inner boxes, or both")
     ap.add_argument("--burn", type=int, default=1, metavar="K", help="background processes of the loaded round")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--smooth", action="store_true",
+                    help="ask for smoothed paths (certified shortcuts), as the robot's posture movers do")
     ap.add_argument("--domain", type=int, default=int(os.environ.get("B2P2_BENCH_DOMAIN", "87")))
     args = ap.parse_args(argv)
     isolate_ros_environment(args.domain)
@@ -166,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
         up = time.perf_counter() - t_start
         start = goal = [float(v) for v in cfg.to_joint(0.5 * (cfg.lo + cfg.hi))]
         while True:  # the first answer that is not PAVING_IN_PROGRESS: the paving is in
-            res, _ = _ask(executor, cli, args.robot, start, goal)
+            res, _ = _ask(executor, cli, args.robot, start, goal, args.smooth)
             if res is not None and res.error_code != PlanPath.Response.PAVING_IN_PROGRESS:
                 break
             time.sleep(0.05)
@@ -182,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
         kinds = ("feasible", "inner") if args.points == "both" else (args.points,)
         sets = {kind: _queries(paving, args.queries, args.seed, kind) for kind in kinds}
         record: dict = {}
-        idle = {kind: _round(executor, cli, args.robot, queries, record) for kind, queries in sets.items()}
+        idle = {kind: _round(executor, cli, args.robot, queries, args.smooth, record) for kind, queries in sets.items()}
         replay_file = Path(cache) / "responses.pickle"
         replay_file.write_bytes(pickle.dumps(record))
         replay = subprocess.Popen([sys.executable, str(Path(__file__).with_name("plan_replay_server.py")),
@@ -193,14 +196,17 @@ def main(argv: list[str] | None = None) -> int:
             if not floor_cli.wait_for_service(timeout_sec=30.0):
                 print("replay server never came up", file=sys.stderr)
                 return 1
-            floor = {kind: _floor(executor, floor_cli, args.robot, queries) for kind, queries in sets.items()}
+            floor = {kind: _floor(executor, floor_cli, args.robot, queries, args.smooth)
+                     for kind, queries in sets.items()}
             for kind in sets:
                 _print(f"{kind} postures, idle", idle[kind])
                 _print_floor(floor[kind], idle[kind])
             if args.burn:
                 with Burners(args.burn) as burn:
-                    loaded = {kind: _round(executor, cli, args.robot, queries) for kind, queries in sets.items()}
-                    floor = {kind: _floor(executor, floor_cli, args.robot, queries) for kind, queries in sets.items()}
+                    loaded = {kind: _round(executor, cli, args.robot, queries, args.smooth)
+                              for kind, queries in sets.items()}
+                    floor = {kind: _floor(executor, floor_cli, args.robot, queries, args.smooth)
+                             for kind, queries in sets.items()}
                 for kind in sets:
                     _print(f"{kind} postures, --burn {args.burn}", loaded[kind])
                     _print_floor(floor[kind], loaded[kind])

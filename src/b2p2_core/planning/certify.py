@@ -40,6 +40,57 @@ def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q:
     return [mask[i].copy() if ok[i] else None for i in range(m)]
 
 
+def certified_shortcuts(ev: Evaluator, cfg: VgstvConfig, P: NDArray[np.float64], max_depth: int = 3
+                        ) -> tuple[NDArray[np.int64], list[NDArray[np.bool_] | None]]:
+    """Greedy certified shortcuts of the polyline ``P`` (K, 2n): from each kept waypoint, a far
+    later one whose straight segment is certified (pieces down to ``2**-max_depth``): the last
+    waypoint if it is, else the farthest of a galloping search (2, 4, 8, ... ahead, then a
+    bisection between the last certified and the first refused).
+
+    Returns the kept indices (first and last included) and, for each kept segment, the union of
+    its possible envelopes, or None where the segment is the polyline's own (no shortcut)."""
+    P = np.ascontiguousarray(P, dtype=float)
+    if len(P) <= 2:
+        return np.arange(len(P)), [None] * max(len(P) - 1, 0)
+    kept, masks, own = _shortcuts(P, int(max_depth), cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min),
+                                  float(cfg.track_max), ev.tape)
+    return kept, [None if own[i] else masks[i].copy() for i in range(len(kept) - 1)]
+
+
+@njit(cache=True, nogil=True)
+def _shortcuts(P, max_depth: int, dom_lo, dom_hi, fixed, track_min: float, track_max: float, tape: ModelTape):
+    K = P.shape[0]
+    nh = tape.env_cons_start.shape[0] - 1
+    kept = [0]
+    masks = np.zeros((K, nh), dtype=np.bool_)
+    own = np.ones(K, dtype=np.bool_)
+    group = np.zeros(1, dtype=np.int64)
+    i = 0
+    while i < K - 1:
+        seg = len(kept) - 1
+        best, refused = i + 1, K  # the last certified end (i + 1: the polyline's own segment), the first refused
+        j = K - 1
+        gallop = 2
+        while refused - best > 1:
+            ok, mask = _certify(P[i:i + 1], P[j:j + 1], max_depth, 1, group, 0, dom_lo, dom_hi, fixed,
+                                track_min, track_max, tape)
+            if ok[0]:
+                best = j
+                masks[seg] = mask[0]
+                own[seg] = False
+            else:
+                refused = j
+            if gallop and i + gallop < refused and i + gallop > best:
+                j = i + gallop  # 2, 4, 8, ... ahead while they are certified
+                gallop *= 2
+            else:
+                gallop = 0
+                j = (best + refused) // 2  # then bisect
+        kept.append(best)
+        i = best
+    return np.array(kept), masks, own
+
+
 @njit(cache=True, nogil=True)
 def _certify(p, q, max_depth: int, split: int, groups, enough: int, dom_lo, dom_hi, fixed, track_min: float,
              track_max: float, tape: ModelTape):

@@ -27,12 +27,14 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import threading
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 from numpy.typing import NDArray
-from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .bridges import wrap_shift
@@ -56,6 +58,141 @@ class Route:
     points: NDArray[np.float64]  # (K, 2n) waypoints, unwrapped
     segment_masks: NDArray[np.bool_]  # (K-1, nH): envelopes possible along each segment
     cost: float
+
+
+class _SearchArrays:
+    """Work arrays of a graph search, reused by every query: an entry counts only where its
+    stamp equals the query's token, so a query touches only the nodes it reaches."""
+
+    def __init__(self, n: int) -> None:
+        self.token = 0
+        self.dist = np.empty(n)
+        self.prev = np.empty(n, dtype=np.int64)
+        self.stamp = np.zeros(n, dtype=np.int64)  # token of the query that reached the node
+        self.done = np.zeros(n, dtype=np.int64)  # token of the query that settled it (or marked it a target)
+
+    def arrays(self):
+        return self.dist, self.prev, self.stamp, self.done, self.token
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _to_targets(x, targets, period) -> float:
+    """Lower bound of the distance from node x to the nearest target: the distance between
+    their points on the torus of the periodic joints (scaled units; points inside the domain,
+    so less than a period apart)."""
+    best = np.inf
+    for t in targets:
+        s = 0.0
+        for j in range(x.shape[0]):
+            dx = abs(x[j] - t[j])
+            if period[j] > 0.0:
+                dx = min(dx, period[j] - dx)
+            s += dx * dx
+        best = min(best, s)
+    return np.sqrt(best)
+
+
+@njit(cache=True, nogil=True)
+def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources, targets, dist, prev, stamp, done,
+                  token):
+    """A* from the sources (distance 0) to the nearest target, over the nodes whose ``label`` is
+    ``allowed``: the node path (empty if none). Each node has a ``point`` (scaled units), and
+    every edge weighs at least the torus distance between its nodes' points, so that distance
+    to the nearest target is a consistent heuristic and the path is a shortest one. A binary
+    heap of (distance + heuristic, node) with lazy deletion; ``dist``/``prev`` are valid where
+    ``stamp == token``, and ``done`` holds -token for a target not yet settled, token once
+    settled."""
+    tp = point[targets]
+    for t in targets:
+        done[t] = -token
+    cap = 64
+    hk = np.empty(cap)
+    hv = np.empty(cap, dtype=np.int64)
+    size = 0
+    for s in sources:
+        if allowed[label[s]] and not (stamp[s] == token and dist[s] == 0.0):
+            stamp[s] = token
+            dist[s] = 0.0
+            prev[s] = -1
+            hk[size] = _to_targets(point[s], tp, period)
+            hv[size] = s
+            size += 1
+    for i in range(size - 1, -1, -1):  # heapify the sources
+        k, v = hk[i], hv[i]
+        j = i
+        while True:
+            c = 2 * j + 1
+            if c >= size:
+                break
+            if c + 1 < size and hk[c + 1] < hk[c]:
+                c += 1
+            if hk[c] >= k:
+                break
+            hk[j], hv[j] = hk[c], hv[c]
+            j = c
+        hk[j], hv[j] = k, v
+    found = -1
+    while size:
+        u = hv[0]
+        size -= 1
+        k, v = hk[size], hv[size]  # sift the last entry down from the root
+        i = 0
+        while True:
+            c = 2 * i + 1
+            if c >= size:
+                break
+            if c + 1 < size and hk[c + 1] < hk[c]:
+                c += 1
+            if hk[c] >= k:
+                break
+            hk[i], hv[i] = hk[c], hv[c]
+            i = c
+        if size:
+            hk[i], hv[i] = k, v
+        if done[u] == token:
+            continue
+        du = dist[u]
+        if done[u] == -token:
+            found = u
+            break
+        done[u] = token
+        for e in range(indptr[u], indptr[u + 1]):
+            v = indices[e]
+            if not allowed[label[v]] or done[v] == token:
+                continue
+            nd = du + data[e]
+            if stamp[v] != token or nd < dist[v]:
+                stamp[v] = token
+                dist[v] = nd
+                prev[v] = u
+                fv = nd + _to_targets(point[v], tp, period)
+                if size == cap:
+                    cap *= 2
+                    hk2 = np.empty(cap)
+                    hv2 = np.empty(cap, dtype=np.int64)
+                    hk2[:size] = hk[:size]
+                    hv2[:size] = hv[:size]
+                    hk, hv = hk2, hv2
+                i = size
+                size += 1
+                while i > 0:
+                    par = (i - 1) // 2
+                    if hk[par] <= fv:
+                        break
+                    hk[i], hv[i] = hk[par], hv[par]
+                    i = par
+                hk[i], hv[i] = fv, v
+    n = 0
+    u = found
+    while u >= 0:
+        n += 1
+        u = prev[u]
+    path = np.empty(n, dtype=np.int64)
+    u = found
+    for i in range(n - 1, -1, -1):
+        path[i] = u
+        u = prev[u]
+    return path
 
 
 class BoxGraph:
@@ -120,6 +257,9 @@ class BoxGraph:
     def _build_clusters(self, cluster_size: int) -> None:
         n = self.n
         self._tree: cKDTree | None = None  # box centres, for :meth:`nearest`
+        self._search_lock = threading.Lock()  # the searches' work arrays are shared by the queries
+        self._scaled_period = self.period * self.scale
+        self._boxes_search = _SearchArrays(n)
         if n == 0:
             self.cluster = np.zeros(0, dtype=np.int64)
             self.n_clusters = 0
@@ -141,6 +281,15 @@ class BoxGraph:
         nc, lab = self._merge_small_clusters(nc, lab, coo.row, coo.col)
         same = lab[coo.row] == lab[coo.col]
         self.cluster = lab
+        # the box search runs on the boxes renumbered cluster by cluster: a corridor's boxes are
+        # then contiguous in memory
+        self._search_order = np.argsort(lab, kind="stable")
+        self._search_rank = np.empty(n, dtype=np.int64)
+        self._search_rank[self._search_order] = np.arange(n)
+        self._search_csr = self.csr[self._search_order][:, self._search_order].tocsr()
+        self._search_csr.sort_indices()
+        self._search_centre = self.centre[self._search_order] * self.scale
+        self._search_cluster = lab[self._search_order].astype(np.int64)
         self.n_clusters = nc
         cnt = np.bincount(lab, minlength=nc)
         self.cluster_centre = np.zeros((nc, d))
@@ -159,8 +308,10 @@ class BoxGraph:
                                            axis=1), 1e-12), (cc.row, cc.col)), shape=(nc, nc))
         else:
             self.cluster_csr = sp.csr_matrix((nc, nc))
-        order = np.argsort(lab, kind="stable")
-        self.cluster_members = np.split(order, np.cumsum(cnt)[:-1])
+        self._scaled_cluster_centre = self.cluster_centre * self.scale
+        self._cluster_ids = np.arange(nc, dtype=np.int64)
+        self._all_clusters = np.ones(nc, dtype=np.bool_)
+        self._cluster_search = _SearchArrays(nc)
         # point location: coarse grid cell -> boxes whose extent covers the cell
         self._loc_lev = lev
         self._loc_key = key
@@ -237,28 +388,23 @@ class BoxGraph:
         """Box sequence from one of the sources to one of the targets, or None."""
         # small graphs: the whole Dijkstra is quicker than the hierarchical search, and optimal
         if algorithm == "dijkstra" or (algorithm == "astar" and self.n <= WHOLE_GRAPH_MAX_BOXES):
-            return self._dijkstra(self.csr, sources, targets)
+            return self._dijkstra(sources, targets)
         if algorithm == "astar_flat":
             return self._astar_flat(sources, targets)
         return self._hierarchical(sources, targets)
 
-    @staticmethod
-    def _dijkstra(mat, sources, targets, nodes=None) -> list[int] | None:
-        """Shortest path on ``mat`` (every edge stored both ways: searched as directed, which
-        spares scipy the transpose of an undirected search)."""
-        dist, pred, _src = dijkstra(mat, directed=True, indices=list(sources), return_predecessors=True,
-                                    min_only=True)
-        tg = np.asarray(targets)
-        best = tg[np.argmin(dist[tg])]
-        if not np.isfinite(dist[best]):
-            return None
-        path = [int(best)]
-        while pred[path[-1]] >= 0:
-            path.append(int(pred[path[-1]]))
-        path.reverse()
-        if nodes is not None:
-            path = [int(nodes[i]) for i in path]
-        return path
+    def _dijkstra(self, sources, targets, allowed: NDArray[np.bool_] | None = None) -> list[int] | None:
+        """Shortest path on the box graph from the sources to the nearest target, through the
+        boxes of the ``allowed`` clusters only (default: all); an A* search, as optimal."""
+        if allowed is None:
+            allowed = np.ones(max(self.n_clusters, 1), dtype=np.bool_)
+        with self._search_lock:
+            self._boxes_search.token += 1
+            path = _astar_kernel(self._search_csr.indptr, self._search_csr.indices, self._search_csr.data,
+                                 self._search_centre, self._scaled_period, self._search_cluster, allowed,
+                                 self._search_rank[np.asarray(sources, dtype=np.int64)],
+                                 self._search_rank[np.asarray(targets, dtype=np.int64)], *self._boxes_search.arrays())
+        return self._search_order[path].tolist() if path.size else None
 
     def _astar_flat(self, sources, targets) -> list[int] | None:
         goal_c = self.centre[targets].mean(axis=0)
@@ -290,49 +436,29 @@ class BoxGraph:
         return None
 
     def _hierarchical(self, sources, targets) -> list[int] | None:
-        """Dijkstra on the cluster graph (scipy, from every source cluster at once) for the
-        corridor of clusters, then Dijkstra on the boxes of the corridor."""
-        cs = {int(self.cluster[s]) for s in sources}
-        ct = {int(self.cluster[t]) for t in targets}
-        if cs & ct:
-            found = next(iter(cs & ct))
-            chain = [found]
+        """Dijkstra on the cluster graph (from every source cluster at once) for the corridor of
+        clusters, then Dijkstra on the boxes of the corridor (and of the end clusters)."""
+        cs = np.unique(self.cluster[np.asarray(sources, dtype=np.int64)])
+        ct = np.unique(self.cluster[np.asarray(targets, dtype=np.int64)])
+        common = np.intersect1d(cs, ct)
+        if common.size:
+            chain = common[:1]
         else:
-            dist, pred, _src = dijkstra(self.cluster_csr, directed=True, indices=sorted(cs),
-                                        return_predecessors=True, min_only=True)
-            tl = sorted(ct)
-            found = tl[int(np.argmin(dist[tl]))]
-            if not np.isfinite(dist[found]):
+            with self._search_lock:
+                self._cluster_search.token += 1
+                chain = _astar_kernel(self.cluster_csr.indptr, self.cluster_csr.indices, self.cluster_csr.data,
+                                      self._scaled_cluster_centre, self._scaled_period, self._cluster_ids,
+                                      self._all_clusters, cs, ct, *self._cluster_search.arrays())
+            if not chain.size:
                 return None
-            chain = [found]
-            while pred[chain[-1]] >= 0:
-                chain.append(int(pred[chain[-1]]))
-        nodes = np.concatenate([self.cluster_members[c] for c in chain] +
-                               [self.cluster_members[c] for c in (cs | ct) if c not in chain])
-        sub, local = self._subgraph(nodes)
-        src, tgt = local[np.asarray(sources)], local[np.asarray(targets)]
-        src, tgt = src[src >= 0], tgt[tgt >= 0]
-        path = self._dijkstra(sub, src, tgt, nodes) if src.size and tgt.size else None
+        allowed = np.zeros(self.n_clusters, dtype=np.bool_)
+        allowed[chain] = True
+        allowed[cs] = True
+        allowed[ct] = True
+        path = self._dijkstra(sources, targets, allowed)
         if path is None:  # the corridor's clusters did not join them: search the full graph
-            path = self._dijkstra(self.csr, sources, targets)
+            path = self._dijkstra(sources, targets)
         return path
-
-    def _subgraph(self, nodes: NDArray[np.int64]):
-        """CSR of the graph restricted to ``nodes`` (distinct; row i is nodes[i]), and the map
-        box -> row (-1: not in ``nodes``)."""
-        local = np.full(self.n, -1, dtype=np.int64)
-        local[nodes] = np.arange(nodes.size)
-        ip, ix, dt = self.csr.indptr, self.csr.indices, self.csr.data
-        starts = ip[nodes]
-        cnt = ip[nodes + 1] - starts
-        total = np.cumsum(cnt)
-        offs = np.arange(int(total[-1])) + np.repeat(starts - (total - cnt), cnt)
-        cols = local[ix[offs]]
-        keep = cols >= 0
-        indptr = np.zeros(nodes.size + 1, dtype=np.int64)
-        np.cumsum(np.bincount(np.repeat(np.arange(nodes.size), cnt)[keep], minlength=nodes.size), out=indptr[1:])
-        sub = sp.csr_matrix((dt[offs[keep]], cols[keep], indptr), shape=(nodes.size, nodes.size))
-        return sub, local
 
     def edge_of(self, u: NDArray[np.int64], v: NDArray[np.int64]) -> NDArray[np.int64]:
         """Edge ids of the directed pairs u -> v (negative: stored as v -> u)."""

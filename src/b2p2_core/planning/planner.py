@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .boxes import edge_components
-from .certify import certify_segments
+from .certify import certified_shortcuts, certify_segments
 from .envelopes import compile_model
 from .graph import BoxGraph
 from .inclusion import Evaluator, classify
@@ -297,28 +297,11 @@ class Planner:
                           [np.asarray(m) for m in masks], names, boxes, cost, time.perf_counter() - t0)
 
     def smooth(self, P: NDArray[np.float64], masks: list) -> tuple[NDArray[np.float64], list]:
-        """Greedy certified shortcuts: from each kept waypoint jump to the farthest later one
-        whose straight segment is certified (the original segments are kept otherwise)."""
-        out = [P[0]]
-        out_masks = []
-        i, k = 0, len(P) - 1
-        while i < k:
-            js = np.arange(k, i + 1, -1)
-            if js.size:
-                res = certify_segments(self.evaluator, self.config, np.repeat(P[i][None], js.size, 0), P[js],
-                                       max_depth=3)
-                hit = next(((int(j), m) for j, m in zip(js, res) if m is not None), None)
-            else:
-                hit = None
-            if hit is None:
-                out.append(P[i + 1])
-                out_masks.append(masks[i])
-                i += 1
-            else:
-                out.append(P[hit[0]])
-                out_masks.append(hit[1])
-                i = hit[0]
-        return np.array(out), out_masks
+        """Greedy certified shortcuts (:func:`.certify.certified_shortcuts`): from each kept
+        waypoint, the farthest later one whose straight segment is certified; the polyline's own
+        segments are kept where none is."""
+        kept, cut = certified_shortcuts(self.evaluator, self.config, P)
+        return P[kept], [masks[a] if m is None else m for a, m in zip(kept[:-1].tolist(), cut)]
 
 
 def trajectory_times(config: VgstvConfig, points: NDArray[np.float64]) -> NDArray[np.float64]:
