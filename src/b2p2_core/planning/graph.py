@@ -26,7 +26,6 @@ quicker there. ``astar_flat``: a plain A* on the boxes, for reference.
 from __future__ import annotations
 
 import heapq
-import itertools
 import threading
 from dataclasses import dataclass
 
@@ -195,6 +194,66 @@ def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources,
     return path
 
 
+@njit(cache=True, nogil=True)
+def _locate_kernel(q, dom_lo, scale, lev, sorted_keys, order, big, lo, hi):
+    """Boxes containing q among those of its grid cell (and of the neighbouring cells where q lies
+    on a cell border: boxes there may touch it) and the boxes larger than a cell."""
+    d = q.shape[0]
+    cell = np.empty(d, dtype=np.int64)
+    border = np.zeros(d, dtype=np.bool_)
+    for j in range(d):
+        n_cells = 1 << lev[j]
+        base = (q[j] - dom_lo[j]) * scale[j] * n_cells
+        f = np.floor(base)
+        cell[j] = min(max(int(f), 0), n_cells - 1)
+        border[j] = base - f == 0.0 and base > 0
+    found = []
+    for b in big:
+        found.append(b)
+    for combo in range(1 << d):
+        key = 0
+        skip = False
+        for j in range(d):
+            c = cell[j]
+            if combo >> j & 1:
+                if not border[j]:
+                    skip = True
+                    break
+                c = int((q[j] - dom_lo[j]) * scale[j] * (1 << lev[j])) - 1
+            key = key * (1 << lev[j]) + c
+        if skip:
+            continue
+        a = np.searchsorted(sorted_keys, key, side="left")
+        z = np.searchsorted(sorted_keys, key, side="right")
+        for r in range(a, z):
+            found.append(order[r])
+    out = []
+    for b in found:
+        inside = True
+        for j in range(d):
+            if not (lo[b, j] <= q[j] <= hi[b, j]):
+                inside = False
+                break
+        if inside:
+            out.append(b)
+    return np.unique(np.array(out, dtype=np.int64))
+
+
+@njit(cache=True, nogil=True)
+def _nearest_boxes(q, near, big, lo, hi, scale, k: int):
+    """The k boxes of ``near`` and ``big`` closest to q (distance to the closed box, scaled),
+    nearest first (ties: lower index first)."""
+    c = np.unique(np.concatenate((near, big)))
+    d = np.empty(c.size)
+    for r in range(c.size):
+        s = 0.0
+        for j in range(q.shape[0]):
+            x = (min(max(q[j], lo[c[r], j]), hi[c[r], j]) - q[j]) * scale[j]
+            s += x * x
+        d[r] = np.sqrt(s)
+    return c[np.argsort(d, kind="mergesort")[:k]]
+
+
 class BoxGraph:
     """CSR adjacency of the inner boxes of a paving, with components and a cluster index."""
 
@@ -343,46 +402,26 @@ class BoxGraph:
 
     # -- queries
     def locate(self, q: NDArray[np.float64]) -> NDArray[np.int64]:
-        """Inner boxes (closed) that contain the point q (model coordinates, inside the domain)."""
+        """Inner boxes (closed) that contain the point q (model coordinates, inside the domain),
+        in increasing order."""
         cfg = self.paving.config
-        q = np.asarray(q, dtype=float)
-        lev = self._loc_lev
-        cands = [self._big]
-        # a point on a cell border may belong to boxes of the neighbouring cells: probe them
-        base = (q - cfg.lo) * self.scale * (1 << lev)
-        options = []
-        for j in range(q.size):
-            c = {int(np.clip(np.floor(base[j]), 0, (1 << int(lev[j])) - 1))}
-            fr = base[j] - np.floor(base[j])
-            if fr == 0.0 and base[j] > 0:
-                c.add(int(base[j]) - 1)
-            options.append(sorted(c))
-
-        for combo in itertools.product(*options):
-            key = 0
-            for j, cj in enumerate(combo):
-                key = key * (1 << int(lev[j])) + cj
-            lft = np.searchsorted(self._loc_sorted, key, side="left")
-            rgt = np.searchsorted(self._loc_sorted, key, side="right")
-            cands.append(self._loc_order[lft:rgt])
-        c = np.concatenate(cands) if len(cands) > 1 else cands[0]
-        inside = np.all((self.lo[c] <= q) & (q <= self.hi[c]), axis=1)
-        return np.unique(c[inside])
+        return _locate_kernel(np.ascontiguousarray(q, dtype=float), cfg.lo, self.scale, self._loc_lev,
+                              self._loc_sorted, self._loc_order, self._big, self.lo, self.hi)
 
     def nearest(self, q: NDArray[np.float64], k: int = 8) -> NDArray[np.int64]:
         """The k inner boxes closest to q (scaled metric, distance to the closed box), nearest
         first, among the 4k boxes of nearest centre (a k-d tree) and the large boxes."""
+        return self.nearest_many(np.atleast_2d(q), k)[0]
+
+    def nearest_many(self, Q: NDArray[np.float64], k: int = 8) -> list[NDArray[np.int64]]:
+        """:meth:`nearest` of each point of ``Q`` (one k-d tree query for all)."""
         if self._tree is None:
             self._tree = cKDTree(self.centre * self.scale)
         k = min(k, self.n)
-        near = self._tree.query(q * self.scale, k=min(4 * k, self.n))[1]
-        c = np.unique(np.concatenate([np.atleast_1d(near), self._big]))
-        d = np.linalg.norm((np.clip(q, self.lo[c], self.hi[c]) - q) * self.scale, axis=1)
-        return c[np.argsort(d, kind="stable")[:k]]
-
-    def _neighbors(self, u: int):
-        s, e = self.csr.indptr[u], self.csr.indptr[u + 1]
-        return self.csr.indices[s:e], self.csr.data[s:e]
+        Q = np.ascontiguousarray(Q, dtype=float)
+        near = self._tree.query(Q * self.scale, k=min(4 * k, self.n))[1].reshape(len(Q), -1)
+        return [_nearest_boxes(q, row, self._big, self.lo, self.hi, self.scale, k)
+                for q, row in zip(Q, near.astype(np.int64))]
 
     def shortest(self, sources: list[int], targets: list[int], algorithm: str = "astar") -> list[int] | None:
         """Box sequence from one of the sources to one of the targets, or None."""

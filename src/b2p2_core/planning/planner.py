@@ -165,7 +165,7 @@ class Planner:
         a group of points (``groups``: an id per point; default, each point alone) stops in the
         first round that certifies one of its segments, and takes the nearest certified then."""
         g = self.graph
-        cands = [g.nearest(p, k) for p in P]
+        cands = g.nearest_many(P, k)
         starts = np.concatenate([np.repeat(p[None], c.size, 0) for p, c in zip(P, cands)])
         ends = np.concatenate([np.clip(p, g.lo[c], g.hi[c]) for p, c in zip(P, cands)])
         owner = np.arange(len(P)) if groups is None else np.asarray(groups)
