@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.sparse.csgraph import dijkstra
 
 from b2p2_core.planning.certify import certify_segments
 from b2p2_core.planning.checker import ExactChecker
@@ -76,16 +77,21 @@ def test_checker_rejects_a_straight_line_through_the_gap(planners) -> None:
     assert not chk.check_path(res.points, wrong).ok
 
 
-def test_dijkstra_is_no_longer_than_astar(planners) -> None:
+def test_dijkstra_is_optimal_and_no_longer_than_astar(planners) -> None:
+    """The whole-graph search ("dijkstra", an A* with an admissible heuristic) finds scipy's
+    shortest distance; the corridor search ("astar") is never shorter."""
     pl = planners["two"]
     rng = np.random.default_rng(5)
+    cost = lambda p: float(sum(pl.graph.csr[u, v] for u, v in zip(p[:-1], p[1:])))  # noqa: E731
     for s, g in zip(random_inner_points(pl, rng, 8), random_inner_points(pl, rng, 8)):
         bs, bg = pl.graph.locate(s), pl.graph.locate(g)
         a = pl.graph.shortest(list(bs), list(bg), "astar")
         d = pl.graph.shortest(list(bs), list(bg), "dijkstra")
-        f = pl.graph.shortest(list(bs), list(bg), "astar_flat")
-        cost = lambda p: float(sum(pl.graph.csr[u, v] for u, v in zip(p[:-1], p[1:])))  # noqa: E731
-        assert cost(d) <= cost(a) + 1e-9 and cost(d) <= cost(f) + 1e-9
+        best = dijkstra(pl.graph.csr, directed=True, indices=list(bs), min_only=True)[bg].min()
+        assert d[0] in bs and d[-1] in bg and a[0] in bs and a[-1] in bg
+        assert all(pl.graph.csr[u, v] > 0 for u, v in zip(d[:-1], d[1:]))  # consecutive boxes are adjacent
+        assert cost(d) == pytest.approx(best, rel=1e-12)
+        assert cost(d) <= cost(a) + 1e-9
 
 
 def test_smoothing_shortens_and_keeps_the_guarantee(planners) -> None:

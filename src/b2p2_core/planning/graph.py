@@ -25,7 +25,6 @@ quicker there. ``astar_flat``: a plain A* on the boxes, for reference.
 
 from __future__ import annotations
 
-import heapq
 import threading
 from dataclasses import dataclass
 
@@ -428,8 +427,6 @@ class BoxGraph:
         # small graphs: the whole Dijkstra is quicker than the hierarchical search, and optimal
         if algorithm == "dijkstra" or (algorithm == "astar" and self.n <= WHOLE_GRAPH_MAX_BOXES):
             return self._dijkstra(sources, targets)
-        if algorithm == "astar_flat":
-            return self._astar_flat(sources, targets)
         return self._hierarchical(sources, targets)
 
     def _dijkstra(self, sources, targets, allowed: NDArray[np.bool_] | None = None) -> list[int] | None:
@@ -444,35 +441,6 @@ class BoxGraph:
                                  self._search_rank[np.asarray(sources, dtype=np.int64)],
                                  self._search_rank[np.asarray(targets, dtype=np.int64)], *self._boxes_search.arrays())
         return self._search_order[path].tolist() if path.size else None
-
-    def _astar_flat(self, sources, targets) -> list[int] | None:
-        goal_c = self.centre[targets].mean(axis=0)
-        tset = set(int(t) for t in targets)
-        g = {int(s): 0.0 for s in sources}
-        prev: dict[int, int] = {}
-        heap = [(float(np.linalg.norm((self.centre[s] - goal_c) * self.scale)), int(s)) for s in sources]
-        heapq.heapify(heap)
-        closed = set()
-        while heap:
-            _, u = heapq.heappop(heap)
-            if u in closed:
-                continue
-            if u in tset:
-                path = [u]
-                while path[-1] in prev:
-                    path.append(prev[path[-1]])
-                return path[::-1]
-            closed.add(u)
-            nb, w = self._neighbors(u)
-            gu = g[u]
-            for v, wv in zip(nb.tolist(), w.tolist()):
-                nv = gu + wv
-                if nv < g.get(v, np.inf):
-                    g[v] = nv
-                    prev[v] = u
-                    h = float(np.linalg.norm((self.centre[v] - goal_c) * self.scale))
-                    heapq.heappush(heap, (nv + h, v))
-        return None
 
     def _hierarchical(self, sources, targets) -> list[int] | None:
         """Dijkstra on the cluster graph (from every source cluster at once) for the corridor of

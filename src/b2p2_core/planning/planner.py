@@ -252,7 +252,7 @@ class Planner:
                               f"start and goal need {cfg.dim} values (got {s.size} and {g.size})")
         if not (np.all(np.isfinite(s)) and np.all(np.isfinite(g))):
             return PlanResult(PlanError.MALFORMED_REQUEST, "start/goal contain NaN or infinity")
-        if algorithm not in ("astar", "dijkstra", "astar_flat"):
+        if algorithm not in ("astar", "dijkstra"):
             return PlanResult(PlanError.MALFORMED_REQUEST, f"unknown algorithm {algorithm!r}")
         s, s_off = self.reduce(s)
         g, _ = self.reduce(g)
