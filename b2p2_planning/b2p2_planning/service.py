@@ -11,6 +11,7 @@ in the caller.
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 import time
@@ -25,7 +26,7 @@ from b2p2_core.planning.configs import load_robot_configs
 from b2p2_core.planning.envelopes import envelope_count
 from b2p2_core.planning.model import VgstvConfig
 from b2p2_core.planning.paving import cached_pave, store_paving
-from b2p2_core.planning.planner import Planner
+from b2p2_core.planning.planner import Planner, warm_up
 from b2p2_planning.worker import WorkerProcess
 
 
@@ -87,8 +88,9 @@ class PlannerPool:
         self._jobs: dict[tuple[str, float], tuple[Any, float, VgstvConfig]] = {}  # AsyncResult, start, config
         self._failed: dict[tuple[str, float], Exception] = {}
         self._workers: WorkerProcess | None = None
-        if background:  # one worker process, started now (its imports take a second)
-            self._workers = WorkerProcess()
+        if background:  # one worker process, started now (its imports and compiled loops take a second)
+            self._workers = WorkerProcess(initializer=functools.partial(warm_up, queries=False))
+            threading.Thread(target=warm_up, name="planner-warm-up", daemon=True).start()
 
     def resolve(self, robot: Any, epsilon: float) -> tuple[VgstvConfig, float]:
         """Configuration and precision of a request (b2p2_msgs/RobotConfiguration + epsilon)."""

@@ -21,9 +21,15 @@ from collections.abc import Callable
 from typing import Any
 
 
-def _serve(conn) -> None:
-    """The worker's loop: (function, args) in, (ok, result or exception) out; None ends it."""
+def _serve(conn, initializer: Callable[[], None] | None) -> None:
+    """The worker's loop: (function, args) in, (ok, result or exception) out; None ends it.
+    ``initializer`` runs first (its failure only costs the time it would have saved)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if initializer is not None:
+        try:
+            initializer()
+        except Exception:  # noqa: BLE001 - a warm-up, not a job
+            pass
     while True:
         try:
             job = conn.recv()
@@ -70,10 +76,12 @@ class WorkerProcess:
     """A spawned process running submitted ``fn(*args)`` one at a time, in order; results come
     back to callbacks run on a reader thread of this process."""
 
-    def __init__(self, grace: float = 2.0) -> None:
+    def __init__(self, grace: float = 2.0, initializer: Callable[[], None] | None = None) -> None:
+        """``initializer``: a module-level function the worker runs once before its first job
+        (imports, caches)."""
         ctx = multiprocessing.get_context("spawn")
         self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_serve, args=(child,), name="b2p2-paving-worker", daemon=True)
+        self._proc = ctx.Process(target=_serve, args=(child, initializer), name="b2p2-paving-worker", daemon=True)
         self._proc.start()
         child.close()
         self.grace = grace

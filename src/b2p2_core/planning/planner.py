@@ -16,11 +16,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from .boxes import edge_components
 from .certify import certified_shortcuts, certify_segments
+from .configs import b2p2_config
 from .envelopes import compile_model
 from .graph import BoxGraph
 from .inclusion import Evaluator, classify
 from .model import TWO_PI, VgstvConfig, wheel_positions
-from .paving import Paving, face_adjacency
+from .paving import Paving, face_adjacency, pave
 
 #: inner + undetermined boxes up to which a separation is checked (face adjacency: ~10 µs a box)
 CLOSURE_MAX_BOXES = 500_000
@@ -302,6 +303,22 @@ class Planner:
         segments are kept where none is."""
         kept, cut = certified_shortcuts(self.evaluator, self.config, P)
         return P[kept], [masks[a] if m is None else m for a, m in zip(kept[:-1].tolist(), cut)]
+
+
+def warm_up(queries: bool = True) -> None:
+    """Load the compiled loops of a paving and, with ``queries``, of its queries (numba's disk
+    cache; compiled on the first run after an install) on a 20-box paving of B2P2, so that the
+    first real paving or query does not pay for them (~0.5 s)."""
+    paving = pave(b2p2_config(), 1 / 16, progress=False)
+    if not queries:
+        return
+    planner = Planner(paving)
+    g = planner.graph
+    if g.n:
+        a, b = g.centre[0], g.centre[-1]
+        planner.plan(a, b, smooth=True)
+        planner.plan(0.5 * (a + g.lo[0]), 0.5 * (b + g.hi[-1]), algorithm="dijkstra")
+        planner._joins(np.array([0.5 * (g.lo[0] + g.hi[0])]))
 
 
 def trajectory_times(config: VgstvConfig, points: NDArray[np.float64]) -> NDArray[np.float64]:
