@@ -35,7 +35,7 @@ from b2p2_core.planning.envelopes import compile_model
 from b2p2_core.planning.graph import BoxGraph
 from b2p2_core.planning.model import VgstvConfig
 from b2p2_core.planning.paving import face_adjacency, pave, pave_envelope
-from b2p2_core.planning.planner import Planner
+from b2p2_core.planning.planner import Planner, warm_up
 
 B = 12.5
 CFG = VgstvConfig(2, B, (-math.pi, 5.0, -math.pi, 5.0), (math.pi, 20.0, math.pi, 20.0), 59.0, 62.0,
@@ -127,6 +127,11 @@ def main() -> int:
         return 0
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} (shared); B = {B}; "
           f"envelopes: {len(compile_model(4).envelopes)}")
+
+    # the compiled loops, loaded from numba's disk cache (compiled on the first run after an install)
+    t0 = time.perf_counter()
+    warm_up()
+    print(f"compiled loops loaded in {time.perf_counter() - t0:.2f} s (not in the figures below)")
 
     # 1. paving
     eps = 2.0 ** -args.exp

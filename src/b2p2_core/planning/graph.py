@@ -13,14 +13,15 @@ Across a wrapped angle (a box on the upper face of a full-turn dimension and one
 face), the path is unwrapped: the next box is shifted by ± 2π, so the joint trajectory stays
 continuous; each segment records the shift that brings it back into its box.
 
-Searches: Dijkstra on the whole graph (scipy, C, optimal on the graph) and the hierarchical
-search behind "astar": boxes are grouped into clusters (the connected pieces of the graph inside
-the cells of a dyadic grid, ~16 boxes per cell; the smallest pieces join a neighbour),
-Dijkstra (scipy, from all the start's clusters at once) on the cluster graph gives a corridor
-of clusters, then Dijkstra runs on the boxes of the corridor. Like the thesis's A*, it is fast
-and not always optimal; unlike a search in Python it answers in milliseconds on graphs of
-10^5-10^6 boxes. On graphs of a few thousand boxes (B2P2) "astar" is the whole Dijkstra,
-quicker there. ``astar_flat``: a plain A* on the boxes, for reference.
+Searches (one compiled A*, :func:`_astar_kernel`): every edge weighs at least the distance
+between its boxes' centres on the torus of the full-turn joints, so that distance to the nearest
+target box is a consistent heuristic and A* returns a shortest path. "dijkstra" searches the
+whole graph that way (optimal on the graph). "astar" is hierarchical: boxes are grouped into
+clusters (the connected pieces of the graph inside the cells of a dyadic grid, ~16 boxes per
+cell; the smallest pieces join a neighbour), A* on the cluster graph gives a corridor of
+clusters, then A* runs on the boxes of the corridor, renumbered cluster by cluster so that they
+lie together in memory. Like the thesis's A*, it is fast and not always optimal. On graphs of a
+few thousand boxes (B2P2) "astar" is the whole-graph search, quicker there.
 """
 
 from __future__ import annotations
@@ -39,8 +40,8 @@ from .bridges import wrap_shift
 from .paving import Paving
 from .taut import pull_taut
 
-#: "astar" runs Dijkstra on the whole graph up to this size (~0.4 µs a box; the hierarchical search
-#: costs ~1.5 ms whatever the size)
+#: "astar" searches the whole graph up to this size (~0.1 µs a box of the graph, measured on the
+#: 2-stage robot's 100 582 boxes: 10-15 ms; the hierarchical search costs ~0.4 ms there)
 WHOLE_GRAPH_MAX_BOXES = 4096
 #: clusters smaller than this join a neighbour (see BoxGraph._merge_small_clusters)
 MERGE_CLUSTERS_BELOW = 8
