@@ -185,8 +185,8 @@ class Planner:
         (box, [q, ..., entry point], [mask per segment]), or None. First straight to the closest
         point of one of its k nearest boxes; else through a via point: up to 64 points drawn in
         the box of a tenth of the domain around q (seeded by q), kept where a straight segment
-        from q is certified, and joined from there the same way. All points share each round of
-        evaluations (a round costs ~0.7 ms whatever its size)."""
+        from q is certified, and joined from there the same way. All points share each
+        certification."""
         ev, cfg = self.evaluator, self.config
         out: list[tuple[int, list[NDArray[np.float64]], list] | None] = [None] * len(Q)
         for i, hit in enumerate(self._into_boxes(Q, k)):
