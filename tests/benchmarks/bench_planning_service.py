@@ -44,7 +44,7 @@ def _queries(paving, n: int, seed: int, points: str) -> list[tuple[list[float], 
     the domain's feasible postures (``points="feasible"``) or over the inner set (a box drawn by
     its volume, a point drawn uniformly in it)."""
     from b2p2_core.planning.envelopes import compile_model
-    from b2p2_core.planning.inclusion import Evaluator, classify
+    from b2p2_core.planning.inclusion import Evaluator
 
     rng = np.random.default_rng(seed)
     cfg = paving.config
@@ -53,7 +53,7 @@ def _queries(paving, n: int, seed: int, points: str) -> list[tuple[list[float], 
         q = np.zeros((0, cfg.dim))
         while len(q) < 2 * n:
             x = cfg.lo + (cfg.hi - cfg.lo) * rng.random((4096, cfg.dim))
-            inner, _, _ = classify(ev.evaluate(x, x), cfg.track_min, cfg.track_max)
+            inner, _, _ = ev.classify(x, x, cfg.track_min, cfg.track_max)
             q = np.concatenate([q, x[inner]])
         q = q[:2 * n]
     else:

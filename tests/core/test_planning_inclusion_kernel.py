@@ -49,6 +49,10 @@ def test_kernel_equals_the_vectorised_natural_extension(stages: int, forbid: boo
         assert (~e.cross_ok).any() and e.cross_bad.any()
     else:
         assert e.cross_ok.all() and not e.cross_bad.any()
+    # the fused classification is that of the evaluation
+    fused = ev.classify(lo, hi, cfg.track_min, cfg.track_max)
+    for a, b in zip(fused, classify(e, cfg.track_min, cfg.track_max)):
+        assert np.array_equal(a, b)
 
 
 def test_kernel_classifies_points_as_the_true_hull() -> None:

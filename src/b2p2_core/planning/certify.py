@@ -37,7 +37,7 @@ def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q:
     g = np.zeros(m, dtype=np.int64) if groups is None else np.ascontiguousarray(groups, dtype=np.int64)
     ok, mask = _certify(p, q, int(max_depth), max(int(split), 1), g, int(enough) if groups is not None else 0,
                         cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min), float(cfg.track_max), ev.tape)
-    return [mask[i].copy() if ok[i] else None for i in range(m)]
+    return [mask[i] if ok[i] else None for i in range(m)]  # rows of one array: read them, do not write
 
 
 def certified_shortcuts(ev: Evaluator, cfg: VgstvConfig, P: NDArray[np.float64], max_depth: int = 3

@@ -152,6 +152,13 @@ class Evaluator:
             out.append(mags)
         return out
 
+    def classify(self, lo: Arr, hi: Arr, track_min: float, track_max: float):
+        """(inner, outer, possible) of SIVIA over all envelopes on the boxes: :func:`classify` of
+        :meth:`evaluate`, in one compiled loop unless the evaluator is centred."""
+        if self.centred:
+            return classify(self.evaluate(lo, hi), track_min, track_max)
+        return self.tape.classify(lo, hi, track_min, track_max)
+
     def envelope_csp(self, lo: Arr, hi: Arr, h: int, track_min: float, track_max: float):
         """The per-envelope CSP (4.28) S_H = {E_H >= 0, L_min <= L_H <= L_max} on boxes:
         (inner, outer) where inner = every constraint of H proven >= 0 and L_H in the band."""

@@ -98,6 +98,13 @@ class ModelTape(NamedTuple):
         return evaluate_boxes(np.ascontiguousarray(lo, dtype=np.float64),
                               np.ascontiguousarray(hi, dtype=np.float64), self)
 
+    def classify(self, lo: Arr, hi: Arr, track_min: float, track_max: float
+                 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]:
+        """(inner (N,), outer (N,), possible (N, nH)) on boxes (N, 2n), as
+        :func:`.inclusion.classify` of :meth:`evaluate` (without its intermediate arrays)."""
+        return classify_boxes(np.ascontiguousarray(lo, dtype=np.float64),
+                              np.ascontiguousarray(hi, dtype=np.float64), self, float(track_min), float(track_max))
+
 
 @njit(cache=True, nogil=True, inline="always")
 def _down(x: float) -> float:
@@ -278,3 +285,23 @@ def classify_box(excluded, l_lo, l_hi, cross_ok: bool, cross_bad: bool, track_mi
         if not (l_hi[h] < track_min or l_lo[h] > track_max):
             outer = False
     return inner and any_possible, outer or cross_bad
+
+
+@njit(cache=True, nogil=True)
+def classify_boxes(lo, hi, t: ModelTape, track_min: float, track_max: float):
+    """(inner, outer, possible) of every box (N, 2n): :func:`evaluate_box` and :func:`classify_box`."""
+    n = lo.shape[0]
+    nh = t.env_cons_start.shape[0] - 1
+    inner = np.empty(n, dtype=np.bool_)
+    outer = np.empty(n, dtype=np.bool_)
+    possible = np.empty((n, nh), dtype=np.bool_)
+    w = _scratch(t)
+    excluded = np.empty(nh, dtype=np.bool_)
+    l_lo = np.empty(nh)
+    l_hi = np.empty(nh)
+    for i in range(n):
+        cross_ok, cross_bad = evaluate_box(lo[i], hi[i], t, w, excluded, l_lo, l_hi)
+        inner[i], outer[i] = classify_box(excluded, l_lo, l_hi, cross_ok, cross_bad, track_min, track_max)
+        for h in range(nh):
+            possible[i, h] = not excluded[h]
+    return inner, outer, possible

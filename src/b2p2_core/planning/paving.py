@@ -45,7 +45,7 @@ from .bridges import Bridges, bridge_components
 from .budget import DEFAULT_MAX_BYTES, DEFAULT_MAX_ENVELOPES, BudgetClock, PavingBudget
 from .contractors import pave_envelope_contractors
 from .envelopes import CompiledModel, compile_model, envelope_count
-from .inclusion import Evaluator, classify
+from .inclusion import Evaluator
 from .model import VgstvConfig
 
 PAVING_VERSION = 5
@@ -221,9 +221,8 @@ def _sivia(config: VgstvConfig, f_lo, f_hi, f_cuts, min_cut: int, bias, forbid_c
         outer = np.empty(m, dtype=bool)
         poss = np.empty((m, nh), dtype=bool)
         for s in range(0, m, chunk):
-            e = ev.evaluate(f_lo[s: s + chunk], f_hi[s: s + chunk])
-            inner[s: s + chunk], outer[s: s + chunk], poss[s: s + chunk] = classify(
-                e, config.track_min, config.track_max)
+            inner[s: s + chunk], outer[s: s + chunk], poss[s: s + chunk] = ev.classify(
+                f_lo[s: s + chunk], f_hi[s: s + chunk], config.track_min, config.track_max)
             clock.check_time()
         out["evaluated"] += m
         out["t_eval"] += time.perf_counter() - ta
@@ -564,8 +563,8 @@ def pave_contractors(config: VgstvConfig, epsilon: float, *, mirror: bool | None
         poss_parts.append(~e.excluded)
     keep_bd = np.zeros(bd_lo.shape[0], dtype=bool)
     for s in range(0, bd_lo.shape[0], chunk):
-        e = ev.evaluate(bd_lo[s:s + chunk], bd_hi[s:s + chunk])
-        inner, _outer, poss = classify(e, config.track_min, config.track_max)
+        inner, _outer, poss = ev.classify(bd_lo[s:s + chunk], bd_hi[s:s + chunk], config.track_min,
+                                          config.track_max)
         keep_bd[s:s + chunk] = inner & np.all(bd_hi[s:s + chunk] > bd_lo[s:s + chunk], axis=1)
         poss_parts.append(poss[keep_bd[s:s + chunk]])
     lo_all = np.concatenate([in_lo, bd_lo[keep_bd]])

@@ -19,7 +19,7 @@ from .certify import certified_shortcuts, certify_segments
 from .configs import b2p2_config
 from .envelopes import compile_model
 from .graph import BoxGraph
-from .inclusion import Evaluator, classify
+from .inclusion import Evaluator
 from .model import TWO_PI, VgstvConfig, wheel_positions
 from .paving import Paving, face_adjacency, pave
 
@@ -87,8 +87,7 @@ class Planner:
 
     def point_status(self, q: NDArray[np.float64]) -> str:
         """'feasible', 'infeasible' or 'undetermined' (rigorous point evaluation)."""
-        e = self.evaluator.evaluate(q[None], q[None])
-        inner, outer, _ = classify(e, self.config.track_min, self.config.track_max)
+        inner, outer, _ = self.evaluator.classify(q[None], q[None], self.config.track_min, self.config.track_max)
         return "feasible" if inner[0] else ("infeasible" if outer[0] else "undetermined")
 
     def envelopes_at(self, P: NDArray[np.float64]) -> list[str]:
@@ -200,7 +199,7 @@ class Planner:
             rng = np.random.default_rng(np.frombuffer(Q[i].tobytes(), dtype=np.uint32).tolist())
             vias.append(np.clip(Q[i] + (rng.random((64, cfg.dim)) * 2 - 1) * 0.1 * (cfg.hi - cfg.lo), cfg.lo, cfg.hi))
         V = np.concatenate(vias)
-        feasible = classify(ev.evaluate(V, V), cfg.track_min, cfg.track_max)[0].reshape(len(rest), 64)
+        feasible = ev.classify(V, V, cfg.track_min, cfg.track_max)[0].reshape(len(rest), 64)
         owner = np.repeat(np.array(rest), 64)[feasible.ravel()]
         V = V[feasible.ravel()]
         first = certify_segments(ev, cfg, Q[owner], V, max_depth=JOIN_DEPTH, split=JOIN_SPLIT, groups=owner,
