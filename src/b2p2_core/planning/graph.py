@@ -91,6 +91,22 @@ def _to_targets(x, targets, period) -> float:
     return np.sqrt(best)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _sift_down(hk, hv, size: int, i: int, k: float, v: int) -> None:
+    """Put (k, v) in the binary min-heap hk/hv[:size] at hole i, moving it down to its place."""
+    while True:
+        c = 2 * i + 1
+        if c >= size:
+            break
+        if c + 1 < size and hk[c + 1] < hk[c]:
+            c += 1
+        if hk[c] >= k:
+            break
+        hk[i], hv[i] = hk[c], hv[c]
+        i = c
+    hk[i], hv[i] = k, v
+
+
 @njit(cache=True, nogil=True)
 def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources, targets, dist, prev, stamp, done,
                   token):
@@ -117,37 +133,13 @@ def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources,
             hv[size] = s
             size += 1
     for i in range(size - 1, -1, -1):  # heapify the sources
-        k, v = hk[i], hv[i]
-        j = i
-        while True:
-            c = 2 * j + 1
-            if c >= size:
-                break
-            if c + 1 < size and hk[c + 1] < hk[c]:
-                c += 1
-            if hk[c] >= k:
-                break
-            hk[j], hv[j] = hk[c], hv[c]
-            j = c
-        hk[j], hv[j] = k, v
+        _sift_down(hk, hv, size, i, hk[i], hv[i])
     found = -1
     while size:
         u = hv[0]
         size -= 1
-        k, v = hk[size], hv[size]  # sift the last entry down from the root
-        i = 0
-        while True:
-            c = 2 * i + 1
-            if c >= size:
-                break
-            if c + 1 < size and hk[c + 1] < hk[c]:
-                c += 1
-            if hk[c] >= k:
-                break
-            hk[i], hv[i] = hk[c], hv[c]
-            i = c
-        if size:
-            hk[i], hv[i] = k, v
+        if size:  # the last entry goes down from the root
+            _sift_down(hk, hv, size, 0, hk[size], hv[size])
         if done[u] == token:
             continue
         du = dist[u]
