@@ -135,4 +135,19 @@ fi
 # source changed since is compiled in memory by Python as usual.
 "$VENV/bin/python" -m compileall -q -j 0 "${pkgs[@]}" "$ROOT/tests" >/dev/null \
   || say "warning: compileall failed: our modules compile at each import"
+# The planner's compiled loops (numba, cached on disk next to their sources), as compileall does
+# for byte-code: compiled here once after a change of their sources (about 15 s) rather than by
+# the first processes that use them, each on its own (the planner node, the paving worker,
+# the test workers at once).
+kernels=($(grep -l "^from numba import njit" -r src --include='*.py'))
+if [ ! -f "$STAMPS/kernels" ] || [ -n "$(find "${kernels[@]}" -newer "$STAMPS/kernels" -print -quit)" ]; then
+  say "compiling the planner's loops (numba)"
+  touch "$STAMPS/kernels.start"
+  if PYTHONPATH="$ROOT/src${PYTHONPATH:+:$PYTHONPATH}" "$VENV/bin/python" -c \
+       "from b2p2_core.planning.planner import warm_up; warm_up()"; then
+    mv "$STAMPS/kernels.start" "$STAMPS/kernels"
+  else
+    say "warning: the planner's loops did not compile here: each process compiles them on first use"
+  fi
+fi
 say "ready (ROS from $ROS_MODE; source tools/env.sh to use it in a shell)"

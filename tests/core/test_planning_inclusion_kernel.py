@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import mpmath
 import numpy as np
 import pytest
 
 from b2p2_core.planning import interval as ia
+from b2p2_core.planning.certify import certify_segments
 from b2p2_core.planning.envelopes import compile_model
 from b2p2_core.planning.inclusion import Evaluator, classify
-from b2p2_core.planning.inclusion_kernel import ModelTape, _trig
-from b2p2_core.planning.model import VgstvConfig
+from b2p2_core.planning.inclusion_kernel import ModelTape, _trig, piece_box
+from b2p2_core.planning.model import VgstvConfig, convex_hull_order, wheel_positions
 
 
 def _boxes(stages: int, n: int, seed: int) -> tuple[VgstvConfig, np.ndarray, np.ndarray]:
@@ -88,3 +90,59 @@ def test_tape_of_a_model_has_every_term() -> None:
     assert tape.cross_start[-1] == sum(len(t) for t in model.cross)
     assert tape.env_edge_start[-1] == sum(len(e.edges) for e in model.envelopes)
     assert tape.crossings.shape == (0, 4)
+
+
+def test_point_perimeters_enclose_the_exact_hull_perimeter() -> None:
+    """At points, the enclosure of the true hull's perimeter (sin and cos of one angle, as the
+    compiled loop computes them together) holds its 120-bit value."""
+    cfg, lo, _ = _boxes(2, 300, seed=11)
+    ev = Evaluator(compile_model(cfg.n_wheels), cfg.base_length)
+    e = ev.evaluate(lo, lo)
+    names = ev.model.names
+    mpmath.mp.prec = 120
+    for i, q in enumerate(lo):
+        order = convex_hull_order(wheel_positions(cfg, q))
+        h = names.index("H" + "".join(str(w + 1) for w in order))
+        assert not e.excluded[i, h]
+        lengths = [mpmath.mpf(cfg.base_length)] + [mpmath.mpf(v) for v in q[1::2]]
+        angles = [mpmath.mpf(0)]
+        for a in q[0::2]:
+            angles.append(angles[-1] + mpmath.mpf(a))
+        x, y = [mpmath.mpf(0)], [mpmath.mpf(0)]
+        for ell, phi in zip(lengths, angles):
+            x.append(x[-1] + ell * mpmath.cos(phi))
+            y.append(y[-1] + ell * mpmath.sin(phi))
+        exact = sum(mpmath.sqrt((x[b] - x[a]) ** 2 + (y[b] - y[a]) ** 2)
+                    for a, b in zip(order, order[1:] + order[:1]))
+        assert e.l_lo[i, h] <= exact <= e.l_hi[i, h]
+
+
+def test_a_cut_of_a_segment_holds_the_exact_piece() -> None:
+    """Pieces of segments whose coordinates cancel (|p + t (q - p)| much smaller than |q - p|)."""
+    rng = np.random.default_rng(12)
+    lo, hi = np.empty(2), np.empty(2)
+    for _ in range(2000):
+        p = rng.uniform(-2, 2, 2)
+        q = -p * (1 + rng.uniform(-1e-8, 1e-8, 2))
+        k = int(rng.integers(1, 5))
+        j = int(rng.integers(0, 1 << k))
+        t0, t1 = j / (1 << k), (j + 1) / (1 << k)
+        piece_box(p, q, t0, t1, lo, hi)
+        for t in (t0, t1):
+            for a, b, low, high in zip(p, q, lo, hi):
+                exact = Fraction(a) + Fraction(t) * (Fraction(b) - Fraction(a))
+                assert Fraction(low) <= exact <= Fraction(high)
+
+
+def test_a_box_with_nan_or_inverted_bounds_proves_nothing() -> None:
+    cfg, lo, _ = _boxes(2, 4, seed=13)
+    ev = Evaluator(compile_model(cfg.n_wheels), cfg.base_length)
+    bad_lo, bad_hi = lo.copy(), lo.copy()
+    bad_hi[0, 0] = np.nan
+    bad_lo[1, 1] = np.inf
+    bad_hi[2, 2] = bad_lo[2, 2] - 1.0
+    inner, outer, _ = ev.classify(bad_lo, bad_hi, cfg.track_min, cfg.track_max)
+    assert not inner[:3].any() and not outer[:3].any()
+    p, q = lo[:1].copy(), lo[1:2].copy()
+    q[0, 1] = np.nan
+    assert certify_segments(ev, cfg, p, q) == [None]

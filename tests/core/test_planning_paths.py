@@ -94,6 +94,20 @@ def test_dijkstra_is_optimal_and_no_longer_than_astar(planners) -> None:
         assert cost(d) <= cost(a) + 1e-9
 
 
+def test_a_search_from_many_sources_finds_the_nearest_target(planners) -> None:
+    """More sources than the search's first heap holds (64), some of them targets too."""
+    pl = planners["two"]
+    g = pl.graph
+    main = np.flatnonzero(g.component == int(np.argmax(g.component_sizes)))
+    sources, targets = main[:300].tolist(), main[-3:].tolist()
+    best = dijkstra(g.csr, directed=True, indices=sources, min_only=True)[targets].min()
+    for algorithm in ("astar", "dijkstra"):
+        path = g.shortest(sources, targets, algorithm)
+        assert path[0] in sources and path[-1] in targets
+        assert float(sum(g.csr[u, v] for u, v in zip(path[:-1], path[1:]))) >= best - 1e-9
+    assert g.shortest(sources, sources[-1:], "dijkstra") == sources[-1:]
+
+
 def test_smoothing_shortens_and_keeps_the_guarantee(planners) -> None:
     pl = planners["two"]
     chk = ExactChecker(pl.config)

@@ -120,7 +120,7 @@ def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources,
     tp = point[targets]
     for t in targets:
         done[t] = -token
-    cap = 64
+    cap = max(64, 2 * sources.shape[0])
     hk = np.empty(cap)
     hv = np.empty(cap, dtype=np.int64)
     size = 0
@@ -438,8 +438,8 @@ class BoxGraph:
     def _hierarchical(self, sources, targets) -> list[int] | None:
         """Dijkstra on the cluster graph (from every source cluster at once) for the corridor of
         clusters, then Dijkstra on the boxes of the corridor (and of the end clusters)."""
-        cs = np.unique(self.cluster[np.asarray(sources, dtype=np.int64)])
-        ct = np.unique(self.cluster[np.asarray(targets, dtype=np.int64)])
+        cs = np.unique(self.cluster[np.asarray(sources, dtype=np.int64)]).astype(np.int64)
+        ct = np.unique(self.cluster[np.asarray(targets, dtype=np.int64)]).astype(np.int64)
         common = np.intersect1d(cs, ct)
         if common.size:
             chain = common[:1]

@@ -1,18 +1,22 @@
-"""Compiled natural extension of all envelope constraints: one loop over the boxes.
+"""Compiled natural extension of all envelope constraints, and the certification loops built on it.
 
-:class:`~.inclusion.Evaluator` evaluates the model as a sequence of numpy operations on whole
-batches; on the few boxes of a query (joins, certified segments, point labels) that sequence
-costs ~0.7 ms of per-call overhead whatever the batch size. This module runs the same
+:class:`~.inclusion.Evaluator`'s numpy form evaluates the model as a sequence of operations on
+whole batches; on the few boxes of a query (joins, certified segments, point labels) that
+sequence costs ~0.7 ms of per-call overhead whatever the batch size. This module runs the same
 evaluation box by box in one numba-compiled loop, from a flat description of the model
-(:class:`ModelTape`, built once per robot).
+(:class:`ModelTape`, built once per robot), and certifies segments and shortcuts
+(:func:`certify_kernel`, :func:`shortcut_kernel`, wrapped by :mod:`.certify`) on it.
 
 Each interval operation is the one of :mod:`.interval` (same float operations, same outward
 rounding: x -/+ (|x| 2^-50 + 2^-1000)); sin and cos are the C library's, whose error the tests
-bound against mpmath as they do numpy's. The perimeters are summed left to right (numpy sums
-them in a matrix product, in an order of its own); the rounding bound covers any order, so
-both are enclosures of the same natural extension and agree to a few ulps
-(``tests/core/test_planning_inclusion_kernel.py``). numba compiles the loop at the first call
-(cached on disk afterwards).
+bound against mpmath as they do numpy's. The perimeters are summed left to right; the rounding
+bound covers any order, so both forms are enclosures of the same natural extension and agree to
+a few ulps (``tests/core/test_planning_inclusion_kernel.py``). A "box" with a NaN, infinite or
+inverted bound proves nothing.
+
+numba compiles each loop at its first call and caches it on disk, checking only the file that
+defines it: a loop is therefore kept in the file of every compiled function it calls, so that an
+edit of any of them recompiles it.
 """
 
 from __future__ import annotations
@@ -24,14 +28,19 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from . import interval
 from .envelopes import CompiledModel
-from .interval import TRIG_ABS_ERR
 
 Arr = NDArray[np.float64]
 IArr = NDArray[np.int64]
 
+# numba freezes module globals into the compiled code, and its disk cache checks only this file:
+# the rounding constants are written here, and must equal those of the interval module
 _REL = 2.0 ** -50
 _ABS = 2.0 ** -1000
+TRIG_ABS_ERR = 2.0 ** -48
+assert (_REL, _ABS, TRIG_ABS_ERR) == (interval._REL, interval._ABS, interval.TRIG_ABS_ERR)
+_CUT_REL = 2.0 ** -49  # widening of a cut point of a segment, relative to |p| + |q - p|
 _TWO_PI = 2.0 * math.pi
 _HALF_PI = 0.5 * math.pi
 _SLACK = 1e-9
@@ -74,6 +83,8 @@ class ModelTape(NamedTuple):
 
         cross_start, term_pair = flat([[pair_index[a, b] for a, b, _ in terms] for terms in model.cross])
         term_coef = np.array([coef for terms in model.cross for _, _, coef in terms], dtype=np.int64)
+        if not set(term_coef.tolist()) <= {-2, -1, 1, 2}:  # the compiled scaling is exact for these only
+            raise ValueError("cross-product coefficients outside {-2, -1, 1, 2}")
         links = [[k for k, v in enumerate(c) if v] for c in model.dists]
         dist_link_start, dist_link = flat(links)
         pairs = [[(pair_index[a, b], 2 * c[a] * c[b]) for i, a in enumerate(nz) for b in nz[i + 1:]]
@@ -178,6 +189,14 @@ def _scratch(t: ModelTape) -> _Scratch:
 def evaluate_box(lo, hi, t: ModelTape, w: _Scratch, excluded, l_lo, l_hi) -> tuple[bool, bool]:
     """One box (lo, hi: (2n,)): fills excluded, l_lo, l_hi (nH,); returns (cross_ok, cross_bad)."""
     link_lo, link_hi, s_lo, s_hi, c_lo, c_hi, x_lo, x_hi, d_lo, d_hi = w
+    for k in range(lo.shape[0]):
+        if not (math.isfinite(lo[k]) and math.isfinite(hi[k]) and lo[k] <= hi[k]):
+            # not a box (NaN, infinite or inverted bounds): nothing is proven on it
+            for h in range(excluded.shape[0]):
+                excluded[h] = False
+                l_lo[h] = -np.inf
+                l_hi[h] = np.inf
+            return False, False
     link_lo[0] = t.base_length
     link_hi[0] = t.base_length
     for k in range(1, t.n_links):
@@ -305,3 +324,137 @@ def classify_boxes(lo, hi, t: ModelTape, track_min: float, track_max: float):
         for h in range(nh):
             possible[i, h] = not excluded[h]
     return inner, outer, possible
+
+
+@njit(cache=True, nogil=True, inline="always")
+def piece_box(p, q, t0: float, t1: float, lo, hi) -> None:
+    """Fill lo, hi (2n,) with a box holding the exact piece p + [t0, t1] (q - p) of a segment
+    (t0, t1 dyadic in [0, 1])."""
+    for k in range(p.shape[0]):
+        if p[k] == q[k]:  # the segment is constant here: exact, no widening
+            lo[k] = hi[k] = p[k]
+            continue
+        # a cut point p + t (q - p) (three rounded operations) lies within
+        # 2^-53 |p| + 3.01 2^-53 |q - p| of the exact one: widen by 4 x that bound
+        step = q[k] - p[k]
+        a = p[k] if t0 == 0.0 else p[k] + t0 * step
+        b = q[k] if t1 == 1.0 else p[k] + t1 * step
+        widen = (abs(p[k]) + abs(step)) * _CUT_REL + _ABS
+        lo[k] = _down(min(a, b) - widen)
+        hi[k] = _up(max(a, b) + widen)
+
+
+@njit(cache=True, nogil=True)
+def certify_kernel(p, q, max_depth: int, split: int, groups, enough: int, dom_lo, dom_hi, fixed, track_min: float,
+             track_max: float, tape: ModelTape):
+    """(ok (m,), mask (m, nH)) of :func:`certify_segments`."""
+    m, d = p.shape
+    nh = tape.env_cons_start.shape[0] - 1
+    ok = np.ones(m, dtype=np.bool_)
+    mask = np.zeros((m, nh), dtype=np.bool_)
+    n_groups = groups.max() + 1 if m else 0
+    w = _scratch(tape)
+    excluded = np.empty(nh, dtype=np.bool_)
+    l_lo = np.empty(nh)
+    l_hi = np.empty(nh)
+    lo = np.empty(d)
+    hi = np.empty(d)
+    seg = np.arange(m)
+    t0 = np.zeros(m)
+    t1 = np.ones(m)
+    depth = 0
+    while seg.size:
+        n = seg.size
+        und = np.zeros(n, dtype=np.bool_)
+        for r in range(n):
+            i = seg[r]
+            inside = True
+            outside = False
+            piece_box(p[i], q[i], t0[r], t1[r], lo, hi)
+            for k in range(d):
+                if fixed[k]:
+                    if lo[k] < dom_lo[k] or hi[k] > dom_hi[k]:
+                        inside = False
+                    if hi[k] < dom_lo[k] or lo[k] > dom_hi[k]:
+                        outside = True
+            cross_ok, cross_bad = evaluate_box(lo, hi, tape, w, excluded, l_lo, l_hi)
+            inner, outer = classify_box(excluded, l_lo, l_hi, cross_ok, cross_bad, track_min, track_max)
+            inner = inner and inside
+            if inner:
+                for h in range(nh):
+                    if not excluded[h]:
+                        mask[i, h] = True
+            bad = outer or (not inside and outside)
+            if not inner and not bad:
+                if depth == max_depth:
+                    bad = True
+                else:
+                    und[r] = True
+            if bad:
+                ok[i] = False
+        keep = und.copy()
+        for r in range(n):
+            keep[r] = keep[r] and ok[seg[r]]
+        if enough > 0:
+            pending = np.zeros(m, dtype=np.bool_)
+            for r in range(n):
+                if keep[r]:
+                    pending[seg[r]] = True
+            done = np.zeros(n_groups, dtype=np.int64)
+            for i in range(m):
+                if ok[i] and not pending[i]:
+                    done[groups[i]] += 1
+            for r in range(n):
+                if keep[r] and done[groups[seg[r]]] >= enough:
+                    ok[seg[r]] = False
+                    keep[r] = False
+        seg, t0, t1 = seg[keep], t0[keep], t1[keep]
+        step = min(split, max_depth - depth)
+        depth += step
+        parts = 1 << step
+        n = seg.size
+        nseg = np.empty(n * parts, dtype=np.int64)
+        n0 = np.empty(n * parts)
+        n1 = np.empty(n * parts)
+        for j in range(parts):  # dyadic cuts: exact in binary
+            for r in range(n):
+                nseg[j * n + r] = seg[r]
+                n0[j * n + r] = t0[r] if j == 0 else t0[r] + (t1[r] - t0[r]) * (j / parts)
+                n1[j * n + r] = t1[r] if j == parts - 1 else t0[r] + (t1[r] - t0[r]) * ((j + 1) / parts)
+        seg, t0, t1 = nseg, n0, n1
+    return ok, mask
+
+
+@njit(cache=True, nogil=True)
+def shortcut_kernel(P, max_depth: int, dom_lo, dom_hi, fixed, track_min: float, track_max: float, tape: ModelTape):
+    """Kept indices, masks and own-segment flags of :func:`.certify.certified_shortcuts`."""
+    K = P.shape[0]
+    nh = tape.env_cons_start.shape[0] - 1
+    kept = [0]
+    masks = np.zeros((K, nh), dtype=np.bool_)
+    own = np.ones(K, dtype=np.bool_)
+    group = np.zeros(1, dtype=np.int64)
+    i = 0
+    while i < K - 1:
+        seg = len(kept) - 1
+        best, refused = i + 1, K  # the last certified end (i + 1: the polyline's own segment), the first refused
+        j = K - 1
+        gallop = 2
+        while refused - best > 1:
+            ok, mask = certify_kernel(P[i:i + 1], P[j:j + 1], max_depth, 1, group, 0, dom_lo, dom_hi, fixed,
+                                track_min, track_max, tape)
+            if ok[0]:
+                best = j
+                masks[seg] = mask[0]
+                own[seg] = False
+            else:
+                refused = j
+            if gallop and i + gallop < refused and i + gallop > best:
+                j = i + gallop  # 2, 4, 8, ... ahead while they are certified
+                gallop *= 2
+            else:
+                gallop = 0
+                j = (best + refused) // 2  # then bisect
+        kept.append(best)
+        i = best
+    return np.array(kept), masks, own

@@ -298,8 +298,8 @@ class Planner:
 
     def smooth(self, P: NDArray[np.float64], masks: list) -> tuple[NDArray[np.float64], list]:
         """Greedy certified shortcuts (:func:`.certify.certified_shortcuts`): from each kept
-        waypoint, the farthest later one whose straight segment is certified; the polyline's own
-        segments are kept where none is."""
+        waypoint, a far later one whose straight segment is certified (the farthest a galloping
+        search finds); the polyline's own segments are kept where none is."""
         kept, cut = certified_shortcuts(self.evaluator, self.config, P)
         return P[kept], [masks[a] if m is None else m for a, m in zip(kept[:-1].tolist(), cut)]
 
@@ -318,6 +318,7 @@ def warm_up(queries: bool = True) -> None:
         planner.plan(a, b, smooth=True)
         planner.plan(0.5 * (a + g.lo[0]), 0.5 * (b + g.hi[-1]), algorithm="dijkstra")
         planner._joins(np.array([0.5 * (g.lo[0] + g.hi[0])]))
+        g._hierarchical([0], [g.n - 1])  # the corridor search of graphs too large for a whole search
 
 
 def trajectory_times(config: VgstvConfig, points: NDArray[np.float64]) -> NDArray[np.float64]:
