@@ -1,8 +1,8 @@
 """Certify straight segments of joint space with the rigorous float inclusion functions.
 
 A segment [p, q] is certified when it is covered by pieces [p + t0 (q - p), p + t1 (q - p)]
-whose axis-aligned bounding boxes (widened by a few ulps for the rounding of the piece
-end points) are all proven inner by the classification of :mod:`.inclusion`: then every
+whose axis-aligned bounding boxes (widened by a bound on the rounding of the cut points,
+2^-49 (|p| + |q - p|) per coordinate) are all proven inner by the classification of :mod:`.inclusion`: then every
 point of the segment has its hull perimeter in [L_min, L_max] and its hull among the
 envelopes not excluded on its piece. Used to connect a start or goal that is not inside an
 inner box to a nearby box, and by path smoothing (shortcuts that keep the guarantee).
