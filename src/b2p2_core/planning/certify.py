@@ -2,9 +2,9 @@
 
 A segment [p, q] is certified when it is covered by pieces [p + t0 (q - p), p + t1 (q - p)]
 whose axis-aligned bounding boxes (widened by a bound on the rounding of the cut points,
-2^-49 (|p| + |q - p|) per coordinate) are all proven inner by the classification of :mod:`.inclusion`: then every
-point of the segment has its hull perimeter in [L_min, L_max] and its hull among the
-envelopes not excluded on its piece. Used to connect a start or goal that is not inside an
+2^-49 (|p| + |q - p|) per coordinate) are all proven inner by the classification of
+:mod:`.inclusion`: then every point of the segment has its hull perimeter in [L_min, L_max]
+and its hull among the envelopes not excluded on its piece. Used to connect a start or goal that is not inside an
 inner box to a nearby box, and by path smoothing (shortcuts that keep the guarantee).
 Angles may be unwrapped (outside the domain) in periodic dimensions; other dimensions must
 stay inside the domain.
@@ -35,7 +35,7 @@ def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q:
     m = p.shape[0]
     g = np.zeros(m, dtype=np.int64) if groups is None else np.ascontiguousarray(groups, dtype=np.int64)
     ok, mask = certify_kernel(p, q, int(max_depth), max(int(split), 1), g, int(enough) if groups is not None else 0,
-                        cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min), float(cfg.track_max), ev.tape)
+                              cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min), float(cfg.track_max), ev.tape)
     return [mask[i] if ok[i] else None for i in range(m)]  # rows of one array: read them, do not write
 
 
@@ -52,5 +52,5 @@ def certified_shortcuts(ev: Evaluator, cfg: VgstvConfig, P: NDArray[np.float64],
     if len(P) <= 2:
         return np.arange(len(P)), [None] * max(len(P) - 1, 0)
     kept, masks, own = shortcut_kernel(P, int(max_depth), cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min),
-                                  float(cfg.track_max), ev.tape)
+                                       float(cfg.track_max), ev.tape)
     return kept, [None if own[i] else masks[i].copy() for i in range(len(kept) - 1)]

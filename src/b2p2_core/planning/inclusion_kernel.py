@@ -347,7 +347,7 @@ def piece_box(p, q, t0: float, t1: float, lo, hi) -> None:
 @njit(cache=True, nogil=True)
 def certify_kernel(p, q, max_depth: int, split: int, groups, enough: int, dom_lo, dom_hi, fixed, track_min: float,
              track_max: float, tape: ModelTape):
-    """(ok (m,), mask (m, nH)) of :func:`certify_segments`."""
+    """(ok (m,), mask (m, nH)) of :func:`.certify.certify_segments`."""
     m, d = p.shape
     nh = tape.env_cons_start.shape[0] - 1
     ok = np.ones(m, dtype=np.bool_)
