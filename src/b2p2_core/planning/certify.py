@@ -51,6 +51,7 @@ def certified_shortcuts(ev: Evaluator, cfg: VgstvConfig, P: NDArray[np.float64],
     P = np.ascontiguousarray(P, dtype=float)
     if len(P) <= 2:
         return np.arange(len(P)), [None] * max(len(P) - 1, 0)
-    kept, masks, own = shortcut_kernel(P, int(max_depth), cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min),
-                                       float(cfg.track_max), ev.tape)
-    return kept, [None if own[i] else masks[i].copy() for i in range(len(kept) - 1)]
+    kept, masks = shortcut_kernel(P, int(max_depth), cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min),
+                                  float(cfg.track_max), ev.tape)
+    # a kept segment to the very next waypoint is the polyline's own (no shortcut was certified)
+    return kept, [None if b == a + 1 else masks[i] for i, (a, b) in enumerate(zip(kept[:-1], kept[1:]))]

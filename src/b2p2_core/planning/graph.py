@@ -187,9 +187,9 @@ def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources,
 
 
 @njit(cache=True, nogil=True)
-def _locate_kernel(q, dom_lo, scale, lev, sorted_keys, order, big, lo, hi):
+def _locate_kernel(q, dom_lo, scale, lev, sorted_keys, order, lo, hi):
     """Boxes containing q among those of its grid cell (and of the neighbouring cells where q lies
-    on a cell border: boxes there may touch it) and the boxes larger than a cell."""
+    on a cell border: boxes there may touch it); no box is larger than a cell."""
     d = q.shape[0]
     cell = np.empty(d, dtype=np.int64)
     border = np.zeros(d, dtype=np.bool_)
@@ -200,8 +200,6 @@ def _locate_kernel(q, dom_lo, scale, lev, sorted_keys, order, big, lo, hi):
         cell[j] = min(max(int(f), 0), n_cells - 1)
         border[j] = base - f == 0.0 and base > 0
     found = []
-    for b in big:
-        found.append(b)
     for combo in range(1 << d):
         key = 0
         skip = False
@@ -232,10 +230,10 @@ def _locate_kernel(q, dom_lo, scale, lev, sorted_keys, order, big, lo, hi):
 
 
 @njit(cache=True, nogil=True)
-def _nearest_boxes(q, near, big, lo, hi, scale, k: int):
-    """The k boxes of ``near`` and ``big`` closest to q (distance to the closed box, scaled),
-    nearest first (ties: lower index first)."""
-    c = np.unique(np.concatenate((near, big)))
+def _nearest_boxes(q, near, lo, hi, scale, k: int):
+    """The k boxes of ``near`` closest to q (distance to the closed box, scaled), nearest first
+    (ties: lower index first)."""
+    c = np.unique(near)
     d = np.empty(c.size)
     for r in range(c.size):
         s = 0.0
@@ -319,7 +317,7 @@ class BoxGraph:
         cuts = np.log2(self.width / (self.hi - self.lo)).round().astype(np.int64)
         bits = max(0, int(np.ceil(np.log2(max(n / cluster_size, 1.0)))))
         lev = np.array([bits // d + (1 if j < bits % d else 0) for j in range(d)], dtype=np.int64)
-        lev = np.minimum(cuts.min(axis=0), lev)
+        lev = np.minimum(cuts.min(axis=0), lev)  # no finer than the coarsest box (a dyadic box lies in one cell)
         cell = np.floor((self.centre - self.paving.config.lo) * self.scale * (1 << lev)).astype(np.int64)
         cell = np.minimum(cell, (1 << lev) - 1)
         key = np.zeros(n, dtype=np.int64)
@@ -365,11 +363,8 @@ class BoxGraph:
         self._cluster_search = _SearchArrays(nc)
         # point location: coarse grid cell -> boxes whose extent covers the cell
         self._loc_lev = lev
-        self._loc_key = key
         self._loc_order = np.argsort(key, kind="stable")
         self._loc_sorted = key[self._loc_order]
-        big = np.any(cuts < lev, axis=1)
-        self._big = np.flatnonzero(big)
 
     @staticmethod
     def _merge_small_clusters(nc: int, lab: NDArray[np.int64], rows: NDArray[np.int64], cols: NDArray[np.int64],
@@ -398,11 +393,11 @@ class BoxGraph:
         in increasing order."""
         cfg = self.paving.config
         return _locate_kernel(np.ascontiguousarray(q, dtype=float), cfg.lo, self.scale, self._loc_lev,
-                              self._loc_sorted, self._loc_order, self._big, self.lo, self.hi)
+                              self._loc_sorted, self._loc_order, self.lo, self.hi)
 
     def nearest(self, q: NDArray[np.float64], k: int = 8) -> NDArray[np.int64]:
         """The k inner boxes closest to q (scaled metric, distance to the closed box), nearest
-        first, among the 4k boxes of nearest centre (a k-d tree) and the large boxes."""
+        first, among the 4k boxes of nearest centre (a k-d tree)."""
         return self.nearest_many(np.atleast_2d(q), k)[0]
 
     def nearest_many(self, Q: NDArray[np.float64], k: int = 8) -> list[NDArray[np.int64]]:
@@ -412,17 +407,17 @@ class BoxGraph:
         k = min(k, self.n)
         Q = np.ascontiguousarray(Q, dtype=float)
         near = self._tree.query(Q * self.scale, k=min(4 * k, self.n))[1].reshape(len(Q), -1)
-        return [_nearest_boxes(q, row, self._big, self.lo, self.hi, self.scale, k)
+        return [_nearest_boxes(q, row, self.lo, self.hi, self.scale, k)
                 for q, row in zip(Q, near.astype(np.int64))]
 
     def shortest(self, sources: list[int], targets: list[int], algorithm: str = "astar") -> list[int] | None:
         """Box sequence from one of the sources to one of the targets, or None."""
-        # small graphs: the whole Dijkstra is quicker than the hierarchical search, and optimal
+        # small graphs: the whole-graph search is quicker than the hierarchical one, and optimal
         if algorithm == "dijkstra" or (algorithm == "astar" and self.n <= WHOLE_GRAPH_MAX_BOXES):
-            return self._dijkstra(sources, targets)
+            return self._search(sources, targets)
         return self._hierarchical(sources, targets)
 
-    def _dijkstra(self, sources, targets, allowed: NDArray[np.bool_] | None = None) -> list[int] | None:
+    def _search(self, sources, targets, allowed: NDArray[np.bool_] | None = None) -> list[int] | None:
         """Shortest path on the box graph from the sources to the nearest target, through the
         boxes of the ``allowed`` clusters only (default: all); an A* search, as optimal."""
         if allowed is None:
@@ -436,8 +431,8 @@ class BoxGraph:
         return self._search_order[path].tolist() if path.size else None
 
     def _hierarchical(self, sources, targets) -> list[int] | None:
-        """Dijkstra on the cluster graph (from every source cluster at once) for the corridor of
-        clusters, then Dijkstra on the boxes of the corridor (and of the end clusters)."""
+        """A* on the cluster graph (from every source cluster at once) for the corridor of
+        clusters, then A* on the boxes of the corridor (and of the end clusters)."""
         cs = np.unique(self.cluster[np.asarray(sources, dtype=np.int64)]).astype(np.int64)
         ct = np.unique(self.cluster[np.asarray(targets, dtype=np.int64)]).astype(np.int64)
         common = np.intersect1d(cs, ct)
@@ -455,9 +450,9 @@ class BoxGraph:
         allowed[chain] = True
         allowed[cs] = True
         allowed[ct] = True
-        path = self._dijkstra(sources, targets, allowed)
+        path = self._search(sources, targets, allowed)
         if path is None:  # the corridor's clusters did not join them: search the full graph
-            path = self._dijkstra(sources, targets)
+            path = self._search(sources, targets)
         return path
 
     def edge_of(self, u: NDArray[np.int64], v: NDArray[np.int64]) -> NDArray[np.int64]:

@@ -100,10 +100,6 @@ class ModelTape(NamedTuple):
                    cross_start, term_pair, term_coef, dist_link_start, dist_link, dist_pair_start, dist_pair,
                    dist_pair_coef, env_cons_start, env_cons, env_edge_start, env_edge, crossings)
 
-    @property
-    def n_envelopes(self) -> int:
-        return self.env_cons_start.shape[0] - 1
-
     def evaluate(self, lo: Arr, hi: Arr) -> tuple[NDArray[np.bool_], Arr, Arr, NDArray[np.bool_], NDArray[np.bool_]]:
         """(excluded (N, nH), l_lo, l_hi (N, nH), cross_ok (N,), cross_bad (N,)) on boxes (N, 2n)."""
         return evaluate_boxes(np.ascontiguousarray(lo, dtype=np.float64),
@@ -427,12 +423,11 @@ def certify_kernel(p, q, max_depth: int, split: int, groups, enough: int, dom_lo
 
 @njit(cache=True, nogil=True)
 def shortcut_kernel(P, max_depth: int, dom_lo, dom_hi, fixed, track_min: float, track_max: float, tape: ModelTape):
-    """Kept indices, masks and own-segment flags of :func:`.certify.certified_shortcuts`."""
+    """Kept indices and, per kept segment that is a shortcut, its masks (:func:`.certify.certified_shortcuts`)."""
     K = P.shape[0]
     nh = tape.env_cons_start.shape[0] - 1
     kept = [0]
     masks = np.zeros((K, nh), dtype=np.bool_)
-    own = np.ones(K, dtype=np.bool_)
     group = np.zeros(1, dtype=np.int64)
     i = 0
     while i < K - 1:
@@ -442,11 +437,10 @@ def shortcut_kernel(P, max_depth: int, dom_lo, dom_hi, fixed, track_min: float, 
         gallop = 2
         while refused - best > 1:
             ok, mask = certify_kernel(P[i:i + 1], P[j:j + 1], max_depth, 1, group, 0, dom_lo, dom_hi, fixed,
-                                track_min, track_max, tape)
+                                      track_min, track_max, tape)
             if ok[0]:
                 best = j
                 masks[seg] = mask[0]
-                own[seg] = False
             else:
                 refused = j
             if gallop and i + gallop < refused and i + gallop > best:
@@ -457,4 +451,4 @@ def shortcut_kernel(P, max_depth: int, dom_lo, dom_hi, fixed, track_min: float, 
                 j = (best + refused) // 2  # then bisect
         kept.append(best)
         i = best
-    return np.array(kept), masks, own
+    return np.array(kept), masks
