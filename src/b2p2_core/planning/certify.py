@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .inclusion import Evaluator
-from .inclusion_kernel import certify_kernel, shortcut_kernel
+from .inclusion_kernel import certify_kernel, first_certified, shortcut_kernel
 from .model import VgstvConfig
 
 
@@ -37,6 +37,22 @@ def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q:
     ok, mask = certify_kernel(p, q, int(max_depth), max(int(split), 1), g, int(enough) if groups is not None else 0,
                               cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min), float(cfg.track_max), ev.tape)
     return [mask[i] if ok[i] else None for i in range(m)]  # rows of one array: read them, do not write
+
+
+def certify_first(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q: NDArray[np.float64],
+                  group_start: NDArray[np.int64], max_depth: int = 4, split: int = 1
+                  ) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    """The first certified segment of each group (segments ``group_start[g]:group_start[g + 1]``
+    of p -> q, tried in order): its index, -1 if none, and its possible envelopes (G, nH).
+
+    The pieces are those of :func:`certify_segments`, visited depth first from p; a segment is
+    given up at its first piece proven bad or undecided at ``2**-max_depth``, so trying the
+    likeliest segments first costs little more than certifying one."""
+    p = np.ascontiguousarray(np.atleast_2d(np.asarray(p, dtype=float)))
+    q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
+    bounds = np.ascontiguousarray(np.append(group_start, p.shape[0]), dtype=np.int64)
+    return first_certified(p, q, bounds, int(max_depth), max(int(split), 1), cfg.lo, cfg.hi, ~cfg.periodic,
+                           float(cfg.track_min), float(cfg.track_max), ev.tape)
 
 
 def certified_shortcuts(ev: Evaluator, cfg: VgstvConfig, P: NDArray[np.float64], max_depth: int = 3

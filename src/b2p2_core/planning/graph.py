@@ -19,9 +19,11 @@ target box is a consistent heuristic and A* returns a shortest path. "dijkstra" 
 whole graph that way (optimal on the graph). "astar" is hierarchical: boxes are grouped into
 clusters (the connected pieces of the graph inside the cells of a dyadic grid, ~16 boxes per
 cell; the smallest pieces join a neighbour), A* on the cluster graph gives a corridor of
-clusters, then A* runs on the boxes of the corridor, renumbered cluster by cluster so that they
-lie together in memory. Like the thesis's A*, it is fast and not always optimal. On graphs of a
-few thousand boxes (B2P2) "astar" is the whole-graph search, quicker there.
+clusters, then a weighted A* (heuristic x CORRIDOR_WEIGHT: a path at most that many times the
+corridor's shortest, found settling fewer boxes) runs on the boxes of the corridor, renumbered
+cluster by cluster so that they lie together in memory. Like the thesis's A*, it is fast and not
+always optimal. On graphs of a few thousand boxes (B2P2) "astar" is the whole-graph search,
+quicker there, and optimal.
 """
 
 from __future__ import annotations
@@ -43,6 +45,9 @@ from .taut import pull_taut
 #: "astar" searches the whole graph up to this size (~0.1 µs a box of the graph, measured on the
 #: 2-stage robot's 100 582 boxes: 10-15 ms; the hierarchical search costs ~0.4 ms there)
 WHOLE_GRAPH_MAX_BOXES = 4096
+#: factor of the corridor search's heuristic (2-stage robot, 300 smoothed queries: the corridor
+#: search settles half the boxes it does at 1; smoothed length the same, unsmoothed +3 %)
+CORRIDOR_WEIGHT = 3.0
 #: clusters smaller than this join a neighbour (see BoxGraph._merge_small_clusters)
 MERGE_CLUSTERS_BELOW = 8
 #: margin of the taut polyline's face crossings, a fraction of each joint's domain width
@@ -108,8 +113,8 @@ def _sift_down(hk, hv, size: int, i: int, k: float, v: int) -> None:
 
 
 @njit(cache=True, nogil=True)
-def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources, targets, dist, prev, stamp, done,
-                  token):
+def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources, targets, weight: float, dist, prev,
+                  stamp, done, token):
     """A* from the sources (distance 0) to the nearest target, over the nodes whose ``label`` is
     ``allowed``: the node path (empty if none). Each node has a ``point`` (scaled units), and
     every edge weighs at least the torus distance between its nodes' points, so that distance
@@ -129,7 +134,7 @@ def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources,
             stamp[s] = token
             dist[s] = 0.0
             prev[s] = -1
-            hk[size] = _to_targets(point[s], tp, period)
+            hk[size] = weight * _to_targets(point[s], tp, period)
             hv[size] = s
             size += 1
     for i in range(size - 1, -1, -1):  # heapify the sources
@@ -156,7 +161,7 @@ def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources,
                 stamp[v] = token
                 dist[v] = nd
                 prev[v] = u
-                fv = nd + _to_targets(point[v], tp, period)
+                fv = nd + weight * _to_targets(point[v], tp, period)
                 if size == cap:
                     cap *= 2
                     hk2 = np.empty(cap)
@@ -244,6 +249,108 @@ def _nearest_boxes(q, near, lo, hi, scale, k: int):
     return c[np.argsort(d, kind="mergesort")[:k]]
 
 
+
+@njit(cache=True, nogil=True)
+def _route_chain(bx, indptr, indices, eid_csr, n_face_edges: int, edge_shift, edge_mid, edge_mid_rev, centre, lo, hi,
+                 possible, bridge_possible, start, has_start: bool, goal, has_goal: bool):
+    """The unpulled polyline of :meth:`BoxGraph.route` through the boxes ``bx``, repeated points
+    dropped: (points (K, d), box of each segment lo/hi (K-1, d) in the points' frame, fixed
+    (bridge) segments (K-1,), possible envelopes of each segment (K-1, nH))."""
+    d = lo.shape[1]
+    nh = possible.shape[1]
+    k = bx.shape[0] - 1
+    # frame (cumulated shift) of each box, waypoint of each edge in the frame of its first box
+    offset = np.zeros((k + 1, d))
+    mid = np.empty((max(k, 0), d))
+    bridge = np.empty(max(k, 0), dtype=np.int64)
+    for i in range(k):
+        u, v = bx[i], bx[i + 1]
+        a, b = indptr[u], indptr[u + 1]  # the columns of row u are sorted: binary search for v
+        while a < b:
+            c = (a + b) // 2
+            if indices[c] < v:
+                a = c + 1
+            else:
+                b = c
+        eid = eid_csr[a]
+        e = eid if eid >= 0 else -1 - eid
+        for j in range(d):
+            sh = edge_shift[e, j] if eid >= 0 else -edge_shift[e, j]
+            offset[i + 1, j] = offset[i, j] + sh
+            mid[i, j] = (edge_mid[e, j] if eid >= 0 else edge_mid_rev[e, j]) + offset[i, j]
+        bridge[i] = e - n_face_edges
+    # points, and for each segment its box (-1: a bridge) and that box's frame
+    n_pts = 1 if k == 0 else 2 * k + 1
+    tail_centre = k > 0 and has_goal and bridge[k - 1] >= 0  # a bridge ends at the centre, then on to the goal
+    if tail_centre:
+        n_pts += 1
+    if k == 0 and has_goal:
+        n_pts += 1
+    pts = np.empty((n_pts, d))
+    sbox = np.empty(n_pts - 1, dtype=np.int64)
+    sframe = np.empty(n_pts - 1, dtype=np.int64)
+    for j in range(d):
+        pts[0, j] = start[j] if has_start else centre[bx[0], j]
+    if k == 0:
+        if has_goal:
+            pts[1] = goal
+            sbox[0], sframe[0] = bx[0], 0
+    else:
+        for i in range(k):
+            pts[2 * i + 1] = mid[i]
+            if i < k - 1:
+                for j in range(d):
+                    pts[2 * i + 2, j] = centre[bx[i + 1], j] + offset[i + 1, j]
+        sbox[0], sframe[0] = bx[0], 0
+        for i in range(1, k + 1):
+            sbox[2 * i - 1], sframe[2 * i - 1] = bx[i], i
+        for i in range(1, k):
+            sbox[2 * i], sframe[2 * i] = bx[i], i
+        at = 2 * k
+        if tail_centre:
+            for j in range(d):
+                pts[at, j] = centre[bx[k], j] + offset[k, j]
+            sbox[at], sframe[at] = bx[k], k
+            at += 1
+        for j in range(d):
+            pts[at, j] = (goal[j] if has_goal else centre[bx[k], j]) + offset[k, j]
+    smask = np.empty((n_pts - 1, nh), dtype=np.bool_)
+    for r in range(n_pts - 1):
+        smask[r] = possible[sbox[r]]
+    for i in range(k):
+        if bridge[i] >= 0:
+            sbox[2 * i + 1] = -1
+            smask[2 * i + 1] = bridge_possible[bridge[i]]
+    # repeated points (a start on a face centre, ...) go with the segment that ends at them
+    keep = np.ones(n_pts, dtype=np.bool_)
+    for r in range(1, n_pts):
+        same = True
+        for j in range(d):
+            if pts[r, j] != pts[r - 1, j]:
+                same = False
+                break
+        keep[r] = not same
+    idx = np.flatnonzero(keep)
+    m = idx.size - 1
+    seg_lo = np.empty((m, d))
+    seg_hi = np.empty((m, d))
+    fixed = np.empty(m, dtype=np.bool_)
+    seg_masks = np.empty((m, nh), dtype=np.bool_)
+    for r in range(m):
+        sg = idx[r + 1] - 1  # the segment ending at each kept point (the dropped ones have length 0)
+        b = sbox[sg]
+        fixed[r] = b < 0
+        box = 0 if b < 0 else b
+        for j in range(d):
+            seg_lo[r, j] = lo[box, j] + offset[sframe[sg], j]
+            seg_hi[r, j] = hi[box, j] + offset[sframe[sg], j]
+        seg_masks[r] = smask[sg]
+    out = np.empty((idx.size, d))
+    for r in range(idx.size):
+        out[r] = pts[idx[r]]
+    return out, seg_lo, seg_hi, fixed, seg_masks
+
+
 class BoxGraph:
     """CSR adjacency of the inner boxes of a paving, with components and a cluster index."""
 
@@ -288,7 +395,6 @@ class BoxGraph:
         self.csr = sp.csr_matrix((np.concatenate([w, w])[order], cols_s, indptr), shape=(n, n))
         # edge id per CSR entry (negative: reversed direction)
         self._eid_csr = eid[order]
-        self._entry_keys: NDArray[np.int64] | None = None  # see edge_of
         self.n_components, self.component = connected_components(self.csr, directed=False)
         self.component_sizes = np.bincount(self.component, minlength=self.n_components)
         self._build_clusters(cluster_size)
@@ -318,11 +424,7 @@ class BoxGraph:
         bits = max(0, int(np.ceil(np.log2(max(n / cluster_size, 1.0)))))
         lev = np.array([bits // d + (1 if j < bits % d else 0) for j in range(d)], dtype=np.int64)
         lev = np.minimum(cuts.min(axis=0), lev)  # no finer than the coarsest box (a dyadic box lies in one cell)
-        cell = np.floor((self.centre - self.paving.config.lo) * self.scale * (1 << lev)).astype(np.int64)
-        cell = np.minimum(cell, (1 << lev) - 1)
-        key = np.zeros(n, dtype=np.int64)
-        for j in range(d):
-            key = key * (1 << int(lev[j])) + cell[:, j]
+        key = self._cell_keys(lev)
         coo = self.csr.tocoo()
         same = key[coo.row] == key[coo.col]
         intra = sp.csr_matrix((np.ones(int(same.sum())), (coo.row[same], coo.col[same])), shape=(n, n))
@@ -365,6 +467,15 @@ class BoxGraph:
         self._loc_lev = lev
         self._loc_order = np.argsort(key, kind="stable")
         self._loc_sorted = key[self._loc_order]
+
+    def _cell_keys(self, lev: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Key of the cell of each box centre in the grid of 2**lev[j] cells along joint j."""
+        cell = np.floor((self.centre - self.paving.config.lo) * self.scale * (1 << lev)).astype(np.int64)
+        cell = np.minimum(cell, (1 << lev) - 1)
+        key = np.zeros(self.n, dtype=np.int64)
+        for j in range(lev.shape[0]):
+            key = key * (1 << int(lev[j])) + cell[:, j]
+        return key
 
     @staticmethod
     def _merge_small_clusters(nc: int, lab: NDArray[np.int64], rows: NDArray[np.int64], cols: NDArray[np.int64],
@@ -417,9 +528,11 @@ class BoxGraph:
             return self._search(sources, targets)
         return self._hierarchical(sources, targets)
 
-    def _search(self, sources, targets, allowed: NDArray[np.bool_] | None = None) -> list[int] | None:
+    def _search(self, sources, targets, allowed: NDArray[np.bool_] | None = None, weight: float = 1.0
+                ) -> list[int] | None:
         """Shortest path on the box graph from the sources to the nearest target, through the
-        boxes of the ``allowed`` clusters only (default: all); an A* search, as optimal."""
+        boxes of the ``allowed`` clusters only (default: all); an A* search, as optimal, or with
+        ``weight`` > 1 (the heuristic's factor) a path at most ``weight`` times the shortest."""
         if allowed is None:
             allowed = np.ones(max(self.n_clusters, 1), dtype=np.bool_)
         with self._search_lock:
@@ -427,12 +540,13 @@ class BoxGraph:
             path = _astar_kernel(self._search_csr.indptr, self._search_csr.indices, self._search_csr.data,
                                  self._search_centre, self._scaled_period, self._search_cluster, allowed,
                                  self._search_rank[np.asarray(sources, dtype=np.int64)],
-                                 self._search_rank[np.asarray(targets, dtype=np.int64)], *self._boxes_search.arrays())
+                                 self._search_rank[np.asarray(targets, dtype=np.int64)], weight,
+                                 *self._boxes_search.arrays())
         return self._search_order[path].tolist() if path.size else None
 
     def _hierarchical(self, sources, targets) -> list[int] | None:
         """A* on the cluster graph (from every source cluster at once) for the corridor of
-        clusters, then A* on the boxes of the corridor (and of the end clusters)."""
+        clusters, then a weighted A* on the boxes of the corridor (and of the end clusters)."""
         cs = np.unique(self.cluster[np.asarray(sources, dtype=np.int64)]).astype(np.int64)
         ct = np.unique(self.cluster[np.asarray(targets, dtype=np.int64)]).astype(np.int64)
         common = np.intersect1d(cs, ct)
@@ -443,95 +557,37 @@ class BoxGraph:
                 self._cluster_search.token += 1
                 chain = _astar_kernel(self.cluster_csr.indptr, self.cluster_csr.indices, self.cluster_csr.data,
                                       self._scaled_cluster_centre, self._scaled_period, self._cluster_ids,
-                                      self._all_clusters, cs, ct, *self._cluster_search.arrays())
+                                      self._all_clusters, cs, ct, 1.0, *self._cluster_search.arrays())
             if not chain.size:
                 return None
         allowed = np.zeros(self.n_clusters, dtype=np.bool_)
         allowed[chain] = True
         allowed[cs] = True
         allowed[ct] = True
-        path = self._search(sources, targets, allowed)
+        path = self._search(sources, targets, allowed, CORRIDOR_WEIGHT)
         if path is None:  # the corridor's clusters did not join them: search the full graph
             path = self._search(sources, targets)
         return path
-
-    def edge_of(self, u: NDArray[np.int64], v: NDArray[np.int64]) -> NDArray[np.int64]:
-        """Edge ids of the directed pairs u -> v (negative: stored as v -> u)."""
-        if self._entry_keys is None:  # CSR entries are sorted by row, then column: one sorted key
-            rows = np.repeat(np.arange(self.n, dtype=np.int64), np.diff(self.csr.indptr))
-            self._entry_keys = rows * self.n + self.csr.indices
-        at = np.searchsorted(self._entry_keys, np.asarray(u, dtype=np.int64) * self.n + np.asarray(v))
-        return self._eid_csr[at]
 
     def route(self, boxes: list[int], start: NDArray[np.float64] | None = None,
               goal: NDArray[np.float64] | None = None) -> Route:
         """Polyline start -> (A∩B centre) -> B centre -> (B∩C centre) -> ... -> goal through the box
         sequence (each piece in one closed box; across a bridge, A centre -> B centre, the certified
         segment), pulled taut in the boxes (:func:`.taut.pull_taut`)."""
-        d = self.lo.shape[1]
         bx = np.asarray(boxes, dtype=np.int64)
-        k = bx.size - 1
-        possible = self.paving.possible
-        if k > 0:
-            eid = self.edge_of(bx[:-1], bx[1:])
-            fwd = eid >= 0
-            e = np.where(fwd, eid, -1 - eid)
-            sh = np.where(fwd[:, None], self.edge_shift[e], -self.edge_shift[e])
-            mid = np.where(fwd[:, None], self.edge_mid[e], self.edge_mid_rev[e])
-            offset = np.vstack([np.zeros((1, d)), np.cumsum(sh, axis=0)])  # frame of box i
-            bridge = e - self.n_face_edges  # >= 0: index of the bridge
-        else:
-            mid = np.zeros((0, d))
-            offset = np.zeros((1, d))
-            bridge = np.zeros(0, dtype=np.int64)
-        first = start if start is not None else self.centre[bx[0]]
-        if k == 0:
-            pts = [first[None]]
-            seg_boxes = np.zeros(0, dtype=np.int64)
-            seg_shift = np.zeros((0, d))
-        else:
-            body = np.empty((2 * k - 1, d))
-            body[0::2] = mid + offset[:k]  # centre of A_i ∩ A_i+1, in the unwrapped frame
-            body[1::2] = self.centre[bx[1:k]] + offset[1:k]  # centres of the inner boxes
-            pts = [first[None], body]
-            seg_boxes = np.empty(2 * k, dtype=np.int64)
-            seg_boxes[0] = bx[0]
-            seg_boxes[1::2] = bx[1:]
-            seg_boxes[2::2] = bx[1:k]
-            seg_shift = np.empty((2 * k, d))
-            seg_shift[0] = offset[0]
-            seg_shift[1::2] = offset[1:]
-            seg_shift[2::2] = offset[1:k]
-            end = goal if goal is not None else self.centre[bx[k]]
-            if bridge[-1] >= 0 and goal is not None:  # the bridge ends at the centre, then on to the goal
-                pts.append((self.centre[bx[k]] + offset[k])[None])
-                seg_boxes = np.append(seg_boxes, bx[k])
-                seg_shift = np.vstack([seg_shift, offset[k]])
-            pts.append((end + offset[k])[None])
-        if k == 0 and goal is not None:
-            pts.append(goal[None])
-            seg_boxes = np.array([bx[0]], dtype=np.int64)
-            seg_shift = np.zeros((1, d))
-        seg_masks = possible[seg_boxes] if seg_boxes.size else np.zeros((0, possible.shape[1]), dtype=bool)
-        if k > 0 and np.any(bridge >= 0):
-            at = np.flatnonzero(bridge >= 0)
-            seg_boxes[2 * at + 1] = -1
-            seg_masks[2 * at + 1] = self.bridge_possible[bridge[at]]
-        P = np.concatenate(pts)
-        # repeated points (a start on a face centre, ...) go, then the polyline is pulled taut
-        # in its chain of boxes (bridges kept as they are)
-        idx = np.flatnonzero(np.concatenate([[True], np.any(P[1:] != P[:-1], axis=1)]))
-        seg = idx[1:] - 1  # the segment ending at each kept point (the dropped ones have length 0)
-        if seg.size:
-            sbox = seg_boxes[seg]
-            fixed = sbox < 0
-            inbox = np.where(fixed, 0, sbox)
-            kept = pull_taut(P[idx], self.lo[inbox] + seg_shift[seg], self.hi[inbox] + seg_shift[seg], fixed,
-                             TAUT_MARGIN * self.width)
-            sm = np.logical_or.reduceat(seg_masks[seg], kept[:-1], axis=0)
-            idx = idx[kept]
+        d = self.lo.shape[1]
+        none = np.zeros(d)
+        csr = self.csr
+        P, seg_lo, seg_hi, fixed, seg_masks = _route_chain(
+            bx, csr.indptr, csr.indices, self._eid_csr, self.n_face_edges, self.edge_shift, self.edge_mid,
+            self.edge_mid_rev, self.centre, self.lo, self.hi, self.paving.possible, self.bridge_possible,
+            none if start is None else np.asarray(start, dtype=float), start is not None,
+            none if goal is None else np.asarray(goal, dtype=float), goal is not None)
+        if len(P) > 1:
+            kept = pull_taut(P, seg_lo, seg_hi, fixed, TAUT_MARGIN * self.width)
+            sm = np.logical_or.reduceat(seg_masks, kept[:-1], axis=0)
+            P = P[kept]
         else:
             sm = seg_masks[:0]
-        P = P[idx]
         cost = float(np.sum(np.linalg.norm(np.diff(P, axis=0) * self.scale, axis=1))) if len(P) > 1 else 0.0
-        return Route(list(boxes), P, sm.reshape(-1, possible.shape[1]), cost)
+        return Route(list(boxes), P, sm, cost)

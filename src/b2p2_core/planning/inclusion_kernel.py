@@ -44,6 +44,7 @@ _CUT_REL = 2.0 ** -49  # widening of a cut point of a segment, relative to |p| +
 _TWO_PI = 2.0 * math.pi
 _HALF_PI = 0.5 * math.pi
 _SLACK = 1e-9
+PIECE_INNER, PIECE_BAD, PIECE_UNDECIDED = 0, 1, 2
 
 
 class ModelTape(NamedTuple):
@@ -340,10 +341,37 @@ def piece_box(p, q, t0: float, t1: float, lo, hi) -> None:
         hi[k] = _up(max(a, b) + widen)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _piece_status(p, q, t0: float, t1: float, dom_lo, dom_hi, fixed, track_min: float, track_max: float,
+                  tape: ModelTape, w: _Scratch, excluded, l_lo, l_hi, lo, hi, mask) -> int:
+    """PIECE_INNER (its possible envelopes or-ed into ``mask``), PIECE_BAD (proven outside the
+    band or the domain) or PIECE_UNDECIDED, for the piece p + [t0, t1] (q - p)."""
+    inside = True
+    outside = False
+    piece_box(p, q, t0, t1, lo, hi)
+    for k in range(p.shape[0]):
+        if fixed[k]:
+            if lo[k] < dom_lo[k] or hi[k] > dom_hi[k]:
+                inside = False
+            if hi[k] < dom_lo[k] or lo[k] > dom_hi[k]:
+                outside = True
+    cross_ok, cross_bad = evaluate_box(lo, hi, tape, w, excluded, l_lo, l_hi)
+    inner, outer = classify_box(excluded, l_lo, l_hi, cross_ok, cross_bad, track_min, track_max)
+    if inner and inside:
+        for h in range(excluded.shape[0]):
+            if not excluded[h]:
+                mask[h] = True
+        return PIECE_INNER
+    if outer or (not inside and outside):
+        return PIECE_BAD
+    return PIECE_UNDECIDED
+
+
 @njit(cache=True, nogil=True)
 def certify_kernel(p, q, max_depth: int, split: int, groups, enough: int, dom_lo, dom_hi, fixed, track_min: float,
-             track_max: float, tape: ModelTape):
-    """(ok (m,), mask (m, nH)) of :func:`.certify.certify_segments`."""
+                   track_max: float, tape: ModelTape):
+    """(ok (m,), mask (m, nH)) of :func:`.certify.certify_segments`: the pieces of all segments
+    refined together, one depth after the other."""
     m, d = p.shape
     nh = tape.env_cons_start.shape[0] - 1
     ok = np.ones(m, dtype=np.bool_)
@@ -364,30 +392,12 @@ def certify_kernel(p, q, max_depth: int, split: int, groups, enough: int, dom_lo
         und = np.zeros(n, dtype=np.bool_)
         for r in range(n):
             i = seg[r]
-            inside = True
-            outside = False
-            piece_box(p[i], q[i], t0[r], t1[r], lo, hi)
-            for k in range(d):
-                if fixed[k]:
-                    if lo[k] < dom_lo[k] or hi[k] > dom_hi[k]:
-                        inside = False
-                    if hi[k] < dom_lo[k] or lo[k] > dom_hi[k]:
-                        outside = True
-            cross_ok, cross_bad = evaluate_box(lo, hi, tape, w, excluded, l_lo, l_hi)
-            inner, outer = classify_box(excluded, l_lo, l_hi, cross_ok, cross_bad, track_min, track_max)
-            inner = inner and inside
-            if inner:
-                for h in range(nh):
-                    if not excluded[h]:
-                        mask[i, h] = True
-            bad = outer or (not inside and outside)
-            if not inner and not bad:
-                if depth == max_depth:
-                    bad = True
-                else:
-                    und[r] = True
-            if bad:
+            status = _piece_status(p[i], q[i], t0[r], t1[r], dom_lo, dom_hi, fixed, track_min, track_max, tape, w,
+                                   excluded, l_lo, l_hi, lo, hi, mask[i])
+            if status == PIECE_BAD or (status == PIECE_UNDECIDED and depth == max_depth):
                 ok[i] = False
+            elif status == PIECE_UNDECIDED:
+                und[r] = True
         keep = und.copy()
         for r in range(n):
             keep[r] = keep[r] and ok[seg[r]]
@@ -422,13 +432,79 @@ def certify_kernel(p, q, max_depth: int, split: int, groups, enough: int, dom_lo
 
 
 @njit(cache=True, nogil=True)
+def certify_one(p, q, max_depth: int, split: int, dom_lo, dom_hi, fixed, track_min: float, track_max: float,
+                tape: ModelTape, w: _Scratch, excluded, l_lo, l_hi, lo, hi, mask) -> bool:
+    """Whether the segment p -> q is certified (the pieces and the cuts of :func:`certify_kernel`),
+    its possible envelopes or-ed into ``mask`` (meaningful only if so). Depth first from p,
+    given up at the first piece proven bad or undecided at ``max_depth``: a refused segment
+    costs a few evaluations, not its whole tree."""
+    mask[:] = False
+    levels = (max_depth + split - 1) // split if split > 0 else 0
+    cap = levels * ((1 << split) - 1) + 1
+    s0 = np.empty(cap)
+    s1 = np.empty(cap)
+    sd = np.empty(cap, dtype=np.int64)
+    s0[0], s1[0], sd[0] = 0.0, 1.0, 0
+    top = 1
+    while top:
+        top -= 1
+        t0, t1, depth = s0[top], s1[top], sd[top]
+        status = _piece_status(p, q, t0, t1, dom_lo, dom_hi, fixed, track_min, track_max, tape, w, excluded, l_lo,
+                               l_hi, lo, hi, mask)
+        if status == PIECE_BAD or (status == PIECE_UNDECIDED and depth == max_depth):
+            return False
+        if status == PIECE_UNDECIDED:
+            step = min(split, max_depth - depth)
+            parts = 1 << step
+            for j in range(parts - 1, -1, -1):  # pushed last to first: the piece nearest p comes next
+                s0[top] = t0 if j == 0 else t0 + (t1 - t0) * (j / parts)
+                s1[top] = t1 if j == parts - 1 else t0 + (t1 - t0) * ((j + 1) / parts)
+                sd[top] = depth + step
+                top += 1
+    return True
+
+
+@njit(cache=True, nogil=True)
+def first_certified(p, q, group_start, max_depth: int, split: int, dom_lo, dom_hi, fixed, track_min: float,
+                    track_max: float, tape: ModelTape):
+    """For each group g of segments group_start[g]:group_start[g + 1], tried in order with
+    :func:`certify_one`: the index of the first certified one (-1 if none) and its mask (G, nH)."""
+    d = p.shape[1]
+    nh = tape.env_cons_start.shape[0] - 1
+    n_groups = group_start.shape[0] - 1
+    first = np.full(n_groups, -1, dtype=np.int64)
+    masks = np.zeros((n_groups, nh), dtype=np.bool_)
+    w = _scratch(tape)
+    excluded = np.empty(nh, dtype=np.bool_)
+    l_lo = np.empty(nh)
+    l_hi = np.empty(nh)
+    lo = np.empty(d)
+    hi = np.empty(d)
+    for g in range(n_groups):
+        for i in range(group_start[g], group_start[g + 1]):
+            if certify_one(p[i], q[i], max_depth, split, dom_lo, dom_hi, fixed, track_min, track_max, tape, w,
+                           excluded, l_lo, l_hi, lo, hi, masks[g]):
+                first[g] = i
+                break
+        if first[g] < 0:
+            masks[g, :] = False
+    return first, masks
+
+
+@njit(cache=True, nogil=True)
 def shortcut_kernel(P, max_depth: int, dom_lo, dom_hi, fixed, track_min: float, track_max: float, tape: ModelTape):
     """Kept indices and, per kept segment that is a shortcut, its masks (:func:`.certify.certified_shortcuts`)."""
-    K = P.shape[0]
+    K, d = P.shape
     nh = tape.env_cons_start.shape[0] - 1
     kept = [0]
     masks = np.zeros((K, nh), dtype=np.bool_)
-    group = np.zeros(1, dtype=np.int64)
+    w = _scratch(tape)
+    excluded = np.empty(nh, dtype=np.bool_)
+    l_lo = np.empty(nh)
+    l_hi = np.empty(nh)
+    lo = np.empty(d)
+    hi = np.empty(d)
+    mask = np.empty(nh, dtype=np.bool_)
     i = 0
     while i < K - 1:
         seg = len(kept) - 1
@@ -436,11 +512,10 @@ def shortcut_kernel(P, max_depth: int, dom_lo, dom_hi, fixed, track_min: float, 
         j = K - 1
         gallop = 2
         while refused - best > 1:
-            ok, mask = certify_kernel(P[i:i + 1], P[j:j + 1], max_depth, 1, group, 0, dom_lo, dom_hi, fixed,
-                                      track_min, track_max, tape)
-            if ok[0]:
+            if certify_one(P[i], P[j], max_depth, 1, dom_lo, dom_hi, fixed, track_min, track_max, tape, w, excluded,
+                           l_lo, l_hi, lo, hi, mask):
                 best = j
-                masks[seg] = mask[0]
+                masks[seg] = mask
             else:
                 refused = j
             if gallop and i + gallop < refused and i + gallop > best:

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .boxes import edge_components
-from .certify import certified_shortcuts, certify_segments
+from .certify import certified_shortcuts, certify_first, certify_segments
 from .configs import b2p2_config
 from .envelopes import compile_model
 from .graph import BoxGraph
@@ -160,23 +160,26 @@ class Planner:
 
     def _into_boxes(self, P: NDArray[np.float64], k: int, groups: NDArray[np.int64] | None = None
                     ) -> list[tuple[int, NDArray[np.float64], NDArray[np.bool_]] | None]:
-        """For each point of ``P``: (box, entry point, mask) of one of its k nearest inner boxes that
-        a certified straight segment reaches (at the box's closest point), or None. The search of
-        a group of points (``groups``: an id per point; default, each point alone) stops in the
-        first round that certifies one of its segments, and takes the nearest certified then."""
+        """For each point of ``P``: (box, entry point, mask) of the nearest of its k nearest inner
+        boxes that a certified straight segment reaches (at the box's closest point), or None.
+        With ``groups`` (an id per point, consecutive points sharing one), each group takes the
+        first of its points that reaches a box, and its other points get None."""
         g = self.graph
         cands = g.nearest_many(P, k)
         starts = np.concatenate([np.repeat(p[None], c.size, 0) for p, c in zip(P, cands)])
         ends = np.concatenate([np.clip(p, g.lo[c], g.hi[c]) for p, c in zip(P, cands)])
+        sizes = np.array([c.size for c in cands])
+        point_start = np.concatenate([[0], np.cumsum(sizes)])
         owner = np.arange(len(P)) if groups is None else np.asarray(groups)
-        res = certify_segments(self.evaluator, self.config, starts, ends, max_depth=JOIN_DEPTH, split=JOIN_SPLIT,
-                               groups=np.repeat(owner, [c.size for c in cands]), enough=1)
-        out, at = [], 0
-        for c in cands:
-            hit = next(((int(b), ends[at + i], res[at + i]) for i, b in enumerate(c) if res[at + i] is not None),
-                       None)
-            out.append(hit)
-            at += c.size
+        group_first = np.flatnonzero(np.concatenate([[True], owner[1:] != owner[:-1]]))
+        first, masks = certify_first(self.evaluator, self.config, starts, ends, point_start[group_first],
+                                     max_depth=JOIN_DEPTH, split=JOIN_SPLIT)
+        out: list[tuple[int, NDArray[np.float64], NDArray[np.bool_]] | None] = [None] * len(P)
+        boxes = np.concatenate(cands)
+        for f, m in zip(first.tolist(), masks):
+            if f >= 0:
+                i = int(np.searchsorted(point_start, f, side="right") - 1)
+                out[i] = (int(boxes[f]), ends[f], m)
         return out
 
     def _joins(self, Q: NDArray[np.float64], k: int = 8) -> list[tuple[int, list[NDArray[np.float64]], list] | None]:
