@@ -58,9 +58,9 @@ def certify_first(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q: ND
 def certified_shortcuts(ev: Evaluator, cfg: VgstvConfig, P: NDArray[np.float64], max_depth: int = 3
                         ) -> tuple[NDArray[np.int64], list[NDArray[np.bool_] | None]]:
     """Greedy certified shortcuts of the polyline ``P`` (K, 2n): from each kept waypoint, a far
-    later one whose straight segment is certified (pieces down to ``2**-max_depth``): the last
-    waypoint if it is, else the farthest of a galloping search (2, 4, 8, ... ahead, then a
-    bisection between the last certified and the first refused).
+    later one whose straight segment is certified (pieces down to ``2**-max_depth``), the
+    farthest a galloping search finds: 8, 16, 32, ... waypoints ahead (capped at the last one)
+    while certified, then a bisection between the last certified and the first refused.
 
     Returns the kept indices (first and last included) and, for each kept segment, the union of
     its possible envelopes, or None where the segment is the polyline's own (no shortcut)."""

@@ -61,7 +61,6 @@ class Route:
     boxes: list[int]
     points: NDArray[np.float64]  # (K, 2n) waypoints, unwrapped
     segment_masks: NDArray[np.bool_]  # (K-1, nH): envelopes possible along each segment
-    cost: float
 
 
 class _SearchArrays:
@@ -235,18 +234,24 @@ def _locate_kernel(q, dom_lo, scale, lev, sorted_keys, order, lo, hi):
 
 
 @njit(cache=True, nogil=True)
-def _nearest_boxes(q, near, lo, hi, scale, k: int):
-    """The k boxes of ``near`` closest to q (distance to the closed box, scaled), nearest first
-    (ties: lower index first)."""
-    c = np.unique(near)
-    d = np.empty(c.size)
-    for r in range(c.size):
-        s = 0.0
-        for j in range(q.shape[0]):
-            x = (min(max(q[j], lo[c[r], j]), hi[c[r], j]) - q[j]) * scale[j]
-            s += x * x
-        d[r] = np.sqrt(s)
-    return c[np.argsort(d, kind="mergesort")[:k]]
+def _nearest_boxes(Q, near, lo, hi, scale, k: int):
+    """For each point of ``Q``, the k boxes of its row of ``near`` closest to it (distance to
+    the closed box, scaled), nearest first (ties: lower index first): (m, k), -1 where a row
+    has fewer than k distinct boxes."""
+    out = np.full((Q.shape[0], k), -1, dtype=np.int64)
+    for i in range(Q.shape[0]):
+        q = Q[i]
+        c = np.unique(near[i])
+        d = np.empty(c.size)
+        for r in range(c.size):
+            s = 0.0
+            for j in range(q.shape[0]):
+                x = (min(max(q[j], lo[c[r], j]), hi[c[r], j]) - q[j]) * scale[j]
+                s += x * x
+            d[r] = np.sqrt(s)
+        best = c[np.argsort(d, kind="mergesort")[:k]]
+        out[i, :best.size] = best
+    return out
 
 
 
@@ -509,17 +514,18 @@ class BoxGraph:
     def nearest(self, q: NDArray[np.float64], k: int = 8) -> NDArray[np.int64]:
         """The k inner boxes closest to q (scaled metric, distance to the closed box), nearest
         first, among the 4k boxes of nearest centre (a k-d tree)."""
-        return self.nearest_many(np.atleast_2d(q), k)[0]
+        row = self.nearest_many(np.atleast_2d(q), k)[0]
+        return row[row >= 0]
 
-    def nearest_many(self, Q: NDArray[np.float64], k: int = 8) -> list[NDArray[np.int64]]:
-        """:meth:`nearest` of each point of ``Q`` (one k-d tree query for all)."""
+    def nearest_many(self, Q: NDArray[np.float64], k: int = 8) -> NDArray[np.int64]:
+        """:meth:`nearest` of each point of ``Q`` (one k-d tree query for all): (m, min(k, n)),
+        -1 after the last box of a row that has fewer."""
         if self._tree is None:
             self._tree = cKDTree(self.centre * self.scale)
         k = min(k, self.n)
-        Q = np.ascontiguousarray(Q, dtype=float)
+        Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
         near = self._tree.query(Q * self.scale, k=min(4 * k, self.n))[1].reshape(len(Q), -1)
-        return [_nearest_boxes(q, row, self.lo, self.hi, self.scale, k)
-                for q, row in zip(Q, near.astype(np.int64))]
+        return _nearest_boxes(Q, near.astype(np.int64), self.lo, self.hi, self.scale, k)
 
     def shortest(self, sources: list[int], targets: list[int], algorithm: str = "astar") -> list[int] | None:
         """Box sequence from one of the sources to one of the targets, or None."""
@@ -547,11 +553,12 @@ class BoxGraph:
     def _hierarchical(self, sources, targets) -> list[int] | None:
         """A* on the cluster graph (from every source cluster at once) for the corridor of
         clusters, then a weighted A* on the boxes of the corridor (and of the end clusters)."""
-        cs = np.unique(self.cluster[np.asarray(sources, dtype=np.int64)]).astype(np.int64)
-        ct = np.unique(self.cluster[np.asarray(targets, dtype=np.int64)]).astype(np.int64)
-        common = np.intersect1d(cs, ct)
-        if common.size:
-            chain = common[:1]
+        cl = self.cluster
+        s_set, t_set = {int(cl[b]) for b in sources}, {int(cl[b]) for b in targets}
+        cs, ct = np.array(sorted(s_set), dtype=np.int64), np.array(sorted(t_set), dtype=np.int64)
+        common = s_set & t_set
+        if common:
+            chain = np.array([min(common)], dtype=np.int64)
         else:
             with self._search_lock:
                 self._cluster_search.token += 1
@@ -589,5 +596,4 @@ class BoxGraph:
             P = P[kept]
         else:
             sm = seg_masks[:0]
-        cost = float(np.sum(np.linalg.norm(np.diff(P, axis=0) * self.scale, axis=1))) if len(P) > 1 else 0.0
-        return Route(list(boxes), P, sm, cost)
+        return Route(list(boxes), P, sm)

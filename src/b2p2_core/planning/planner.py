@@ -12,6 +12,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from .boxes import edge_components
@@ -20,7 +21,7 @@ from .configs import b2p2_config
 from .envelopes import compile_model
 from .graph import BoxGraph
 from .inclusion import Evaluator
-from .model import TWO_PI, VgstvConfig, wheel_positions
+from .model import TWO_PI, VgstvConfig
 from .paving import Paving, face_adjacency, pave
 
 #: inner + undetermined boxes up to which a separation is checked (face adjacency: ~10 µs a box)
@@ -71,7 +72,7 @@ class Planner:
         self.model = compile_model(self.config.n_wheels, bool(paving.stats.get("forbid_crossing", False)))
         self.evaluator = Evaluator(self.model, self.config.base_length)
         nw = self.config.n_wheels
-        self._triples = tuple(np.array(t) for t in zip(*itertools.combinations(range(nw), 3)))
+        self._triples = tuple(np.array(t, dtype=np.int64) for t in zip(*itertools.combinations(range(nw), 3)))
         self._hull_sizes = np.array([len(e.order) for e in self.model.envelopes])  # wheels of each envelope
         self._pattern_names: dict[bytes, str] = {}  # see envelopes_at
 
@@ -99,15 +100,10 @@ class Planner:
         point evaluation: the one envelope not excluded at the point, or at a degenerate point
         (a wheel on a hull edge, several envelopes possible) the one with fewest wheels, i.e.
         the strict hull."""
-        P = np.atleast_2d(P)
-        w = wheel_positions(self.config, P)  # (K, wheels, 2)
-        i, j, k = self._triples
-        u, v = w[:, j] - w[:, i], w[:, k] - w[:, i]
-        cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]  # (K, triples)
-        size = np.max(np.abs(w), axis=(1, 2)) + self.config.base_length
-        clear = np.all(np.abs(cross) > ORIENTATION_TOL * size[:, None] ** 2, axis=1)
-        keys = [row.tobytes() for row in np.packbits(cross > 0, axis=1)]
-        out = [self._pattern_names.get(key, "") if c else "" for key, c in zip(keys, clear)]
+        P = np.ascontiguousarray(np.atleast_2d(P), dtype=float)
+        positive, clear = _orientations(P, float(self.config.base_length), *self._triples, ORIENTATION_TOL)
+        keys = [row.tobytes() for row in np.packbits(positive, axis=1)]
+        out = [self._pattern_names.get(key, "") if c else "" for key, c in zip(keys, clear.tolist())]
         todo = [r for r, name in enumerate(out) if not name]
         if todo:
             ev = self.evaluator.evaluate(P[todo], P[todo])
@@ -165,21 +161,23 @@ class Planner:
         With ``groups`` (an id per point, consecutive points sharing one), each group takes the
         first of its points that reaches a box, and its other points get None."""
         g = self.graph
-        cands = g.nearest_many(P, k)
-        starts = np.concatenate([np.repeat(p[None], c.size, 0) for p, c in zip(P, cands)])
-        ends = np.concatenate([np.clip(p, g.lo[c], g.hi[c]) for p, c in zip(P, cands)])
-        sizes = np.array([c.size for c in cands])
-        point_start = np.concatenate([[0], np.cumsum(sizes)])
-        owner = np.arange(len(P)) if groups is None else np.asarray(groups)
+        cands = g.nearest_many(P, k)  # (m, k), -1: no box
+        m, kk = cands.shape
+        found = cands >= 0
+        box = np.where(found, cands, 0)
+        ends = np.clip(P[:, None, :], g.lo[box], g.hi[box])[found]
+        starts = np.repeat(P, found.sum(axis=1), axis=0)
+        point_start = np.concatenate([[0], np.cumsum(found.sum(axis=1))])
+        owner = np.arange(m) if groups is None else np.asarray(groups)
         group_first = np.flatnonzero(np.concatenate([[True], owner[1:] != owner[:-1]]))
         first, masks = certify_first(self.evaluator, self.config, starts, ends, point_start[group_first],
                                      max_depth=JOIN_DEPTH, split=JOIN_SPLIT)
-        out: list[tuple[int, NDArray[np.float64], NDArray[np.bool_]] | None] = [None] * len(P)
-        boxes = np.concatenate(cands)
-        for f, m in zip(first.tolist(), masks):
+        out: list[tuple[int, NDArray[np.float64], NDArray[np.bool_]] | None] = [None] * m
+        boxes = cands[found]
+        for f, mask in zip(first.tolist(), masks):
             if f >= 0:
                 i = int(np.searchsorted(point_start, f, side="right") - 1)
-                out[i] = (int(boxes[f]), ends[f], m)
+                out[i] = (int(boxes[f]), ends[f], mask)
         return out
 
     def _joins(self, Q: NDArray[np.float64], k: int = 8) -> list[tuple[int, list[NDArray[np.float64]], list] | None]:
@@ -279,9 +277,9 @@ class Planner:
         c = min(common)
         sb = sb[comp[sb] == c]
         gb = gb[comp[gb] == c]
-        inter = np.intersect1d(sb, gb)
-        if inter.size:
-            boxes = [int(inter[0])]
+        inter = set(sb.tolist()) & set(gb.tolist())
+        if inter:
+            boxes = [min(inter)]
         else:
             boxes = self.graph.shortest(sb.tolist(), gb.tolist(), algorithm)
             if boxes is None:
@@ -305,6 +303,44 @@ class Planner:
         search finds); the polyline's own segments are kept where none is."""
         kept, cut = certified_shortcuts(self.evaluator, self.config, P)
         return P[kept], [masks[a] if m is None else m for a, m in zip(kept[:-1].tolist(), cut)]
+
+
+@njit(cache=True, nogil=True)
+def _orientations(P, base_length: float, ti, tj, tk, tol: float):
+    """For each point of ``P`` (K, 2n): whether each wheel triple (ti, tj, tk) turns
+    counter-clockwise (K, T), and whether every triple is clear of collinear (|cross| above
+    ``tol`` (max |wheel coordinate| + base_length)^2) (K,). Wheel centres as
+    :func:`.model.wheel_positions` (4.23)."""
+    K, d = P.shape
+    nw = d // 2 + 2
+    T = ti.shape[0]
+    positive = np.empty((K, T), dtype=np.bool_)
+    clear = np.empty(K, dtype=np.bool_)
+    x = np.empty(nw)
+    y = np.empty(nw)
+    for r in range(K):
+        x[0] = y[0] = 0.0
+        angle = 0.0
+        length = base_length
+        size = 0.0
+        for w in range(1, nw):
+            if w > 1:
+                angle += P[r, 2 * (w - 2)]
+                length = P[r, 2 * (w - 2) + 1]
+            x[w] = x[w - 1] + length * np.cos(angle)
+            y[w] = y[w - 1] + length * np.sin(angle)
+            size = max(size, abs(x[w]), abs(y[w]))
+        size += base_length
+        bound = tol * size * size
+        ok = True
+        for t in range(T):
+            i, j, k = ti[t], tj[t], tk[t]
+            cross = (x[j] - x[i]) * (y[k] - y[i]) - (y[j] - y[i]) * (x[k] - x[i])
+            positive[r, t] = cross > 0.0
+            if not abs(cross) > bound:
+                ok = False
+        clear[r] = ok
+    return positive, clear
 
 
 def warm_up(queries: bool = True) -> None:
