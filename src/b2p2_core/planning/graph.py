@@ -368,6 +368,7 @@ class BoxGraph:
         self.scale = 1.0 / self.width
         self.periodic = cfg.periodic
         self.period = np.where(self.periodic, self.width, 0.0)
+        self._taut_margin = TAUT_MARGIN * self.width
         n = paving.size
         face, bridges = paving.edges, paving.bridges
         e = np.concatenate([face, bridges]) if bridges.size else face
@@ -591,7 +592,7 @@ class BoxGraph:
             none if start is None else np.asarray(start, dtype=float), start is not None,
             none if goal is None else np.asarray(goal, dtype=float), goal is not None)
         if len(P) > 1:
-            kept = pull_taut(P, seg_lo, seg_hi, fixed, TAUT_MARGIN * self.width)
+            kept = pull_taut(P, seg_lo, seg_hi, fixed, self._taut_margin)
             sm = np.logical_or.reduceat(seg_masks, kept[:-1], axis=0)
             P = P[kept]
         else:

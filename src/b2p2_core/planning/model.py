@@ -19,12 +19,18 @@ import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 TWO_PI = 2.0 * math.pi
+
+
+def _frozen(a: NDArray) -> NDArray:
+    a.flags.writeable = False
+    return a
 
 
 @dataclass(frozen=True)
@@ -76,30 +82,36 @@ class VgstvConfig:
     def n_wheels(self) -> int:
         return self.stages + 2
 
-    @property
+    def __getstate__(self) -> dict[str, Any]:
+        """The fields only: the cached arrays below are rebuilt (read-only) after unpickling."""
+        return {f: self.__dict__[f] for f in self.__dataclass_fields__}
+
+    # the arrays below are computed once (the configuration is frozen) and read-only
+
+    @cached_property
     def lo(self) -> NDArray[np.float64]:
-        return np.asarray(self.lower, dtype=float)
+        return _frozen(np.asarray(self.lower, dtype=float))
 
-    @property
+    @cached_property
     def hi(self) -> NDArray[np.float64]:
-        return np.asarray(self.upper, dtype=float)
+        return _frozen(np.asarray(self.upper, dtype=float))
 
-    @property
+    @cached_property
     def periodic(self) -> NDArray[np.bool_]:
         """Angle dimensions whose domain is a full turn (hi - lo == 2π in float): wrap-around."""
         out = np.zeros(self.dim, dtype=bool)
         for j in range(0, self.dim, 2):
             out[j] = (self.upper[j] - self.lower[j]) == TWO_PI or math.isclose(
                 self.upper[j] - self.lower[j], TWO_PI, rel_tol=0, abs_tol=1e-12)
-        return out
+        return _frozen(out)
 
     @property
     def names(self) -> tuple[str, ...]:
         return self.joint_names or tuple(f"q{j + 1}" for j in range(self.dim))
 
-    @property
+    @cached_property
     def offsets(self) -> NDArray[np.float64]:
-        return np.asarray(self.joint_offsets or (0.0,) * self.dim, dtype=float)
+        return _frozen(np.asarray(self.joint_offsets or (0.0,) * self.dim, dtype=float))
 
     def key(self) -> str:
         """Stable hash of everything that changes the paving (not names/timing)."""

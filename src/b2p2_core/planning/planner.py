@@ -75,11 +75,15 @@ class Planner:
         self._triples = tuple(np.array(t, dtype=np.int64) for t in zip(*itertools.combinations(range(nw), 3)))
         self._hull_sizes = np.array([len(e.order) for e in self.model.envelopes])  # wheels of each envelope
         self._pattern_names: dict[bytes, str] = {}  # see envelopes_at
+        self._names = self.model.names
+        self._any_periodic = bool(self.config.periodic.any())
 
     # -- helpers
     def reduce(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Wrap periodic angles into the domain: (reduced q, offset added back to the output)."""
         cfg = self.config
+        if not self._any_periodic:
+            return q, np.zeros_like(q)
         per = cfg.periodic
         k = np.where(per, np.floor((q - cfg.lo) / TWO_PI), 0.0)
         r = q - k * TWO_PI
@@ -242,7 +246,7 @@ class Planner:
     def plan(self, start: ArrayLike, goal: ArrayLike, algorithm: str = "astar", smooth: bool = False) -> PlanResult:
         t0 = time.perf_counter()
         cfg = self.config
-        names = self.model.names
+        names = self._names
         try:
             s = np.asarray(start, dtype=float).ravel()
             g = np.asarray(goal, dtype=float).ravel()
