@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .inclusion import Evaluator
-from .inclusion_kernel import certify_kernel, first_certified, shortcut_kernel
+from .inclusion_kernel import certify_kernel, join_kernel, shortcut_kernel
 from .model import VgstvConfig
 
 
@@ -39,35 +39,42 @@ def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q:
     return [mask[i] if ok[i] else None for i in range(m)]  # rows of one array: read them, do not write
 
 
-def certify_first(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q: NDArray[np.float64],
-                  group_start: NDArray[np.int64], max_depth: int = 4, split: int = 1
-                  ) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
-    """The first certified segment of each group (segments ``group_start[g]:group_start[g + 1]``
-    of p -> q, tried in order): its index, -1 if none, and its possible envelopes (G, nH).
+def certify_to_boxes(ev: Evaluator, cfg: VgstvConfig, P: NDArray[np.float64], cands: NDArray[np.int64],
+                     box_lo: NDArray[np.float64], box_hi: NDArray[np.float64], groups: NDArray[np.int64] | None = None,
+                     max_depth: int = 4, split: int = 1
+                     ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
+    """For each point of ``P`` (m, 2n): the first of its candidate boxes (``cands`` (m, k),
+    indices into box_lo/box_hi, -1 after the last) whose closest point a certified segment from
+    the point reaches. Returns that box (-1: none), the closest point (m, 2n) and the segment's
+    possible envelopes (m, nH). ``groups`` (an id per point, consecutive points sharing one):
+    each group stops at the first of its points that reaches a box.
 
-    The pieces are those of :func:`certify_segments`, visited depth first from p; a segment is
-    given up at its first piece proven bad or undecided at ``2**-max_depth``, so trying the
-    likeliest segments first costs little more than certifying one."""
-    p = np.ascontiguousarray(np.atleast_2d(np.asarray(p, dtype=float)))
-    q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
-    bounds = np.ascontiguousarray(np.append(group_start, p.shape[0]), dtype=np.int64)
-    return first_certified(p, q, bounds, int(max_depth), max(int(split), 1), cfg.lo, cfg.hi, ~cfg.periodic,
-                           float(cfg.track_min), float(cfg.track_max), ev.tape)
+    The pieces are those of :func:`certify_segments`, visited depth first from the point; a
+    segment is given up at its first piece proven bad or undecided at ``2**-max_depth``, so
+    trying the likeliest boxes first costs little more than certifying one segment."""
+    P = np.ascontiguousarray(np.atleast_2d(np.asarray(P, dtype=float)))
+    g = np.arange(P.shape[0], dtype=np.int64) if groups is None else np.ascontiguousarray(groups, dtype=np.int64)
+    return join_kernel(P, np.ascontiguousarray(cands, dtype=np.int64), box_lo, box_hi, g, int(max_depth),
+                       max(int(split), 1), cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min),
+                       float(cfg.track_max), ev.tape)
 
 
 def certified_shortcuts(ev: Evaluator, cfg: VgstvConfig, P: NDArray[np.float64], max_depth: int = 3
-                        ) -> tuple[NDArray[np.int64], list[NDArray[np.bool_] | None]]:
+                        ) -> tuple[NDArray[np.int64], NDArray[np.bool_], NDArray[np.bool_]]:
     """Greedy certified shortcuts of the polyline ``P`` (K, 2n): from each kept waypoint, a far
     later one whose straight segment is certified (pieces down to ``2**-max_depth``), the
     farthest a galloping search finds: 8, 16, 32, ... waypoints ahead (capped at the last one)
     while certified, then a bisection between the last certified and the first refused.
 
-    Returns the kept indices (first and last included) and, for each kept segment, the union of
-    its possible envelopes, or None where the segment is the polyline's own (no shortcut)."""
+    Returns the kept indices (first and last included), for each kept segment the union of its
+    possible envelopes (len(kept) - 1, nH), and whether it is a shortcut (False: the polyline's
+    own segment, no shortcut certified; its mask row is then meaningless)."""
     P = np.ascontiguousarray(P, dtype=float)
+    nh = ev.tape.env_cons_start.shape[0] - 1
     if len(P) <= 2:
-        return np.arange(len(P)), [None] * max(len(P) - 1, 0)
+        n = max(len(P) - 1, 0)
+        return np.arange(len(P)), np.zeros((n, nh), dtype=bool), np.zeros(n, dtype=bool)
     kept, masks = shortcut_kernel(P, int(max_depth), cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min),
                                   float(cfg.track_max), ev.tape)
     # a kept segment to the very next waypoint is the polyline's own (no shortcut was certified)
-    return kept, [None if b == a + 1 else masks[i] for i, (a, b) in enumerate(zip(kept[:-1], kept[1:]))]
+    return kept, masks[:len(kept) - 1], np.diff(kept) > 1

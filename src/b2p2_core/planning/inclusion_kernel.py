@@ -468,30 +468,41 @@ def certify_one(p, q, max_depth: int, split: int, dom_lo, dom_hi, fixed, track_m
 
 
 @njit(cache=True, nogil=True)
-def first_certified(p, q, group_start, max_depth: int, split: int, dom_lo, dom_hi, fixed, track_min: float,
-                    track_max: float, tape: ModelTape):
-    """For each group g of segments group_start[g]:group_start[g + 1], tried in order with
-    :func:`certify_one`: the index of the first certified one (-1 if none) and its mask (G, nH)."""
-    d = p.shape[1]
+def join_kernel(P, cands, box_lo, box_hi, group, max_depth: int, split: int, dom_lo, dom_hi, fixed, track_min: float,
+                track_max: float, tape: ModelTape):
+    """For each point P[i], its candidate boxes cands[i] (-1: none) tried in order: the first
+    whose closest point to P[i] a certified segment reaches (:func:`certify_one`). Points of one
+    ``group`` (consecutive) stop at the first of them that reaches a box. Returns the box
+    (m,) (-1: none), the closest point (m, d) and the segment's possible envelopes (m, nH)."""
+    m, d = P.shape
     nh = tape.env_cons_start.shape[0] - 1
-    n_groups = group_start.shape[0] - 1
-    first = np.full(n_groups, -1, dtype=np.int64)
-    masks = np.zeros((n_groups, nh), dtype=np.bool_)
+    box = np.full(m, -1, dtype=np.int64)
+    end = np.zeros((m, d))
+    masks = np.zeros((m, nh), dtype=np.bool_)
     w = _scratch(tape)
     excluded = np.empty(nh, dtype=np.bool_)
     l_lo = np.empty(nh)
     l_hi = np.empty(nh)
     lo = np.empty(d)
     hi = np.empty(d)
-    for g in range(n_groups):
-        for i in range(group_start[g], group_start[g + 1]):
-            if certify_one(p[i], q[i], max_depth, split, dom_lo, dom_hi, fixed, track_min, track_max, tape, w,
-                           excluded, l_lo, l_hi, lo, hi, masks[g]):
-                first[g] = i
+    done_group = -1
+    for i in range(m):
+        if i > 0 and group[i] == done_group:
+            continue
+        for c in cands[i]:
+            if c < 0:
                 break
-        if first[g] < 0:
-            masks[g, :] = False
-    return first, masks
+            for j in range(d):
+                end[i, j] = min(max(P[i, j], box_lo[c, j]), box_hi[c, j])
+            if certify_one(P[i], end[i], max_depth, split, dom_lo, dom_hi, fixed, track_min, track_max, tape, w,
+                           excluded, l_lo, l_hi, lo, hi, masks[i]):
+                box[i] = c
+                done_group = group[i]
+                break
+        if box[i] < 0:
+            end[i, :] = 0.0
+            masks[i, :] = False
+    return box, end, masks
 
 
 @njit(cache=True, nogil=True)

@@ -10,13 +10,14 @@ import enum
 import itertools
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from .boxes import edge_components
-from .certify import certified_shortcuts, certify_first, certify_segments
+from .certify import certified_shortcuts, certify_segments, certify_to_boxes
 from .configs import b2p2_config
 from .envelopes import compile_model
 from .graph import BoxGraph
@@ -50,7 +51,7 @@ class PlanResult:
     message: str
     points: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))  # (K, 2n) q, unwrapped
     envelopes: list[str] = field(default_factory=list)  # per waypoint
-    segment_masks: list[NDArray[np.bool_]] = field(default_factory=list)  # possible envelopes per segment
+    segment_masks: NDArray[np.bool_] = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))  # (K-1, nH)
     envelope_names: tuple[str, ...] = ()
     boxes: list[int] = field(default_factory=list)
     cost: float = 0.0
@@ -59,6 +60,14 @@ class PlanResult:
     @property
     def ok(self) -> bool:
         return self.code == PlanError.OK
+
+
+class Entry(NamedTuple):
+    """How a path enters the box graph from a point q."""
+
+    boxes: NDArray[np.int64]  # boxes to enter (none: q cannot be joined)
+    polyline: NDArray[np.float64]  # (k, 2n): q, ..., a point of the boxes (just q inside an inner box)
+    masks: NDArray[np.bool_]  # (k - 1, nH): possible envelopes of each certified segment
 
 
 class Planner:
@@ -159,43 +168,26 @@ class Planner:
                 "their components, so a path may exist; a finer epsilon may find it")
 
     def _into_boxes(self, P: NDArray[np.float64], k: int, groups: NDArray[np.int64] | None = None
-                    ) -> list[tuple[int, NDArray[np.float64], NDArray[np.bool_]] | None]:
-        """For each point of ``P``: (box, entry point, mask) of the nearest of its k nearest inner
-        boxes that a certified straight segment reaches (at the box's closest point), or None.
-        With ``groups`` (an id per point, consecutive points sharing one), each group takes the
-        first of its points that reaches a box, and its other points get None."""
+                    ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
+        """For each point of ``P``: the nearest of its k nearest inner boxes that a certified
+        straight segment reaches (at the box's closest point), -1 if none; that entry point; the
+        segment's mask. With ``groups`` (an id per point, consecutive points sharing one), each
+        group takes the first of its points that reaches a box, and its other points get -1."""
         g = self.graph
-        cands = g.nearest_many(P, k)  # (m, k), -1: no box
-        m, kk = cands.shape
-        found = cands >= 0
-        box = np.where(found, cands, 0)
-        ends = np.clip(P[:, None, :], g.lo[box], g.hi[box])[found]
-        starts = np.repeat(P, found.sum(axis=1), axis=0)
-        point_start = np.concatenate([[0], np.cumsum(found.sum(axis=1))])
-        owner = np.arange(m) if groups is None else np.asarray(groups)
-        group_first = np.flatnonzero(np.concatenate([[True], owner[1:] != owner[:-1]]))
-        first, masks = certify_first(self.evaluator, self.config, starts, ends, point_start[group_first],
-                                     max_depth=JOIN_DEPTH, split=JOIN_SPLIT)
-        out: list[tuple[int, NDArray[np.float64], NDArray[np.bool_]] | None] = [None] * m
-        boxes = cands[found]
-        for f, mask in zip(first.tolist(), masks):
-            if f >= 0:
-                i = int(np.searchsorted(point_start, f, side="right") - 1)
-                out[i] = (int(boxes[f]), ends[f], mask)
-        return out
+        return certify_to_boxes(self.evaluator, self.config, P, g.nearest_many(P, k), g.lo, g.hi, groups,
+                                max_depth=JOIN_DEPTH, split=JOIN_SPLIT)
 
-    def _joins(self, Q: NDArray[np.float64], k: int = 8) -> list[tuple[int, list[NDArray[np.float64]], list] | None]:
-        """For each point of ``Q`` (not in an inner box), a certified polyline into an inner box:
-        (box, [q, ..., entry point], [mask per segment]), or None. First straight to the closest
-        point of one of its k nearest boxes; else through a via point: up to 64 points drawn in
-        the box of a tenth of the domain around q (seeded by q), kept where a straight segment
-        from q is certified, and joined from there the same way. All points share each
-        certification."""
+    def _joins(self, Q: NDArray[np.float64], k: int = 8) -> list[Entry | None]:
+        """For each point q of ``Q`` (not in an inner box), a certified polyline into an inner box,
+        or None. First straight to the closest point of one of its k nearest boxes; else through a
+        via point: up to 64 points drawn in the box of a tenth of the domain around q (seeded by
+        q), kept where a straight segment from q is certified, and joined from there the same way.
+        All points share each certification."""
         ev, cfg = self.evaluator, self.config
-        out: list[tuple[int, list[NDArray[np.float64]], list] | None] = [None] * len(Q)
-        for i, hit in enumerate(self._into_boxes(Q, k)):
-            if hit is not None:
-                out[i] = (hit[0], [Q[i], hit[1]], [hit[2]])
+        box, end, mask = self._into_boxes(Q, k)
+        out: list[Entry | None] = [
+            Entry(box[i:i + 1], np.stack([Q[i], end[i]]), mask[i:i + 1]) if box[i] >= 0 else None
+            for i in range(len(Q))]
         rest = [i for i, o in enumerate(out) if o is None]
         if not rest:
             return out
@@ -218,29 +210,30 @@ class Planner:
             for v, m in reached[i]:
                 located = self.graph.locate(v)
                 if located.size:
-                    out[i] = (int(located[0]), [Q[i], v], [m])
+                    out[i] = Entry(located[:1], np.stack([Q[i], v]), m[None])
                     break
             else:
                 second += [(i, v, m) for v, m in reached[i]]
         if second:
-            hits = self._into_boxes(np.array([v for _, v, _ in second]), k, np.array([i for i, _, _ in second]))
-            for (i, v, m1), hit in zip(second, hits):
-                if out[i] is None and hit is not None:
-                    out[i] = (hit[0], [Q[i], v, hit[1]], [m1, hit[2]])
+            box, end, mask = self._into_boxes(np.array([v for _, v, _ in second]), k,
+                                              np.array([i for i, _, _ in second]))
+            for r, (i, v, m1) in enumerate(second):
+                if out[i] is None and box[r] >= 0:
+                    out[i] = Entry(box[r:r + 1], np.stack([Q[i], v, end[r]]), np.stack([m1, mask[r]]))
         return out
 
-    def _entries(self, Q: NDArray[np.float64]) -> list[tuple[NDArray[np.int64], list[NDArray[np.float64]], list]]:
+    def _entries(self, Q: NDArray[np.float64]) -> list[Entry]:
         """For each point q of ``Q``: the boxes to enter the graph from q, and the certified
-        polyline [q, ..., point in the box] with its segment masks (just [q] when q is in an
-        inner box); no boxes if q cannot be joined."""
+        polyline from q to a point in them (just q when q is in an inner box); no boxes if q
+        cannot be joined."""
         g = self.graph
-        out = [(g.locate(q), [q], []) for q in Q]
-        outside = [i for i, (boxes, _, _) in enumerate(out) if not boxes.size]
+        nh = len(self._names)
+        out = [Entry(g.locate(q), q[None], np.zeros((0, nh), dtype=bool)) for q in Q]
+        outside = [i for i, e in enumerate(out) if not e.boxes.size]
         if outside and g.n:
             for i, joined in zip(outside, self._joins(Q[outside])):
                 if joined is not None:
-                    b, pts, masks = joined
-                    out[i] = (np.array([b]), pts, masks)
+                    out[i] = joined
         return out
 
     def plan(self, start: ArrayLike, goal: ArrayLike, algorithm: str = "astar", smooth: bool = False) -> PlanResult:
@@ -290,23 +283,24 @@ class Planner:
                 return PlanResult(PlanError.INTERNAL_ERROR, "no path found inside one component")
         route = self.graph.route(boxes, s_join[-1], g_join[-1])
         shift = route.points[-1] - g_join[-1]  # the route ends in the goal box's unwrapped frame
-        pts = s_join[:-1] + list(route.points) + [x + shift for x in reversed(g_join[:-1])]
-        masks = s_masks + list(route.segment_masks) + list(reversed(g_masks))
-        P = np.array(pts)
+        P = np.concatenate([s_join[:-1], route.points, g_join[-2::-1] + shift])
+        masks = np.concatenate([s_masks, route.segment_masks, g_masks[::-1]])
         if smooth and len(P) > 2:
             P, masks = self.smooth(P, masks)
         P = P + s_off
         envs = self.envelopes_at(P)
         cost = float(np.sum(np.linalg.norm(np.diff(P, axis=0) * self.graph.scale, axis=1)))
         return PlanResult(PlanError.OK, f"{len(P)} waypoints through {len(boxes)} boxes", P, envs,
-                          [np.asarray(m) for m in masks], names, boxes, cost, time.perf_counter() - t0)
+                          masks, names, boxes, cost, time.perf_counter() - t0)
 
-    def smooth(self, P: NDArray[np.float64], masks: list) -> tuple[NDArray[np.float64], list]:
-        """Greedy certified shortcuts (:func:`.certify.certified_shortcuts`): from each kept
-        waypoint, a far later one whose straight segment is certified (the farthest a galloping
-        search finds); the polyline's own segments are kept where none is."""
-        kept, cut = certified_shortcuts(self.evaluator, self.config, P)
-        return P[kept], [masks[a] if m is None else m for a, m in zip(kept[:-1].tolist(), cut)]
+    def smooth(self, P: NDArray[np.float64], masks: NDArray[np.bool_]
+               ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """Greedy certified shortcuts (:func:`.certify.certified_shortcuts`) of the polyline P
+        with its segment masks (K - 1, nH): from each kept waypoint, a far later one whose
+        straight segment is certified (the farthest a galloping search finds); the polyline's
+        own segments are kept where none is."""
+        kept, cut, is_cut = certified_shortcuts(self.evaluator, self.config, P)
+        return P[kept], np.where(is_cut[:, None], cut, masks[kept[:-1]])
 
 
 @njit(cache=True, nogil=True)
