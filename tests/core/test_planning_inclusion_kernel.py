@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from b2p2_core.planning import interval as ia
-from b2p2_core.planning.certify import certify_segments
+from b2p2_core.planning.certify import certify_segments, certify_to_boxes
 from b2p2_core.planning.envelopes import compile_model
 from b2p2_core.planning.inclusion import Evaluator, classify
 from b2p2_core.planning.inclusion_kernel import ModelTape, _trig, piece_box
@@ -146,3 +146,69 @@ def test_a_box_with_nan_or_inverted_bounds_proves_nothing() -> None:
     p, q = lo[:1].copy(), lo[1:2].copy()
     q[0, 1] = np.nan
     assert certify_segments(ev, cfg, p, q) == [None]
+
+
+def _segments(n: int, seed: int) -> tuple[VgstvConfig, Evaluator, np.ndarray, np.ndarray]:
+    """Segments of the 2-stage robot (B 12.5, band [59, 62]) from feasible points to points
+    nearby, so that some are certified and some refused."""
+    cfg = VgstvConfig(2, 12.5, (-math.pi, 5.0, -math.pi, 5.0), (math.pi, 20.0, math.pi, 20.0), 59.0, 62.0)
+    ev = Evaluator(compile_model(cfg.n_wheels), cfg.base_length)
+    rng = np.random.default_rng(seed)
+    X = cfg.lo + (cfg.hi - cfg.lo) * rng.random((40 * n, cfg.dim))
+    p = X[ev.classify(X, X, cfg.track_min, cfg.track_max)[0]][:n]
+    q = np.clip(p + (cfg.hi - cfg.lo) * rng.normal(0.0, 0.02, p.shape), cfg.lo, cfg.hi)
+    return cfg, ev, p, q
+
+
+@pytest.mark.parametrize("max_depth,split", [(3, 1), (12, 3), (6, 2)])
+def test_depth_first_certification_is_the_breadth_first_one(max_depth: int, split: int) -> None:
+    """certify_to_boxes (depth first, given up at the first bad piece) certifies exactly the
+    segments certify_segments (all pieces, depth after depth) does, with the same envelopes."""
+    cfg, ev, p, q = _segments(400, seed=21)
+    reference = certify_segments(ev, cfg, p, q, max_depth=max_depth, split=split)
+    # one candidate "box" per point: the degenerate box of its segment's end
+    box, end, mask = certify_to_boxes(ev, cfg, p, np.arange(len(p))[:, None], q, q, max_depth=max_depth,
+                                      split=split)
+    ok = np.array([m is not None for m in reference])
+    assert 0.1 < ok.mean() < 0.9  # both outcomes are exercised
+    assert np.array_equal(box >= 0, ok)
+    assert np.array_equal(end[ok], q[ok])
+    for i in np.flatnonzero(ok):
+        assert np.array_equal(mask[i], reference[i])
+    assert not mask[~ok].any() and not end[~ok].any()
+
+
+def test_joins_take_the_first_candidate_a_certified_segment_reaches() -> None:
+    cfg, ev, p, _ = _segments(120, seed=22)
+    rng = np.random.default_rng(23)
+    centre = np.clip(p[:, None, :] + (cfg.hi - cfg.lo) * rng.normal(0.0, 0.03, (len(p), 5, cfg.dim)), cfg.lo,
+                     cfg.hi).reshape(-1, cfg.dim)
+    half = (cfg.hi - cfg.lo) * rng.uniform(0.001, 0.01, centre.shape)
+    box_lo, box_hi = centre - half, centre + half
+    cands = np.arange(len(centre)).reshape(len(p), 5)
+    cands[::7, 3:] = -1  # shorter candidate lists end with -1
+    box, end, mask = certify_to_boxes(ev, cfg, p, cands, box_lo, box_hi, max_depth=12, split=3)
+    found = 0
+    for i in range(len(p)):
+        row = [c for c in cands[i] if c >= 0]
+        ends = np.clip(p[i], box_lo[row], box_hi[row])
+        ref = certify_segments(ev, cfg, np.repeat(p[i:i + 1], len(row), 0), ends, max_depth=12, split=3)
+        first = next((k for k, m in enumerate(ref) if m is not None), None)
+        if first is None:
+            assert box[i] == -1
+            continue
+        found += 1
+        assert box[i] == row[first] and np.array_equal(end[i], ends[first])
+        assert np.array_equal(mask[i], ref[first])
+    assert 0 < found < len(p)
+    # a group stops at the first of its points that reaches a box
+    groups = np.repeat(np.arange(len(p) // 4), 4)
+    gbox, _, _ = certify_to_boxes(ev, cfg, p[:len(groups)], cands[:len(groups)], box_lo, box_hi, groups,
+                                  max_depth=12, split=3)
+    for g in range(len(p) // 4):
+        alone, together = box[4 * g:4 * g + 4], gbox[4 * g:4 * g + 4]
+        hit = np.flatnonzero(alone >= 0)
+        expected = np.full(4, -1)
+        if hit.size:
+            expected[hit[0]] = alone[hit[0]]
+        assert np.array_equal(together, expected)
