@@ -344,6 +344,15 @@ def piece_box(p, q, t0: float, t1: float, lo, hi) -> None:
         hi[k] = _up(max(a, b) + widen)
 
 
+@njit(cache=True, nogil=True)
+def _piece_work(tape: ModelTape, d: int):
+    """Work arrays of :func:`_piece_status`: the evaluation's scratch, excluded / l_lo / l_hi (nH,)
+    and a piece's box lo / hi (d,)."""
+    nh = tape.env_cons_start.shape[0] - 1
+    return (_scratch(tape), np.empty(nh, dtype=np.bool_), np.empty(nh), np.empty(nh), np.empty(d),
+            np.empty(d))
+
+
 @njit(cache=True, nogil=True, inline="always")
 def _piece_status(p, q, t0: float, t1: float, dom_lo, dom_hi, fixed, track_min: float, track_max: float,
                   tape: ModelTape, w: _Scratch, excluded, l_lo, l_hi, lo, hi, mask) -> int:
@@ -380,12 +389,7 @@ def certify_kernel(p, q, max_depth: int, split: int, groups, enough: int, dom_lo
     ok = np.ones(m, dtype=np.bool_)
     mask = np.zeros((m, nh), dtype=np.bool_)
     n_groups = groups.max() + 1 if m else 0
-    w = _scratch(tape)
-    excluded = np.empty(nh, dtype=np.bool_)
-    l_lo = np.empty(nh)
-    l_hi = np.empty(nh)
-    lo = np.empty(d)
-    hi = np.empty(d)
+    w, excluded, l_lo, l_hi, lo, hi = _piece_work(tape, d)
     seg = np.arange(m)
     t0 = np.zeros(m)
     t1 = np.ones(m)
@@ -479,12 +483,7 @@ def join_kernel(P, cands, box_lo, box_hi, group, max_depth: int, split: int, dom
     box = np.full(m, -1, dtype=np.int64)
     end = np.zeros((m, d))
     masks = np.zeros((m, nh), dtype=np.bool_)
-    w = _scratch(tape)
-    excluded = np.empty(nh, dtype=np.bool_)
-    l_lo = np.empty(nh)
-    l_hi = np.empty(nh)
-    lo = np.empty(d)
-    hi = np.empty(d)
+    w, excluded, l_lo, l_hi, lo, hi = _piece_work(tape, d)
     done_group = -1
     for i in range(m):
         if i > 0 and group[i] == done_group:
@@ -512,12 +511,7 @@ def shortcut_kernel(P, max_depth: int, dom_lo, dom_hi, fixed, track_min: float, 
     nh = tape.env_cons_start.shape[0] - 1
     kept = [0]
     masks = np.zeros((K, nh), dtype=np.bool_)
-    w = _scratch(tape)
-    excluded = np.empty(nh, dtype=np.bool_)
-    l_lo = np.empty(nh)
-    l_hi = np.empty(nh)
-    lo = np.empty(d)
-    hi = np.empty(d)
+    w, excluded, l_lo, l_hi, lo, hi = _piece_work(tape, d)
     mask = np.empty(nh, dtype=np.bool_)
     i = 0
     while i < K - 1:
