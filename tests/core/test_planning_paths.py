@@ -282,3 +282,21 @@ def test_envelope_names_equal_the_rigorous_point_evaluation(planners, name: str)
     expected = [pl.model.names[c] if ok else "" for c, ok in zip(choice, (~ev.excluded).any(axis=1))]
     got = [name for at in range(0, len(X), 60) for name in pl.envelopes_at(X[at:at + 60])]
     assert got == expected
+
+
+def test_warm_up_loads_every_loop_a_query_calls() -> None:
+    """In a fresh process, warm_up() leaves each compiled loop that a query calls from Python
+    with a compiled version, so that the service's first queries load none from disk."""
+    import subprocess
+    import sys
+
+    code = (
+        "from b2p2_core.planning.planner import warm_up, _orientations\n"
+        "from b2p2_core.planning import inclusion_kernel as k, graph as g, taut as t\n"
+        "loops = (k.join_kernel, k.certify_kernel, k.shortcut_kernel, k.classify_boxes, g._astar_kernel,\n"
+        "         g._route_chain, g._locate_kernel, g._nearest_boxes, t._pull_taut, _orientations)\n"
+        "warm_up()\n"
+        "print(' '.join(f.__name__ for f in loops if not f.signatures) or 'all')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split()[-1] == "all", f"not loaded by warm_up: {out.stdout}"

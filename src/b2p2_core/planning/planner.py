@@ -356,6 +356,10 @@ def warm_up(queries: bool = True) -> None:
         planner.plan(0.5 * (a + g.lo[0]), 0.5 * (b + g.hi[-1]), algorithm="dijkstra")
         planner._joins(np.array([0.5 * (g.lo[0] + g.hi[0])]))
         g._hierarchical([0], [g.n - 1])  # the corridor search of graphs too large for a whole search
+        certified_shortcuts(planner.evaluator, planner.config, np.array([a, 0.5 * (a + b), b]))  # smoothing
+        # the via points' certification (a start no straight segment joins)
+        certify_segments(planner.evaluator, planner.config, a[None], b[None], groups=np.zeros(1, dtype=np.int64),
+                         enough=1)
 
 
 def trajectory_times(config: VgstvConfig, points: NDArray[np.float64]) -> NDArray[np.float64]:
