@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from b2p2_core.planning import interval as ia
-from b2p2_core.planning.certify import certify_segments, certify_to_boxes
+from b2p2_core.planning.certify import certified_shortcuts, certify_segments, certify_to_boxes
 from b2p2_core.planning.envelopes import compile_model
 from b2p2_core.planning.inclusion import Evaluator, classify
 from b2p2_core.planning.inclusion_kernel import ModelTape, _trig, piece_box
@@ -212,3 +212,26 @@ def test_joins_take_the_first_candidate_a_certified_segment_reaches() -> None:
         if hit.size:
             expected[hit[0]] = alone[hit[0]]
         assert np.array_equal(together, expected)
+
+
+@pytest.mark.parametrize("max_depth,split", [(-1, 1), (4, 0), (4, 17), (4, 64)])
+def test_certification_rejects_a_depth_or_split_out_of_range(max_depth: int, split: int) -> None:
+    cfg, ev, p, q = _segments(4, seed=24)
+    with pytest.raises(ValueError, match="max_depth"):
+        certify_segments(ev, cfg, p, q, max_depth=max_depth, split=split)
+    with pytest.raises(ValueError, match="max_depth"):
+        certify_to_boxes(ev, cfg, p, np.arange(len(p))[:, None], q, q, max_depth=max_depth, split=split)
+    if split == 1:
+        with pytest.raises(ValueError, match="max_depth"):
+            certified_shortcuts(ev, cfg, np.concatenate([p, q]), max_depth=max_depth)
+
+
+@pytest.mark.parametrize("max_depth,split", [(0, 1), (4, 16), (5, 3), (1, 7)])
+def test_depth_first_certification_at_the_edges_of_its_range(max_depth: int, split: int) -> None:
+    """A split larger than the depth, or one that does not divide it, cuts as the breadth-first loop."""
+    cfg, ev, p, q = _segments(200, seed=25)
+    reference = certify_segments(ev, cfg, p, q, max_depth=max_depth, split=split)
+    box, _, mask = certify_to_boxes(ev, cfg, p, np.arange(len(p))[:, None], q, q, max_depth=max_depth, split=split)
+    assert np.array_equal(box >= 0, [m is not None for m in reference])
+    for i in np.flatnonzero(box >= 0):
+        assert np.array_equal(mask[i], reference[i])

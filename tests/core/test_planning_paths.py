@@ -300,3 +300,14 @@ def test_warm_up_loads_every_loop_a_query_calls() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split()[-1] == "all", f"not loaded by warm_up: {out.stdout}"
+
+
+def test_a_route_through_boxes_that_do_not_touch_is_refused(planners) -> None:
+    g = planners["b2p2"].graph
+    row = g.csr.indices[g.csr.indptr[0]:g.csr.indptr[1]]
+    far = next(b for b in range(g.n - 1, 0, -1) if b not in row)
+    with pytest.raises(ValueError, match="not adjacent"):
+        g.route([0, far])
+    with pytest.raises(ValueError, match="not adjacent"):
+        g.route([g.n - 1, g.n - 1])  # a box is not its own neighbour (the last row of the adjacency)
+    assert len(g.route([0, int(row[0])]).points) >= 2

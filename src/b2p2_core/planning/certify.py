@@ -19,6 +19,18 @@ from .inclusion import Evaluator
 from .inclusion_kernel import certify_kernel, join_kernel, shortcut_kernel
 from .model import VgstvConfig
 
+#: the largest cut of a piece, in halvings (2**MAX_SPLIT pieces at once)
+MAX_SPLIT = 16
+
+
+def _depth_split(max_depth: int, split: int) -> tuple[int, int]:
+    """(max_depth, split) as ints; ValueError unless max_depth >= 0 and 1 <= split <= MAX_SPLIT
+    (the compiled loops do no bounds checks)."""
+    max_depth, split = int(max_depth), int(split)
+    if max_depth < 0 or not 1 <= split <= MAX_SPLIT:
+        raise ValueError(f"need max_depth >= 0 and 1 <= split <= {MAX_SPLIT} (got {max_depth}, {split})")
+    return max_depth, split
+
 
 def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q: NDArray[np.float64],
                      max_depth: int = 4, split: int = 1, groups: NDArray[np.int64] | None = None,
@@ -29,12 +41,14 @@ def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q:
     pieces, until pieces of ``2**-max_depth`` of the segment; the pieces of all segments are
     refined together, one depth after the other. ``groups`` (an id per segment) with
     ``enough`` > 0: once ``enough`` segments of a group are certified, the group's undecided
-    segments are given up (None) instead of refined."""
+    segments are given up (None) instead of refined. ValueError unless max_depth >= 0 and
+    1 <= split <= MAX_SPLIT (as in the other functions here)."""
     p = np.ascontiguousarray(np.atleast_2d(np.asarray(p, dtype=float)))
     q = np.ascontiguousarray(np.atleast_2d(np.asarray(q, dtype=float)))
     m = p.shape[0]
     g = np.zeros(m, dtype=np.int64) if groups is None else np.ascontiguousarray(groups, dtype=np.int64)
-    ok, mask = certify_kernel(p, q, int(max_depth), max(int(split), 1), g, int(enough) if groups is not None else 0,
+    max_depth, split = _depth_split(max_depth, split)
+    ok, mask = certify_kernel(p, q, max_depth, split, g, int(enough) if groups is not None else 0,
                               cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min), float(cfg.track_max), ev.tape)
     return [mask[i] if ok[i] else None for i in range(m)]  # rows of one array: read them, do not write
 
@@ -54,8 +68,9 @@ def certify_to_boxes(ev: Evaluator, cfg: VgstvConfig, P: NDArray[np.float64], ca
     trying the likeliest boxes first costs little more than certifying one segment."""
     P = np.ascontiguousarray(np.atleast_2d(np.asarray(P, dtype=float)))
     g = np.arange(P.shape[0], dtype=np.int64) if groups is None else np.ascontiguousarray(groups, dtype=np.int64)
-    return join_kernel(P, np.ascontiguousarray(cands, dtype=np.int64), box_lo, box_hi, g, int(max_depth),
-                       max(int(split), 1), cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min),
+    max_depth, split = _depth_split(max_depth, split)
+    return join_kernel(P, np.ascontiguousarray(cands, dtype=np.int64), box_lo, box_hi, g, max_depth, split,
+                       cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min),
                        float(cfg.track_max), ev.tape)
 
 
@@ -74,7 +89,8 @@ def certified_shortcuts(ev: Evaluator, cfg: VgstvConfig, P: NDArray[np.float64],
     if len(P) <= 2:
         n = max(len(P) - 1, 0)
         return np.arange(len(P)), np.zeros((n, nh), dtype=bool), np.zeros(n, dtype=bool)
-    kept, masks = shortcut_kernel(P, int(max_depth), cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min),
+    max_depth, _ = _depth_split(max_depth, 1)
+    kept, masks = shortcut_kernel(P, max_depth, cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min),
                                   float(cfg.track_max), ev.tape)
     # a kept segment to the very next waypoint is the polyline's own (no shortcut was certified)
     return kept, masks[:len(kept) - 1], np.diff(kept) > 1

@@ -117,8 +117,9 @@ def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources,
     """A* from the sources (distance 0) to the nearest target, over the nodes whose ``label`` is
     ``allowed``: the node path (empty if none). Each node has a ``point`` (scaled units), and
     every edge weighs at least the torus distance between its nodes' points, so that distance
-    to the nearest target is a consistent heuristic and the path is a shortest one. A binary
-    heap of (distance + heuristic, node) with lazy deletion; ``dist``/``prev`` are valid where
+    to the nearest target is a consistent heuristic and the path is a shortest one; with
+    ``weight`` > 1 (the heuristic's factor) it is at most ``weight`` times the shortest. A binary
+    heap of (distance + weight x heuristic, node) with lazy deletion; ``dist``/``prev`` are valid where
     ``stamp == token``, and ``done`` holds -token for a target not yet settled, token once
     settled."""
     tp = point[targets]
@@ -277,6 +278,8 @@ def _route_chain(bx, indptr, indices, eid_csr, n_face_edges: int, edge_shift, ed
                 a = c + 1
             else:
                 b = c
+        if a == indptr[u + 1] or indices[a] != v:
+            raise ValueError("route: consecutive boxes of the sequence are not adjacent")
         eid = eid_csr[a]
         e = eid if eid >= 0 else -1 - eid
         for j in range(d):

@@ -446,8 +446,8 @@ def certify_one(p, q, max_depth: int, split: int, dom_lo, dom_hi, fixed, track_m
     given up at the first piece proven bad or undecided at ``max_depth``: a refused segment
     costs a few evaluations, not its whole tree."""
     mask[:] = False
-    levels = (max_depth + split - 1) // split if split > 0 else 0
-    cap = levels * ((1 << split) - 1) + 1
+    cut = max(min(split, max_depth), 1)  # the largest cut used: a piece has at most 2**cut - 1 pending siblings
+    cap = (max_depth + cut - 1) // cut * ((1 << cut) - 1) + 1
     s0 = np.empty(cap)
     s1 = np.empty(cap)
     sd = np.empty(cap, dtype=np.int64)

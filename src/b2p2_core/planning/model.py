@@ -90,11 +90,11 @@ class VgstvConfig:
 
     @cached_property
     def lo(self) -> NDArray[np.float64]:
-        return _frozen(np.asarray(self.lower, dtype=float))
+        return _frozen(np.array(self.lower, dtype=float))
 
     @cached_property
     def hi(self) -> NDArray[np.float64]:
-        return _frozen(np.asarray(self.upper, dtype=float))
+        return _frozen(np.array(self.upper, dtype=float))
 
     @cached_property
     def periodic(self) -> NDArray[np.bool_]:
@@ -111,7 +111,7 @@ class VgstvConfig:
 
     @cached_property
     def offsets(self) -> NDArray[np.float64]:
-        return _frozen(np.asarray(self.joint_offsets or (0.0,) * self.dim, dtype=float))
+        return _frozen(np.array(self.joint_offsets or (0.0,) * self.dim, dtype=float))
 
     def key(self) -> str:
         """Stable hash of everything that changes the paving (not names/timing)."""
