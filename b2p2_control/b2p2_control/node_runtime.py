@@ -24,7 +24,11 @@ still alive:
 If the process still runs ``STUCK_STOP_S`` seconds after the stop began (in these steps or in
 the interpreter's own teardown), the Python stack of every thread is written to stderr (the
 node's log under the bringup; faulthandler's watchdog needs no GIL): a stop that hangs says
-where, before the bringup's stop timeout (10 s) kills the process.
+where, before the bringup's stop timeout (10 s) kills the process. Once step 2 is done nothing
+is left to save: if the teardown that follows (the DDS entities', in rclpy) still hangs
+``STUCK_EXIT_S`` seconds later, the watchdog writes the stacks and ends the process (exit
+status 1), so that a node whose bringup died (SIGKILL: nobody is left to kill it) is not left
+behind.
 
 The exit code is 0 after a signal (a clean stop). An exception while building the node or
 in a callback propagates (non-zero exit, traceback), after the same clean-up.
@@ -53,6 +57,7 @@ from b2p2_core.signal_flag import SignalFlag
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 STUCK_STOP_S = 8.0  # s: a stop longer than this dumps every thread's stack to stderr
+STUCK_EXIT_S = 20.0  # s: a teardown (after close()) longer than this ends the process, stacks on stderr
 
 
 class StopRequest:
@@ -225,16 +230,21 @@ def _spin(executor: Any, stop: StopRequest | SignalFlag, poll_s: float) -> None:
 def close_node(node: Any, executor: Any, finish: Callable[[], None] | None = None) -> None:
     """The stop, in order: ``finish()`` with the context alive (threads joined, last messages,
     files closed), then the executor, the node and rclpy, even if ``finish`` raises; every
-    thread's stack on stderr if the process still runs ``STUCK_STOP_S`` s later."""
+    thread's stack on stderr if the process still runs ``STUCK_STOP_S`` s later, and the process
+    ended (exit status 1) if the teardown after ``finish()`` still runs ``STUCK_EXIT_S`` s later."""
     faulthandler.dump_traceback_later(STUCK_STOP_S, exit=False, file=sys.stderr)
     try:
         try:
             if finish is not None:
                 finish()
         finally:
+            # nothing is left to save: a teardown that hangs (in DDS) must not keep the process
+            faulthandler.dump_traceback_later(STUCK_EXIT_S, exit=True, file=sys.stderr)
             if executor is not None:
                 executor.shutdown(timeout_sec=1.0)
             if node is not None:
                 node.destroy_node()
     finally:
         rclpy.try_shutdown()
+        # torn down: back to a dump only, for a hang in the interpreter's own exit
+        faulthandler.dump_traceback_later(STUCK_STOP_S, exit=False, file=sys.stderr)

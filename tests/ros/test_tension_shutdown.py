@@ -134,3 +134,44 @@ def test_a_stop_that_hangs_dumps_every_threads_stack(processes, tmp_path):
     assert "SIGINT received: stopping" in out, out[-2000:]
     assert "run_node" in out and "hanging_node.py" in out, out[-2000:]
     node.stop(signal.SIGKILL)  # it would hang until the harness's SIGINT timeout
+
+
+HANGING_TEARDOWN = """
+import sys, time
+from rclpy.node import Node
+from b2p2_control import node_runtime
+
+node_runtime.STUCK_EXIT_S = 1.0
+
+
+class HangsInDestroy(Node):
+    def __init__(self):
+        super().__init__("hanging_teardown")
+        self.get_logger().info("hanging node up")
+
+    def close(self):
+        self.get_logger().info("closed: nothing left to save")
+
+    def destroy_node(self):
+        time.sleep(3600)  # a teardown that never ends (a DDS entity that never goes)
+
+
+sys.exit(node_runtime.run_node(HangsInDestroy, sys.argv))
+"""
+
+
+def test_a_teardown_that_hangs_after_close_ends_the_process(processes, tmp_path):
+    """Once close() is done, a teardown that hangs (in rclpy's destroy_node here) ends the
+    process STUCK_EXIT_S later, exit status 1 and every thread's stack in its log, instead of
+    keeping it alive (an orphan if its bringup was killed)."""
+    import sys
+
+    script = tmp_path / "hanging_teardown.py"
+    script.write_text(HANGING_TEARDOWN)
+    node = processes.start([sys.executable, str(script)], name="hanging_teardown")
+    wait_for(lambda: "hanging node up" in node.output(), 30.0, what="hanging node up")
+    node.send_signal(signal.SIGINT)
+    wait_for(lambda: not node.alive(), 20.0, what="the process to end by itself")
+    out = node.output()
+    assert node.proc.returncode == 1, out[-2000:]
+    assert "closed: nothing left to save" in out and "in destroy_node" in out, out[-2000:]
