@@ -32,6 +32,11 @@ def _depth_split(max_depth: int, split: int) -> tuple[int, int]:
     return max_depth, split
 
 
+def _band(ev: Evaluator, cfg: VgstvConfig) -> tuple:
+    """The compiled loops' last arguments: the domain, its bounded joints, the band, the model."""
+    return cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min), float(cfg.track_max), ev.tape
+
+
 def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q: NDArray[np.float64],
                      max_depth: int = 4, split: int = 1, groups: NDArray[np.int64] | None = None,
                      enough: int = 0) -> list[NDArray[np.bool_] | None]:
@@ -48,8 +53,7 @@ def certify_segments(ev: Evaluator, cfg: VgstvConfig, p: NDArray[np.float64], q:
     m = p.shape[0]
     g = np.zeros(m, dtype=np.int64) if groups is None else np.ascontiguousarray(groups, dtype=np.int64)
     max_depth, split = _depth_split(max_depth, split)
-    ok, mask = certify_kernel(p, q, max_depth, split, g, int(enough) if groups is not None else 0,
-                              cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min), float(cfg.track_max), ev.tape)
+    ok, mask = certify_kernel(p, q, max_depth, split, g, int(enough) if groups is not None else 0, *_band(ev, cfg))
     return [mask[i] if ok[i] else None for i in range(m)]  # rows of one array: read them, do not write
 
 
@@ -70,8 +74,7 @@ def certify_to_boxes(ev: Evaluator, cfg: VgstvConfig, P: NDArray[np.float64], ca
     g = np.arange(P.shape[0], dtype=np.int64) if groups is None else np.ascontiguousarray(groups, dtype=np.int64)
     max_depth, split = _depth_split(max_depth, split)
     return join_kernel(P, np.ascontiguousarray(cands, dtype=np.int64), box_lo, box_hi, g, max_depth, split,
-                       cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min),
-                       float(cfg.track_max), ev.tape)
+                       *_band(ev, cfg))
 
 
 def certified_shortcuts(ev: Evaluator, cfg: VgstvConfig, P: NDArray[np.float64], max_depth: int = 3
@@ -90,7 +93,6 @@ def certified_shortcuts(ev: Evaluator, cfg: VgstvConfig, P: NDArray[np.float64],
         n = max(len(P) - 1, 0)
         return np.arange(len(P)), np.zeros((n, nh), dtype=bool), np.zeros(n, dtype=bool)
     max_depth, _ = _depth_split(max_depth, 1)
-    kept, masks = shortcut_kernel(P, max_depth, cfg.lo, cfg.hi, ~cfg.periodic, float(cfg.track_min),
-                                  float(cfg.track_max), ev.tape)
+    kept, masks = shortcut_kernel(P, max_depth, *_band(ev, cfg))
     # a kept segment to the very next waypoint is the polyline's own (no shortcut was certified)
     return kept, masks[:len(kept) - 1], np.diff(kept) > 1

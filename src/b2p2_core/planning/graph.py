@@ -255,7 +255,6 @@ def _nearest_boxes(Q, near, lo, hi, scale, k: int):
     return out
 
 
-
 @njit(cache=True, nogil=True)
 def _route_chain(bx, indptr, indices, eid_csr, n_face_edges: int, edge_shift, edge_mid, edge_mid_rev, centre, lo, hi,
                  possible, bridge_possible, start, has_start: bool, goal, has_goal: bool):

@@ -344,6 +344,14 @@ def piece_box(p, q, t0: float, t1: float, lo, hi) -> None:
         hi[k] = _up(max(a, b) + widen)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _cut(t0: float, t1: float, j: int, parts: int) -> tuple[float, float]:
+    """Piece j of ``parts`` equal pieces of [t0, t1] (dyadic cuts: exact in binary; the ends kept as they are)."""
+    a = t0 if j == 0 else t0 + (t1 - t0) * (j / parts)
+    b = t1 if j == parts - 1 else t0 + (t1 - t0) * ((j + 1) / parts)
+    return a, b
+
+
 @njit(cache=True, nogil=True)
 def _piece_work(tape: ModelTape, d: int):
     """Work arrays of :func:`_piece_status`: the evaluation's scratch, excluded / l_lo / l_hi (nH,)
@@ -429,11 +437,10 @@ def certify_kernel(p, q, max_depth: int, split: int, groups, enough: int, dom_lo
         nseg = np.empty(n * parts, dtype=np.int64)
         n0 = np.empty(n * parts)
         n1 = np.empty(n * parts)
-        for j in range(parts):  # dyadic cuts: exact in binary
+        for j in range(parts):
             for r in range(n):
                 nseg[j * n + r] = seg[r]
-                n0[j * n + r] = t0[r] if j == 0 else t0[r] + (t1[r] - t0[r]) * (j / parts)
-                n1[j * n + r] = t1[r] if j == parts - 1 else t0[r] + (t1[r] - t0[r]) * ((j + 1) / parts)
+                n0[j * n + r], n1[j * n + r] = _cut(t0[r], t1[r], j, parts)
         seg, t0, t1 = nseg, n0, n1
     return ok, mask
 
@@ -464,8 +471,7 @@ def certify_one(p, q, max_depth: int, split: int, dom_lo, dom_hi, fixed, track_m
             step = min(split, max_depth - depth)
             parts = 1 << step
             for j in range(parts - 1, -1, -1):  # pushed last to first: the piece nearest p comes next
-                s0[top] = t0 if j == 0 else t0 + (t1 - t0) * (j / parts)
-                s1[top] = t1 if j == parts - 1 else t0 + (t1 - t0) * ((j + 1) / parts)
+                s0[top], s1[top] = _cut(t0, t1, j, parts)
                 sd[top] = depth + step
                 top += 1
     return True
