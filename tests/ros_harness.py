@@ -139,6 +139,8 @@ def serve_until_stopped(node, executor=None) -> None:
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
 
+    from b2p2_control.dds_teardown import destroy_nodes, exit_status
+
     executor = EventsExecutor() if executor is None else executor
     executor.add_node(node)
     try:
@@ -147,7 +149,8 @@ def serve_until_stopped(node, executor=None) -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        node.destroy_node()
+        if not destroy_nodes(node, context=node.context):
+            exit_status(0)  # the participant's teardown deadlocked: the interpreter's exit would hang
         rclpy.try_shutdown()
 
 
@@ -173,6 +176,8 @@ def spinning_node(name: str) -> Iterator[tuple[object, Callable[[float], None]]]
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
+    from b2p2_control.dds_teardown import destroy_nodes
+
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node(name, context=ctx)
@@ -182,8 +187,9 @@ def spinning_node(name: str) -> Iterator[tuple[object, Callable[[float], None]]]
         yield node, (lambda t: ex.spin_once(timeout_sec=t))
     finally:
         ex.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
+        # a deadlocked participant teardown (dds_teardown) is left behind; the test goes on
+        if destroy_nodes(node, context=ctx):
+            rclpy.shutdown(context=ctx)
 
 
 def live_children() -> list[int]:

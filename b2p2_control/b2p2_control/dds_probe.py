@@ -1,11 +1,18 @@
-"""Which ROS nodes run in a DDS domain, asked of DDS itself (for the bringup's domain claim)."""
+"""Which ROS nodes run in a DDS domain, asked of DDS itself (for the bringup's domain claim).
+
+The question is asked in a process of its own (``python -m b2p2_control.dds_probe DOMAIN RANGE
+WAIT [NAME...]``, one JSON list of node names on stdout): the bringup, which supervises the
+whole run, never holds a DDS participant, whose teardown can deadlock (:mod:`b2p2_control.dds_teardown`).
+"""
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
 import time
-
-import rclpy
+from collections.abc import Sequence
 
 PROBE_NODE = "_b2p2_domain_probe"  # a leading underscore: hidden from node lists
 
@@ -15,30 +22,65 @@ PROBE_NODE = "_b2p2_domain_probe"  # a leading underscore: hidden from node list
 #: 2 cores): 16 probes saw it after 0.4-0.7 s (3 of them) or 2.1-3.3 s (13); a 1 s window missed it
 #: in most of them. A free domain costs the whole window at the bringup's start.
 PROBE_WINDOW = 4.0
+PROBE_START_S = 60.0  # s: the probe process's start-up (rclpy's import, loaded machine) and its end
+
+
+class ProbeFailed(RuntimeError):
+    """The probe process did not answer (its status and the end of its stderr in the message)."""
 
 
 def nodes_in_domain(domain_id: int, discovery_range: str, wait_s: float = PROBE_WINDOW,
                     looking_for: frozenset[str] = frozenset()) -> set[str]:
     """Names of the nodes discovered in ``domain_id`` within ``wait_s`` s (sooner once one of
     ``looking_for`` is seen), discovering with ``discovery_range`` as the run itself will."""
-    saved = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY")}
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery_range
-    os.environ.pop("ROS_LOCALHOST_ONLY", None)
-    ctx = rclpy.Context()
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": discovery_range}
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    cmd = [sys.executable, "-m", "b2p2_control.dds_probe", str(domain_id), discovery_range, f"{wait_s:g}",
+           *sorted(looking_for)]
     try:
-        rclpy.init(context=ctx, domain_id=domain_id)
-        node = rclpy.create_node(PROBE_NODE, context=ctx, enable_rosout=False, start_parameter_services=False)
-        seen: set[str] = set()
-        deadline = time.monotonic() + wait_s
-        while time.monotonic() < deadline and not seen & looking_for:
-            seen |= {name for name, _ns in node.get_node_names_and_namespaces()}
-            time.sleep(0.05)  # discovery runs in DDS's own threads; this only polls its graph
-        node.destroy_node()
-        return seen - {PROBE_NODE}
-    finally:
+        done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=wait_s + PROBE_START_S)
+    except subprocess.TimeoutExpired as exc:
+        raise ProbeFailed(f"the DDS probe of domain {domain_id} did not end within {exc.timeout:g} s") from None
+    answer = done.stdout.strip().splitlines()[-1:] if done.returncode == 0 else []
+    try:
+        return set(json.loads(answer[0]))
+    except (IndexError, ValueError, TypeError):
+        raise ProbeFailed(f"the DDS probe of domain {domain_id} failed (exit status {done.returncode}): "
+                          f"{done.stderr.strip()[-500:]}") from None
+
+
+def probe(domain_id: int, wait_s: float, looking_for: frozenset[str]) -> set[str]:
+    """:func:`nodes_in_domain`, in this process (its discovery range from the environment)."""
+    import rclpy
+
+    from b2p2_control.dds_teardown import ParticipantKeeper
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    node = ParticipantKeeper(ctx, PROBE_NODE)
+    seen: set[str] = set()
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline and not seen & looking_for:
+        seen |= {name for name, _ns in node.node.get_node_names_and_namespaces()}
+        time.sleep(0.05)  # discovery runs in DDS's own threads; this only polls its graph
+    print(json.dumps(sorted(seen - {PROBE_NODE})), flush=True)
+    if node.release():
         rclpy.try_shutdown(context=ctx)
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+    return seen
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from b2p2_control.dds_teardown import exit_status
+
+    args = list(sys.argv[1:] if argv is None else argv)
+    if len(args) < 3:
+        print("usage: python -m b2p2_control.dds_probe DOMAIN_ID DISCOVERY_RANGE WAIT_S [NODE_NAME...]",
+              file=sys.stderr)
+        return 2
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = args[1]
+    probe(int(args[0]), float(args[2]), frozenset(args[3:]))
+    return exit_status(0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

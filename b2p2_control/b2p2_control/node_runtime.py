@@ -18,7 +18,10 @@ still alive:
 
 1. the spin loop returns (within ``poll_s``, the executor's wait timeout);
 2. ``node.close()``, if the node has one: stop its threads, publish its last messages;
-3. the executor and the node are destroyed, rclpy is shut down, the previous signal
+3. the executor and the node are destroyed, then the context's DDS participant, within
+   ``DDS_TEARDOWN_S`` (:mod:`b2p2_control.dds_teardown`: Fast DDS's teardown can deadlock; one
+   that does is left behind, said on stderr, and the process ends with its exit status at once
+   instead of in its hanging interpreter exit), rclpy is shut down, the previous signal
    handlers are restored.
 
 If the process still runs ``STUCK_STOP_S`` seconds after the stop began (in these steps or in
@@ -41,6 +44,7 @@ import faulthandler
 import signal
 import sys
 import threading
+import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -52,6 +56,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
+from b2p2_control.dds_teardown import destroy_nodes, exit_status
 from b2p2_control.parameters import ParameterTable, format_table
 from b2p2_core.signal_flag import SignalFlag
 
@@ -148,8 +153,9 @@ def run_node(factory: Callable[[], Any], args: Sequence[str], *, on_started: Cal
     executor spins in a thread of its own, joined before ``close()``. ``start_errors``:
     exceptions of ``factory()`` that are a bad configuration, not a bug: one line
     "<prog>: cannot start: ..." on stderr and exit code 2 instead of a traceback.
-    Returns the exit code (0 after a stop)."""
+    Returns the exit code (0 after a stop), through :func:`exit_status`."""
     stop = StopRequest()
+    code = 0
     # Installed before rclpy.init: a signal during start-up also ends in a clean stop.
     previous = {s: signal.signal(s, stop) for s in STOP_SIGNALS}
     node = None
@@ -162,7 +168,7 @@ def run_node(factory: Callable[[], Any], args: Sequence[str], *, on_started: Cal
                 node = factory()
             except start_errors as exc:
                 print(f"{Path(args[0]).name if args else 'node'}: cannot start: {exc}", file=sys.stderr)
-                return 2
+                code = 2
         if node is not None and on_started is not None and not stop.is_set():
             on_started(node)
         if node is not None and not stop.is_set():
@@ -191,7 +197,7 @@ def run_node(factory: Callable[[], Any], args: Sequence[str], *, on_started: Cal
         finally:
             for s, h in previous.items():
                 signal.signal(s, h)
-    return 0
+    return exit_status(code)
 
 
 def stop_on_signals(stop: SignalFlag, on_stop: Callable[[], None] | None = None) -> None:
@@ -229,10 +235,13 @@ def _spin(executor: Any, stop: StopRequest | SignalFlag, poll_s: float) -> None:
 
 def close_node(node: Any, executor: Any, finish: Callable[[], None] | None = None) -> None:
     """The stop, in order: ``finish()`` with the context alive (threads joined, last messages,
-    files closed), then the executor, the node and rclpy, even if ``finish`` raises; every
-    thread's stack on stderr if the process still runs ``STUCK_STOP_S`` s later, and the process
-    ended (exit status 1) if the teardown after ``finish()`` still runs ``STUCK_EXIT_S`` s later."""
+    files closed), then the executor, the node, the context's DDS participant (bounded:
+    :mod:`b2p2_control.dds_teardown`) and rclpy, even if ``finish`` raises; every thread's stack
+    on stderr if the process still runs ``STUCK_STOP_S`` s later, and the process ended (exit
+    status 1) if the teardown after ``finish()`` still runs ``STUCK_EXIT_S`` s later. The
+    caller returns its exit code through :func:`exit_status`."""
     faulthandler.dump_traceback_later(STUCK_STOP_S, exit=False, file=sys.stderr)
+    released = True
     try:
         try:
             if finish is not None:
@@ -243,8 +252,12 @@ def close_node(node: Any, executor: Any, finish: Callable[[], None] | None = Non
             if executor is not None:
                 executor.shutdown(timeout_sec=1.0)
             if node is not None:
-                node.destroy_node()
+                released = destroy_nodes(node, context=node.context)
     finally:
-        rclpy.try_shutdown()
+        if released:
+            rclpy.try_shutdown()
+        elif sys.exc_info()[1] is not None:  # its traceback, then the end: the interpreter's exit would hang
+            traceback.print_exc()
+            exit_status(1)
         # torn down: back to a dump only, for a hang in the interpreter's own exit
         faulthandler.dump_traceback_later(STUCK_STOP_S, exit=False, file=sys.stderr)

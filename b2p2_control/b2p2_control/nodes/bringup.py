@@ -37,7 +37,7 @@ from typing import NamedTuple
 
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 
-from b2p2_control.dds_probe import nodes_in_domain
+from b2p2_control.dds_probe import ProbeFailed, nodes_in_domain
 from b2p2_control.node_runtime import without_ros_args
 from b2p2_core.bringup.dds import DISCOVERY_RANGES, DdsScope, DomainBusy, claim_domain, dds_scope, login_name
 from b2p2_core.bringup.supervisor import ProcessEnd, Supervisor, signal_name
@@ -241,6 +241,9 @@ def main(argv: list[str] | None = None) -> int:
     except DomainBusy as exc:
         print(f"bringup: {exc}", file=sys.stderr)
         return EXIT_TIMEOUT
+    except ProbeFailed as exc:
+        print(f"bringup: {exc}", file=sys.stderr)
+        return EXIT_FAILED
     if moved:
         print(f"bringup: {moved}", flush=True)
     if stop["signal"]:

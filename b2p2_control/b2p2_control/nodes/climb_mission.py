@@ -35,6 +35,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
+from b2p2_control.dds_teardown import exit_status
 from b2p2_control.node_runtime import close_node, node_arguments, stop_on_signals
 from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_core.signal_flag import SignalFlag
@@ -341,7 +342,7 @@ def main(argv: list[str] | None = None) -> int:
         code = 130
     finally:
         close_node(node, node.executor_)
-    return code
+    return exit_status(code)
 
 if __name__ == "__main__":
     sys.exit(main())

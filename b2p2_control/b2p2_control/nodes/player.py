@@ -31,6 +31,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from b2p2_control.bag_ros import message_class
+from b2p2_control.dds_teardown import exit_status
 from b2p2_control.node_runtime import spin_until_stopped, stop_on_signals, without_ros_args
 from b2p2_core.bag import qos as qos_mod
 from b2p2_core.bag.reader import BagReader
@@ -256,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
     player = threading.Thread(target=play, name="bag-player", daemon=True)
     player.start()
     spin_until_stopped(node, stop, finish, period=0.05)
-    return 1 if counters["error"] else 0
+    return exit_status(1 if counters["error"] else 0)
 
 
 if __name__ == "__main__":

@@ -50,6 +50,7 @@ from b2p2_control.bag_ros import (
     profile_from_rclpy,
     rclpy_from_profile,
 )
+from b2p2_control.dds_teardown import exit_status
 from b2p2_control.node_runtime import node_arguments, spin_until_stopped, stop_on_signals
 from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_control.polled_inputs import never_called
@@ -443,7 +444,7 @@ def main(argv: list[str] | None = None) -> int:
     stop_on_signals(recorder.stop)
     recorder.start()
     spin_until_stopped(recorder.node, recorder.stop, recorder.close, period=0.1)
-    return recorder.exit_code
+    return exit_status(recorder.exit_code)
 
 
 if __name__ == "__main__":
