@@ -35,6 +35,7 @@ from std_msgs.msg import String
 from b2p2_control import dds_teardown, node_runtime
 
 CONFIRM_S = float(sys.argv[1])
+node_runtime.STUCK_EXIT_S = CONFIRM_S + 30.0  # the watchdog's exit must not come before the answer
 _release = dds_teardown.ParticipantKeeper.release
 
 
