@@ -31,7 +31,8 @@ from rclpy.parameter import Parameter
 from rclpy.utilities import get_default_context
 
 #: s a participant's teardown may take before it is taken as deadlocked: 10 times the slowest
-#: seen (``./b2p2 bench teardown``: 360 teardowns of 6 nodes stopped together, p50 27 ms, max 0.25 s).
+#: seen (``./b2p2 bench teardown``, 6 nodes stopped together: p50 24 ms idle, 33 ms with two
+#: cores spinning; the slowest of 1 800 took 0.25 s; a deadlocked one was still there 17 s later).
 DDS_TEARDOWN_S = 3.0
 KEEPER_NODE = "_b2p2_participant_keeper"  # a leading underscore: hidden from node lists
 
@@ -63,8 +64,8 @@ class ParticipantKeeper:
         node = self.node
         for publisher in list(node.publishers):  # rcl's fini of the node wants its entities gone first
             node.destroy_publisher(publisher)
-        result: list[int] = []
-        fini = threading.Thread(target=lambda: result.append(_rcl_node_fini(node.handle.pointer)),
+        returned: list[int] = []
+        fini = threading.Thread(target=lambda: returned.append(_rcl_node_fini(node.handle.pointer)),
                                 name="dds-participant-teardown", daemon=True)
         fini.start()
         fini.join(timeout_s)
@@ -73,6 +74,8 @@ class ParticipantKeeper:
             print(f"DDS participant teardown still running after {timeout_s:g} s (a Fast DDS deadlock): "
                   "the process ends without it", file=sys.stderr, flush=True)
             return False
+        if returned != [0]:
+            print(f"DDS participant teardown failed (rcl_node_fini returned {returned})", file=sys.stderr, flush=True)
         node.destroy_node()  # rclpy's handle: a second rcl_node_fini is a no-op
         return True
 
