@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import atexit
 import fcntl
 import os
 import random
@@ -38,6 +39,16 @@ def _claim_domain() -> tuple[int, object]:
 
 _DOMAIN, _DOMAIN_LOCK = _claim_domain()
 isolate_ros_environment(_DOMAIN)
+
+
+def pytest_sessionfinish(session, exitstatus) -> None:
+    """A DDS participant of this pytest process whose teardown deadlocked (a test's node,
+    b2p2_control.dds_teardown) would hang the interpreter's exit: end it there with the
+    session's status instead."""
+    teardown = sys.modules.get("b2p2_control.dds_teardown")
+    if teardown is not None and teardown.deadlocked():
+        print(f"pytest ({_worker}): a DDS participant's teardown deadlocked; exiting without it", file=sys.stderr)
+        atexit.register(teardown.exit_status, int(exitstatus))
 
 
 @pytest.fixture

@@ -139,8 +139,9 @@ def serve_until_stopped(node, executor=None) -> None:
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
 
-    from b2p2_control.dds_teardown import destroy_nodes, exit_status
+    from b2p2_control.dds_teardown import destroy_nodes, exit_status, keep_participant
 
+    keep_participant(node.context)  # rclpy's SIGINT handler may shut the context down first
     executor = EventsExecutor() if executor is None else executor
     executor.add_node(node)
     try:
@@ -149,6 +150,7 @@ def serve_until_stopped(node, executor=None) -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        executor.shutdown()  # it holds the node otherwise
         if not destroy_nodes(node, context=node.context):
             exit_status(0)  # the participant's teardown deadlocked: the interpreter's exit would hang
         rclpy.try_shutdown()
@@ -176,10 +178,11 @@ def spinning_node(name: str) -> Iterator[tuple[object, Callable[[float], None]]]
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from b2p2_control.dds_teardown import destroy_nodes
+    from b2p2_control.dds_teardown import destroy_nodes, keep_participant
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
+    keep_participant(ctx)
     node = rclpy.create_node(name, context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)

@@ -38,18 +38,23 @@ def nodes_in_domain(domain_id: int, discovery_range: str, wait_s: float = PROBE_
     cmd = [sys.executable, "-m", "b2p2_control.dds_probe", str(domain_id), discovery_range, f"{wait_s:g}",
            *sorted(looking_for)]
     try:
-        done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=wait_s + PROBE_START_S)
+        # a session of its own: a Ctrl-C at the terminal is the bringup's to handle, not the probe's
+        done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=wait_s + PROBE_START_S,
+                              start_new_session=True)
     except subprocess.TimeoutExpired as exc:
         raise ProbeFailed(f"the DDS probe of domain {domain_id} did not end within {exc.timeout:g} s") from None
-    answer = done.stdout.strip().splitlines()[-1:] if done.returncode == 0 else []
-    try:
-        return set(json.loads(answer[0]))
-    except (IndexError, ValueError, TypeError):
-        raise ProbeFailed(f"the DDS probe of domain {domain_id} failed (exit status {done.returncode}): "
-                          f"{done.stderr.strip()[-500:]}") from None
+    for line in reversed(done.stdout.splitlines() if done.returncode == 0 else []):
+        try:
+            names = json.loads(line)
+        except ValueError:
+            continue  # a log line (RCUTILS_LOGGING_USE_STDOUT)
+        if isinstance(names, list):
+            return set(names)
+    raise ProbeFailed(f"the DDS probe of domain {domain_id} failed (exit status {done.returncode}): "
+                      f"{done.stderr.strip()[-500:]}")
 
 
-def probe(domain_id: int, wait_s: float, looking_for: frozenset[str]) -> set[str]:
+def probe_here(domain_id: int, wait_s: float, looking_for: frozenset[str]) -> set[str]:
     """:func:`nodes_in_domain`, in this process (its discovery range from the environment)."""
     import rclpy
 
@@ -57,14 +62,15 @@ def probe(domain_id: int, wait_s: float, looking_for: frozenset[str]) -> set[str
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain_id)
-    node = ParticipantKeeper(ctx, PROBE_NODE)
+    probe = ParticipantKeeper(ctx, PROBE_NODE)
     seen: set[str] = set()
     deadline = time.monotonic() + wait_s
     while time.monotonic() < deadline and not seen & looking_for:
-        seen |= {name for name, _ns in node.node.get_node_names_and_namespaces()}
+        seen |= {name for name, _ns in probe.node.get_node_names_and_namespaces()}
         time.sleep(0.05)  # discovery runs in DDS's own threads; this only polls its graph
-    print(json.dumps(sorted(seen - {PROBE_NODE})), flush=True)
-    if node.release():
+    seen.discard(PROBE_NODE)
+    print(json.dumps(sorted(seen)), flush=True)
+    if probe.release():
         rclpy.try_shutdown(context=ctx)
     return seen
 
@@ -78,7 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = args[1]
-    probe(int(args[0]), float(args[2]), frozenset(args[3:]))
+    probe_here(int(args[0]), float(args[2]), frozenset(args[3:]))
     return exit_status(0)
 
 

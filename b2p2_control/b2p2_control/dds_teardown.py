@@ -5,15 +5,16 @@ of the Jazzy PyPI wheels that destruction can deadlock: it first removes the par
 listener, waiting "until the end of time" for the listener callbacks in flight; that deadline
 overflows in libstdc++'s fallback for a steady-clock wait (no ``pthread_cond_clockwait`` in that
 build), the wait fails at once without releasing its mutex and spins, holding it, while the
-discovery callback in flight waits for the same mutex to say it is done. Any node whose last
+discovery callback in flight waits for the same mutex to say it is done. A process whose last
 node goes while a participant is being discovered (another node of the stack stopping at the
 same moment) then spins one core forever, holding the GIL inside rclpy's ``destroy_node``.
 
-A :class:`ParticipantKeeper` is a hidden node made before the node's own teardown: the node
-(and its hidden helpers) are destroyed by rclpy as usual while the participant lives on. The
-keeper goes last, its ``rcl_node_fini`` called through ctypes (which releases the GIL) in a
-thread of its own: if it has not returned within ``timeout_s``, the participant is deadlocked,
-the caller knows (:meth:`ParticipantKeeper.release` returns False), and
+A :class:`ParticipantKeeper` is a hidden node made with the context (:func:`keep_participant`,
+right after ``rclpy.init``): the process's nodes are destroyed by rclpy as usual while the
+participant lives on, whatever ends them. The keeper goes last (:func:`destroy_nodes`), its
+``rcl_node_fini`` called through ctypes (which releases the GIL) in a thread of its own: if it
+has not returned within ``timeout_s``, the participant is deadlocked, the caller knows
+(:meth:`ParticipantKeeper.release` returns False, :func:`deadlocked` True), and
 :func:`exit_status` ends the process with its status instead of letting the interpreter's own
 exit (rclpy's context, Fast DDS's singletons) wait on that participant forever.
 """
@@ -27,6 +28,7 @@ import threading
 from typing import Any
 
 import rclpy
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.parameter import Parameter
 from rclpy.utilities import get_default_context
 
@@ -41,7 +43,8 @@ _deadlocked = threading.Event()
 
 def _rcl_node_fini(pointer: int) -> int:
     """rcl's ``rcl_node_fini`` of the ``rcl_node_t`` at ``pointer``, without the GIL."""
-    fini = ctypes.CDLL("librcl.so").rcl_node_fini  # loaded by rclpy already: found by its soname
+    # looked up through rclpy's own extension: the very librcl it links, whatever its file name
+    fini = ctypes.CDLL(rclpy_implementation.__file__).rcl_node_fini
     fini.argtypes, fini.restype = [ctypes.c_void_p], ctypes.c_int
     return fini(pointer)
 
@@ -80,13 +83,27 @@ class ParticipantKeeper:
         return True
 
 
+_keepers: dict[Any, ParticipantKeeper] = {}  # by context
+
+
+def keep_participant(context: Any = None) -> None:
+    """Give ``context`` (default: rclpy's; initialised) its keeper, once: call it right after
+    ``rclpy.init``, before any node of the context may go."""
+    context = get_default_context() if context is None else context
+    if context not in _keepers:
+        _keepers[context] = ParticipantKeeper(context)
+
+
 def destroy_nodes(*nodes: Any, context: Any = None, timeout_s: float | None = None) -> bool:
     """Destroy ``nodes`` (their own ``destroy_node``), then the DDS participant of their
-    ``context`` (default: rclpy's) within ``timeout_s`` s (default ``DDS_TEARDOWN_S``). False
-    if that teardown is deadlocked (:meth:`ParticipantKeeper.release`). A context already shut
-    down keeps no participant to wait for: the nodes are destroyed as they are."""
+    ``context`` (default: rclpy's) within ``timeout_s`` s (default ``DDS_TEARDOWN_S``), through
+    the context's keeper (:func:`keep_participant`; made now if it has none and is not shut
+    down). False if that teardown is deadlocked (:meth:`ParticipantKeeper.release`). A context
+    shut down without a keeper cannot make one: its nodes then go as they are, unbounded."""
     context = get_default_context() if context is None else context
-    keeper = ParticipantKeeper(context) if context.ok() else None
+    if context not in _keepers and context.ok():
+        keep_participant(context)
+    keeper = _keepers.pop(context, None)
     try:
         for node in nodes:
             node.destroy_node()

@@ -12,9 +12,9 @@ and the climb mission, which runs its own loop to an outcome, :func:`stop_on_sig
 
 rclpy's default signal handlers shut the context down as soon as the signal arrives, so a
 node can no longer publish anything on the way out (the tension servo's final HOLD command
-was lost that way). Here rclpy is initialised with ``SignalHandlerOptions.NO`` and our own
-SIGINT / SIGTERM handlers only ask the spin loop to stop. Then, in order, with the context
-still alive:
+was lost that way). Here rclpy is initialised with ``SignalHandlerOptions.NO``
+(:func:`init_ros`) and our own SIGINT / SIGTERM handlers only ask the spin loop to stop.
+Then, in order, with the context still alive:
 
 1. the spin loop returns (within ``poll_s``, the executor's wait timeout);
 2. ``node.close()``, if the node has one: stop its threads, publish its last messages;
@@ -56,7 +56,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-from b2p2_control.dds_teardown import destroy_nodes, exit_status
+from b2p2_control.dds_teardown import deadlocked, destroy_nodes, exit_status, keep_participant
 from b2p2_control.parameters import ParameterTable, format_table
 from b2p2_core.signal_flag import SignalFlag
 
@@ -162,7 +162,7 @@ def run_node(factory: Callable[[], Any], args: Sequence[str], *, on_started: Cal
     executor = None
     spinner = None
     try:
-        rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
+        init_ros(args)
         if not stop.is_set():
             try:
                 node = factory()
@@ -200,10 +200,19 @@ def run_node(factory: Callable[[], Any], args: Sequence[str], *, on_started: Cal
     return exit_status(code)
 
 
+def init_ros(args: Sequence[str]) -> None:
+    """rclpy's default context for a node of ours, from ``args`` (its command line, ROS
+    arguments included): rclpy's signal handlers left out (ours stop the node: :func:`run_node`,
+    :func:`stop_on_signals`) and the context's DDS participant kept until :func:`close_node`
+    (:func:`b2p2_control.dds_teardown.keep_participant`)."""
+    rclpy.init(args=list(args), signal_handler_options=SignalHandlerOptions.NO)
+    keep_participant()
+
+
 def stop_on_signals(stop: SignalFlag, on_stop: Callable[[], None] | None = None) -> None:
     """For a node built before rclpy spins (the bag recorder and player): SIGINT and SIGTERM set
-    ``stop``, then call ``on_stop`` (e.g. to wake a waiting thread). Use with
-    ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)`` and :func:`spin_until_stopped`."""
+    ``stop``, then call ``on_stop`` (e.g. to wake a waiting thread). Use with :func:`init_ros`
+    and :func:`spin_until_stopped`."""
 
     handler = StopRequest(stop, on_stop)
     for s in STOP_SIGNALS:
@@ -241,7 +250,6 @@ def close_node(node: Any, executor: Any, finish: Callable[[], None] | None = Non
     status 1) if the teardown after ``finish()`` still runs ``STUCK_EXIT_S`` s later. The
     caller returns its exit code through :func:`exit_status`."""
     faulthandler.dump_traceback_later(STUCK_STOP_S, exit=False, file=sys.stderr)
-    released = True
     try:
         try:
             if finish is not None:
@@ -251,12 +259,16 @@ def close_node(node: Any, executor: Any, finish: Callable[[], None] | None = Non
             faulthandler.dump_traceback_later(STUCK_EXIT_S, exit=True, file=sys.stderr)
             if executor is not None:
                 executor.shutdown(timeout_sec=1.0)
-            if node is not None:
-                released = destroy_nodes(node, context=node.context)
+            if node is None:
+                destroy_nodes()  # the participant still goes last, bounded
+            else:
+                destroy_nodes(node, context=node.context)
     finally:
-        if released:
+        if not deadlocked():
             rclpy.try_shutdown()
-        elif sys.exc_info()[1] is not None:  # its traceback, then the end: the interpreter's exit would hang
+        elif (exc := sys.exc_info()[1]) is not None:  # the interpreter's exit would hang: end it here
+            if isinstance(exc, SystemExit):
+                exit_status(exc.code if isinstance(exc.code, int) else 1)
             traceback.print_exc()
             exit_status(1)
         # torn down: back to a dump only, for a hang in the interpreter's own exit

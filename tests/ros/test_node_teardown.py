@@ -8,6 +8,7 @@ ends by itself, with its exit status, within DDS_TEARDOWN_S.
 
 from __future__ import annotations
 
+import re
 import signal
 import sys
 
@@ -94,7 +95,7 @@ def test_a_teardown_that_hangs_after_close_ends_the_process(processes, tmp_path)
 
 
 DEADLOCKED_PARTICIPANT = """
-import sys, threading
+import atexit, sys, threading
 from rclpy.node import Node
 from std_msgs.msg import String
 from b2p2_control import dds_teardown, node_runtime
@@ -105,6 +106,7 @@ dds_teardown.DDS_TEARDOWN_S = 1.0
 node_runtime.STUCK_EXIT_S = 60.0
 dds_teardown._rcl_node_fini = lambda _pointer: threading.Event().wait()
 FAIL_IN_CLOSE = sys.argv[1] == "fail"
+atexit.register(print, "interpreter exit", flush=True)  # not reached: that exit would hang
 
 
 class Node_(Node):
@@ -138,7 +140,8 @@ def test_a_deadlocked_participant_teardown_ends_the_process_with_its_status(proc
     out = node.output()
     assert "closed: nothing left to save" in out, out[-2000:]
     assert "DDS participant teardown still running after 1 s" in out, out[-2000:]
-    assert "Fatal Python error" not in out, out[-2000:]  # not the watchdog's exit
+    assert "Timeout (" not in out, out[-2000:]  # not the watchdog's exit
+    assert "interpreter exit" not in out, out[-2000:]  # nor the interpreter's, which would hang
     if close == "ok":
         assert node.proc.returncode == 0, out[-2000:]
         assert "Traceback" not in out, out[-2000:]
@@ -148,14 +151,30 @@ def test_a_deadlocked_participant_teardown_ends_the_process_with_its_status(proc
 
 
 CLEAN_STOP = """
-import sys
+import atexit, os, sys
 from rclpy.node import Node
+from std_msgs.msg import String
 from b2p2_control import dds_teardown, node_runtime
+
+atexit.register(print, "interpreter exit", flush=True)
+threads = lambda: len(os.listdir("/proc/self/task"))  # DDS's threads are the participant's
+_release = dds_teardown.ParticipantKeeper.release
+
+
+def counted_release(self, timeout_s=None):
+    before = threads()
+    released = _release(self, timeout_s)
+    print(f"threads: {before} before the keeper's release, {threads()} after", flush=True)
+    return released
+
+
+dds_teardown.ParticipantKeeper.release = counted_release
 
 
 class Plain(Node):
     def __init__(self):
         super().__init__("plain_stop")
+        self.create_subscription(String, "chatter", lambda _m: None, 10)
         self.get_logger().info("node up")
 
 
@@ -165,13 +184,16 @@ sys.exit(code)
 """
 
 
-def test_a_clean_stop_releases_the_participant_in_time(processes, tmp_path):
-    """No deadlock: the participant goes within DDS_TEARDOWN_S, rclpy shuts down, the
-    interpreter ends normally (0, nothing said about DDS)."""
+def test_a_clean_stop_releases_the_participant_last_and_in_time(processes, tmp_path):
+    """No deadlock: the participant outlives the node and goes with the keeper, within
+    DDS_TEARDOWN_S; rclpy shuts down, the interpreter ends normally (0, nothing said about DDS)."""
     script = tmp_path / "clean_stop.py"
     script.write_text(CLEAN_STOP)
     node = processes.start([sys.executable, str(script)], name="clean_stop")
     wait_for(lambda: "node up" in node.output(), 30.0, what="node up")
     assert node.stop(signal.SIGINT) == 0, node.output()[-2000:]
     out = node.output()
-    assert "deadlocked: False" in out and "still running" not in out, out[-2000:]
+    assert "deadlocked: False" in out and "still running" not in out and "teardown failed" not in out, out[-2000:]
+    assert "interpreter exit" in out, out[-2000:]
+    before, after = map(int, re.search(r"threads: (\d+) before the keeper's release, (\d+) after", out).groups())
+    assert after <= before - 3, out[-2000:]  # the participant's threads went in the release, not before

@@ -242,8 +242,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bringup: {exc}", file=sys.stderr)
         return EXIT_TIMEOUT
     except ProbeFailed as exc:
-        print(f"bringup: {exc}", file=sys.stderr)
-        return EXIT_FAILED
+        if not stop["signal"]:
+            print(f"bringup: {exc}", file=sys.stderr)
+            return EXIT_FAILED
+        moved = ""
     if moved:
         print(f"bringup: {moved}", flush=True)
     if stop["signal"]:

@@ -28,15 +28,13 @@ import sys
 import time
 from pathlib import Path
 
-import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
 from b2p2_control.dds_teardown import exit_status
-from b2p2_control.node_runtime import close_node, node_arguments, stop_on_signals
+from b2p2_control.node_runtime import close_node, init_ros, node_arguments, stop_on_signals
 from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_core.signal_flag import SignalFlag
 from b2p2_msgs.msg import ClimberState, GroundTruth
@@ -334,7 +332,7 @@ def main(argv: list[str] | None = None) -> int:
     _, full = node_arguments("climb_mission", __doc__, argv, parameters=PARAMETERS)
     stop = SignalFlag()
     stop_on_signals(stop)  # SIGINT / SIGTERM: the mission loop ends (130), then the node closes as run_node's
-    rclpy.init(args=full, signal_handler_options=SignalHandlerOptions.NO)
+    init_ros(full)
     node = ClimbMission(stop)
     try:
         code = node.run()

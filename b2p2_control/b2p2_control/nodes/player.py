@@ -20,19 +20,17 @@ import threading
 import time
 from typing import Any
 
-import rclpy
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from b2p2_control.bag_ros import message_class
 from b2p2_control.dds_teardown import exit_status
-from b2p2_control.node_runtime import spin_until_stopped, stop_on_signals, without_ros_args
+from b2p2_control.node_runtime import init_ros, spin_until_stopped, stop_on_signals, without_ros_args
 from b2p2_core.bag import qos as qos_mod
 from b2p2_core.bag.reader import BagReader
 from b2p2_core.bag.selection import TopicSelection, parse_remaps
@@ -134,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"player: {exc}", file=sys.stderr)
         return 2
 
-    rclpy.init(args=raw_argv, signal_handler_options=SignalHandlerOptions.NO)
+    init_ros(raw_argv)
     node = Node("player")
     log = node.get_logger()
     publishers: dict[str, Any] = {}

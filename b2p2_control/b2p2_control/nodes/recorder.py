@@ -35,13 +35,11 @@ from functools import partial
 from typing import Any
 
 # Importing these starts nothing: --help (node_arguments) runs without a ROS
-# context; rclpy.init and the nodes come in main.
-import rclpy
+# context; rclpy starts (init_ros) and the nodes come in main.
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
 from b2p2_control.bag_ros import (
@@ -51,7 +49,7 @@ from b2p2_control.bag_ros import (
     rclpy_from_profile,
 )
 from b2p2_control.dds_teardown import exit_status
-from b2p2_control.node_runtime import node_arguments, spin_until_stopped, stop_on_signals
+from b2p2_control.node_runtime import init_ros, node_arguments, spin_until_stopped, stop_on_signals
 from b2p2_control.parameters import ParameterTable, declare_table, load_table
 from b2p2_control.polled_inputs import never_called
 from b2p2_core.bag import qos as qos_mod
@@ -439,7 +437,7 @@ def main(argv: list[str] | None = None) -> int:
     except (FileExistsError, ValueError, OSError) as exc:
         print(f"recorder: {exc}", file=sys.stderr)
         return 2
-    rclpy.init(args=raw_argv, signal_handler_options=SignalHandlerOptions.NO)
+    init_ros(raw_argv)
     recorder = Recorder(args, selection, writer)
     stop_on_signals(recorder.stop)
     recorder.start()
