@@ -33,8 +33,8 @@ from rclpy.parameter import Parameter
 from rclpy.utilities import get_default_context
 
 #: s a participant's teardown may take before it is taken as deadlocked: over 10 times the
-#: slowest seen (``./b2p2 bench teardown``, 6 nodes stopped together: p50 18 ms idle, 24 ms with
-#: two cores spinning, the slowest seen 0.25 s); a deadlocked one was still there 17 s later.
+#: slowest one seen, 0.25 s (``./b2p2 bench teardown``, 6 nodes stopped together: p50 18 ms idle,
+#: 24 ms with two cores spinning); a deadlocked one was still there 17 s later.
 DDS_TEARDOWN_S = 3.0
 KEEPER_NODE = "_b2p2_participant_keeper"  # a leading underscore: hidden from node lists
 
