@@ -15,6 +15,9 @@
    events executor like the node) answers the same requests with the planner's own responses,
    so its round trip is the cost of DDS, rclpy and those trajectories, without planning; the
    bench prints planner / replay ratios and the waypoint counts.
+4. The machine's speed before the queries (``machine_speed.reference_loop_ms``: the CPU time of
+   a fixed loop), since a shared virtual machine's cores run up to 2x slower from one minute to
+   the next: latencies of two runs compare only beside it.
 
 Usage: ./b2p2 bench planning_service [--robot thesis_2stage --queries 300 --points both --burn 1 --seed 1]
 """
@@ -36,6 +39,7 @@ from numpy.typing import NDArray
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from burn import Burners, die_with_parent  # noqa: E402
+from machine_speed import reference_loop_ms  # noqa: E402
 from ros_harness import installed_executable, isolate_ros_environment  # noqa: E402
 
 
@@ -185,6 +189,8 @@ def main(argv: list[str] | None = None) -> int:
         kinds = ("feasible", "inner") if args.points == "both" else (args.points,)
         sets = {kind: _queries(paving, args.queries, args.seed, kind) for kind in kinds}
         record: dict = {}
+        print(f"machine speed: reference loop {reference_loop_ms():.0f} ms of CPU (lower is faster; "
+              "the host moves it by up to 2x, and every figure below with it)")
         idle = {kind: _round(executor, cli, args.robot, queries, args.smooth, record) for kind, queries in sets.items()}
         replay_file = Path(cache) / "responses.pickle"
         replay_file.write_bytes(pickle.dumps(record))

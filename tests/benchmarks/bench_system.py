@@ -53,6 +53,7 @@ from typing import Any
 import yaml
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 from burn import Burners, die_with_parent
+from machine_speed import reference_loop_ms
 
 TICK = os.sysconf("SC_CLK_TCK")
 PAGE = os.sysconf("SC_PAGE_SIZE")
@@ -277,21 +278,6 @@ def failure_reasons(run_dir: Path) -> list[str]:
             if last:
                 out.append(f"{Path(log.strip()).name}: {last[0].strip()}")
     return out
-
-
-# -- machine speed -------------------------------------------------------------------------------
-def reference_loop_ms() -> float:
-    """CPU time (ms, best of 3) of a fixed pure-Python loop: how fast this machine's cores are
-    right now. On a shared virtual machine the same work costs up to about twice as much CPU
-    from one minute to the next; per-run CPU figures are comparable only next to this one."""
-    best = math.inf
-    for _ in range(3):
-        t0 = time.process_time()
-        acc = 0
-        for i in range(1_000_000):
-            acc += i
-        best = min(best, time.process_time() - t0)
-    return best * 1e3
 
 
 # -- one run ------------------------------------------------------------------------------------
