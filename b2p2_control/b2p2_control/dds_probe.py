@@ -33,13 +33,11 @@ def nodes_in_domain(domain_id: int, discovery_range: str, wait_s: float = PROBE_
                     looking_for: frozenset[str] = frozenset()) -> set[str]:
     """Names of the nodes discovered in ``domain_id`` within ``wait_s`` s (sooner once one of
     ``looking_for`` is seen), discovering with ``discovery_range`` as the run itself will."""
-    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": discovery_range}
-    env.pop("ROS_LOCALHOST_ONLY", None)
     cmd = [sys.executable, "-m", "b2p2_control.dds_probe", str(domain_id), discovery_range, f"{wait_s:g}",
            *sorted(looking_for)]
     try:
         # a session of its own: a Ctrl-C at the terminal is the bringup's to handle, not the probe's
-        done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=wait_s + PROBE_START_S,
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=wait_s + PROBE_START_S,
                               start_new_session=True)
     except subprocess.TimeoutExpired as exc:
         raise ProbeFailed(f"the DDS probe of domain {domain_id} did not end within {exc.timeout:g} s") from None
@@ -83,7 +81,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("usage: python -m b2p2_control.dds_probe DOMAIN_ID DISCOVERY_RANGE WAIT_S [NODE_NAME...]",
               file=sys.stderr)
         return 2
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = args[1]
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = args[1]  # Jazzy's: the deprecated one must not override it
+    os.environ.pop("ROS_LOCALHOST_ONLY", None)
     probe_here(int(args[0]), float(args[2]), frozenset(args[3:]))
     return exit_status(0)
 

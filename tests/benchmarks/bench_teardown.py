@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import math
 import os
 import re
 import signal
@@ -23,6 +24,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
 from burn import Burners
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -67,11 +69,6 @@ sys.exit(node_runtime.run_node(Minimal, sys.argv[1:]))
 """
 
 
-def percentile(values: list[float], q: float) -> float:
-    s = sorted(values)
-    return s[min(len(s) - 1, int(q * len(s)))] if s else float("nan")
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--nodes", type=int, default=6, help="nodes stopped together (default 6)")
@@ -111,9 +108,9 @@ def main() -> int:
             if (r + 1) % 10 == 0 or r + 1 == a.rounds:
                 print(f"{r + 1}/{a.rounds} rounds: {sum(counts[k] for k in counts if k.startswith('exit'))} "
                       f"processes, {dict(counts)}", flush=True)
+    p50, p99 = np.percentile(times, [50, 99]) if times else (math.nan, math.nan)
     print(f"participant teardown of {len(times)} processes ({a.nodes} stopped together, {a.rounds} rounds, "
-          f"burn {a.burn}): p50 {percentile(times, 0.5):.1f} ms, p99 {percentile(times, 0.99):.1f} ms, "
-          f"max {max(times, default=float('nan')):.1f} ms")
+          f"burn {a.burn}): p50 {p50:.1f} ms, p99 {p99:.1f} ms, max {max(times, default=math.nan):.1f} ms")
     print(f"deadlocked (still running {a.confirm:g} s after DDS_TEARDOWN_S): {counts['deadlocked']}; "
           f"returned late: {counts['returned late']}; exit codes: "
           + ", ".join(f"{k.split()[1]}: {v}" for k, v in sorted(counts.items()) if k.startswith("exit")))
