@@ -11,6 +11,7 @@ from scipy.sparse.csgraph import dijkstra
 from b2p2_core.planning.certify import certify_segments
 from b2p2_core.planning.checker import ExactChecker
 from b2p2_core.planning.configs import load_robot_configs
+from b2p2_core.planning.graph import WHOLE_GRAPH_MAX_BOXES, _astar_kernel
 from b2p2_core.planning.inclusion import classify
 from b2p2_core.planning.model import VgstvConfig, hull_perimeter
 from b2p2_core.planning.paving import cached_pave
@@ -92,6 +93,30 @@ def test_dijkstra_is_optimal_and_no_longer_than_astar(planners) -> None:
         assert all(pl.graph.csr[u, v] > 0 for u, v in zip(d[:-1], d[1:]))  # consecutive boxes are adjacent
         assert cost(d) == pytest.approx(best, rel=1e-12)
         assert cost(d) <= cost(a) + 1e-9
+
+
+def test_the_cluster_table_gives_shortest_cluster_chains(planners) -> None:
+    """The corridor's clusters from the all-pairs table: a chain of adjacent clusters from a source
+    cluster to a target cluster, as short as the A* chain on the cluster graph."""
+    g = planners["two"].graph
+    assert g.n > WHOLE_GRAPH_MAX_BOXES and g._cluster_dist is not None
+    rng = np.random.default_rng(11)
+    length = lambda c: float(sum(g.cluster_csr[u, v] for u, v in zip(c[:-1], c[1:])))  # noqa: E731
+    main = np.unique(g.cluster[g.component == int(np.argmax(g.component_sizes))])
+    for _ in range(40):
+        cs, ct = np.sort(rng.choice(main, 3, replace=False)), np.sort(rng.choice(main, 2, replace=False))
+        chain = g._cluster_chain(cs, ct)
+        g._search_lock.acquire()
+        try:
+            g._cluster_search.token += 1
+            star = _astar_kernel(g.cluster_csr.indptr, g.cluster_csr.indices, g.cluster_csr.data,
+                                 g._scaled_cluster_centre, g._scaled_period, g._cluster_ids, g._all_clusters, cs, ct,
+                                 1.0, *g._cluster_search.arrays())
+        finally:
+            g._search_lock.release()
+        assert {chain[0], chain[-1]} & set(cs) and {chain[0], chain[-1]} & set(ct)
+        assert all(g.cluster_csr[u, v] > 0 for u, v in zip(chain[:-1], chain[1:]))
+        assert length(chain) == pytest.approx(length(star), rel=1e-5)
 
 
 def test_a_search_from_many_sources_finds_the_nearest_target(planners) -> None:

@@ -18,8 +18,9 @@ between its boxes' centres on the torus of the full-turn joints, so that distanc
 target box is a consistent heuristic and A* returns a shortest path. "dijkstra" searches the
 whole graph that way (optimal on the graph). "astar" is hierarchical: boxes are grouped into
 clusters (the connected pieces of the graph inside the cells of a dyadic grid, ~16 boxes per
-cell; the smallest pieces join a neighbour), A* on the cluster graph gives a corridor of
-clusters, then a weighted A* (heuristic x CORRIDOR_WEIGHT: a path at most that many times the
+cell; the smallest pieces join a neighbour), a shortest path of the cluster graph (from a table
+of all pairs computed with the graph, up to CLUSTER_TABLE_MAX clusters; A* beyond) gives a
+corridor of clusters, then a weighted A* (heuristic x CORRIDOR_WEIGHT: a path at most that many times the
 corridor's shortest, found settling fewer boxes) runs on the boxes of the corridor, renumbered
 cluster by cluster so that they lie together in memory. Like the thesis's A*, it is fast and not
 always optimal. On graphs of a few thousand boxes (B2P2) "astar" is the whole-graph search,
@@ -35,7 +36,7 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 from numpy.typing import NDArray
-from scipy.sparse.csgraph import connected_components
+from scipy.sparse.csgraph import connected_components, shortest_path
 from scipy.spatial import cKDTree
 
 from .bridges import wrap_shift
@@ -48,6 +49,10 @@ WHOLE_GRAPH_MAX_BOXES = 4096
 #: factor of the corridor search's heuristic (2-stage robot, 300 smoothed queries: the corridor
 #: search settles half the boxes it does at 1; smoothed length the same, unsmoothed +3 %)
 CORRIDOR_WEIGHT = 3.0
+#: the cluster graph's shortest paths are tabulated (all pairs: a predecessor table of int16 and a
+#: float32 distance table, 6 bytes a pair) up to this many clusters (2-stage robot: 1 477 clusters,
+#: 13 MB, ~0.3 s), and searched by A* beyond
+CLUSTER_TABLE_MAX = 2048
 #: clusters smaller than this join a neighbour (see BoxGraph._merge_small_clusters)
 MERGE_CLUSTERS_BELOW = 8
 #: margin of the taut polyline's face crossings, a fraction of each joint's domain width
@@ -471,10 +476,41 @@ class BoxGraph:
         self._cluster_ids = np.arange(nc, dtype=np.int64)
         self._all_clusters = np.ones(nc, dtype=np.bool_)
         self._cluster_search = _SearchArrays(nc)
+        self._cluster_dist, self._cluster_pred = self._cluster_table()
         # point location: coarse grid cell -> boxes whose extent covers the cell
         self._loc_lev = lev
         self._loc_order = np.argsort(key, kind="stable")
         self._loc_sorted = key[self._loc_order]
+
+    def _cluster_table(self) -> tuple[NDArray[np.float32] | None, NDArray[np.int16] | None]:
+        """All-pairs shortest paths of the cluster graph (distance, predecessor) when the corridor
+        search is used (more than WHOLE_GRAPH_MAX_BOXES boxes) and the clusters are at most
+        CLUSTER_TABLE_MAX; (None, None) otherwise."""
+        if self.n <= WHOLE_GRAPH_MAX_BOXES or not 0 < self.n_clusters <= CLUSTER_TABLE_MAX:
+            return None, None
+        dist, pred = shortest_path(self.cluster_csr, method="D", directed=True, return_predecessors=True)
+        return dist.astype(np.float32), pred.astype(np.int16)
+
+    def _cluster_chain(self, cs: NDArray[np.int64], ct: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Clusters of a shortest path of the cluster graph from one of ``cs`` to one of ``ct``
+        (empty if none): from the table, else by A*."""
+        if self._cluster_dist is None:
+            with self._search_lock:
+                self._cluster_search.token += 1
+                return _astar_kernel(self.cluster_csr.indptr, self.cluster_csr.indices, self.cluster_csr.data,
+                                     self._scaled_cluster_centre, self._scaled_period, self._cluster_ids,
+                                     self._all_clusters, cs, ct, 1.0, *self._cluster_search.arrays())
+        d = self._cluster_dist[np.ix_(cs, ct)]
+        i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+        if not np.isfinite(d[i, j]):
+            return np.zeros(0, dtype=np.int64)
+        s, u = int(cs[i]), int(ct[j])
+        row = self._cluster_pred[s]
+        chain = [u]
+        while u != s:
+            u = int(row[u])
+            chain.append(u)
+        return np.array(chain, dtype=np.int64)
 
     def _cell_keys(self, lev: NDArray[np.int64]) -> NDArray[np.int64]:
         """Key of the cell of each box centre in the grid of 2**lev[j] cells along joint j."""
@@ -554,8 +590,8 @@ class BoxGraph:
         return self._search_order[path].tolist() if path.size else None
 
     def _hierarchical(self, sources, targets) -> list[int] | None:
-        """A* on the cluster graph (from every source cluster at once) for the corridor of
-        clusters, then a weighted A* on the boxes of the corridor (and of the end clusters)."""
+        """A shortest path of the cluster graph (from every source cluster at once) for the corridor
+        of clusters, then a weighted A* on the boxes of the corridor (and of the end clusters)."""
         cl = self.cluster
         s_set, t_set = {int(cl[b]) for b in sources}, {int(cl[b]) for b in targets}
         cs, ct = np.array(sorted(s_set), dtype=np.int64), np.array(sorted(t_set), dtype=np.int64)
@@ -563,11 +599,7 @@ class BoxGraph:
         if common:
             chain = np.array([min(common)], dtype=np.int64)
         else:
-            with self._search_lock:
-                self._cluster_search.token += 1
-                chain = _astar_kernel(self.cluster_csr.indptr, self.cluster_csr.indices, self.cluster_csr.data,
-                                      self._scaled_cluster_centre, self._scaled_period, self._cluster_ids,
-                                      self._all_clusters, cs, ct, 1.0, *self._cluster_search.arrays())
+            chain = self._cluster_chain(cs, ct)
             if not chain.size:
                 return None
         allowed = np.zeros(self.n_clusters, dtype=np.bool_)

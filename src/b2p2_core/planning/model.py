@@ -115,6 +115,10 @@ class VgstvConfig:
 
     def key(self) -> str:
         """Stable hash of everything that changes the paving (not names/timing)."""
+        return self._key
+
+    @cached_property
+    def _key(self) -> str:
         payload = json.dumps({"n": self.stages, "B": repr(float(self.base_length)),
                               "lo": [repr(float(v)) for v in self.lower],
                               "hi": [repr(float(v)) for v in self.upper],
