@@ -119,6 +119,24 @@ def test_the_cluster_table_gives_shortest_cluster_chains(planners) -> None:
         assert length(chain) == pytest.approx(length(star), rel=1e-5)
 
 
+@pytest.mark.parametrize("name", ["two", "b2p2", "wrap"])
+def test_nearest_boxes_are_the_k_closest_of_all(planners, name: str) -> None:
+    """The cluster-pruned search finds the k boxes nearest to a point (distance to the closed box,
+    scaled units), nearest first, ties lower index first, as a brute force over every box does;
+    points inside boxes, outside them and on the domain's corners."""
+    g = planners[name].graph
+    cfg = planners[name].config
+    rng = np.random.default_rng(3)
+    pts = np.concatenate([cfg.lo + (cfg.hi - cfg.lo) * rng.random((60, cfg.dim)), g.centre[:5], cfg.lo[None],
+                          cfg.hi[None], g.lo[:3]])  # g.lo: corners shared by several boxes (ties)
+    got = g.nearest_many(pts, 8)
+    for q, row in zip(pts, got):
+        d2 = (((np.clip(q, g.lo, g.hi) - q) * g.scale) ** 2).sum(axis=1)
+        want = np.lexsort((np.arange(g.n), d2))[:min(8, g.n)]
+        assert np.allclose(d2[row], d2[want], rtol=0, atol=1e-15)
+        assert np.all(np.diff(d2[row]) >= -1e-15)
+
+
 def test_a_search_from_many_sources_finds_the_nearest_target(planners) -> None:
     """More sources than the search's first heap holds (64), some of them targets too."""
     pl = planners["two"]

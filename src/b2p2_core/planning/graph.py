@@ -37,7 +37,6 @@ import scipy.sparse as sp
 from numba import njit
 from numpy.typing import NDArray
 from scipy.sparse.csgraph import connected_components, shortest_path
-from scipy.spatial import cKDTree
 
 from .bridges import wrap_shift
 from .paving import Paving
@@ -239,25 +238,71 @@ def _locate_kernel(q, dom_lo, scale, lev, sorted_keys, order, lo, hi):
     return np.unique(np.array(out, dtype=np.int64))
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _box_distance2(q, lo, hi, r) -> float:
+    """Squared distance from q to the closed box r of ``lo``/``hi`` (all in scaled units)."""
+    s = 0.0
+    for j in range(q.shape[0]):
+        x = min(max(q[j], lo[r, j]), hi[r, j]) - q[j]
+        s += x * x
+    return s
+
+
 @njit(cache=True, nogil=True)
-def _nearest_boxes(Q, near, lo, hi, scale, k: int):
-    """For each point of ``Q``, the k boxes of its row of ``near`` closest to it (distance to
-    the closed box, scaled), nearest first (ties: lower index first): (m, k), -1 where a row
-    has fewer than k distinct boxes."""
+def _nearest_boxes(Q, k: int, c_lo, c_hi, c_start, lo, hi, order):
+    """For each point of ``Q`` (scaled units), the k boxes closest to it (distance to the closed
+    box), nearest first, ties lower box first: (m, k), -1 after the last where there are fewer.
+    The boxes lie cluster by cluster (cluster c: rows ``c_start[c]:c_start[c + 1]`` of ``lo``/``hi``,
+    box ids ``order``), and the distance to a cluster's bounding box (``c_lo``/``c_hi``) bounds
+    those of its boxes: the nearest clusters are scanned until k boxes are found, then every
+    cluster whose bound does not exceed the k-th distance."""
+    nc = c_lo.shape[0]
     out = np.full((Q.shape[0], k), -1, dtype=np.int64)
+    bound = np.empty(nc)
+    seen = np.zeros(nc, dtype=np.bool_)
+    best_d = np.empty(k)
+    best_b = np.empty(k, dtype=np.int64)
     for i in range(Q.shape[0]):
         q = Q[i]
-        c = np.unique(near[i])
-        d = np.empty(c.size)
-        for r in range(c.size):
-            s = 0.0
-            for j in range(q.shape[0]):
-                x = (min(max(q[j], lo[c[r], j]), hi[c[r], j]) - q[j]) * scale[j]
-                s += x * x
-            d[r] = np.sqrt(s)
-        best = c[np.argsort(d, kind="mergesort")[:k]]
-        out[i, :best.size] = best
+        for c in range(nc):
+            bound[c] = _box_distance2(q, c_lo, c_hi, c)
+        best_d[:] = np.inf
+        best_b[:] = -1
+        seen[:] = False
+        found = 0
+        while found < k:  # seed: the nearest clusters, until they hold k boxes
+            c = -1
+            for u in range(nc):
+                if not seen[u] and (c < 0 or bound[u] < bound[c]):
+                    c = u
+            if c < 0:
+                break
+            seen[c] = True
+            found += c_start[c + 1] - c_start[c]
+            _scan_cluster(q, c, c_start, lo, hi, order, best_d, best_b)
+        for c in range(nc):
+            if not seen[c] and not bound[c] > best_d[k - 1]:
+                _scan_cluster(q, c, c_start, lo, hi, order, best_d, best_b)
+        out[i] = best_b
     return out
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _scan_cluster(q, c: int, c_start, lo, hi, order, best_d, best_b) -> None:
+    """Merge the boxes of cluster c into the sorted k best (distance², box) of q."""
+    k = best_d.shape[0]
+    for r in range(c_start[c], c_start[c + 1]):
+        d = _box_distance2(q, lo, hi, r)
+        b = order[r]
+        if d > best_d[k - 1] or (d == best_d[k - 1] and b >= best_b[k - 1] >= 0):
+            continue
+        at = k - 1
+        while at > 0 and (best_d[at - 1] > d or (best_d[at - 1] == d and best_b[at - 1] > b)):
+            best_d[at] = best_d[at - 1]
+            best_b[at] = best_b[at - 1]
+            at -= 1
+        best_d[at] = d
+        best_b[at] = b
 
 
 @njit(cache=True, nogil=True)
@@ -424,7 +469,6 @@ class BoxGraph:
 
     def _build_clusters(self, cluster_size: int) -> None:
         n = self.n
-        self._tree: cKDTree | None = None  # box centres, for :meth:`nearest`
         self._search_lock = threading.Lock()  # the searches' work arrays are shared by the queries
         self._scaled_period = self.period * self.scale
         self._boxes_search = _SearchArrays(n)
@@ -454,6 +498,12 @@ class BoxGraph:
         self._search_csr.sort_indices()
         self._search_centre = self.centre[self._search_order] * self.scale
         self._search_cluster = lab[self._search_order].astype(np.int64)
+        # :meth:`nearest`: the scaled boxes in that order, each cluster's rows and bounding box
+        lo_s, hi_s = self.lo[self._search_order] * self.scale, self.hi[self._search_order] * self.scale
+        c_start = np.searchsorted(self._search_cluster, np.arange(nc + 1))
+        c_lo = np.minimum.reduceat(lo_s, c_start[:-1], axis=0)
+        c_hi = np.maximum.reduceat(hi_s, c_start[:-1], axis=0)
+        self._nearest_index = (c_lo, c_hi, c_start, lo_s, hi_s, self._search_order)
         self.n_clusters = nc
         cnt = np.bincount(lab, minlength=nc)
         self.cluster_centre = np.zeros((nc, d))
@@ -551,20 +601,18 @@ class BoxGraph:
                               self._loc_sorted, self._loc_order, self.lo, self.hi)
 
     def nearest(self, q: NDArray[np.float64], k: int = 8) -> NDArray[np.int64]:
-        """The k inner boxes closest to q (scaled metric, distance to the closed box), nearest
-        first, among the 4k boxes of nearest centre (a k-d tree)."""
+        """The k inner boxes closest to q (scaled metric, distance to the closed box; no wrap of
+        the full-turn joints), nearest first, ties lower index first."""
         row = self.nearest_many(np.atleast_2d(q), k)[0]
         return row[row >= 0]
 
     def nearest_many(self, Q: NDArray[np.float64], k: int = 8) -> NDArray[np.int64]:
-        """:meth:`nearest` of each point of ``Q`` (one k-d tree query for all): (m, min(k, n)),
-        -1 after the last box of a row that has fewer."""
-        if self._tree is None:
-            self._tree = cKDTree(self.centre * self.scale)
+        """:meth:`nearest` of each point of ``Q``: (m, min(k, n))."""
         k = min(k, self.n)
-        Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
-        near = self._tree.query(Q * self.scale, k=min(4 * k, self.n))[1].reshape(len(Q), -1)
-        return _nearest_boxes(Q, near.astype(np.int64), self.lo, self.hi, self.scale, k)
+        Q = np.atleast_2d(np.asarray(Q, dtype=float)) * self.scale
+        if k == 0:
+            return np.zeros((len(Q), 0), dtype=np.int64)
+        return _nearest_boxes(Q, k, *self._nearest_index)
 
     def shortest(self, sources: list[int], targets: list[int], algorithm: str = "astar") -> list[int] | None:
         """Box sequence from one of the sources to one of the targets, or None."""
