@@ -337,7 +337,7 @@ def test_warm_up_loads_every_loop_a_query_calls() -> None:
         "from b2p2_core.planning.planner import warm_up, _orientations\n"
         "from b2p2_core.planning import inclusion_kernel as k, graph as g, taut as t\n"
         "loops = (k.join_kernel, k.certify_kernel, k.shortcut_kernel, k.classify_boxes, g._astar_kernel,\n"
-        "         g._route_chain, g._locate_kernel, g._nearest_boxes, t._pull_taut, _orientations)\n"
+        "         g._route_chain, g._locate_kernel, g._nearest_boxes, g._table_chain, t._pull_taut, _orientations)\n"
         "warm_up()\n"
         "print(' '.join(f.__name__ for f in loops if not f.signatures) or 'all')\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)

@@ -196,6 +196,31 @@ def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources,
 
 
 @njit(cache=True, nogil=True)
+def _table_chain(dist, pred, sources, targets):
+    """Nodes of a shortest path from one of the sources to one of the targets, target first, read
+    from all-pairs tables (``dist[s, t]``, ``pred[s, t]``: the node before t on the path from s);
+    the first pair of least distance; empty if none is finite."""
+    best, s, t = np.inf, -1, -1
+    for a in sources:
+        for b in targets:
+            if dist[a, b] < best:
+                best, s, t = dist[a, b], a, b
+    if s < 0:
+        return np.zeros(0, dtype=np.int64)
+    n = 1
+    u = t
+    while u != s:
+        u = pred[s, u]
+        n += 1
+    chain = np.empty(n, dtype=np.int64)
+    u = t
+    for i in range(n):
+        chain[i] = u
+        u = pred[s, u]
+    return chain
+
+
+@njit(cache=True, nogil=True)
 def _locate_kernel(q, dom_lo, scale, lev, sorted_keys, order, lo, hi):
     """Boxes containing q among those of its grid cell (and of the neighbouring cells where q lies
     on a cell border: boxes there may touch it); no box is larger than a cell."""
@@ -550,17 +575,7 @@ class BoxGraph:
                 return _astar_kernel(self.cluster_csr.indptr, self.cluster_csr.indices, self.cluster_csr.data,
                                      self._scaled_cluster_centre, self._scaled_period, self._cluster_ids,
                                      self._all_clusters, cs, ct, 1.0, *self._cluster_search.arrays())
-        d = self._cluster_dist[np.ix_(cs, ct)]
-        i, j = np.unravel_index(int(np.argmin(d)), d.shape)
-        if not np.isfinite(d[i, j]):
-            return np.zeros(0, dtype=np.int64)
-        s, u = int(cs[i]), int(ct[j])
-        row = self._cluster_pred[s]
-        chain = [u]
-        while u != s:
-            u = int(row[u])
-            chain.append(u)
-        return np.array(chain, dtype=np.int64)
+        return _table_chain(self._cluster_dist, self._cluster_pred, cs, ct)
 
     def _cell_keys(self, lev: NDArray[np.int64]) -> NDArray[np.int64]:
         """Key of the cell of each box centre in the grid of 2**lev[j] cells along joint j."""

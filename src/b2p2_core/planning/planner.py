@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import enum
 import itertools
+import math
 import time
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -20,7 +21,7 @@ from .boxes import edge_components
 from .certify import certified_shortcuts, certify_segments, certify_to_boxes
 from .configs import b2p2_config
 from .envelopes import compile_model
-from .graph import BoxGraph
+from .graph import BoxGraph, _table_chain
 from .inclusion import Evaluator
 from .model import TWO_PI, VgstvConfig
 from .paving import Paving, face_adjacency, pave
@@ -85,18 +86,18 @@ class Planner:
         self._hull_sizes = np.array([len(e.order) for e in self.model.envelopes])  # wheels of each envelope
         self._pattern_names: dict[bytes, str] = {}  # see envelopes_at
         self._names = self.model.names
-        self._any_periodic = bool(self.config.periodic.any())
+        self._periodic_dims = np.flatnonzero(self.config.periodic).tolist()
 
     # -- helpers
     def reduce(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Wrap periodic angles into the domain: (reduced q, offset added back to the output)."""
-        cfg = self.config
-        if not self._any_periodic:
+        if not self._periodic_dims:
             return q, np.zeros_like(q)
-        per = cfg.periodic
-        k = np.where(per, np.floor((q - cfg.lo) / TWO_PI), 0.0)
-        r = q - k * TWO_PI
-        r = np.where(per & (r > cfg.hi), r - TWO_PI, r)
+        lo, hi = self.config.lower, self.config.upper
+        r = q.copy()
+        for j in self._periodic_dims:
+            v = float(q[j]) - math.floor((float(q[j]) - lo[j]) / TWO_PI) * TWO_PI
+            r[j] = v - TWO_PI if v > hi[j] else v
         return r, q - r
 
     def point_status(self, q: NDArray[np.float64]) -> str:
@@ -248,7 +249,7 @@ class Planner:
         if s.size != cfg.dim or g.size != cfg.dim:
             return PlanResult(PlanError.MALFORMED_REQUEST,
                               f"start and goal need {cfg.dim} values (got {s.size} and {g.size})")
-        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(g))):
+        if not (np.isfinite(s).all() and np.isfinite(g).all()):
             return PlanResult(PlanError.MALFORMED_REQUEST, "start/goal contain NaN or infinity")
         if algorithm not in ("astar", "dijkstra"):
             return PlanResult(PlanError.MALFORMED_REQUEST, f"unknown algorithm {algorithm!r}")
@@ -356,6 +357,8 @@ def warm_up(queries: bool = True) -> None:
         planner.plan(0.5 * (a + g.lo[0]), 0.5 * (b + g.hi[-1]), algorithm="dijkstra")
         planner._joins(np.array([0.5 * (g.lo[0] + g.hi[0])]))
         g._hierarchical([0], [g.n - 1])  # the corridor search of graphs too large for a whole search
+        one = np.zeros(1, dtype=np.int64)  # and its cluster chain from the all-pairs table
+        _table_chain(np.zeros((1, 1), dtype=np.float32), np.zeros((1, 1), dtype=np.int16), one, one)
         certified_shortcuts(planner.evaluator, planner.config, np.array([a, 0.5 * (a + b), b]))  # smoothing
         # the via points' certification (a start no straight segment joins)
         certify_segments(planner.evaluator, planner.config, a[None], b[None], groups=np.zeros(1, dtype=np.int64),
