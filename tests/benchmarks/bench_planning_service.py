@@ -14,7 +14,11 @@
 3. The floor of each round trip, in the same run: a replay server (`plan_replay_server.py`, an
    events executor like the node) answers the same requests with the planner's own responses,
    so its round trip is the cost of DDS, rclpy and those trajectories, without planning; the
-   bench prints planner / replay ratios and the waypoint counts.
+   bench prints planner / replay ratios and the waypoint counts. Then the same replay *paced*:
+   each answer after spinning for the planner's own `planning_time` of that query, which is
+   what the machine adds around that much work (a caller and a DDS thread that slept through it
+   wake up late on this virtual machine): the planner's round trip minus the paced one is what
+   the planner costs beyond its `planning_time`.
 4. The machine's speed before the queries (``machine_speed.reference_loop_ms``: the CPU time of
    a fixed loop), since a shared virtual machine's cores run up to 2x slower from one minute to
    the next: latencies of two runs compare only beside it.
@@ -111,7 +115,8 @@ def _floor(executor, cli, name: str, queries, smooth: bool) -> NDArray[np.float6
     return np.array(rtt)
 
 
-def _print_floor(rtt: NDArray[np.float64], answers: dict[str, list[tuple[float, ...]]]) -> None:
+def _print_floor(rtt: NDArray[np.float64], paced: NDArray[np.float64], answers: dict[str, list[tuple[float, ...]]]
+                 ) -> None:
     rows = [r for v in answers.values() for r in v]
     planned = np.array([r[0] for r in rows])
     points = np.array([r[2] for r in rows])
@@ -119,6 +124,9 @@ def _print_floor(rtt: NDArray[np.float64], answers: dict[str, list[tuple[float, 
     print(f"  {'replay (floor)':<22} round trip p50 {p50 * 1e3:7.2f} ms  p99 {p99 * 1e3:7.2f} ms   planner / replay: "
           f"p50 x{np.percentile(planned, 50) / p50:.2f}, p99 x{np.percentile(planned, 99) / p99:.2f}; "
           f"waypoints p50 {np.percentile(points, 50):.0f}, max {points.max()}")
+    q50, q99 = np.percentile(paced, 50), np.percentile(paced, 99)
+    print(f"  {'replay paced':<22} round trip p50 {q50 * 1e3:7.2f} ms  p99 {q99 * 1e3:7.2f} ms   (the same answers after "
+          f"spinning for their planning_time: planner - paced p50 {(np.percentile(planned, 50) - q50) * 1e3:+.2f} ms)")
 
 
 def _print(label: str, answers: dict[str, list[tuple[float, ...]]]) -> None:
@@ -199,23 +207,28 @@ def main(argv: list[str] | None = None) -> int:
                                   preexec_fn=lambda: die_with_parent(parent))
         try:
             floor_cli = node.create_client(PlanPath, "replay/plan_path")
-            if not floor_cli.wait_for_service(timeout_sec=30.0):
+            paced_cli = node.create_client(PlanPath, "replay_paced/plan_path")
+            if not (floor_cli.wait_for_service(timeout_sec=30.0) and paced_cli.wait_for_service(timeout_sec=30.0)):
                 print("replay server never came up", file=sys.stderr)
                 return 1
-            floor = {kind: _floor(executor, floor_cli, args.robot, queries, args.smooth)
-                     for kind, queries in sets.items()}
+
+            def floors() -> dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]:
+                return {kind: (_floor(executor, floor_cli, args.robot, queries, args.smooth),
+                               _floor(executor, paced_cli, args.robot, queries, args.smooth))
+                        for kind, queries in sets.items()}
+
+            floor = floors()
             for kind in sets:
                 _print(f"{kind} postures, idle", idle[kind])
-                _print_floor(floor[kind], idle[kind])
+                _print_floor(*floor[kind], idle[kind])
             if args.burn:
                 with Burners(args.burn) as burn:
                     loaded = {kind: _round(executor, cli, args.robot, queries, args.smooth)
                               for kind, queries in sets.items()}
-                    floor = {kind: _floor(executor, floor_cli, args.robot, queries, args.smooth)
-                             for kind, queries in sets.items()}
+                    floor = floors()
                 for kind in sets:
                     _print(f"{kind} postures, --burn {args.burn}", loaded[kind])
-                    _print_floor(floor[kind], loaded[kind])
+                    _print_floor(*floor[kind], loaded[kind])
                 print(f"  {burn.report().summary()}")
         finally:
             replay.terminate()

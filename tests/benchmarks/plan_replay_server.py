@@ -6,6 +6,11 @@ node, and answers a request with the response the planner gave to the same start
 once, at start-up, from a file of serialised responses), so its round trip is what DDS, rclpy and
 the two (de)serialisations of that very trajectory cost, without any planning.
 
+``replay_paced/plan_path`` answers the same, after spinning the CPU for that response's own
+``planning_time``: a service that works exactly as long as the planner did and plans nothing,
+so its round trip is what a caller on this machine meets around that much work (the wake-ups
+of processes that slept through it).
+
 Usage: python plan_replay_server.py RESPONSES_FILE   (a pickle: {(start, goal): serialised response})
 """
 
@@ -13,6 +18,7 @@ from __future__ import annotations
 
 import pickle
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -34,7 +40,16 @@ def main() -> int:
         found = answers.get((tuple(req.start), tuple(req.goal)))
         return found if found is not None else resp
 
+    def paced(req, resp):
+        t0 = time.perf_counter()
+        found = answers.get((tuple(req.start), tuple(req.goal)))
+        end = t0 + (found.planning_time if found is not None else 0.0)
+        while time.perf_counter() < end:
+            pass
+        return found if found is not None else resp
+
     node.create_service(PlanPath, "replay/plan_path", reply)
+    node.create_service(PlanPath, "replay_paced/plan_path", paced)
     serve_until_stopped(node)
     return 0
 
