@@ -31,6 +31,7 @@ from __future__ import annotations
 import argparse
 import os
 import pickle
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -242,6 +243,7 @@ def main(argv: list[str] | None = None) -> int:
         rclpy.shutdown()
         proc.terminate()
         proc.wait(timeout=10)
+        shutil.rmtree(cache, ignore_errors=True)
     return 0
 
 
