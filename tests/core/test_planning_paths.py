@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy.sparse.csgraph import dijkstra
+from scipy.sparse.csgraph import dijkstra, shortest_path
 
 from b2p2_core.planning.certify import certify_segments
 from b2p2_core.planning.checker import ExactChecker
@@ -117,6 +117,8 @@ def test_the_cluster_table_gives_shortest_cluster_chains(planners) -> None:
         assert {chain[0], chain[-1]} & set(cs) and {chain[0], chain[-1]} & set(ct)
         assert all(g.cluster_csr[u, v] > 0 for u, v in zip(chain[:-1], chain[1:]))
         assert length(chain) == pytest.approx(length(star), rel=1e-5)
+    want = shortest_path(g.cluster_csr, method="D", directed=True)
+    assert np.allclose(g._cluster_dist, want, rtol=1e-6, atol=0) and np.isinf(g._cluster_dist).sum() == np.isinf(want).sum()
 
 
 @pytest.mark.parametrize("name", ["two", "b2p2", "wrap"])
@@ -337,7 +339,8 @@ def test_warm_up_loads_every_loop_a_query_calls() -> None:
         "from b2p2_core.planning.planner import warm_up, _orientations\n"
         "from b2p2_core.planning import inclusion_kernel as k, graph as g, taut as t\n"
         "loops = (k.join_kernel, k.certify_kernel, k.shortcut_kernel, k.classify_boxes, g._astar_kernel,\n"
-        "         g._route_chain, g._locate_kernel, g._nearest_boxes, g._table_chain, t._pull_taut, _orientations)\n"
+        "         g._route_chain, g._locate_kernel, g._nearest_boxes, g._table_chain,\n"
+        "         g._all_pairs_kernel, t._pull_taut, _orientations)\n"
         "warm_up()\n"
         "print(' '.join(f.__name__ for f in loops if not f.signatures) or 'all')\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)

@@ -36,7 +36,7 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit
 from numpy.typing import NDArray
-from scipy.sparse.csgraph import connected_components, shortest_path
+from scipy.sparse.csgraph import connected_components
 
 from .bridges import wrap_shift
 from .paving import Paving
@@ -115,6 +115,18 @@ def _sift_down(hk, hv, size: int, i: int, k: float, v: int) -> None:
     hk[i], hv[i] = k, v
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _sift_up(hk, hv, i: int, k: float, v: int) -> None:
+    """Put (k, v) in the binary min-heap hk/hv at its new last place i, moving it up to its place."""
+    while i > 0:
+        par = (i - 1) // 2
+        if hk[par] <= k:
+            break
+        hk[i], hv[i] = hk[par], hv[par]
+        i = par
+    hk[i], hv[i] = k, v
+
+
 @njit(cache=True, nogil=True)
 def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources, targets, weight: float, dist, prev,
                   stamp, done, token):
@@ -173,15 +185,8 @@ def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources,
                     hk2[:size] = hk[:size]
                     hv2[:size] = hv[:size]
                     hk, hv = hk2, hv2
-                i = size
+                _sift_up(hk, hv, size, fv, v)
                 size += 1
-                while i > 0:
-                    par = (i - 1) // 2
-                    if hk[par] <= fv:
-                        break
-                    hk[i], hv[i] = hk[par], hv[par]
-                    i = par
-                hk[i], hv[i] = fv, v
     n = 0
     u = found
     while u >= 0:
@@ -193,6 +198,48 @@ def _astar_kernel(indptr, indices, data, point, period, label, allowed, sources,
         path[i] = u
         u = prev[u]
     return path
+
+
+@njit(cache=True, nogil=True)
+def _all_pairs_kernel(indptr, indices, data):
+    """Shortest paths between all pairs of nodes of a CSR graph (n < 32 768), one Dijkstra from
+    each node (binary heap, lazy deletion): ``dist[s, t]`` (float32, inf where unreachable) and
+    ``pred[s, t]``, the node before t on the path from s (int16, -1 at s and where unreachable).
+    Compiled without the GIL, so a service thread keeps answering while it runs."""
+    n = indptr.shape[0] - 1
+    dist = np.full((n, n), np.inf, dtype=np.float32)
+    pred = np.full((n, n), -1, dtype=np.int16)
+    d = np.empty(n)
+    done = np.zeros(n, dtype=np.bool_)
+    cap = max(64, int(indptr[n]) + 1)
+    hk = np.empty(cap)
+    hv = np.empty(cap, dtype=np.int64)
+    for s in range(n):
+        d[:] = np.inf
+        done[:] = False
+        d[s] = 0.0
+        hk[0], hv[0] = 0.0, s
+        size = 1
+        while size:
+            u = hv[0]
+            du = hk[0]
+            size -= 1
+            if size:
+                _sift_down(hk, hv, size, 0, hk[size], hv[size])
+            if done[u] or du > d[u]:
+                continue
+            done[u] = True
+            for e in range(indptr[u], indptr[u + 1]):
+                v = indices[e]
+                nd = du + data[e]
+                if nd < d[v]:
+                    d[v] = nd
+                    pred[s, v] = u
+                    _sift_up(hk, hv, size, nd, v)  # at most one entry per edge relaxation
+                    size += 1
+        for t in range(n):
+            dist[s, t] = d[t]
+    return dist, pred
 
 
 @njit(cache=True, nogil=True)
@@ -563,8 +610,8 @@ class BoxGraph:
         CLUSTER_TABLE_MAX; (None, None) otherwise."""
         if self.n <= WHOLE_GRAPH_MAX_BOXES or not 0 < self.n_clusters <= CLUSTER_TABLE_MAX:
             return None, None
-        dist, pred = shortest_path(self.cluster_csr, method="D", directed=True, return_predecessors=True)
-        return dist.astype(np.float32), pred.astype(np.int16)
+        c = self.cluster_csr
+        return _all_pairs_kernel(c.indptr, c.indices, c.data)
 
     def _cluster_chain(self, cs: NDArray[np.int64], ct: NDArray[np.int64]) -> NDArray[np.int64]:
         """Clusters of a shortest path of the cluster graph from one of ``cs`` to one of ``ct``

@@ -21,7 +21,7 @@ from .boxes import edge_components
 from .certify import certified_shortcuts, certify_segments, certify_to_boxes
 from .configs import b2p2_config
 from .envelopes import compile_model
-from .graph import BoxGraph, _table_chain
+from .graph import BoxGraph, _all_pairs_kernel, _table_chain
 from .inclusion import Evaluator
 from .model import TWO_PI, VgstvConfig
 from .paving import Paving, face_adjacency, pave
@@ -358,7 +358,7 @@ def warm_up(queries: bool = True) -> None:
         planner._joins(np.array([0.5 * (g.lo[0] + g.hi[0])]))
         g._hierarchical([0], [g.n - 1])  # the corridor search of graphs too large for a whole search
         one = np.zeros(1, dtype=np.int64)  # and its cluster chain from the all-pairs table
-        _table_chain(np.zeros((1, 1), dtype=np.float32), np.zeros((1, 1), dtype=np.int16), one, one)
+        _table_chain(*_all_pairs_kernel(np.zeros(2, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0)), one, one)
         certified_shortcuts(planner.evaluator, planner.config, np.array([a, 0.5 * (a + b), b]))  # smoothing
         # the via points' certification (a start no straight segment joins)
         certify_segments(planner.evaluator, planner.config, a[None], b[None], groups=np.zeros(1, dtype=np.int64),
