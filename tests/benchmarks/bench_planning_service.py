@@ -23,7 +23,8 @@
    a fixed loop), since a shared virtual machine's cores run up to 2x slower from one minute to
    the next: latencies of two runs compare only beside it.
 
-Usage: ./b2p2 bench planning_service [--robot thesis_2stage --queries 300 --points both --burn 1 --seed 1]
+Usage: ./b2p2 bench planning_service [--robot thesis_2stage --queries 300 --points both --burn 1 --seed 1
+                                     --smooth --rounds 1]
 """
 
 from __future__ import annotations
@@ -130,6 +131,11 @@ def _print_floor(rtt: NDArray[np.float64], paced: NDArray[np.float64], answers: 
           f"spinning for their planning_time: planner - paced p50 {(np.percentile(planned, 50) - q50) * 1e3:+.2f} ms)")
 
 
+def _p50(answers: dict[str, list[tuple[float, ...]]]) -> float:
+    """Median round trip (s) of every answer of a round."""
+    return float(np.percentile([r[0] for v in answers.values() for r in v], 50))
+
+
 def _print(label: str, answers: dict[str, list[tuple[float, ...]]]) -> None:
     total = sum(len(v) for v in answers.values())
     counts = Counter({k: len(v) for k, v in answers.items()})
@@ -150,6 +156,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="query set: feasible postures of the domain, points of the inner boxes, or both")
     ap.add_argument("--burn", type=int, default=1, metavar="K", help="background processes of the loaded round")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--rounds", type=int, default=1, metavar="R",
+                    help="repeat the idle and loaded rounds R times on the same node (the host's speed moves "
+                         "from one minute to the next), then print each set's p50 over the rounds")
     ap.add_argument("--smooth", action="store_true",
                     help="ask for smoothed paths (certified shortcuts), as the robot's posture movers do")
     ap.add_argument("--domain", type=int, default=int(os.environ.get("B2P2_BENCH_DOMAIN", "87")))
@@ -218,19 +227,33 @@ def main(argv: list[str] | None = None) -> int:
                                _floor(executor, paced_cli, args.robot, queries, args.smooth))
                         for kind, queries in sets.items()}
 
-            floor = floors()
-            for kind in sets:
-                _print(f"{kind} postures, idle", idle[kind])
-                _print_floor(*floor[kind], idle[kind])
-            if args.burn:
-                with Burners(args.burn) as burn:
-                    loaded = {kind: _round(executor, cli, args.robot, queries, args.smooth)
-                              for kind, queries in sets.items()}
-                    floor = floors()
+            p50s: dict[str, list[float]] = {}
+            for r in range(max(args.rounds, 1)):
+                if r:
+                    print(f"round {r + 1}: machine speed: reference loop {reference_loop_ms():.0f} ms of CPU")
+                    idle = {kind: _round(executor, cli, args.robot, queries, args.smooth)
+                            for kind, queries in sets.items()}
+                floor = floors()
                 for kind in sets:
-                    _print(f"{kind} postures, --burn {args.burn}", loaded[kind])
-                    _print_floor(*floor[kind], loaded[kind])
-                print(f"  {burn.report().summary()}")
+                    _print(f"{kind} postures, idle", idle[kind])
+                    _print_floor(*floor[kind], idle[kind])
+                    p50s.setdefault(f"{kind} postures, idle", []).append(_p50(idle[kind]))
+                if args.burn:
+                    with Burners(args.burn) as burn:
+                        loaded = {kind: _round(executor, cli, args.robot, queries, args.smooth)
+                                  for kind, queries in sets.items()}
+                        floor = floors()
+                    for kind in sets:
+                        _print(f"{kind} postures, --burn {args.burn}", loaded[kind])
+                        _print_floor(*floor[kind], loaded[kind])
+                        p50s.setdefault(f"{kind} postures, --burn {args.burn}", []).append(_p50(loaded[kind]))
+                    print(f"  {burn.report().summary()}")
+            if args.rounds > 1:
+                print(f"round trip p50 over {args.rounds} rounds (ms):")
+                for label, values in p50s.items():
+                    v = np.array(values) * 1e3
+                    print(f"  {label:<28} median {np.median(v):5.2f}, min {v.min():5.2f}, max {v.max():5.2f}: "
+                          + " ".join(f"{x:.2f}" for x in v))
         finally:
             replay.terminate()
             try:
