@@ -228,25 +228,26 @@ def main(argv: list[str] | None = None) -> int:
                         for kind, queries in sets.items()}
 
             p50s: dict[str, list[float]] = {}
+
+            def show(condition: str, answers: dict, floor: dict) -> None:
+                for kind in sets:
+                    label = f"{kind} postures, {condition}"
+                    _print(label, answers[kind])
+                    _print_floor(*floor[kind], answers[kind])
+                    p50s.setdefault(label, []).append(_p50(answers[kind]))
+
             for r in range(max(args.rounds, 1)):
                 if r:
                     print(f"round {r + 1}: machine speed: reference loop {reference_loop_ms():.0f} ms of CPU")
                     idle = {kind: _round(executor, cli, args.robot, queries, args.smooth)
                             for kind, queries in sets.items()}
-                floor = floors()
-                for kind in sets:
-                    _print(f"{kind} postures, idle", idle[kind])
-                    _print_floor(*floor[kind], idle[kind])
-                    p50s.setdefault(f"{kind} postures, idle", []).append(_p50(idle[kind]))
+                show("idle", idle, floors())
                 if args.burn:
                     with Burners(args.burn) as burn:
                         loaded = {kind: _round(executor, cli, args.robot, queries, args.smooth)
                                   for kind, queries in sets.items()}
                         floor = floors()
-                    for kind in sets:
-                        _print(f"{kind} postures, --burn {args.burn}", loaded[kind])
-                        _print_floor(*floor[kind], loaded[kind])
-                        p50s.setdefault(f"{kind} postures, --burn {args.burn}", []).append(_p50(loaded[kind]))
+                    show(f"--burn {args.burn}", loaded, floor)
                     print(f"  {burn.report().summary()}")
             if args.rounds > 1:
                 print(f"round trip p50 over {args.rounds} rounds (ms):")
