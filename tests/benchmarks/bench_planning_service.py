@@ -15,7 +15,8 @@
    events executor like the node) answers the same requests with the planner's own responses,
    so its round trip is the cost of DDS, rclpy and those trajectories, without planning; the
    bench prints planner / replay ratios and the waypoint counts. Then the same replay *paced*:
-   each answer after spinning for the planner's own `planning_time` of that query, which is
+   each answer after spinning for the planner's own `planning_time` of that query in that round
+   (a replay server per round and condition, of that round's answers), which is
    what the machine adds around that much work (a caller and a DDS thread that slept through it
    wake up late on this virtual machine): the planner's round trip minus the paced one is what
    the planner costs beyond its `planning_time`.
@@ -30,6 +31,7 @@ Usage: ./b2p2 bench planning_service [--robot thesis_2stage --queries 300 --poin
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import pickle
 import shutil
@@ -148,6 +150,34 @@ def _print(label: str, answers: dict[str, list[tuple[float, ...]]]) -> None:
               f"   planning_time p50 {np.nanpercentile(own, 50):7.2f} ms  p99 {np.nanpercentile(own, 99):7.2f} ms")
 
 
+@contextlib.contextmanager
+def _replay_server(node, record: dict, directory: Path, prefix: str, parent: int):
+    """The replay server (``plan_replay_server.py``) of the responses ``record``, its services under
+    ``prefix`` (a new one each time: no client meets a stopped server), while the block runs:
+    yields the clients of its instant and paced services."""
+    from b2p2_msgs.srv import PlanPath
+
+    replay_file = directory / f"{prefix}.pickle"
+    replay_file.write_bytes(pickle.dumps(record))
+    proc = subprocess.Popen([sys.executable, str(Path(__file__).with_name("plan_replay_server.py")), str(replay_file),
+                             prefix], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            preexec_fn=lambda: die_with_parent(parent))
+    clients = (node.create_client(PlanPath, f"{prefix}/plan_path"), node.create_client(PlanPath, f"{prefix}_paced/plan_path"))
+    try:
+        if not all(c.wait_for_service(timeout_sec=30.0) for c in clients):
+            raise RuntimeError("replay server never came up")
+        yield clients
+    finally:
+        for c in clients:
+            node.destroy_client(c)
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--robot", default="thesis_2stage", help="named configuration (config/robots.yaml)")
@@ -206,62 +236,42 @@ def main(argv: list[str] | None = None) -> int:
         paving = cached_pave(cfg, eps, directory=cache, progress=False)
         kinds = ("feasible", "inner") if args.points == "both" else (args.points,)
         sets = {kind: _queries(paving, args.queries, args.seed, kind) for kind in kinds}
-        record: dict = {}
         print(f"machine speed: reference loop {reference_loop_ms():.0f} ms of CPU (lower is faster; "
               "the host moves it by up to 2x, and every figure below with it)")
-        idle = {kind: _round(executor, cli, args.robot, queries, args.smooth, record) for kind, queries in sets.items()}
-        replay_file = Path(cache) / "responses.pickle"
-        replay_file.write_bytes(pickle.dumps(record))
-        replay = subprocess.Popen([sys.executable, str(Path(__file__).with_name("plan_replay_server.py")),
-                                   str(replay_file)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                  preexec_fn=lambda: die_with_parent(parent))
-        try:
-            floor_cli = node.create_client(PlanPath, "replay/plan_path")
-            paced_cli = node.create_client(PlanPath, "replay_paced/plan_path")
-            if not (floor_cli.wait_for_service(timeout_sec=30.0) and paced_cli.wait_for_service(timeout_sec=30.0)):
-                print("replay server never came up", file=sys.stderr)
-                return 1
+        p50s: dict[str, list[float]] = {}
+        replays = 0
 
-            def floors() -> dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]:
-                return {kind: (_floor(executor, floor_cli, args.robot, queries, args.smooth),
-                               _floor(executor, paced_cli, args.robot, queries, args.smooth))
-                        for kind, queries in sets.items()}
+        def measured(condition: str) -> None:
+            """A round of the planner, then the replay and paced floors of its very answers."""
+            nonlocal replays
+            record: dict = {}
+            answers = {kind: _round(executor, cli, args.robot, queries, args.smooth, record)
+                       for kind, queries in sets.items()}
+            replays += 1
+            with _replay_server(node, record, Path(cache), f"replay{replays}", parent) as (floor_cli, paced_cli):
+                floor = {kind: (_floor(executor, floor_cli, args.robot, queries, args.smooth),
+                                _floor(executor, paced_cli, args.robot, queries, args.smooth))
+                         for kind, queries in sets.items()}
+            for kind in sets:
+                label = f"{kind} postures, {condition}"
+                _print(label, answers[kind])
+                _print_floor(*floor[kind], answers[kind])
+                p50s.setdefault(label, []).append(_p50(answers[kind]))
 
-            p50s: dict[str, list[float]] = {}
-
-            def show(condition: str, answers: dict, floor: dict) -> None:
-                for kind in sets:
-                    label = f"{kind} postures, {condition}"
-                    _print(label, answers[kind])
-                    _print_floor(*floor[kind], answers[kind])
-                    p50s.setdefault(label, []).append(_p50(answers[kind]))
-
-            for r in range(max(args.rounds, 1)):
-                if r:
-                    print(f"round {r + 1}: machine speed: reference loop {reference_loop_ms():.0f} ms of CPU")
-                    idle = {kind: _round(executor, cli, args.robot, queries, args.smooth)
-                            for kind, queries in sets.items()}
-                show("idle", idle, floors())
-                if args.burn:
-                    with Burners(args.burn) as burn:
-                        loaded = {kind: _round(executor, cli, args.robot, queries, args.smooth)
-                                  for kind, queries in sets.items()}
-                        floor = floors()
-                    show(f"--burn {args.burn}", loaded, floor)
-                    print(f"  {burn.report().summary()}")
-            if args.rounds > 1:
-                print(f"round trip p50 over {args.rounds} rounds (ms):")
-                for label, values in p50s.items():
-                    v = np.array(values) * 1e3
-                    print(f"  {label:<28} median {np.median(v):5.2f}, min {v.min():5.2f}, max {v.max():5.2f}: "
-                          + " ".join(f"{x:.2f}" for x in v))
-        finally:
-            replay.terminate()
-            try:
-                replay.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                replay.kill()
-                replay.wait()
+        for r in range(max(args.rounds, 1)):
+            if r:
+                print(f"round {r + 1}: machine speed: reference loop {reference_loop_ms():.0f} ms of CPU")
+            measured("idle")
+            if args.burn:
+                with Burners(args.burn) as burn:
+                    measured(f"--burn {args.burn}")
+                print(f"  {burn.report().summary()}")
+        if args.rounds > 1:
+            print(f"round trip p50 over {args.rounds} rounds (ms):")
+            for label, values in p50s.items():
+                v = np.array(values) * 1e3
+                print(f"  {label:<28} median {np.median(v):5.2f}, min {v.min():5.2f}, max {v.max():5.2f}: "
+                      + " ".join(f"{x:.2f}" for x in v))
     finally:
         node.destroy_node()
         rclpy.shutdown()

@@ -1,17 +1,19 @@
 #!/usr/bin/env python3
 """The transport floor of `plan_path`: a service that answers each request with a recorded response.
 
-It serves ``replay/plan_path`` (b2p2_msgs/srv/PlanPath) on an events executor, like the planner
-node, and answers a request with the response the planner gave to the same start and goal (read
-once, at start-up, from a file of serialised responses), so its round trip is what DDS, rclpy and
-the two (de)serialisations of that very trajectory cost, without any planning.
+It serves ``replay/plan_path`` (b2p2_msgs/srv/PlanPath; the prefix is its second argument) on an
+events executor, like the planner node, and answers a request with the response the planner gave
+to the same start and goal (read once, at start-up, from a file of serialised responses), so its
+round trip is what DDS, rclpy and the two (de)serialisations of that very trajectory cost,
+without any planning.
 
 ``replay_paced/plan_path`` answers the same, after spinning the CPU for that response's own
 ``planning_time``: a service that works exactly as long as the planner did and plans nothing,
 so its round trip is what a caller on this machine meets around that much work (the wake-ups
 of processes that slept through it).
 
-Usage: python plan_replay_server.py RESPONSES_FILE   (a pickle: {(start, goal): serialised response})
+Usage: python plan_replay_server.py RESPONSES_FILE [PREFIX]   (a pickle: {(start, goal): serialised response};
+       the services are PREFIX/plan_path and PREFIX_paced/plan_path, PREFIX "replay" by default)
 """
 
 from __future__ import annotations
@@ -48,8 +50,9 @@ def main() -> int:
             pass
         return found if found is not None else resp
 
-    node.create_service(PlanPath, "replay/plan_path", reply)
-    node.create_service(PlanPath, "replay_paced/plan_path", paced)
+    prefix = sys.argv[2] if len(sys.argv) > 2 else "replay"
+    node.create_service(PlanPath, f"{prefix}/plan_path", reply)
+    node.create_service(PlanPath, f"{prefix}_paced/plan_path", paced)
     serve_until_stopped(node)
     return 0
 
