@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import itertools
 import os
 import pickle
 import shutil
@@ -130,7 +131,7 @@ def _print_floor(rtt: NDArray[np.float64], paced: NDArray[np.float64], answers: 
           f"waypoints p50 {np.percentile(points, 50):.0f}, max {points.max()}")
     q50, q99 = np.percentile(paced, 50), np.percentile(paced, 99)
     print(f"  {'replay paced':<22} round trip p50 {q50 * 1e3:7.2f} ms  p99 {q99 * 1e3:7.2f} ms   (the same answers after "
-          f"spinning for their planning_time: planner - paced p50 {(np.percentile(planned, 50) - q50) * 1e3:+.2f} ms)")
+          f"spinning for their planning_time: planner - paced p50 {(_p50(answers) - q50) * 1e3:+.2f} ms)")
 
 
 def _p50(answers: dict[str, list[tuple[float, ...]]]) -> float:
@@ -236,19 +237,17 @@ def main(argv: list[str] | None = None) -> int:
         paving = cached_pave(cfg, eps, directory=cache, progress=False)
         kinds = ("feasible", "inner") if args.points == "both" else (args.points,)
         sets = {kind: _queries(paving, args.queries, args.seed, kind) for kind in kinds}
-        print(f"machine speed: reference loop {reference_loop_ms():.0f} ms of CPU (lower is faster; "
-              "the host moves it by up to 2x, and every figure below with it)")
+        print("machine speed: the CPU time of a reference loop, lower is faster; the host moves it by up to 2x, "
+              "and every figure below with it")
         p50s: dict[str, list[float]] = {}
-        replays = 0
+        replays = itertools.count(1)
 
         def measured(condition: str) -> None:
             """A round of the planner, then the replay and paced floors of its very answers."""
-            nonlocal replays
             record: dict = {}
             answers = {kind: _round(executor, cli, args.robot, queries, args.smooth, record)
                        for kind, queries in sets.items()}
-            replays += 1
-            with _replay_server(node, record, Path(cache), f"replay{replays}", parent) as (floor_cli, paced_cli):
+            with _replay_server(node, record, Path(cache), f"replay{next(replays)}", parent) as (floor_cli, paced_cli):
                 floor = {kind: (_floor(executor, floor_cli, args.robot, queries, args.smooth),
                                 _floor(executor, paced_cli, args.robot, queries, args.smooth))
                          for kind, queries in sets.items()}
@@ -259,8 +258,7 @@ def main(argv: list[str] | None = None) -> int:
                 p50s.setdefault(label, []).append(_p50(answers[kind]))
 
         for r in range(max(args.rounds, 1)):
-            if r:
-                print(f"round {r + 1}: machine speed: reference loop {reference_loop_ms():.0f} ms of CPU")
+            print(f"round {r + 1}: machine speed: reference loop {reference_loop_ms():.0f} ms of CPU")
             measured("idle")
             if args.burn:
                 with Burners(args.burn) as burn:

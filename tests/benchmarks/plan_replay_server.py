@@ -44,11 +44,10 @@ def main() -> int:
 
     def paced(req, resp):
         t0 = time.perf_counter()
-        found = answers.get((tuple(req.start), tuple(req.goal)))
-        end = t0 + (found.planning_time if found is not None else 0.0)
-        while time.perf_counter() < end:
+        answer = reply(req, resp)
+        while time.perf_counter() < t0 + answer.planning_time:
             pass
-        return found if found is not None else resp
+        return answer
 
     prefix = sys.argv[2] if len(sys.argv) > 2 else "replay"
     node.create_service(PlanPath, f"{prefix}/plan_path", reply)

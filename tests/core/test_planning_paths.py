@@ -11,7 +11,7 @@ from scipy.sparse.csgraph import dijkstra, shortest_path
 from b2p2_core.planning.certify import certify_segments
 from b2p2_core.planning.checker import ExactChecker
 from b2p2_core.planning.configs import load_robot_configs
-from b2p2_core.planning.graph import WHOLE_GRAPH_MAX_BOXES, _astar_kernel
+from b2p2_core.planning.graph import WHOLE_GRAPH_MAX_BOXES
 from b2p2_core.planning.inclusion import classify
 from b2p2_core.planning.model import VgstvConfig, hull_perimeter
 from b2p2_core.planning.paving import cached_pave
@@ -105,15 +105,7 @@ def test_the_cluster_table_gives_shortest_cluster_chains(planners) -> None:
     main = np.unique(g.cluster[g.component == int(np.argmax(g.component_sizes))])
     for _ in range(40):
         cs, ct = np.sort(rng.choice(main, 3, replace=False)), np.sort(rng.choice(main, 2, replace=False))
-        chain = g._cluster_chain(cs, ct)
-        g._search_lock.acquire()
-        try:
-            g._cluster_search.token += 1
-            star = _astar_kernel(g.cluster_csr.indptr, g.cluster_csr.indices, g.cluster_csr.data,
-                                 g._scaled_cluster_centre, g._scaled_period, g._cluster_ids, g._all_clusters, cs, ct,
-                                 1.0, *g._cluster_search.arrays())
-        finally:
-            g._search_lock.release()
+        chain, star = g._cluster_chain(cs, ct), g._cluster_astar(cs, ct)
         assert {chain[0], chain[-1]} & set(cs) and {chain[0], chain[-1]} & set(ct)
         assert all(g.cluster_csr[u, v] > 0 for u, v in zip(chain[:-1], chain[1:]))
         assert length(chain) == pytest.approx(length(star), rel=1e-5)

@@ -210,13 +210,11 @@ def _all_pairs_kernel(indptr, indices, data):
     dist = np.full((n, n), np.inf, dtype=np.float32)
     pred = np.full((n, n), -1, dtype=np.int16)
     d = np.empty(n)
-    done = np.zeros(n, dtype=np.bool_)
     cap = max(64, int(indptr[n]) + 1)
     hk = np.empty(cap)
     hv = np.empty(cap, dtype=np.int64)
     for s in range(n):
         d[:] = np.inf
-        done[:] = False
         d[s] = 0.0
         hk[0], hv[0] = 0.0, s
         size = 1
@@ -226,9 +224,8 @@ def _all_pairs_kernel(indptr, indices, data):
             size -= 1
             if size:
                 _sift_down(hk, hv, size, 0, hk[size], hv[size])
-            if done[u] or du > d[u]:
+            if du > d[u]:  # a stale entry: u was pushed again nearer, and settled from there
                 continue
-            done[u] = True
             for e in range(indptr[u], indptr[u + 1]):
                 v = indices[e]
                 nd = du + data[e]
@@ -617,12 +614,16 @@ class BoxGraph:
         """Clusters of a shortest path of the cluster graph from one of ``cs`` to one of ``ct``
         (empty if none): from the table, else by A*."""
         if self._cluster_dist is None:
-            with self._search_lock:
-                self._cluster_search.token += 1
-                return _astar_kernel(self.cluster_csr.indptr, self.cluster_csr.indices, self.cluster_csr.data,
-                                     self._scaled_cluster_centre, self._scaled_period, self._cluster_ids,
-                                     self._all_clusters, cs, ct, 1.0, *self._cluster_search.arrays())
+            return self._cluster_astar(cs, ct)
         return _table_chain(self._cluster_dist, self._cluster_pred, cs, ct)
+
+    def _cluster_astar(self, cs: NDArray[np.int64], ct: NDArray[np.int64]) -> NDArray[np.int64]:
+        """:meth:`_cluster_chain` by A* on the cluster graph."""
+        with self._search_lock:
+            self._cluster_search.token += 1
+            return _astar_kernel(self.cluster_csr.indptr, self.cluster_csr.indices, self.cluster_csr.data,
+                                 self._scaled_cluster_centre, self._scaled_period, self._cluster_ids,
+                                 self._all_clusters, cs, ct, 1.0, *self._cluster_search.arrays())
 
     def _cell_keys(self, lev: NDArray[np.int64]) -> NDArray[np.int64]:
         """Key of the cell of each box centre in the grid of 2**lev[j] cells along joint j."""
