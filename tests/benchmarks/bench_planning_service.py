@@ -248,6 +248,8 @@ def main(argv: list[str] | None = None) -> int:
             answers = {kind: _round(executor, cli, args.robot, queries, args.smooth, record)
                        for kind, queries in sets.items()}
             with _replay_server(node, record, Path(cache), f"replay{next(replays)}", parent) as (floor_cli, paced_cli):
+                for c in (floor_cli, paced_cli):  # a new server's first answer, not measured
+                    _ask(executor, c, args.robot, *next(iter(sets.values()))[0], args.smooth)
                 floor = {kind: (_floor(executor, floor_cli, args.robot, queries, args.smooth),
                                 _floor(executor, paced_cli, args.robot, queries, args.smooth))
                          for kind, queries in sets.items()}
